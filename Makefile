@@ -1,0 +1,38 @@
+# robolearn: every target builds the local virtual environment .venv first.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+OUT    ?= reproduce
+
+.PHONY: help venv reproduce reproduce-quick test lint bench notebooks clean
+
+help:  ## list targets
+	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
+
+$(STAMP): pyproject.toml
+	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	touch $(STAMP)
+
+venv: $(STAMP)  ## create .venv and install robolearn with its test extras
+
+reproduce: $(STAMP)  ## run every experiment of the exercise into $(OUT)/report.html
+	$(BIN)/robolearn reproduce --out $(OUT)
+
+reproduce-quick: $(STAMP)  ## the reduced (~2 min) version of reproduce
+	$(BIN)/robolearn reproduce --quick --out $(OUT)
+
+lint: $(STAMP)  ## ruff check
+	$(BIN)/ruff check .
+
+test: $(STAMP)  ## ruff check plus the default pytest run (slow tests excluded)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)  ## every benchmark, one table, benchmarks/results.json
+	$(BIN)/python -m benchmarks
+
+clean:  ## remove build outputs (keeps .venv)
+	rm -rf build dist .pytest_cache .ruff_cache

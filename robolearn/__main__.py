@@ -1,0 +1,5 @@
+"""``python -m robolearn`` runs the CLI."""
+
+from robolearn.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,50 @@
+"""Exception types shared by the library and the CLI.
+
+Every error raised on bad user input derives from :class:`RobolearnError`
+(itself a ``ValueError``), so the CLI can turn it into one ``error: ...`` line
+and exit status 2, while library users can catch one type.
+"""
+
+from __future__ import annotations
+
+
+class RobolearnError(ValueError):
+    """Base class of all input and configuration errors."""
+
+
+class DataFormatError(RobolearnError):
+    """A data file is malformed; the message names the file and the position."""
+
+    def __init__(
+        self,
+        path: object,
+        message: str,
+        *,
+        line: int | None = None,
+        column: int | None = None,
+    ) -> None:
+        self.path = str(path)
+        self.line = line
+        self.column = column
+        where = self.path
+        if line is not None:
+            where += f", line {line}"
+        if column is not None:
+            where += f", column {column}"
+        super().__init__(f"{where}: {message}")
+
+
+class ParameterError(RobolearnError):
+    """An invalid hyper-parameter or argument; the message names it."""
+
+    def __init__(self, name: str, message: str) -> None:
+        self.name = name
+        super().__init__(f"{name}: {message}")
+
+
+class ModelError(RobolearnError):
+    """A model file is missing, malformed or does not fit the data."""
+
+
+class SimulationError(RobolearnError):
+    """The physics diverged or produced non-finite values."""

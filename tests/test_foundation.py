@@ -1,0 +1,57 @@
+"""Package foundation: model lookup, CLI conventions, file helpers."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from robolearn import assets
+from robolearn.cli import main
+from robolearn.errors import ModelError
+from robolearn.io import dumps, to_jsonable, write_json
+
+
+def test_model_path_finds_spinbot_from_checkout():
+    path = assets.model_path("spinbot")
+    assert path.name == "spinbot.xml" and path.is_file()
+    assert assets.model_path("spinbot.xml") == path
+
+
+def test_unknown_model_is_a_clear_error():
+    with pytest.raises(ModelError, match=r"no shipped model 'nope'.*spinbot"):
+        assets.model_path("nope")
+
+
+def test_help_lists_examples(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    assert "examples:" in capsys.readouterr().out
+
+
+def test_unknown_command_is_one_line_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["no-such-command"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_console_script_runs_as_module():
+    out = subprocess.run(
+        [sys.executable, "-m", "robolearn", "--version"], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.startswith("robolearn ")
+
+
+def test_json_helpers_keep_non_finite_visible(tmp_path):
+    obj = {"a": np.float64(1.5), "b": np.array([1, 2]), "c": float("nan"), "d": -np.inf}
+    assert to_jsonable(obj) == {"a": 1.5, "b": [1, 2], "c": "nan", "d": "-inf"}
+    assert json.loads(dumps(obj))["c"] == "nan"
+    write_json(tmp_path / "x" / "y.json", obj)
+    assert json.loads((tmp_path / "x" / "y.json").read_text())["b"] == [1, 2]
+    assert not list((tmp_path / "x").glob(".*tmp"))
