@@ -120,7 +120,7 @@ def test_stochastic_rows_sum_to_one_and_follow_the_course_model(world):
 def test_stochastic_model_validation():
     with pytest.raises(ParameterError, match="must be 1"):
         gw.StochasticModel(0.7, 0.1, 0.2)
-    with pytest.raises(ParameterError, match="^success"):
+    with pytest.raises(ParameterError, match=r"^success"):
         gw.StochasticModel(-0.1, 0.5, 0.1)
 
 
@@ -193,9 +193,9 @@ def test_solve_argument_errors(world):
         gw.solve(world)
     with pytest.raises(ParameterError, match="exactly one"):
         gw.solve(world, horizon=3, discount=0.5)
-    with pytest.raises(ParameterError, match="^discount"):
+    with pytest.raises(ParameterError, match=r"^discount"):
         gw.solve(world, discount=1.0)
-    with pytest.raises(ParameterError, match="^method"):
+    with pytest.raises(ParameterError, match=r"^method"):
         gw.solve(world, discount=0.5, method="magic")
-    with pytest.raises(ParameterError, match="^steps_left"):
+    with pytest.raises(ParameterError, match=r"^steps_left"):
         gw.solve(world, horizon=3).at(4)

@@ -178,11 +178,11 @@ def test_bad_horizon(horizon):
 
 
 def test_bad_eps_and_policy():
-    with pytest.raises(ParameterError, match="^eps"):
+    with pytest.raises(ParameterError, match=r"^eps"):
         value_iteration(switch_mdp(), 0.5, eps=0.0)
-    with pytest.raises(ParameterError, match="^policy"):
+    with pytest.raises(ParameterError, match=r"^policy"):
         evaluate_policy(switch_mdp(), np.array([0, 2]), 0.5)
-    with pytest.raises(ParameterError, match="^policy"):
+    with pytest.raises(ParameterError, match=r"^policy"):
         evaluate_policy(switch_mdp(), np.array([0.0, 1.0]), 0.5)
 
 
