@@ -1,0 +1,95 @@
+"""Measured-versus-predicted plots (the course's Figure 1) and residuals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from robolearn.dataset import TorqueDataset
+from robolearn.spinbot.features import SheetFit, nmse
+from robolearn.spinbot.model import FORCE_UNITS
+
+
+def _time(ds: TorqueDataset) -> tuple[np.ndarray, str]:
+    if ds.rate:
+        return np.arange(ds.n_samples) / ds.rate, "time [s]"
+    return np.arange(ds.n_samples, dtype=float), "sample"
+
+
+def _save(fig, out: Path, stem: str) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / f"{stem}.png", out / f"{stem}.pdf"]
+    fig.savefig(paths[0], dpi=150)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    return paths
+
+
+def plot_prediction(
+    ds: TorqueDataset, predicted: np.ndarray, out: Path, stem: str, title: str
+) -> list[Path]:
+    """Three stacked panels: measured and predicted u1, u2, u3 over time."""
+    t, xlabel = _time(ds)
+    errors = nmse(ds.u, predicted)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(t, ds.u[:, j], color="0.2", lw=1.2, label="measured")
+        ax.plot(t, predicted[:, j], color="tab:red", lw=1.2, ls="--", label="predicted")
+        ax.set_ylabel(f"u{j + 1} [{FORCE_UNITS[j]}]")
+        ax.text(0.99, 0.95, f"nMSE {errors[j]:.2e}", transform=ax.transAxes, ha="right",
+                va="top", fontsize=9, bbox={"fc": "white", "ec": "0.8", "alpha": 0.8})
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper left", fontsize=9)
+    axes[0].set_title(title)
+    axes[-1].set_xlabel(xlabel)
+    fig.tight_layout()
+    return _save(fig, out, stem)
+
+
+def plot_residuals(
+    ds: TorqueDataset, predicted: np.ndarray, out: Path, stem: str, title: str
+) -> list[Path]:
+    """Residuals u - u_hat per joint over time, with a histogram beside each."""
+    t, xlabel = _time(ds)
+    res = ds.u - predicted
+    fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex="col",
+                             gridspec_kw={"width_ratios": [4, 1]})
+    for j in range(3):
+        ax, hx = axes[j]
+        ax.plot(t, res[:, j], color="tab:blue", lw=0.8)
+        ax.axhline(0, color="0.3", lw=0.8)
+        ax.set_ylabel(f"u{j + 1} - û{j + 1} [{FORCE_UNITS[j]}]")
+        ax.grid(alpha=0.3)
+        hx.hist(res[:, j], bins=30, orientation="horizontal", color="tab:blue", alpha=0.7)
+        hx.set_xlabel("count" if j == 2 else "")
+        hx.tick_params(labelleft=False)
+    axes[0, 0].set_title(title)
+    axes[-1, 0].set_xlabel(xlabel)
+    fig.tight_layout()
+    return _save(fig, out, stem)
+
+
+def evaluate(
+    train: TorqueDataset, test: TorqueDataset | None, fit: SheetFit, out: Path
+) -> dict:
+    """Write Figure 1 and residual plots for the training data (and held-out data)."""
+    out = Path(out)
+    result: dict = {"figures": []}
+    sets = [("train", train)] + ([("test", test)] if test is not None else [])
+    for name, ds in sets:
+        pred = fit.predict(ds)
+        label = "training data" if name == "train" else "held-out data"
+        result["figures"] += plot_prediction(
+            ds, pred, out, f"spinbot_prediction_{name}", f"Spinbot: measured vs predicted ({label})"
+        )
+        result["figures"] += plot_residuals(
+            ds, pred, out, f"spinbot_residuals_{name}", f"Spinbot: residuals ({label})"
+        )
+        result[f"nmse_{name}"] = nmse(ds.u, pred)
+        result[f"rmse_{name}"] = np.sqrt(np.mean((ds.u - pred) ** 2, axis=0))
+    return result
