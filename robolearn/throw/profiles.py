@@ -1,0 +1,173 @@
+"""Constants of the ball-throwing task, per profile.
+
+Two profiles share the task (a planar 2-link arm driven by two DMPs with five
+basis functions each throws a ball, released at a fixed time, at a target)
+and the reward form
+
+    reward = -torque_weight * sum_i ||u_i||^2 - distance_weight * ||target - b_final||^2
+
+``course``
+    Exactly the course's numpy simulation (unit-inertia double-integrator
+    joints without gravity or coupling, PD tracking, ball carried up to step
+    50 then explicit-Euler flight under g = 10), computed by MuJoCo with
+    ``models/pend2d_course.xml``. ``theta = 0`` gives -210403.84.
+``physical``
+    1 m / 1 kg rods, gravity 9.81 on arm and ball, a 0.1 kg free ball welded to
+    the end effector until 0.5 s, native gravity compensation, 5 physics
+    steps of 2 ms per 10 ms control step (``models/pend2d.xml``). The torque
+    cost is the same sum over control steps, approximated by the mean of
+    ``||u||^2`` over the physics steps of each control step.
+
+Every number is a field of :class:`ThrowProfile`; :func:`get_profile` returns
+a profile by name with optional overrides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from robolearn.dmp import COURSE_DMP, DMPParams
+from robolearn.errors import ParameterError
+
+__all__ = [
+    "COURSE",
+    "DIVERGENCE_PENALTY",
+    "PHYSICAL",
+    "PROFILES",
+    "ThrowProfile",
+    "get_profile",
+]
+
+#: Reward given to an episode whose physics diverged (non-finite or exploding
+#: state, or MuJoCo resetting the simulation). Finite, so that optimisers can
+#: rank it, and far below any reward of a sane throw (theta = 0 scores -2.1e5).
+DIVERGENCE_PENALTY = -1.0e12
+
+#: A state coordinate beyond this (m, rad, m/s, rad/s) counts as divergence.
+DIVERGENCE_BOUND = 1.0e8
+
+
+@dataclass(frozen=True)
+class ThrowProfile:
+    """All constants of one throwing profile.
+
+    Attributes
+    ----------
+    name : str
+        ``"course"`` or ``"physical"`` (or a custom name).
+    model_file : str
+        Shipped MJCF file (see :func:`robolearn.assets.model_path`).
+    dmp : DMPParams
+        The DMP generating the desired joint trajectories (100 points, 0.01 s).
+    kp, kd : float
+        PD gains (N m/rad, N m s/rad); ``kd = 2 sqrt(kp)``.
+    release_step : int
+        Course: the ball sits on the end effector for control steps
+        ``i <= release_step`` and flies from step ``release_step + 1`` on.
+        Physical: the weld is switched off at ``release_time``.
+    release_time : float
+        Physical profile: time (s) at which the weld is switched off.
+    target : tuple of float
+        Target (x, z) of the ball at the final step (m).
+    torque_weight, distance_weight : float
+        Reward weights.
+    gravity : float
+        Gravitational acceleration (m/s^2).
+    n_substeps : int
+        Physics steps per control step.
+    exact_course : bool
+        True for the course profile (ball hand-over at the release with the
+        explicit-Euler velocity offset, see ``models/pend2d_course.xml``).
+    torque_limit : float or None
+        Physical profile: symmetric bound on each joint's actuator torque (N m),
+        None for none.
+    ground : bool
+        Physical profile: enable ball-ground contact (plane at z = -2.5 m).
+    """
+
+    name: str
+    model_file: str
+    dmp: DMPParams = COURSE_DMP
+    kp: float = 1400.0
+    kd: float = 2.0 * math.sqrt(1400.0)
+    release_step: int = 50
+    release_time: float = 0.5
+    target: tuple[float, float] = (2.0, 1.0)
+    torque_weight: float = 1e-4
+    distance_weight: float = 1e4
+    gravity: float = 10.0
+    n_substeps: int = 1
+    exact_course: bool = True
+    torque_limit: float | None = None
+    ground: bool = False
+
+    @property
+    def n_control_steps(self) -> int:
+        """Number of controlled steps, ``n_points - 1`` (99)."""
+        return self.dmp.n_steps - 1
+
+    @property
+    def control_dt(self) -> float:
+        """Control period (s), the DMP's ``dt``."""
+        return self.dmp.dt
+
+    @property
+    def n_params(self) -> int:
+        """Length of theta (10)."""
+        return self.dmp.n_weights
+
+
+COURSE = ThrowProfile(name="course", model_file="pend2d_course.xml")
+
+PHYSICAL = ThrowProfile(
+    name="physical",
+    model_file="pend2d.xml",
+    gravity=9.81,
+    n_substeps=5,
+    exact_course=False,
+)
+
+PROFILES: dict[str, ThrowProfile] = {"course": COURSE, "physical": PHYSICAL}
+
+
+def get_profile(profile: str | ThrowProfile = "course", **overrides) -> ThrowProfile:
+    """Return a profile by name (or pass one through), with field overrides.
+
+    Raises
+    ------
+    ParameterError
+        Unknown profile name, unknown field, or an override that does not fit.
+    """
+    if isinstance(profile, ThrowProfile):
+        base = profile
+    elif isinstance(profile, str) and profile in PROFILES:
+        base = PROFILES[profile]
+    else:
+        raise ParameterError(
+            "profile", f"unknown throw profile {profile!r} (choose from {', '.join(PROFILES)})"
+        )
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    fields = {f.name for f in dataclasses.fields(ThrowProfile)}
+    for key in overrides:
+        if key not in fields:
+            raise ParameterError(key, "not a field of ThrowProfile")
+    prof = dataclasses.replace(base, **overrides) if overrides else base
+    if prof.exact_course and (prof.torque_limit is not None or prof.ground):
+        raise ParameterError(
+            "profile", "torque_limit and ground are options of the physical profile only"
+        )
+    if prof.torque_limit is not None and not (
+        math.isfinite(prof.torque_limit) and prof.torque_limit > 0
+    ):
+        raise ParameterError("torque_limit", f"must be positive, got {prof.torque_limit!r}")
+    if not (isinstance(prof.n_substeps, int) and prof.n_substeps >= 1):
+        raise ParameterError("n_substeps", f"must be an integer >= 1, got {prof.n_substeps!r}")
+    if not 0 <= prof.release_step < prof.n_control_steps:
+        raise ParameterError("release_step", f"must lie in [0, {prof.n_control_steps})")
+    if len(prof.target) != 2 or not all(math.isfinite(v) for v in prof.target):
+        raise ParameterError("target", f"must be two finite numbers, got {prof.target!r}")
+    if prof.dmp.n_joints != 2:
+        raise ParameterError("dmp", "the throwing arm has 2 joints")
+    return prof
