@@ -15,9 +15,10 @@ Each sample records the state before a step, the force applied during it
 (``qfrc_actuator``, read by ``jointactuatorfrc`` sensors) and the acceleration
 it produced (``qacc`` of ``mj_forward`` at that pre-step state). Noise-free
 samples therefore satisfy the rigid-body inverse dynamics to solver precision.
+With the (explicit) Euler integrator ``qacc = (dq_next - dq) / dt`` exactly.
 RK4's final ``qacc`` belongs to an intermediate stage, so a second, batched,
 one-step explicit-Euler rollout from every pre-step state recovers it natively
-as ``(dq_next - dq) / dt``.
+the same way.
 """
 
 from __future__ import annotations
@@ -167,6 +168,9 @@ def tracking_spec(
         spec.delete(item)
     spec.option.timestep = 1.0 / rate
     spec.option.integrator = _INTEGRATORS[integrator]
+    if integrator == "Euler":
+        # Damping is integrated explicitly, so that (dq_next - dq) / dt is exactly qacc.
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
     if gravity is not None:
         spec.option.gravity = [0.0, 0.0, -float(gravity)]
     for body in spec.bodies[1:]:
@@ -332,15 +336,21 @@ def simulate(
     qvel_at = _state_offset(mj_model, mujoco.mjtState.mjSTATE_QVEL)
     q = pre[:, qpos_at:qpos_at + n].copy()
     dq = pre[:, qvel_at:qvel_at + n].copy()
-    # qacc at every pre-step state, natively and in parallel: one explicit Euler
-    # step (implicit damping off) from each state gives dq + dt * qacc exactly.
-    euler = copy.copy(mj_model)
-    euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
-    one_step, _ = mujoco.rollout.rollout(
-        euler, [mujoco.MjData(euler) for _ in range(_threads())], pre, ctrl[0][:, None, :]
-    )
-    ddq = (one_step[:, 0, qvel_at:qvel_at + n] - dq) * rate
+    if integrator == "Euler":
+        # Explicit Euler (implicit damping is off, see tracking_spec): dq_next = dq + dt * qacc.
+        ddq = (states[:, qvel_at:qvel_at + n] - dq) * rate
+    else:
+        # qacc at every pre-step state, natively and in parallel: one explicit Euler step
+        # from each state gives dq + dt * qacc exactly.
+        euler = copy.copy(mj_model)
+        euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+        threads = _threads()
+        one_step, _ = mujoco.rollout.rollout(
+            euler, [mujoco.MjData(euler) for _ in range(threads)], pre, ctrl[0][:, None, :],
+            chunk_size=max(1, min(1000, n_samples // threads)),
+        )
+        ddq = (one_step[:, 0, qvel_at:qvel_at + n] - dq) * rate
     for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
         if not np.all(np.isfinite(arr)):
             first = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
