@@ -1,0 +1,167 @@
+"""Objectives the runner can optimise, described by JSON-able specs.
+
+A spec is a small dict, so a run directory's ``config.json`` says exactly what was
+optimised and a worker process (local pool or Dask) can rebuild the objective:
+
+- ``{"kind": "throw", "profile": "course" | "physical"}`` - the ball-throwing task
+  (:class:`robolearn.throw.ThrowEnv`), 10 DMP weights;
+- ``{"kind": "quadratic", ...}`` - :class:`Quadratic`, a test problem with a known
+  gradient.
+
+Every objective is evaluated through :func:`evaluate`, which returns the returns and a
+per-episode divergence flag (never raises on overflow).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from robolearn.errors import ModelError, ParameterError
+
+PROFILES: tuple[str, ...] = ("course", "physical")
+
+
+class Quadratic:
+    """R(theta) = offset - sum_k scale_k (theta_k - center_k)^2, batched.
+
+    The expected return under N(mu, diag sigma^2) is
+    ``offset - sum scale (mu - center)^2 - sum scale sigma^2``, so the true gradient
+    of J with respect to mu is ``-2 scale (mu - center)`` and with respect to sigma
+    ``-2 scale sigma`` (see :meth:`expected_return`, :meth:`true_gradient`).
+
+    ``diverge_radius`` (optional) makes episodes with ``max |theta| > radius`` report
+    divergence with a NaN return, to test the runner's handling of a diverging simulator.
+    """
+
+    def __init__(self, center, scale=1.0, offset: float = 0.0, diverge_radius: float | None = None):
+        self.center = np.asarray(center, float).reshape(-1)
+        self.scale = np.broadcast_to(np.asarray(scale, float), self.center.shape).copy()
+        self.offset = float(offset)
+        self.diverge_radius = None if diverge_radius is None else float(diverge_radius)
+
+    @property
+    def dim(self) -> int:
+        return self.center.size
+
+    def spec(self) -> dict[str, Any]:
+        return {
+            "kind": "quadratic",
+            "center": self.center.tolist(),
+            "scale": self.scale.tolist(),
+            "offset": self.offset,
+            "diverge_radius": self.diverge_radius,
+        }
+
+    def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        thetas = np.atleast_2d(np.asarray(thetas, float))
+        with np.errstate(over="ignore", invalid="ignore"):
+            r = self.offset - np.sum(self.scale * (thetas - self.center) ** 2, axis=1)
+        bad = ~np.isfinite(r)
+        if self.diverge_radius is not None:
+            bad |= np.max(np.abs(thetas), axis=1) > self.diverge_radius
+        return np.where(bad, np.nan, r), bad
+
+    def __call__(self, thetas: np.ndarray) -> np.ndarray:
+        return self.evaluate(thetas)[0]
+
+    def expected_return(self, mu: np.ndarray, sigma: np.ndarray) -> float:
+        return float(
+            self.offset - np.sum(self.scale * (mu - self.center) ** 2) - np.sum(self.scale * sigma**2)
+        )
+
+    def true_gradient(self, mu: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dJ/dmu, dJ/dsigma) in closed form."""
+        return -2.0 * self.scale * (mu - self.center), -2.0 * self.scale * sigma
+
+
+class ThrowObjective:
+    """Adapter around :class:`robolearn.throw.ThrowEnv` giving (returns, diverged)."""
+
+    def __init__(self, profile: str) -> None:
+        if profile not in PROFILES:
+            raise ParameterError("profile", f"unknown profile {profile!r}; choose one of {PROFILES}")
+        try:
+            from robolearn.throw import ThrowEnv
+        except ImportError as exc:  # pragma: no cover - depends on the other strand
+            raise ModelError(f"the throwing environment is not available: {exc}") from exc
+        self.profile = profile
+        self.env = ThrowEnv(profile=profile)
+        self.dim = 10
+
+    def spec(self) -> dict[str, Any]:
+        return {"kind": "throw", "profile": self.profile}
+
+    def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        thetas = np.atleast_2d(np.asarray(thetas, float))
+        out = self.env.evaluate(thetas)
+        rewards, diverged = _unpack_evaluation(out)
+        rewards = np.asarray(rewards, float).reshape(-1)
+        diverged = np.asarray(diverged, bool).reshape(-1) | ~np.isfinite(rewards)
+        return rewards, diverged
+
+    def __call__(self, thetas: np.ndarray) -> np.ndarray:
+        return self.evaluate(thetas)[0]
+
+
+def _unpack_evaluation(out: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Accept the environment's evaluation result as a pair, a dict or an object."""
+    if isinstance(out, dict):
+        return out["rewards"], out["diverged"]
+    if isinstance(out, tuple | list) and len(out) == 2:
+        return out[0], out[1]
+    return out.rewards, out.diverged
+
+
+class CallableObjective:
+    """Wrap a plain ``f(thetas (B, D)) -> (B,)``; non-finite returns count as diverged."""
+
+    def __init__(self, func: Callable[[np.ndarray], np.ndarray], dim: int) -> None:
+        self.func = func
+        self.dim = int(dim)
+
+    def spec(self) -> dict[str, Any]:
+        name = getattr(self.func, "__qualname__", type(self.func).__name__)
+        return {"kind": "callable", "name": str(name), "dim": self.dim}
+
+    def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        with np.errstate(all="ignore"):
+            r = np.asarray(self.func(np.atleast_2d(thetas)), float).reshape(-1)
+        return r, ~np.isfinite(r)
+
+
+_CACHE: dict[str, Any] = {}
+
+
+def from_spec(spec: dict[str, Any]) -> Any:
+    """Build (and cache per process) the objective a spec describes."""
+    kind = spec.get("kind")
+    if kind == "throw":
+        key = f"throw:{spec.get('profile')}"
+        if key not in _CACHE:
+            _CACHE[key] = ThrowObjective(str(spec.get("profile")))
+        return _CACHE[key]
+    if kind == "quadratic":
+        return Quadratic(
+            spec["center"], spec.get("scale", 1.0), spec.get("offset", 0.0),
+            spec.get("diverge_radius"),
+        )
+    raise ParameterError("objective", f"cannot rebuild objective of kind {kind!r} from its spec")
+
+
+def as_objective(objective: Any, profile: str = "course") -> Any:
+    """Normalise ``None`` (the throwing task of ``profile``), a spec, or an object."""
+    if objective is None:
+        return from_spec({"kind": "throw", "profile": profile})
+    if isinstance(objective, dict):
+        return from_spec(objective)
+    if hasattr(objective, "evaluate") and hasattr(objective, "spec"):
+        return objective
+    if callable(objective):
+        dim = getattr(objective, "dim", None)
+        if dim is None:
+            raise ParameterError("objective", "a plain callable needs a `dim` attribute")
+        return CallableObjective(objective, dim)
+    raise ParameterError("objective", f"unsupported objective {objective!r}")

@@ -1,0 +1,145 @@
+"""Learning-curve figures: mean over trials with a shaded 95% band.
+
+Each curve is the mean over trials of the per-trial average return per iteration,
+with the Student-t 95% interval of :func:`robolearn.policy_search.runner.confidence_interval`.
+Divergence keeps plots readable: a curve is drawn while every trial is finite and
+ends with a cross and the count of diverged trials; the y axis can be
+symmetric-log (``symlog=True``), which shows -2e5 and -1e12 next to -6. The band is
+clipped to the range spanned by the trials.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from robolearn.policy_search.runner import confidence_interval, load_run
+
+Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
+
+
+def _save(fig, path: str | os.PathLike) -> list[Path]:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stem = path.with_suffix("") if path.suffix.lower() in (".png", ".pdf") else path
+    out = []
+    for ext, kw in ((".png", {"dpi": 150}), (".pdf", {})):
+        p = stem.with_name(stem.name + ext)
+        tmp = p.with_name(f".{p.name}.tmp{ext}")
+        fig.savefig(tmp, bbox_inches="tight", **kw)
+        os.replace(tmp, p)
+        out.append(p)
+    plt.close(fig)
+    return out
+
+
+def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False) -> None:
+    """Draw mean curves with shaded 95% bands onto ``ax``."""
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (label, values) in enumerate(series):
+        values = np.asarray(values, float)
+        n_trials, n_it = values.shape
+        x = np.arange(1, n_it + 1)
+        finite = np.all(np.isfinite(values), axis=0)
+        stop = n_it if finite.all() else int(np.argmin(finite))
+        mean, lo, hi = confidence_interval(values[:, :stop])
+        # The t interval of heavy-tailed returns can reach past every trial (even above 0);
+        # clip the band to the range the trials actually span.
+        if stop > 0:
+            lo = np.maximum(lo, values[:, :stop].min(axis=0))
+            hi = np.minimum(hi, values[:, :stop].max(axis=0))
+        color = colors[k % len(colors)]
+        text = label
+        if stop < n_it:
+            bad = int(np.sum(~np.all(np.isfinite(values), axis=1)))
+            text = f"{label} ({bad}/{n_trials} trials diverged at it. {stop + 1})"
+        ax.plot(x[:stop], mean, color=color, lw=1.6, label=text)
+        band_ok = np.isfinite(lo) & np.isfinite(hi)
+        ax.fill_between(x[:stop][band_ok], lo[band_ok], hi[band_ok], color=color, alpha=0.22,
+                        lw=0)
+        if stop < n_it and stop > 0:
+            ax.plot(x[stop - 1], mean[-1], marker="x", ms=9, mew=2, color=color)
+    if symlog:
+        ax.set_yscale("symlog", linthresh=10.0)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("average return (mean over trials)" + (" [symlog]" if symlog else ""))
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+
+
+def plot_curves(
+    series: Sequence[Series],
+    out: str | os.PathLike,
+    *,
+    title: str = "",
+    symlog: bool = False,
+    note: str | None = None,
+) -> list[Path]:
+    """One figure of learning curves; writes ``out`` as PNG and PDF, returns both paths."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.4))
+    draw_curves(ax, series, symlog=symlog)
+    ax.set_title(title)
+    if note:
+        ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, color="0.35",
+                va="bottom", ha="left")
+    return _save(fig, out)
+
+
+def plot_side_by_side(
+    panels: Sequence[tuple[str, Sequence[Series]]],
+    out: str | os.PathLike,
+    *,
+    title: str = "",
+    symlog: bool = False,
+) -> list[Path]:
+    """Several panels (e.g. course and physical profile) in one row."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.4), squeeze=False)
+    for ax, (sub, series) in zip(axes[0], panels, strict=True):
+        draw_curves(ax, series, symlog=symlog)
+        ax.set_title(sub)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def run_label(config: dict) -> str:
+    """Short legend label of a run configuration."""
+    m = config.get("method", "pg")
+    if m == "pg":
+        lab = f"PG, {config.get('baseline')} baseline, alpha={config.get('alpha'):g}"
+        if config.get("learn_sigma"):
+            lab += f", learned sigma (min {config.get('sigma_min'):g})"
+        return lab
+    if m == "natural":
+        return f"natural gradient, KL<={config.get('epsilon'):g}"
+    if m == "em":
+        return f"EM / reward-weighted ML, lambda={config.get('temperature'):g}"
+    return "CMA-ES"
+
+
+def plot_runs(
+    run_dirs: Sequence[str | os.PathLike],
+    out: str | os.PathLike,
+    *,
+    symlog: bool = False,
+    title: str | None = None,
+) -> list[Path]:
+    """Learning curves of finished run directories in one figure (PNG + PDF)."""
+    series = []
+    profiles = set()
+    for d in run_dirs:
+        run = load_run(d)
+        profiles.add(run["config"].get("profile", "course"))
+        series.append((run_label(run["config"]), run["arrays"]["mean_returns"]))
+    if title is None:
+        title = "Policy search on the throwing task (" + ", ".join(sorted(profiles)) + ")"
+    return plot_curves(series, out, title=title, symlog=symlog,
+                       note="shaded: Student-t 95% interval over trials")
