@@ -1,0 +1,59 @@
+"""``robolearn reproduce``: the whole exercise, headless, into one report."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from robolearn.cli import add_common, examples, subparser
+from robolearn.io import dumps
+
+
+def _run(args: argparse.Namespace) -> int:
+    from robolearn.reproduce import Options, find_course_data, reproduce
+
+    profiles = ("course", "physical") if args.profile == "both" else (args.profile,)
+    opt = Options(quick=args.quick, profiles=profiles,
+                  course_data=find_course_data(args.course_data), seed=args.seed)
+    log = (lambda msg: None) if args.quiet else None
+    summary = reproduce(Path(args.out), opt, log=log)
+    if args.json:
+        print(dumps({"report": summary["report"], "html": summary["html"],
+                     "results": str(Path(args.out) / "results.json"),
+                     "wall_seconds": summary["provenance"]["wall_seconds"],
+                     "reused": summary["provenance"]["reused"]}))
+    else:
+        print(f"wrote {summary['report']} and {summary['html']}")
+    return 0
+
+
+def register(subparsers) -> None:
+    parser = subparser(
+        subparsers,
+        "reproduce",
+        help="run every experiment of the exercise into DIR/report.md and report.html",
+        description=(
+            "Run every experiment of the exercise headless and seeded: Spinbot model "
+            "learning and identification, grid-world dynamic programming, policy search "
+            "on the throwing pendulum and the exploration comparison. Writes DIR/report.md, "
+            "a self-contained DIR/report.html, every figure as PNG and PDF and "
+            "DIR/results.json. Re-running with the same --out reuses finished parts."
+        ),
+        epilog=examples(
+            "robolearn reproduce --quick --out reproduce",
+            "robolearn reproduce --profile both --out full",
+            "robolearn reproduce --course-data ../shared/data/spinbotdata.txt --out r --json",
+        ),
+    )
+    parser.add_argument("--out", type=Path, default=Path("reproduce"),
+                        help="output directory (default: ./reproduce)")
+    parser.add_argument("--quick", action="store_true",
+                        help="reduced trials/iterations (about 2 minutes on 2 cores)")
+    parser.add_argument("--profile", choices=("course", "physical", "both"), default="course",
+                        help="throwing-task profile(s) for policy search (default: course)")
+    parser.add_argument("--course-data", metavar="FILE",
+                        help="course Spinbot recording (default: ../shared/data/spinbotdata.txt "
+                             "when present)")
+    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    add_common(parser)
+    parser.set_defaults(func=_run)

@@ -1,0 +1,133 @@
+"""A small document model rendered to Markdown and to self-contained HTML.
+
+A report is a list of blocks; each block is a dict with a ``kind``:
+
+- ``{"kind": "heading", "text": str, "level": int}``
+- ``{"kind": "paragraph", "text": str}`` (inline Markdown: ``**bold**``, ``code``)
+- ``{"kind": "table", "header": [str, ...], "rows": [[cell, ...], ...]}``
+- ``{"kind": "figure", "path": Path, "caption": str}`` (a PNG; the HTML embeds it)
+- ``{"kind": "list", "items": [str, ...]}``
+
+Markdown links figures by relative path; HTML inlines them as base64, so
+``report.html`` can be mailed or opened anywhere.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+import re
+from pathlib import Path
+
+from robolearn.io import atomic_write_text
+
+_CSS = """
+body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; max-width: 60em;
+       margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.45; }
+h1, h2, h3 { border-bottom: 1px solid #ddd; padding-bottom: .2em; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 90%; }
+th, td { border: 1px solid #ccc; padding: .3em .6em; text-align: right; }
+th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
+figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
+figcaption { color: #555; font-size: 90%; } code { background: #f4f4f4; padding: 0 .2em; }
+"""
+
+
+def heading(text: str, level: int = 2) -> dict:
+    return {"kind": "heading", "text": text, "level": level}
+
+
+def paragraph(text: str) -> dict:
+    return {"kind": "paragraph", "text": text}
+
+
+def table(header: list[str], rows: list[list]) -> dict:
+    return {"kind": "table", "header": header, "rows": rows}
+
+
+def figure(path: str | Path, caption: str) -> dict:
+    return {"kind": "figure", "path": Path(path), "caption": caption}
+
+
+def bullets(items: list[str]) -> dict:
+    return {"kind": "list", "items": items}
+
+
+def fmt(value, digits: int = 4) -> str:
+    """Compact number formatting for tables."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if value != value:  # NaN
+            return "nan"
+        if value == 0 or 1e-3 <= abs(value) < 1e5:
+            return f"{value:.{digits}g}"
+        return f"{value:.{max(digits - 1, 1)}e}"
+    return str(value)
+
+
+def to_markdown(blocks: list[dict], base: Path) -> str:
+    out = []
+    for b in blocks:
+        kind = b["kind"]
+        if kind == "heading":
+            out.append("#" * b["level"] + " " + b["text"])
+        elif kind == "paragraph":
+            out.append(b["text"])
+        elif kind == "list":
+            out.append("\n".join(f"- {item}" for item in b["items"]))
+        elif kind == "table":
+            header = [str(h) for h in b["header"]]
+            lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+            lines += ["| " + " | ".join(fmt(c) for c in row) + " |" for row in b["rows"]]
+            out.append("\n".join(lines))
+        elif kind == "figure":
+            rel = os.path.relpath(b["path"], base)
+            out.append(f"![{b['caption']}]({rel})\n\n*{b['caption']}*")
+        else:
+            raise ValueError(f"unknown block kind {kind!r}")
+    return "\n\n".join(out) + "\n"
+
+
+def _inline(text: str) -> str:
+    text = html.escape(text)
+    text = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", text)
+    text = re.sub(r"`(.+?)`", r"<code>\1</code>", text)
+    return text
+
+
+def to_html(blocks: list[dict], title: str) -> str:
+    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+           f"</title><style>{_CSS}</style></head><body>"]
+    for b in blocks:
+        kind = b["kind"]
+        if kind == "heading":
+            out.append(f"<h{b['level']}>{_inline(b['text'])}</h{b['level']}>")
+        elif kind == "paragraph":
+            out.append(f"<p>{_inline(b['text'])}</p>")
+        elif kind == "list":
+            out.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in b["items"]) + "</ul>")
+        elif kind == "table":
+            head = "".join(f"<th>{_inline(str(h))}</th>" for h in b["header"])
+            rows = "".join("<tr>" + "".join(f"<td>{_inline(fmt(c))}</td>" for c in row) + "</tr>"
+                           for row in b["rows"])
+            out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
+        elif kind == "figure":
+            data = base64.b64encode(Path(b["path"]).read_bytes()).decode("ascii")
+            out.append(f"<figure><img alt='{html.escape(b['caption'])}' "
+                       f"src='data:image/png;base64,{data}'/>"
+                       f"<figcaption>{_inline(b['caption'])}</figcaption></figure>")
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+def write_report(blocks: list[dict], out_dir: Path, title: str) -> tuple[Path, Path]:
+    """Write ``report.md`` and the self-contained ``report.html`` into ``out_dir``."""
+    out_dir = Path(out_dir)
+    md, page = out_dir / "report.md", out_dir / "report.html"
+    atomic_write_text(md, to_markdown(blocks, out_dir))
+    atomic_write_text(page, to_html(blocks, title))
+    return md, page

@@ -1,0 +1,323 @@
+"""``robolearn reproduce``: every experiment of the exercise into one report.
+
+The run is split into parts (model learning, identification, grid world,
+policy search per profile, exploration strategies). Each part writes its
+figures and a ``part.json`` (its configuration, numbers and report blocks) into
+``DIR/<part>/``. A re-run with the same ``--out`` reuses every part whose
+``part.json`` matches the requested configuration and whose figures still
+exist, so an interrupted run continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import json
+import platform
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from robolearn import report as rp
+from robolearn.errors import ParameterError
+from robolearn.io import to_jsonable, write_json
+
+PROFILES = ("course", "physical")
+#: Where the course recording lives beside a checkout (relative to the working directory,
+#: then to the repository root).
+DEFAULT_COURSE_DATA = (Path("../shared/data/spinbotdata.txt"),
+                       Path(__file__).resolve().parents[2] / "shared" / "data" / "spinbotdata.txt")
+
+
+@dataclass(frozen=True)
+class Options:
+    """What a reproduce run does; part of every part's cache key."""
+
+    quick: bool = False
+    profiles: tuple[str, ...] = ("course",)
+    course_data: str | None = None
+    seed: int = 0
+
+    def key(self, part: str) -> dict:
+        return {"part": part, "quick": self.quick, "profiles": list(self.profiles),
+                "course_data": self.course_data, "seed": self.seed, "version": _version()}
+
+
+def _version() -> str:
+    from robolearn import __version__
+
+    return __version__
+
+
+def _figure_blocks(figures: list, base: Path) -> list[dict]:
+    """Report blocks for the PNG figures of a part's result (each with a caption)."""
+    blocks = []
+    for item in figures:
+        if isinstance(item, dict):
+            path, caption = Path(item["path"]), item.get("caption", "")
+        else:
+            path, caption = Path(item[0]), item[1]
+        if path.suffix.lower() == ".png":
+            blocks.append(rp.figure(path if path.is_absolute() else base / path, caption))
+    return blocks
+
+
+# --- parts --------------------------------------------------------------------------------
+
+
+def part_model_learning(out: Path, opt: Options) -> dict:
+    """The sheet's least squares on course data and on simulated data (clean/noisy/friction)."""
+    from robolearn.simulate import Noise
+    from robolearn.spinbot import fit_sheet_model, load_dataset, simulate_spinbot
+    from robolearn.spinbot.evaluate import evaluate
+
+    n = 1000 if opt.quick else 5000
+    truth = {"m1": 0.5, "m2": 1.5, "g": 9.81}
+    cases = {
+        "noise-free": {},
+        "noisy": {"noise": Noise(q=1e-4, dq=1e-2, ddq=0.5, u=0.2)},
+        "friction": {"viscous": 1.0, "coulomb": 0.5, "noise": Noise(u=0.2)},
+    }
+    sets = {}
+    if opt.course_data:
+        sets["course data"] = load_dataset(opt.course_data)
+    for i, (name, kwargs) in enumerate(cases.items()):
+        sets[f"simulated, {name}"] = simulate_spinbot(n, seed=opt.seed + i, **kwargs)
+    rows, numbers, blocks = [], {}, []
+    for name, ds in sets.items():
+        fit = fit_sheet_model(ds)
+        ci = fit.confidence_intervals()
+        phys = fit.physical
+        numbers[name] = fit.to_dict() | {"samples": ds.n_samples}
+        rows.append([name, ds.n_samples]
+                    + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" for k in ("m1", "m2", "g")]
+                    + [float(v) for v in fit.nmse] + ["yes" if fit.plausible else "**no**"])
+    blocks.append(rp.paragraph(
+        "Least squares with the sheet's features, theta = [m1+m2, m2, g(m1+m2)]; simulated "
+        f"data from the MuJoCo Spinbot (true m1 = {truth['m1']}, m2 = {truth['m2']}, "
+        f"g = {truth['g']}) tracking random minimum-jerk movements with PD + gravity "
+        f"compensation at 500 Hz ({n} samples each). Intervals: 95%, normal approximation "
+        "with a heteroscedasticity-consistent covariance (delta method for m1 and g)."))
+    blocks.append(rp.table(["data", "N", "m1 [kg]", "m2 [kg]", "g [m/s^2]", "nMSE u1", "nMSE u2",
+                            "nMSE u3", "plausible"], rows))
+    if "course data" in numbers:
+        c = numbers["course data"]
+        blocks.append(rp.paragraph(
+            f"On the course recording theta = [{c['theta'][0]:.4f}, {c['theta'][1]:.4f}, "
+            f"{c['theta'][2]:.4f}], i.e. m1 = {c['m1']:.3f} kg (negative: implausible), "
+            f"g = {c['g']:.3f} m/s^2 — the known course result. " + "; ".join(c["warnings"])))
+    figures = []
+    for name, ds in sets.items():
+        if name not in ("course data", "simulated, noisy"):
+            continue
+        split = int(0.7 * ds.n_samples)
+        train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
+        if train.rate is None:  # the course file has no rate; it was recorded at 500 Hz
+            from robolearn.dataset import TorqueDataset
+
+            train, test = (TorqueDataset(d.q, d.dq, d.ddq, d.u, 500.0, d.joint_names, d.units)
+                           for d in (train, test))
+        sub = out / ("course" if name == "course data" else "simulated")
+        res = evaluate(train, test, fit_sheet_model(train), sub)
+        numbers[name]["nmse_heldout"] = res["nmse_test"]
+        png = [p for p in res["figures"] if p.suffix == ".png"]
+        figures += [
+            (png[0], f"Figure 1 ({name}): measured vs predicted u1, u2, u3 on the training part"),
+            (png[2], f"Figure 1 ({name}): measured vs predicted on the held-out last 30%"),
+            (png[3], f"Residuals on the held-out part ({name})"),
+        ]
+    blocks += _figure_blocks(figures, out)
+    return {"title": "Model learning: the sheet's features", "numbers": numbers, "blocks": blocks}
+
+
+def part_identification(out: Path, opt: Options) -> dict:
+    """Regressor-based identification (issue 3): OLS/WLS, physically consistent, hybrid GP."""
+    from robolearn import identification
+
+    course = Path(opt.course_data) if opt.course_data else None
+    res = identification.reproduce(out, quick=opt.quick, course_data=course)
+    return _generic_part("Model learning: regressor identification", res, out)
+
+
+def part_gridworld(out: Path, opt: Options) -> dict:
+    """Figures 2-4, the horizon analysis, the most common action, model-free convergence."""
+    from robolearn import gridworld
+
+    res = gridworld.reproduce(out, quick=opt.quick)
+    return _generic_part("Grid world: dynamic programming", res, out)
+
+
+def part_policy_search(profile: str) -> Callable[[Path, Options], dict]:
+    def run(out: Path, opt: Options) -> dict:
+        from robolearn import policy_search
+
+        res = policy_search.reproduce(out, quick=opt.quick, profile=profile)
+        return _generic_part(f"Policy search ({profile} profile)", res, out)
+
+    run.__doc__ = f"Figures 5-8 and the method comparison on the {profile} profile."
+    return run
+
+
+def part_exploration(out: Path, opt: Options) -> dict:
+    """Step-based versus episode-based exploration at equal episode budgets."""
+    from robolearn import exploration
+
+    res = exploration.reproduce(out, quick=opt.quick)
+    return _generic_part("Exploration: step-based versus episode-based", res, out)
+
+
+def _generic_part(title: str, res: dict, out: Path) -> dict:
+    """Turn a strand's ``reproduce`` result into report blocks.
+
+    A strand returns ``figures`` (path + caption), optional ``blocks`` (report
+    blocks it composed itself), ``tables`` (``{"title", "header", "rows"}``) and
+    ``summary`` (a list of sentences); every other key is kept as numbers.
+    """
+    blocks: list[dict] = []
+    for sentence in res.get("summary", []):
+        blocks.append(rp.paragraph(sentence))
+    blocks += res.get("blocks", [])
+    for tab in res.get("tables", []):
+        if tab.get("title"):
+            blocks.append(rp.paragraph(f"**{tab['title']}**"))
+        blocks.append(rp.table(tab["header"], tab["rows"]))
+    blocks += _figure_blocks(res.get("figures", []), out)
+    numbers = {k: v for k, v in res.items() if k not in ("figures", "blocks", "tables", "summary")}
+    return {"title": title, "numbers": numbers, "blocks": blocks}
+
+
+def _provides(module: str, attr: str = "reproduce") -> bool:
+    try:
+        return hasattr(importlib.import_module(module), attr)
+    except ImportError:
+        return False
+
+
+def parts_for(opt: Options) -> list[tuple[str, Callable[[Path, Options], dict]]]:
+    """The parts of a run, in report order."""
+    parts = [("model_learning", part_model_learning, None),
+             ("identification", part_identification, "robolearn.identification"),
+             ("gridworld", part_gridworld, "robolearn.gridworld")]
+    parts += [(f"policy_search_{p}", part_policy_search(p), "robolearn.policy_search")
+              for p in opt.profiles]
+    parts.append(("exploration", part_exploration, "robolearn.exploration"))
+    return [(name, fn) for name, fn, module in parts if module is None or _provides(module)]
+
+
+# --- caching and orchestration ------------------------------------------------------------
+
+
+def _blocks_to_json(blocks: list[dict], base: Path) -> list[dict]:
+    out = []
+    for b in blocks:
+        b = dict(b)
+        if b["kind"] == "figure":
+            b["path"] = str(Path(b["path"]).resolve().relative_to(base.resolve()))
+        out.append(b)
+    return out
+
+
+def _blocks_from_json(blocks: list[dict], base: Path) -> list[dict]:
+    return [dict(b, path=base / b["path"]) if b["kind"] == "figure" else b for b in blocks]
+
+
+def _cached(part_dir: Path, key: dict) -> dict | None:
+    path = part_dir / "part.json"
+    if not path.is_file():
+        return None
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if saved.get("key") != to_jsonable(key):
+        return None
+    blocks = _blocks_from_json(saved["blocks"], part_dir.parent)
+    if not all(Path(b["path"]).is_file() for b in blocks if b["kind"] == "figure"):
+        return None
+    return saved | {"blocks": blocks}
+
+
+def provenance() -> dict:
+    packages = {}
+    for name in ("robolearn", "mujoco", "pin", "dm-control", "numpy", "scipy", "matplotlib",
+                 "gymnasium", "scikit-learn", "cvxpy", "cma"):
+        try:
+            packages[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            packages[name] = None
+    return {"python": platform.python_version(), "platform": platform.platform(),
+            "packages": packages, "argv": sys.argv}
+
+
+def reproduce(out: Path, opt: Options, *, log: Callable[[str], None] | None = None) -> dict:
+    """Run (or reuse) every part, then write report.md, report.html and results.json."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    for p in opt.profiles:
+        if p not in PROFILES:
+            raise ParameterError("--profile", f"unknown profile {p!r} (choose {PROFILES})")
+    parts = parts_for(opt)
+    results, timing, reused = {}, {}, []
+    for i, (name, fn) in enumerate(parts, start=1):
+        part_dir = out / name
+        key = opt.key(name)
+        cached = _cached(part_dir, key)
+        if cached is not None:
+            log(f"[{i}/{len(parts)}] {name}: reusing finished part")
+            results[name], timing[name] = cached, cached["seconds"]
+            reused.append(name)
+            continue
+        log(f"[{i}/{len(parts)}] {name} ...")
+        t0 = time.perf_counter()
+        res = fn(part_dir, opt)
+        seconds = time.perf_counter() - t0
+        res |= {"key": key, "seconds": seconds}
+        write_json(part_dir / "part.json", res | {"blocks": _blocks_to_json(res["blocks"], out)})
+        results[name], timing[name] = res, seconds
+        log(f"[{i}/{len(parts)}] {name}: done in {seconds:.1f} s")
+
+    blocks = [rp.heading("robolearn: the robot-learning exercise, reproduced", 1),
+              rp.paragraph(
+                  f"{'Quick run (reduced trials and iterations, see each part)' if opt.quick else 'Full run'}"
+                  f", seed {opt.seed}, profiles: {', '.join(opt.profiles)}. Generated "
+                  f"{time.strftime('%Y-%m-%d %H:%M')} by `robolearn reproduce`.")]
+    for name, _ in parts:
+        res = results[name]
+        blocks.append(rp.heading(res["title"], 2))
+        blocks += res["blocks"]
+        blocks.append(rp.paragraph(f"_{name}: {timing[name]:.1f} s_"
+                                   + (" (reused)" if name in reused else "")))
+    prov = provenance() | {"seed": opt.seed, "quick": opt.quick,
+                           "wall_seconds": timing, "reused": reused}
+    blocks.append(rp.heading("Provenance", 2))
+    blocks.append(rp.table(["package", "version"], [[k, v] for k, v in prov["packages"].items()]))
+    blocks.append(rp.table(["part", "wall time [s]"], [[k, float(v)] for k, v in timing.items()]))
+    md, page = rp.write_report(blocks, out, "robolearn report")
+    summary = {"numbers": {k: r["numbers"] for k, r in results.items()}, "provenance": prov,
+               "report": str(md), "html": str(page)}
+    write_json(out / "results.json", summary)
+    return summary
+
+
+def total_figures(out: Path) -> int:
+    """Number of PNG figures under ``out`` (for summaries)."""
+    return sum(1 for _ in Path(out).rglob("*.png"))
+
+
+def find_course_data(explicit: str | None) -> str | None:
+    """The course data file: ``explicit`` if given, else ``../shared/data`` when present."""
+    if explicit:
+        path = Path(explicit)
+        if not path.is_file():
+            raise FileNotFoundError(2, "No such file or directory", str(path))
+        return str(path.resolve())
+    for path in DEFAULT_COURSE_DATA:
+        if path.is_file():
+            return str(path.resolve())
+    return None
+
+
+__all__ = ["Options", "find_course_data", "reproduce", "total_figures"]
