@@ -77,7 +77,9 @@ def part_model_learning(out: Path, opt: Options) -> dict:
     truth = {"m1": 0.5, "m2": 1.5, "g": 9.81}
     cases = {
         "noise-free": {},
-        "noisy": {"noise": Noise(q=1e-4, dq=1e-2, ddq=0.5, u=0.2)},
+        "noisy": {"noise": Noise(q=1e-4, dq=1e-3, ddq=0.05, u=0.2)},
+        "encoders only (Savitzky-Golay dq, ddq)": {"noise": Noise(q=1e-5, u=0.2),
+                                                    "estimate_derivatives": True},
         "friction": {"viscous": 1.0, "coulomb": 0.5, "noise": Noise(u=0.2)},
     }
     sets = {}
