@@ -21,8 +21,12 @@
                    ctrl = desired angle) plus a velocity actuator
                    (kv = 2 sqrt(1400) N m s/rad, ctrl = desired velocity).
   Ball: a free body (sphere, radius 0.05 m, 0.1 kg), a separate child of
-    worldbody after the arm. The weld equality "hold" glues it to link2's tip
-    (relative pose taken at qpos0, where the ball sits at the tip (0, 0, 2));
+    worldbody after the arm. The weld equality "hold" glues it to link2's tip:
+    anchor at the tip (0 0 1 in link2's frame, the ball centre, so the position
+    residual is measured there and not at the elbow), relative pose taken at
+    qpos0 (where the ball sits at the tip (0, 0, 2)), solref 0.004 s = 2
+    timesteps (the stiffest MuJoCo allows; the ball stays within ~2 mm of the
+    tip during fast throws);
     robolearn.throw switches the weld off at the release time (0.5 s) through
     eq_active in the rollout controls, and MuJoCo simulates the flight.
   Ground: plane at z = -2.5 (below the hanging ball), contacts off by default
@@ -50,12 +54,12 @@
   </asset>
 
   <worldbody>
-    <light pos="0 -6 4" dir="0 1 -0.6" directional="true"/>
+    <light pos="0 -6 4" dir="0 1 -0.6" directional="true" castshadow="false"/>
     <geom name="backdrop" type="plane" pos="0 1 0" zaxis="0 -1 0" size="5 5 0.1" material="grid"
           mass="0"/>
     <geom name="ground" type="plane" pos="0 0 -2.5" size="5 5 0.1" rgba="0.6 0.7 0.6 1"
           mass="0"/>
-    <site name="target" pos="2 0 1" size="0.06" rgba="0.9 0.1 0.1 1"/>
+    <site name="target" pos="2 0 1" size="0.1" rgba="0.9 0.1 0.1 1"/>
     <site name="shoulder_marker" pos="0 0 0" size="0.05" rgba="0.2 0.2 0.2 1"/>
     <body name="link1" pos="0 0 0" gravcomp="1">
       <joint name="j1" type="hinge" axis="0 1 0" actuatorgravcomp="true"/>
@@ -76,7 +80,7 @@
   </worldbody>
 
   <equality>
-    <weld name="hold" body1="ball" body2="link2"/>
+    <weld name="hold" body1="ball" body2="link2" anchor="0 0 1" solref="0.004 1"/>
   </equality>
 
   <actuator>

@@ -59,9 +59,9 @@
   </asset>
 
   <worldbody>
-    <light pos="0 -6 4" dir="0 1 -0.6" directional="true"/>
+    <light pos="0 -6 4" dir="0 1 -0.6" directional="true" castshadow="false"/>
     <geom name="backdrop" type="plane" pos="0 1 0" zaxis="0 -1 0" size="5 5 0.1" material="grid"/>
-    <site name="target" pos="2 0 1" size="0.06" rgba="0.9 0.1 0.1 1"/>
+    <site name="target" pos="2 0 1" size="0.1" rgba="0.9 0.1 0.1 1"/>
     <site name="shoulder_marker" pos="0 0 0" size="0.05" rgba="0.2 0.2 0.2 1"/>
     <body name="link1" pos="0 0 0" gravcomp="1">
       <joint name="j1" type="hinge" axis="0 1 0"/>

@@ -257,7 +257,7 @@ def response(params: DMPParams = COURSE_DMP) -> tuple[np.ndarray, np.ndarray]:
         start=(0.0,), goal=(0.0,), n_basis=k, n_steps=params.n_steps, dt=params.dt,
         alpha=params.alpha, beta=params.beta, alpha_z=params.alpha_z, tau=params.tau,
         duration=params.duration, overlap=params.overlap,
-    )  # fmt: skip
+    )
     phi = _features(one)
     a, b, tau, dt = one.alpha, one.beta, one.tau, one.dt
     # Inputs: unit q0, unit qd0, unit g, unit w_k: integrate all 3 + K cases at once.

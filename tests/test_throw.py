@@ -68,7 +68,7 @@ def spec_throw(theta: np.ndarray) -> dict:
     torque = 1e-4 * np.sum(u**2)
     dist = 1e4 * np.sum((np.array([2.0, 1.0]) - b[-1]) ** 2)
     return {"reward": -torque - dist, "torque": torque, "dist": dist, "q": q, "qd": qd,
-            "u": u, "b": b, "bd": bd, "q_des": q_des, "qd_des": qd_des}  # fmt: skip
+            "u": u, "b": b, "bd": bd, "q_des": q_des, "qd_des": qd_des}
 
 
 @pytest.fixture(scope="module")

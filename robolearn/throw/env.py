@@ -42,7 +42,15 @@ from robolearn.throw.profiles import (
     get_profile,
 )
 
-__all__ = ["ThrowBatch", "ThrowEnv", "ThrowRollout", "forward_kinematics", "jacobian"]
+__all__ = [
+    "ThrowBatch",
+    "ThrowEnv",
+    "ThrowRollout",
+    "build_model",
+    "configure_model",
+    "forward_kinematics",
+    "jacobian",
+]
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL = mujoco.mjtState.mjSTATE_CTRL.value
@@ -173,6 +181,12 @@ def build_model(profile: ThrowProfile) -> mujoco.MjModel:
     allows overrides (``get_profile("physical", torque_limit=50)``).
     """
     model = mujoco.MjModel.from_xml_path(str(model_path(profile.model_file)))
+    configure_model(model, profile)
+    return model
+
+
+def configure_model(model: mujoco.MjModel, profile: ThrowProfile) -> None:
+    """Write the profile's gains, gravity, timestep, target and options into ``model``."""
     for name in ("p1", "p2"):
         a = model.actuator(name).id
         model.actuator_gainprm[a, 0] = profile.kp
@@ -190,9 +204,12 @@ def build_model(profile: ThrowProfile) -> mujoco.MjModel:
             j = model.joint(name).id
             model.jnt_actfrclimited[j] = 1
             model.jnt_actfrcrange[j] = (-profile.torque_limit, profile.torque_limit)
-    if profile.ground:
-        model.geom_conaffinity[model.geom("ground").id] = 1
-    return model
+    if "ground" in {model.geom(i).name for i in range(model.ngeom)}:
+        g = model.geom("ground").id
+        if profile.ground:
+            model.geom_conaffinity[g] = 1
+        else:  # no contact: do not draw a floor the ball would pass through
+            model.geom_rgba[g, 3] = 0.0
 
 
 class ThrowEnv:
@@ -384,7 +401,7 @@ class ThrowEnv:
                 runner.rollout(
                     models, datas, init, ctrl, control_spec=self._control_spec,
                     skip_checks=True, nstep=nstep, state=states, sensordata=sens,
-                )  # fmt: skip
+                )
                 return traj, states, sens
             # Course: hold segment (steps 0..r), hand-over, flight segment.
             n1 = p.release_step + 1
@@ -396,7 +413,7 @@ class ThrowEnv:
             runner.rollout(
                 models, datas, init, c1, control_spec=_CTRL, skip_checks=True,
                 nstep=n1, state=s1, sensordata=e1,
-            )  # fmt: skip
+            )
             mid = s1[:, -1].copy()
             q, qd = mid[:, self._arm_q], mid[:, self._arm_v]
             mid[:, self._ball_q] = forward_kinematics(q)
@@ -411,7 +428,7 @@ class ThrowEnv:
                 runner.rollout(
                     models, datas, mid, c2, control_spec=_CTRL, skip_checks=True,
                     nstep=n2, state=s2, sensordata=e2,
-                )  # fmt: skip
+                )
         states = np.concatenate([s1, s2], axis=1)
         sens = np.concatenate([e1, e2], axis=1)
         return traj, states, sens

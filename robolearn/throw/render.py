@@ -1,0 +1,328 @@
+"""Off-screen rendering of a throw: filmstrip PNG/PDF and GIF/MP4 animation.
+
+Headless OpenGL: unless ``MUJOCO_GL`` is set, :func:`gl_backend` tries EGL
+first and OSMesa second, each probed once in a short subprocess (a failing GL
+library can abort a process), and points MuJoCo's renderer at the first that
+works. System packages (Debian/Ubuntu): EGL needs ``libegl1`` plus a driver
+(``libegl-mesa0``/``libgl1-mesa-dri`` for software or Intel/AMD, the NVIDIA
+driver's ``libnvidia-egl``); OSMesa needs ``libosmesa6``. With neither,
+:class:`RenderError` says so (and the tests skip).
+
+Frames show the MuJoCo scene (arm, ball, target site) from the side with the
+ball's trace so far drawn as small spheres, as the course's animation did.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from robolearn.errors import ParameterError, RobolearnError
+from robolearn.io import atomic_write_bytes
+
+__all__ = [
+    "FILMSTRIP_STEPS",
+    "RenderError",
+    "animation",
+    "filmstrip",
+    "gl_backend",
+    "make_renderer",
+    "render_frame",
+    "render_rollout",
+]
+
+#: 1-based control points shown in the filmstrip (the course's animation frames).
+FILMSTRIP_STEPS = (1, 25, 50, 75, 100)
+
+_BACKENDS = ("egl", "osmesa")
+_PROBE = (
+    "import mujoco\n"
+    "from mujoco.{b} import GLContext\n"
+    "c = GLContext(8, 8); c.make_current()\n"
+    "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/></worldbody>"
+    "</mujoco>')\n"
+    "ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_100)\n"
+    "c.free()\n"
+)
+
+
+class RenderError(RobolearnError):
+    """No headless OpenGL backend is available (or rendering failed)."""
+
+
+def _probe(backend: str) -> bool:
+    env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
+    try:
+        res = subprocess.run(
+            [sys.executable, "-c", _PROBE.format(b=backend)],
+            env=env, capture_output=True, timeout=60,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return res.returncode == 0
+
+
+@functools.lru_cache(maxsize=1)
+def gl_backend() -> str | None:
+    """The headless GL backend in use (``"egl"``, ``"osmesa"``, ...), or None if none works.
+
+    Honours ``MUJOCO_GL`` when set; otherwise probes EGL, then OSMesa.
+    """
+    chosen = os.environ.get("MUJOCO_GL", "").lower().strip()
+    if chosen:
+        if chosen in _BACKENDS and not _probe(chosen):
+            return None
+        return chosen
+    for backend in _BACKENDS:
+        if _probe(backend):
+            _activate(backend)
+            return backend
+    return None
+
+
+def _activate(backend: str) -> None:
+    """Point mujoco.Renderer at ``backend`` (MUJOCO_GL was unset when mujoco was imported)."""
+    os.environ.setdefault("PYOPENGL_PLATFORM", backend)
+    module = importlib.import_module(f"mujoco.{backend}")
+    from mujoco.rendering.classic import gl_context
+
+    gl_context.GLContext = module.GLContext
+
+
+def make_renderer(model: mujoco.MjModel, height: int = 240, width: int = 320) -> mujoco.Renderer:
+    """An off-screen :class:`mujoco.Renderer`; raises :class:`RenderError` without GL."""
+    backend = gl_backend()
+    if backend is None:
+        raise RenderError(
+            "no headless OpenGL backend: install libegl1 (EGL) or libosmesa6 (OSMesa), "
+            "or set MUJOCO_GL"
+        )
+    if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
+        model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
+        model.vis.global_.offheight = max(height, model.vis.global_.offheight)
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:  # GL errors come in many types
+        raise RenderError(f"could not create a {backend} renderer: {exc}") from exc
+
+
+def _camera(points: np.ndarray | None = None, aspect: float = 4 / 3) -> mujoco.MjvCamera:
+    """Side view (looking along +y) framing the (x, z) ``points`` (default: arm and target)."""
+    if points is None:
+        points = np.array([[-2.0, -2.2], [2.2, 2.2]])
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    points = points[np.all(np.isfinite(points), axis=1)]
+    lo = np.clip(points.min(axis=0), -50.0, 50.0) - 0.3
+    hi = np.clip(points.max(axis=0), -50.0, 50.0) + 0.3
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = ((lo[0] + hi[0]) / 2, 0.0, (lo[1] + hi[1]) / 2)
+    # Default vertical field of view 45 deg: visible height = 2 d tan(22.5 deg).
+    half = np.tan(np.radians(22.5))
+    cam.distance = max((hi[1] - lo[1]) / (2 * half), (hi[0] - lo[0]) / (2 * half * aspect), 2.0)
+    cam.azimuth = 90.0
+    cam.elevation = 0.0
+    return cam
+
+
+def _add_sphere(scene: mujoco.MjvScene, pos, radius: float, rgba) -> None:
+    if scene.ngeom >= scene.maxgeom:
+        return
+    mujoco.mjv_initGeom(
+        scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
+        np.asarray(pos, dtype=float), np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32),
+    )
+    scene.ngeom += 1
+
+
+def render_frame(
+    renderer: mujoco.Renderer,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    *,
+    ball: np.ndarray | None = None,
+    trace: np.ndarray | None = None,
+    camera: mujoco.MjvCamera | None = None,
+) -> np.ndarray:
+    """Render the current state of ``data``, with the ball at ``ball`` and a ``trace``.
+
+    ``ball`` and ``trace`` are (x, z) positions; the ball marker is drawn as a
+    scene sphere so that it shows where the task says the ball is (on the end
+    effector while held in the course profile).
+    """
+    camera = camera if camera is not None else _camera()
+    renderer.update_scene(data, camera=camera)
+    scene = renderer.scene
+    scale = max(camera.distance / 6.0, 1.0)
+    if trace is not None:
+        for x, z in np.asarray(trace).reshape(-1, 2):
+            _add_sphere(scene, (x, -0.05, z), 0.025 * scale, (0.95, 0.45, 0.05, 0.7))
+    if ball is not None:
+        _add_sphere(scene, (ball[0], -0.1, ball[1]), 0.085 * scale, (0.95, 0.6, 0.1, 1.0))
+    return renderer.render().copy()
+
+
+def _set_pose(model: mujoco.MjModel, data: mujoco.MjData, q, ball) -> None:
+    data.qpos[model.joint("j1").qposadr[0]] = q[0]
+    data.qpos[model.joint("j2").qposadr[0]] = q[1]
+    names = {model.joint(i).name for i in range(model.njnt)}
+    if "bx" in names:
+        data.qpos[model.joint("bx").qposadr[0]] = ball[0]
+        data.qpos[model.joint("bz").qposadr[0]] = ball[1]
+    else:
+        adr = model.joint("ball").qposadr[0]
+        data.qpos[adr : adr + 3] = (ball[0], 0.0, ball[1])
+    mujoco.mj_forward(model, data)
+
+
+def render_rollout(
+    result, model: mujoco.MjModel, indices, *, height: int = 240, width: int = 320
+) -> list[np.ndarray]:
+    """Frames (H, W, 3 uint8) of a :class:`~robolearn.throw.ThrowRollout` at 0-based ``indices``."""
+    data = mujoco.MjData(model)
+    renderer = make_renderer(model, height, width)
+    points = np.concatenate([result.ball_pos, result.ee_pos, result.target[None], [[0.0, 0.0]]])
+    camera = _camera(points, aspect=width / height)
+    try:
+        frames = []
+        for i in indices:
+            _set_pose(model, data, result.q[i], result.ball_pos[i])
+            frames.append(
+                render_frame(renderer, model, data, ball=result.ball_pos[i],
+                             trace=result.ball_pos[: i + 1], camera=camera)
+            )
+        return frames
+    finally:
+        renderer.close()
+
+
+def _check_theta(theta, n: int) -> np.ndarray:
+    arr = np.asarray(theta, dtype=float)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise ParameterError("theta", f"expected {n} finite numbers, got shape {arr.shape}")
+    return arr
+
+
+def filmstrip(
+    theta,
+    profile: str = "course",
+    out_path: str | os.PathLike = "throw_filmstrip.png",
+    *,
+    height: int = 240,
+    width: int = 320,
+    env=None,
+) -> Path:
+    """Render the throw at control points 1, 25, 50, 75 and 100 into one PNG (and PDF).
+
+    Parameters
+    ----------
+    theta : array_like (10,)
+        DMP weights.
+    profile : str
+        ``"course"`` or ``"physical"``.
+    out_path : path
+        Output PNG; a PDF with the same stem is written next to it.
+    height, width : int
+        Pixel size of each frame.
+    env : ThrowEnv or None
+        Reuse an existing environment (its profile wins over ``profile``).
+
+    Returns
+    -------
+    Path
+        The PNG written. Raises :class:`RenderError` without a GL backend.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from robolearn.throw.env import ThrowEnv
+
+    env = env if env is not None else ThrowEnv(profile, nthread=0)
+    theta = _check_theta(theta, env.profile.n_params)
+    out = Path(out_path)
+    if out.suffix.lower() != ".png":
+        raise ParameterError("out_path", f"filmstrip must be a .png file, got {out.name!r}")
+    result = env.rollout(theta)
+    steps = FILMSTRIP_STEPS
+    frames = render_rollout(result, env.model, [s - 1 for s in steps], height=height, width=width)
+    fig, axes = plt.subplots(1, len(frames), figsize=(2.6 * len(frames), 2.6 * height / width + 0.9))
+    for ax, frame, s in zip(axes, frames, steps, strict=True):
+        ax.imshow(frame)
+        ax.set_title(f"step {s}  (t = {result.time[s - 1]:.2f} s)", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(
+        f"{env.profile.name} throw: reward {result.reward:.1f}, ball at "
+        f"({result.ball_final[0]:.2f}, {result.ball_final[1]:.2f}) m, target "
+        f"({result.target[0]:.0f}, {result.target[1]:.0f}) m (red); orange dots: ball trace",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    for path, fmt in ((out, "png"), (out.with_suffix(".pdf"), "pdf")):
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=150)
+        atomic_write_bytes(path, buf.getvalue())
+    plt.close(fig)
+    return out
+
+
+def animation(
+    theta,
+    profile: str = "course",
+    out_path: str | os.PathLike = "throw.gif",
+    *,
+    stride: int = 2,
+    height: int = 240,
+    width: int = 320,
+    env=None,
+) -> Path:
+    """Render the whole throw as an animated GIF (``.gif``) or MP4 (``.mp4``, needs imageio-ffmpeg).
+
+    Every ``stride``-th control point becomes a frame, played in real time.
+    """
+    from robolearn.throw.env import ThrowEnv
+
+    env = env if env is not None else ThrowEnv(profile, nthread=0)
+    theta = _check_theta(theta, env.profile.n_params)
+    if not (isinstance(stride, int) and stride >= 1):
+        raise ParameterError("stride", f"must be a positive integer, got {stride!r}")
+    out = Path(out_path)
+    suffix = out.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ParameterError("out_path", f"animation must be .gif or .mp4, got {out.name!r}")
+    result = env.rollout(theta)
+    idx = list(range(0, len(result.time), stride))
+    if idx[-1] != len(result.time) - 1:
+        idx.append(len(result.time) - 1)
+    frames = render_rollout(result, env.model, idx, height=height, width=width)
+    fps = 1.0 / (env.profile.control_dt * stride)
+    if suffix == ".gif":
+        from PIL import Image
+
+        images = [Image.fromarray(f) for f in frames]
+        buf = io.BytesIO()
+        images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                       duration=round(1000 / fps), loop=0)
+        atomic_write_bytes(out, buf.getvalue())
+        return out
+    try:
+        import imageio.v2 as imageio
+    except ImportError as exc:
+        raise ParameterError(
+            "out_path", "MP4 output needs the imageio and imageio-ffmpeg packages; use .gif"
+        ) from exc
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp.mp4")
+    imageio.mimwrite(tmp, frames, fps=fps)
+    os.replace(tmp, out)
+    return out
