@@ -36,6 +36,7 @@ from scipy.signal import savgol_filter
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjcf import ModelLike, chain_joints, compile_spec, load_spec, strip_free_bodies
+from robolearn.progress import bar
 
 _INTEGRATORS = {
     "RK4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -229,6 +230,27 @@ def _state_offset(model: mujoco.MjModel, bit: mujoco.mjtState) -> int:
     return mujoco.mj_stateSize(model, below)
 
 
+#: Samples per rollout call. Fixed (not tied to the progress display) so that the
+#: numbers never depend on whether a bar is shown.
+CHUNK = 25_000
+
+
+def _rollout_in_chunks(model, data, x0: np.ndarray, ctrl: np.ndarray):
+    """One long rollout, in fixed chunks that continue from the last state (with a bar)."""
+    n = ctrl.shape[0]
+    states = np.empty((n, x0.size))
+    sensors = np.empty((n, model.nsensordata))
+    start_state = x0
+    with bar(n, "simulating") as pbar:
+        for start in range(0, n, CHUNK):
+            stop = min(start + CHUNK, n)
+            st, se = mujoco.rollout.rollout(model, data, start_state[None], ctrl[None, start:stop])
+            states[start:stop], sensors[start:stop] = st[0], se[0]
+            start_state = st[0, -1]
+            pbar.update(stop - start)
+    return states, sensors
+
+
 def simulate(
     model: ModelLike,
     n_samples: int,
@@ -329,8 +351,7 @@ def simulate(
     x0 = np.empty(mujoco.mj_stateSize(mj_model, _FULL))
     mujoco.mj_getState(mj_model, data, x0, _FULL)
     ctrl = np.concatenate([q_ref, dq_ref], axis=1)[None]
-    states, sensors = mujoco.rollout.rollout(mj_model, data, x0[None], ctrl)
-    states, u = states[0], sensors[0]
+    states, u = _rollout_in_chunks(mj_model, data, x0, ctrl[0])
     pre = np.vstack([x0[None], states[:-1]])  # the state each sample's force acted on
     qpos_at = _state_offset(mj_model, mujoco.mjtState.mjSTATE_QPOS)
     qvel_at = _state_offset(mj_model, mujoco.mjtState.mjSTATE_QVEL)
