@@ -1,0 +1,40 @@
+"""Reproduce the course's Figure 1: measured vs predicted Spinbot torques.
+
+Fits theta = [m1+m2, m2, g(m1+m2)] by least squares on the course recording
+(when ``../shared/data/spinbotdata.txt`` is present) and on a simulated data set
+of the same layout, and writes the measured-versus-predicted and residual
+figures (PNG and PDF) for the training part and the held-out last 30%.
+
+    python experiments/spinbot_figure1.py --out figures/spinbot
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from robolearn.io import to_jsonable
+from robolearn.reproduce import Options, find_course_data, part_model_learning
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("figures/spinbot"))
+    parser.add_argument("--course-data", help="course recording (default: ../shared/data/...)")
+    parser.add_argument("--quick", action="store_true", help="1000 instead of 5000 samples")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    opt = Options(quick=args.quick, course_data=find_course_data(args.course_data), seed=args.seed)
+    result = part_model_learning(args.out, opt)
+    for block in result["blocks"]:
+        if block["kind"] == "figure":
+            print(f"wrote {block['path']}")
+    summary = {k: {p: v[p] for p in ("m1", "m2", "g", "nmse", "plausible")}
+               for k, v in result["numbers"].items()}
+    print(json.dumps(to_jsonable(summary), indent=2))
+
+
+if __name__ == "__main__":
+    main()
