@@ -1,0 +1,83 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+# ---
+
+# %% [markdown]
+# # Policy search for the ball throw
+#
+# The upper-level policy is a Gaussian N(mu, diag sigma^2) over the 10 DMP weights of
+# the throwing arm. Each iteration samples episodes, evaluates them in MuJoCo (batched)
+# and updates (mu, sigma). We reproduce the course's policy-gradient experiments and
+# compare with the natural gradient, EM and CMA-ES. `ROBOLEARN_QUICK=1` runs a
+# reduced setting.
+
+# %%
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from robolearn.policy_search import Quadratic, RunConfig, make_method, run_experiment
+from robolearn.policy_search.plots import draw_curves
+
+QUICK = os.environ.get("ROBOLEARN_QUICK") == "1"
+TRIALS, ITERATIONS = (3, 25) if QUICK else (10, 100)
+OUT = Path(os.environ.get("ROBOLEARN_OUT", "notebook_output"))
+OUT.mkdir(parents=True, exist_ok=True)
+
+# %% [markdown]
+# ## The ask/tell interface on a quadratic
+# Every method samples parameter vectors (`ask`) and learns from their returns (`tell`).
+
+# %%
+q = Quadratic(center=np.full(4, 3.0))
+for name in ["pg", "natural", "em", "cma"]:
+    m = make_method(name, dim=4, samples=20, sigma0=1.0, alpha=0.05, learn_sigma=name != "em",
+                    epsilon=0.5, seed=0)
+    for _ in range(60):
+        th = m.ask()
+        m.tell(th, q(th))
+    print(f"{name:8s} mean {np.round(m.mean, 2)}  distance to optimum "
+          f"{np.linalg.norm(m.mean - 3):.3f}")
+
+# %% [markdown]
+# ## The course's experiments
+# Mean baseline at alpha 0.1 and 0.4, no baseline, and a learned (log) sigma.
+
+# %%
+configs = {
+    "no baseline, alpha 0.1": RunConfig(baseline="none", alpha=0.1),
+    "mean baseline, alpha 0.1": RunConfig(alpha=0.1),
+    "mean baseline, alpha 0.4": RunConfig(alpha=0.4),
+    "learned sigma, alpha 0.4": RunConfig(alpha=0.4, learn_sigma=True, sigma_min=0.1),
+}
+results = {}
+for label, cfg in configs.items():
+    cfg.trials, cfg.iterations = TRIALS, ITERATIONS
+    results[label] = run_experiment(cfg)
+    s = results[label]
+    print(f"{label:26s} final {s['final_mean_return']:10.4g}  CI {np.round(s['final_ci95'], 1)}"
+          f"  diverged {s['diverged']}  ({s['wall_seconds']:.1f} s)")
+
+# %%
+fig, ax = plt.subplots(figsize=(7, 4.4))
+draw_curves(ax, [(k, v["arrays"]["mean_returns"]) for k, v in results.items()], symlog=True)
+ax.set_title("Policy gradient on the course throw (mean and 95% band over trials)")
+fig.savefig(OUT / "05_policy_search_curves.png", dpi=100)
+
+# %% [markdown]
+# Without a baseline the return explodes; the mean baseline learns steadily, alpha 0.4
+# plateaus at the noise level of sigma = 10, and learning log sigma removes that plateau.
+# The best throw found:
+
+# %%
+best = results["learned sigma, alpha 0.4"]
+print("best theta", np.round(best["best_theta"], 1), "return", round(best["best_theta_return"], 2))
