@@ -15,19 +15,18 @@ def only_model_learning(monkeypatch):
     monkeypatch.setattr(rep, "parts_for", lambda opt: [("model_learning", rep.part_model_learning)])
 
 
-def test_report_and_reuse(tmp_path, only_model_learning, course_data_path):
-    opt = rep.Options(quick=True, course_data=str(course_data_path))
+def test_report_and_reuse(tmp_path, only_model_learning):
+    opt = rep.Options(quick=True, course_data=None)
     logs: list[str] = []
     summary = rep.reproduce(tmp_path, opt, log=logs.append)
     md = (tmp_path / "report.md").read_text()
     html = (tmp_path / "report.html").read_text()
-    assert "Model learning" in md and "1.5767" in md and "implausible" in md
-    assert md.count("![") >= 4 and "data:image/png;base64," in html
-    assert all((tmp_path / "model_learning" / "course" / f).is_file()
+    assert "Model learning" in md and "simulated, friction" in md
+    assert md.count("![") >= 3 and "data:image/png;base64," in html
+    assert all((tmp_path / "model_learning" / "simulated" / f).is_file()
                for f in ("spinbot_prediction_test.png", "spinbot_prediction_test.pdf"))
     results = json.loads((tmp_path / "results.json").read_text())
     numbers = results["numbers"]["model_learning"]
-    assert numbers["course data"]["m1"] == pytest.approx(-0.073, abs=1e-3)
     assert numbers["simulated, noise-free"]["m2"] == pytest.approx(1.5, rel=1e-6)
     assert results["provenance"]["packages"]["mujoco"]
     assert summary["provenance"]["reused"] == []
@@ -37,11 +36,21 @@ def test_report_and_reuse(tmp_path, only_model_learning, course_data_path):
     assert again["provenance"]["reused"] == ["model_learning"]
     assert any("reusing" in line for line in logs)
     # ... unless the configuration changed or a figure went missing.
-    (tmp_path / "model_learning" / "course" / "spinbot_prediction_test.png").unlink()
+    (tmp_path / "model_learning" / "simulated" / "spinbot_prediction_test.png").unlink()
     third = rep.reproduce(tmp_path, opt, log=logs.append)
     assert third["provenance"]["reused"] == []
-    fourth = rep.reproduce(tmp_path, rep.Options(quick=True, course_data=None), log=logs.append)
+    fourth = rep.reproduce(tmp_path, rep.Options(quick=True, seed=1), log=logs.append)
     assert fourth["provenance"]["reused"] == []
+
+
+def test_course_result_in_the_report(tmp_path, only_model_learning, course_data_path):
+    rep.reproduce(tmp_path, rep.Options(quick=True, course_data=str(course_data_path)),
+                  log=lambda m: None)
+    md = (tmp_path / "report.md").read_text()
+    assert "1.5767" in md and "implausible" in md
+    numbers = json.loads((tmp_path / "results.json").read_text())["numbers"]["model_learning"]
+    assert numbers["course data"]["m1"] == pytest.approx(-0.073, abs=1e-3)
+    assert (tmp_path / "model_learning" / "course" / "spinbot_prediction_test.png").is_file()
 
 
 def test_cli_bad_course_data_is_one_line(tmp_path, capsys):
