@@ -1,0 +1,609 @@
+"""Inverse-dynamics estimators in scikit-learn style.
+
+All take ``X = [q, dq, ddq]`` (shape (N, 3n), :attr:`robolearn.dataset.TorqueDataset.X`)
+and ``U`` (shape (N, n)); hyper-parameters go to ``__init__``, ``fit`` returns
+``self``, fitted attributes end in ``_``, ``predict(X)`` returns (N, n) and
+``score`` is scikit-learn's R^2 (``1 - nMSE`` averaged over joints).
+
+- :class:`OLS` - ordinary least squares on the base regressor.
+- :class:`WLS` - weighted least squares, per-joint noise variance re-estimated
+  from the residuals and iterated to a fixed point.
+- :class:`PhysicalLS` - every body's 4 x 4 pseudo-inertia matrix positive
+  semidefinite (Wensing, Kim & Slotine 2017: ``m >= 0``, ``I`` PSD and the
+  triangle inequalities of the principal moments), friction and armature
+  non-negative, optionally regularised toward a prior; a semidefinite program
+  solved with cvxpy and an explicitly named solver (CLARABEL or SCS).
+- :class:`HybridGP` - a rigid-body estimator plus one Gaussian-process residual
+  per joint (scikit-learn), the "RBD model as mean function" variant of
+  Nguyen-Tuong & Peters, "Using model knowledge for learning inverse dynamics"
+  (ICRA 2010). The GPs are exact GPs on a random *subset of data* (default
+  1000 samples), which keeps fitting at a few seconds per joint for any
+  training set size.
+
+Identifiability on the data: the base regressor built from the data is
+checked with an SVD of its column-scaled form; base parameters that lie in
+its (numerical) null space - e.g. everything that needs a joint that never
+moved - are reported by an :class:`IdentifiabilityWarning` naming them, their
+estimates are ``nan`` with infinite standard error, and prediction uses the
+minimum-norm solution (which is exact on data like the training data).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import cvxpy as cp
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+from robolearn.errors import ParameterError, RobolearnError
+from robolearn.identification.base_parameters import BaseParameters, base_parameters
+from robolearn.identification.regressor import TorqueRegressor
+
+SOLVERS = ("CLARABEL", "SCS")
+
+
+class IdentifiabilityWarning(UserWarning):
+    """The data do not excite some base parameters (e.g. a joint never moved)."""
+
+
+def nmse(U: np.ndarray, U_hat: np.ndarray) -> np.ndarray:
+    """Normalised mean squared error per joint: ``mean((u - u_hat)^2) / var(u)``."""
+    U, U_hat = np.asarray(U, float), np.asarray(U_hat, float)
+    var = U.var(axis=0)
+    return ((U - U_hat) ** 2).mean(axis=0) / np.where(var > 0, var, np.nan)
+
+
+def split_X(X: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``X = [q, dq, ddq]`` (N, 3n) into its three (N, n) blocks, validated."""
+    X = np.asarray(X, dtype=float)
+    if X.ndim != 2 or X.shape[1] != 3 * n:
+        raise ParameterError(
+            "X", f"expected shape (N, {3 * n}) = [q, dq, ddq] of {n} joints, got {X.shape}"
+        )
+    if not np.all(np.isfinite(X)):
+        raise ParameterError("X", "contains non-finite values")
+    return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+
+
+def _check_U(U: np.ndarray, N: int, n: int) -> np.ndarray:
+    U = np.asarray(U, dtype=float)
+    if U.ndim == 1 and n == 1:
+        U = U[:, None]
+    if U.shape != (N, n):
+        raise ParameterError("U", f"expected shape ({N}, {n}), got {U.shape}")
+    if not np.all(np.isfinite(U)):
+        raise ParameterError("U", "contains non-finite values")
+    return U
+
+
+def data_identifiability(
+    A: np.ndarray, names: tuple[str, ...], rtol: float = 1e-7
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which columns of a stacked (weighted) base regressor ``A`` the data determine.
+
+    Returns ``(identified, scale, null)``: a boolean mask per column, the column
+    norms used for scaling and a basis of the scaled null space (columns).
+    """
+    scale = np.linalg.norm(A, axis=0)
+    safe = np.where(scale > 0, scale, 1.0)
+    B = A / safe
+    if B.shape[0] < B.shape[1]:  # fewer rows than parameters: pad so that Vt is square
+        B = np.vstack([B, np.zeros((B.shape[1] - B.shape[0], B.shape[1]))])
+    _, s, Vt = np.linalg.svd(B, full_matrices=False)
+    null = Vt[s <= rtol * max(s.max(initial=0.0), 1e-300)].T
+    identified = np.linalg.norm(null, axis=1) < 1e-6 if null.size else np.ones(A.shape[1], bool)
+    identified &= scale > 0
+    return identified, safe, null
+
+
+class _RigidBody(RegressorMixin, BaseEstimator):
+    """Shared machinery: regressor, base parameters, data checks, prediction."""
+
+    def __init__(
+        self,
+        model="spinbot",
+        *,
+        armature: bool = False,
+        viscous: bool = False,
+        coulomb: bool = False,
+        seed: int = 0,
+        fixed: dict[str, float] | None = None,
+    ) -> None:
+        self.model = model
+        self.armature = armature
+        self.viscous = viscous
+        self.coulomb = coulomb
+        self.seed = seed
+        self.fixed = fixed
+
+    # -- set-up ---------------------------------------------------------------------------
+    def _setup(self, X, U):
+        reg = TorqueRegressor(
+            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb
+        )
+        self.regressor_ = reg
+        fixed = dict(self.fixed or {})
+        unknown = sorted(set(fixed) - set(reg.names))
+        if unknown:
+            raise ParameterError("fixed", f"unknown parameters {unknown} (known: {reg.names})")
+        self.fixed_index_ = np.array([reg.names.index(k) for k in fixed], dtype=int)
+        self.fixed_values_ = np.array([float(v) for v in fixed.values()])
+        self.free_index_ = np.setdiff1d(np.arange(reg.n_parameters), self.fixed_index_)
+        if fixed:
+            from robolearn.identification.base_parameters import base_parameters_from_matrix
+            from robolearn.identification.regressor import random_states
+
+            n_rand = max(200, 20 * reg.n_parameters // reg.n_joints)
+            W = reg.stacked(*random_states(reg.robot, n_rand, self.seed))[:, self.free_index_]
+            self.base_ = base_parameters_from_matrix(W, [reg.names[i] for i in self.free_index_])
+        else:
+            self.base_ = base_parameters(reg, seed=self.seed)
+        n = reg.n_joints
+        q, dq, ddq = split_X(X, n)
+        U = _check_U(U, q.shape[0], n)
+        if q.shape[0] < 2:
+            raise ParameterError("X", f"need at least 2 samples, got {q.shape[0]}")
+        Y = reg(q, dq, ddq)
+        self.n_features_in_ = 3 * n
+        Yb = self.base_.columns(Y[..., self.free_index_])
+        return Y, Yb, U - self._fixed_part(Y), U
+
+    def _fixed_part(self, Y: np.ndarray) -> np.ndarray:
+        if self.fixed_index_.size == 0:
+            return np.zeros(Y.shape[:2])
+        return Y[..., self.fixed_index_] @ self.fixed_values_
+
+    def _solve(self, Yb: np.ndarray, U: np.ndarray, weights: np.ndarray) -> None:
+        """Weighted least squares on the base regressor; sets coef_, covariance_, etc."""
+        _N, _n, r = Yb.shape
+        A = (Yb * weights[None, :, None]).reshape(-1, r)
+        b = (U * weights[None, :]).reshape(-1)
+        ident, scale, _ = data_identifiability(A, self.base_.names)
+        self.identified_ = ident
+        theta_s, *_ = np.linalg.lstsq(A / scale, b, rcond=1e-7)
+        coef = theta_s / scale
+        self.coef_ = coef
+        # covariance: (A^T A)^-1 in the identified subspace (weights already whiten)
+        ApA = (A / scale).T @ (A / scale)
+        cov_s = np.linalg.pinv(ApA, rcond=1e-7, hermitian=True)
+        self._cov_scaled = cov_s / np.outer(scale, scale)
+        missing = [self.base_.names[k] for k in np.flatnonzero(~ident)]
+        self.unidentified_ = missing
+        if missing:
+            warnings.warn(
+                IdentifiabilityWarning(
+                    "the data do not excite these base parameters (e.g. a joint that never "
+                    f"moves); they are not identified: {', '.join(missing)}"
+                ),
+                stacklevel=3,
+            )
+
+    def _finish(self, Y: np.ndarray, U: np.ndarray) -> None:
+        """Residual statistics and reported parameters after coef_ is set."""
+        N, n = U.shape
+        resid = U - self._predict_Y(Y)
+        dof = max(N * n - int(self.identified_.sum()), 1)
+        self.sigma2_ = (resid**2).sum(axis=0) / max(N - 1, 1)
+        self.rss_ = float((resid**2).sum())
+        self.dof_ = dof
+        theta = self.coef_.copy()
+        theta[~self.identified_] = np.nan
+        self.base_parameters_ = theta
+        std = np.sqrt(np.clip(np.diag(self.covariance_), 0.0, None))
+        std[~self.identified_] = np.inf
+        self.std_errors_ = std
+        self.nmse_ = nmse(U, U - resid)
+        Yb = self.base_.columns(Y[..., self.free_index_])
+        self.condition_number_ = _condition(Yb.reshape(-1, self.base_.n_base))
+
+    def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
+        return self.base_.columns(Y[..., self.free_index_]) @ self.coef_ + self._fixed_part(Y)
+
+    def predict(self, X) -> np.ndarray:
+        """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
+        n = self.regressor_.n_joints
+        q, dq, ddq = split_X(X, n)
+        return self._predict_Y(self.regressor_(q, dq, ddq))
+
+    # -- reporting ------------------------------------------------------------------------
+    def base_parameter_dict(self) -> dict[str, float]:
+        return dict(zip(self.base_.names, self.base_parameters_.tolist(), strict=True))
+
+    def std_error_dict(self) -> dict[str, float]:
+        return dict(zip(self.base_.names, self.std_errors_.tolist(), strict=True))
+
+    def parameter_dict(self) -> dict[str, float]:
+        """The estimate as name -> value (base parameters for OLS/WLS)."""
+        return self.base_parameter_dict()
+
+    @property
+    def plausible_(self) -> bool:
+        """Whether some physically consistent parameter vector has these base parameters."""
+        if not hasattr(self, "_plausible"):
+            self._plausible = physically_consistent(
+                self.regressor_, self.base_, self.base_parameters_,
+                fixed=dict(zip(self.fixed_index_.tolist(), self.fixed_values_.tolist(), strict=True)),
+            )
+        return self._plausible
+
+
+def _condition(A: np.ndarray) -> float:
+    s = np.linalg.svd(A, compute_uv=False)
+    return float(s[0] / s[-1]) if s.size and s[-1] > 0 else float("inf")
+
+
+class OLS(_RigidBody):
+    """Ordinary least squares on the base regressor.
+
+    Parameters
+    ----------
+    model
+        Shipped name, MJCF path, spec or :class:`~robolearn.identification.robot.RigidBodyModel`.
+    armature, viscous, coulomb
+        Add per-joint rotor inertia / viscous / Coulomb friction parameters.
+    seed
+        Seed of the random states used to find the base parameters.
+    fixed
+        Standard parameters held at given values (name -> value), e.g. the
+        sheet's point-mass structure (every moment and inertia of the Spinbot's
+        bodies zero, only the masses free); their columns move to the right-hand side.
+
+    Attributes
+    ----------
+    base_ : BaseParameters
+    base_parameters_, std_errors_ : ndarray (n_base,)
+    covariance_ : ndarray (n_base, n_base)
+    sigma2_ : ndarray (n,)  residual variance per joint
+    nmse_ : ndarray (n,)  training nMSE per joint
+    condition_number_ : float  of the (unweighted) base regressor
+    unidentified_ : list of str  base parameters the data do not determine
+    """
+
+    def fit(self, X, U) -> OLS:
+        Y, Yb, U_free, U = self._setup(X, U)
+        self._solve(Yb, U_free, np.ones(U.shape[1]))
+        N, n = U.shape
+        resid = U - self._predict_Y(Y)
+        s2 = float((resid**2).sum()) / max(N * n - int(self.identified_.sum()), 1)
+        self.covariance_ = s2 * self._cov_scaled
+        self._finish(Y, U)
+        return self
+
+
+class WLS(_RigidBody):
+    """Weighted least squares with per-joint noise variances, iterated.
+
+    Starting from OLS, each joint's residual variance
+    ``sigma_j^2 = |r_j|^2 / (N - p_j)`` (``p_j`` base parameters acting on joint ``j``)
+    sets the weight ``1 / sigma_j``; the fit is repeated until the variances change by
+    less than ``tol`` (relative) or ``max_iter`` is reached. The covariance is
+    ``(Y^T Sigma^-1 Y)^-1``.
+
+    Attributes
+    ----------
+    As :class:`OLS`, plus ``weights_`` (1 / sigma per joint) and ``n_iter_``.
+    """
+
+    def __init__(
+        self,
+        model="spinbot",
+        *,
+        armature: bool = False,
+        viscous: bool = False,
+        coulomb: bool = False,
+        seed: int = 0,
+        fixed: dict[str, float] | None = None,
+        max_iter: int = 20,
+        tol: float = 1e-6,
+    ) -> None:
+        super().__init__(
+            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed
+        )
+        self.max_iter = max_iter
+        self.tol = tol
+
+    def fit(self, X, U) -> WLS:
+        Y, Yb, U_free, U = self._setup(X, U)
+        N, n = U.shape
+        acting = np.array([(np.abs(Yb[:, j]).max(axis=0) > 0).sum() for j in range(n)])
+        w = np.ones(n)
+        sigma2 = None
+        for it in range(1, int(self.max_iter) + 1):
+            with warnings.catch_warnings():
+                if it > 1:
+                    warnings.simplefilter("ignore", IdentifiabilityWarning)
+                self._solve(Yb, U_free, w)
+            resid = U - self._predict_Y(Y)
+            new = (resid**2).sum(axis=0) / np.maximum(N - acting, 1)
+            new = np.maximum(new, 1e-300)
+            converged = sigma2 is not None and np.all(np.abs(new - sigma2) <= self.tol * sigma2)
+            sigma2 = new
+            w = 1.0 / np.sqrt(sigma2)
+            if converged:
+                break
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IdentifiabilityWarning)
+            self._solve(Yb, U_free, w)  # with the final weights
+        self.n_iter_ = it
+        self.weights_ = w
+        self.covariance_ = self._cov_scaled
+        self._finish(Y, U)
+        return self
+
+
+def _pseudo_inertia_parameters(J: cp.Expression) -> list[cp.Expression]:
+    """Pinocchio's 10 parameters as linear functions of the pseudo-inertia ``J``.
+
+    ``J = [[Sigma, h], [h^T, m]]`` with ``Sigma = tr(I)/2 * 1 - I``, so
+    ``I = tr(Sigma) * 1 - Sigma``.
+    """
+    S = J[:3, :3]
+    return [
+        J[3, 3], J[0, 3], J[1, 3], J[2, 3],
+        S[1, 1] + S[2, 2], -S[0, 1], S[0, 0] + S[2, 2], -S[0, 2], -S[1, 2], S[0, 0] + S[1, 1],
+    ]  # fmt: skip
+
+
+def _consistent_variables(reg: TorqueRegressor):
+    """cvxpy parameter vector built from PSD pseudo-inertias and non-negative friction."""
+    n = reg.n_joints
+    Js = [cp.Variable((4, 4), PSD=True, name=f"J{k}") for k in range(n)]
+    parts = []
+    for J in Js:
+        parts += _pseudo_inertia_parameters(J)
+    n_extra = reg.n_parameters - 10 * n
+    extra = cp.Variable(n_extra, nonneg=True, name="friction") if n_extra else None
+    pi = cp.hstack(parts + ([extra] if extra is not None else []))
+    return pi, Js
+
+
+def _solve(problem: cp.Problem, solver: str) -> None:
+    try:
+        problem.solve(solver=solver)
+    except cp.error.SolverError as exc:
+        raise RobolearnError(f"solver {solver} failed: {exc}") from None
+    if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise RobolearnError(f"solver {solver}: problem status {problem.status}")
+
+
+def physically_consistent(
+    reg: TorqueRegressor,
+    base: BaseParameters,
+    theta: np.ndarray,
+    *,
+    rtol: float = 1e-6,
+    solver: str = "CLARABEL",
+    fixed: dict[int, float] | None = None,
+) -> bool:
+    """Whether some physically consistent standard vector projects onto ``theta``.
+
+    Solves ``min |K pi - theta|`` over consistent ``pi`` (nan entries of ``theta``
+    are ignored) and compares the distance with ``rtol * max(1, |theta|)``.
+    ``fixed`` maps standard-parameter indices to held values; ``base`` then
+    describes the remaining (free) parameters in index order.
+    """
+    theta = np.asarray(theta, dtype=float)
+    keep = np.isfinite(theta)
+    if not keep.any():
+        return False
+    pi, _ = _consistent_variables(reg)
+    fixed = fixed or {}
+    free = np.setdiff1d(np.arange(reg.n_parameters), np.array(sorted(fixed), dtype=int))
+    K = base.projection[keep]
+    gap = K @ pi[free] - theta[keep]
+    constraints = [pi[i] == v for i, v in fixed.items()]
+    problem = cp.Problem(cp.Minimize(cp.norm(gap, "inf")), constraints)
+    _solve(problem, solver)
+    return bool(problem.value <= rtol * max(1.0, float(np.abs(theta[keep]).max())))
+
+
+class PhysicalLS(_RigidBody):
+    """Physically consistent least squares (a semidefinite program).
+
+    Minimises ``|W (Y pi - u)|^2 / rows + regularization * |pi - prior|^2`` over
+    standard parameters ``pi`` whose pseudo-inertia matrices are all PSD and whose
+    armature/friction entries are non-negative. ``W`` is 1 (``weighted=False``) or the
+    WLS per-joint weights (``weighted=True``). Without a prior the regularisation
+    pulls toward zero, which only selects a solution among those with equal fit:
+    with the default tiny weight it changes the fit by a negligible amount.
+
+    Parameters
+    ----------
+    prior : array-like (n_parameters,) or None
+        Standard parameters to regularise toward (e.g. CAD values).
+    regularization : float
+        Weight of the prior term relative to the mean squared residual.
+    solver : {"CLARABEL", "SCS"}
+        cvxpy solver, always named explicitly.
+    weighted : bool
+        Use per-joint noise weights from :class:`WLS`.
+
+    Attributes
+    ----------
+    As :class:`OLS`, plus ``parameters_`` (standard, n_parameters) and ``solver_status_``.
+    ``std_errors_`` are the unconstrained (WLS/OLS) asymptotic values at the same data,
+    an approximation that ignores active constraints.
+    """
+
+    def __init__(
+        self,
+        model="spinbot",
+        *,
+        armature: bool = False,
+        viscous: bool = False,
+        coulomb: bool = False,
+        seed: int = 0,
+        fixed: dict[str, float] | None = None,
+        prior=None,
+        regularization: float = 1e-6,
+        solver: str = "CLARABEL",
+        weighted: bool = False,
+    ) -> None:
+        super().__init__(
+            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed
+        )
+        self.prior = prior
+        self.regularization = regularization
+        self.solver = solver
+        self.weighted = weighted
+
+    def fit(self, X, U) -> PhysicalLS:
+        if self.solver not in SOLVERS:
+            raise ParameterError("solver", f"unknown {self.solver!r} (choose from {SOLVERS})")
+        if not np.isfinite(self.regularization) or self.regularization < 0:
+            raise ParameterError("regularization", f"must be >= 0, got {self.regularization}")
+        unconstrained = (WLS if self.weighted else OLS)(
+            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
+            seed=self.seed, fixed=self.fixed,
+        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", IdentifiabilityWarning)
+            unconstrained.fit(X, U)
+        for w in caught:
+            warnings.warn(w.message, stacklevel=2)
+        self.unconstrained_ = unconstrained
+        reg = unconstrained.regressor_
+        self.regressor_, self.base_ = reg, unconstrained.base_
+        self.fixed_index_ = unconstrained.fixed_index_
+        self.fixed_values_ = unconstrained.fixed_values_
+        self.free_index_ = unconstrained.free_index_
+        self.n_features_in_ = unconstrained.n_features_in_
+        n, p = reg.n_joints, reg.n_parameters
+        q, dq, ddq = split_X(X, n)
+        U = _check_U(U, q.shape[0], n)
+        Y = reg(q, dq, ddq)
+        w = unconstrained.weights_ if self.weighted else np.ones(n)
+        A = (Y * w[None, :, None]).reshape(-1, p)
+        b = (U * w[None, :]).reshape(-1)
+        # |A pi - b|^2 = |R pi - Q^T b|^2 + const: the SDP only sees a p x p block
+        Q, R = np.linalg.qr(A)
+        rows = A.shape[0]
+        prior = np.zeros(p) if self.prior is None else np.asarray(self.prior, dtype=float)
+        if prior.shape != (p,) or not np.all(np.isfinite(prior)):
+            raise ParameterError("prior", f"expected {p} finite standard parameters")
+        pi, _ = _consistent_variables(reg)
+        objective = cp.sum_squares(R @ pi - Q.T @ b) / rows
+        if self.regularization > 0:
+            objective = objective + self.regularization * cp.sum_squares(pi - prior)
+        constraints = []
+        if self.fixed_index_.size:
+            constraints.append(pi[self.fixed_index_] == self.fixed_values_)
+        problem = cp.Problem(cp.Minimize(objective), constraints)
+        _solve(problem, self.solver)
+        self.solver_status_ = problem.status
+        self.parameters_ = np.asarray(pi.value, dtype=float)
+        self.coef_ = self.base_.project(self.parameters_[self.free_index_])
+        self.identified_ = unconstrained.identified_
+        self.unidentified_ = unconstrained.unidentified_
+        self.covariance_ = unconstrained.covariance_
+        self._finish(Y, U)
+        self.base_parameters_ = self.coef_.copy()  # defined by the standard solution
+        self._plausible = True
+        return self
+
+    def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
+        if hasattr(self, "parameters_"):
+            return Y @ self.parameters_
+        return super()._predict_Y(Y)
+
+    def parameter_dict(self) -> dict[str, float]:
+        return dict(zip(self.regressor_.names, self.parameters_.tolist(), strict=True))
+
+
+_RBD = {"ols": OLS, "wls": WLS, "physical": PhysicalLS}
+
+
+class HybridGP(RegressorMixin, BaseEstimator):
+    """Rigid-body model plus a per-joint Gaussian-process residual.
+
+    Parameters
+    ----------
+    model, armature, viscous, coulomb, seed
+        As for :class:`OLS` (``seed`` also draws the GP subset).
+    rbd : {"ols", "wls", "physical"}
+        The parametric part, fitted on all training data.
+    n_subset : int
+        Training samples for each exact GP (random subset of data); the GP cost is
+        ``O(n_subset^3)`` whatever the training set size.
+    n_restarts : int
+        Extra random restarts of the GP marginal-likelihood optimiser.
+
+    Attributes
+    ----------
+    rbd_ : fitted parametric estimator
+    gps_ : list of GaussianProcessRegressor, one per joint
+    x_mean_, x_scale_ : input standardisation
+    """
+
+    def __init__(
+        self,
+        model="spinbot",
+        *,
+        armature: bool = False,
+        viscous: bool = False,
+        coulomb: bool = False,
+        seed: int = 0,
+        rbd: str = "ols",
+        n_subset: int = 1000,
+        n_restarts: int = 0,
+    ) -> None:
+        self.model = model
+        self.armature = armature
+        self.viscous = viscous
+        self.coulomb = coulomb
+        self.seed = seed
+        self.rbd = rbd
+        self.n_subset = n_subset
+        self.n_restarts = n_restarts
+
+    def fit(self, X, U) -> HybridGP:
+        if self.rbd not in _RBD:
+            raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(_RBD)})")
+        if isinstance(self.n_subset, bool) or int(self.n_subset) < 2:
+            raise ParameterError("n_subset", f"must be an integer >= 2, got {self.n_subset!r}")
+        rbd = _RBD[self.rbd](
+            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
+            seed=self.seed,
+        ).fit(X, U)
+        self.rbd_ = rbd
+        X = np.asarray(X, dtype=float)
+        U = _check_U(U, X.shape[0], rbd.regressor_.n_joints)
+        resid = U - rbd.predict(X)
+        rng = np.random.default_rng(self.seed)
+        N = X.shape[0]
+        idx = rng.choice(N, size=min(int(self.n_subset), N), replace=False)
+        self.x_mean_ = X.mean(axis=0)
+        scale = X.std(axis=0)
+        self.x_scale_ = np.where(scale > 0, scale, 1.0)
+        Z = (X[idx] - self.x_mean_) / self.x_scale_
+        d = X.shape[1]
+        self.gps_ = []
+        for j in range(U.shape[1]):
+            kernel = ConstantKernel(1.0, (1e-4, 1e4)) * RBF(
+                np.ones(d), (1e-2, 1e3)
+            ) + WhiteKernel(1e-2, (1e-8, 1e1))
+            gp = GaussianProcessRegressor(
+                kernel, normalize_y=True, n_restarts_optimizer=int(self.n_restarts),
+                random_state=int(rng.integers(2**31 - 1)),
+            )
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # bound-hitting hyper-parameters are fine here
+                gp.fit(Z, resid[idx, j])
+            self.gps_.append(gp)
+        self.n_features_in_ = X.shape[1]
+        self.nmse_ = nmse(U, self.predict(X))
+        return self
+
+    def predict(self, X) -> np.ndarray:
+        X = np.asarray(X, dtype=float)
+        out = self.rbd_.predict(X)
+        Z = (X - self.x_mean_) / self.x_scale_
+        for j, gp in enumerate(self.gps_):
+            out[:, j] += gp.predict(Z)
+        return out
+
+
+ESTIMATORS = {"ols": OLS, "wls": WLS, "physical": PhysicalLS, "hybrid": HybridGP}

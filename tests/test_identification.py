@@ -1,0 +1,231 @@
+"""Identification: regressor vs MuJoCo, base parameters, estimators."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from robolearn.errors import ModelError, ParameterError
+from robolearn.identification import (
+    OLS,
+    WLS,
+    IdentifiabilityWarning,
+    PhysicalLS,
+    TorqueRegressor,
+    base_parameters,
+    load_robot,
+    random_states,
+)
+from robolearn.identification.robot import INERTIAL_PARAMETERS
+
+# A 2-link pendulum of 1 m, 1 kg rods swinging in the x-z plane, plus a free ball
+# (removed from the identified chain), like the throwing pendulum's physical profile.
+PEND2 = """
+<mujoco model="pend2_test">
+  <option gravity="0 0 -9.81"/>
+  <worldbody>
+    <body name="link1">
+      <joint name="j1" type="hinge" axis="0 1 0" range="-3 3"/>
+      <geom type="capsule" fromto="0 0 0 0 0 1" size="0.02" mass="1"/>
+      <body name="link2" pos="0 0 1">
+        <joint name="j2" type="hinge" axis="0 1 0" range="-3 3"/>
+        <geom type="capsule" fromto="0 0 0 0 0 1" size="0.02" mass="1"/>
+      </body>
+    </body>
+    <body name="ball" pos="0 0 3"><freejoint/><geom type="sphere" size="0.05" mass="0.1"/></body>
+  </worldbody>
+</mujoco>
+"""
+
+# Everything the converter has to get right: a welded base with an odd pose, joint
+# anchors off the body origin, a non-zero ref, a body with two joints, a welded tool,
+# tilted axes, armature, damping and friction loss.
+ARM3 = """
+<mujoco model="arm3_test">
+  <compiler angle="radian" autolimits="true"/>
+  <option gravity="0 0 -9.81"/>
+  <worldbody>
+    <body name="base" pos="0.1 0 0.2" quat="0.9 0.1 0.2 0.3">
+      <body name="link1" pos="0 0 0.1">
+        <joint name="j1" type="hinge" axis="0 1 0" pos="0 0 0.05" range="-2 2" damping="0.3"
+               armature="0.05" frictionloss="0.2" ref="0.3"/>
+        <geom type="capsule" fromto="0 0 0 0 0 1" size="0.05" density="500"/>
+        <body name="link2" pos="0 0 1" euler="0.1 0.2 0.3">
+          <joint name="j2" type="hinge" axis="0.3 1 0.1" range="-2 2" damping="0.1"
+                 armature="0.02" frictionloss="0.1"/>
+          <joint name="j3" type="slide" axis="0 0 1" pos="0.02 0 0" range="-0.3 0.3"
+                 damping="0.5" frictionloss="0.3"/>
+          <geom type="box" size="0.05 0.07 0.5" pos="0.03 0.02 0.5" euler="0.2 0.1 0"/>
+          <body name="tool" pos="0 0 1"><geom type="sphere" size="0.1" pos="0.05 0 0"/></body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.fixture(scope="module")
+def pend2():
+    return mujoco.MjSpec.from_string(PEND2)
+
+
+@pytest.fixture(scope="module")
+def arm3():
+    return mujoco.MjSpec.from_string(ARM3)
+
+
+def _moving_states(robot, n, seed, vmin=0.05):
+    q, dq, ddq = random_states(robot, n, seed)
+    # Coulomb columns are exact only while the joint moves (MuJoCo's friction loss is a
+    # soft constraint that is saturated away from zero velocity)
+    dq = np.where(np.abs(dq) < vmin, vmin * np.sign(dq + 1e-300), dq)
+    return q, dq, ddq
+
+
+@pytest.mark.parametrize("which", ["spinbot", "pend2", "arm3"])
+def test_regressor_times_true_parameters_is_mj_inverse(which, pend2, arm3):
+    model = {"spinbot": "spinbot", "pend2": pend2, "arm3": arm3}[which]
+    reg = TorqueRegressor(model, armature=True, viscous=True, coulomb=True)
+    q, dq, ddq = _moving_states(reg.robot, 300, 1)
+    u = np.einsum("ijk,k->ij", reg(q, dq, ddq), reg.true_parameters())
+    ref = reg.robot.mj_inverse(q, dq, ddq)
+    assert np.abs(ref).max() > 1.0  # the comparison is not trivially between zeros
+    np.testing.assert_allclose(u, ref, rtol=0, atol=1e-9)
+
+
+def test_numpy_backend_equals_pinocchio_regressor(arm3):
+    fast = TorqueRegressor(arm3)
+    slow = TorqueRegressor(arm3, backend="pinocchio")
+    q, dq, ddq = random_states(fast.robot, 5000, 2)  # more than one vectorised chunk
+    np.testing.assert_allclose(fast(q, dq, ddq), slow(q, dq, ddq), rtol=0, atol=1e-11)
+
+
+def test_converter_matches_pinocchio_mjcf_parser():
+    import pinocchio as pin
+
+    from robolearn.assets import model_path
+
+    parsed = pin.buildModelFromMJCF(str(model_path("spinbot")))
+    data = parsed.createData()
+    reg = TorqueRegressor("spinbot", backend="pinocchio")
+    q, dq, ddq = random_states(reg.robot, 20, 3)
+    ref = np.array([pin.computeJointTorqueRegressor(parsed, data, *s) for s in zip(q, dq, ddq, strict=False)])
+    np.testing.assert_allclose(reg(q, dq, ddq), ref, atol=1e-12)
+
+
+def test_free_ball_is_removed_and_named(pend2):
+    robot = load_robot(pend2)
+    assert robot.joint_names == ("j1", "j2") and robot.removed_bodies == ("ball",)
+
+
+def test_unsupported_joint_is_a_model_error():
+    spec = mujoco.MjSpec.from_string(
+        '<mujoco><worldbody><body><joint type="ball"/><geom size="0.1"/></body></worldbody></mujoco>'
+    )
+    with pytest.raises(ModelError, match="hinge and slide"):
+        load_robot(spec)
+
+
+def test_spinbot_base_parameters():
+    base = base_parameters(TorqueRegressor("spinbot"))
+    assert base.n_standard == 30 and base.n_base == 5
+    assert base.names == (
+        "m_carriage + m_turntable",
+        "Izz_turntable + Izz_arm",
+        "m_arm",
+        "mx_arm",
+        "my_arm",
+    )
+    # rotation about z cannot see the x/y inertias of the bodies it carries
+    assert "Ixx_arm" in base.unidentifiable and "m_turntable" in base.dependent
+
+
+def test_pendulum_base_parameters_and_projection(pend2):
+    reg = TorqueRegressor(pend2)
+    base = base_parameters(reg)
+    assert base.n_standard == 20 and base.n_base == 6
+    assert "mz_link1 + m_link2" in base.names and "Iyy_link1 + m_link2" in base.names
+    # the base regressor reproduces Y pi exactly through the projection
+    q, dq, ddq = random_states(reg.robot, 50, 4)
+    Y = reg(q, dq, ddq)
+    pi = reg.true_parameters()
+    np.testing.assert_allclose(base.columns(Y) @ base.project(pi), Y @ pi, atol=1e-10)
+
+
+def _exact_data(model, n, seed, **flags):
+    reg = TorqueRegressor(model, **flags)
+    q, dq, ddq = _moving_states(reg.robot, n, seed)
+    return reg, np.hstack([q, dq, ddq]), reg.robot.mj_inverse(q, dq, ddq)
+
+
+@pytest.mark.parametrize("Estimator", [OLS, WLS, PhysicalLS])
+def test_estimators_recover_exact_base_parameters(Estimator, arm3):
+    reg, X, U = _exact_data(arm3, 400, 5, armature=True, viscous=True, coulomb=True)
+    extra, tol = ({"regularization": 1e-10}, 1e-3) if Estimator is PhysicalLS else ({}, 1e-7)
+    est = Estimator(arm3, armature=True, viscous=True, coulomb=True, **extra).fit(X, U)
+    truth = est.base_.project(reg.true_parameters())
+    np.testing.assert_allclose(est.base_parameters_, truth, rtol=tol, atol=tol)
+    assert est.nmse_.max() < 1e-8 and est.plausible_
+
+
+def test_noisy_ols_standard_errors_are_calibrated(pend2):
+    reg, X, U = _exact_data(pend2, 2000, 6)
+    truth = base_parameters(reg).project(reg.true_parameters())
+    rng = np.random.default_rng(0)
+    z = []
+    for _ in range(20):
+        est = OLS(pend2).fit(X, U + rng.normal(0, 0.5, U.shape))
+        z.append((est.base_parameters_ - truth) / est.std_errors_)
+    z = np.array(z)
+    assert 0.6 < z.std() < 1.4 and abs(z.mean()) < 0.5
+
+
+def test_joint_that_never_moves_warns_with_parameter_names():
+    reg = TorqueRegressor("spinbot")
+    q, dq, ddq = random_states(reg.robot, 300, 7)
+    q[:, 2], dq[:, 2], ddq[:, 2] = 0.4, 0.0, 0.0  # the radial slide never moves
+    U = reg.robot.mj_inverse(q, dq, ddq)
+    with pytest.warns(IdentifiabilityWarning, match=r"m_arm|mx_arm"):
+        est = OLS("spinbot").fit(np.hstack([q, dq, ddq]), U)
+    assert np.isnan(est.base_parameters_[list(est.base_.names).index("m_arm")])
+    assert est.unidentified_ == ["m_carriage + m_turntable", "Izz_turntable + Izz_arm", "m_arm",
+                                 "mx_arm"]  # fmt: skip
+    assert est.base_parameters_[-1] == pytest.approx(0.0, abs=1e-9)  # my_arm: still identified
+    np.testing.assert_allclose(est.predict(np.hstack([q, dq, ddq])), U, atol=1e-8)
+
+
+def test_wrong_shapes_name_the_argument():
+    est = OLS("spinbot")
+    with pytest.raises(ParameterError, match=r"^X: .*\(N, 9\)"):
+        est.fit(np.zeros((10, 6)), np.zeros((10, 2)))
+    with pytest.raises(ParameterError, match=r"^U: "):
+        est.fit(np.zeros((10, 9)), np.zeros((10, 2)))
+    with pytest.raises(ParameterError, match="solver"):
+        PhysicalLS("spinbot", solver="MOSEK").fit(np.zeros((10, 9)), np.zeros((10, 3)))
+
+
+SHEET_FIXED = {
+    f"{p}_{b}": 0.0 for b in ("carriage", "turntable", "arm") for p in INERTIAL_PARAMETERS[1:]
+} | {"m_turntable": 0.0}
+
+
+def test_course_data_physical_estimate_has_non_negative_masses(course_data_path):
+    from robolearn.dataset import load_dataset
+
+    ds = load_dataset(course_data_path)
+    ols = OLS("spinbot", fixed=SHEET_FIXED).fit(ds.X, ds.u)
+    masses = ols.base_parameter_dict()
+    assert masses["m_carriage"] < 0 and not ols.plausible_  # the course's negative m1
+    assert masses["m_arm"] == pytest.approx(1.6497, abs=2e-3)
+    for solver in ("CLARABEL", "SCS"):
+        phys = PhysicalLS("spinbot", fixed=SHEET_FIXED, solver=solver).fit(ds.X, ds.u)
+        params = phys.parameter_dict()
+        assert params["m_carriage"] >= -1e-6 and params["m_arm"] > 1.0
+        # the price: a worse (but bounded) fit than the implausible unconstrained one
+        assert phys.rss_ >= ols.rss_ * (1 - 1e-6)
+        assert phys.rss_ < 1.5 * ols.rss_
+    # the full regressor (free first moments and Izz) is plausible without constraints
+    full = OLS("spinbot").fit(ds.X, ds.u)
+    assert full.plausible_ and full.nmse_.max() < 0.01
