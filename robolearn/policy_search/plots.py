@@ -5,7 +5,8 @@ with the Student-t 95% interval of :func:`robolearn.policy_search.runner.confide
 Divergence keeps plots readable: a curve is drawn while every trial is finite and
 ends with a cross and the count of diverged trials; the y axis can be
 symmetric-log (``symlog=True``), which shows -2e5 and -1e12 next to -6. The band is
-clipped to the range spanned by the trials.
+clipped to the range spanned by the trials; after the first non-finite trial a dashed line
+continues with the mean of the trials that are still finite.
 """
 
 from __future__ import annotations
@@ -66,12 +67,18 @@ def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False) -> None:
                         lw=0)
         if stop < n_it and stop > 0:
             ax.plot(x[stop - 1], mean[-1], marker="x", ms=9, mew=2, color=color)
+            # the trials still finite, dashed (their mean is no longer over all trials)
+            with np.errstate(all="ignore"):
+                rest = np.nanmean(np.where(np.isfinite(values), values, np.nan)[:, stop - 1:],
+                                  axis=0)
+            ax.plot(x[stop - 1:], rest, color=color, lw=1.2, ls="--",
+                    label=f"{label}: mean of the still-finite trials")
     if symlog:
         ax.set_yscale("symlog", linthresh=10.0)
     ax.set_xlabel("iteration")
     ax.set_ylabel("average return (mean over trials)" + (" [symlog]" if symlog else ""))
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="best", fontsize=8)
 
 
 def plot_curves(
@@ -87,8 +94,8 @@ def plot_curves(
     draw_curves(ax, series, symlog=symlog)
     ax.set_title(title)
     if note:
-        ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, color="0.35",
-                va="bottom", ha="left")
+        ax.text(0.01, 0.99, note, transform=ax.transAxes, fontsize=7, color="0.35",
+                va="top", ha="left")
     return _save(fig, out)
 
 
