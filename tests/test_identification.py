@@ -229,3 +229,21 @@ def test_course_data_physical_estimate_has_non_negative_masses(course_data_path)
     # the full regressor (free first moments and Izz) is plausible without constraints
     full = OLS("spinbot").fit(ds.X, ds.u)
     assert full.plausible_ and full.nmse_.max() < 0.01
+
+
+def test_cli_identify_json_keys_and_joint_mismatch(course_data_path, tmp_path, capsys):
+    import json
+
+    from robolearn.cli import main
+
+    assert main(["identify", "--model", "spinbot", "--data", str(course_data_path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("parameters", "std_errors", "base_parameters", "nmse", "condition_number",
+                "plausible"):
+        assert key in out
+    assert set(out["nmse"]) == {"q1", "q2", "q3"}
+    xml = tmp_path / "pend2.xml"
+    xml.write_text(PEND2)
+    assert main(["identify", "--model", str(xml), "--data", str(course_data_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "3 joints in the data" in err and err.count("\n") == 1
