@@ -79,7 +79,7 @@ class ThrowTask(base.Task):
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         b = self.action_bound
-        return specs.BoundedArray((2,), np.float64, -b, b, name="action")
+        return specs.BoundedArray((2,), np.float64, np.full(2, -b), np.full(2, b), name="action")
 
     def initialize_episode(self, physics: Physics) -> None:
         if self.stepper is None:

@@ -58,7 +58,7 @@ _EQ_ACTIVE = mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
 
 # Below this batch size the calling thread runs the rollouts itself: handing
 # a few 100-step episodes to a pool costs more than it saves.
-_SERIAL_BELOW = 16
+_SERIAL_BELOW = 8
 
 
 def forward_kinematics(q: np.ndarray) -> np.ndarray:
@@ -208,6 +208,9 @@ def configure_model(model: mujoco.MjModel, profile: ThrowProfile) -> None:
         g = model.geom("ground").id
         if profile.ground:
             model.geom_conaffinity[g] = 1
+            # The broad phase filters on per-body unions compiled from the geoms.
+            body = model.geom_bodyid[g]
+            model.body_conaffinity[body] |= 1
         else:  # no contact: do not draw a floor the ball would pass through
             model.geom_rgba[g, 3] = 0.0
 
@@ -221,7 +224,7 @@ class ThrowEnv:
         ``"course"`` (default; exactly the course's simulation) or ``"physical"``.
     nthread : int or None
         Threads of the persistent rollout pool; None uses ``os.cpu_count()``
-        (at most 8). Batches smaller than 16 run on the calling thread.
+        (at most 8). Batches smaller than 8 run on the calling thread.
     **overrides
         Fields of :class:`~robolearn.throw.profiles.ThrowProfile` to change,
         e.g. ``torque_limit=50.0`` or ``ground=True`` for ``physical``.

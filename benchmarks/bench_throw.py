@@ -1,0 +1,168 @@
+"""Benchmark: batched throwing rewards against bare mujoco.rollout and the course's numpy loop.
+
+For batch sizes 25, 250 and 1000, the cost per episode of ``ThrowEnv(profile).rewards``
+(DMP, controls, rollout, hand-over, costs, divergence checks: everything) against
+
+(a) bare :func:`mujoco.rollout` of the same model for the same number of physics steps,
+    same thread configuration, pre-allocated outputs (the physical limit), target: our
+    cost within 1.5x;
+(b) a plain numpy loop implementation of the course's specification, one episode at a
+    time (how the course ran it; ~5.7 ms per episode on the 2-core machine), target:
+    at least 20x faster per episode.
+
+For ``physical`` (5 physics steps per control step, weld switched through ``eq_active``)
+(b) has no numpy counterpart; the course loop is reported as the cost reference.
+Timings are the best of several interleaved repeats (the machine is shared).
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from benchmarks._timing import row
+from robolearn.throw import ThrowEnv
+from robolearn.throw import env as throw_env
+
+BATCHES = (25, 250, 1000)
+
+
+def numpy_course_reward(theta: np.ndarray) -> float:
+    """The course task as plain per-step numpy code, one episode (the course's way)."""
+    dt, n = 0.01, 100
+    alpha, alpha_z, tau = 25.0, 8.0 / 3.0, 1.0
+    beta = alpha / 4.0
+    g = np.array([-np.pi, 0.0])
+    c = np.exp(-alpha_z * np.arange(5) / 4.0)
+    h = np.empty(5)
+    h[:4] = 0.5 / (0.65 * np.diff(c) ** 2)
+    h[4] = h[3]
+    w = np.asarray(theta, dtype=float).reshape(2, 5)
+    q_des = np.zeros((n, 2))
+    qd_des = np.zeros((n, 2))
+    q_des[0] = g
+    x = 1.0
+    for i in range(n - 1):
+        psi = np.exp(-h * (x - c) ** 2)
+        f = w @ psi * x / psi.sum()
+        qdd = (alpha * (beta * (g - q_des[i]) - qd_des[i] / tau) + f) * tau**2
+        qd_des[i + 1] = qd_des[i] + qdd * dt
+        q_des[i + 1] = q_des[i] + qd_des[i + 1] * dt
+        x -= alpha_z * x * tau * dt
+    kp = 1400.0
+    kd = 2 * np.sqrt(kp)
+    q = np.zeros((n, 2))
+    qd = np.zeros((n, 2))
+    q[0] = g
+    u = np.zeros((n - 1, 2))
+    b = np.zeros(2)
+    bd = np.zeros(2)
+    for i in range(n - 1):
+        u[i] = kp * (q_des[i] - q[i]) + kd * (qd_des[i] - qd[i])
+        qd[i + 1] = qd[i] + u[i] * dt
+        q[i + 1] = q[i] + qd[i + 1] * dt
+        if i <= 50:
+            a1, a12 = q[i + 1, 0], q[i + 1, 0] + q[i + 1, 1]
+            b = np.array([np.sin(a1) + np.sin(a12), np.cos(a1) + np.cos(a12)])
+            jac = np.array([[np.cos(a1) + np.cos(a12), np.cos(a12)],
+                            [-np.sin(a1) - np.sin(a12), -np.sin(a12)]])
+            bd = jac @ qd[i + 1]
+        else:
+            b = b + bd * dt
+            bd = bd - np.array([0.0, 10.0 * dt])
+    return float(-1e-4 * np.sum(u**2) - 1e4 * np.sum((np.array([2.0, 1.0]) - b) ** 2))
+
+
+class _Bare:
+    """Bare mujoco.rollout of the env's model: same steps, controls, threads, buffers."""
+
+    def __init__(self, env: ThrowEnv, batch: int) -> None:
+        m = env.model
+        p = env.profile
+        serial = batch < throw_env._SERIAL_BELOW or env.nthread <= 1
+        nthread = 0 if serial else env.nthread
+        self.runner = mj_rollout.Rollout(nthread=nthread)
+        self.data = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
+        self.models = [m] * batch
+        self.nstep = p.n_control_steps * p.n_substeps
+        self.spec = env._control_spec
+        ncontrol = mujoco.mj_stateSize(m, self.spec)
+        self.init = np.tile(env._initial, (batch, 1))
+        self.ctrl = np.zeros((batch, self.nstep, ncontrol))
+        self.ctrl[:, :, 0] = p.dmp.start[0]
+        if ncontrol > m.nu:
+            self.ctrl[:, :, m.nu:] = 1.0
+        self.state = np.empty((batch, self.nstep, self.init.shape[1]))
+        self.sens = np.empty((batch, self.nstep, m.nsensordata))
+
+    def __call__(self) -> None:
+        self.runner.rollout(self.models, self.data, self.init, self.ctrl, control_spec=self.spec,
+                            skip_checks=True, nstep=self.nstep, state=self.state,
+                            sensordata=self.sens)
+
+    def close(self) -> None:
+        self.runner.close()
+
+
+def _per_episode(fn, batch: int, calls: int) -> float:
+    t = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return (time.perf_counter() - t) / (calls * batch)
+
+
+def _numpy_loop_cost(episodes: int, repeats: int) -> float:
+    rng = np.random.default_rng(0)
+    thetas = 100.0 * rng.standard_normal((episodes, 10))
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for th in thetas:
+            numpy_course_reward(th)
+        best = min(best, (time.perf_counter() - t) / episodes)
+    return best
+
+
+def run(quick: bool) -> list[dict]:
+    repeats = 3 if quick else 7
+    budget = 2_000 if quick else 10_000  # episodes per timing sample
+    numpy_cost = _numpy_loop_cost(20 if quick else 100, 2 if quick else 3)
+    rows = [row("throw", "course numpy loop (spec, one episode at a time)", numpy_cost * 1e3,
+                "ms/episode", "course's own implementation ~5.7 ms", None, "reference")]
+    rng = np.random.default_rng(1)
+    for profile in ("course", "physical"):
+        env = ThrowEnv(profile)
+        for batch in BATCHES:
+            thetas = 100.0 * rng.standard_normal((batch, 10))
+            bare = _Bare(env, batch)
+            calls = max(1, budget // batch // (5 if profile == "physical" else 1))
+            ours_t, bare_t = float("inf"), float("inf")
+            env.rewards(thetas)
+            bare()
+            for _ in range(repeats):  # interleaved: both see the same machine load
+                ours_t = min(ours_t, _per_episode(lambda e=env, t=thetas: e.rewards(t), batch,
+                                                  calls))
+                bare_t = min(bare_t, _per_episode(bare, batch, calls))
+            bare.close()
+            nstep = env.profile.n_control_steps * env.profile.n_substeps
+            rows.append(row("throw", f"{profile} rewards, B={batch}", ours_t * 1e6, "us/episode",
+                            f"bare mujoco.rollout, same model, {nstep} steps "
+                            f"({bare_t * 1e6:.1f} us/episode)", ours_t / bare_t, "<= 1.5x"))
+            label = "numpy loop of the spec" if profile == "course" else (
+                "course numpy loop (cost reference; no numpy physical model)")
+            rows.append(row("throw", f"{profile} rewards, B={batch} speed-up", ours_t * 1e6,
+                            "us/episode", f"{label} ({numpy_cost * 1e3:.2f} ms/episode)",
+                            numpy_cost / ours_t, ">= 20x" if profile == "course" else "report"))
+        env.close()
+    return rows
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    from benchmarks.__main__ import format_table
+
+    print(format_table(run(quick="--quick" in sys.argv)))

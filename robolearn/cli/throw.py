@@ -1,0 +1,133 @@
+"""``robolearn throw``: rewards and headless renders of the ball-throwing pendulum."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from robolearn.cli import add_common, examples, subparser
+from robolearn.errors import ParameterError
+from robolearn.io import dumps
+
+N_THETA = 10
+
+
+def parse_theta(text: str) -> np.ndarray:
+    """Parse ``"v1,...,v10"`` (commas and/or spaces) into a finite (10,) array."""
+    parts = [p for p in text.replace(",", " ").split() if p]
+    if len(parts) != N_THETA:
+        raise ParameterError("--theta", f"expected {N_THETA} comma-separated numbers, got "
+                             f"{len(parts)}")
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError as exc:
+        raise ParameterError("--theta", f"not a number: {exc}") from None
+    if not np.all(np.isfinite(values)):
+        raise ParameterError("--theta", "contains NaN or inf")
+    return values
+
+
+def _add_theta(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--theta", default=",".join(["0"] * N_THETA), metavar="v1,...,v10",
+        help="DMP weights: 5 for joint 1, then 5 for joint 2 (default: zeros); write "
+             "--theta=-1,2,... when the first value is negative",
+    )
+    parser.add_argument("--profile", choices=["course", "physical"], default="course",
+                        help="course: the course's exact dynamics; physical: rigid-body physics")
+
+
+def _reward(args: argparse.Namespace) -> int:
+    from robolearn.throw import ThrowEnv
+
+    theta = parse_theta(args.theta)
+    env = ThrowEnv(args.profile, nthread=0, torque_limit=args.torque_limit,
+                   ground=True if args.ground else None)
+    summary = env.rollout(theta).summary()
+    if args.json:
+        print(dumps(summary))
+    else:
+        bx, bz = summary["ball_final"]
+        print(f"profile        {summary['profile']}")
+        print(f"reward         {summary['reward']:.6f}")
+        print(f"torque_cost    {summary['torque_cost']:.6f}")
+        print(f"distance_cost  {summary['distance_cost']:.6f}")
+        print(f"ball_final     ({bx:.6f}, {bz:.6f}) m")
+        print(f"diverged       {summary['diverged']}")
+    return 0
+
+
+def _render(args: argparse.Namespace) -> int:
+    from robolearn.throw import ThrowEnv
+    from robolearn.throw.render import animation, filmstrip
+
+    theta = parse_theta(args.theta)
+    out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        raise ParameterError("--out", f"the filmstrip must be a .png file, got {out.name!r}")
+    env = ThrowEnv(args.profile, nthread=0)
+    written = [filmstrip(theta, out_path=out, env=env, height=args.height, width=args.width)]
+    written.append(out.with_suffix(".pdf"))
+    if not args.no_animation:
+        anim = Path(args.animation) if args.animation else out.with_suffix(".gif")
+        written.append(animation(theta, out_path=anim, env=env, height=args.height,
+                                 width=args.width))
+    if args.json:
+        print(dumps({"files": [str(p) for p in written], "profile": env.profile.name}))
+    else:
+        for p in written:
+            print(p)
+    return 0
+
+
+def register(subparsers) -> None:
+    parser = subparser(
+        subparsers, "throw",
+        help="ball-throwing 2-link pendulum: rewards and renders",
+        description="The policy-search task: a 2-link arm driven by two 5-basis DMPs throws a "
+                    "ball at the target (2, 1). Profiles: course (exact course dynamics in "
+                    "MuJoCo) and physical (1 m / 1 kg rods, gravity, welded ball).",
+        epilog=examples(
+            "robolearn throw reward --theta 0,0,0,0,0,0,0,0,0,0",
+            "robolearn throw reward --profile physical --theta 300,100,-200,500,200,"
+            "-300,400,100,0,-100 --json",
+            "robolearn throw render --theta 300,100,-200,500,200,-300,400,100,0,-100 "
+            "--out throw.png",
+        ),
+    )
+    sub = parser.add_subparsers(dest="throw_command", metavar="SUBCOMMAND",
+                                parser_class=type(parser))
+    sub.required = True
+
+    rew = subparser(sub, "reward", help="reward of one throw",
+                    epilog=examples("robolearn throw reward --theta 0,0,0,0,0,0,0,0,0,0 --json"))
+    _add_theta(rew)
+    rew.add_argument("--torque-limit", type=float, default=None, metavar="NM",
+                     help="physical profile: joint torque bound (N m)")
+    rew.add_argument("--ground", action="store_true",
+                     help="physical profile: ball-ground contact (plane at z = -2.5 m)")
+    add_common(rew)
+    rew.set_defaults(func=_reward)
+
+    ren = subparser(sub, "render", help="headless filmstrip PNG/PDF and GIF/MP4 of a throw",
+                    epilog=examples("robolearn throw render --theta 0,0,0,0,0,0,0,0,0,0 "
+                                    "--out throw.png --animation throw.gif"))
+    _add_theta(ren)
+    ren.add_argument("--out", required=True, metavar="FILE.png",
+                     help="filmstrip PNG (a PDF is written next to it)")
+    ren.add_argument("--animation", default=None, metavar="FILE",
+                     help="animation path, .gif or .mp4 (default: FILE.gif next to --out)")
+    ren.add_argument("--no-animation", action="store_true", help="only the filmstrip")
+    ren.add_argument("--width", type=int, default=320, help="frame width in pixels")
+    ren.add_argument("--height", type=int, default=240, help="frame height in pixels")
+    add_common(ren)
+    ren.set_defaults(func=_render)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from robolearn.cli import main
+
+    sys.exit(main(["throw", *sys.argv[1:]]))
