@@ -49,6 +49,12 @@
     </body>
   </worldbody>
 
+  <!-- Target box of generated movements (q1 low high, q2 low high, q3 low high), read by
+       robolearn.simulate.default_workspace; q3 stays clear of the spin axis. -->
+  <custom>
+    <numeric name="workspace" data="0 0.25  -1 1  0.3 0.8"/>
+  </custom>
+
   <actuator>
     <motor name="u1" joint="q1"/>
     <motor name="u2" joint="q2"/>

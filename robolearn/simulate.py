@@ -128,8 +128,20 @@ def point_to_point_reference(
     return targets[seg] + delta * p, delta * dp / duration, delta * ddp / duration**2
 
 
+WORKSPACE_NUMERIC = "workspace"
+
+
 def default_workspace(model: mujoco.MjModel) -> np.ndarray:
-    """Central 60% of each limited joint's range; ``[-1, 1]`` for unlimited joints."""
+    """The model's own target box, else the central 60% of each limited joint's range.
+
+    A model declares its box as ``<custom><numeric name="workspace" data="lo1 hi1
+    lo2 hi2 ..."/></custom>``; unlimited joints without one get ``[-1, 1]``.
+    """
+    for i in range(model.nnumeric):
+        if model.numeric(i).name == WORKSPACE_NUMERIC:
+            data = np.asarray(model.numeric(i).data, dtype=float)
+            if data.size == 2 * model.njnt:
+                return data.reshape(model.njnt, 2).copy()
     ws = np.tile([-1.0, 1.0], (model.njnt, 1))
     for j in range(model.njnt):
         if model.jnt_limited[j]:

@@ -189,3 +189,14 @@ def test_cli_bad_file_names_the_line(tmp_path, capsys):
     bad.write_text("\n".join(" ".join(["1"] * 4) for _ in range(11)))
     assert main(["spinbot", "identify", str(bad)]) == 2
     assert "expected 12 channels" in capsys.readouterr().err
+
+
+def test_generic_simulator_uses_the_models_workspace():
+    """spinbot.xml declares its target box, so q3 never crosses the spin axis."""
+    from robolearn.mjcf import compile_spec, load_spec
+    from robolearn.simulate import default_workspace
+
+    np.testing.assert_array_equal(default_workspace(compile_spec(load_spec("spinbot"))), WORKSPACE)
+    ds = simulate("spinbot", 1500, viscous=0.3, coulomb=0.5, seed=2)
+    assert np.all(ds.q[:, 2] > 0.25) and np.all(np.isfinite(ds.ddq))
+    assert np.max(np.abs(ds.ddq)) < 200
