@@ -20,6 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from robolearn import report as rp
 from robolearn.errors import ParameterError
 from robolearn.io import to_jsonable, write_json
@@ -148,7 +150,37 @@ def part_gridworld(out: Path, opt: Options) -> dict:
     from robolearn import gridworld
 
     res = gridworld.reproduce(out, quick=opt.quick)
-    return _generic_part("Grid world: dynamic programming", res, out)
+    fc, v15 = res["first_change"], res["values_T15"]
+    mc, er, it = res["most_common_action"], res["expected_return"], res["iterations"]
+    mf = res["model_free"]
+    counts = ", ".join(f"{name} {n}" for name, n in
+                       zip(("down", "right", "up", "left", "stay"), mc["reported"], strict=True))
+    summary = [
+        "The course world: 9 x 10 cells, rewards T 1000, C -3000, D 35, W -100, dangerous "
+        "O -1e5 (passable), collected when an action starts; actions down, right, up, left, "
+        "stay. Course state (9,4) is (8,3) in the 0-based indexing used here.",
+        f"**At which horizon does the robot in (9,4) act differently?** Deterministic: for "
+        f"T < {fc['deterministic']} it stays on its dirt cell; from T = {fc['deterministic']} "
+        f"on it heads right, past the cat, to the toy (V_15 = {v15['deterministic']:g}; the "
+        f"greedy path returns {res['greedy_path']['return']:g}). Stochastic: from T = "
+        f"{fc['stochastic']} on it stays (V_15 = {v15['stochastic']:g}).",
+        f"**Most common action, stochastic model, T = 15:** {mc['most_common_name']} "
+        f"(counts with the lowest-id tie rule: {counts}; {mc['tied_cells']} cells have tied "
+        "actions, counted explicitly in the results).",
+        f"Infinite horizon, gamma = 0.8: value iteration stops after {it['deterministic']} "
+        f"sweeps (deterministic) and {it['stochastic']} (stochastic) with the sup-norm rule "
+        f"||V_n+1 - V_n|| < eps (1 - gamma) / gamma, eps = 1e-6; policy iteration needs "
+        f"{it['deterministic_pi']} and {it['stochastic_pi']} exact evaluations.",
+        f"Expected return of the stochastic T = 15 policy from {tuple(er['start'])}: "
+        f"{er['exact']:.2f} exactly; Monte Carlo over {er['episodes']} episodes "
+        f"{er['monte_carlo_mean']:.1f} +- {er['monte_carlo_stderr']:.1f} (one standard error; "
+        "the -1e5 cells make the return heavy-tailed).",
+        f"Model-free ({mf['episodes']} episodes): Q-learning reaches a relative sup-norm "
+        f"error of {mf['q_learning_deterministic']:.1e} (deterministic) and "
+        f"{mf['q_learning_stochastic']:.1e} (stochastic) against value iteration, TD(0) "
+        f"{mf['td0_deterministic']:.1e} and {mf['td0_stochastic']:.1e}.",
+    ]
+    return _generic_part("Grid world: dynamic programming", res | {"summary": summary}, out)
 
 
 def part_policy_search(profile: str) -> Callable[[Path, Options], dict]:
@@ -156,10 +188,78 @@ def part_policy_search(profile: str) -> Callable[[Path, Options], dict]:
         from robolearn import policy_search
 
         res = policy_search.reproduce(out, quick=opt.quick, profile=profile)
+        confs = res["configurations"]
+        rows = []
+        for c in confs.values():
+            lo, hi = c["final_ci95"]
+            rows.append([c["label"], float(c["final_mean_return"]), f"[{rp.fmt(lo)}, {rp.fmt(hi)}]",
+                         "**yes**" if c["diverged"] else "no", int(c["episodes"])])
+        summary = [
+            f"{res['trials']} trials x {res['iterations']} iterations x {res['samples']} "
+            f"episodes per configuration{' (quick setting)' if opt.quick else ''}; search "
+            "distribution N(mu, sigma^2 I) with mu_0 = 0, sigma_0 = 10; 95% intervals are "
+            "Student-t over the trials' average returns at the final iteration."
+        ]
+        facts = res.get("course_facts")
+        if facts:
+            summary.append(
+                "Course expectations: no baseline at alpha 0.1 diverges -> "
+                f"{'diverged' if facts['no_baseline_diverges']['measured'] else 'did not diverge'}; "
+                f"mean baseline alpha 0.1 about -1.7e3 after 100 iterations -> "
+                f"{facts['mean_baseline_a0.1_final']['measured']:.4g} after "
+                f"{facts['mean_baseline_a0.1_final']['iterations']}; alpha 0.4 plateaus near "
+                f"-60 within about 50 iterations -> {facts['mean_baseline_a0.4_at_50']['measured']:.4g}"
+                f" at 50, {facts['mean_baseline_a0.4_final']['measured']:.4g} at the end.")
+        best_name = max(confs, key=lambda k: -np.inf if confs[k]["diverged"]
+                        else confs[k]["best_theta_return"])
+        best = confs[best_name]
+        tables = [{"title": f"Final returns ({profile} profile)",
+                   "header": ["configuration", "final mean return", "95% interval", "diverged",
+                              "episodes"], "rows": rows}]
+        figures = list(res["figures"])
+        strip = out / f"best_throw_{profile}.png"
+        figures.append(_throw_filmstrip(best["best_theta"], profile, strip,
+                                        f"Best throw ({best['label']}, {profile} profile): "
+                                        f"return {best['best_theta_return']:.4g}"))
+        res = res | {"summary": summary, "tables": tables, "figures": figures}
         return _generic_part(f"Policy search ({profile} profile)", res, out)
 
     run.__doc__ = f"Figures 5-8 and the method comparison on the {profile} profile."
     return run
+
+
+def _throw_filmstrip(theta, profile: str, path: Path, caption: str) -> dict:
+    """MuJoCo's off-screen filmstrip, or a drawn one from the same rollout without GL."""
+    from robolearn.throw import RenderError, ThrowEnv, filmstrip
+
+    try:
+        filmstrip(np.asarray(theta), profile, path)
+        return {"path": str(path), "caption": caption + " (frames at steps 1, 25, 50, 75, 100)."}
+    except RenderError as exc:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        roll = ThrowEnv(profile).rollout(np.asarray(theta))
+        fig, axes = plt.subplots(1, 5, figsize=(13, 2.9), sharex=True, sharey=True)
+        for ax, step in zip(axes, (1, 25, 50, 75, 100), strict=True):
+            i = step - 1
+            a1 = roll.q[i, 0]
+            elbow = np.array([np.sin(a1), np.cos(a1)])
+            ax.plot([0, elbow[0], roll.ee_pos[i, 0]], [0, elbow[1], roll.ee_pos[i, 1]], "-o",
+                    color="0.3", lw=3)
+            ax.plot(roll.ball_pos[: i + 1, 0], roll.ball_pos[: i + 1, 1], ".", color="tab:orange")
+            ax.plot(*roll.target, "x", color="tab:red", ms=10, mew=2)
+            ax.set_title(f"step {step} (t = {roll.time[i]:.2f} s)", fontsize=9)
+            ax.set_aspect("equal")
+        fig.suptitle(f"{profile} throw, reward {roll.reward:.4g} (drawn: {exc})", fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        fig.savefig(path.with_suffix(".pdf"))
+        plt.close(fig)
+        return {"path": str(path), "caption": caption + " (drawn from the MuJoCo rollout; no "
+                "OpenGL backend for off-screen rendering here)."}
 
 
 def part_exploration(out: Path, opt: Options) -> dict:

@@ -57,3 +57,18 @@ def test_cli_bad_course_data_is_one_line(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path), "--course-data", "nope.txt"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: nope.txt") and err.count("\n") == 1
+
+
+def test_filmstrip_falls_back_to_a_drawing_without_gl(tmp_path, monkeypatch):
+    import numpy as np
+
+    import robolearn.throw as throw
+
+    def no_gl(*args, **kwargs):
+        raise throw.RenderError("no OpenGL backend (test)")
+
+    monkeypatch.setattr(throw, "filmstrip", no_gl)
+    fig = rep._throw_filmstrip(np.zeros(10), "course", tmp_path / "strip.png", "zero weights")
+    assert "drawn from the MuJoCo rollout" in fig["caption"]
+    assert (tmp_path / "strip.png").stat().st_size > 5000
+    assert (tmp_path / "strip.pdf").is_file()
