@@ -1,0 +1,116 @@
+"""Figures of the exploration comparison: learning curves and gradient-variance estimates."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import FuncFormatter
+
+from robolearn.policy_search.plots import draw_curves
+
+__all__ = ["plot_learning_curves", "plot_variance", "save_figure"]
+
+SHORT = {"episode": "episode-based", "reinforce": "step-based REINFORCE",
+         "gpomdp": "step-based G(PO)MDP"}
+
+
+def save_figure(fig, path: str | os.PathLike) -> list[Path]:
+    """Save ``fig`` as ``path`` with suffixes .png (dpi 150) and .pdf, atomically; close it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stem = path.with_suffix("") if path.suffix.lower() in (".png", ".pdf") else path
+    out = []
+    for ext, kw in ((".png", {"dpi": 150}), (".pdf", {})):
+        p = stem.with_name(stem.name + ext)
+        tmp = p.with_name(f".{p.name}.tmp{ext}")
+        fig.savefig(tmp, bbox_inches="tight", format=ext[1:], **kw)
+        os.replace(tmp, p)
+        out.append(p)
+    plt.close(fig)
+    return out
+
+
+def _labelled(runs: dict, key: str, tuning: dict) -> list[tuple[str, np.ndarray]]:
+    out = []
+    for m, res in runs.items():
+        cfg = res["config"]
+        label = f"{SHORT.get(m, m)} (sigma={cfg['sigma']:.3g}, alpha={tuning[m]['alpha']:g})"
+        out.append((label, np.asarray(res[key], float)))
+    return out
+
+
+def plot_learning_curves(result: dict, path: str | os.PathLike) -> list[Path]:
+    """Two panels: noise-free return of the mean parameters, and the exploratory return.
+
+    The x axis counts episodes (iterations x episodes per iteration), equal for all methods.
+    """
+    runs, tuning = result["runs"], result["tuning"]
+    episodes = result["settings"]["episodes"]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=True)
+    panels = (("mean_returns", "return of the mean parameters (noise-free)"),
+              ("returns", "mean return of the exploratory episodes"))
+    for ax, (key, title) in zip(axes, panels, strict=True):
+        draw_curves(ax, _labelled(runs, key, tuning), symlog=True)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda t, _pos: f"{t * episodes:g}"))
+        ax.set_xlim(0, max(r[key].shape[1] for r in runs.values()) + 1)
+        ax.set_xlabel(f"episodes ({episodes} per iteration)")
+        ax.set_title(title, fontsize=10)
+    axes[0].set_ylabel("return (mean over trials, 95% band) [symlog]")
+    axes[1].set_ylabel("")
+    n_trials = next(iter(runs.values()))["returns"].shape[0]
+    fig.suptitle(f"Step-based vs episode-based exploration, {result['profile']} profile, "
+                 f"{n_trials} trials, normalised steps of length alpha", fontsize=11)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def plot_variance(result: dict, path: str | os.PathLike) -> list[Path]:
+    """Relative variance and direction quality of the estimators against the noise level."""
+    rows = result["variance"]
+    points = list(dict.fromkeys(r["point"] for r in rows))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = ["-", "--", ":"]
+    markers = {"episode": "o", "reinforce": "s", "gpomdp": "^"}
+    for pi, point in enumerate(points):
+        for mi, m in enumerate(methods):
+            sel = sorted((r for r in rows if r["point"] == point and r["method"] == m),
+                         key=lambda r: r["factor"])
+            if not sel:
+                continue
+            f = np.array([r["factor"] for r in sel])
+            kw = {"color": colors[mi % len(colors)], "ls": styles[pi % len(styles)],
+                  "marker": markers.get(m, "o"), "ms": 5, "mfc": "none" if m == "gpomdp" else None}
+            label = f"{SHORT.get(m, m)}, {point}"
+            axes[0].plot(f, [r["relative_variance"] for r in sel], label=label, **kw)
+            cos = np.array([r["cosine"] for r in sel])
+            se = np.array([r["cosine_se"] for r in sel])
+            axes[1].errorbar(f, cos, yerr=1.96 * se, label=label, capsize=2, **kw)
+    sig = result["sigmas"]
+    xlab = (f"noise level / reference  (reference: sigma_theta = {sig['episode']:g}, "
+            f"sigma_u = {sig['reinforce']:.3g} N m)")
+    axes[0].set_xscale("log", base=2)
+    axes[0].set_yscale("log")
+    axes[0].set_xlabel(xlab)
+    axes[0].set_ylabel("tr Cov(g) / ||grad R||^2  (one batch)")
+    axes[0].set_title(f"relative variance, {result['settings']['episodes']} episodes per batch",
+                      fontsize=10)
+    axes[1].set_xscale("log", base=2)
+    axes[1].set_xlabel(xlab)
+    axes[1].set_ylabel("E cos(g, grad R)  (95% interval)")
+    axes[1].set_ylim(-0.05, 1.0)
+    axes[1].set_title("direction quality of one batch's estimate", fontsize=10)
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(fontsize=7, loc="center right")
+    fig.suptitle("Gradient estimates at fixed theta over independent batches "
+                 "(grad R: finite differences of the noise-free return)", fontsize=11)
+    fig.tight_layout()
+    return save_figure(fig, path)
