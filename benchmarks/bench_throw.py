@@ -97,11 +97,12 @@ class _Bare:
             self.ctrl[:, :, m.nu:] = 1.0
         self.state = np.empty((batch, self.nstep, self.init.shape[1]))
         self.sens = np.empty((batch, self.nstep, m.nsensordata))
+        self.chunk = max(1, -(-batch // max(2 * env.nthread, 1)))  # as ThrowEnv does
 
     def __call__(self) -> None:
         self.runner.rollout(self.models, self.data, self.init, self.ctrl, control_spec=self.spec,
                             skip_checks=True, nstep=self.nstep, state=self.state,
-                            sensordata=self.sens)
+                            sensordata=self.sens, chunk_size=self.chunk)
 
     def close(self) -> None:
         self.runner.close()
@@ -128,10 +129,11 @@ def _numpy_loop_cost(episodes: int, repeats: int) -> float:
 
 def run(quick: bool) -> list[dict]:
     repeats = 3 if quick else 7
-    budget = 2_000 if quick else 10_000  # episodes per timing sample
+    budget = 500 if quick else 5_000  # episodes per timing sample
     numpy_cost = _numpy_loop_cost(20 if quick else 100, 2 if quick else 3)
     rows = [row("throw", "course numpy loop (spec, one episode at a time)", numpy_cost * 1e3,
-                "ms/episode", "course's own implementation ~5.7 ms", None, "reference")]
+                "ms/episode", "the course's own implementation: ~5.7 ms (issue 4)", None,
+                "reference")]
     rng = np.random.default_rng(1)
     for profile in ("course", "physical"):
         env = ThrowEnv(profile)
@@ -153,9 +155,18 @@ def run(quick: bool) -> list[dict]:
                             f"({bare_t * 1e6:.1f} us/episode)", ours_t / bare_t, "<= 1.5x"))
             label = "numpy loop of the spec" if profile == "course" else (
                 "course numpy loop (cost reference; no numpy physical model)")
+            if batch == 25:
+                rows.append(row("throw", f"{profile}: 150k episodes in batches of 25 (projected)",
+                                150_000 * ours_t, "s", "policy-search budget", None,
+                                "< 60 s" if profile == "course" else "report"))
             rows.append(row("throw", f"{profile} rewards, B={batch} speed-up", ours_t * 1e6,
                             "us/episode", f"{label} ({numpy_cost * 1e3:.2f} ms/episode)",
                             numpy_cost / ours_t, ">= 20x" if profile == "course" else "report"))
+            if profile == "course":
+                rows.append(row("throw", f"course rewards, B={batch} vs course implementation",
+                                ours_t * 1e6, "us/episode",
+                                "the course's implementation, 5.7 ms/episode (quoted in issue 4)",
+                                5.7e-3 / ours_t, ">= 20x"))
         env.close()
     return rows
 

@@ -395,6 +395,9 @@ class ThrowEnv:
         init[:] = self._initial
         models = self._model_list(batch)
         nsens = self.model.nsensordata
+        # A couple of chunks per thread instead of mujoco's default of ~10: fewer
+        # hand-offs between threads, which dominate for the small batches of policy search.
+        chunk = max(1, -(-batch // max(2 * self.nthread, 1)))
         with self._lock:
             runner, datas = self._runner(batch)
             if not p.exact_course:
@@ -403,7 +406,7 @@ class ThrowEnv:
                 sens = np.empty((batch, nstep, nsens))
                 runner.rollout(
                     models, datas, init, ctrl, control_spec=self._control_spec,
-                    skip_checks=True, nstep=nstep, state=states, sensordata=sens,
+                    skip_checks=True, nstep=nstep, state=states, sensordata=sens, chunk_size=chunk,
                 )
                 return traj, states, sens
             # Course: hold segment (steps 0..r), hand-over, flight segment.
@@ -415,7 +418,7 @@ class ThrowEnv:
             e1 = np.empty((batch, n1, nsens))
             runner.rollout(
                 models, datas, init, c1, control_spec=_CTRL, skip_checks=True,
-                nstep=n1, state=s1, sensordata=e1,
+                nstep=n1, state=s1, sensordata=e1, chunk_size=chunk,
             )
             mid = s1[:, -1].copy()
             q, qd = mid[:, self._arm_q], mid[:, self._arm_v]
@@ -430,7 +433,7 @@ class ThrowEnv:
             if n2 > 0:
                 runner.rollout(
                     models, datas, mid, c2, control_spec=_CTRL, skip_checks=True,
-                    nstep=n2, state=s2, sensordata=e2,
+                    nstep=n2, state=s2, sensordata=e2, chunk_size=chunk,
                 )
         states = np.concatenate([s1, s2], axis=1)
         sens = np.concatenate([e1, e2], axis=1)
