@@ -101,3 +101,15 @@ def test_pinocchio_parses_the_arm():
         blocks.append(pin.computeJointTorqueRegressor(model, data, q, v, a).copy())
     regressor = np.vstack(blocks)
     assert np.linalg.matrix_rank(regressor, tol=1e-8) == 6  # base parameters of a planar 2R arm
+
+
+def test_physical_divergence_is_flagged(physical):
+    from robolearn.throw import DIVERGENCE_PENALTY
+
+    thetas = np.zeros((2, 10))
+    thetas[1] = 1e300
+    out = physical.evaluate(thetas)
+    assert out.diverged.tolist() == [False, True]
+    assert out.rewards[1] == DIVERGENCE_PENALTY and np.isfinite(out.rewards).all()
+    r = physical.rollout(thetas[1])
+    assert r.diverged and r.reward == DIVERGENCE_PENALTY

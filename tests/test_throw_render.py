@@ -65,6 +65,24 @@ def test_cli_render(gl, tmp_path, capsys):
     assert all((tmp_path / p.split("/")[-1]).is_file() for p in files)
 
 
+def test_schematic_filmstrip_needs_no_gl(tmp_path):
+    from robolearn.errors import ParameterError
+    from robolearn.throw import filmstrip
+
+    png = filmstrip(np.zeros(10), "physical", tmp_path / "s.png", renderer="schematic")
+    assert png.stat().st_size > 10_000 and png.with_suffix(".pdf").is_file()
+    with pytest.raises(ParameterError, match="renderer"):
+        filmstrip(np.zeros(10), "course", tmp_path / "t.png", renderer="vulkan")
+    with pytest.raises(ParameterError, match="theta"):
+        filmstrip(np.zeros(3), "course", tmp_path / "t.png", renderer="schematic")
+
+
+def test_cli_render_schematic(tmp_path, capsys):
+    out = tmp_path / "s.png"
+    assert main(["throw", "render", "--renderer", "schematic", "--out", str(out)]) == 0
+    assert out.is_file() and not out.with_suffix(".gif").exists()
+
+
 def test_cli_reward_json(capsys):
     assert main(["throw", "reward", "--theta", "0,0,0,0,0,0,0,0,0,0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

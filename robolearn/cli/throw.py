@@ -69,9 +69,10 @@ def _render(args: argparse.Namespace) -> int:
     if out.suffix.lower() != ".png":
         raise ParameterError("--out", f"the filmstrip must be a .png file, got {out.name!r}")
     env = ThrowEnv(args.profile, nthread=0)
-    written = [filmstrip(theta, out_path=out, env=env, height=args.height, width=args.width)]
+    written = [filmstrip(theta, out_path=out, env=env, height=args.height, width=args.width,
+                         renderer=args.renderer)]
     written.append(out.with_suffix(".pdf"))
-    if not args.no_animation:
+    if not args.no_animation and args.renderer == "mujoco":
         anim = Path(args.animation) if args.animation else out.with_suffix(".gif")
         written.append(animation(theta, out_path=anim, env=env, height=args.height,
                                  width=args.width))
@@ -121,6 +122,9 @@ def register(subparsers) -> None:
     ren.add_argument("--animation", default=None, metavar="FILE",
                      help="animation path, .gif or .mp4 (default: FILE.gif next to --out)")
     ren.add_argument("--no-animation", action="store_true", help="only the filmstrip")
+    ren.add_argument("--renderer", choices=["mujoco", "schematic"], default="mujoco",
+                     help="mujoco: off-screen MuJoCo frames (needs EGL or OSMesa); schematic: "
+                          "matplotlib drawing of the same states, no GL, no animation")
     ren.add_argument("--width", type=int, default=320, help="frame width in pixels")
     ren.add_argument("--height", type=int, default=240, help="frame height in pixels")
     add_common(ren)

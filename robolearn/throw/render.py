@@ -211,6 +211,26 @@ def _check_theta(theta, n: int) -> np.ndarray:
     return arr
 
 
+def _schematic_panel(ax, result, i: int) -> None:
+    """Draw the arm, ball, trace and target of control point ``i`` with matplotlib."""
+    q = result.q[i]
+    elbow = np.array([np.sin(q[0]), np.cos(q[0])])
+    ax.plot([0.0, elbow[0], result.ee_pos[i, 0]], [0.0, elbow[1], result.ee_pos[i, 1]],
+            "-o", color="tab:blue", lw=3, ms=4)
+    ax.plot(*result.ball_pos[: i + 1].T, ".", color="tab:orange", ms=2)
+    ax.plot(*result.ball_pos[i], "o", color="tab:orange", ms=8)
+    ax.plot(*result.target, "o", color="red", ms=7)
+    pts = np.concatenate([result.ball_pos, result.ee_pos, result.target[None], [[0.0, 0.0]]])
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    lo, hi = np.clip(pts.min(axis=0), -50, 50) - 0.3, np.clip(pts.max(axis=0), -50, 50) + 0.3
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)", fontsize=7)
+    ax.set_ylabel("z (m)", fontsize=7)
+    ax.tick_params(labelsize=6)
+
+
 def filmstrip(
     theta,
     profile: str = "course",
@@ -219,6 +239,7 @@ def filmstrip(
     height: int = 240,
     width: int = 320,
     env=None,
+    renderer: str = "auto",
 ) -> Path:
     """Render the throw at control points 1, 25, 50, 75 and 100 into one PNG (and PDF).
 
@@ -231,14 +252,19 @@ def filmstrip(
     out_path : path
         Output PNG; a PDF with the same stem is written next to it.
     height, width : int
-        Pixel size of each frame.
+        Pixel size of each MuJoCo frame.
     env : ThrowEnv or None
         Reuse an existing environment (its profile wins over ``profile``).
+    renderer : {"auto", "mujoco", "schematic"}
+        ``"mujoco"``: off-screen MuJoCo frames (raises :class:`RenderError`
+        without a GL backend); ``"schematic"``: matplotlib line drawings of the
+        same states (no GL needed); ``"auto"``: MuJoCo when a GL backend works,
+        else the schematic.
 
     Returns
     -------
     Path
-        The PNG written. Raises :class:`RenderError` without a GL backend.
+        The PNG written.
     """
     import matplotlib
 
@@ -247,20 +273,31 @@ def filmstrip(
 
     from robolearn.throw.env import ThrowEnv
 
+    if renderer not in ("auto", "mujoco", "schematic"):
+        raise ParameterError("renderer", f"must be auto, mujoco or schematic, got {renderer!r}")
     env = env if env is not None else ThrowEnv(profile, nthread=0)
     theta = _check_theta(theta, env.profile.n_params)
     out = Path(out_path)
     if out.suffix.lower() != ".png":
         raise ParameterError("out_path", f"filmstrip must be a .png file, got {out.name!r}")
+    if renderer == "auto":
+        renderer = "mujoco" if gl_backend() is not None else "schematic"
     result = env.rollout(theta)
     steps = FILMSTRIP_STEPS
-    frames = render_rollout(result, env.model, [s - 1 for s in steps], height=height, width=width)
-    fig, axes = plt.subplots(1, len(frames), figsize=(2.6 * len(frames), 2.6 * height / width + 0.9))
-    for ax, frame, s in zip(axes, frames, steps, strict=True):
-        ax.imshow(frame)
+    index = [s - 1 for s in steps]
+    aspect = height / width if renderer == "mujoco" else 1.0
+    fig, axes = plt.subplots(1, len(steps), figsize=(2.6 * len(steps), 2.6 * aspect + 0.9))
+    if renderer == "mujoco":
+        frames = render_rollout(result, env.model, index, height=height, width=width)
+        for ax, frame in zip(axes, frames, strict=True):
+            ax.imshow(frame)
+            ax.set_xticks([])
+            ax.set_yticks([])
+    else:
+        for ax, i in zip(axes, index, strict=True):
+            _schematic_panel(ax, result, i)
+    for ax, s in zip(axes, steps, strict=True):
         ax.set_title(f"step {s}  (t = {result.time[s - 1]:.2f} s)", fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
     fig.suptitle(
         f"{env.profile.name} throw: reward {result.reward:.1f}, ball at "
         f"({result.ball_final[0]:.2f}, {result.ball_final[1]:.2f}) m, target "
