@@ -123,6 +123,7 @@ def report(result: dict, out_dir: Path) -> dict:
         fmin = min(v["factor"] for v in result["variance"])
         ref = {(v["point"], v["method"]): v for v in result["variance"] if v["factor"] == fmin}
     p0 = result["variance"][0]["point"]
+    pl = result["variance"][-1]["point"]
     e0, s0, g0 = (ref[(p0, m)] for m in ("episode", "reinforce", "gpomdp"))
     noise = result["noise"]
     summary = [
@@ -144,11 +145,14 @@ def report(result: dict, out_dir: Path) -> dict:
         "G(PO)MDP and REINFORCE are almost identical here: the return is dominated by the "
         "terminal distance cost, so the reward-to-go equals the return at every step except "
         "for the small torque-cost terms.",
-        "The relative variance hardly depends on the noise level (within a factor "
-        f"{_spread(result, 'episode'):.2g} for episode-based, {_spread(result, 'reinforce'):.2g}"
-        " for REINFORCE over the sweep): in the near-linear regime the likelihood-ratio "
-        "estimate's noise and signal scale alike; both estimators stay unbiased "
-        f"(projection on the true gradient {e0['projection']:.2f} ± "
+        f"Against the noise level the relative variance is flat where the return is close to "
+        f"linear in the noise (theta = 0: max/min over the sweep {_spread(result, 'episode', p0):.2g}"
+        f" episode-based, {_spread(result, 'reinforce', p0):.2g} step-based; noise and signal "
+        f"of the likelihood ratio scale alike) and grows near the optimum, where the return is "
+        f"curved (last theta: {_spread(result, 'episode', pl):.3g}x and "
+        f"{_spread(result, 'reinforce', pl):.3g}x from the smallest to the largest noise); so "
+        "no choice of sigma_u closes the gap. Both estimators stay unbiased at theta = 0 "
+        f"(mean projection on the true gradient {e0['projection']:.2f} ± "
         f"{1.96 * e0['projection_se']:.2f} and {s0['projection']:.2f} ± "
         f"{1.96 * s0['projection_se']:.2f}; (N-1)/N = {(cfg['episodes'] - 1) / cfg['episodes']:.2f}"
         " expected with the batch-mean baseline).",
@@ -156,7 +160,8 @@ def report(result: dict, out_dir: Path) -> dict:
     figures = [
         {"path": str(curves[0]), "caption": "Learning curves at equal episode budgets: return of "
          "the mean parameters (left) and of the exploratory episodes (right), mean over trials "
-         "with 95% band, symlog axis."},
+         "with 95% band, symlog axis (REINFORCE lies under G(PO)MDP: the return is almost all "
+         "terminal)."},
         {"path": str(var[0]), "caption": "Gradient-variance estimates at fixed theta against "
          "the noise level: relative variance of one batch's estimate (left) and its mean cosine "
          "to the finite-difference gradient (right)."},
@@ -178,15 +183,11 @@ def report(result: dict, out_dir: Path) -> dict:
     return {"figures": figures, "tables": tables, "summary": summary} | numbers
 
 
-def _spread(result: dict, method: str) -> float:
-    """Largest ratio of relative variances across noise levels, over the theta points."""
-    worst = 1.0
-    for point in {v["point"] for v in result["variance"]}:
-        vals = [v["relative_variance"] for v in result["variance"]
-                if v["point"] == point and v["method"] == method]
-        if len(vals) > 1:
-            worst = max(worst, max(vals) / min(vals))
-    return worst
+def _spread(result: dict, method: str, point: str) -> float:
+    """Ratio of the largest to the smallest relative variance across noise levels at ``point``."""
+    vals = [v["relative_variance"] for v in result["variance"]
+            if v["point"] == point and v["method"] == method]
+    return max(vals) / min(vals) if vals else float("nan")
 
 
 def reproduce(out_dir: Path, quick: bool, *, seed: int = 0, profile: str = "course") -> dict:

@@ -109,8 +109,9 @@ def plot_variance(result: dict, path: str | os.PathLike) -> list[Path]:
     axes[1].set_title("direction quality of one batch's estimate", fontsize=10)
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, loc="center right")
+    handles, labels = axes[1].get_legend_handles_labels()
     fig.suptitle("Gradient estimates at fixed theta over independent batches "
                  "(grad R: finite differences of the noise-free return)", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
     return save_figure(fig, path)
