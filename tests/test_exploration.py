@@ -250,5 +250,6 @@ def test_reproduce_quick(tmp_path):
     json.loads(dumps(res))
     assert {"figures", "tables", "summary"} <= set(res)
     for fig in res["figures"]:
-        assert (tmp_path / fig["path"]).exists() or fig["path"].endswith(".png")
+        png = tmp_path / fig["path"]  # absolute paths stay as they are
+        assert png.suffix == ".png" and png.is_file() and png.with_suffix(".pdf").is_file()
     assert res["final_mean_return"]["episode"]["mean"] > res["final_mean_return"]["reinforce"]["mean"]
