@@ -93,11 +93,11 @@ class _Bare:
         self.init = np.tile(env._initial, (batch, 1))
         self.ctrl = np.zeros((batch, self.nstep, ncontrol))
         self.ctrl[:, :, 0] = p.dmp.start[0]
-        if ncontrol > m.nu:
-            self.ctrl[:, :, m.nu:] = 1.0
+        if ncontrol > m.nu:  # physical: the same weld schedule (on until the release)
+            self.ctrl[:, :, m.nu] = env._eq_schedule
         self.state = np.empty((batch, self.nstep, self.init.shape[1]))
         self.sens = np.empty((batch, self.nstep, m.nsensordata))
-        self.chunk = max(1, -(-batch // max(2 * env.nthread, 1)))  # as ThrowEnv does
+        self.chunk = max(1, -(-batch // max(throw_env._CHUNK_DIV * env.nthread, 1)))  # as ThrowEnv
 
     def __call__(self) -> None:
         self.runner.rollout(self.models, self.data, self.init, self.ctrl, control_spec=self.spec,

@@ -112,3 +112,14 @@ def test_cli_errors(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ")
+
+
+def test_step_env_rgb_array(gl):
+    from robolearn.throw.gym_env import ThrowStepEnv
+
+    env = ThrowStepEnv("course", render_mode="rgb_array")
+    env.reset()
+    env.step(np.zeros(2))
+    frame = env.render()
+    env.close()
+    assert frame.shape == (240, 320, 3) and frame.std() > 5.0

@@ -60,6 +60,10 @@ _EQ_ACTIVE = mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
 # a few 100-step episodes to a pool costs more than it saves.
 _SERIAL_BELOW = 8
 
+# Rollout chunks per thread: fewer than mujoco's default of ~10 (less hand-over
+# between threads) but enough that a preempted thread does not stall a call.
+_CHUNK_DIV = 4
+
 
 def forward_kinematics(q: np.ndarray) -> np.ndarray:
     """End-effector position ``(x, z)`` of the unit-length 2-link arm, ``q`` of shape (..., 2).
@@ -273,6 +277,7 @@ class ThrowEnv:
         self._pool_data: list[mujoco.MjData] = []
         self._serial_data: list[mujoco.MjData] = []
         self._models: dict[int, list[mujoco.MjModel]] = {}
+        self._bufs: dict[str, np.ndarray] = {}
         self._eq_schedule = self._eq_active_schedule()
 
     # ------------------------------------------------------------------ set-up
@@ -381,87 +386,97 @@ class ThrowEnv:
             ctrl = full
         return ctrl
 
-    def _simulate(self, thetas: np.ndarray):
-        """Run the batch; return (traj, states, sensordata) at physics-step resolution.
+    def _buf(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
+        """A reusable output buffer (fresh arrays cost page faults on every call)."""
+        arr = self._bufs.get(key)
+        if arr is None or arr.shape != shape:
+            if len(self._bufs) > 32:
+                self._bufs.clear()
+            arr = np.empty(shape)
+            self._bufs[key] = arr
+        return arr
 
-        ``states[:, k]`` is the state after physics step ``k``; ``sensordata[:, k]``
-        holds the sensors evaluated during step ``k`` (at the state before it).
+    def _simulate(self, thetas: np.ndarray):
+        """Run the batch; return ``(traj, segments)``, segments = [(states, sensordata), ...].
+
+        Concatenated over the segments, ``states[:, k]`` is the state after physics
+        step ``k`` and ``sensordata[:, k]`` the sensors evaluated during step ``k`` (at
+        the state before it). The arrays are reused buffers: call with ``self._lock``
+        held and copy what must outlive the call.
         """
         p = self.profile
         batch = thetas.shape[0]
         traj = dmp.trajectories(thetas, p.dmp, validate=False)
         ctrl = self._controls(traj, batch)
-        init = np.empty((batch, self._nstate))
+        init = self._buf(f"init{batch}", (batch, self._nstate))
         init[:] = self._initial
         models = self._model_list(batch)
         nsens = self.model.nsensordata
-        # A couple of chunks per thread instead of mujoco's default of ~10: fewer
-        # hand-offs between threads, which dominate for the small batches of policy search.
-        chunk = max(1, -(-batch // max(2 * self.nthread, 1)))
-        with self._lock:
-            runner, datas = self._runner(batch)
-            if not p.exact_course:
-                nstep = ctrl.shape[1]
-                states = np.empty((batch, nstep, self._nstate))
-                sens = np.empty((batch, nstep, nsens))
-                runner.rollout(
-                    models, datas, init, ctrl, control_spec=self._control_spec,
-                    skip_checks=True, nstep=nstep, state=states, sensordata=sens, chunk_size=chunk,
-                )
-                return traj, states, sens
-            # Course: hold segment (steps 0..r), hand-over, flight segment.
-            n1 = p.release_step + 1
-            n2 = p.n_control_steps - n1
-            c1 = np.ascontiguousarray(ctrl[:, :n1])
-            c2 = np.ascontiguousarray(ctrl[:, n1:])
-            s1 = np.empty((batch, n1, self._nstate))
-            e1 = np.empty((batch, n1, nsens))
+        chunk = max(1, -(-batch // max(_CHUNK_DIV * self.nthread, 1)))
+        runner, datas = self._runner(batch)
+        if not p.exact_course:
+            nstep = ctrl.shape[1]
+            states = self._buf(f"s{batch}", (batch, nstep, self._nstate))
+            sens = self._buf(f"e{batch}", (batch, nstep, nsens))
             runner.rollout(
-                models, datas, init, c1, control_spec=_CTRL, skip_checks=True,
-                nstep=n1, state=s1, sensordata=e1, chunk_size=chunk,
+                models, datas, init, ctrl, control_spec=self._control_spec,
+                skip_checks=True, nstep=nstep, state=states, sensordata=sens, chunk_size=chunk,
             )
-            mid = s1[:, -1].copy()
-            q, qd = mid[:, self._arm_q], mid[:, self._arm_v]
-            mid[:, self._ball_q] = forward_kinematics(q)
-            bd = _ee_velocity(q, qd)
-            # MuJoCo's semi-implicit Euler matches the course's explicit-Euler ball
-            # when its velocity runs one gravity increment ahead (see the MJCF).
-            bd[:, 1] += p.gravity * self.model.opt.timestep
-            mid[:, self._ball_v] = bd
-            s2 = np.empty((batch, n2, self._nstate))
-            e2 = np.empty((batch, n2, nsens))
-            if n2 > 0:
-                runner.rollout(
-                    models, datas, mid, c2, control_spec=_CTRL, skip_checks=True,
-                    nstep=n2, state=s2, sensordata=e2, chunk_size=chunk,
-                )
-        states = np.concatenate([s1, s2], axis=1)
-        sens = np.concatenate([e1, e2], axis=1)
-        return traj, states, sens
+            return traj, [(states, sens)]
+        # Course: hold segment (steps 0..r), hand-over, flight segment.
+        n1 = p.release_step + 1
+        n2 = p.n_control_steps - n1
+        c1 = np.ascontiguousarray(ctrl[:, :n1])
+        c2 = np.ascontiguousarray(ctrl[:, n1:])
+        s1 = self._buf(f"s1_{batch}", (batch, n1, self._nstate))
+        e1 = self._buf(f"e1_{batch}", (batch, n1, nsens))
+        runner.rollout(
+            models, datas, init, c1, control_spec=_CTRL, skip_checks=True,
+            nstep=n1, state=s1, sensordata=e1, chunk_size=chunk,
+        )
+        mid = s1[:, -1].copy()
+        q, qd = mid[:, self._arm_q], mid[:, self._arm_v]
+        mid[:, self._ball_q] = forward_kinematics(q)
+        bd = _ee_velocity(q, qd)
+        # MuJoCo's semi-implicit Euler matches the course's explicit-Euler ball
+        # when its velocity runs one gravity increment ahead (see the MJCF).
+        bd[:, 1] += p.gravity * self.model.opt.timestep
+        mid[:, self._ball_v] = bd
+        if n2 == 0:
+            return traj, [(s1, e1)]
+        s2 = self._buf(f"s2_{batch}", (batch, n2, self._nstate))
+        e2 = self._buf(f"e2_{batch}", (batch, n2, nsens))
+        runner.rollout(
+            models, datas, mid, c2, control_spec=_CTRL, skip_checks=True,
+            nstep=n2, state=s2, sensordata=e2, chunk_size=chunk,
+        )
+        return traj, [(s1, e1), (s2, e2)]
 
-    def _diverged(self, states: np.ndarray, sens: np.ndarray) -> np.ndarray:
+    def _diverged(self, segments) -> np.ndarray:
         h = self.model.opt.timestep
-        nstep = states.shape[1]
-        expected = nstep * h
-        final_time = states[:, -1, 0]
+        expected = sum(s.shape[1] for s, _ in segments) * h
+        final_time = segments[-1][0][:, -1, 0]
         bad = ~(np.abs(final_time - expected) <= 1e-6 * max(expected, 1.0))
         with np.errstate(invalid="ignore"):
-            peak = np.abs(states[:, :, 1:]).max(axis=(1, 2))
-            bad |= ~(peak < DIVERGENCE_BOUND)
-            bad |= ~np.isfinite(sens).all(axis=(1, 2))
+            for states, sens in segments:
+                peak = np.abs(states[:, :, 1:]).max(axis=(1, 2))
+                bad |= ~(peak < DIVERGENCE_BOUND)
+                bad |= ~np.isfinite(sens).all(axis=(1, 2))
         return bad
 
-    def _score(self, states: np.ndarray, sens: np.ndarray) -> ThrowBatch:
+    def _score(self, segments) -> ThrowBatch:
         p = self.profile
-        u = sens[:, :, self._sens_u]
         with np.errstate(over="ignore", invalid="ignore"):
-            usq = np.einsum("bkj,bkj->b", u, u) / p.n_substeps
-            torque_cost = p.torque_weight * usq
-            ball = states[:, -1, self._ball_q]
+            usq = 0.0
+            for _, sens in segments:
+                u = sens[:, :, self._sens_u]
+                usq = usq + np.einsum("bkj,bkj->b", u, u)
+            torque_cost = p.torque_weight * usq / p.n_substeps
+            ball = segments[-1][0][:, -1, self._ball_q]
             diff = np.asarray(p.target) - ball
             distance_cost = p.distance_weight * np.einsum("bj,bj->b", diff, diff)
             rewards = -torque_cost - distance_cost
-        diverged = self._diverged(states, sens) | ~np.isfinite(rewards)
+        diverged = self._diverged(segments) | ~np.isfinite(rewards)
         if diverged.any():
             rewards = np.where(diverged, DIVERGENCE_PENALTY, rewards)
         return ThrowBatch(rewards, torque_cost, distance_cost, ball, diverged)
@@ -481,8 +496,9 @@ class ThrowEnv:
             Wrong shape, or a NaN/inf entry.
         """
         thetas = self._thetas(thetas)
-        _, states, sens = self._simulate(thetas)
-        return self._score(states, sens)
+        with self._lock:
+            _, segments = self._simulate(thetas)
+            return self._score(segments)
 
     def rewards(self, thetas) -> np.ndarray:
         """Rewards of a batch of throws, shape (B,) (see :meth:`evaluate`)."""
@@ -500,8 +516,11 @@ class ThrowEnv:
         """Simulate one throw and return its whole trajectory (see :class:`ThrowRollout`)."""
         theta = self._theta(theta)
         p = self.profile
-        traj, states, sens = self._simulate(theta)
-        score = self._score(states, sens)
+        with self._lock:
+            traj, segments = self._simulate(theta)
+            score = self._score(segments)
+            states = np.concatenate([st for st, _ in segments], axis=1)
+            sens = np.concatenate([se for _, se in segments], axis=1)
         k = p.n_substeps
         n = p.dmp.n_steps
         # Control-point samples: the initial state, then every k-th physics state.
