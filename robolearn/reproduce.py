@@ -229,37 +229,15 @@ def part_policy_search(profile: str) -> Callable[[Path, Options], dict]:
 
 
 def _throw_filmstrip(theta, profile: str, path: Path, caption: str) -> dict:
-    """MuJoCo's off-screen filmstrip, or a drawn one from the same rollout without GL."""
-    from robolearn.throw import RenderError, ThrowEnv, filmstrip
+    """The best throw as a filmstrip: MuJoCo off-screen frames, or a schematic without GL."""
+    from robolearn.throw import filmstrip
+    from robolearn.throw.render import gl_backend
 
-    try:
-        filmstrip(np.asarray(theta), profile, path)
-        return {"path": str(path), "caption": caption + " (frames at steps 1, 25, 50, 75, 100)."}
-    except RenderError as exc:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        roll = ThrowEnv(profile).rollout(np.asarray(theta))
-        fig, axes = plt.subplots(1, 5, figsize=(13, 2.9), sharex=True, sharey=True)
-        for ax, step in zip(axes, (1, 25, 50, 75, 100), strict=True):
-            i = step - 1
-            a1 = roll.q[i, 0]
-            elbow = np.array([np.sin(a1), np.cos(a1)])
-            ax.plot([0, elbow[0], roll.ee_pos[i, 0]], [0, elbow[1], roll.ee_pos[i, 1]], "-o",
-                    color="0.3", lw=3)
-            ax.plot(roll.ball_pos[: i + 1, 0], roll.ball_pos[: i + 1, 1], ".", color="tab:orange")
-            ax.plot(*roll.target, "x", color="tab:red", ms=10, mew=2)
-            ax.set_title(f"step {step} (t = {roll.time[i]:.2f} s)", fontsize=9)
-            ax.set_aspect("equal")
-        fig.suptitle(f"{profile} throw, reward {roll.reward:.4g} (drawn: {exc})", fontsize=8)
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-        fig.savefig(path.with_suffix(".pdf"))
-        plt.close(fig)
-        return {"path": str(path), "caption": caption + " (drawn from the MuJoCo rollout; no "
-                "OpenGL backend for off-screen rendering here)."}
+    backend = gl_backend()
+    filmstrip(np.asarray(theta), profile, path, renderer="mujoco" if backend else "schematic")
+    how = (f"MuJoCo off-screen render ({backend})" if backend else
+           "schematic drawn from the MuJoCo rollout: no OpenGL backend here")
+    return {"path": str(path), "caption": f"{caption}; frames at steps 1, 25, 50, 75, 100 ({how})."}
 
 
 def part_exploration(out: Path, opt: Options) -> dict:

@@ -59,16 +59,13 @@ def test_cli_bad_course_data_is_one_line(tmp_path, capsys):
     assert err.startswith("error: nope.txt") and err.count("\n") == 1
 
 
-def test_filmstrip_falls_back_to_a_drawing_without_gl(tmp_path, monkeypatch):
+def test_filmstrip_says_how_it_was_drawn(tmp_path, monkeypatch):
     import numpy as np
 
-    import robolearn.throw as throw
+    import robolearn.throw.render as render
 
-    def no_gl(*args, **kwargs):
-        raise throw.RenderError("no OpenGL backend (test)")
-
-    monkeypatch.setattr(throw, "filmstrip", no_gl)
+    monkeypatch.setattr(render, "gl_backend", lambda: None)
     fig = rep._throw_filmstrip(np.zeros(10), "course", tmp_path / "strip.png", "zero weights")
-    assert "drawn from the MuJoCo rollout" in fig["caption"]
+    assert "schematic drawn from the MuJoCo rollout" in fig["caption"]
     assert (tmp_path / "strip.png").stat().st_size > 5000
     assert (tmp_path / "strip.pdf").is_file()
