@@ -19,25 +19,6 @@ from robolearn.identification import (
 )
 from robolearn.identification.robot import INERTIAL_PARAMETERS
 
-# A 2-link pendulum of 1 m, 1 kg rods swinging in the x-z plane, plus a free ball
-# (removed from the identified chain), like the throwing pendulum's physical profile.
-PEND2 = """
-<mujoco model="pend2_test">
-  <option gravity="0 0 -9.81"/>
-  <worldbody>
-    <body name="link1">
-      <joint name="j1" type="hinge" axis="0 1 0" range="-3 3"/>
-      <geom type="capsule" fromto="0 0 0 0 0 1" size="0.02" mass="1"/>
-      <body name="link2" pos="0 0 1">
-        <joint name="j2" type="hinge" axis="0 1 0" range="-3 3"/>
-        <geom type="capsule" fromto="0 0 0 0 0 1" size="0.02" mass="1"/>
-      </body>
-    </body>
-    <body name="ball" pos="0 0 3"><freejoint/><geom type="sphere" size="0.05" mass="0.1"/></body>
-  </worldbody>
-</mujoco>
-"""
-
 # Everything the converter has to get right: a welded base with an odd pose, joint
 # anchors off the body origin, a non-zero ref, a body with two joints, a welded tool,
 # tilted axes, armature, damping and friction loss.
@@ -67,11 +48,6 @@ ARM3 = """
 
 
 @pytest.fixture(scope="module")
-def pend2():
-    return mujoco.MjSpec.from_string(PEND2)
-
-
-@pytest.fixture(scope="module")
 def arm3():
     return mujoco.MjSpec.from_string(ARM3)
 
@@ -84,9 +60,9 @@ def _moving_states(robot, n, seed, vmin=0.05):
     return q, dq, ddq
 
 
-@pytest.mark.parametrize("which", ["spinbot", "pend2", "arm3"])
-def test_regressor_times_true_parameters_is_mj_inverse(which, pend2, arm3):
-    model = {"spinbot": "spinbot", "pend2": pend2, "arm3": arm3}[which]
+@pytest.mark.parametrize("which", ["spinbot", "pend2d", "arm3"])
+def test_regressor_times_true_parameters_is_mj_inverse(which, arm3):
+    model = arm3 if which == "arm3" else which
     reg = TorqueRegressor(model, armature=True, viscous=True, coulomb=True)
     q, dq, ddq = _moving_states(reg.robot, 300, 1)
     u = np.einsum("ijk,k->ij", reg(q, dq, ddq), reg.true_parameters())
@@ -115,8 +91,8 @@ def test_converter_matches_pinocchio_mjcf_parser():
     np.testing.assert_allclose(reg(q, dq, ddq), ref, atol=1e-12)
 
 
-def test_free_ball_is_removed_and_named(pend2):
-    robot = load_robot(pend2)
+def test_free_ball_is_removed_and_named():
+    robot = load_robot("pend2d")
     assert robot.joint_names == ("j1", "j2") and robot.removed_bodies == ("ball",)
 
 
@@ -142,8 +118,8 @@ def test_spinbot_base_parameters():
     assert "Ixx_arm" in base.unidentifiable and "m_turntable" in base.dependent
 
 
-def test_pendulum_base_parameters_and_projection(pend2):
-    reg = TorqueRegressor(pend2)
+def test_pendulum_base_parameters_and_projection():
+    reg = TorqueRegressor("pend2d")
     base = base_parameters(reg)
     assert base.n_standard == 20 and base.n_base == 6
     assert "mz_link1 + m_link2" in base.names and "Iyy_link1 + m_link2" in base.names
@@ -170,13 +146,13 @@ def test_estimators_recover_exact_base_parameters(Estimator, arm3):
     assert est.nmse_.max() < 1e-8 and est.plausible_
 
 
-def test_noisy_ols_standard_errors_are_calibrated(pend2):
-    reg, X, U = _exact_data(pend2, 2000, 6)
+def test_noisy_ols_standard_errors_are_calibrated():
+    reg, X, U = _exact_data("pend2d", 2000, 6)
     truth = base_parameters(reg).project(reg.true_parameters())
     rng = np.random.default_rng(0)
     z = []
     for _ in range(20):
-        est = OLS(pend2).fit(X, U + rng.normal(0, 0.5, U.shape))
+        est = OLS("pend2d").fit(X, U + rng.normal(0, 0.5, U.shape))
         z.append((est.base_parameters_ - truth) / est.std_errors_)
     z = np.array(z)
     assert 0.6 < z.std() < 1.4 and abs(z.mean()) < 0.5
@@ -242,8 +218,156 @@ def test_cli_identify_json_keys_and_joint_mismatch(course_data_path, tmp_path, c
                 "plausible"):
         assert key in out
     assert set(out["nmse"]) == {"q1", "q2", "q3"}
-    xml = tmp_path / "pend2.xml"
-    xml.write_text(PEND2)
-    assert main(["identify", "--model", str(xml), "--data", str(course_data_path)]) == 2
+    assert main(["identify", "--model", "pend2d", "--data", str(course_data_path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "3 joints in the data" in err and err.count("\n") == 1
+
+
+# --- excitation design ----------------------------------------------------------------------
+
+
+def test_fourier_trajectory_derivatives_are_consistent():
+    from robolearn.identification.excitation import FourierTrajectory
+
+    rng = np.random.default_rng(0)
+    traj = FourierTrajectory(rng.normal(size=2), rng.normal(size=(2, 4)), rng.normal(size=(2, 4)), 0.5)
+    t = np.linspace(0, 2, 201)
+    h = 1e-5
+    q, dq, ddq = traj(t)
+    qp, dqp, _ = traj(t + h)
+    qm, dqm, _ = traj(t - h)
+    np.testing.assert_allclose((qp - qm) / (2 * h), dq, atol=1e-6)
+    np.testing.assert_allclose((dqp - dqm) / (2 * h), ddq, atol=1e-5)
+    np.testing.assert_allclose(traj(t + traj.period)[0], q, atol=1e-12)  # periodic
+    again = FourierTrajectory.from_vector(traj.vector(), 2, 4, 0.5)
+    np.testing.assert_array_equal(again(t)[2], ddq)
+
+
+@pytest.fixture(scope="module")
+def pend2d_excitation():
+    from robolearn.identification.excitation import optimize_excitation
+
+    return optimize_excitation("pend2d", seed=0, n_starts=1, max_iter=40)
+
+
+def test_optimised_excitation_lowers_condition_within_limits(pend2d_excitation):
+    from robolearn.identification.excitation import condition_number
+
+    res = pend2d_excitation
+    assert res.condition_number < 0.5 * res.initial_condition_number
+    assert res.condition_number < 6.0
+    lim = res.limits
+    np.testing.assert_allclose(lim.q, [[-1, 1], [-1, 1]])  # pend2d: default workspace
+    np.testing.assert_allclose(lim.dq, [4, 4]) and np.testing.assert_allclose(lim.ddq, [40, 40])
+    q, dq, ddq = res.trajectory(np.linspace(0, res.trajectory.period, 4001))  # finer than the grid
+    tol = 0.02
+    assert np.all(q >= lim.q[:, 0] - tol) and np.all(q <= lim.q[:, 1] + tol)
+    assert np.all(np.abs(dq) <= lim.dq * (1 + tol)) and np.all(np.abs(ddq) <= lim.ddq * (1 + tol))
+    reg = TorqueRegressor("pend2d")
+    c = condition_number(reg, base_parameters(reg), *res.trajectory.sample(100, 50.0))
+    assert c == pytest.approx(res.condition_number, rel=1e-6)  # 100 points per 2 s period
+
+
+def test_tracked_excitation_is_consistent_rigid_body_data(pend2d_excitation):
+    from robolearn.identification.excitation import track
+
+    traj = pend2d_excitation.trajectory
+    ds = track("pend2d", traj, 1000)
+    reg = TorqueRegressor("pend2d")
+    u = reg(ds.q, ds.dq, ds.ddq) @ reg.true_parameters()
+    np.testing.assert_allclose(u, ds.u, atol=1e-6 * np.abs(ds.u).max())
+    q_ref = traj.sample(1000, 500.0)[0]
+    assert np.abs(ds.q - q_ref).max() < 0.1  # the PD loop follows the reference
+    with pytest.raises(ParameterError, match="trajectory"):
+        track("spinbot", traj, 100)
+
+
+def test_excitation_beats_random_data_on_parameter_error(pend2d_excitation):
+    from robolearn.identification.study import sample_size_study
+
+    res = sample_size_study("pend2d", (250, 1000), repeats=2, n_test=500,
+                            excitation=pend2d_excitation)
+    err_r, err_e = (np.median(res.param_error[d], axis=0) for d in ("random", "excitation"))
+    assert np.all(err_e < err_r)
+    assert np.all(np.median(res.condition["excitation"], 0) < np.median(res.condition["random"], 0))
+    table = res.table()
+    assert len(table["rows"]) == 2 and len(table["header"]) == len(table["rows"][0])
+
+
+# --- hybrid model ---------------------------------------------------------------------------
+
+
+def test_hybrid_beats_parametric_models_with_friction_on_10k_samples():
+    from robolearn.identification import HybridGP, nmse
+    from robolearn.simulate import Noise, simulate
+
+    friction = {"viscous": 0.5, "coulomb": 0.3}
+    train = simulate("pend2d", 10_000, seed=1, noise=Noise(u=0.05), **friction)
+    test = simulate("pend2d", 2000, seed=2, **friction)  # a different held-out trajectory
+    hybrid = HybridGP("pend2d", n_subset=300, n_inducing=500).fit(train.X, train.u)
+    assert hybrid.inducing_.shape == (500, 6)  # sparse predictor over all 10k samples
+    score = nmse(test.u, hybrid.predict(test.X))
+    for Estimator in (OLS, WLS, PhysicalLS):
+        parametric = Estimator("pend2d").fit(train.X, train.u)
+        ref = nmse(test.u, parametric.predict(test.X))
+        assert np.all(score < 0.2 * ref), (Estimator.__name__, score, ref)
+
+
+def test_hybrid_rejects_bad_sizes():
+    from robolearn.identification import HybridGP
+
+    X, U = np.zeros((10, 9)), np.zeros((10, 3))
+    with pytest.raises(ParameterError, match="n_inducing"):
+        HybridGP("spinbot", n_inducing=-1).fit(X, U)
+    with pytest.raises(ParameterError, match="n_subset"):
+        HybridGP("spinbot", n_subset=1).fit(X, U)
+
+
+# --- CLI ------------------------------------------------------------------------------------
+
+
+def test_cli_simulate_then_identify_round_trip(tmp_path, capsys):
+    import json
+
+    from robolearn.cli import main
+
+    data = tmp_path / "pend.npz"
+    assert main(["simulate", "--model", "pend2d", "--samples", "2000", "--seed", "3",
+                 "--viscous", "0.2", "--out", str(data), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["samples"] == 2000 and info["joints"] == ["j1", "j2"]
+    assert main(["identify", "--model", "pend2d", "--data", str(data), "--method", "wls",
+                 "--viscous", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    base = base_parameters(TorqueRegressor("pend2d", viscous=True))
+    expected = dict(zip(base.names, base.project(_pend2d_truth()), strict=True))
+    for name, value in expected.items():
+        assert out["base_parameters"][name] == pytest.approx(value, abs=1e-5)
+    assert out["plausible"] and max(out["nmse"].values()) < 1e-8
+
+
+def _pend2d_truth() -> np.ndarray:
+    """pend2d's parameters with the simulated damping 0.2 on both joints."""
+    reg = TorqueRegressor("pend2d", viscous=True)
+    pi = reg.true_parameters()
+    pi[-2:] = 0.2
+    return pi
+
+
+def test_cli_identify_warns_about_a_joint_that_never_moves(tmp_path, capsys):
+    import json
+
+    from robolearn.cli import main
+    from robolearn.dataset import TorqueDataset, save_dataset
+
+    reg = TorqueRegressor("spinbot")
+    q, dq, ddq = random_states(reg.robot, 300, 8)
+    q[:, 2], dq[:, 2], ddq[:, 2] = 0.4, 0.0, 0.0  # the radial slide never moves
+    ds = TorqueDataset(q, dq, ddq, reg.robot.mj_inverse(q, dq, ddq))
+    path = save_dataset(ds, tmp_path / "still.npz")
+    assert main(["identify", "--model", "spinbot", "--data", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert captured.err.startswith("warning: ") and "m_arm, mx_arm" in captured.err
+    assert "m_arm" in out["unidentified_by_data"] and "my_arm" not in out["unidentified_by_data"]
+    assert out["base_parameters"]["m_arm"] == "nan" and out["warnings"]

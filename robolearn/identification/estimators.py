@@ -16,9 +16,10 @@ and ``U`` (shape (N, n)); hyper-parameters go to ``__init__``, ``fit`` returns
 - :class:`HybridGP` - a rigid-body estimator plus one Gaussian-process residual
   per joint (scikit-learn), the "RBD model as mean function" variant of
   Nguyen-Tuong & Peters, "Using model knowledge for learning inverse dynamics"
-  (ICRA 2010). The GPs are exact GPs on a random *subset of data* (default
-  1000 samples), which keeps fitting at a few seconds per joint for any
-  training set size.
+  (ICRA 2010). Hyper-parameters come from an exact GP on a random subset
+  (default 300 samples); prediction is the sparse subset-of-regressors / DTC
+  mean over all training data with 500 inducing inputs, so 10k training
+  samples fit in seconds.
 
 Identifiability on the data: the base regressor built from the data is
 checked with an SVD of its column-scaled form; base parameters that lie in
@@ -34,6 +35,7 @@ import warnings
 
 import cvxpy as cp
 import numpy as np
+import scipy.linalg
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
@@ -516,25 +518,56 @@ class PhysicalLS(_RigidBody):
 _RBD = {"ols": OLS, "wls": WLS, "physical": PhysicalLS}
 
 
+#: L-BFGS-B iterations of the GP marginal-likelihood fit: bounds the fit time (uncapped fits
+#: took 7-55 s on 10k pend2d/Spinbot samples; capped ones 5-15 s with held-out nMSE within
+#: ~5% of the uncapped fits in our runs).
+GP_MAX_ITER = 60
+
+
+def _lbfgs_capped(obj_func, initial_theta, bounds):
+    import scipy.optimize
+
+    res = scipy.optimize.minimize(obj_func, initial_theta, method="L-BFGS-B", jac=True,
+                                  bounds=bounds, options={"maxiter": GP_MAX_ITER})
+    return res.x, res.fun
+
+
 class HybridGP(RegressorMixin, BaseEstimator):
     """Rigid-body model plus a per-joint Gaussian-process residual.
+
+    The residual ``u - u_rbd`` of each joint is modelled by a GP with an ARD
+    squared-exponential kernel on the standardised inputs ``[q, dq, ddq]``
+    (Nguyen-Tuong & Peters 2010, "RBD as mean function"). To stay usable on
+    10k+ training samples it is a *sparse approximation*:
+
+    1. kernel hyper-parameters by scikit-learn's exact GP marginal likelihood on a
+       random subset of ``n_subset`` samples (``O(n_subset^3)``);
+    2. with those hyper-parameters, the subset-of-regressors / DTC predictive mean
+       on *all* training samples with ``n_inducing`` inducing inputs drawn from the
+       training inputs: ``mu(x) = k_m(x) (s^2 K_mm + K_mN K_Nm)^-1 K_mN r``
+       (Quinonero-Candela & Rasmussen 2005), ``O(N n_inducing^2)``.
+
+    ``n_inducing=0`` keeps the exact GP of step 1 (subset of data only).
 
     Parameters
     ----------
     model, armature, viscous, coulomb, seed
-        As for :class:`OLS` (``seed`` also draws the GP subset).
+        As for :class:`OLS` (``seed`` also draws the GP subsets).
     rbd : {"ols", "wls", "physical"}
         The parametric part, fitted on all training data.
     n_subset : int
-        Training samples for each exact GP (random subset of data); the GP cost is
-        ``O(n_subset^3)`` whatever the training set size.
+        Samples for the hyper-parameter fit of each joint's GP.
+    n_inducing : int
+        Inducing inputs of the sparse predictor (0: exact GP on the subset).
     n_restarts : int
         Extra random restarts of the GP marginal-likelihood optimiser.
 
     Attributes
     ----------
     rbd_ : fitted parametric estimator
-    gps_ : list of GaussianProcessRegressor, one per joint
+    gps_ : list of GaussianProcessRegressor, one per joint (hyper-parameters)
+    inducing_ : ndarray (n_inducing, 3n) standardised inducing inputs (if sparse)
+    weights_ : list of ndarray (n_inducing,) sparse predictor weights per joint
     x_mean_, x_scale_ : input standardisation
     """
 
@@ -547,7 +580,8 @@ class HybridGP(RegressorMixin, BaseEstimator):
         coulomb: bool = False,
         seed: int = 0,
         rbd: str = "ols",
-        n_subset: int = 1000,
+        n_subset: int = 300,
+        n_inducing: int = 500,
         n_restarts: int = 0,
     ) -> None:
         self.model = model
@@ -557,6 +591,7 @@ class HybridGP(RegressorMixin, BaseEstimator):
         self.seed = seed
         self.rbd = rbd
         self.n_subset = n_subset
+        self.n_inducing = n_inducing
         self.n_restarts = n_restarts
 
     def fit(self, X, U) -> HybridGP:
@@ -564,6 +599,8 @@ class HybridGP(RegressorMixin, BaseEstimator):
             raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(_RBD)})")
         if isinstance(self.n_subset, bool) or int(self.n_subset) < 2:
             raise ParameterError("n_subset", f"must be an integer >= 2, got {self.n_subset!r}")
+        if isinstance(self.n_inducing, bool) or int(self.n_inducing) < 0:
+            raise ParameterError("n_inducing", f"must be an integer >= 0, got {self.n_inducing!r}")
         rbd = _RBD[self.rbd](
             self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
             seed=self.seed,
@@ -578,31 +615,59 @@ class HybridGP(RegressorMixin, BaseEstimator):
         self.x_mean_ = X.mean(axis=0)
         scale = X.std(axis=0)
         self.x_scale_ = np.where(scale > 0, scale, 1.0)
-        Z = (X[idx] - self.x_mean_) / self.x_scale_
+        Z_all = (X - self.x_mean_) / self.x_scale_
+        Z = Z_all[idx]
         d = X.shape[1]
-        self.gps_ = []
+        m = min(int(self.n_inducing), N)
+        self.inducing_ = Z_all[rng.choice(N, size=m, replace=False)] if m else None
+        self.gps_, self.weights_, self._offsets = [], [], []
         for j in range(U.shape[1]):
             kernel = ConstantKernel(1.0, (1e-4, 1e4)) * RBF(
                 np.ones(d), (1e-2, 1e3)
             ) + WhiteKernel(1e-2, (1e-8, 1e1))
             gp = GaussianProcessRegressor(
                 kernel, normalize_y=True, n_restarts_optimizer=int(self.n_restarts),
-                random_state=int(rng.integers(2**31 - 1)),
+                random_state=int(rng.integers(2**31 - 1)), optimizer=_lbfgs_capped,
             )
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # bound-hitting hyper-parameters are fine here
                 gp.fit(Z, resid[idx, j])
             self.gps_.append(gp)
+            if m:
+                self.weights_.append(self._sparse_weights(gp, Z_all, resid[:, j]))
         self.n_features_in_ = X.shape[1]
         self.nmse_ = nmse(U, self.predict(X))
         return self
+
+    def _sparse_weights(self, gp: GaussianProcessRegressor, Z: np.ndarray, r: np.ndarray):
+        """DTC weights ``(s^2 K_mm + K_mN K_Nm)^-1 K_mN r`` in the GP's normalised units."""
+        signal, noise = gp.kernel_.k1, gp.kernel_.k2.noise_level
+        mean, std = float(r.mean()), float(r.std()) or 1.0
+        y = (r - mean) / std
+        Kmm = signal(self.inducing_)
+        A = noise * Kmm
+        b = np.zeros(Kmm.shape[0])
+        for start in range(0, Z.shape[0], 4096):  # K_mN K_Nm in blocks (memory)
+            Kmn = signal(self.inducing_, Z[start : start + 4096])
+            A += Kmn @ Kmn.T
+            b += Kmn @ y[start : start + 4096]
+        self._offsets.append((mean, std))
+        # A is PSD but can be ill-conditioned (tiny learned noise, close inducing inputs):
+        # a symmetric eigen-solve that drops the numerically null directions
+        w, V = scipy.linalg.eigh(A)
+        keep = w > 1e-12 * w.max()
+        return V[:, keep] @ ((V[:, keep].T @ b) / w[keep])
 
     def predict(self, X) -> np.ndarray:
         X = np.asarray(X, dtype=float)
         out = self.rbd_.predict(X)
         Z = (X - self.x_mean_) / self.x_scale_
         for j, gp in enumerate(self.gps_):
-            out[:, j] += gp.predict(Z)
+            if self.inducing_ is None:
+                out[:, j] += gp.predict(Z)
+            else:
+                mean, std = self._offsets[j]
+                out[:, j] += mean + std * (gp.kernel_.k1(Z, self.inducing_) @ self.weights_[j])
         return out
 
 

@@ -1,0 +1,377 @@
+"""Optimised excitation: finite Fourier-series joint trajectories (Swevers et al. 1997).
+
+Each joint follows a periodic trajectory of ``K`` harmonics of the base
+frequency ``omega = 2 pi f``::
+
+    q_j(t)   = q0_j + sum_k  a_jk / (omega k) sin(omega k t) - b_jk / (omega k) cos(omega k t)
+    dq_j(t)  =        sum_k  a_jk cos(omega k t) + b_jk sin(omega k t)
+    ddq_j(t) =        sum_k -a_jk omega k sin(omega k t) + b_jk omega k cos(omega k t)
+
+Positions, velocities and accelerations are *linear* in the coefficients
+``x = [q0, a, b]``, so joint, velocity and acceleration limits on a time grid
+are linear inequality constraints with an exact Jacobian. The objective is the
+(log) condition number of the base regressor stacked over one period, which
+scipy's SLSQP minimises from a few random feasible starts (finite-difference
+gradient; the best local optimum is kept).
+
+Limits (:func:`default_limits`): positions in the model's workspace box
+(:func:`robolearn.simulate.default_workspace`), speeds up to ``2 / s`` times the
+box width and accelerations up to ``20 / s^2`` times it. For the shipped models:
+
+- Spinbot: ``q1 in [0, 0.25] m``, ``q2 in [-1, 1] rad``, ``q3 in [0.3, 0.8] m``;
+  ``|dq| <= (0.5 m/s, 4 rad/s, 1 m/s)``; ``|ddq| <= (5 m/s^2, 40 rad/s^2, 10 m/s^2)``;
+- pend2d: ``q in [-1, 1] rad``; ``|dq| <= 4 rad/s``; ``|ddq| <= 40 rad/s^2``,
+
+the same envelope as the random point-to-point data of
+:func:`robolearn.simulate.simulate` (whose 99th percentiles are about 0.7, 4.9, 1.1
+and 6, 37, 10 for the Spinbot), so that the comparison of the two is fair.
+
+:func:`track` records a data set by tracking the trajectory in MuJoCo with the
+same PD + gravity-compensation rig as :func:`robolearn.simulate.simulate`
+(:func:`robolearn.simulate.tracking_spec`, :func:`~robolearn.simulate.set_gains`,
+one :func:`mujoco.rollout.rollout`), with the same measurement noise model.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+import scipy.optimize
+
+from robolearn.dataset import TorqueDataset
+from robolearn.errors import ParameterError, SimulationError
+from robolearn.identification.base_parameters import BaseParameters, base_parameters
+from robolearn.identification.regressor import TorqueRegressor
+from robolearn.mjcf import compile_spec
+from robolearn.simulate import Noise, default_gains, default_workspace, set_gains, tracking_spec
+
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-joint limits of an excitation trajectory.
+
+    Attributes
+    ----------
+    q : ndarray (n, 2)
+        Position box ``[low, high]``.
+    dq, ddq : ndarray (n,)
+        Largest absolute velocity and acceleration.
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+    def __post_init__(self) -> None:
+        q = np.asarray(self.q, dtype=float)
+        n = q.shape[0] if q.ndim == 2 else -1
+        if q.ndim != 2 or q.shape[1] != 2 or not np.all(np.isfinite(q)) or np.any(q[:, 0] >= q[:, 1]):
+            raise ParameterError("limits.q", f"expected finite [low, high] pairs, got {q.tolist()}")
+        object.__setattr__(self, "q", q)
+        for name in ("dq", "ddq"):
+            v = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (n,)).copy()
+            if not np.all(np.isfinite(v)) or np.any(v <= 0):
+                raise ParameterError(f"limits.{name}", f"must be finite and > 0, got {v.tolist()}")
+            object.__setattr__(self, name, v)
+
+    def to_dict(self) -> dict:
+        return {"q": self.q.tolist(), "dq": self.dq.tolist(), "ddq": self.ddq.tolist()}
+
+
+def default_limits(regressor: TorqueRegressor) -> Limits:
+    """Workspace box, speed ``2 / s`` x width, acceleration ``20 / s^2`` x width (see module)."""
+    ws = default_workspace(regressor.robot.mj_model)
+    width = ws[:, 1] - ws[:, 0]
+    return Limits(ws, 2.0 * width, 20.0 * width)
+
+
+@dataclass(frozen=True)
+class FourierTrajectory:
+    """A finite Fourier-series trajectory per joint.
+
+    Attributes
+    ----------
+    q0 : ndarray (n,)
+        Offsets.
+    a, b : ndarray (n, K)
+        Sine and cosine coefficients of the *velocity* (units of q per second).
+    frequency : float
+        Base frequency in Hz (the period is ``1 / frequency``).
+    """
+
+    q0: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    frequency: float
+
+    @property
+    def n_joints(self) -> int:
+        return self.a.shape[0]
+
+    @property
+    def harmonics(self) -> int:
+        return self.a.shape[1]
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.frequency
+
+    def vector(self) -> np.ndarray:
+        return np.concatenate([self.q0, self.a.ravel(), self.b.ravel()])
+
+    @classmethod
+    def from_vector(cls, x: np.ndarray, n: int, K: int, frequency: float) -> FourierTrajectory:
+        x = np.asarray(x, dtype=float)
+        return cls(x[:n].copy(), x[n : n + n * K].reshape(n, K).copy(),
+                   x[n + n * K :].reshape(n, K).copy(), float(frequency))
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``q, dq, ddq`` at times ``t`` (s), each of shape (len(t), n)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        Bq, Bv, Ba = _basis(t, self.harmonics, self.frequency)
+        c = np.concatenate([self.a, self.b], axis=1)  # (n, 2K)
+        return self.q0 + Bq @ c.T, Bv @ c.T, Ba @ c.T
+
+    def sample(self, n_samples: int, rate: float, t0: float = 0.0):
+        """``q, dq, ddq`` at ``n_samples`` instants ``t0 + k / rate``."""
+        return self(t0 + np.arange(n_samples) / float(rate))
+
+    def to_dict(self) -> dict:
+        return {"q0": self.q0.tolist(), "a": self.a.tolist(), "b": self.b.tolist(),
+                "frequency": self.frequency}
+
+
+def _basis(t: np.ndarray, K: int, frequency: float):
+    """Matrices (len(t), 2K) mapping ``[a, b]`` of one joint to q - q0, dq and ddq."""
+    w = 2 * np.pi * frequency * np.arange(1, K + 1)
+    s, c = np.sin(np.outer(t, w)), np.cos(np.outer(t, w))
+    Bq = np.hstack([s / w, -c / w])
+    Bv = np.hstack([c, s])
+    Ba = np.hstack([-s * w, c * w])
+    return Bq, Bv, Ba
+
+
+def _linear_maps(n: int, K: int, frequency: float, t: np.ndarray):
+    """Maps (len(t) n, n + 2 n K) from ``x`` to stacked q, dq, ddq (row = sample-major)."""
+    Bq, Bv, Ba = _basis(t, K, frequency)
+    M = t.size
+    nx = n + 2 * n * K
+    maps = []
+    for B, offset in ((Bq, True), (Bv, False), (Ba, False)):
+        A = np.zeros((M, n, nx))
+        for j in range(n):
+            if offset:
+                A[:, j, j] = 1.0
+            A[:, j, n + j * K : n + (j + 1) * K] = B[:, :K]
+            A[:, j, n + n * K + j * K : n + n * K + (j + 1) * K] = B[:, K:]
+        maps.append(A.reshape(M * n, nx))
+    return maps
+
+
+def condition_number(regressor: TorqueRegressor, base: BaseParameters, q, dq, ddq) -> float:
+    """Condition number of the stacked base regressor at the states (q, dq, ddq)."""
+    W = base.columns(regressor(q, dq, ddq)).reshape(-1, base.n_base)
+    s = np.linalg.svd(W, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class ExcitationResult:
+    """Outcome of :func:`optimize_excitation`."""
+
+    trajectory: FourierTrajectory
+    condition_number: float
+    initial_condition_number: float
+    limits: Limits
+    n_evaluations: int
+    success: bool
+
+    def to_dict(self) -> dict:
+        return {"trajectory": self.trajectory.to_dict(), "condition_number": self.condition_number,
+                "initial_condition_number": self.initial_condition_number,
+                "limits": self.limits.to_dict(), "n_evaluations": self.n_evaluations,
+                "success": self.success}
+
+
+def _random_feasible(rng, n, K, frequency, limits: Limits, maps, grid_n: int) -> np.ndarray:
+    """Random coefficients scaled (with the offset at the box centre) to satisfy the limits."""
+    Aq, Av, Aa = maps
+    x = np.zeros(n + 2 * n * K)
+    x[:n] = limits.q.mean(axis=1)
+    x[n:] = rng.standard_normal(2 * n * K) / np.tile(np.arange(1, K + 1), 2 * n)
+    coef = x.copy()
+    coef[:n] = 0.0
+    half = 0.5 * (limits.q[:, 1] - limits.q[:, 0])
+    ratio = 0.0
+    for A, bound in ((Aq, half), (Av, limits.dq), (Aa, limits.ddq)):
+        vals = np.abs(A @ coef).reshape(grid_n, n).max(axis=0)
+        ratio = max(ratio, float(np.max(vals / bound)))
+    x[n:] *= 0.9 / ratio
+    return x
+
+
+def optimize_excitation(
+    regressor: TorqueRegressor | object,
+    *,
+    limits: Limits | None = None,
+    harmonics: int = 5,
+    frequency: float = 0.5,
+    n_grid: int = 100,
+    n_constraint_grid: int = 200,
+    n_starts: int = 3,
+    max_iter: int = 100,
+    seed: int | np.random.Generator = 0,
+    base: BaseParameters | None = None,
+) -> ExcitationResult:
+    """Fourier coefficients minimising the base regressor's condition number within limits.
+
+    Parameters
+    ----------
+    regressor
+        A :class:`~robolearn.identification.regressor.TorqueRegressor` (its friction /
+        armature columns count) or anything :func:`~robolearn.identification.robot.load_robot`
+        accepts.
+    limits
+        Joint, velocity and acceleration limits; default :func:`default_limits`.
+    harmonics, frequency
+        Number of harmonics ``K`` and base frequency (Hz); the period is ``1 / frequency``.
+    n_grid, n_constraint_grid
+        Instants per period at which the condition number and the limits are evaluated.
+    n_starts, max_iter
+        Random feasible starts and SLSQP iterations per start.
+    seed
+        Seed of the starts.
+    base
+        Base parameters (default: computed from ``regressor``).
+
+    Returns
+    -------
+    ExcitationResult
+        The best trajectory found, its condition number (on the ``n_grid`` instants) and
+        that of the best random start.
+    """
+    reg = regressor if isinstance(regressor, TorqueRegressor) else TorqueRegressor(regressor)
+    for name, value, low in (("harmonics", harmonics, 1), ("n_grid", n_grid, 2),
+                             ("n_constraint_grid", n_constraint_grid, 2), ("n_starts", n_starts, 1),
+                             ("max_iter", max_iter, 1)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+            raise ParameterError(name, f"must be an integer >= {low}, got {value!r}")
+    if not np.isfinite(frequency) or frequency <= 0:
+        raise ParameterError("frequency", f"must be a positive number of Hz, got {frequency}")
+    base = base or base_parameters(reg)
+    n, K = reg.n_joints, int(harmonics)
+    limits = limits or default_limits(reg)
+    if limits.q.shape[0] != n:
+        raise ParameterError("limits", f"{limits.q.shape[0]} joints given, the model has {n}")
+    rng = np.random.default_rng(seed)
+    period = 1.0 / frequency
+    t_obj = np.arange(n_grid) * period / n_grid
+    t_con = np.arange(n_constraint_grid) * period / n_constraint_grid
+    obj_maps = _linear_maps(n, K, frequency, t_obj)
+    con_maps = _linear_maps(n, K, frequency, t_con)
+    Aq, Av, Aa = con_maps
+    lo = np.tile(limits.q[:, 0], n_constraint_grid)
+    hi = np.tile(limits.q[:, 1], n_constraint_grid)
+    vmax = np.tile(limits.dq, n_constraint_grid)
+    amax = np.tile(limits.ddq, n_constraint_grid)
+    # g(x) >= 0 for SLSQP; all rows linear in x
+    G = np.vstack([Aq, -Aq, -Av, Av, -Aa, Aa])
+    h = np.concatenate([-lo, hi, vmax, vmax, amax, amax])
+    evaluations = 0
+
+    def objective(x: np.ndarray) -> float:
+        nonlocal evaluations
+        evaluations += 1
+        q, dq, ddq = (A @ x for A in obj_maps)
+        c = condition_number(reg, base, q.reshape(n_grid, n), dq.reshape(n_grid, n),
+                             ddq.reshape(n_grid, n))
+        return float(np.log(c)) if np.isfinite(c) else 1e3
+
+    constraint = {"type": "ineq", "fun": lambda x: G @ x + h, "jac": lambda x: G}
+    best_x, best_f, first_f, success = None, np.inf, np.inf, False
+    for _ in range(int(n_starts)):
+        x0 = _random_feasible(rng, n, K, frequency, limits, con_maps, n_constraint_grid)
+        f0 = objective(x0)
+        first_f = min(first_f, f0)
+        res = scipy.optimize.minimize(objective, x0, method="SLSQP", constraints=[constraint],
+                                      options={"maxiter": int(max_iter), "ftol": 1e-6})
+        x = res.x
+        feasible = np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h)))
+        f = objective(x) if feasible else np.inf
+        if f < best_f:
+            best_x, best_f, success = x, f, bool(res.success)
+        if f0 < best_f:  # a start can beat a failed run
+            best_x, best_f, success = x0, f0, False
+    traj = FourierTrajectory.from_vector(best_x, n, K, frequency)
+    return ExcitationResult(traj, float(np.exp(best_f)), float(np.exp(first_f)), limits,
+                            evaluations, success)
+
+
+def track(
+    model,
+    trajectory: FourierTrajectory,
+    n_samples: int,
+    *,
+    rate: float = 500.0,
+    seed: int | np.random.Generator = 0,
+    noise: Noise | None = None,
+    viscous=0.0,
+    coulomb=0.0,
+    t0: float = 0.0,
+) -> TorqueDataset:
+    """Record a data set by PD-tracking ``trajectory`` in MuJoCo (RK4, gravity compensation).
+
+    The rig is :func:`robolearn.simulate.tracking_spec` with
+    :func:`~robolearn.simulate.default_gains`; the robot starts on the reference
+    (position and velocity at ``t0``). Samples are the pre-step states, the applied
+    joint forces and the accelerations they produced (recovered with one batched
+    explicit-Euler step per state, as in :func:`robolearn.simulate.simulate`), plus
+    ``noise`` on the recorded channels.
+    """
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 2:
+        raise ParameterError("n_samples", f"must be an integer >= 2, got {n_samples!r}")
+    noise = noise or Noise()
+    rng = np.random.default_rng(seed)
+    spec = tracking_spec(model, rate=rate, viscous=viscous, coulomb=coulomb)
+    m = compile_spec(spec)
+    n = m.njnt
+    if trajectory.n_joints != n:
+        raise ParameterError("trajectory", f"{trajectory.n_joints} joints, the model has {n}")
+    q_ref, dq_ref, _ = trajectory.sample(n_samples, rate, t0)
+    kp, kd = default_gains(m, q_ref[0])
+    set_gains(m, kp, kd)
+    data = mujoco.MjData(m)
+    data.qpos[:], data.qvel[:] = q_ref[0], dq_ref[0]
+    mujoco.mj_forward(m, data)
+    x0 = np.empty(mujoco.mj_stateSize(m, _FULL))
+    mujoco.mj_getState(m, data, x0, _FULL)
+    ctrl = np.concatenate([q_ref, dq_ref], axis=1)
+    states, u = mujoco.rollout.rollout(m, data, x0[None], ctrl[None])
+    states, u = states[0], u[0]
+    pre = np.vstack([x0[None], states[:-1]])
+    qpos_at = mujoco.mj_stateSize(m, int(_FULL) & (int(mujoco.mjtState.mjSTATE_QPOS) - 1))
+    qvel_at = mujoco.mj_stateSize(m, int(_FULL) & (int(mujoco.mjtState.mjSTATE_QVEL) - 1))
+    q = pre[:, qpos_at : qpos_at + n].copy()
+    dq = pre[:, qvel_at : qvel_at + n].copy()
+    euler = copy.copy(m)
+    euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    one_step, _ = mujoco.rollout.rollout(euler, mujoco.MjData(euler), pre, ctrl[:, None, :])
+    ddq = (one_step[:, 0, qvel_at : qvel_at + n] - dq) * rate
+    for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
+        if not np.all(np.isfinite(arr)):
+            raise SimulationError(f"tracking diverged: non-finite {name}")
+    if noise.any:
+        q = q + noise.q * rng.standard_normal(q.shape)
+        dq = dq + noise.dq * rng.standard_normal(dq.shape)
+        ddq = ddq + noise.ddq * rng.standard_normal(ddq.shape)
+        u = u + noise.u * rng.standard_normal(u.shape)
+    names = tuple(m.joint(j).name or f"q{j + 1}" for j in range(n))
+    units = tuple("m" if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else "rad" for j in range(n))
+    return TorqueDataset(q, dq, ddq, u, rate=float(rate), joint_names=names, units=units)
