@@ -371,3 +371,20 @@ def test_cli_identify_warns_about_a_joint_that_never_moves(tmp_path, capsys):
     assert captured.err.startswith("warning: ") and "m_arm, mx_arm" in captured.err
     assert "m_arm" in out["unidentified_by_data"] and "my_arm" not in out["unidentified_by_data"]
     assert out["base_parameters"]["m_arm"] == "nan" and out["warnings"]
+
+
+def test_numpy_fast_paths_for_coordinate_axes_match_pinocchio():
+    # negative coordinate axes, identity and rotated placements: the special-cased rotations
+    spec = mujoco.MjSpec.from_string("""
+<mujoco><worldbody>
+  <body name="a"><joint name="a" type="hinge" axis="0 -1 0"/>
+    <geom type="capsule" fromto="0 0 0 0.3 0 0.5" size="0.05"/>
+    <body name="b" pos="0 0.1 0.5" euler="0.3 0 0.2"><joint name="b" type="hinge" axis="-1 0 0"/>
+      <geom type="box" size="0.05 0.1 0.3" pos="0.1 0 0.2"/>
+      <body name="c" pos="0 0 0.4"><joint name="c" type="hinge" axis="0 0 1"/>
+        <geom type="sphere" size="0.1" pos="0.1 0.05 0"/></body></body></body>
+</worldbody></mujoco>""")
+    fast, slow = TorqueRegressor(spec), TorqueRegressor(spec, backend="pinocchio")
+    assert fast._coordinate[0] == (1, -1.0) and not fast._identity[1]
+    q, dq, ddq = random_states(fast.robot, 200, 9)
+    np.testing.assert_allclose(fast(q, dq, ddq), slow(q, dq, ddq), rtol=0, atol=1e-11)

@@ -30,8 +30,12 @@ size grows as ``K^2`` and gains nothing). Two backends therefore exist:
     ``I a + v x* I v`` linear in the 10 parameters, backward projection onto
     the ancestors' motion subspaces), vectorised over samples in chunks, on
     the kinematic tree read from the Pinocchio model (parents, joint
-    placements) with the MuJoCo joint axes. It agrees with Pinocchio to
-    ~1e-13 (tested).
+    placements) with the MuJoCo joint axes. Rotations about coordinate axes and
+    identity placements (the common MJCF case) take short paths that touch
+    only the components that change. It agrees with Pinocchio to ~1e-13 (tested).
+    100k samples: 0.88x (Spinbot) and 0.64x (pend2d) the time of a bare
+    per-sample :func:`pinocchio.rnea` loop on the shared 2-core machine (before
+    the short paths: 1.7-2.2x).
 ``"pinocchio"``
     One :func:`pinocchio.computeJointTorqueRegressor` call per sample: the
     reference.
@@ -106,9 +110,30 @@ def check_states(n: int, q, dq, ddq, *, what: str = "samples") -> tuple[np.ndarr
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product along the first axis (structure-of-arrays layout)."""
-    return np.stack(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.multiply(a[1], b[2], out=out[0])
+    out[0] -= a[2] * b[1]
+    np.multiply(a[2], b[0], out=out[1])
+    out[1] -= a[0] * b[2]
+    np.multiply(a[0], b[1], out=out[2])
+    out[2] -= a[1] * b[0]
+    return out
+
+
+_PLANE = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
+
+
+def _rotate_coordinate(k: int, sin: np.ndarray, cos: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Rotate x (3, ..., N) about the coordinate axis e_k by the angle with these sin/cos
+    (two components change: 4 multiplications instead of Rodrigues' general form)."""
+    i, j = _PLANE[k]
+    out = np.empty_like(x)
+    out[k] = x[k]
+    np.multiply(x[i], cos, out=out[i])
+    out[i] -= x[j] * sin
+    np.multiply(x[i], sin, out=out[j])
+    out[j] += x[j] * cos
+    return out
 
 
 def _rodrigues(axis: np.ndarray, sin: np.ndarray, sign: float, cos: np.ndarray, x: np.ndarray):
@@ -203,6 +228,13 @@ class TorqueRegressor:
             for j in range(1, self._pin.njoints)
         ]
         self._axes = [np.array(m.jnt_axis[j], dtype=float) for j in range(m.njnt)]
+        # fast paths: identity placement rotations and axes along +-e_k (most MJCF chains)
+        self._identity = [np.allclose(R, np.eye(3), rtol=0, atol=1e-15) for R, _ in self._placements]
+        self._coordinate = []
+        for s in self._axes:
+            k = int(np.argmax(np.abs(s)))
+            along = np.abs(s[k]) == 1.0 and np.count_nonzero(s) == 1
+            self._coordinate.append((k, float(np.sign(s[k]))) if along else None)
         self._hinge = [t == "hinge" for t in self.robot.joint_types]
         names = self.robot.inertial_parameter_names()
         for flag, prefix in ((armature, "Ia"), (viscous, "Fv"), (coulomb, "Fc")):
@@ -319,14 +351,21 @@ class TorqueRegressor:
 
     def _to_child(self, i: int, sc, x: np.ndarray) -> np.ndarray:
         """``R_i^T x`` for x of shape (3, N): constant placement, then the joint rotation."""
-        y = np.tensordot(self._placements[i][0].T, x, axes=(1, 0))
-        return y if sc is None else _rodrigues(self._axes[i], sc[0], -1.0, sc[1], y)
+        y = x if self._identity[i] else np.tensordot(self._placements[i][0].T, x, axes=(1, 0))
+        return y if sc is None else self._rotate(i, sc, -1.0, y)
 
     def _to_parent(self, i: int, sc, x: np.ndarray) -> np.ndarray:
         """``R_i x`` for x of shape (3, ..., N)."""
         if sc is not None:
-            x = _rodrigues(self._axes[i], sc[0], 1.0, sc[1], x)
-        return np.tensordot(self._placements[i][0], x, axes=(1, 0))
+            x = self._rotate(i, sc, 1.0, x)
+        return x if self._identity[i] else np.tensordot(self._placements[i][0], x, axes=(1, 0))
+
+    def _rotate(self, i: int, sc, sign: float, x: np.ndarray) -> np.ndarray:
+        """Joint rotation of hinge ``i`` (``sign=-1``: its transpose) applied to x (3, ..., N)."""
+        coord = self._coordinate[i]
+        if coord is None:
+            return _rodrigues(self._axes[i], sc[0], sign, sc[1], x)
+        return _rotate_coordinate(coord[0], (sign * coord[1]) * sc[0], sc[1], x)
 
     def __call__(self, q, dq, ddq) -> np.ndarray:
         """The full regressor, shape (N, n, n_parameters); joint ``j`` of sample ``i`` is

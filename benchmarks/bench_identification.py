@@ -1,0 +1,50 @@
+"""Stacking the joint-torque regressor against bare per-sample ``pinocchio.rnea``.
+
+For 100k random Spinbot and pend2d states (20k with ``quick``), in the same run:
+
+- ``TorqueRegressor.stacked`` with the default vectorised numpy backend;
+- the same with ``backend="pinocchio"`` (one ``computeJointTorqueRegressor`` call per sample);
+- the baseline: a Python loop of bare ``pinocchio.rnea`` calls (inverse dynamics only, no
+  regressor), the per-sample floor of Pinocchio's Python API.
+
+Target: stacking within 1.5x of the bare ``rnea`` loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from benchmarks._timing import best_time, row
+from robolearn.identification import TorqueRegressor, random_states
+
+
+def _measure(model: str, n: int) -> list[dict]:
+    reg = TorqueRegressor(model)
+    slow = TorqueRegressor(model, backend="pinocchio")
+    q, dq, ddq = random_states(reg.robot, n, 0)
+    qp = q - reg.robot.q_offset
+    pm, pd = reg.robot.pin_model, reg.robot.pin_model.createData()
+
+    def rnea_loop():
+        out = np.empty_like(q)
+        for i in range(n):
+            out[i] = pin.rnea(pm, pd, qp[i], dq[i], ddq[i])
+        return out
+
+    t_rnea = best_time(rnea_loop, 3)
+    t_numpy = best_time(lambda: reg.stacked(q, dq, ddq), 3)
+    t_pin = best_time(lambda: slow.stacked(q, dq, ddq), 2)
+    case = f"{model}, {n} samples"
+    return [
+        row("regressor stacking (numpy backend)", case, n / t_numpy, "samples/s",
+            "per-sample pinocchio.rnea loop", t_numpy / t_rnea, "<= 1.5x"),
+        row("regressor stacking (pinocchio backend)", case, n / t_pin, "samples/s",
+            "per-sample pinocchio.rnea loop", t_pin / t_rnea, ""),
+        row("per-sample pinocchio.rnea", case, n / t_rnea, "samples/s", "", None, ""),
+    ]
+
+
+def run(quick: bool = False) -> list[dict]:
+    n = 20_000 if quick else 100_000
+    return _measure("spinbot", n) + _measure("pend2d", n)
