@@ -388,3 +388,26 @@ def test_numpy_fast_paths_for_coordinate_axes_match_pinocchio():
     assert fast._coordinate[0] == (1, -1.0) and not fast._identity[1]
     q, dq, ddq = random_states(fast.robot, 200, 9)
     np.testing.assert_allclose(fast(q, dq, ddq), slow(q, dq, ddq), rtol=0, atol=1e-11)
+
+
+def test_reproduce_quick_returns_figures_tables_and_numbers(tmp_path):
+    import json
+    from pathlib import Path
+
+    from robolearn.identification import reproduce
+    from robolearn.io import dumps
+
+    res = reproduce(tmp_path, quick=True, course_data=None)
+    json.loads(dumps(res))  # JSON-able
+    png = Path(res["figures"][0]["path"])
+    assert png.is_file() and png.with_suffix(".pdf").is_file()
+    titles = [t["title"] for t in res["tables"]]
+    assert len(titles) == 3 and all(len(r) == len(t["header"]) for t in res["tables"] for r in t["rows"])
+    clean = res["results"]["simulated, noise-free"]
+    for method in ("sheet", "ols", "wls", "physical"):  # exact data: the true masses
+        assert clean[method]["m1"] == pytest.approx(0.5, abs=2e-3)
+        assert clean[method]["m2"] == pytest.approx(1.5, abs=2e-3)
+    friction = res["results"]["simulated, friction"]
+    hybrid = np.mean(friction["hybrid"]["nmse_test"])
+    assert all(hybrid < np.mean(friction[m]["nmse_test"]) for m in ("ols", "wls", "physical"))
+    assert len(res["summary"]) >= 3

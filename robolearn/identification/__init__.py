@@ -7,7 +7,8 @@
 - :mod:`~robolearn.identification.estimators` - OLS, WLS, physically consistent SDP,
   hybrid rigid-body + GP;
 - :mod:`~robolearn.identification.excitation` - optimised Fourier-series excitation;
-- :mod:`~robolearn.identification.study` - samples-vs-error comparison.
+- :mod:`~robolearn.identification.study` - samples-vs-error comparison;
+- :mod:`~robolearn.identification.reproduce` - the identification part of ``robolearn reproduce``.
 """
 
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
@@ -21,6 +22,7 @@ from robolearn.identification.estimators import (
     nmse,
 )
 from robolearn.identification.regressor import TorqueRegressor, random_states
+from robolearn.identification.reproduce import reproduce
 from robolearn.identification.robot import RigidBodyModel, load_robot
 
 __all__ = [
@@ -37,4 +39,5 @@ __all__ = [
     "load_robot",
     "nmse",
     "random_states",
+    "reproduce",
 ]
