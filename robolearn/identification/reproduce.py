@@ -150,7 +150,7 @@ def reproduce(out_dir: Path, quick: bool = False, course_data: Path | None = Non
 
     counts = (250, 500, 1000, 2000) if quick else (250, 500, 1000, 2000, 5000)
     opts = {"n_starts": 1, "max_iter": 30} if quick else {"n_starts": 2, "max_iter": 80}
-    study = sample_size_study("spinbot", counts, repeats=2 if quick else 5, seed=seed,
+    study = sample_size_study("spinbot", counts, repeats=2 if quick else 4, seed=seed,
                               n_test=1000, excitation_options=opts)
     paths = plot_study(study, out_dir, "excitation_study_spinbot")
     study_table = study.table()
