@@ -3,16 +3,17 @@
 For batch sizes 25, 250 and 1000, the cost per episode of ``ThrowEnv(profile).rewards``
 (DMP, controls, rollout, hand-over, costs, divergence checks: everything) against
 
-(a) bare :func:`mujoco.rollout` of the same model for the same number of physics steps,
-    same thread configuration, pre-allocated outputs (the physical limit), target: our
-    cost within 1.5x;
+(a) bare :func:`mujoco.rollout` of the same model for the same number of physics steps
+    with the same (precomputed) controls, same thread configuration, pre-allocated
+    outputs, one call (the physical limit), target: our cost within 1.5x;
 (b) a plain numpy loop implementation of the course's specification, one episode at a
     time (how the course ran it; ~5.7 ms per episode on the 2-core machine), target:
     at least 20x faster per episode.
 
 For ``physical`` (5 physics steps per control step, weld switched through ``eq_active``)
 (b) has no numpy counterpart; the course loop is reported as the cost reference.
-Timings are the best of several interleaved repeats (the machine is shared).
+Timings alternate single calls of ours and the baseline and take the lower quartile of
+each (the machine is shared, so load changes within seconds).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from benchmarks._timing import row
+from robolearn import dmp
 from robolearn.throw import ThrowEnv
 from robolearn.throw import env as throw_env
 
@@ -77,9 +79,13 @@ def numpy_course_reward(theta: np.ndarray) -> float:
 
 
 class _Bare:
-    """Bare mujoco.rollout of the env's model: same steps, controls, threads, buffers."""
+    """Bare mujoco.rollout of the env's model: same steps, controls, threads, buffers.
 
-    def __init__(self, env: ThrowEnv, batch: int) -> None:
+    The controls are the env's own for the same thetas, computed once outside the
+    timing (a static arm would make the weld solve of ``physical`` artificially cheap).
+    """
+
+    def __init__(self, env: ThrowEnv, batch: int, thetas: np.ndarray) -> None:
         m = env.model
         p = env.profile
         serial = batch < throw_env._SERIAL_BELOW or env.nthread <= 1
@@ -91,10 +97,9 @@ class _Bare:
         self.spec = env._control_spec
         ncontrol = mujoco.mj_stateSize(m, self.spec)
         self.init = np.tile(env._initial, (batch, 1))
-        self.ctrl = np.zeros((batch, self.nstep, ncontrol))
-        self.ctrl[:, :, 0] = p.dmp.start[0]
-        if ncontrol > m.nu:  # physical: the same weld schedule (on until the release)
-            self.ctrl[:, :, m.nu] = env._eq_schedule
+        traj = dmp.trajectories(thetas, p.dmp)
+        self.ctrl = np.ascontiguousarray(env._controls(traj, batch))  # incl. the weld schedule
+        assert self.ctrl.shape == (batch, self.nstep, ncontrol)
         self.state = np.empty((batch, self.nstep, self.init.shape[1]))
         self.sens = np.empty((batch, self.nstep, m.nsensordata))
         self.chunk = max(1, -(-batch // max(throw_env._CHUNK_DIV * env.nthread, 1)))  # as ThrowEnv
@@ -108,11 +113,21 @@ class _Bare:
         self.runner.close()
 
 
-def _per_episode(fn, batch: int, calls: int) -> float:
-    t = time.perf_counter()
-    for _ in range(calls):
-        fn()
-    return (time.perf_counter() - t) / (calls * batch)
+def _paired(fn_a, fn_b, batch: int, rounds: int) -> tuple[float, float]:
+    """Per-episode cost of two functions, alternating single calls; lower quartile of each.
+
+    Alternating call by call lets both see the same machine load (the 2-core machine is
+    shared), and the lower quartile discards the calls that were preempted.
+    """
+    ta, tb = [], []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        fn_a()
+        ta.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        fn_b()
+        tb.append(time.perf_counter() - t)
+    return float(np.percentile(ta, 25)) / batch, float(np.percentile(tb, 25)) / batch
 
 
 def _numpy_loop_cost(episodes: int, repeats: int) -> float:
@@ -128,8 +143,8 @@ def _numpy_loop_cost(episodes: int, repeats: int) -> float:
 
 
 def run(quick: bool) -> list[dict]:
-    repeats = 3 if quick else 7
-    budget = 500 if quick else 5_000  # episodes per timing sample
+    repeats = 5 if quick else 9
+    budget = 2_000 if quick else 20_000  # episodes per function and case
     numpy_cost = _numpy_loop_cost(20 if quick else 100, 2 if quick else 3)
     rows = [row("throw", "course numpy loop (spec, one episode at a time)", numpy_cost * 1e3,
                 "ms/episode", "the course's own implementation: ~5.7 ms (issue 4)", None,
@@ -139,15 +154,11 @@ def run(quick: bool) -> list[dict]:
         env = ThrowEnv(profile)
         for batch in BATCHES:
             thetas = 100.0 * rng.standard_normal((batch, 10))
-            bare = _Bare(env, batch)
-            calls = max(1, budget // batch // (5 if profile == "physical" else 1))
-            ours_t, bare_t = float("inf"), float("inf")
+            bare = _Bare(env, batch, thetas)
+            rounds = max(repeats, budget // batch // (5 if profile == "physical" else 1))
             env.rewards(thetas)
             bare()
-            for _ in range(repeats):  # interleaved: both see the same machine load
-                ours_t = min(ours_t, _per_episode(lambda e=env, t=thetas: e.rewards(t), batch,
-                                                  calls))
-                bare_t = min(bare_t, _per_episode(bare, batch, calls))
+            ours_t, bare_t = _paired(lambda e=env, t=thetas: e.rewards(t), bare, batch, rounds)
             bare.close()
             nstep = env.profile.n_control_steps * env.profile.n_substeps
             rows.append(row("throw", f"{profile} rewards, B={batch}", ours_t * 1e6, "us/episode",

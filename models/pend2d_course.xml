@@ -19,7 +19,8 @@
     ~1e-12 and the Coriolis/centrifugal coupling is ~1e-12 as well.
   * The arm links have gravcomp="1": gravity (10 m/s^2, the course's value)
     acting on their 1e-12 kg is cancelled, the arm feels no gravity.
-  * PD law u = Kp (qdes - q) + Kd (qddes - qd), Kp = 1400, Kd = 2 sqrt(1400),
+  * PD law u = Kp (qdes - q) + Kd (qddes - qd) (qddes: the DMP's desired
+    velocity), Kp = 1400, Kd = 2 sqrt(1400),
     as a position actuator (ctrl = qdes) plus a velocity actuator
     (ctrl = desired velocity) per joint, evaluated inside mj_step.
   * Link lengths 1 m: with the hinge about +y, the tip of a link along +z

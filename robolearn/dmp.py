@@ -283,6 +283,23 @@ def response(params: DMPParams = COURSE_DMP) -> tuple[np.ndarray, np.ndarray]:
     return r, flat
 
 
+# OpenBLAS runs a GEMM on all cores once m*n*k exceeds ~2.6e5; its worker threads then
+# spin and steal the cores from mujoco.rollout's thread pool (measured: rollouts 1.3-1.6x
+# slower). Row blocks below that size keep every product on the calling thread.
+_GEMM_SINGLE_THREAD = 200_000
+
+
+def _small_gemms(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` computed in row blocks small enough for single-threaded BLAS."""
+    rows = max(1, _GEMM_SINGLE_THREAD // max(a.shape[1] * b.shape[1], 1))
+    if a.shape[0] <= rows:
+        return a @ b
+    out = np.empty((a.shape[0], b.shape[1]))
+    for start in range(0, a.shape[0], rows):
+        np.matmul(a[start : start + rows], b, out=out[start : start + rows])
+    return out
+
+
 def trajectories(
     weights: np.ndarray, params: DMPParams = COURSE_DMP, *, validate: bool = True
 ) -> DMPTrajectories:
@@ -316,6 +333,6 @@ def trajectories(
     inputs[:, :, 1] = 0.0 if params.start_velocity is None else params.start_velocity
     inputs[:, :, 2] = params.goal_array
     inputs[:, :, 3:] = w
-    out = inputs.reshape(nb * nj, -1) @ flat.T  # (B*J, 3*n)
+    out = _small_gemms(inputs.reshape(nb * nj, -1), flat.T)  # (B*J, 3*n)
     out = out.reshape(nb, nj, 3, n).transpose(2, 0, 3, 1)  # (3, B, n, J)
     return DMPTrajectories(out[0], out[1], out[2])

@@ -78,7 +78,7 @@ def gl_backend() -> str | None:
     """
     chosen = os.environ.get("MUJOCO_GL", "").lower().strip()
     if chosen:
-        if chosen in _BACKENDS and not _probe(chosen):
+        if chosen in (*_BACKENDS, "glfw") and not _probe(chosen):
             return None
         return chosen
     for backend in _BACKENDS:
