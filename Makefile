@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= reproduce
 
-.PHONY: help venv reproduce reproduce-quick test lint bench notebooks clean
+.PHONY: help venv reproduce reproduce-quick gallery test lint bench clean
 
 help:  ## list targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -23,6 +23,10 @@ reproduce: $(STAMP)  ## run every experiment of the exercise into $(OUT)/report.
 
 reproduce-quick: $(STAMP)  ## the reduced (~2 min) version of reproduce
 	$(BIN)/robolearn reproduce --quick --out $(OUT)
+
+gallery: $(STAMP)  ## full reproduce run, then refresh the README's thumbnails in docs/gallery
+	$(BIN)/robolearn reproduce --out $(OUT)
+	rm -rf docs/gallery && cp -r $(OUT)/gallery docs/gallery
 
 lint: $(STAMP)  ## ruff check
 	$(BIN)/ruff check .

@@ -376,10 +376,53 @@ def reproduce(out: Path, opt: Options, *, log: Callable[[str], None] | None = No
     blocks.append(rp.table(["package", "version"], [[k, v] for k, v in prov["packages"].items()]))
     blocks.append(rp.table(["part", "wall time [s]"], [[k, float(v)] for k, v in timing.items()]))
     md, page = rp.write_report(blocks, out, "robolearn report")
+    write_gallery(out, out / "gallery")
     summary = {"numbers": {k: r["numbers"] for k, r in results.items()}, "provenance": prov,
                "report": str(md), "html": str(page)}
     write_json(out / "results.json", summary)
     return summary
+
+
+#: Figures of the README gallery (relative to a reproduce directory), with their captions.
+GALLERY = (
+    ("model_learning/course/spinbot_prediction_train.png",
+     "Figure 1: measured vs predicted Spinbot torques (course data, sheet features)"),
+    ("identification/excitation_study_spinbot.png",
+     "Identification: random data vs optimised Fourier excitation"),
+    ("gridworld/gridworld_fig2_finite_T15_deterministic.png", "Figure 2: T = 15, deterministic"),
+    ("gridworld/gridworld_fig4_finite_T15_stochastic.png", "Figure 4: T = 15, stochastic"),
+    ("gridworld/gridworld_mesh_gamma0.8.png", "Mesh plot of V, gamma = 0.8"),
+    ("gridworld/gridworld_model_free_convergence.png", "Q-learning and TD(0) converge to V*"),
+    ("policy_search_course/policy_search_course_fig7_learning_rates.png",
+     "Figure 7: learning rates with the mean baseline"),
+    ("policy_search_course/policy_search_course_fig8_learned_variance.png",
+     "Figure 8: learned against fixed variance"),
+    ("policy_search_course/policy_search_course_comparison.png",
+     "Natural gradient, EM and CMA-ES against the best gradient run"),
+    ("policy_search_course/best_throw_course.png", "The best throw"),
+    ("exploration/exploration_learning_curves.png", "Step-based vs episode-based exploration"),
+)
+
+
+def write_gallery(out: Path, dest: Path, width: int = 640) -> list[tuple[Path, str]]:
+    """Downscaled copies (PNG, ``width`` px wide) of the :data:`GALLERY` figures under ``dest``."""
+    from PIL import Image
+
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    written = []
+    for rel, caption in GALLERY:
+        src = Path(out) / rel
+        if not src.is_file():
+            continue
+        with Image.open(src) as img:
+            img = img.convert("RGB")
+            height = round(img.height * width / img.width)
+            small = img.resize((width, height), Image.LANCZOS)
+            target = dest / src.name
+            small.quantize(256).save(target, optimize=True)  # plots need few colours
+        written.append((target, caption))
+    return written
 
 
 def total_figures(out: Path) -> int:

@@ -51,6 +51,9 @@ def test_course_result_in_the_report(tmp_path, only_model_learning, course_data_
     numbers = json.loads((tmp_path / "results.json").read_text())["numbers"]["model_learning"]
     assert numbers["course data"]["m1"] == pytest.approx(-0.073, abs=1e-3)
     assert (tmp_path / "model_learning" / "course" / "spinbot_prediction_test.png").is_file()
+    (thumb,) = (tmp_path / "gallery").glob("*.png")  # the README gallery: small copies
+    assert thumb.name == "spinbot_prediction_train.png"
+    assert thumb.stat().st_size < (tmp_path / "model_learning" / "course" / thumb.name).stat().st_size
 
 
 def test_cli_bad_course_data_is_one_line(tmp_path, capsys):
