@@ -36,6 +36,7 @@ from scipy.signal import savgol_filter
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjcf import ModelLike, chain_joints, compile_spec, load_spec, strip_free_bodies
+from robolearn.mjwarn import captured_warnings
 from robolearn.progress import bar
 
 _INTEGRATORS = {
@@ -63,6 +64,13 @@ class Noise:
     @property
     def any(self) -> bool:
         return any(getattr(self, n) > 0 for n in ("q", "dq", "ddq", "u"))
+
+    def apply(self, q, dq, ddq, u, rng: np.random.Generator):
+        """The four channels with this noise added (unchanged, and no draws, when zero)."""
+        if not self.any:
+            return q, dq, ddq, u
+        return tuple(x + std * rng.standard_normal(x.shape)
+                     for x, std in ((q, self.q), (dq, self.dq), (ddq, self.ddq), (u, self.u)))
 
 
 def _per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = False):
@@ -357,49 +365,72 @@ def simulate(
         kd = kd0 if kd is None else kd
     set_gains(mj_model, _per_joint("kp", kp, n, strict=True), _per_joint("kd", kd, n))
 
-    data = mujoco.MjData(mj_model)
-    data.qpos[:] = q_ref[0]
-    mujoco.mj_forward(mj_model, data)
-    x0 = np.empty(mujoco.mj_stateSize(mj_model, _FULL))
-    mujoco.mj_getState(mj_model, data, x0, _FULL)
-    ctrl = np.concatenate([q_ref, dq_ref], axis=1)[None]
-    states, u = _rollout_in_chunks(mj_model, data, x0, ctrl[0])
-    pre = np.vstack([x0[None], states[:-1]])  # the state each sample's force acted on
-    qpos_at = _state_offset(mj_model, mujoco.mjtState.mjSTATE_QPOS)
-    qvel_at = _state_offset(mj_model, mujoco.mjtState.mjSTATE_QVEL)
-    q = pre[:, qpos_at:qpos_at + n].copy()
-    dq = pre[:, qvel_at:qvel_at + n].copy()
-    if integrator == "Euler":
-        # Explicit Euler (implicit damping is off, see tracking_spec): dq_next = dq + dt * qacc.
-        ddq = (states[:, qvel_at:qvel_at + n] - dq) * rate
-    else:
-        # qacc at every pre-step state, natively and in parallel: one explicit Euler step
-        # from each state gives dq + dt * qacc exactly.
-        euler = copy.copy(mj_model)
-        euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-        euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
-        threads = _threads()
-        one_step, _ = mujoco.rollout.rollout(
-            euler, [mujoco.MjData(euler) for _ in range(threads)], pre, ctrl[0][:, None, :],
-            chunk_size=max(1, min(1000, n_samples // threads)),
-        )
-        ddq = (one_step[:, 0, qvel_at:qvel_at + n] - dq) * rate
-    for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
-        if not np.all(np.isfinite(arr)):
-            first = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
-            raise SimulationError(f"simulation diverged: non-finite {name} at sample {first}")
-
-    if noise.any:
-        q = q + noise.q * rng.standard_normal(q.shape)
-        dq = dq + noise.dq * rng.standard_normal(dq.shape)
-        ddq = ddq + noise.ddq * rng.standard_normal(ddq.shape)
-        u = u + noise.u * rng.standard_normal(u.shape)
+    q, dq, ddq, u = track(mj_model, q_ref, dq_ref)
+    q, dq, ddq, u = noise.apply(q, dq, ddq, u, rng)
     if estimate_derivatives:
         dt = 1.0 / rate
         dq = savgol_filter(q, savgol_window, savgol_order, deriv=1, delta=dt, axis=0)
         ddq = savgol_filter(q, savgol_window, savgol_order, deriv=2, delta=dt, axis=0)
 
-    names = tuple(mj_model.joint(j).name or f"q{j + 1}" for j in range(n))
-    units = tuple("m" if mj_model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
+    return as_dataset(mj_model, q, dq, ddq, u)
+
+
+def as_dataset(model: mujoco.MjModel, q, dq, ddq, u) -> TorqueDataset:
+    """A :class:`TorqueDataset` with the model's joint names, units and sample rate."""
+    n = model.njnt
+    names = tuple(model.joint(j).name or f"q{j + 1}" for j in range(n))
+    units = tuple("m" if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
                   for j in range(n))
+    rate = 1.0 / model.opt.timestep
     return TorqueDataset(q, dq, ddq, u, rate=float(rate), joint_names=names, units=units)
+
+
+def track(
+    model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Track a reference with a rig of :func:`tracking_spec` (gains already set).
+
+    The robot starts at ``q_ref[0]``, at rest or (``start_moving``) with velocity
+    ``dq_ref[0]``; one sample per physics step. Returns ``q, dq, ddq, u``, each
+    (N, n): the pre-step states, the accelerations the applied forces produced
+    and those forces. MuJoCo's warnings are collected and reported in the
+    :class:`SimulationError` raised when the physics diverges.
+    """
+    n = model.njnt
+    rate = 1.0 / model.opt.timestep
+    data = mujoco.MjData(model)
+    data.qpos[:] = q_ref[0]
+    if start_moving:
+        data.qvel[:] = dq_ref[0]
+    mujoco.mj_forward(model, data)
+    x0 = np.empty(mujoco.mj_stateSize(model, _FULL))
+    mujoco.mj_getState(model, data, x0, _FULL)
+    ctrl = np.ascontiguousarray(np.concatenate([q_ref, dq_ref], axis=1))
+    with captured_warnings() as messages:
+        states, u = _rollout_in_chunks(model, data, x0, ctrl)
+        pre = np.vstack([x0[None], states[:-1]])  # the state each sample's force acted on
+        qpos_at = _state_offset(model, mujoco.mjtState.mjSTATE_QPOS)
+        qvel_at = _state_offset(model, mujoco.mjtState.mjSTATE_QVEL)
+        q = pre[:, qpos_at:qpos_at + n].copy()
+        dq = pre[:, qvel_at:qvel_at + n].copy()
+        if model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER:
+            # Explicit Euler (implicit damping off, see tracking_spec): dq_next = dq + dt qacc.
+            ddq = (states[:, qvel_at:qvel_at + n] - dq) * rate
+        else:
+            # qacc at every pre-step state, natively and in parallel: one explicit Euler
+            # step from each state gives dq + dt * qacc exactly.
+            euler = copy.copy(model)
+            euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+            euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+            threads = _threads()
+            one_step, _ = mujoco.rollout.rollout(
+                euler, [mujoco.MjData(euler) for _ in range(threads)], pre, ctrl[:, None, :],
+                chunk_size=max(1, min(1000, len(pre) // threads)),
+            )
+            ddq = (one_step[:, 0, qvel_at:qvel_at + n] - dq) * rate
+    for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
+        if not np.all(np.isfinite(arr)):
+            first = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
+            detail = f" (MuJoCo: {messages[0]})" if messages else ""
+            raise SimulationError(f"simulation diverged: non-finite {name} at sample {first}{detail}")
+    return q, dq, ddq, u

@@ -59,6 +59,7 @@ from mujoco import rollout as mj_rollout
 
 from robolearn import dmp
 from robolearn.errors import ParameterError
+from robolearn.mjwarn import captured_warnings
 from robolearn.throw.env import build_model, forward_kinematics, jacobian
 from robolearn.throw.profiles import DIVERGENCE_BOUND, DIVERGENCE_PENALTY, ThrowProfile, get_profile
 from robolearn.throw.stepping import ThrowStepper
@@ -295,6 +296,15 @@ class StepBasedThrow:
         return states, sens
 
     def _simulate(self, thetas: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_simulate_quietly` with MuJoCo's instability warnings collected, not printed.
+
+        Diverging episodes are flagged from the states; MuJoCo's own stderr messages
+        (and its ``MUJOCO_LOG.TXT``) would only repeat that.
+        """
+        with captured_warnings():
+            return self._simulate_quietly(thetas, noise)
+
+    def _simulate_quietly(self, thetas: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """States after, and sensors during, every physics step: ``(B, n_phys, .)``."""
         p = self.profile
         ctrl = self._controls(thetas, noise)

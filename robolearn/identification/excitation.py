@@ -34,22 +34,25 @@ one :func:`mujoco.rollout.rollout`), with the same measurement noise model.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
-import mujoco
-import mujoco.rollout
 import numpy as np
 import scipy.optimize
 
 from robolearn.dataset import TorqueDataset
-from robolearn.errors import ParameterError, SimulationError
+from robolearn.errors import ParameterError
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.mjcf import compile_spec
-from robolearn.simulate import Noise, default_gains, default_workspace, set_gains, tracking_spec
-
-_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+from robolearn.simulate import (
+    Noise,
+    as_dataset,
+    default_gains,
+    default_workspace,
+    set_gains,
+    tracking_spec,
+)
+from robolearn.simulate import track as track_reference
 
 
 @dataclass(frozen=True)
@@ -346,32 +349,5 @@ def track(
     q_ref, dq_ref, _ = trajectory.sample(n_samples, rate, t0)
     kp, kd = default_gains(m, q_ref[0])
     set_gains(m, kp, kd)
-    data = mujoco.MjData(m)
-    data.qpos[:], data.qvel[:] = q_ref[0], dq_ref[0]
-    mujoco.mj_forward(m, data)
-    x0 = np.empty(mujoco.mj_stateSize(m, _FULL))
-    mujoco.mj_getState(m, data, x0, _FULL)
-    ctrl = np.concatenate([q_ref, dq_ref], axis=1)
-    states, u = mujoco.rollout.rollout(m, data, x0[None], ctrl[None])
-    states, u = states[0], u[0]
-    pre = np.vstack([x0[None], states[:-1]])
-    qpos_at = mujoco.mj_stateSize(m, int(_FULL) & (int(mujoco.mjtState.mjSTATE_QPOS) - 1))
-    qvel_at = mujoco.mj_stateSize(m, int(_FULL) & (int(mujoco.mjtState.mjSTATE_QVEL) - 1))
-    q = pre[:, qpos_at : qpos_at + n].copy()
-    dq = pre[:, qvel_at : qvel_at + n].copy()
-    euler = copy.copy(m)
-    euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
-    one_step, _ = mujoco.rollout.rollout(euler, mujoco.MjData(euler), pre, ctrl[:, None, :])
-    ddq = (one_step[:, 0, qvel_at : qvel_at + n] - dq) * rate
-    for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
-        if not np.all(np.isfinite(arr)):
-            raise SimulationError(f"tracking diverged: non-finite {name}")
-    if noise.any:
-        q = q + noise.q * rng.standard_normal(q.shape)
-        dq = dq + noise.dq * rng.standard_normal(dq.shape)
-        ddq = ddq + noise.ddq * rng.standard_normal(ddq.shape)
-        u = u + noise.u * rng.standard_normal(u.shape)
-    names = tuple(m.joint(j).name or f"q{j + 1}" for j in range(n))
-    units = tuple("m" if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else "rad" for j in range(n))
-    return TorqueDataset(q, dq, ddq, u, rate=float(rate), joint_names=names, units=units)
+    q, dq, ddq, u = track_reference(m, q_ref, dq_ref, start_moving=True)
+    return as_dataset(m, *noise.apply(q, dq, ddq, u, rng))

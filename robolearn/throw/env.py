@@ -35,6 +35,7 @@ from mujoco import rollout as mj_rollout
 from robolearn import dmp
 from robolearn.assets import model_path
 from robolearn.errors import ParameterError
+from robolearn.mjwarn import captured_warnings
 from robolearn.throw.profiles import (
     DIVERGENCE_BOUND,
     DIVERGENCE_PENALTY,
@@ -397,6 +398,15 @@ class ThrowEnv:
         return arr
 
     def _simulate(self, thetas: np.ndarray):
+        """:meth:`_simulate_quietly` with MuJoCo's instability warnings collected, not printed.
+
+        Diverging episodes are flagged by :meth:`_diverged`; MuJoCo's own stderr
+        messages (and its ``MUJOCO_LOG.TXT``) would only repeat that.
+        """
+        with captured_warnings():
+            return self._simulate_quietly(thetas)
+
+    def _simulate_quietly(self, thetas: np.ndarray):
         """Run the batch; return ``(traj, segments)``, segments = [(states, sensordata), ...].
 
         Concatenated over the segments, ``states[:, k]`` is the state after physics
