@@ -228,6 +228,30 @@ def part_policy_search(profile: str) -> Callable[[Path, Options], dict]:
     return run
 
 
+def _profiles_side_by_side(course: dict, physical: dict) -> list[dict]:
+    """One table of every configuration's final return on both profiles."""
+    rows = []
+    for key, c in course["configurations"].items():
+        p = physical["configurations"].get(key)
+        if p is None:
+            continue
+        cells = []
+        for conf in (c, p):
+            lo, hi = conf["final_ci95"]
+            flag = " (diverged)" if conf["diverged"] else ""
+            cells.append(f"{rp.fmt(float(conf['final_mean_return']))} "
+                         f"[{rp.fmt(lo)}, {rp.fmt(hi)}]{flag}")
+        rows.append([c["label"], *cells])
+    setting = (f"course {course['trials']} x {course['iterations']}, physical "
+               f"{physical['trials']} x {physical['iterations']} (trials x iterations, "
+               f"{course['samples']} episodes each)")
+    return [rp.heading("Policy search: course and physical profiles side by side", 2),
+            rp.paragraph(f"Final mean return with its 95% interval; {setting}. The physical "
+                         "profile adds gravity, real link inertia and a welded ball, so its "
+                         "returns are not on the course's scale: compare rankings."),
+            rp.table(["configuration", "course profile", "physical profile"], rows)]
+
+
 def _throw_filmstrip(theta, profile: str, path: Path, caption: str) -> dict:
     """The best throw as a filmstrip: MuJoCo off-screen frames, or a schematic without GL."""
     from robolearn.throw import filmstrip
@@ -370,6 +394,9 @@ def reproduce(out: Path, opt: Options, *, log: Callable[[str], None] | None = No
         blocks += res["blocks"]
         blocks.append(rp.paragraph(f"_{name}: {timing[name]:.1f} s_"
                                    + (" (reused)" if name in reused else "")))
+        if name == "policy_search_physical" and "policy_search_course" in results:
+            blocks += _profiles_side_by_side(results["policy_search_course"]["numbers"],
+                                             results[name]["numbers"])
     prov = provenance() | {"seed": opt.seed, "quick": opt.quick,
                            "wall_seconds": timing, "reused": reused}
     blocks.append(rp.heading("Provenance", 2))

@@ -72,3 +72,19 @@ def test_filmstrip_says_how_it_was_drawn(tmp_path, monkeypatch):
     assert "schematic drawn from the MuJoCo rollout" in fig["caption"]
     assert (tmp_path / "strip.png").stat().st_size > 5000
     assert (tmp_path / "strip.pdf").is_file()
+
+
+def test_profiles_side_by_side_table():
+    def conf(label, ret, div=False):
+        return {"label": label, "final_mean_return": ret, "final_ci95": [ret - 1, ret + 1],
+                "diverged": div}
+
+    course = {"trials": 4, "iterations": 60, "samples": 25,
+              "configurations": {"a": conf("alpha 0.1", -1700.0), "b": conf("none", -1e9, True)}}
+    physical = {"trials": 2, "iterations": 30, "samples": 25,
+                "configurations": {"a": conf("alpha 0.1", -400.0)}}
+    heading, text, table = rep._profiles_side_by_side(course, physical)
+    assert heading["kind"] == "heading"
+    assert table["header"] == ["configuration", "course profile", "physical profile"]
+    assert table["rows"] == [["alpha 0.1", "-1700 [-1701, -1699]", "-400 [-401, -399]"]]
+    assert "course 4 x 60, physical 2 x 30" in text["text"]
