@@ -12,28 +12,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import FuncFormatter
 
+from robolearn.figures import save_figure
 from robolearn.policy_search.plots import draw_curves
 
 __all__ = ["plot_learning_curves", "plot_variance", "save_figure"]
 
 SHORT = {"episode": "episode-based", "reinforce": "step-based REINFORCE",
          "gpomdp": "step-based G(PO)MDP"}
-
-
-def save_figure(fig, path: str | os.PathLike) -> list[Path]:
-    """Save ``fig`` as ``path`` with suffixes .png (dpi 150) and .pdf, atomically; close it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stem = path.with_suffix("") if path.suffix.lower() in (".png", ".pdf") else path
-    out = []
-    for ext, kw in ((".png", {"dpi": 150}), (".pdf", {})):
-        p = stem.with_name(stem.name + ext)
-        tmp = p.with_name(f".{p.name}.tmp{ext}")
-        fig.savefig(tmp, bbox_inches="tight", format=ext[1:], **kw)
-        os.replace(tmp, p)
-        out.append(p)
-    plt.close(fig)
-    return out
 
 
 def _labelled(runs: dict, key: str, tuning: dict) -> list[tuple[str, np.ndarray]]:

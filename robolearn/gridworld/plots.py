@@ -6,7 +6,6 @@ figure; :func:`save_figure` writes PNG (dpi 150) and PDF side by side, atomicall
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -16,9 +15,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from robolearn import figures
 from robolearn.gridworld.solver import GridSolution
 from robolearn.gridworld.world import ACTION_DELTAS, ACTION_NAMES, STAY, GridWorld
-from robolearn.io import atomic_write_bytes
 
 #: Cell colours, sampled from matplotlib's "copper" map like the course's picture;
 #: dangerous cells are the darkest.
@@ -29,16 +28,7 @@ _ANNOTATE_MAX_CELLS = 400
 
 def save_figure(fig: plt.Figure, out_dir: str | Path, stem: str) -> list[Path]:
     """Write ``out_dir/stem.png`` (dpi 150) and ``out_dir/stem.pdf``; close the figure."""
-    out_dir = Path(out_dir)
-    paths = []
-    for ext in ("png", "pdf"):
-        buf = io.BytesIO()
-        fig.savefig(buf, format=ext, dpi=150, bbox_inches="tight")
-        path = out_dir / f"{stem}.{ext}"
-        atomic_write_bytes(path, buf.getvalue())
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    return figures.save_figure(fig, Path(out_dir) / stem)
 
 
 def _axes(ax, figsize=(6.0, 5.0)):

@@ -21,24 +21,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from robolearn.figures import save_figure
 from robolearn.policy_search.runner import confidence_interval, load_run
 
 Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
-
-
-def _save(fig, path: str | os.PathLike) -> list[Path]:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stem = path.with_suffix("") if path.suffix.lower() in (".png", ".pdf") else path
-    out = []
-    for ext, kw in ((".png", {"dpi": 150}), (".pdf", {})):
-        p = stem.with_name(stem.name + ext)
-        tmp = p.with_name(f".{p.name}.tmp{ext}")
-        fig.savefig(tmp, bbox_inches="tight", **kw)
-        os.replace(tmp, p)
-        out.append(p)
-    plt.close(fig)
-    return out
 
 
 def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False) -> None:
@@ -96,7 +82,7 @@ def plot_curves(
     if note:
         ax.text(0.01, 0.99, note, transform=ax.transAxes, fontsize=7, color="0.35",
                 va="top", ha="left")
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def plot_side_by_side(
@@ -114,7 +100,7 @@ def plot_side_by_side(
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def run_label(config: dict) -> str:

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from robolearn.dataset import TorqueDataset
+from robolearn.figures import save_figure
 from robolearn.spinbot.features import SheetFit, nmse
 from robolearn.spinbot.model import FORCE_UNITS
 
@@ -19,15 +20,6 @@ def _time(ds: TorqueDataset) -> tuple[np.ndarray, str]:
     if ds.rate:
         return np.arange(ds.n_samples) / ds.rate, "time [s]"
     return np.arange(ds.n_samples, dtype=float), "sample"
-
-
-def _save(fig, out: Path, stem: str) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / f"{stem}.png", out / f"{stem}.pdf"]
-    fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1])
-    plt.close(fig)
-    return paths
 
 
 def plot_prediction(
@@ -48,7 +40,7 @@ def plot_prediction(
     axes[0].set_title(title)
     axes[-1].set_xlabel(xlabel)
     fig.tight_layout()
-    return _save(fig, out, stem)
+    return save_figure(fig, Path(out) / stem)
 
 
 def plot_residuals(
@@ -71,7 +63,7 @@ def plot_residuals(
     axes[0, 0].set_title(title)
     axes[-1, 0].set_xlabel(xlabel)
     fig.tight_layout()
-    return _save(fig, out, stem)
+    return save_figure(fig, Path(out) / stem)
 
 
 def evaluate(
