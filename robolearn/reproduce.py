@@ -416,10 +416,17 @@ GALLERY = (
      "Figure 1: measured vs predicted Spinbot torques (course data, sheet features)"),
     ("identification/excitation_study_spinbot.png",
      "Identification: random data vs optimised Fourier excitation"),
+    ("gridworld/gridworld_world.png", "The course grid world"),
     ("gridworld/gridworld_fig2_finite_T15_deterministic.png", "Figure 2: T = 15, deterministic"),
+    ("gridworld/gridworld_fig3_infinite_gamma0.8.png", "Figure 3: infinite horizon, gamma = 0.8"),
     ("gridworld/gridworld_fig4_finite_T15_stochastic.png", "Figure 4: T = 15, stochastic"),
     ("gridworld/gridworld_mesh_gamma0.8.png", "Mesh plot of V, gamma = 0.8"),
+    ("gridworld/gridworld_horizon_sweep.png", "When the robot in (9,4) acts differently"),
     ("gridworld/gridworld_model_free_convergence.png", "Q-learning and TD(0) converge to V*"),
+    ("policy_search_course/policy_search_course_fig5_no_baseline.png",
+     "Figure 5: no baseline, alpha 0.1 (diverges)"),
+    ("policy_search_course/policy_search_course_fig6_mean_baseline.png",
+     "Figure 6: mean baseline, alpha 0.1"),
     ("policy_search_course/policy_search_course_fig7_learning_rates.png",
      "Figure 7: learning rates with the mean baseline"),
     ("policy_search_course/policy_search_course_fig8_learned_variance.png",
@@ -428,6 +435,8 @@ GALLERY = (
      "Natural gradient, EM and CMA-ES against the best gradient run"),
     ("policy_search_course/best_throw_course.png", "The best throw"),
     ("exploration/exploration_learning_curves.png", "Step-based vs episode-based exploration"),
+    ("exploration/exploration_gradient_variance.png",
+     "Gradient variance: step-based vs episode-based"),
 )
 
 
