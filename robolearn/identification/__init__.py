@@ -1,4 +1,4 @@
-"""System identification for any MuJoCo hinge/slide chain (see docs/identification.md).
+"""System identification for any MuJoCo hinge/slide chain (see the README section "Identification").
 
 - :mod:`~robolearn.identification.robot` - the chain as a Pinocchio model;
 - :mod:`~robolearn.identification.regressor` - stacked joint-torque regressor with
