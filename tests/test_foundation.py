@@ -55,3 +55,17 @@ def test_json_helpers_keep_non_finite_visible(tmp_path):
     write_json(tmp_path / "x" / "y.json", obj)
     assert json.loads((tmp_path / "x" / "y.json").read_text())["b"] == [1, 2]
     assert not list((tmp_path / "x").glob(".*tmp"))
+
+
+def test_atomic_writes_respect_the_umask(tmp_path):
+    import os
+    import stat
+
+    from robolearn.io import atomic_write_text
+
+    old = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "r.md", "x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "r.md").stat().st_mode) == 0o644
