@@ -60,7 +60,7 @@ from mujoco import rollout as mj_rollout
 from robolearn import dmp
 from robolearn.errors import ParameterError
 from robolearn.mjwarn import captured_warnings
-from robolearn.throw.env import build_model, forward_kinematics, jacobian
+from robolearn.throw.env import build_model, release_ball
 from robolearn.throw.profiles import DIVERGENCE_BOUND, DIVERGENCE_PENALTY, ThrowProfile, get_profile
 from robolearn.throw.stepping import ThrowStepper
 
@@ -316,14 +316,8 @@ class StepBasedThrow:
             # Course: carry the ball up to the release, hand it over, let it fly.
             n1 = p.release_step + 1
             s1, e1 = self._rollout(runner, datas, init, ctrl[:, :n1])
-            mid = s1[:, -1].copy()
-            q, qd = mid[:, self._arm_q], mid[:, self._arm_v]
-            mid[:, self._ball_q] = forward_kinematics(q)
-            bd = np.einsum("bij,bj->bi", jacobian(q), qd)
-            # MuJoCo's semi-implicit Euler equals the course's explicit-Euler flight
-            # when the ball's velocity runs one gravity increment ahead.
-            bd[:, 1] += p.gravity * self.model.opt.timestep
-            mid[:, self._ball_v] = bd
+            mid = release_ball(s1[:, -1], self._arm_q, self._arm_v, self._ball_q,
+                               self._ball_v, p.gravity * self.model.opt.timestep)
             if n1 == ctrl.shape[1]:
                 return s1, e1
             s2, e2 = self._rollout(runner, datas, mid, ctrl[:, n1:])

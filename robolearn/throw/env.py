@@ -86,6 +86,23 @@ def jacobian(q: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c1 + c12, c12], -1), np.stack([-s1 - s12, -s12], -1)], -2)
 
 
+def release_ball(state, arm_q, arm_v, ball_q, ball_v, gravity_step: float) -> np.ndarray:
+    """The course's hand-over: batch states (B, nstate) with the ball put on the end effector.
+
+    The ball takes the end effector's position and velocity. MuJoCo's semi-implicit
+    Euler flight then equals the course's explicit-Euler flight when the ball's
+    velocity runs one gravity increment ``gravity_step = g dt`` ahead (see the MJCF),
+    so that increment is added to the vertical velocity. Returns a new array.
+    """
+    mid = np.array(state, dtype=float, copy=True)
+    q, qd = mid[:, arm_q], mid[:, arm_v]
+    mid[:, ball_q] = forward_kinematics(q)
+    bd = _ee_velocity(q, qd)
+    bd[:, 1] += gravity_step
+    mid[:, ball_v] = bd
+    return mid
+
+
 def _ee_velocity(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """``J(q) qd`` for batches of shape (..., 2) without forming J."""
     q12 = q[..., 0] + q[..., 1]
@@ -444,14 +461,8 @@ class ThrowEnv:
             models, datas, init, c1, control_spec=_CTRL, skip_checks=True,
             nstep=n1, state=s1, sensordata=e1, chunk_size=chunk,
         )
-        mid = s1[:, -1].copy()
-        q, qd = mid[:, self._arm_q], mid[:, self._arm_v]
-        mid[:, self._ball_q] = forward_kinematics(q)
-        bd = _ee_velocity(q, qd)
-        # MuJoCo's semi-implicit Euler matches the course's explicit-Euler ball
-        # when its velocity runs one gravity increment ahead (see the MJCF).
-        bd[:, 1] += p.gravity * self.model.opt.timestep
-        mid[:, self._ball_v] = bd
+        mid = release_ball(s1[:, -1], self._arm_q, self._arm_v, self._ball_q, self._ball_v,
+                           p.gravity * self.model.opt.timestep)
         if n2 == 0:
             return traj, [(s1, e1)]
         s2 = self._buf(f"s2_{batch}", (batch, n2, self._nstate))
