@@ -3,71 +3,23 @@
 from __future__ import annotations
 
 import argparse
-import hashlib
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from robolearn.cli import add_common, examples, subparser
+from robolearn.cli._simulation import add_simulation_options, simulation_kwargs, write_and_report
 from robolearn.errors import ParameterError
 from robolearn.io import dumps
 
 
-def _floats(name: str):
-    """argparse type: a number or a comma-separated list of numbers (one per joint)."""
-
-    def parse(text: str):
-        try:
-            values = [float(v) for v in text.split(",")]
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: not a number list: {text!r}") from None
-        if not all(np.isfinite(values)):
-            raise argparse.ArgumentTypeError(f"{name}: values must be finite: {text!r}")
-        return values[0] if len(values) == 1 else values
-
-    return parse
-
-
 def _simulate(args: argparse.Namespace) -> int:
-    from robolearn.dataset import dataset_bytes
-    from robolearn.io import atomic_write_bytes
-    from robolearn.simulate import Noise
     from robolearn.spinbot import simulate_spinbot
 
-    fmt = args.format or {".csv": "csv", ".npz": "npz"}.get(Path(args.out).suffix.lower(), "course")
-    ds = simulate_spinbot(
-        args.samples,
-        rate=args.rate,
-        seed=args.seed,
-        m1=args.m1,
-        m2=args.m2,
-        g=args.g,
-        noise=Noise(args.noise_q, args.noise_dq, args.noise_ddq, args.noise_u),
-        viscous=args.viscous,
-        coulomb=args.coulomb,
-        estimate_derivatives=args.estimate_derivatives,
-        savgol_window=args.savgol_window,
-        integrator=args.integrator,
-    )
-    data = dataset_bytes(ds, fmt)
-    atomic_write_bytes(args.out, data)
-    summary = {
-        "path": str(args.out),
-        "format": fmt,
-        "samples": ds.n_samples,
-        "rate": ds.rate,
-        "seed": args.seed,
-        "m1": args.m1,
-        "m2": args.m2,
-        "g": args.g,
-        "sha256": hashlib.sha256(data).hexdigest(),
-    }
-    if args.json:
-        print(dumps(summary))
-    else:
-        print(f"wrote {ds.n_samples} samples at {ds.rate:g} Hz to {args.out} ({fmt})")
-    return 0
+    ds = simulate_spinbot(args.samples, m1=args.m1, m2=args.m2, g=args.g,
+                          **simulation_kwargs(args))
+    return write_and_report(ds, args, "the Spinbot", m1=args.m1, m2=args.m2, g=args.g)
 
 
 def _identify(args: argparse.Namespace) -> int:
@@ -155,26 +107,10 @@ def register(subparsers) -> None:
             "--out enc.txt",
         ),
     )
-    sim.add_argument("--out", required=True, type=Path, help="output file")
-    sim.add_argument("--samples", type=int, default=1000, help="number of samples (default 1000)")
-    sim.add_argument("--rate", type=float, default=500.0, help="control/sample rate in Hz (500)")
-    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_simulation_options(sim, default_samples=1000)
     sim.add_argument("--m1", type=float, default=0.5, help="mass at joint 2 in kg (0.5)")
     sim.add_argument("--m2", type=float, default=1.5, help="end-effector mass in kg (1.5)")
     sim.add_argument("--g", type=float, default=9.81, help="gravity in m/s^2 (9.81)")
-    for group, unit in (("q", "m|rad"), ("dq", "per s"), ("ddq", "per s^2"), ("u", "N|Nm")):
-        sim.add_argument(f"--noise-{group}", type=float, default=0.0, metavar="STD",
-                         help=f"measurement noise std on {group} [{unit}] (0)")
-    sim.add_argument("--viscous", type=_floats("--viscous"), default=0.0, metavar="B",
-                     help="viscous joint friction, one value or b1,b2,b3 (0)")
-    sim.add_argument("--coulomb", type=_floats("--coulomb"), default=0.0, metavar="F",
-                     help="Coulomb joint friction, one value or f1,f2,f3 (0)")
-    sim.add_argument("--estimate-derivatives", action="store_true",
-                     help="replace dq, ddq by Savitzky-Golay derivatives of the recorded q")
-    sim.add_argument("--savgol-window", type=int, default=21, help="filter window (odd, 21)")
-    sim.add_argument("--integrator", choices=("RK4", "Euler"), default="RK4")
-    sim.add_argument("--format", choices=("course", "csv", "npz"),
-                     help="file format (default: from the suffix; .txt is course)")
     add_common(sim)
     sim.set_defaults(func=_simulate)
 
