@@ -119,3 +119,21 @@ def test_missing_grid_and_argparse_errors(capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_reward_per_symbol_from_the_command_line(tmp_path, capsys):
+    import json
+
+    grid = tmp_path / "g.txt"
+    grid.write_text("0 X\nT 0\n")
+    assert main(["gridworld", "solve", "--grid", str(grid), "--horizon", "1",
+                 "--reward", "X=5", "--reward", "T=7", "--json"]) == 0
+    values = json.loads(capsys.readouterr().out)["values"]
+    assert values == [[0.0, 5.0], [7.0, 0.0]]  # one step left: V = R
+    # A cat that costs nothing makes the robot in (9,4) leave its dirt earlier (T = 8, not 11).
+    assert main(["gridworld", "sweep", "--state", "8", "3", "--max-horizon", "12",
+                 "--reward", "C=0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["change_points"] == [8]
+    with pytest.raises(SystemExit) as exc:
+        main(["gridworld", "solve", "--reward", "C"])
+    assert exc.value.code == 2

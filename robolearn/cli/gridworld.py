@@ -6,10 +6,27 @@ from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
 
 
-def _load(args):
-    from robolearn.gridworld import GridWorld, course_world
+def _reward(text: str) -> tuple[str, float]:
+    """argparse type of ``--reward SYMBOL=VALUE``."""
+    import argparse
+    import math
 
-    return course_world() if args.grid is None else GridWorld.load(args.grid)
+    symbol, sep, value = text.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not sep or not symbol.strip() or not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"expected SYMBOL=VALUE with a finite value, got {text!r}")
+    return symbol.strip(), number
+
+
+def _load(args):
+    from robolearn.gridworld import GridWorld, course_grid_path
+    from robolearn.gridworld.world import COURSE_REWARDS
+
+    rewards = dict(COURSE_REWARDS) | dict(args.reward or [])
+    return GridWorld.load(course_grid_path() if args.grid is None else args.grid, rewards)
 
 
 def _solve(args) -> int:
@@ -104,6 +121,7 @@ def register(subparsers) -> None:
             "robolearn gridworld solve --discount 0.8 --stochastic --plot figs",
             "robolearn gridworld sweep --state 8 3 --max-horizon 30 --json",
             "robolearn gridworld solve --grid my_world.txt --discount 0.9",
+            "robolearn gridworld solve --horizon 15 --reward C=-10 --reward T=500",
         ),
     )
     sub = p.add_subparsers(dest="gridworld_command", metavar="SUBCOMMAND",
@@ -126,6 +144,9 @@ def register(subparsers) -> None:
     s.add_argument("--stochastic", action="store_true",
                    help="course slip model (0.7 success, 0.1 each side, 0.1 stay)")
     s.add_argument("--grid", metavar="FILE", help="grid text file (default: the course grid)")
+    s.add_argument("--reward", type=_reward, action="append", metavar="SYMBOL=VALUE",
+                   help="reward of a grid symbol, overriding or adding to the course's "
+                   "(O=-1e5 D=35 W=-100 C=-3000 T=1000 0=0); repeatable")
     s.add_argument("--eps", type=float, default=1e-6,
                    help="value-iteration accuracy: ||V - V*||_inf <= eps (default 1e-6)")
     s.add_argument("--method", choices=("structured", "vi", "pi"), default="structured",
@@ -145,6 +166,8 @@ def register(subparsers) -> None:
     w.add_argument("--max-horizon", type=int, default=30, help="largest T (default 30)")
     w.add_argument("--stochastic", action="store_true", help="course slip model")
     w.add_argument("--grid", metavar="FILE", help="grid text file (default: the course grid)")
+    w.add_argument("--reward", type=_reward, action="append", metavar="SYMBOL=VALUE",
+                   help="reward of a grid symbol (repeatable), as for solve")
     add_common(w)
     w.set_defaults(func=_sweep)
 
