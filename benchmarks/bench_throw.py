@@ -5,7 +5,10 @@ For batch sizes 25, 250 and 1000, the cost per episode of ``ThrowEnv(profile).re
 
 (a) bare :func:`mujoco.rollout` of the same model for the same number of physics steps
     with the same (precomputed) controls, same thread configuration, pre-allocated
-    outputs, one call (the physical limit), target: our cost within 1.5x;
+    outputs, one call (the physical limit), target: our cost within 1.5x. The course
+    profile packs several throws into one MjModel (:mod:`robolearn.throw.packed`), so its
+    limit is the bare rollout of that packed model; the one-throw-per-model rollout is
+    reported beside it;
 (b) a plain numpy loop implementation of the course's specification, one episode at a
     time (how the course ran it; ~5.7 ms per episode on the 2-core machine), target:
     at least 20x faster per episode.
@@ -113,6 +116,28 @@ class _Bare:
         self.runner.close()
 
 
+class _BarePacked(_Bare):
+    """Bare rollout of the packed course model ThrowEnv uses (K throws per MjModel)."""
+
+    def __init__(self, env: ThrowEnv, batch: int, thetas: np.ndarray) -> None:
+        pack = env._pack(env._copies(batch))
+        self.copies = pack.copies
+        rows = pack.rows(batch)
+        serial = batch < throw_env._SERIAL_BELOW or env.nthread <= 1
+        nthread = 0 if serial else env.nthread
+        self.runner = mj_rollout.Rollout(nthread=nthread)
+        self.data = [mujoco.MjData(pack.model) for _ in range(max(nthread, 1))]
+        self.models = [pack.model] * rows
+        self.nstep = env.profile.n_control_steps
+        self.spec = env._control_spec
+        self.init = pack.pack_state(np.tile(env._initial, (batch, 1)))
+        traj = dmp.trajectories(thetas, env.profile.dmp)
+        self.ctrl = np.ascontiguousarray(pack.pack_controls(env._controls(traj, batch)))
+        self.state = np.empty((rows, self.nstep, pack.nstate))
+        self.sens = np.empty((rows, self.nstep, pack.model.nsensordata))
+        self.chunk = max(1, -(-rows // max(throw_env._CHUNK_DIV * env.nthread, 1)))
+
+
 def _paired(fn_a, fn_b, batch: int, rounds: int) -> tuple[float, float]:
     """Per-episode cost of two functions, alternating single calls; lower quartile of each.
 
@@ -161,9 +186,21 @@ def run(quick: bool) -> list[dict]:
             ours_t, bare_t = _paired(lambda e=env, t=thetas: e.rewards(t), bare, batch, rounds)
             bare.close()
             nstep = env.profile.n_control_steps * env.profile.n_substeps
+            if profile == "course":
+                packed = _BarePacked(env, batch, thetas)
+                packed()
+                ours_p, packed_t = _paired(lambda e=env, t=thetas: e.rewards(t), packed, batch,
+                                           rounds)
+                packed.close()
+                rows.append(row("throw", f"course rewards, B={batch}", ours_p * 1e6,
+                                "us/episode", f"bare mujoco.rollout of the packed model "
+                                f"ThrowEnv runs ({packed.copies} throws per MjModel, {nstep} "
+                                f"steps; {packed_t * 1e6:.1f} us/episode)", ours_p / packed_t,
+                                "<= 1.5x"))
             rows.append(row("throw", f"{profile} rewards, B={batch}", ours_t * 1e6, "us/episode",
-                            f"bare mujoco.rollout, same model, {nstep} steps "
-                            f"({bare_t * 1e6:.1f} us/episode)", ours_t / bare_t, "<= 1.5x"))
+                            f"bare mujoco.rollout, one throw per model, {nstep} steps "
+                            f"({bare_t * 1e6:.1f} us/episode)", ours_t / bare_t,
+                            "report" if profile == "course" else "<= 1.5x"))
             label = "numpy loop of the spec" if profile == "course" else (
                 "course numpy loop (cost reference; no numpy physical model)")
             if batch == 25:

@@ -36,6 +36,7 @@ from robolearn import dmp
 from robolearn.assets import model_path
 from robolearn.errors import ParameterError
 from robolearn.mjwarn import captured_warnings
+from robolearn.throw.packed import PackedModel
 from robolearn.throw.profiles import (
     DIVERGENCE_BOUND,
     DIVERGENCE_PENALTY,
@@ -64,6 +65,9 @@ _SERIAL_BELOW = 8
 # Rollout chunks per thread: fewer than mujoco's default of ~10 (less hand-over
 # between threads) but enough that a preempted thread does not stall a call.
 _CHUNK_DIV = 4
+#: Most course-profile throws simulated per packed MuJoCo model (one mj_step advances
+#: them all); a batch is spread over as many packed rows as there are threads.
+MAX_PACKED_COPIES = 25
 
 
 def forward_kinematics(q: np.ndarray) -> np.ndarray:
@@ -292,11 +296,12 @@ class ThrowEnv:
         self._lock = threading.Lock()
         self._pool: mj_rollout.Rollout | None = None
         self._serial: mj_rollout.Rollout | None = None
-        self._pool_data: list[mujoco.MjData] = []
-        self._serial_data: list[mujoco.MjData] = []
-        self._models: dict[int, list[mujoco.MjModel]] = {}
+        self._datas: dict[tuple[int, bool], list[mujoco.MjData]] = {}
+        self._models: dict[tuple[int, int], list[mujoco.MjModel]] = {}
         self._bufs: dict[str, np.ndarray] = {}
         self._eq_schedule = self._eq_active_schedule()
+        # The course profile runs PACKED_COPIES throws per packed model (see packed.py).
+        self._packs: dict[int, PackedModel] = {}  # course profile: copies -> packed model
 
     # ------------------------------------------------------------------ set-up
     def _initial_state(self) -> np.ndarray:
@@ -325,24 +330,44 @@ class ThrowEnv:
         t = np.arange(n) * self.model.opt.timestep
         return (t < self.profile.release_time - 1e-9).astype(float)
 
-    def _runner(self, batch: int) -> tuple[mj_rollout.Rollout, list[mujoco.MjData]]:
-        if batch < _SERIAL_BELOW or self.nthread <= 1:
-            if self._serial is None:
-                self._serial = mj_rollout.Rollout(nthread=0)
-                self._serial_data = [mujoco.MjData(self.model)]
-            return self._serial, self._serial_data
-        if self._pool is None:
-            self._pool = mj_rollout.Rollout(nthread=self.nthread)
-            self._pool_data = [mujoco.MjData(self.model) for _ in range(self.nthread)]
-        return self._pool, self._pool_data
+    def _pack(self, copies: int) -> PackedModel:
+        pack = self._packs.get(copies)
+        if pack is None:
+            pack = self._packs[copies] = PackedModel(self.profile, self.model, copies)
+        return pack
 
-    def _model_list(self, batch: int) -> list[mujoco.MjModel]:
-        lst = self._models.get(batch)
+    def _copies(self, batch: int) -> int:
+        """Throws per packed model for a batch: one packed row per thread, at most 25 each."""
+        if batch < _SERIAL_BELOW or self.nthread <= 1:
+            return min(batch, MAX_PACKED_COPIES)
+        return max(1, min(MAX_PACKED_COPIES, -(-batch // self.nthread)))
+
+    def _runner(
+        self, batch: int, model: mujoco.MjModel | None = None
+    ) -> tuple[mj_rollout.Rollout, list[mujoco.MjData]]:
+        """The serial or pooled rollout runner for ``batch`` throws, with MjData of ``model``."""
+        model = self.model if model is None else model
+        serial = batch < _SERIAL_BELOW or self.nthread <= 1
+        if serial and self._serial is None:
+            self._serial = mj_rollout.Rollout(nthread=0)
+        if not serial and self._pool is None:
+            self._pool = mj_rollout.Rollout(nthread=self.nthread)
+        key = (id(model), serial)
+        datas = self._datas.get(key)
+        if datas is None:
+            datas = [mujoco.MjData(model) for _ in range(1 if serial else self.nthread)]
+            self._datas[key] = datas
+        return (self._serial if serial else self._pool), datas
+
+    def _model_list(self, batch: int, model: mujoco.MjModel | None = None) -> list[mujoco.MjModel]:
+        model = self.model if model is None else model
+        key = (id(model), batch)
+        lst = self._models.get(key)
         if lst is None:
-            lst = [self.model] * batch
+            lst = [model] * batch
             if len(self._models) > 16:
                 self._models.clear()
-            self._models[batch] = lst
+            self._models[key] = lst
         return lst
 
     def close(self) -> None:
@@ -437,11 +462,11 @@ class ThrowEnv:
         ctrl = self._controls(traj, batch)
         init = self._buf(f"init{batch}", (batch, self._nstate))
         init[:] = self._initial
-        models = self._model_list(batch)
-        nsens = self.model.nsensordata
-        chunk = max(1, -(-batch // max(_CHUNK_DIV * self.nthread, 1)))
-        runner, datas = self._runner(batch)
         if not p.exact_course:
+            models = self._model_list(batch)
+            nsens = self.model.nsensordata
+            chunk = max(1, -(-batch // max(_CHUNK_DIV * self.nthread, 1)))
+            runner, datas = self._runner(batch)
             nstep = ctrl.shape[1]
             states = self._buf(f"s{batch}", (batch, nstep, self._nstate))
             sens = self._buf(f"e{batch}", (batch, nstep, nsens))
@@ -450,28 +475,48 @@ class ThrowEnv:
                 skip_checks=True, nstep=nstep, state=states, sensordata=sens, chunk_size=chunk,
             )
             return traj, [(states, sens)]
-        # Course: hold segment (steps 0..r), hand-over, flight segment.
-        n1 = p.release_step + 1
-        n2 = p.n_control_steps - n1
-        c1 = np.ascontiguousarray(ctrl[:, :n1])
-        c2 = np.ascontiguousarray(ctrl[:, n1:])
-        s1 = self._buf(f"s1_{batch}", (batch, n1, self._nstate))
-        e1 = self._buf(f"e1_{batch}", (batch, n1, nsens))
+        # Course: several throws per packed model. MuJoCo resets a whole model when one
+        # of its copies blows up, so rows holding a diverged throw are run again one throw
+        # per model: only the diverged throws themselves stay diverged.
+        pack = self._pack(self._copies(batch))
+        segments = self._course(init, ctrl, pack)
+        bad = self._diverged(segments)
+        if bad.any() and pack.copies > 1:
+            copies = pack.copies
+            rows = np.unique(np.flatnonzero(bad) // copies)
+            redo = (rows[:, None] * copies + np.arange(copies)).ravel()
+            redo = redo[redo < batch]
+            again = self._course(init[redo], ctrl[redo], self._pack(1))
+            for (st, se), (st1, se1) in zip(segments, again, strict=True):
+                st[redo], se[redo] = st1, se1
+        return traj, segments
+
+    def _packed_segment(self, init: np.ndarray, ctrl: np.ndarray, packed: PackedModel):
+        """Roll course throws from ``init`` (B, nstate) under ``ctrl`` (B, n, 4), packed."""
+        batch, nstep = ctrl.shape[:2]
+        rows = packed.rows(batch)
+        states = self._buf(f"ps{packed.copies}_{rows}_{nstep}", (rows, nstep, packed.nstate))
+        sens = self._buf(f"pe{packed.copies}_{rows}_{nstep}",
+                         (rows, nstep, packed.model.nsensordata))
+        runner, datas = self._runner(batch, packed.model)
+        chunk = max(1, -(-rows // max(_CHUNK_DIV * self.nthread, 1)))
         runner.rollout(
-            models, datas, init, c1, control_spec=_CTRL, skip_checks=True,
-            nstep=n1, state=s1, sensordata=e1, chunk_size=chunk,
+            self._model_list(rows, packed.model), datas, packed.pack_state(init),
+            packed.pack_controls(ctrl), control_spec=_CTRL, skip_checks=True, nstep=nstep,
+            state=states, sensordata=sens, chunk_size=chunk,
         )
+        return packed.unpack(states, sens, batch)
+
+    def _course(self, init: np.ndarray, ctrl: np.ndarray, packed: PackedModel):
+        """Course throws: hold segment (steps 0..r), hand-over, flight segment."""
+        p = self.profile
+        n1 = p.release_step + 1
+        s1, e1 = self._packed_segment(init, ctrl[:, :n1], packed)
         mid = release_ball(s1[:, -1], self._arm_q, self._arm_v, self._ball_q, self._ball_v,
                            p.gravity * self.model.opt.timestep)
-        if n2 == 0:
-            return traj, [(s1, e1)]
-        s2 = self._buf(f"s2_{batch}", (batch, n2, self._nstate))
-        e2 = self._buf(f"e2_{batch}", (batch, n2, nsens))
-        runner.rollout(
-            models, datas, mid, c2, control_spec=_CTRL, skip_checks=True,
-            nstep=n2, state=s2, sensordata=e2, chunk_size=chunk,
-        )
-        return traj, [(s1, e1), (s2, e2)]
+        if n1 == p.n_control_steps:
+            return [(s1, e1)]
+        return [(s1, e1), self._packed_segment(mid, ctrl[:, n1:], packed)]
 
     def _diverged(self, segments) -> np.ndarray:
         h = self.model.opt.timestep
@@ -480,9 +525,11 @@ class ThrowEnv:
         bad = ~(np.abs(final_time - expected) <= 1e-6 * max(expected, 1.0))
         with np.errstate(invalid="ignore"):
             for states, sens in segments:
-                peak = np.abs(states[:, :, 1:]).max(axis=(1, 2))
-                bad |= ~(peak < DIVERGENCE_BOUND)
-                bad |= ~np.isfinite(sens).all(axis=(1, 2))
+                # max and min over time first: no |states|-sized temporary
+                hi = states[:, :, 1:].max(axis=1).max(axis=1)
+                lo = states[:, :, 1:].min(axis=1).min(axis=1)
+                bad |= ~((hi < DIVERGENCE_BOUND) & (lo > -DIVERGENCE_BOUND))
+                bad |= ~np.isfinite(sens.sum(axis=(1, 2)))
         return bad
 
     def _score(self, segments) -> ThrowBatch:
