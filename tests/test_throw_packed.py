@@ -47,4 +47,5 @@ def test_a_diverging_throw_leaves_its_row_neighbours_alone(env):
 
 def test_batch_size_picks_copies(env):
     assert env._copies(1) == 1 and env._copies(7) == 7  # serial: one row
-    assert env._copies(25) == 13 and env._copies(1000) == 25  # one row per thread, at most 25
+    assert env._copies(25) == 25 and env._copies(60) == 25  # serial: rows of 25
+    assert env._copies(100) == 25 and env._copies(1000) == 25  # pool: at most 25 per row

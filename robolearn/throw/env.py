@@ -61,6 +61,8 @@ _EQ_ACTIVE = mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
 # Below this batch size the calling thread runs the rollouts itself: handing
 # a few 100-step episodes to a pool costs more than it saves.
 _SERIAL_BELOW = 8
+# The same for packed course throws (measured: up to ~60 throws a pool does not pay).
+_COURSE_SERIAL_BELOW = 64
 
 # Rollout chunks per thread: fewer than mujoco's default of ~10 (less hand-over
 # between threads) but enough that a preempted thread does not stall a call.
@@ -250,7 +252,8 @@ class ThrowEnv:
         ``"course"`` (default; exactly the course's simulation) or ``"physical"``.
     nthread : int or None
         Threads of the persistent rollout pool; None uses ``os.cpu_count()``
-        (at most 8). Batches smaller than 8 run on the calling thread.
+        (at most 8). Batches smaller than 8 (course profile: 64) run on the calling
+        thread.
     **overrides
         Fields of :class:`~robolearn.throw.profiles.ThrowProfile` to change,
         e.g. ``torque_limit=50.0`` or ``ground=True`` for ``physical``.
@@ -302,6 +305,9 @@ class ThrowEnv:
         self._eq_schedule = self._eq_active_schedule()
         # The course profile runs PACKED_COPIES throws per packed model (see packed.py).
         self._packs: dict[int, PackedModel] = {}  # course profile: copies -> packed model
+        self._course_diverged: np.ndarray | None = None
+        self._serial_below = (_COURSE_SERIAL_BELOW if self.profile.exact_course
+                              else _SERIAL_BELOW)
 
     # ------------------------------------------------------------------ set-up
     def _initial_state(self) -> np.ndarray:
@@ -338,7 +344,7 @@ class ThrowEnv:
 
     def _copies(self, batch: int) -> int:
         """Throws per packed model for a batch: one packed row per thread, at most 25 each."""
-        if batch < _SERIAL_BELOW or self.nthread <= 1:
+        if batch < self._serial_below or self.nthread <= 1:
             return min(batch, MAX_PACKED_COPIES)
         return max(1, min(MAX_PACKED_COPIES, -(-batch // self.nthread)))
 
@@ -347,7 +353,7 @@ class ThrowEnv:
     ) -> tuple[mj_rollout.Rollout, list[mujoco.MjData]]:
         """The serial or pooled rollout runner for ``batch`` throws, with MjData of ``model``."""
         model = self.model if model is None else model
-        serial = batch < _SERIAL_BELOW or self.nthread <= 1
+        serial = batch < self._serial_below or self.nthread <= 1
         if serial and self._serial is None:
             self._serial = mj_rollout.Rollout(nthread=0)
         if not serial and self._pool is None:
@@ -489,6 +495,8 @@ class ThrowEnv:
             again = self._course(init[redo], ctrl[redo], self._pack(1))
             for (st, se), (st1, se1) in zip(segments, again, strict=True):
                 st[redo], se[redo] = st1, se1
+            bad[redo] = self._diverged(again)
+        self._course_diverged = bad  # read by _score for these segments (lock held)
         return traj, segments
 
     def _packed_segment(self, init: np.ndarray, ctrl: np.ndarray, packed: PackedModel):
@@ -523,13 +531,13 @@ class ThrowEnv:
         expected = sum(s.shape[1] for s, _ in segments) * h
         final_time = segments[-1][0][:, -1, 0]
         bad = ~(np.abs(final_time - expected) <= 1e-6 * max(expected, 1.0))
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):
             for states, sens in segments:
-                # max and min over time first: no |states|-sized temporary
-                hi = states[:, :, 1:].max(axis=1).max(axis=1)
-                lo = states[:, :, 1:].min(axis=1).min(axis=1)
-                bad |= ~((hi < DIVERGENCE_BOUND) & (lo > -DIVERGENCE_BOUND))
-                bad |= ~np.isfinite(sens.sum(axis=(1, 2)))
+                # |time| <= the episode length, far below the bound: include it, so the
+                # reduction runs over contiguous rows
+                peak = np.abs(states.reshape(states.shape[0], -1)).max(axis=1)
+                bad |= ~(peak < DIVERGENCE_BOUND)
+                bad |= ~np.isfinite(sens.reshape(sens.shape[0], -1).sum(axis=1))
         return bad
 
     def _score(self, segments) -> ThrowBatch:
@@ -544,7 +552,8 @@ class ThrowEnv:
             diff = np.asarray(p.target) - ball
             distance_cost = p.distance_weight * np.einsum("bj,bj->b", diff, diff)
             rewards = -torque_cost - distance_cost
-        diverged = self._diverged(segments) | ~np.isfinite(rewards)
+        known, self._course_diverged = self._course_diverged, None
+        diverged = (self._diverged(segments) if known is None else known) | ~np.isfinite(rewards)
         if diverged.any():
             rewards = np.where(diverged, DIVERGENCE_PENALTY, rewards)
         return ThrowBatch(rewards, torque_cost, distance_cost, ball, diverged)
