@@ -69,3 +69,29 @@ def test_atomic_writes_respect_the_umask(tmp_path):
     finally:
         os.umask(old)
     assert stat.S_IMODE((tmp_path / "r.md").stat().st_mode) == 0o644
+
+
+def test_progress_only_on_a_terminal_and_not_when_quiet(monkeypatch, capsys):
+    import sys
+
+    from robolearn import progress as pg
+
+    class TTY:
+        def isatty(self):
+            return True
+
+        def write(self, text):
+            return len(text)
+
+        def flush(self):
+            pass
+
+    assert list(pg.progress(range(3))) == [0, 1, 2]  # pytest's stderr is no terminal
+    assert not pg.enabled()
+    monkeypatch.setattr(sys, "stderr", TTY())
+    assert pg.enabled()
+    pg.set_quiet(True)
+    try:
+        assert not pg.enabled()
+    finally:
+        pg.set_quiet(False)

@@ -43,6 +43,7 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 from robolearn.errors import ParameterError, RobolearnError
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
 from robolearn.identification.regressor import TorqueRegressor
+from robolearn.progress import progress
 
 SOLVERS = ("CLARABEL", "SCS")
 
@@ -621,7 +622,7 @@ class HybridGP(RegressorMixin, BaseEstimator):
         m = min(int(self.n_inducing), N)
         self.inducing_ = Z_all[rng.choice(N, size=m, replace=False)] if m else None
         self.gps_, self.weights_, self._offsets = [], [], []
-        for j in range(U.shape[1]):
+        for j in progress(range(U.shape[1]), desc="GP residual per joint"):
             kernel = ConstantKernel(1.0, (1e-4, 1e4)) * RBF(
                 np.ones(d), (1e-2, 1e3)
             ) + WhiteKernel(1e-2, (1e-8, 1e1))

@@ -28,6 +28,7 @@ from robolearn.errors import ParameterError
 from robolearn.identification.estimators import ESTIMATORS, IdentifiabilityWarning, nmse
 from robolearn.identification.excitation import ExcitationResult, optimize_excitation, track
 from robolearn.identification.regressor import TorqueRegressor
+from robolearn.progress import progress
 from robolearn.simulate import Noise, simulate
 
 DESIGNS = ("random", "excitation")
@@ -140,7 +141,7 @@ def sample_size_study(
     score = {d: np.empty(shape) for d in DESIGNS}
     cond = {d: np.empty(shape) for d in DESIGNS}
     n_max = max(counts)
-    for r in range(int(repeats)):
+    for r in progress(range(int(repeats)), desc="excitation study repeats"):
         sets = {
             "random": simulate(model, n_max, rate=rate, seed=seed + 1 + r, noise=noise),
             "excitation": track(model, excitation.trajectory, n_max, rate=rate,
