@@ -305,7 +305,6 @@ class ThrowEnv:
         self._eq_schedule = self._eq_active_schedule()
         # The course profile runs PACKED_COPIES throws per packed model (see packed.py).
         self._packs: dict[int, PackedModel] = {}  # course profile: copies -> packed model
-        self._course_diverged: np.ndarray | None = None
         self._serial_below = (_COURSE_SERIAL_BELOW if self.profile.exact_course
                               else _SERIAL_BELOW)
 
@@ -455,7 +454,10 @@ class ThrowEnv:
             return self._simulate_quietly(thetas)
 
     def _simulate_quietly(self, thetas: np.ndarray):
-        """Run the batch; return ``(traj, segments)``, segments = [(states, sensordata), ...].
+        """Run the batch; return ``(traj, segments, diverged)``, segments = [(states, sensordata), ...].
+
+        ``diverged`` is the per-throw flag when the course path already computed it
+        (else None, and :meth:`_score` computes it).
 
         Concatenated over the segments, ``states[:, k]`` is the state after physics
         step ``k`` and ``sensordata[:, k]`` the sensors evaluated during step ``k`` (at
@@ -480,7 +482,7 @@ class ThrowEnv:
                 models, datas, init, ctrl, control_spec=self._control_spec,
                 skip_checks=True, nstep=nstep, state=states, sensordata=sens, chunk_size=chunk,
             )
-            return traj, [(states, sens)]
+            return traj, [(states, sens)], None
         # Course: several throws per packed model. MuJoCo resets a whole model when one
         # of its copies blows up, so rows holding a diverged throw are run again one throw
         # per model: only the diverged throws themselves stay diverged.
@@ -496,8 +498,7 @@ class ThrowEnv:
             for (st, se), (st1, se1) in zip(segments, again, strict=True):
                 st[redo], se[redo] = st1, se1
             bad[redo] = self._diverged(again)
-        self._course_diverged = bad  # read by _score for these segments (lock held)
-        return traj, segments
+        return traj, segments, bad
 
     def _packed_segment(self, init: np.ndarray, ctrl: np.ndarray, packed: PackedModel):
         """Roll course throws from ``init`` (B, nstate) under ``ctrl`` (B, n, 4), packed."""
@@ -540,7 +541,7 @@ class ThrowEnv:
                 bad |= ~np.isfinite(sens.reshape(sens.shape[0], -1).sum(axis=1))
         return bad
 
-    def _score(self, segments) -> ThrowBatch:
+    def _score(self, segments, diverged: np.ndarray | None = None) -> ThrowBatch:
         p = self.profile
         with np.errstate(over="ignore", invalid="ignore"):
             usq = 0.0
@@ -552,8 +553,9 @@ class ThrowEnv:
             diff = np.asarray(p.target) - ball
             distance_cost = p.distance_weight * np.einsum("bj,bj->b", diff, diff)
             rewards = -torque_cost - distance_cost
-        known, self._course_diverged = self._course_diverged, None
-        diverged = (self._diverged(segments) if known is None else known) | ~np.isfinite(rewards)
+        if diverged is None:
+            diverged = self._diverged(segments)
+        diverged = diverged | ~np.isfinite(rewards)
         if diverged.any():
             rewards = np.where(diverged, DIVERGENCE_PENALTY, rewards)
         return ThrowBatch(rewards, torque_cost, distance_cost, ball, diverged)
@@ -574,8 +576,8 @@ class ThrowEnv:
         """
         thetas = self._thetas(thetas)
         with self._lock:
-            _, segments = self._simulate(thetas)
-            return self._score(segments)
+            _, segments, diverged = self._simulate(thetas)
+            return self._score(segments, diverged)
 
     def rewards(self, thetas) -> np.ndarray:
         """Rewards of a batch of throws, shape (B,) (see :meth:`evaluate`)."""
@@ -594,8 +596,8 @@ class ThrowEnv:
         theta = self._theta(theta)
         p = self.profile
         with self._lock:
-            traj, segments = self._simulate(theta)
-            score = self._score(segments)
+            traj, segments, diverged = self._simulate(theta)
+            score = self._score(segments, diverged)
             states = np.concatenate([st for st, _ in segments], axis=1)
             sens = np.concatenate([se for _, se in segments], axis=1)
         k = p.n_substeps
