@@ -1,7 +1,7 @@
 """Reproduce the course's Figure 1: measured vs predicted Spinbot torques.
 
 Fits theta = [m1+m2, m2, g(m1+m2)] by least squares on the course recording
-(when ``../shared/data/spinbotdata.txt`` is present) and on a simulated data set
+(shipped as ``robolearn/data/spinbotdata.txt``) and on a simulated data set
 of the same layout, and writes the measured-versus-predicted and residual
 figures (PNG and PDF) for the training part and the held-out last 30%.
 
@@ -22,7 +22,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("figures/spinbot"))
-    parser.add_argument("--course-data", help="course recording (default: ../shared/data/...)")
+    parser.add_argument("--course-data", help="course recording (default: the copy shipped with robolearn)")
     parser.add_argument("--quick", action="store_true", help="1000 instead of 5000 samples")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()

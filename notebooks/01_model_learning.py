@@ -36,7 +36,6 @@ from robolearn.simulate import Noise
 from robolearn.spinbot import (
     closed_form_torques,
     fit_sheet_model,
-    load_dataset,
     pinocchio_model,
     simulate_spinbot,
     spinbot_model,
@@ -85,18 +84,16 @@ print("nMSE with friction:", fit_rough.nmse, "warnings:", fit_rough.warnings)
 
 # %% [markdown]
 # ## The course's own measurements
-# With the real data set (when present) ordinary least squares gives a negative
-# m1: the data are noisy and the model is incomplete. Issue 3's physically
-# consistent estimator fixes that.
+# On the real recording (shipped with the package) ordinary least squares gives a
+# negative m1: the data are noisy and the model is incomplete. The physically
+# consistent estimator of `robolearn.identification` fixes that.
 
 # %%
-course = Path("../shared/data/spinbotdata.txt")
-if not course.exists():
-    course = Path("../../shared/data/spinbotdata.txt")
-if course.exists():
-    fit_course = fit_sheet_model(load_dataset(course))
-    print("theta =", np.round(fit_course.theta, 4), "->", fit_course.physical)
-    print("warnings:", fit_course.warnings)
+from robolearn.spinbot import course_dataset
+
+fit_course = fit_sheet_model(course_dataset())
+print("theta =", np.round(fit_course.theta, 4), "->", fit_course.physical)
+print("warnings:", fit_course.warnings)
 
 # %% [markdown]
 # ## Figure 1: measured vs predicted torques, on training and held-out data

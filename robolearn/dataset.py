@@ -5,7 +5,7 @@ Three formats are read and written:
 ``course``
     The course file layout: ``4 n`` whitespace-separated rows (``q``, ``dq``,
     ``ddq``, ``u``, each with one row per joint) and one column per sample.
-    For the 3-DoF Spinbot that is 12 rows (``../shared/data/README.md``).
+    For the 3-DoF Spinbot that is 12 rows (``robolearn/data/README.md``).
 ``csv``
     One row per sample, a header naming each channel with its unit, e.g.
     ``q1 [m]``; comma separated.

@@ -27,10 +27,6 @@ from robolearn.errors import ParameterError
 from robolearn.io import to_jsonable, write_json
 
 PROFILES = ("course", "physical")
-#: Where the course recording lives beside a checkout (relative to the working directory,
-#: then to the repository root).
-DEFAULT_COURSE_DATA = (Path("../shared/data/spinbotdata.txt"),
-                       Path(__file__).resolve().parents[2] / "shared" / "data" / "spinbotdata.txt")
 
 
 @dataclass(frozen=True)
@@ -467,16 +463,15 @@ def total_figures(out: Path) -> int:
 
 
 def find_course_data(explicit: str | None) -> str | None:
-    """The course data file: ``explicit`` if given, else ``../shared/data`` when present."""
+    """The course data file: ``explicit`` if given, else the recording shipped in the package."""
     if explicit:
         path = Path(explicit)
         if not path.is_file():
             raise FileNotFoundError(2, "No such file or directory", str(path))
         return str(path.resolve())
-    for path in DEFAULT_COURSE_DATA:
-        if path.is_file():
-            return str(path.resolve())
-    return None
+    from robolearn.spinbot import course_data_path
+
+    return str(course_data_path())
 
 
 __all__ = ["Options", "find_course_data", "reproduce", "total_figures"]

@@ -12,15 +12,14 @@ matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 REPO = Path(__file__).resolve().parents[1]
-COURSE_DATA = REPO.parent / "shared" / "data" / "spinbotdata.txt"
 
 
 @pytest.fixture
 def course_data_path() -> Path:
-    """The course's real Spinbot measurements; skips the test when absent."""
-    if not COURSE_DATA.is_file():
-        pytest.skip(f"course data not present at {COURSE_DATA}")
-    return COURSE_DATA
+    """The course's real Spinbot measurements, shipped inside the package."""
+    from robolearn.spinbot import course_data_path as shipped
+
+    return shipped()
 
 
 @pytest.fixture

@@ -44,3 +44,22 @@ def test_models_found_from_an_installed_wheel(wheel, tmp_path):
                           env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"}, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert str(target) in proc.stdout
+
+
+def test_wheel_carries_the_course_recording(wheel, tmp_path):
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "robolearn/data/spinbotdata.txt" in names
+    target = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(target)
+    code = ("from robolearn.spinbot import course_dataset, course_data_path; d = course_dataset(); "
+            "assert d.n_samples == 100 and d.rate == 500.0; print(course_data_path())")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"}, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert str(target) in proc.stdout
+
+
+def test_nothing_in_the_product_refers_to_shared():
+    for folder in ("robolearn", "experiments", "notebooks", "benchmarks"):
+        for path in (REPO / folder).rglob("*.py"):
+            assert "shared/data" not in path.read_text(), path

@@ -19,7 +19,7 @@ def register(subparsers) -> None:
         "identify",
         help="identify inertial and friction parameters from torque data",
         epilog=examples(
-            "robolearn identify --model spinbot --data ../shared/data/spinbotdata.txt --json",
+            "robolearn identify --model spinbot --data robolearn/data/spinbotdata.txt --json",
             "robolearn identify --model pend2d --data d.npz --method physical --viscous --coulomb",
             "robolearn identify --model arm.xml --data d.csv --method hybrid",
         ),

@@ -42,7 +42,7 @@ def register(subparsers) -> None:
         epilog=examples(
             "robolearn reproduce --quick --out reproduce",
             "robolearn reproduce --profile both --out full",
-            "robolearn reproduce --course-data ../shared/data/spinbotdata.txt --out r --json",
+            "robolearn reproduce --course-data robolearn/data/spinbotdata.txt --out r --json",
         ),
     )
     parser.add_argument("--out", type=Path, default=Path("reproduce"),
@@ -52,8 +52,8 @@ def register(subparsers) -> None:
     parser.add_argument("--profile", choices=("course", "physical", "both"), default="course",
                         help="throwing-task profile(s) for policy search (default: course)")
     parser.add_argument("--course-data", metavar="FILE",
-                        help="course Spinbot recording (default: ../shared/data/spinbotdata.txt "
-                             "when present)")
+                        help="course Spinbot recording (default: the copy shipped in "
+                             "robolearn/data/spinbotdata.txt)")
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     add_common(parser)
     parser.set_defaults(func=_run)

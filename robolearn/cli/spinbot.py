@@ -88,7 +88,7 @@ def register(subparsers) -> None:
         help="Spinbot model learning: simulate torque data, identify, evaluate",
         epilog=examples(
             "robolearn spinbot simulate --samples 1000 --seed 1 --out data.txt",
-            "robolearn spinbot identify ../shared/data/spinbotdata.txt --json",
+            "robolearn spinbot identify robolearn/data/spinbotdata.txt --json",
             "robolearn spinbot evaluate data.txt --out figures/",
         ),
     )
@@ -119,7 +119,7 @@ def register(subparsers) -> None:
         "identify",
         help="least squares for theta = [m1+m2, m2, g(m1+m2)] with the sheet's features",
         epilog=examples(
-            "robolearn spinbot identify ../shared/data/spinbotdata.txt",
+            "robolearn spinbot identify robolearn/data/spinbotdata.txt",
             "robolearn spinbot identify data.npz --json",
         ),
     )

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 from robolearn.dataset import TorqueDataset, save_dataset
@@ -31,10 +32,31 @@ def load_dataset(path: str | Path, fmt: str | None = None) -> TorqueDataset:
     return ds
 
 
+#: Sample rate of the course recording (Hz), stated by the course material.
+COURSE_RATE = 500.0
+
+
+def course_data_path() -> Path:
+    """Path of the course's Spinbot recording shipped inside the package (12 x 100, 500 Hz)."""
+    path = resources.files("robolearn.data") / "spinbotdata.txt"
+    return Path(str(path))
+
+
+def course_dataset() -> TorqueDataset:
+    """The course's real Spinbot recording as a :class:`TorqueDataset` (units and 500 Hz set)."""
+    ds = load_dataset(course_data_path())
+    if ds.rate is None:
+        ds = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u, COURSE_RATE, ds.joint_names, ds.units)
+    return ds
+
+
 __all__ = [
+    "COURSE_RATE",
     "SheetFit",
     "TorqueDataset",
     "closed_form_torques",
+    "course_data_path",
+    "course_dataset",
     "feature_matrix",
     "fit_sheet_model",
     "load_dataset",

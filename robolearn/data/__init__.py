@@ -1,0 +1,1 @@
+"""Data files shipped inside the package (see ``README.md`` beside this file)."""
