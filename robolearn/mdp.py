@@ -28,16 +28,25 @@ scale of the problem.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+
+# scipy.sparse (~0.2 s to import) is imported in the functions that build or solve sparse
+# systems, so that importing the grid world (whose structured solver needs none) stays fast.
+
 ROW_SUM_TOL = 1e-12
+#: Largest value magnitude the solvers accept: beyond it a Bellman backup (sums of a few
+#: values) could overflow float64 (max 1.8e308) and return non-finite values.
+MAX_VALUE = 1e300
 
 
 @dataclass(frozen=True)
@@ -93,6 +102,8 @@ class MDP:
         ParameterError
             Naming ``transitions`` or ``reward`` when shapes or values are invalid.
         """
+        import scipy.sparse as sp
+
         if sp.issparse(transitions):
             P = sp.csr_array(transitions, dtype=float)
             S = P.shape[1]
@@ -170,18 +181,22 @@ class MDP:
 
     def transition_matrix(self, action: int) -> sp.csr_array:
         """The ``(S, S)`` matrix of one action."""
+        import scipy.sparse as sp
+
         S = self.n_states
         return sp.csr_array(self.P[action * S : (action + 1) * S])
 
     def policy_matrix(self, policy: np.ndarray) -> sp.csr_array:
         """``P_pi`` with ``P_pi[s] = P(. | s, policy[s])`` (rows picked from the stack)."""
-        policy = self._check_policy(policy)
+        policy = self.check_policy(policy)
+        import scipy.sparse as sp
+
         rows = policy * self.n_states + np.arange(self.n_states)
         return sp.csr_array(self.P[rows])
 
     def policy_reward(self, policy: np.ndarray) -> np.ndarray:
         """``R_pi[s] = R[s, policy[s]]``."""
-        policy = self._check_policy(policy)
+        policy = self.check_policy(policy)
         return self.reward[policy, np.arange(self.n_states)]
 
     def q_values(self, V: np.ndarray, discount: float = 1.0) -> np.ndarray:
@@ -191,7 +206,8 @@ class MDP:
         Q += self.reward
         return Q.T
 
-    def _check_policy(self, policy: np.ndarray) -> np.ndarray:
+    def check_policy(self, policy: np.ndarray) -> np.ndarray:
+        """``policy`` as an ``intp`` array of shape ``(S,)``; :class:`ParameterError` otherwise."""
         policy = np.asarray(policy)
         if policy.shape != (self.n_states,) or not np.issubdtype(policy.dtype, np.integer):
             raise ParameterError(
@@ -227,17 +243,33 @@ class MDP:
         return self.P.indices[k]
 
 
-def _check_discount(discount: float) -> float:
-    discount = float(discount)
-    if not np.isfinite(discount) or not 0.0 <= discount < 1.0:
-        raise ParameterError("discount", f"must lie in [0, 1), got {discount:g}")
-    return discount
+def check_value_scale(max_abs_reward: float, factor: float, what: str) -> None:
+    """Refuse rewards whose values (up to ``max_abs_reward * factor``) would overflow.
+
+    ``factor`` is the horizon ``T`` (finite horizon) or ``1 / (1 - gamma)`` (discounted):
+    ``|V| <= factor * max |R|``.
+    """
+    bound = float(max_abs_reward) * float(factor)
+    if not np.isfinite(max_abs_reward):
+        raise ParameterError("reward", "contains non-finite values")
+    if bound > MAX_VALUE:
+        raise ParameterError(
+            "reward", f"|R| up to {max_abs_reward:.3g} with {what} gives values up to "
+            f"{bound:.3g}, beyond the float64 range the solvers accept ({MAX_VALUE:g}); "
+            "scale the rewards down"
+        )
 
 
-def _check_horizon(horizon: int) -> int:
-    if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 1:
-        raise ParameterError("horizon", f"must be an integer >= 1, got {horizon!r}")
-    return int(horizon)
+def check_finite_values(values: np.ndarray) -> None:
+    """Last line of defence: a solver never returns non-finite values as a result."""
+    if not np.all(np.isfinite(values)):
+        raise ParameterError("reward", "the values overflowed float64; scale the rewards down")
+
+
+def finite_horizon_bytes(n_states: int, n_actions: int, horizon: int) -> int:
+    """Bytes of the tables of :class:`FiniteHorizonResult` (values, q, policy, optimal, ties)."""
+    per_stage = n_states * (8 + 8 * n_actions + np.dtype(np.intp).itemsize + n_actions + 1)
+    return (int(horizon) + 1) * per_stage
 
 
 def greedy(Q: np.ndarray, tie_tol: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -304,25 +336,54 @@ class FiniteHorizonResult:
         return self.horizon - steps_left
 
 
+def backward_induction(mdp: MDP, horizon: int) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+    """Stream the stages of backward induction: yield ``(k, V_k, Q_k)`` for ``k = 1..T``.
+
+    ``V_k = max_a (R_a + P_a V_{k-1})`` with ``V_0 = 0``; ``Q_k`` has shape ``(S, A)``.
+    Only two stages are held at a time (``O(S A)`` memory, whatever ``T``), so callers that
+    need one cell or the last stage need not store the ``(T+1, S, A)`` tables.  Rewards
+    whose values could overflow over ``T`` stages are refused before the first stage.
+    """
+    T = validate.positive_int("horizon", horizon)
+    check_value_scale(_max_abs(mdp.reward), T, f"a horizon of {T}")
+    V = np.zeros(mdp.n_states)
+    for k in range(1, T + 1):
+        Q = mdp.q_values(V, 1.0)
+        V = Q.max(axis=1)
+        yield k, V, Q
+
+
 def finite_horizon(
     mdp: MDP, horizon: int, *, tie_tol: float | None = None
 ) -> FiniteHorizonResult:
     """Backward induction ``V_k = max_a (R_a + P_a V_{k-1})``, ``V_0 = 0``, for ``k = 1..T``.
 
     The tie tolerance (when not given) is :func:`default_tie_tol` of each stage's ``Q``.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``horizon`` when the tables (:func:`finite_horizon_bytes`) exceed the memory
+        budget of :func:`robolearn.validate.memory_budget`, or ``reward`` when the values
+        would overflow; both before anything is allocated.
     """
-    T = _check_horizon(horizon)
+    T = validate.positive_int("horizon", horizon)
     S, A = mdp.n_states, mdp.n_actions
+    check_value_scale(_max_abs(mdp.reward), T, f"a horizon of {T}")
+    validate.check_memory(
+        "horizon", finite_horizon_bytes(S, A, T),
+        f"the tables of {T} stages x {S} states x {A} actions",
+    )
     values = np.zeros((T + 1, S))
     q = np.zeros((T + 1, S, A))
     policy = np.full((T + 1, S), -1, dtype=np.intp)
     optimal = np.zeros((T + 1, S, A), dtype=bool)
     ties = np.zeros((T + 1, S), dtype=bool)
-    for k in range(1, T + 1):
-        Qk = mdp.q_values(values[k - 1], 1.0)
+    for k, Vk, Qk in backward_induction(mdp, T):
         q[k] = Qk
-        values[k] = Qk.max(axis=1)
+        values[k] = Vk
         policy[k], optimal[k], ties[k] = greedy(Qk, tie_tol)
+    check_finite_values(values[T])
     return FiniteHorizonResult(values=values, q=q, policy=policy, optimal=optimal, ties=ties)
 
 
@@ -376,6 +437,15 @@ class InfiniteHorizonResult:
     method: str
 
 
+def _max_abs(a: np.ndarray) -> float:
+    return float(np.max(np.abs(a))) if np.size(a) else 0.0
+
+
+def discounted_scale(discount: float) -> float:
+    """``1 / (1 - gamma)``: ``|V| <= max |R| / (1 - gamma)`` for a discounted MDP."""
+    return 1.0 / (1.0 - discount)
+
+
 def stopping_threshold(discount: float, eps: float) -> float:
     """Sup-norm change below which value iteration stops: ``eps * (1 - gamma) / gamma``.
 
@@ -388,13 +458,6 @@ def stopping_threshold(discount: float, eps: float) -> float:
     if discount == 0.0:
         return np.inf
     return eps * (1.0 - discount) / discount
-
-
-def _check_eps(eps: float) -> float:
-    eps = float(eps)
-    if not np.isfinite(eps) or eps <= 0:
-        raise ParameterError("eps", f"must be a positive finite number, got {eps:g}")
-    return eps
 
 
 def value_iteration(
@@ -412,14 +475,16 @@ def value_iteration(
     ``||V_{n+1} - V_n||_inf < eps (1 - gamma) / gamma``; the returned ``V_{n+1}``
     then satisfies ``||V_{n+1} - V*||_inf < eps``.
     """
-    gamma = _check_discount(discount)
-    eps = _check_eps(eps)
-    if int(max_iter) < 1:
-        raise ParameterError("max_iter", "must be >= 1")
+    gamma = validate.discount("discount", discount)
+    eps = validate.positive("eps", eps)
+    max_iter = validate.positive_int("max_iter", max_iter)
     S, A = mdp.n_states, mdp.n_actions
+    check_value_scale(_max_abs(mdp.reward), discounted_scale(gamma), f"discount {gamma:g}")
     V = np.zeros(S) if v0 is None else np.array(v0, dtype=float)
     if V.shape != (S,):
         raise ParameterError("v0", f"must have shape ({S},)")
+    if not np.all(np.isfinite(V)) or _max_abs(V) > MAX_VALUE:
+        raise ParameterError("v0", f"must be finite with |v0| <= {MAX_VALUE:g}")
     thr = stopping_threshold(gamma, eps)
     residual = np.inf
     it = 0
@@ -435,6 +500,7 @@ def value_iteration(
         if residual < thr:
             converged = True
             break
+    check_finite_values(V)
     Q = mdp.q_values(V, gamma)
     policy, optimal, ties = greedy(Q, tie_tol)
     bound = 0.0 if gamma == 0 else gamma / (1 - gamma) * residual
@@ -446,9 +512,12 @@ def value_iteration(
 
 def evaluate_policy(mdp: MDP, policy: np.ndarray, discount: float) -> np.ndarray:
     """Exact ``V_pi`` from the sparse linear system ``(I - gamma P_pi) V = R_pi``."""
-    gamma = _check_discount(discount)
+    gamma = validate.discount("discount", discount)
     P_pi = mdp.policy_matrix(policy)
     R_pi = mdp.policy_reward(policy)
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
     M = sp.identity(mdp.n_states, format="csc") - gamma * P_pi.tocsc()
     return np.asarray(spla.spsolve(M, R_pi), dtype=float).ravel()
 
@@ -469,12 +538,14 @@ def policy_iteration(
     final ``Q`` with the module's lowest-id tie rule, so it is comparable with
     :func:`value_iteration`.
     """
-    gamma = _check_discount(discount)
+    gamma = validate.discount("discount", discount)
+    max_iter = validate.positive_int("max_iter", max_iter)
+    check_value_scale(_max_abs(mdp.reward), discounted_scale(gamma), f"discount {gamma:g}")
     S = mdp.n_states
     if policy0 is None:
         policy = np.argmax(mdp.reward, axis=0).astype(np.intp)
     else:
-        policy = mdp._check_policy(policy0).copy()
+        policy = mdp.check_policy(policy0).copy()
     it = 0
     converged = False
     V = np.zeros(S)
@@ -490,6 +561,7 @@ def policy_iteration(
             converged = True
             break
         policy = np.where(change, np.argmax(Q, axis=1), policy)
+    check_finite_values(V)
     Q = mdp.q_values(V, gamma)
     pol, optimal, ties = greedy(Q, tie_tol)
     return InfiniteHorizonResult(

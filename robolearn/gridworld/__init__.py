@@ -12,7 +12,6 @@ Quick start::
 See :mod:`robolearn.mdp` for the general solvers and their conventions.
 """
 
-from robolearn.gridworld.course_figures import reproduce
 from robolearn.gridworld.solver import GridSolution, policy_text, solve
 from robolearn.gridworld.structured import grid_q_values, solve_discounted
 from robolearn.gridworld.world import (
@@ -34,6 +33,16 @@ from robolearn.gridworld.world import (
     neighbours,
     transition_model,
 )
+
+
+def __getattr__(name: str):
+    # The figure code pulls in matplotlib (~0.6 s): load it only when asked for.
+    if name == "reproduce":
+        from robolearn.gridworld.course_figures import reproduce
+
+        return reproduce
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "ACTION_ARROWS",

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.gridworld.solver import GridSolution
 from robolearn.gridworld.world import (
@@ -16,7 +17,18 @@ from robolearn.gridworld.world import (
     resolve_model,
     transition_model,
 )
-from robolearn.mdp import FiniteHorizonResult, _check_horizon, evaluate_finite, finite_horizon
+from robolearn.mdp import (
+    FiniteHorizonResult,
+    backward_induction,
+    check_finite_values,
+    default_tie_tol,
+    evaluate_finite,
+    greedy,
+)
+
+#: Bytes per horizon of a :class:`HorizonSweep` (two array entries and a small Python list,
+#: plus the JSON/text the CLI makes of them): what the memory check counts.
+SWEEP_BYTES_PER_HORIZON = 256
 
 
 @dataclass(frozen=True)
@@ -70,14 +82,27 @@ def horizon_sweep(
     """One backward induction to ``max_horizon``; read the cell's action at every ``T``.
 
     With horizon ``T`` the robot starts with ``T`` steps left, so its first action is the
-    steps-left-``T`` policy: one induction answers every horizon at once.
+    steps-left-``T`` policy: one induction answers every horizon at once.  The stages are
+    streamed (:func:`robolearn.mdp.backward_induction`), so memory grows with
+    ``max_horizon`` only by the per-horizon results of the one cell (checked against the
+    memory budget before starting).
     """
-    N = _check_horizon(max_horizon)
+    N = validate.positive_int("max_horizon", max_horizon)
     r, c = int(cell[0]), int(cell[1])
     s = world.state(r, c)
-    res = finite_horizon(transition_model(world, stochastic), N)
-    actions = res.policy[1:, s].copy()
-    sets = [[int(a) for a in np.flatnonzero(res.optimal[k, s])] for k in range(1, N + 1)]
+    validate.check_memory("max_horizon", N * SWEEP_BYTES_PER_HORIZON,
+                          f"the results of {N} horizons")
+    mdp = transition_model(world, stochastic)
+    actions = np.empty(N, dtype=np.intp)
+    values = np.empty(N)
+    sets: list[list[int]] = []
+    for k, Vk, Qk in backward_induction(mdp, N):
+        # The tie rule of finite_horizon (tolerance from the whole stage), read at one cell.
+        policy, optimal, _ = greedy(Qk[s : s + 1], default_tie_tol(Qk))
+        actions[k - 1] = policy[0]
+        values[k - 1] = Vk[s]
+        sets.append([int(a) for a in np.flatnonzero(optimal[0])])
+    check_finite_values(values)
     horizons = np.arange(1, N + 1)
     changes = [int(T) for T in horizons[1:] if actions[T - 1] != actions[T - 2]]
     set_changes = [int(T) for T in horizons[1:] if sets[T - 1] != sets[T - 2]]
@@ -86,7 +111,7 @@ def horizon_sweep(
         horizons=horizons,
         actions=actions,
         optimal_sets=sets,
-        values=res.values[1:, s].copy(),
+        values=values,
         change_points=changes,
         set_change_points=set_changes,
     )

@@ -18,9 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.gridworld.world import GridWorld
-from robolearn.mdp import MDP, _check_discount
+from robolearn.mdp import MDP
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ def q_learning(
     Q-learning is off-policy, so the uniform behaviour (``epsilon = 1``) still learns
     ``Q*``; it visits every pair, which the exploring starts alone would not.
     """
-    gamma = _check_discount(discount)
+    gamma = validate.discount("discount", discount)
     _check_run(episodes, episode_length, batch, omega)
     if not 0.0 <= epsilon <= 1.0:
         raise ParameterError("epsilon", f"must lie in [0, 1], got {epsilon}")
@@ -133,13 +134,13 @@ def td0_linear(
     strongly overlapping features and this world's 1e5-scale rewards the iterates stay
     noisy around it; the convergence figure therefore uses one-hot features.
     """
-    gamma = _check_discount(discount)
+    gamma = validate.discount("discount", discount)
     _check_run(episodes, episode_length, batch, omega)
     Phi = np.asarray(features, dtype=float)
     S = mdp.n_states
     if Phi.ndim != 2 or Phi.shape[0] != S or not np.all(np.isfinite(Phi)):
         raise ParameterError("features", f"must be a finite array of shape ({S}, d)")
-    policy = mdp._check_policy(policy)
+    policy = mdp.check_policy(policy)
     rng = np.random.default_rng(seed)
     v_star = np.asarray(v_star, dtype=float)
     w = np.zeros(Phi.shape[1])
@@ -180,7 +181,7 @@ def td_fixed_point(
     mdp: MDP, policy: np.ndarray, discount: float, features: np.ndarray, weights: np.ndarray
 ) -> np.ndarray:
     """Weights ``w`` solving ``Phi^T M (Phi - gamma P_pi Phi) w = Phi^T M R_pi``, ``M = diag(mu)``."""
-    gamma = _check_discount(discount)
+    gamma = validate.discount("discount", discount)
     Phi = np.asarray(features, dtype=float)
     M = np.asarray(weights, dtype=float)[:, None]
     P_pi = mdp.policy_matrix(policy)

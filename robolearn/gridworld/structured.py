@@ -23,12 +23,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from robolearn.errors import ParameterError
+from robolearn import validate
 from robolearn.gridworld.world import GridWorld, StochasticModel, resolve_model
 from robolearn.mdp import (
     InfiniteHorizonResult,
-    _check_discount,
-    _check_eps,
+    check_finite_values,
+    check_value_scale,
+    discounted_scale,
     greedy,
     stopping_threshold,
 )
@@ -81,13 +82,13 @@ def solve_discounted(
     fraction of the time and memory: a 1000 x 1000 stochastic world at
     ``gamma = 0.8``, ``eps = 1e-6`` takes about a second on one core.
     """
-    gamma = _check_discount(discount)
-    eps = _check_eps(eps)
-    if int(max_iter) < 1:
-        raise ParameterError("max_iter", "must be >= 1")
+    gamma = validate.discount("discount", discount)
+    eps = validate.positive("eps", eps)
+    max_iter = validate.positive_int("max_iter", max_iter)
+    R = world.rewards
+    check_value_scale(float(np.max(np.abs(R))), discounted_scale(gamma), f"discount {gamma:g}")
     model = resolve_model(stochastic)
     n, m = world.shape
-    R = world.rewards
     thr = stopping_threshold(gamma, eps)
     s, p, f = model.success, model.slip, model.fail
     Vp = np.zeros((n + 2, m + 2))
@@ -138,6 +139,7 @@ def solve_discounted(
             converged = True
             break
     V = Vp[1:-1, 1:-1].ravel().copy()
+    check_finite_values(V)
     Q = grid_q_values(world, V, gamma, model)
     policy, optimal, ties = greedy(Q, tie_tol)
     bound = 0.0 if gamma == 0 else gamma / (1 - gamma) * residual

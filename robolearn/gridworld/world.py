@@ -18,7 +18,6 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 
 from robolearn.errors import DataFormatError, ParameterError
 from robolearn.mdp import MDP
@@ -269,6 +268,8 @@ def transition_model(
     rows.append(STAY * S + states)
     cols.append(states)
     vals.append(np.ones(S))
+    import scipy.sparse as sp  # only here: importing the grid world stays light
+
     P = sp.coo_array(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
         shape=(N_ACTIONS * S, S),

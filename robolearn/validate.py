@@ -1,0 +1,170 @@
+"""Argument validators shared by the library: one definition of each rule.
+
+Each validator takes the argument's user-facing ``name`` (a keyword such as ``"eps"`` or a
+CLI flag such as ``"--eps"``) and the value, returns the value converted to a plain Python
+number, and raises :class:`robolearn.errors.ParameterError` naming the argument otherwise.
+
+:func:`check_memory` refuses a request whose arrays would not fit the memory budget before
+anything is allocated.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+
+from robolearn.errors import ParameterError
+
+#: Environment variable that overrides the memory budget of :func:`memory_budget`
+#: (bytes, or a number with a K/M/G/T suffix, e.g. ``"4G"``).
+MEMORY_BUDGET_ENV = "ROBOLEARN_MEMORY_BUDGET"
+_SUFFIX = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
+
+
+def _number(name: str, value: object) -> float:
+    if isinstance(value, bool):
+        raise ParameterError(name, f"must be a number, got {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"must be a number, got {value!r}") from None
+
+
+def finite(name: str, value: object) -> float:
+    """A finite real number."""
+    v = _number(name, value)
+    if not math.isfinite(v):
+        raise ParameterError(name, f"must be a finite number, got {value!r}")
+    return v
+
+
+def positive(name: str, value: object) -> float:
+    """A finite number ``> 0``."""
+    v = _number(name, value)
+    if not (math.isfinite(v) and v > 0):
+        raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
+    return v
+
+
+def non_negative(name: str, value: object) -> float:
+    """A finite number ``>= 0``."""
+    v = _number(name, value)
+    if not (math.isfinite(v) and v >= 0):
+        raise ParameterError(name, f"must be a finite number >= 0, got {value!r}")
+    return v
+
+
+def probability(name: str, value: object) -> float:
+    """A probability in ``[0, 1]``."""
+    v = _number(name, value)
+    if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+        raise ParameterError(name, f"must be a probability in [0, 1], got {value!r}")
+    return v
+
+
+def discount(name: str, value: object) -> float:
+    """A discount factor in ``[0, 1)``."""
+    v = _number(name, value)
+    if not (math.isfinite(v) and 0.0 <= v < 1.0):
+        raise ParameterError(name, f"must lie in [0, 1), got {value!r}")
+    return v
+
+
+def integer(name: str, value: object, *, minimum: int | None = None) -> int:
+    """An integer (an ``int``, a numpy integer or an integral float), optionally ``>= minimum``."""
+    what = "an integer" if minimum is None else f"an integer >= {minimum}"
+    if isinstance(value, bool):
+        raise ParameterError(name, f"must be {what}, got {value!r}")
+    if isinstance(value, numbers.Integral):
+        v = int(value)
+    elif isinstance(value, numbers.Real) and math.isfinite(float(value)) and float(value).is_integer():
+        v = int(value)
+    else:
+        raise ParameterError(name, f"must be {what}, got {value!r}")
+    if minimum is not None and v < minimum:
+        raise ParameterError(name, f"must be {what}, got {value!r}")
+    return v
+
+
+def positive_int(name: str, value: object) -> int:
+    """An integer ``>= 1``."""
+    return integer(name, value, minimum=1)
+
+
+def parse_bytes(text: str) -> int:
+    """``"4G"`` -> 4 GiB, ``"512M"``, ``"1e9"`` (bytes); :class:`ParameterError` otherwise."""
+    s = str(text).strip().upper().removesuffix("IB").removesuffix("B")
+    unit = s[-1:] if s[-1:] in _SUFFIX and s[-1:] else ""
+    try:
+        v = float(s[: len(s) - len(unit)]) * _SUFFIX[unit]
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise ParameterError(MEMORY_BUDGET_ENV, f"expected a size such as 4G or 1e9, got {text!r}")
+    return int(v)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux ``MemAvailable``), if known."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def memory_budget() -> int | None:
+    """The most bytes one request may allocate.
+
+    ``$ROBOLEARN_MEMORY_BUDGET`` when set, otherwise half of :func:`available_memory`
+    (``None`` when the platform does not say).
+    """
+    env = os.environ.get(MEMORY_BUDGET_ENV)
+    if env:
+        return parse_bytes(env)
+    avail = available_memory()
+    return None if avail is None else avail // 2
+
+
+def format_bytes(n: float) -> str:
+    """``1.5 GiB``-style size."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} B"
+
+
+def check_memory(name: str, nbytes: float, what: str) -> None:
+    """Refuse (naming ``name``) a request that needs ``nbytes`` for ``what`` beyond the budget."""
+    budget = memory_budget()
+    if budget is not None and nbytes > budget:
+        source = (f"${MEMORY_BUDGET_ENV}" if os.environ.get(MEMORY_BUDGET_ENV)
+                  else f"half the available memory; set ${MEMORY_BUDGET_ENV} to change it")
+        raise ParameterError(
+            name, f"needs {format_bytes(nbytes)} for {what}, more than the memory budget of "
+            f"{format_bytes(budget)} ({source})"
+        )
+
+
+__all__ = [
+    "MEMORY_BUDGET_ENV",
+    "available_memory",
+    "check_memory",
+    "discount",
+    "finite",
+    "format_bytes",
+    "integer",
+    "memory_budget",
+    "non_negative",
+    "parse_bytes",
+    "positive",
+    "positive_int",
+    "probability",
+]
