@@ -15,6 +15,11 @@ and ran out of memory at 300 x 300); the 1e6-state case is compared with this
 package's own stacked-CSR value iteration instead.
 
 ``ratio`` = our time / baseline time (below 1: faster).
+
+CLI rows: ``robolearn gridworld solve --grid FILE --discount 0.8 --stochastic [--json]``
+run in-process (stdout to /dev/null) against the library call it wraps (``GridWorld.load``
+plus ``gw.solve``) in the same process: the command line must not cost more than the solve
+(ratio < 2).
 """
 
 from __future__ import annotations
@@ -93,6 +98,35 @@ def _case(name: str, world: gw.GridWorld, stochastic: bool, with_toolbox: bool) 
     return rows
 
 
+def _cli_rows(n: int, tmp: Path) -> list[dict]:
+    import contextlib
+    import os
+
+    from robolearn.cli import main
+
+    world = gw.course_world().tile(n, n)
+    grid = tmp / f"grid{n}.txt"
+    grid.write_text(world.to_text())
+
+    def library():
+        gw.solve(gw.GridWorld.load(grid), discount=GAMMA, stochastic=True, eps=EPS)
+
+    def cli(*extra: str):
+        with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
+            code = main(["gridworld", "solve", "--grid", str(grid), "--discount", str(GAMMA),
+                         "--stochastic", "-q", *extra])
+        assert code == 0
+
+    repeat = 3 if n <= 300 else 1
+    t_lib = best_time(library, repeat)
+    rows = []
+    for extra, label in (((), "text"), (("--json",), "--json")):
+        t_cli = best_time(lambda extra=extra: cli(*extra), repeat)
+        rows.append(row("gridworld CLI", f"{n}x{n} stochastic solve, {label}", t_cli, "s",
+                        "library GridWorld.load + gw.solve", t_cli / t_lib, "ratio < 2"))
+    return rows
+
+
 def run(quick: bool = False) -> list[dict]:
     """Rows for the course grid and tiled stochastic squares (``quick``: up to 30 x 30)."""
     try:
@@ -107,6 +141,11 @@ def run(quick: bool = False) -> list[dict]:
     sizes = [30] if quick else [30, 100, 300, 1000]
     for n in sizes:
         rows += _case(f"{n}x{n} stochastic", course.tile(n, n), True, have_tb and n <= 100)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in [100] if quick else [300, 1000]:
+            rows += _cli_rows(n, Path(tmp))
     return rows
 
 

@@ -255,8 +255,8 @@ def check_value_scale(max_abs_reward: float, factor: float, what: str) -> None:
     if bound > MAX_VALUE:
         raise ParameterError(
             "reward", f"|R| up to {max_abs_reward:.3g} with {what} gives values up to "
-            f"{bound:.3g}, beyond the float64 range the solvers accept ({MAX_VALUE:g}); "
-            "scale the rewards down"
+            f"{bound:.3g} (|V| <= {factor:.3g} max |R|), beyond the {MAX_VALUE:g} the solvers "
+            "accept without float64 overflow; scale the rewards down"
         )
 
 

@@ -85,8 +85,8 @@ def test_human_output(capsys):
     [
         (["solve", "--discount", "1"], "error: --discount: must lie in [0, 1)"),
         (["solve", "--discount", "-0.1"], "error: --discount: must lie in [0, 1)"),
-        (["solve", "--horizon", "0"], "error: --horizon: must be >= 1"),
-        (["solve", "--eps", "0", "--discount", "0.5"], "error: --eps: must be positive"),
+        (["solve", "--horizon", "0"], "error: --horizon: must be an integer >= 1"),
+        (["solve", "--eps", "0", "--discount", "0.5"], "error: --eps: must be a finite number > 0"),
         (["sweep", "--state", "9", "3"], "error: --state: cell (9, 3) is off the 9 x 10 grid"),
         (["sweep", "--state", "0", "-1"], "error: --state: cell (0, -1) is off"),
         (["sweep", "--state", "0", "0", "--max-horizon", "0"], "error: --max-horizon"),

@@ -8,12 +8,29 @@ never touches this file. Conventions shared by every command:
 - ``--json`` prints exactly one JSON object on stdout;
 - progress bars go to stderr and only when it is a terminal (``--quiet`` silences them);
 - bad input prints a single ``error: ...`` line and exits with status 2.
+
+Exit statuses (the dispatcher maps exceptions to them, so no command prints a traceback):
+
+- ``0`` success; also ``robolearn`` with no command, which prints the command list;
+- ``1`` an internal error (a bug: one ``error: internal error ...`` line; set
+  ``ROBOLEARN_DEBUG=1`` to see the traceback);
+- ``2`` bad input or an unusable path (:class:`~robolearn.errors.RobolearnError`, missing
+  files, ``OSError``), including argparse's usage errors;
+- ``3`` the command ran but its result is not converged (:data:`EXIT_NOT_CONVERGED`): the
+  output is written and flagged (``"converged": false`` in JSON) and one ``error: ... not
+  converged ...`` line says why;
+- ``130`` interrupted (Ctrl-C);
+- ``141`` stdout was closed early (``robolearn ... | head``): the command stops quietly, as
+  a process killed by SIGPIPE would.
+
+Every non-zero status except 141 comes with exactly one ``error: ...`` line on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
@@ -22,14 +39,33 @@ from robolearn import __version__
 from robolearn.errors import RobolearnError
 from robolearn.progress import set_quiet
 
+EXIT_INTERNAL = 1
 EXIT_USAGE = 2
+EXIT_NOT_CONVERGED = 3
+EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE
+DEBUG_ENV = "ROBOLEARN_DEBUG"
+
+
+def one_line(text: object) -> str:
+    """``text`` on one line: the CLI's errors are exactly one line each."""
+    return " ".join(str(text).split())
+
+
+def print_error(message: object) -> None:
+    """Write the one ``error: ...`` line of a failing command to stderr."""
+    try:
+        sys.stderr.write(f"error: {one_line(message)}\n")
+        sys.stderr.flush()
+    except (BrokenPipeError, ValueError):  # stderr closed too: nothing left to tell
+        pass
 
 
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with a one-line error message (no usage dump) and exit status 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        sys.stderr.write(f"error: {self.prog}: {message}\n")
+        print_error(f"{self.prog}: {message}")
         raise SystemExit(EXIT_USAGE)
 
 
@@ -86,25 +122,69 @@ def build_parser() -> ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``robolearn`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    set_quiet(getattr(args, "quiet", False))
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
     try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # not a real file (pytest capture)
+        pass
+
+
+def _path_error(exc: OSError) -> str:
+    where = exc.filename if exc.filename is not None else None
+    why = exc.strerror or str(exc)
+    return f"{where}: {why}" if where is not None else why
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``robolearn`` console script; returns the exit status."""
+    # The CLI (not the library) chooses matplotlib's backend: it only writes files.
+    if "matplotlib" not in sys.modules:
+        os.environ.setdefault("MPLBACKEND", "Agg")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser()
+        if not argv:
+            parser.print_help()
+            sys.stdout.flush()
+            return 0
+        args = parser.parse_args(argv)
+        set_quiet(getattr(args, "quiet", False))
         result = args.func(args)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:
+            _silence_stdout()
+            return EXIT_BROKEN_PIPE
+        raise exc
     except RobolearnError as exc:
-        sys.stderr.write(f"error: {exc}\n")
+        print_error(exc)
         return EXIT_USAGE
     except FileNotFoundError as exc:
-        sys.stderr.write(f"error: {exc.filename or exc}: file not found\n")
+        print_error(f"{exc.filename or exc}: file not found")
         return EXIT_USAGE
-    except (IsADirectoryError, PermissionError, NotADirectoryError) as exc:
-        sys.stderr.write(f"error: {exc.filename or exc}: {exc.strerror}\n")
+    except OSError as exc:  # a directory as a file, permissions, a full disk, ...
+        print_error(_path_error(exc))
+        return EXIT_USAGE
+    except MemoryError:
+        print_error("out of memory (try a smaller problem or set ROBOLEARN_MEMORY_BUDGET)")
         return EXIT_USAGE
     except KeyboardInterrupt:
-        sys.stderr.write("error: interrupted\n")
-        return 130
+        print_error("interrupted")
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        if os.environ.get(DEBUG_ENV):
+            raise
+        print_error(f"internal error ({type(exc).__name__}: {exc}); please report it "
+                    f"(set {DEBUG_ENV}=1 for the traceback)")
+        return EXIT_INTERNAL
     return int(result or 0)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
 
@@ -22,29 +24,104 @@ def _reward(text: str) -> tuple[str, float]:
 
 
 def _load(args):
+    import numpy as np
+
     from robolearn.gridworld import GridWorld, course_grid_path
     from robolearn.gridworld.world import COURSE_REWARDS
 
-    rewards = dict(COURSE_REWARDS) | dict(args.reward or [])
-    return GridWorld.load(course_grid_path() if args.grid is None else args.grid, rewards)
+    given = dict(args.reward or [])
+    world = GridWorld.load(course_grid_path() if args.grid is None else args.grid,
+                           dict(COURSE_REWARDS) | given)
+    present = set(np.unique(world.symbols).tolist())
+    absent = sorted(set(given) - present)
+    if absent:
+        raise ParameterError(
+            "--reward", f"symbol(s) {', '.join(absent)} do not occur in the grid "
+            f"(its symbols: {' '.join(sorted(present))})"
+        )
+    return world
+
+
+def _check_output_dir(path: str, flag: str) -> None:
+    """Refuse an output folder that cannot be one, before any work or write."""
+    import os
+    from pathlib import Path
+
+    if not str(path).strip():
+        raise ParameterError(flag, "empty path")
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ParameterError(flag, f"{path}: exists and is not a directory")
+    parent = p
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ParameterError(flag, f"{path}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ParameterError(flag, f"{path}: {parent} is not writable")
+
+
+def _json_grid(a) -> list:
+    """A numpy grid as nested lists for ``json.dumps``'s C encoder (finite values only)."""
+    return a.tolist()
+
+
+def _ties(optimal) -> list[dict]:
+    """Cells with more than one optimal action, vectorised (millions of cells)."""
+    import numpy as np
+
+    n_act = optimal.shape[2]
+    code = optimal.astype(np.int64) @ (1 << np.arange(n_act))  # action set as a bit mask
+    rows, cols = np.nonzero(optimal.sum(axis=2) > 1)
+    sets = [[a for a in range(n_act) if m >> a & 1] for m in range(1 << n_act)]
+    return [{"cell": [r, c], "actions": sets[m]}
+            for r, c, m in zip(rows.tolist(), cols.tolist(), code[rows, cols].tolist(), strict=True)]
+
+
+def _text_table(values) -> str:
+    """Values as fixed-width text; one C-level ``%`` per row (fast for 1e6 cells)."""
+    fmt = " ".join(["%10.1f"] * values.shape[1])
+    return "\n".join(fmt % tuple(row) for row in values.tolist())
+
+
+def _not_converged(res, args) -> str:
+    return (f"value iteration not converged after {res.iterations} iterations "
+            f"(--max-iter {args.max_iter}): ||V - V*||_inf <= {res.error_bound:.3g}, not the "
+            f"requested --eps {args.eps:g}; raise --max-iter or use --method pi")
 
 
 def _solve(args) -> int:
-    from robolearn import gridworld as gw
-    from robolearn.io import dumps
+    import json
 
-    if args.horizon is not None and args.horizon < 1:
-        raise ParameterError("--horizon", f"must be >= 1, got {args.horizon}")
-    if args.discount is not None and not 0.0 <= args.discount < 1.0:
-        raise ParameterError("--discount", f"must lie in [0, 1), got {args.discount:g}")
-    if not args.eps > 0:
-        raise ParameterError("--eps", f"must be positive, got {args.eps:g}")
+    import numpy as np
+
+    from robolearn import gridworld as gw
+    from robolearn import validate
+    from robolearn.cli import EXIT_NOT_CONVERGED, print_error
+
+    if args.horizon is not None:
+        validate.positive_int("--horizon", args.horizon)
+    if args.discount is not None:
+        validate.discount("--discount", args.discount)
+    validate.positive("--eps", args.eps)
+    validate.positive_int("--max-iter", args.max_iter)
     world = _load(args)
     horizon = args.horizon if args.discount is None and args.horizon is not None else None
     if args.discount is None and horizon is None:
         horizon = 15  # the course's finite horizon
-    sol = gw.solve(world, horizon=horizon, discount=args.discount,
-                   stochastic=args.stochastic, eps=args.eps, method=args.method)
+    if args.plot is not None:
+        _check_output_dir(args.plot, "--plot")
+    try:
+        sol = gw.solve(world, horizon=horizon, discount=args.discount,
+                       stochastic=args.stochastic, eps=args.eps, method=args.method,
+                       max_iter=args.max_iter)
+    except ParameterError as exc:  # name the flag the user typed
+        if exc.name in ("horizon", "reward", "max_iter"):
+            flag = {"horizon": "--horizon", "reward": "--reward", "max_iter": "--max-iter"}[exc.name]
+            raise ParameterError(flag, str(exc).split(": ", 1)[1]) from None
+        raise
+    converged = sol.horizon is not None or bool(sol.result.converged)
+    values, policy, optimal = sol.at()
     plots = []
     if args.plot is not None:
         from robolearn.gridworld import plots as gp
@@ -55,58 +132,73 @@ def _solve(args) -> int:
             plots.append(str(p))
         for p in gp.save_figure(gp.plot_mesh(world, sol.values), args.plot, stem + "_mesh"):
             plots.append(str(p))
-    ties = sol.ties()
     if args.json:
         out = {
             "shape": list(world.shape),
             "horizon": sol.horizon,
             "discount": sol.discount,
-            "stochastic": sol.stochastic,
-            "values": sol.values,
-            "policy": sol.policy,
-            "ties": ties,
+            "stochastic": bool(sol.stochastic),
+            "converged": converged,
+            "values": _json_grid(values),
+            "policy": _json_grid(policy),
+            "ties": _ties(optimal),
             "actions": list(gw.ACTION_NAMES),
         }
         if sol.horizon is None:
-            out["iterations"] = sol.iterations
-            out["error_bound"] = sol.result.error_bound
+            out["iterations"] = int(sol.iterations)
+            out["error_bound"] = float(sol.result.error_bound)
             out["method"] = sol.result.method
         if plots:
             out["plots"] = plots
-        print(dumps(out))
-        return 0
-    print(sol.describe() + (f", {sol.iterations} iterations" if sol.iterations else ""))
-    print("values" + (f" ({sol.horizon} steps left)" if sol.horizon else "") + ":")
-    for row in sol.values:
-        print(" ".join(f"{v:10.1f}" for v in row))
-    print("policy (v down, > right, ^ up, < left, o stay; lowest id among ties):")
-    print(gw.policy_text(sol.policy))
-    print(f"{len(ties)} cells with tied optimal actions")
-    for p in plots:
-        print(f"wrote {p}")
+        # Plain json: every number here is a finite Python float/int (the solvers refuse
+        # overflow), so the generic numpy-aware walk of robolearn.io.dumps is not needed.
+        sys.stdout.write(json.dumps(out) + "\n")
+    else:
+        lines = [sol.describe() + (f", {sol.iterations} iterations" if sol.iterations else ""),
+                 "values" + (f" ({sol.horizon} steps left)" if sol.horizon else "") + ":",
+                 _text_table(values),
+                 "policy (v down, > right, ^ up, < left, o stay; lowest id among ties):",
+                 gw.policy_text(policy),
+                 f"{int(np.count_nonzero(optimal.sum(axis=2) > 1))} cells with tied optimal actions"]
+        lines += [f"wrote {p}" for p in plots]
+        if not converged:
+            lines.append("NOT CONVERGED (see stderr)")
+        sys.stdout.write("\n".join(lines) + "\n")
+    if not converged:
+        sys.stdout.flush()
+        print_error(_not_converged(sol.result, args))
+        return EXIT_NOT_CONVERGED
     return 0
 
 
 def _sweep(args) -> int:
+    from robolearn import validate
     from robolearn.gridworld import ACTION_NAMES
     from robolearn.gridworld.analysis import horizon_sweep
     from robolearn.io import dumps
 
-    if args.max_horizon < 1:
-        raise ParameterError("--max-horizon", f"must be >= 1, got {args.max_horizon}")
+    validate.positive_int("--max-horizon", args.max_horizon)
     world = _load(args)
     r, c = args.state
     world.check_cell(r, c, name="--state")
-    sw = horizon_sweep(world, (r, c), args.max_horizon, stochastic=args.stochastic)
+    try:
+        sw = horizon_sweep(world, (r, c), args.max_horizon, stochastic=args.stochastic)
+    except ParameterError as exc:
+        if exc.name in ("max_horizon", "horizon"):
+            raise ParameterError("--max-horizon", str(exc).split(": ", 1)[1]) from None
+        if exc.name == "reward":
+            raise ParameterError("--reward", str(exc).split(": ", 1)[1]) from None
+        raise
     if args.json:
         print(dumps({**sw.to_dict(), "stochastic": bool(args.stochastic)}))
         return 0
-    print(f"cell ({r}, {c}) (course numbering ({r + 1},{c + 1})), "
-          f"{'stochastic' if args.stochastic else 'deterministic'}")
+    lines = [f"cell ({r}, {c}) (course numbering ({r + 1},{c + 1})), "
+             f"{'stochastic' if args.stochastic else 'deterministic'}"]
     for T, a, opt, v in zip(sw.horizons, sw.actions, sw.optimal_sets, sw.values, strict=True):
         tied = " (tied: " + ", ".join(ACTION_NAMES[o] for o in opt) + ")" if len(opt) > 1 else ""
-        print(f"T={T:3d}  {ACTION_NAMES[a]:5s}  V={v:12.1f}{tied}")
-    print(f"action changes at T = {sw.change_points or 'never'}")
+        lines.append(f"T={T:3d}  {ACTION_NAMES[a]:5s}  V={v:12.1f}{tied}")
+    lines.append(f"action changes at T = {sw.change_points or 'never'}")
+    sys.stdout.write("\n".join(lines) + "\n")
     return 0
 
 
@@ -151,6 +243,9 @@ def register(subparsers) -> None:
                    help="value-iteration accuracy: ||V - V*||_inf <= eps (default 1e-6)")
     s.add_argument("--method", choices=("structured", "vi", "pi"), default="structured",
                    help="infinite-horizon solver (default structured)")
+    s.add_argument("--max-iter", type=int, default=100_000,
+                   help="value-iteration sweeps before giving up (default 100000); a solve "
+                   "that stops there is reported as not converged (exit status 3)")
     s.add_argument("--plot", metavar="DIR", help="write value/policy and mesh figures (PNG+PDF)")
     add_common(s)
     s.set_defaults(func=_solve)

@@ -111,6 +111,7 @@ def solve(
     stochastic: bool | StochasticModel = False,
     eps: float = 1e-6,
     method: str = "structured",
+    max_iter: int | None = None,
 ) -> GridSolution:
     """Solve ``world`` for a finite ``horizon`` or a ``discount`` (exactly one of them).
 
@@ -121,6 +122,10 @@ def solve(
         default), ``"vi"`` (sparse value iteration on the general MDP) or ``"pi"``
         (policy iteration with exact linear solves).  ``eps`` is the guaranteed
         sup-norm accuracy of value iteration.
+    max_iter
+        Infinite horizon only: the most sweeps (value iteration, default 100000) or
+        improvement steps (policy iteration, default 1000).  A solve that reaches it has
+        ``result.converged == False``.
     """
     if (horizon is None) == (discount is None):
         raise ParameterError("horizon/discount", "give exactly one of them")
@@ -130,12 +135,13 @@ def solve(
         return GridSolution(world, model, res.horizon, None, res)
     if method not in METHODS:
         raise ParameterError("method", f"must be one of {METHODS}, got {method!r}")
+    limit = {} if max_iter is None else {"max_iter": max_iter}
     if method == "structured":
-        res = solve_discounted(world, discount, stochastic=model, eps=eps)
+        res = solve_discounted(world, discount, stochastic=model, eps=eps, **limit)
     elif method == "vi":
-        res = value_iteration(transition_model(world, model), discount, eps=eps)
+        res = value_iteration(transition_model(world, model), discount, eps=eps, **limit)
     else:
-        res = policy_iteration(transition_model(world, model), discount)
+        res = policy_iteration(transition_model(world, model), discount, **limit)
     return GridSolution(world, model, None, float(discount), res)
 
 
@@ -143,7 +149,8 @@ def policy_text(policy: np.ndarray) -> str:
     """The policy grid as arrows (v > ^ < o)."""
     from robolearn.gridworld.world import ACTION_ARROWS
 
-    return "\n".join(" ".join(ACTION_ARROWS[a] for a in row) for row in np.asarray(policy))
+    arrows = np.array(ACTION_ARROWS)[np.asarray(policy)]  # vectorised: 1e6 cells in ~0.1 s
+    return "\n".join(" ".join(row) for row in arrows.tolist())
 
 
 __all__ = ["ACTION_NAMES", "METHODS", "GridSolution", "policy_text", "solve"]

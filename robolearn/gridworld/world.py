@@ -162,21 +162,23 @@ class GridWorld:
             empty grid.
         """
         table = dict(COURSE_REWARDS if rewards is None else rewards)
+        known = set(table)
         rows: list[list[str]] = []
         width = None
         for lineno, raw in enumerate(text.splitlines(), start=1):
             line = raw.strip()
             if not line or line.startswith("#"):
                 continue
-            cells = line.split() if any(ch.isspace() for ch in line) else list(line)
-            for col, s in enumerate(cells, start=1):
-                if s not in table:
-                    raise DataFormatError(
-                        source,
-                        f"unknown symbol {s!r} (known: {' '.join(sorted(table))})",
-                        line=lineno,
-                        column=col,
-                    )
+            parts = line.split()  # whitespace inside a (stripped) line <=> several parts
+            cells = parts if len(parts) > 1 else list(line)
+            if not known.issuperset(cells):  # the common case is checked at C speed
+                col, s = next((i, c) for i, c in enumerate(cells, start=1) if c not in known)
+                raise DataFormatError(
+                    source,
+                    f"unknown symbol {s!r} (known: {' '.join(sorted(table))})",
+                    line=lineno,
+                    column=col,
+                )
             if width is None:
                 width = len(cells)
             elif len(cells) != width:
