@@ -38,6 +38,8 @@ COURSE_REWARDS: dict[str, float] = {
     "C": -3000.0,  # cat
     "T": 1000.0,  # toy
 }
+#: Largest grid file :meth:`GridWorld.load` reads (two bytes a cell: ~1e8 cells).
+MAX_GRID_BYTES = 256 * 2**20
 SYMBOL_NAMES: dict[str, str] = {
     "0": "empty", "O": "dangerous", "D": "dirt", "W": "water", "C": "cat", "T": "toy",
 }
@@ -194,6 +196,17 @@ class GridWorld:
     def load(cls, path: str | Path, rewards: Mapping[str, float] | None = None) -> GridWorld:
         """Read a grid file (see :meth:`from_text`)."""
         path = Path(path)
+        if path.is_dir():
+            raise DataFormatError(path, "is a directory, not a grid file")
+        if path.exists():
+            if not path.is_file():  # /dev/zero, a FIFO: reading could never end
+                raise DataFormatError(path, "not a regular file")
+            size = path.stat().st_size
+            if size > MAX_GRID_BYTES:
+                raise DataFormatError(
+                    path, f"{size / 2**20:.0f} MiB is far beyond a grid file "
+                    f"(at most {MAX_GRID_BYTES // 2**20} MiB, about 1e8 cells)"
+                )
         try:
             text = path.read_text(encoding="utf-8")
         except UnicodeDecodeError as exc:

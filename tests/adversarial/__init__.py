@@ -1,0 +1,1 @@
+"""Adversarial tests: every input a user can type is refused cleanly or answered right."""
