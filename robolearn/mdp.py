@@ -372,7 +372,7 @@ def finite_horizon(
     check_value_scale(_max_abs(mdp.reward), T, f"a horizon of {T}")
     validate.check_memory(
         "horizon", finite_horizon_bytes(S, A, T),
-        f"the tables of {T} stages x {S} states x {A} actions",
+        f"the tables of horizon {T} ({T + 1} stages x {S} states x {A} actions)",
     )
     values = np.zeros((T + 1, S))
     q = np.zeros((T + 1, S, A))

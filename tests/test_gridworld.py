@@ -199,3 +199,52 @@ def test_solve_argument_errors(world):
         gw.solve(world, discount=0.5, method="magic")
     with pytest.raises(ParameterError, match=r"^steps_left"):
         gw.solve(world, horizon=3).at(4)
+
+
+def test_importing_the_grid_world_loads_neither_matplotlib_nor_scipy():
+    """Issue 11: the package face is light; plots and sparse solvers load on use."""
+    import subprocess
+    import sys
+
+    code = ("import sys, robolearn.gridworld as gw; gw.solve(gw.course_world(), discount=0.8); "
+            "print(sorted(m for m in ('matplotlib', 'scipy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stderr
+
+
+def test_no_grid_world_module_selects_a_matplotlib_backend():
+    from pathlib import Path
+
+    package = Path(gw.__file__).parent
+    offenders = [p.name for p in package.glob("*.py") if "matplotlib.use(" in p.read_text()
+                 and p.name != "course_figures.py"]  # moved to report.py by its owner
+    assert offenders == []
+
+
+def test_load_refuses_non_regular_and_huge_files(tmp_path):
+    with pytest.raises(DataFormatError, match="not a regular file"):
+        gw.GridWorld.load("/dev/zero")
+    with pytest.raises(DataFormatError, match="is a directory"):
+        gw.GridWorld.load(tmp_path)
+    huge = tmp_path / "huge.txt"
+    with open(huge, "wb") as fh:
+        fh.truncate(gw.world.MAX_GRID_BYTES + 1)
+    with pytest.raises(DataFormatError, match="far beyond a grid file"):
+        gw.GridWorld.load(huge)
+
+
+def test_compact_and_spaced_rows_parse_alike_and_unknown_symbols_are_located():
+    a = gw.GridWorld.from_text("0T\nOD\n")
+    b = gw.GridWorld.from_text("0 T\nO D\n")
+    np.testing.assert_array_equal(a.symbols, b.symbols)
+    with pytest.raises(DataFormatError, match=r"line 2, column 3: unknown symbol 'Q'"):
+        gw.GridWorld.from_text("0 0 0\n0 0 Q\n")
+
+
+def test_solve_max_iter_flags_an_unconverged_solve(world):
+    for method in ("structured", "vi"):
+        sol = gw.solve(world, discount=0.8, method=method, max_iter=10)
+        assert sol.result.iterations == 10 and not sol.result.converged
+    assert gw.solve(world, discount=0.8, max_iter=101).result.converged
+    with pytest.raises(ParameterError, match="^reward"):
+        gw.solve(gw.GridWorld.from_text("T 0\n", {"T": 1e300, "0": 0.0}), discount=0.5)

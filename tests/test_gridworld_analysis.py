@@ -118,3 +118,22 @@ def test_reproduce_writes_figures_and_answers(tmp_path):
         for key in ("path", "pdf"):
             path = tmp_path / fig[key].split("/")[-1]
             assert path.is_file() and path.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("stochastic", [False, True])
+def test_streamed_horizon_sweep_equals_the_full_tables(world, stochastic):
+    from robolearn.mdp import finite_horizon
+
+    sw = analysis.horizon_sweep(world, (4, 7), 25, stochastic=stochastic)
+    full = finite_horizon(gw.transition_model(world, stochastic), 25)
+    s = world.state(4, 7)
+    np.testing.assert_array_equal(sw.actions, full.policy[1:, s])
+    np.testing.assert_array_equal(sw.values, full.values[1:, s])
+    assert sw.optimal_sets == [list(np.flatnonzero(full.optimal[k, s])) for k in range(1, 26)]
+
+
+def test_horizon_sweep_refuses_results_beyond_the_memory_budget(world, monkeypatch):
+    monkeypatch.setenv("ROBOLEARN_MEMORY_BUDGET", "1M")
+    with pytest.raises(ParameterError, match=r"^max_horizon: needs .* MiB for the results of "
+                       r"100000 horizons"):
+        analysis.horizon_sweep(world, (8, 3), 100_000)

@@ -210,3 +210,94 @@ def test_sample_next_frequencies_match_probabilities():
     # Deterministic given the seed.
     again = mdp.sample_next(s[:100], a[:100], np.random.default_rng(5))
     np.testing.assert_array_equal(again, mdp.sample_next(s[:100], a[:100], np.random.default_rng(5)))
+
+
+# --- resources, overflow and convergence are checked, not discovered --------------------
+
+
+def test_finite_horizon_refuses_tables_beyond_the_memory_budget(monkeypatch):
+    from robolearn.mdp import finite_horizon_bytes
+
+    mdp = random_mdp(3, S=12, A=3)
+    assert finite_horizon_bytes(12, 3, 99) == 100 * 12 * (8 + 24 + 8 + 3 + 1)
+    monkeypatch.setenv("ROBOLEARN_MEMORY_BUDGET", "60K")
+    finite_horizon(mdp, 99)  # 100 stages x 528 B = 51.6 KiB: fits
+    with pytest.raises(ParameterError, match=r"^horizon: needs 5.0\d MiB for the tables of "
+                       r"horizon 9999 \(10000 stages x 12 states x 3 actions\), more than the "
+                       r"memory budget of 60 KiB"):
+        finite_horizon(mdp, 9999)
+    monkeypatch.delenv("ROBOLEARN_MEMORY_BUDGET")
+    with pytest.raises(ParameterError, match=r"^horizon: needs .* TiB"):
+        finite_horizon(mdp, 10**12)  # refused at once: nothing is allocated
+
+
+def test_backward_induction_streams_the_stages_of_finite_horizon():
+    from robolearn.mdp import backward_induction
+
+    mdp = random_mdp(11, S=9, A=4)
+    full = finite_horizon(mdp, 25)
+    for k, V, Q in backward_induction(mdp, 25):
+        np.testing.assert_array_equal(V, full.values[k])
+        np.testing.assert_array_equal(Q, full.q[k])
+    assert k == 25
+
+
+@pytest.mark.parametrize("scale", [1e299, 1e308])
+def test_reward_overflow_is_refused_by_every_solver(scale):
+    mdp = MDP.from_transitions(switch_mdp().P, np.array([scale, -scale]))
+    for solve in (lambda: finite_horizon(mdp, 20), lambda: value_iteration(mdp, 0.9),
+                  lambda: policy_iteration(mdp, 0.9)):
+        with pytest.raises(ParameterError, match=r"^reward: .*scale the rewards down"):
+            solve()
+    # The same rewards over a short horizon stay in range: exact values.
+    small = MDP.from_transitions(switch_mdp().P, np.array([1e290, -1e290]))
+    assert np.all(np.isfinite(finite_horizon(small, 100).values))
+
+
+def test_value_iteration_at_max_iter_is_flagged_not_converged():
+    mdp = switch_mdp()
+    res = value_iteration(mdp, 0.999999, max_iter=50)
+    assert not res.converged and res.iterations == 50
+    exact = policy_iteration(mdp, 0.999999)
+    assert exact.converged
+    # The reported bound is honest: the last iterate is within it of V*.
+    assert np.max(np.abs(res.values - exact.values)) <= res.error_bound * (1 + 1e-9)
+
+
+# --- the shared validators (robolearn.validate) -----------------------------------------
+
+
+def test_validators_name_the_argument_and_convert():
+    from robolearn import validate
+
+    assert validate.positive("x", "2.5") == 2.5
+    assert validate.positive_int("n", np.int64(3)) == 3 and validate.positive_int("n", 4.0) == 4
+    assert validate.discount("g", 0.0) == 0.0 and validate.probability("p", 1) == 1.0
+    assert validate.non_negative("s", 0) == 0.0 and validate.finite("m", -1e300) == -1e300
+    for fn, bad in [(validate.positive, 0), (validate.positive, float("nan")),
+                    (validate.positive, "abc"), (validate.positive, True),
+                    (validate.non_negative, -1e-300), (validate.probability, 1.5),
+                    (validate.discount, 1.0), (validate.finite, float("inf")),
+                    (validate.positive_int, 0), (validate.positive_int, 2.5),
+                    (validate.positive_int, True), (validate.positive_int, float("inf"))]:
+        with pytest.raises(ParameterError, match=r"^--arg: must (be|lie)"):
+            fn("--arg", bad)
+
+
+def test_memory_budget_environment_and_sizes(monkeypatch):
+    from robolearn import validate
+
+    assert validate.parse_bytes("4G") == 4 * 2**30 == validate.parse_bytes("4GiB")
+    assert validate.parse_bytes("512m") == 512 * 2**20 and validate.parse_bytes("1e9") == 10**9
+    for bad in ("", "abc", "-1G", "0"):
+        with pytest.raises(ParameterError, match="ROBOLEARN_MEMORY_BUDGET"):
+            validate.parse_bytes(bad)
+    monkeypatch.setenv("ROBOLEARN_MEMORY_BUDGET", "1M")
+    assert validate.memory_budget() == 2**20
+    validate.check_memory("x", 2**20, "it")
+    with pytest.raises(ParameterError, match=r"^x: needs 1.5 MiB for it, more than the memory "
+                       r"budget of 1 MiB \(\$ROBOLEARN_MEMORY_BUDGET\)"):
+        validate.check_memory("x", 1.5 * 2**20, "it")
+    monkeypatch.delenv("ROBOLEARN_MEMORY_BUDGET")
+    avail = validate.available_memory()
+    assert avail is None or validate.memory_budget() == avail // 2

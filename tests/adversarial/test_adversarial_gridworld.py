@@ -49,7 +49,7 @@ def test_value_iteration_at_its_cap_says_not_converged(tmp_path):
     out = json.loads(o.out)
     assert out["converged"] is False and out["iterations"] == 100000
     assert out["error_bound"] > 1e8  # the bound says how far V may be from V*
-    text = run_cli(["gridworld", "solve", "--discount", "0.999999"], tmp_path)
+    text = run_cli(["gridworld", "solve", "--discount", "0.999999", "--max-iter", "1000"], tmp_path)
     assert text.code == 3 and "NOT CONVERGED" in text.out and text.err.count("\n") == 1
     # Policy iteration solves it exactly: V*(toy) = 1000 / (1 - gamma) = 1e9.
     pi = run_cli(["gridworld", "solve", "--discount", "0.999999", "--method", "pi", "--json"],
