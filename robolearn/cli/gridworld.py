@@ -116,9 +116,10 @@ def _solve(args) -> int:
                        stochastic=args.stochastic, eps=args.eps, method=args.method,
                        max_iter=args.max_iter)
     except ParameterError as exc:  # name the flag the user typed
-        if exc.name in ("horizon", "reward", "max_iter"):
-            flag = {"horizon": "--horizon", "reward": "--reward", "max_iter": "--max-iter"}[exc.name]
-            raise ParameterError(flag, str(exc).split(": ", 1)[1]) from None
+        flags = {"horizon": "--horizon", "reward": "--reward", "max_iter": "--max-iter",
+                 "world": "--grid"}
+        if exc.name in flags:
+            raise ParameterError(flags[exc.name], str(exc).split(": ", 1)[1]) from None
         raise
     converged = sol.horizon is not None or bool(sol.result.converged)
     values, policy, optimal = sol.at()
@@ -186,8 +187,9 @@ def _sweep(args) -> int:
     except ParameterError as exc:
         if exc.name in ("max_horizon", "horizon"):
             raise ParameterError("--max-horizon", str(exc).split(": ", 1)[1]) from None
-        if exc.name == "reward":
-            raise ParameterError("--reward", str(exc).split(": ", 1)[1]) from None
+        if exc.name in ("reward", "world"):
+            flag = "--reward" if exc.name == "reward" else "--grid"
+            raise ParameterError(flag, str(exc).split(": ", 1)[1]) from None
         raise
     if args.json:
         print(dumps({**sw.to_dict(), "stochastic": bool(args.stochastic)}))

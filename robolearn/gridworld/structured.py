@@ -35,6 +35,9 @@ from robolearn.mdp import (
 )
 
 _BLOCK_CELLS = 16384
+#: Peak bytes per cell of :func:`solve_discounted`: two padded value grids, the (S, 5) action
+#: values and the greedy policy's arrays.
+STRUCTURED_BYTES_PER_STATE = 150  # measured: ~120 (tracemalloc, 300 x 300)
 
 
 def _refresh_ghosts(Vp: np.ndarray) -> None:
@@ -89,6 +92,8 @@ def solve_discounted(
     check_value_scale(float(np.max(np.abs(R))), discounted_scale(gamma), f"discount {gamma:g}")
     model = resolve_model(stochastic)
     n, m = world.shape
+    validate.check_memory("world", world.n_states * STRUCTURED_BYTES_PER_STATE,
+                          f"value iteration on {n} x {m} cells")
     thr = stopping_threshold(gamma, eps)
     s, p, f = model.success, model.slip, model.fail
     Vp = np.zeros((n + 2, m + 2))

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import DataFormatError, ParameterError
 from robolearn.mdp import MDP
 
@@ -251,6 +252,10 @@ def neighbours(shape: tuple[int, int]) -> np.ndarray:
     return out
 
 
+#: Peak bytes per state of :func:`transition_model` (17 non-zeros a state as COO triplets,
+#: then CSR) and of the sparse solvers' work arrays.
+SPARSE_BYTES_PER_STATE = 1200  # measured peak: ~1170 (tracemalloc, 300 x 300)
+
 #: The two actions perpendicular to each move (slip targets).
 PERPENDICULAR: tuple[tuple[int, int], ...] = ((LEFT, RIGHT), (UP, DOWN), (LEFT, RIGHT), (UP, DOWN))
 
@@ -265,6 +270,8 @@ def transition_model(
     """
     model = resolve_model(stochastic)
     S = world.n_states
+    validate.check_memory("world", S * SPARSE_BYTES_PER_STATE,
+                          f"the sparse transition model of {S} states")
     nb = neighbours(world.shape)
     states = np.arange(S)
     rows, cols, vals = [], [], []

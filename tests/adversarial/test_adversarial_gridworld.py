@@ -192,3 +192,21 @@ def test_any_grid_text_is_solved_or_refused_in_one_line(tmp_path, text):
         assert np.all(np.isfinite(np.array(json.loads(o.out)["values"], dtype=float)))
     else:
         assert_refused(o, str(grid))
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["solve", "--discount", "0.8"], "for value iteration on 300 x 300 cells"),
+        (["solve", "--discount", "0.8", "--method", "vi"], "sparse transition model of 90000"),
+        (["solve", "--horizon", "2"], "sparse transition model of 90000 states"),
+        (["sweep", "--state", "0", "0"], "sparse transition model of 90000 states"),
+    ],
+)
+def test_large_worlds_are_checked_against_the_budget(tmp_path, argv, needle):
+    grid = tmp_path / "big.txt"
+    grid.write_text(gw.course_world().tile(300, 300).to_text())
+    o = run_cli(["gridworld", *argv, "--grid", str(grid)], tmp_path,
+                env={"ROBOLEARN_MEMORY_BUDGET": "5M"})
+    o.created = [c for c in o.created if c != "big.txt"]
+    assert_refused(o, "--grid", needle, "5 MiB")
