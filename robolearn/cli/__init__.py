@@ -94,7 +94,17 @@ def subparser(subparsers, name: str, *, help: str, description: str | None = Non
     )
 
 
-def build_parser() -> ArgumentParser:
+def _command_modules() -> list[str]:
+    package = importlib.import_module(__name__)
+    return sorted(m.name for m in pkgutil.iter_modules(package.__path__) if not m.name.startswith("_"))
+
+
+def build_parser(only: str | None = None) -> ArgumentParser:
+    """The full parser, or (``only``) one with just that command module's commands.
+
+    One module per top-level command, named after it (see ``docs/CONVENTIONS.md``), so
+    ``robolearn gridworld ...`` need not import and build the other commands' parsers.
+    """
     parser = ArgumentParser(
         prog="robolearn",
         description="Robot-learning exercises on real physics (MuJoCo, Pinocchio).",
@@ -111,11 +121,8 @@ def build_parser() -> ArgumentParser:
         dest="command", metavar="COMMAND", parser_class=ArgumentParser
     )
     subparsers.required = True
-    package = importlib.import_module(__name__)
-    for info in sorted(pkgutil.iter_modules(package.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{__name__}.{info.name}")
+    for name in _command_modules() if only is None else [only]:
+        module = importlib.import_module(f"{__name__}.{name}")
         register = getattr(module, "register", None)
         if register is not None:
             register(subparsers)
@@ -145,7 +152,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.environ.setdefault("MPLBACKEND", "Agg")
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        parser = build_parser()
+        # Build only the named command's parser when its module exists (fast start);
+        # anything else (no command, a typo, --help) gets the full one.
+        only = argv[0] if argv and argv[0] in _command_modules() else None
+        parser = build_parser(only)
         if not argv:
             parser.print_help()
             sys.stdout.flush()

@@ -131,10 +131,11 @@ def test_closed_stdout_is_quiet_exit_141(tmp_path):
             [sys.executable, "-m", "robolearn", "gridworld", "solve", "--grid", str(grid),
              "--discount", "0.8", *extra],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=tmp_path)
-        proc.stdout.read(10)  # like head: read a little, then close the pipe
-        proc.stdout.close()
-        err = proc.stderr.read().decode()
-        assert proc.wait(timeout=60) == 141, err
+        with proc:
+            proc.stdout.read(10)  # like head: read a little, then close the pipe
+            proc.stdout.close()
+            err = proc.stderr.read().decode()
+            assert proc.wait(timeout=60) == 141, err
         assert err == "", err
 
 
