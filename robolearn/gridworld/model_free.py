@@ -48,8 +48,7 @@ class LearningCurve:
 
 def _check_run(episodes: int, episode_length: int, batch: int, omega: float) -> None:
     for name, v in (("episodes", episodes), ("episode_length", episode_length), ("batch", batch)):
-        if int(v) < 1:
-            raise ParameterError(name, f"must be >= 1, got {v}")
+        validate.positive_int(name, v)
     if not 0.5 < omega <= 1.0:
         raise ParameterError("omega", f"must lie in (0.5, 1] for convergence, got {omega}")
 
@@ -78,8 +77,7 @@ def q_learning(
     """
     gamma = validate.discount("discount", discount)
     _check_run(episodes, episode_length, batch, omega)
-    if not 0.0 <= epsilon <= 1.0:
-        raise ParameterError("epsilon", f"must lie in [0, 1], got {epsilon}")
+    validate.probability("epsilon", epsilon)
     rng = np.random.default_rng(seed)
     S, A = mdp.n_states, mdp.n_actions
     v_star = np.asarray(v_star, dtype=float)

@@ -61,9 +61,7 @@ class StochasticModel:
 
     def __post_init__(self) -> None:
         for name in ("success", "slip", "fail"):
-            v = getattr(self, name)
-            if not math.isfinite(v) or v < 0 or v > 1:
-                raise ParameterError(name, f"must be a probability in [0, 1], got {v!r}")
+            validate.probability(name, getattr(self, name))
         total = self.success + 2 * self.slip + self.fail
         if abs(total - 1.0) > 1e-12:
             raise ParameterError(
