@@ -347,7 +347,12 @@ def backward_induction(mdp: MDP, horizon: int) -> Iterator[tuple[int, np.ndarray
     T = validate.positive_int("horizon", horizon)
     check_value_scale(_max_abs(mdp.reward), T, f"a horizon of {T}")
     V = np.zeros(mdp.n_states)
-    for k in range(1, T + 1):
+    stages: Iterator[int] | range = range(1, T + 1)
+    if T * mdp.n_states >= 10_000_000:  # seconds of work: show a bar (stderr, TTY only)
+        from robolearn.progress import progress
+
+        stages = progress(stages, desc="backward induction", total=T)
+    for k in stages:
         Q = mdp.q_values(V, 1.0)
         V = Q.max(axis=1)
         yield k, V, Q

@@ -155,7 +155,11 @@ def _solve(args) -> int:
         # overflow), so the generic numpy-aware walk of robolearn.io.dumps is not needed.
         sys.stdout.write(json.dumps(out) + "\n")
     else:
-        lines = [sol.describe() + (f", {sol.iterations} iterations" if sol.iterations else ""),
+        head = sol.describe()
+        if sol.horizon is None:
+            head += (f", {sol.iterations} iterations ({sol.result.method}), "
+                     f"||V - V*||_inf <= {sol.result.error_bound:.2g}")
+        lines = [head,
                  "values" + (f" ({sol.horizon} steps left)" if sol.horizon else "") + ":",
                  _text_table(values),
                  "policy (v down, > right, ^ up, < left, o stay; lowest id among ties):",

@@ -211,3 +211,16 @@ def test_large_worlds_are_checked_against_the_budget(tmp_path, argv, needle):
                 env={"ROBOLEARN_MEMORY_BUDGET": "5M"})
     o.created = [c for c in o.created if c != "big.txt"]
     assert_refused(o, "--grid", needle, "5 MiB")
+
+
+def test_relative_paths_with_spaces_and_non_ascii_from_another_folder(tmp_path):
+    here = tmp_path / "wörk dir"
+    here.mkdir()
+    (here / "my grid.txt").write_text("0 T\nO 0\n")
+    o = run_cli(["gridworld", "solve", "--grid", "my grid.txt", "--discount", "0.5",
+                 "--plot", "figs/ä b", "--json"], here)
+    assert_ok(o)
+    out = json.loads(o.out)
+    assert out["values"][0][1] == pytest.approx(2000.0, abs=1e-5)
+    assert all((here / p).is_file() for p in out["plots"])
+    assert sorted(o.created)[0] == "figs"
