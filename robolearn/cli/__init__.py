@@ -113,7 +113,8 @@ def build_parser(only: str | None = None) -> ArgumentParser:
             "robolearn spinbot simulate --samples 1000 --seed 1 --out data.txt",
             "robolearn spinbot identify data.txt --json",
             "robolearn <command> --help",
-        ),
+        ) + "\n\nexit status: 0 ok, 1 internal error (a bug), 2 bad input (one 'error:' line), "
+        "3 not converged (result flagged), 130 interrupted, 141 output pipe closed",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"robolearn {__version__}")

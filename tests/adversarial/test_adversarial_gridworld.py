@@ -224,3 +224,13 @@ def test_relative_paths_with_spaces_and_non_ascii_from_another_folder(tmp_path):
     assert out["values"][0][1] == pytest.approx(2000.0, abs=1e-5)
     assert all((here / p).is_file() for p in out["plots"])
     assert sorted(o.created)[0] == "figs"
+
+
+def test_refusal_through_the_real_interpreter(tmp_path):
+    """Same contract as a subprocess (``python -m robolearn``): nothing in-process hides."""
+    o = run_cli(["gridworld", "solve", "--horizon", "1000000000"], tmp_path, subprocess_=True)
+    assert_refused(o, "--horizon", "TiB")
+    o = run_cli(["gridworld", "solve", "--discount", "0.999999", "--max-iter", "10", "--json"],
+                tmp_path, subprocess_=True)
+    assert o.code == 3 and json.loads(o.out)["converged"] is False
+    assert o.err.count("\n") == 1 and o.err.startswith("error: value iteration not converged")
