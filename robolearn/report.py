@@ -8,6 +8,8 @@ A report is a list of blocks; each block is a dict with a ``kind``:
 - ``{"kind": "figure", "path": Path, "caption": str}`` (a PNG; the HTML embeds it)
 - ``{"kind": "list", "items": [str, ...]}``
 
+:func:`check_report` checks a written report folder (every link resolves).
+
 Markdown links figures by relative path; HTML inlines them as base64, so
 ``report.html`` can be mailed or opened anywhere.
 """
@@ -50,10 +52,6 @@ def figure(path: str | Path, caption: str) -> dict:
     return {"kind": "figure", "path": Path(path), "caption": caption}
 
 
-def bullets(items: list[str]) -> dict:
-    return {"kind": "list", "items": items}
-
-
 def fmt(value, digits: int = 4) -> str:
     """Compact number formatting for tables."""
     if isinstance(value, bool) or value is None:
@@ -80,16 +78,65 @@ def to_markdown(blocks: list[dict], base: Path) -> str:
         elif kind == "list":
             out.append("\n".join(f"- {item}" for item in b["items"]))
         elif kind == "table":
-            header = [str(h) for h in b["header"]]
+            header = [_cell(h) for h in b["header"]]
             lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-            lines += ["| " + " | ".join(fmt(c) for c in row) + " |" for row in b["rows"]]
+            lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in b["rows"]]
             out.append("\n".join(lines))
         elif kind == "figure":
-            rel = os.path.relpath(b["path"], base)
-            out.append(f"![{b['caption']}]({rel})\n\n*{b['caption']}*")
+            rel = Path(os.path.relpath(b["path"], base)).as_posix()
+            target = f"<{rel}>" if re.search(r"[\s()<>]", rel) else rel
+            alt = re.sub(r"([\[\]])", r"\\\1", b["caption"])
+            out.append(f"![{alt}]({target})\n\n*{b['caption']}*")
         else:
             raise ValueError(f"unknown block kind {kind!r}")
     return "\n\n".join(out) + "\n"
+
+
+def _cell(value) -> str:
+    """A table cell: a ``|`` inside it (``||grad R||``) would end the cell, so escape it."""
+    return fmt(value).replace("|", "\\|")
+
+
+#: A Markdown link or image target: ``](target)`` or ``](<target with spaces>)``.
+_LINK = re.compile(r"\]\((?:<([^>]*)>|([^)\s]+))\)")
+
+
+def links(markdown: str) -> list[str]:
+    """The link and image targets of a Markdown text, in order."""
+    return [a or b for a, b in _LINK.findall(markdown)]
+
+
+def broken_links(md_path: str | os.PathLike) -> list[str]:
+    """Targets in the Markdown file ``md_path`` that do not resolve to an existing file.
+
+    Web links (``http(s)://``, ``mailto:``) and in-page anchors are not checked.
+    """
+    md_path = Path(md_path)
+    base = md_path.parent
+    broken = []
+    for target in links(md_path.read_text(encoding="utf-8")):
+        if re.match(r"^(https?:|mailto:|#)", target):
+            continue
+        if not (base / target.split("#", 1)[0]).is_file():
+            broken.append(target)
+    return broken
+
+
+def check_report(out_dir: str | os.PathLike) -> list[str]:
+    """Problems with a ``robolearn reproduce`` output folder (empty when it is complete).
+
+    The folder must hold ``report.md``, ``report.html`` and ``results.json``, and
+    every figure or file that ``report.md`` links must exist.
+    """
+    out_dir = Path(out_dir)
+    problems = [f"{out_dir / name}: missing" for name in ("report.md", "report.html", "results.json")
+                if not (out_dir / name).is_file()]
+    if (out_dir / "report.md").is_file():
+        md = out_dir / "report.md"
+        if not links(md.read_text(encoding="utf-8")):
+            problems.append(f"{md}: links no figure")
+        problems += [f"{md}: link {t!r} does not resolve" for t in broken_links(md)]
+    return problems
 
 
 def _inline(text: str) -> str:

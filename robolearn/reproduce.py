@@ -50,7 +50,12 @@ def _version() -> str:
 
 
 def _figure_blocks(figures: list, base: Path) -> list[dict]:
-    """Report blocks for the PNG figures of a part's result (each with a caption)."""
+    """Report blocks for the PNG figures of a part's result (each with a caption).
+
+    A part writes under its (absolute) output directory, so its figure paths are
+    absolute; a relative one is relative to ``base``, the part's directory. Joining
+    ``base`` to a path that already contains it was the relative ``--out`` bug.
+    """
     blocks = []
     for item in figures:
         if isinstance(item, dict):
@@ -351,15 +356,28 @@ def provenance() -> dict:
             "packages": packages, "argv": sys.argv}
 
 
-def reproduce(out: Path, opt: Options, *, log: Callable[[str], None] | None = None) -> dict:
-    """Run (or reuse) every part, then write report.md, report.html and results.json."""
-    out = Path(out)
+def reproduce(out: Path, opt: Options, *, log: Callable[[str], None] | None = None,
+              only: tuple[str, ...] | None = None) -> dict:
+    """Run (or reuse) every part, then write report.md, report.html and results.json.
+
+    ``only`` restricts the run to the named parts (report order is kept).
+    """
+    # Every part gets an absolute directory: strands return the paths they wrote, and
+    # those must not depend on the working directory (a relative ``out`` used to be
+    # joined to itself: ``reproduce/model_learning/reproduce/model_learning/...``).
+    out = Path(out).absolute()
     out.mkdir(parents=True, exist_ok=True)
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     for p in opt.profiles:
         if p not in PROFILES:
             raise ParameterError("--profile", f"unknown profile {p!r} (choose {PROFILES})")
     parts = parts_for(opt)
+    if only:
+        names = [name for name, _ in parts]
+        unknown = [p for p in only if p not in names]
+        if unknown:
+            raise ParameterError("--only", f"unknown part {unknown[0]!r} (choose from {', '.join(names)})")
+        parts = [(name, fn) for name, fn in parts if name in only]
     results, timing, reused = {}, {}, []
     for i, (name, fn) in enumerate(parts, start=1):
         part_dir = out / name

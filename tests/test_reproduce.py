@@ -88,3 +88,33 @@ def test_profiles_side_by_side_table():
     assert table["header"] == ["configuration", "course profile", "physical profile"]
     assert table["rows"] == [["alpha 0.1", "-1700 [-1701, -1699]", "-400 [-401, -399]"]]
     assert "course 4 x 60, physical 2 x 30" in text["text"]
+
+
+def test_markdown_escapes_table_pipes_and_links_resolve(tmp_path):
+    from robolearn import report as rp
+
+    (tmp_path / "sub dir").mkdir()
+    (tmp_path / "sub dir" / "f.png").write_bytes(b"png")
+    blocks = [rp.table(["estimator", "||grad R||"], [["REINFORCE", 1.5]]),
+              rp.figure(tmp_path / "sub dir" / "f.png", "a [0, 1] caption")]
+    md = rp.to_markdown(blocks, tmp_path)
+    assert "| estimator | \\|\\|grad R\\|\\| |" in md  # one header row of two cells
+    assert rp.links(md) == ["sub dir/f.png"]
+    (tmp_path / "report.md").write_text(md + "\n![gone](missing.png) [web](https://x.org)\n")
+    assert rp.broken_links(tmp_path / "report.md") == ["missing.png"]
+    problems = rp.check_report(tmp_path)
+    assert any("report.html: missing" in p for p in problems)
+    assert any("'missing.png' does not resolve" in p for p in problems)
+    (tmp_path / "report.md").write_text(md)
+    (tmp_path / "report.html").write_text("<html/>")
+    (tmp_path / "results.json").write_text("{}")
+    assert rp.check_report(tmp_path) == []
+
+
+def test_relative_out_is_not_joined_to_itself(tmp_path, monkeypatch, only_model_learning):
+    monkeypatch.chdir(tmp_path)
+    rep.reproduce("rel out", rep.Options(quick=True), log=lambda m: None)
+    from robolearn.report import check_report
+
+    assert check_report(tmp_path / "rel out") == []
+    assert (tmp_path / "rel out" / "model_learning" / "simulated" / "spinbot_prediction_train.png").is_file()

@@ -16,7 +16,8 @@ def _run(args: argparse.Namespace) -> int:
     opt = Options(quick=args.quick, profiles=profiles,
                   course_data=find_course_data(args.course_data), seed=args.seed)
     log = (lambda msg: None) if args.quiet else None
-    summary = reproduce(Path(args.out), opt, log=log)
+    only = tuple(p.strip() for p in args.only.split(",") if p.strip()) if args.only else None
+    summary = reproduce(Path(args.out), opt, log=log, only=only)
     if args.json:
         print(dumps({"report": summary["report"], "html": summary["html"],
                      "results": str(Path(args.out) / "results.json"),
@@ -55,5 +56,8 @@ def register(subparsers) -> None:
                         help="course Spinbot recording (default: the copy shipped in "
                              "robolearn/data/spinbotdata.txt)")
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--only", metavar="PART[,PART]",
+                        help="run only these parts (model_learning, identification, gridworld, "
+                             "policy_search_<profile>, exploration); default: all")
     add_common(parser)
     parser.set_defaults(func=_run)

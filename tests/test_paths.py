@@ -1,0 +1,103 @@
+"""Every command that writes files accepts a relative path from any working directory.
+
+Each case runs as a subprocess, exactly as a user types it, from a working
+directory that is not the repository root, with a relative output path that
+contains a space and a non-ASCII character. The files must land where the
+user expects them: relative to the working directory. (A relative ``--out``
+of ``robolearn reproduce`` used to be joined to itself.)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+OUT = "out dir é"  # relative, with a space and a non-ASCII character
+THETA = "0,0,0,0,0,0,0,0,0,0"
+
+
+def rl(*args: str) -> list[str]:
+    """``robolearn ARGS`` as a user runs it (the interpreter of this test run)."""
+    return [sys.executable, "-m", "robolearn", *args]
+
+
+def experiment(name: str, *args: str) -> list[str]:
+    return [sys.executable, str(REPO / "experiments" / f"{name}.py"), *args]
+
+
+# id -> (commands run in order, files expected under the relative output folder)
+CASES: dict[str, tuple[list[list[str]], list[str]]] = {
+    "reproduce": (
+        [rl("reproduce", "--quick", "--only", "model_learning", "--out", f"{OUT}/r", "-q")],
+        ["r/report.md", "r/report.html", "r/results.json",
+         "r/model_learning/course/spinbot_prediction_train.png",
+         "r/gallery/spinbot_prediction_train.png"]),
+    "spinbot simulate": (
+        [rl("spinbot", "simulate", "--samples", "200", "--out", f"{OUT}/d.txt")],
+        ["d.txt"]),
+    "simulate": (
+        [rl("simulate", "--model", "pend2d", "--samples", "200", "--out", f"{OUT}/p.npz")],
+        ["p.npz"]),
+    "spinbot evaluate": (
+        [rl("spinbot", "simulate", "--samples", "200", "--out", f"{OUT}/d.txt"),
+         rl("spinbot", "evaluate", f"{OUT}/d.txt", "--out", f"{OUT}/ev")],
+        ["ev/spinbot_prediction_train.png", "ev/spinbot_residuals_test.pdf"]),
+    "gridworld solve --plot": (
+        [rl("gridworld", "solve", "--horizon", "3", "--plot", f"{OUT}/gw")],
+        ["gw/gridworld_finite_T3_deterministic.png", "gw/gridworld_finite_T3_deterministic_mesh.pdf"]),
+    "throw render": (
+        [rl("throw", "render", "--theta", THETA, "--renderer", "schematic", "--width", "160",
+            "--height", "120", "--out", f"{OUT}/t.png")],
+        ["t.png", "t.pdf"]),
+    "search run + plot": (
+        [rl("search", "run", "--trials", "1", "--iterations", "2", "--samples", "3",
+            "--workers", "1", "--out", f"{OUT}/run", "-q"),
+         rl("search", "plot", f"{OUT}/run", "--out", f"{OUT}/fig.png")],
+        ["run/summary.json", "run/results.npz", "fig.png", "fig.pdf"]),
+    "experiments/spinbot_figure1.py": (
+        [experiment("spinbot_figure1", "--quick", "--out", f"{OUT}/sf")],
+        ["sf/course/spinbot_prediction_train.png", "sf/simulated/spinbot_prediction_test.png"]),
+    "experiments/gridworld_figures.py": (
+        [experiment("gridworld_figures", "--quick", "--out", f"{OUT}/gf")],
+        ["gf/gridworld_world.png", "gf/gridworld_summary.json"]),
+    "experiments/exploration.py": (
+        [experiment("exploration", "--quick", "--out", f"{OUT}/ex")],
+        ["ex/exploration_learning_curves.png", "ex/exploration.json"]),
+    "experiments/identification_study.py": (
+        [experiment("identification_study", "--quick", "--models", "spinbot", "--out", f"{OUT}/id")],
+        ["id/identification_study_spinbot.png", "id/identification_study_spinbot.json"]),
+    "experiments/policy_search_figures.py": (
+        [experiment("policy_search_figures", "--quick", "--profiles", "course", "--out", f"{OUT}/ps")],
+        ["ps/policy_search_course_fig5_no_baseline.png", "ps/policy_search_results.json"]),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_relative_output_from_another_directory(case, tmp_path):
+    commands, expected = CASES[case]
+    cwd = tmp_path / "somewhere else"
+    cwd.mkdir()
+    env = os.environ | {"MPLBACKEND": "Agg",
+                        "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO),
+                                                                    os.environ.get("PYTHONPATH")]))}
+    for cmd in commands:
+        proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, f"{cmd}: exit {proc.returncode}\n{proc.stderr[-2000:]}"
+        assert "Traceback" not in proc.stderr
+    missing = [f for f in expected if not (cwd / OUT / f).is_file()]
+    assert not missing, f"{case}: not written where expected: {missing}"
+    # nothing landed relative to the repository or doubled inside the output folder
+    assert not list((cwd / OUT).rglob(OUT)), "output path joined to itself"
+    if case == "reproduce":
+        md = (cwd / OUT / "r" / "report.md").read_text(encoding="utf-8")
+        results = json.loads((cwd / OUT / "r" / "results.json").read_text(encoding="utf-8"))
+        assert results["numbers"]["model_learning"]
+        from robolearn.report import broken_links
+
+        assert broken_links(cwd / OUT / "r" / "report.md") == [], md[:500]
