@@ -1,9 +1,16 @@
-"""Run every benchmark, print one table, write ``benchmarks/results.json``."""
+"""Run every benchmark, print one table, write ``benchmarks/results.json``.
+
+``--only NAME`` re-runs some benchmarks and merges their rows into the existing
+table (the other benchmarks' rows are kept), so a partial run never replaces the
+committed full table. ``--quick`` results go to ``benchmarks/results-quick.json``
+unless ``--out`` says otherwise: smoke-run sizes are not the reference numbers.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import os
 import platform
 import sys
@@ -54,29 +61,76 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def merge(previous: dict | None, rows: list[dict], timings: dict) -> tuple[list[dict], dict]:
+    """Rows and timings of ``previous`` with those of the re-run benchmark modules replaced.
+
+    A row carries the module that produced it (``"module"``); a row of an older file
+    without one belongs to a re-run module when that module produced its benchmark name.
+    """
+    if not previous:
+        return rows, timings
+    rerun = set(timings)
+    names = {r["benchmark"] for r in rows}
+
+    def replaced(r: dict) -> bool:
+        module = r.get("module")
+        return module in rerun if module else r["benchmark"] in names
+
+    kept = [r for r in previous.get("rows", []) if not replaced(r)]
+    order = list(previous.get("wall_seconds", {}))
+    merged = kept + rows
+    rank = {m: i for i, m in enumerate(order + sorted(rerun - set(order)))}
+    merged.sort(key=lambda r: rank.get(r.get("module", ""), -1))  # stable: keeps each module's order
+    return merged, {**previous.get("wall_seconds", {}), **timings}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke run")
     parser.add_argument("--only", action="append", default=[], metavar="NAME",
                         help="run only bench_NAME (repeatable)")
-    parser.add_argument("--out", type=Path, default=HERE / "results.json")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="result file (default: benchmarks/results.json, or "
+                             "benchmarks/results-quick.json with --quick)")
     args = parser.parse_args(argv)
+    if args.out is None:
+        args.out = HERE / ("results-quick.json" if args.quick else "results.json")
     names = sorted(p.stem for p in HERE.glob("bench_*.py"))
     if args.only:
+        known = {n.removeprefix("bench_") for n in names}
+        unknown = [o for o in args.only if o.removeprefix("bench_") not in known]
+        if unknown:
+            parser.error(f"--only: unknown benchmark {unknown[0]!r} (choose from {', '.join(sorted(known))})")
         names = [n for n in names if n.removeprefix("bench_") in args.only or n in args.only]
     rows, timings = [], {}
     for name in names:
         module = importlib.import_module(f"benchmarks.{name}")
         print(f"running {name} ...", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
-        rows += module.run(quick=args.quick)
+        rows += [r | {"module": name} for r in module.run(quick=args.quick)]
         timings[name] = time.perf_counter() - t0
-    table = format_table(rows)
-    print(table)
-    write_json(args.out, {"machine": machine(), "quick": args.quick, "rows": rows,
-                          "wall_seconds": timings, "table": table,
-                          "date": time.strftime("%Y-%m-%d")})
-    print(f"\nwrote {args.out}", file=sys.stderr)
+    print(format_table(rows))
+    result = {"machine": machine(), "quick": args.quick, "rows": rows, "wall_seconds": timings,
+              "date": time.strftime("%Y-%m-%d")}
+    previous = None
+    if args.only and args.out.is_file():
+        try:
+            previous = json.loads(args.out.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            previous = None
+        if previous is not None and previous.get("quick") != args.quick:
+            parser.error(f"--out {args.out}: holds a {'quick' if previous.get('quick') else 'full'} "
+                         f"table; a {'quick' if args.quick else 'full'} partial run cannot be merged "
+                         "into it (give another --out)")
+    if previous is not None:
+        merged, all_timings = merge(previous, rows, timings)
+        result |= {"rows": merged, "wall_seconds": all_timings,
+                   "updated": sorted(timings), "date": previous.get("date", result["date"]),
+                   "updated_date": result["date"]}
+    result["table"] = format_table(result["rows"])
+    write_json(args.out, result)
+    how = f"merged {', '.join(sorted(timings))} into" if previous is not None else "wrote"
+    print(f"\n{how} {args.out}", file=sys.stderr)
     return 0
 
 

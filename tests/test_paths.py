@@ -75,6 +75,10 @@ CASES: dict[str, tuple[list[list[str]], list[str]]] = {
     "experiments/policy_search_figures.py": (
         [experiment("policy_search_figures", "--quick", "--profiles", "course", "--out", f"{OUT}/ps")],
         ["ps/policy_search_course_fig5_no_baseline.png", "ps/policy_search_results.json"]),
+    "python -m benchmarks": (
+        [[sys.executable, "-m", "benchmarks", "--quick", "--only", "identification",
+          "--out", f"{OUT}/bench.json"]],
+        ["bench.json"]),
 }
 
 

@@ -1,0 +1,49 @@
+"""``python -m benchmarks``: a partial run merges into the table instead of replacing it."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from benchmarks.__main__ import main, merge
+
+
+def _row(bench: str, case: str, module: str | None = None) -> dict:
+    r = {"benchmark": bench, "case": case, "value": 1.0, "unit": "s", "baseline": "", "ratio": None,
+         "target": ""}
+    return r | ({"module": module} if module else {})
+
+
+def test_merge_replaces_only_the_rerun_modules():
+    previous = {"rows": [_row("throw", "old"), _row("spinbot generation", "old spin"),
+                         _row("grid", "g", "bench_gridworld")],
+                "wall_seconds": {"bench_throw": 1.0, "bench_spinbot": 2.0, "bench_gridworld": 3.0}}
+    rows, timings = merge(previous, [_row("spinbot generation", "new", "bench_spinbot")],
+                          {"bench_spinbot": 5.0})
+    assert [r["case"] for r in rows] == ["old", "new", "g"]  # module order kept
+    assert timings == {"bench_throw": 1.0, "bench_spinbot": 5.0, "bench_gridworld": 3.0}
+
+
+def test_only_keeps_the_other_rows_of_the_file(tmp_path):
+    out = tmp_path / "results.json"
+    other = _row("throw", "kept", "bench_throw")
+    out.write_text(json.dumps({"quick": True, "rows": [other], "wall_seconds": {"bench_throw": 9.0},
+                               "date": "2020-01-01"}))
+    assert main(["--quick", "--only", "identification", "--out", str(out)]) == 0
+    saved = json.loads(out.read_text())
+    assert saved["rows"][0] == other and len(saved["rows"]) > 1
+    assert {r["module"] for r in saved["rows"][1:]} == {"bench_identification"}
+    assert saved["updated"] == ["bench_identification"] and saved["date"] == "2020-01-01"
+    assert "kept" in saved["table"]
+    # a quick partial run never lands in a full table
+    out.write_text(json.dumps({"quick": False, "rows": [other], "wall_seconds": {}}))
+    with pytest.raises(SystemExit):
+        main(["--quick", "--only", "identification", "--out", str(out)])
+    assert json.loads(out.read_text())["rows"] == [other]
+
+
+def test_unknown_benchmark_is_refused(capsys):
+    with pytest.raises(SystemExit):
+        main(["--only", "nope"])
+    assert "unknown benchmark 'nope'" in capsys.readouterr().err
