@@ -1,4 +1,10 @@
-"""Small file helpers: atomic writes and JSON that survives numpy types."""
+"""Small file helpers: output-path checks, atomic writes and JSON that survives numpy types.
+
+Every command that writes files checks its output path first with
+:func:`output_dir` or :func:`output_file` (before any work, so a bad path costs
+nothing and leaves nothing behind); the atomic writers name the user's path,
+never their temporary file, when the system refuses a write.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +15,67 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from robolearn.errors import ParameterError, RobolearnError
+
+
+def _user_path(path: str | os.PathLike, arg: str) -> Path:
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise ParameterError(arg, "empty path; name a file or folder for the output")
+    return Path(text)
+
+
+def _check_ancestors(path: Path, arg: str, shown: str) -> None:
+    """Refuse ``path`` when a parent is a file or the nearest existing one is not writable."""
+    for parent in path.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ParameterError(arg, f"{shown}: {parent} is a file, not a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ParameterError(arg, f"{shown}: {parent} is not writable")
+            return
+
+
+def output_dir(path: str | os.PathLike, arg: str = "--out") -> Path:
+    """Check ``path`` as an output folder (it need not exist yet) and return it.
+
+    Refused, with a :class:`~robolearn.errors.ParameterError` naming ``arg`` and the
+    user's path: an empty path, the current directory itself (output would mix with
+    the user's files), an existing file, a path under a file, an unwritable place.
+    Nothing is created.
+    """
+    p = _user_path(path, arg)
+    shown = os.fspath(path)
+    if p.exists() and not p.is_dir():
+        raise ParameterError(arg, f"{shown}: is a file, not a folder")
+    if p.absolute().resolve() == Path.cwd().resolve():
+        raise ParameterError(arg, f"{shown}: is the current directory; name a folder for the output")
+    if p.is_dir():
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise ParameterError(arg, f"{shown}: folder is not writable")
+    else:
+        _check_ancestors(p, arg, shown)
+    return p
+
+
+def output_file(path: str | os.PathLike, arg: str = "--out",
+                suffixes: tuple[str, ...] | None = None) -> Path:
+    """Check ``path`` as an output file (existing files are replaced) and return it.
+
+    Refused like :func:`output_dir`: empty, an existing folder (``.`` included), a
+    path ending in a separator, under a file, in an unwritable place, or (when
+    ``suffixes`` is given) a suffix not in ``suffixes``.
+    """
+    p = _user_path(path, arg)
+    shown = os.fspath(path)
+    if p.is_dir() or str(shown).endswith(("/", os.sep)):
+        raise ParameterError(arg, f"{shown}: is a folder; name a file")
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise ParameterError(arg, f"{shown}: unsupported suffix {p.suffix or '(none)'!r} "
+                                  f"(use {', '.join(suffixes)})")
+    _check_ancestors(p, arg, shown)
+    return p
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -40,17 +107,30 @@ def to_jsonable(obj: Any) -> Any:
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` so that readers never see a partial file."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.name or path.is_dir():
+        raise RobolearnError(f"{os.fspath(path)}: is a folder, cannot write a file there")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as exc:
+        raise RobolearnError(f"{os.fspath(path)}: cannot write: a parent is a file") from exc
+    except OSError as exc:
+        raise RobolearnError(f"{os.fspath(path)}: cannot write: {exc.strerror}") from exc
     # Not tempfile.mkstemp: its 0600 mode would survive the rename; os.open with 0666
     # lets the umask decide, as for any file the user writes.
     tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as exc:  # name the user's path, not the temporary file
+        raise RobolearnError(f"{os.fspath(path)}: cannot write: {exc.strerror}") from exc
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise RobolearnError(f"{os.fspath(path)}: cannot write: {exc.strerror}") from exc
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -24,7 +24,7 @@ import numpy as np
 
 from robolearn import report as rp
 from robolearn.errors import ParameterError
-from robolearn.io import to_jsonable, write_json
+from robolearn.io import output_dir, to_jsonable, write_json
 
 PROFILES = ("course", "physical")
 
@@ -365,12 +365,13 @@ def reproduce(out: Path, opt: Options, *, log: Callable[[str], None] | None = No
     # Every part gets an absolute directory: strands return the paths they wrote, and
     # those must not depend on the working directory (a relative ``out`` used to be
     # joined to itself: ``reproduce/model_learning/reproduce/model_learning/...``).
-    out = Path(out).absolute()
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out, "out").absolute()
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     for p in opt.profiles:
         if p not in PROFILES:
             raise ParameterError("--profile", f"unknown profile {p!r} (choose {PROFILES})")
+    if isinstance(opt.seed, bool) or not isinstance(opt.seed, int | np.integer) or opt.seed < 0:
+        raise ParameterError("--seed", f"must be a non-negative integer, got {opt.seed!r}")
     parts = parts_for(opt)
     if only:
         names = [name for name, _ in parts]
@@ -378,6 +379,7 @@ def reproduce(out: Path, opt: Options, *, log: Callable[[str], None] | None = No
         if unknown:
             raise ParameterError("--only", f"unknown part {unknown[0]!r} (choose from {', '.join(names)})")
         parts = [(name, fn) for name, fn in parts if name in only]
+    out.mkdir(parents=True, exist_ok=True)
     results, timing, reused = {}, {}, []
     for i, (name, fn) in enumerate(parts, start=1):
         part_dir = out / name

@@ -105,3 +105,34 @@ def test_relative_output_from_another_directory(case, tmp_path):
         from robolearn.report import broken_links
 
         assert broken_links(cwd / OUT / "r" / "report.md") == [], md[:500]
+
+
+@pytest.mark.parametrize("out", ["afile", "afile/sub", ".", "", "sub/../."])
+def test_bad_output_folder_is_one_error_line_naming_it(out, tmp_path, monkeypatch, capsys):
+    from robolearn.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("keep me")
+    assert main(["reproduce", "--quick", "--only", "model_learning", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --out: ") and err.count("\n") == 1
+    assert (out or "empty") in err and ".tmp" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]  # nothing written
+    assert (tmp_path / "afile").read_text() == "keep me"
+
+
+def test_writers_name_the_users_path_not_their_temporary_file(tmp_path):
+    from robolearn.errors import RobolearnError
+    from robolearn.io import atomic_write_text, output_file, write_json
+
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(RobolearnError, match=r"f/g\.json: cannot write") as exc:
+        write_json(tmp_path / "f" / "g.json", {})
+    assert ".tmp" not in str(exc.value)
+    with pytest.raises(RobolearnError, match="is a folder"):
+        atomic_write_text(tmp_path, "x")
+    for bad, msg in ((tmp_path, "is a folder"), (tmp_path / "f" / "x.png", "is a file, not a folder"),
+                     ("", "empty path"), (tmp_path / "x.avi", "unsupported suffix")):
+        with pytest.raises(RobolearnError, match=msg):
+            output_file(bad, "--out", suffixes=(".png",))
+    assert output_file(tmp_path / "new" / "x.png", "--out", suffixes=(".png",)).name == "x.png"

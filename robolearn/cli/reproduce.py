@@ -3,24 +3,24 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from robolearn.cli import add_common, examples, subparser
-from robolearn.io import dumps
+from robolearn.io import dumps, output_dir
 
 
 def _run(args: argparse.Namespace) -> int:
     from robolearn.reproduce import Options, find_course_data, reproduce
 
+    out = output_dir(args.out, "--out")  # before the minutes of work, not after
     profiles = ("course", "physical") if args.profile == "both" else (args.profile,)
     opt = Options(quick=args.quick, profiles=profiles,
                   course_data=find_course_data(args.course_data), seed=args.seed)
     log = (lambda msg: None) if args.quiet else None
     only = tuple(p.strip() for p in args.only.split(",") if p.strip()) if args.only else None
-    summary = reproduce(Path(args.out), opt, log=log, only=only)
+    summary = reproduce(out, opt, log=log, only=only)
     if args.json:
         print(dumps({"report": summary["report"], "html": summary["html"],
-                     "results": str(Path(args.out) / "results.json"),
+                     "results": str(out / "results.json"),
                      "wall_seconds": summary["provenance"]["wall_seconds"],
                      "reused": summary["provenance"]["reused"]}))
     else:
@@ -46,7 +46,7 @@ def register(subparsers) -> None:
             "robolearn reproduce --course-data robolearn/data/spinbotdata.txt --out r --json",
         ),
     )
-    parser.add_argument("--out", type=Path, default=Path("reproduce"),
+    parser.add_argument("--out", default="reproduce",
                         help="output directory (default: ./reproduce)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced trials/iterations (about 2 minutes on 2 cores)")
