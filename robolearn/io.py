@@ -81,8 +81,11 @@ def output_file(path: str | os.PathLike, arg: str = "--out",
 def to_jsonable(obj: Any) -> Any:
     """Convert numpy scalars/arrays (recursively) into plain Python objects.
 
-    Non-finite floats become ``None`` would hide problems, so they are kept
-    as the strings ``"nan"``, ``"inf"`` and ``"-inf"``.
+    Non-finite floats become ``null`` (JSON has no NaN; a ``"nan"`` string would
+    make a number column hold text). Where a missing number means something
+    (a diverged run, an unidentified parameter, no interval from one trial) the
+    writer adds an explicit flag next to it, such as ``diverged`` or
+    ``unidentified_by_data``.
     """
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
@@ -96,12 +99,15 @@ def to_jsonable(obj: Any) -> Any:
         return int(obj)
     if isinstance(obj, float | np.floating):
         val = float(obj)
-        if np.isfinite(val):
-            return val
-        return "nan" if np.isnan(val) else ("inf" if val > 0 else "-inf")
+        return val if np.isfinite(val) else None
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def from_json_number(value: Any) -> float:
+    """A float read back from robolearn JSON: ``null`` is NaN (see :func:`to_jsonable`)."""
+    return float("nan") if value is None else float(value)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
@@ -143,9 +149,9 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 
 def write_json(path: str | os.PathLike, obj: Any) -> None:
     """Atomically write ``obj`` as indented JSON."""
-    atomic_write_text(path, json.dumps(to_jsonable(obj), indent=2, sort_keys=False) + "\n")
+    atomic_write_text(path, json.dumps(to_jsonable(obj), indent=2, sort_keys=False, allow_nan=False) + "\n")
 
 
 def dumps(obj: Any) -> str:
     """One-line JSON of ``obj`` for ``--json`` output."""
-    return json.dumps(to_jsonable(obj))
+    return json.dumps(to_jsonable(obj), allow_nan=False)

@@ -48,10 +48,14 @@ def test_console_script_runs_as_module():
     assert out.stdout.startswith("robolearn ")
 
 
-def test_json_helpers_keep_non_finite_visible(tmp_path):
-    obj = {"a": np.float64(1.5), "b": np.array([1, 2]), "c": float("nan"), "d": -np.inf}
-    assert to_jsonable(obj) == {"a": 1.5, "b": [1, 2], "c": "nan", "d": "-inf"}
-    assert json.loads(dumps(obj))["c"] == "nan"
+def test_json_helpers_write_non_finite_as_null(tmp_path):
+    obj = {"a": np.float64(1.5), "b": np.array([1, 2]), "c": float("nan"), "d": -np.inf,
+           "e": np.array([np.inf, 2.0])}
+    assert to_jsonable(obj) == {"a": 1.5, "b": [1, 2], "c": None, "d": None, "e": [None, 2.0]}
+    assert json.loads(dumps(obj))["c"] is None and "nan" not in dumps(obj).lower()
+    from robolearn.io import from_json_number
+
+    assert np.isnan(from_json_number(None)) and from_json_number(2) == 2.0
     write_json(tmp_path / "x" / "y.json", obj)
     assert json.loads((tmp_path / "x" / "y.json").read_text())["b"] == [1, 2]
     assert not list((tmp_path / "x").glob(".*tmp"))

@@ -370,7 +370,7 @@ def test_cli_identify_warns_about_a_joint_that_never_moves(tmp_path, capsys):
     out = json.loads(captured.out)
     assert captured.err.startswith("warning: ") and "m_arm, mx_arm" in captured.err
     assert "m_arm" in out["unidentified_by_data"] and "my_arm" not in out["unidentified_by_data"]
-    assert out["base_parameters"]["m_arm"] == "nan" and out["warnings"]
+    assert out["base_parameters"]["m_arm"] is None and out["warnings"]
 
 
 def test_numpy_fast_paths_for_coordinate_axes_match_pinocchio():

@@ -60,7 +60,7 @@ import numpy as np
 
 from robolearn import __version__
 from robolearn.errors import ParameterError, RobolearnError
-from robolearn.io import atomic_write_bytes, write_json
+from robolearn.io import atomic_write_bytes, from_json_number, write_json
 from robolearn.policy_search.estimators import BASELINES
 from robolearn.policy_search.objectives import PROFILES, as_objective, from_spec
 from robolearn.policy_search.optimizers import METHODS, SearchMethod, make_method
@@ -278,7 +278,7 @@ def _load_iterations(run_dir: Path, upto: int, trials: int) -> list[list[dict[st
 
 
 def _num(v: Any) -> float:
-    return float(v)  # JSON holds non-finite values as "nan"/"inf"/"-inf" strings
+    return from_json_number(v)  # JSON holds non-finite values as null
 
 
 class _Executor:
