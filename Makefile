@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= reproduce
 
-.PHONY: help venv reproduce reproduce-quick gallery test lint bench clean
+.PHONY: help venv reproduce reproduce-quick gallery test lint bench docs notebooks clean
 
 help:  ## list targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -37,6 +37,19 @@ test: $(STAMP)  ## ruff check plus the default pytest run (slow tests excluded)
 
 bench: $(STAMP)  ## every benchmark, one table, benchmarks/results.json
 	$(BIN)/python -m benchmarks
+
+docs: $(STAMP)  ## regenerate docs/cli.md (argparse parsers) and docs/benchmarks.md (benchmarks/results.json)
+	$(BIN)/python -m tools.gendocs
+
+$(VENV)/.notebooks: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[notebooks]'
+	touch $@
+
+notebooks: $(VENV)/.notebooks  ## execute every notebook into notebook_output/*.ipynb (figures inline; open with: jupyter lab)
+	mkdir -p notebook_output
+	for nb in notebooks/[0-9][0-9]_*.py; do \
+	  $(BIN)/jupytext --to ipynb --execute --output notebook_output/$$(basename $$nb .py).ipynb $$nb || exit 1; \
+	done
 
 clean:  ## remove build outputs (keeps .venv)
 	rm -rf build dist .pytest_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""Developer tools (documentation generators); not part of the installed package."""
