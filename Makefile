@@ -48,7 +48,8 @@ $(VENV)/.notebooks: $(STAMP)
 notebooks: $(VENV)/.notebooks  ## execute every notebook into notebook_output/*.ipynb (figures inline; open with: jupyter lab)
 	mkdir -p notebook_output
 	for nb in notebooks/[0-9][0-9]_*.py; do \
-	  $(BIN)/jupytext --to ipynb --execute --output notebook_output/$$(basename $$nb .py).ipynb $$nb || exit 1; \
+	  ROBOLEARN_OUT="$(CURDIR)/notebook_output" $(BIN)/jupytext --to ipynb --execute \
+	    --output "notebook_output/$$(basename $$nb .py).ipynb" "$$nb" || exit 1; \
 	done
 
 clean:  ## remove build outputs (keeps .venv)
