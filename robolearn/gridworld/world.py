@@ -18,8 +18,8 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 
+from robolearn import validate
 from robolearn.errors import DataFormatError, ParameterError
 from robolearn.mdp import MDP
 
@@ -39,6 +39,8 @@ COURSE_REWARDS: dict[str, float] = {
     "C": -3000.0,  # cat
     "T": 1000.0,  # toy
 }
+#: Largest grid file :meth:`GridWorld.load` reads (two bytes a cell: ~1e8 cells).
+MAX_GRID_BYTES = 256 * 2**20
 SYMBOL_NAMES: dict[str, str] = {
     "0": "empty", "O": "dangerous", "D": "dirt", "W": "water", "C": "cat", "T": "toy",
 }
@@ -163,21 +165,23 @@ class GridWorld:
             empty grid.
         """
         table = dict(COURSE_REWARDS if rewards is None else rewards)
+        known = set(table)
         rows: list[list[str]] = []
         width = None
         for lineno, raw in enumerate(text.splitlines(), start=1):
             line = raw.strip()
             if not line or line.startswith("#"):
                 continue
-            cells = line.split() if any(ch.isspace() for ch in line) else list(line)
-            for col, s in enumerate(cells, start=1):
-                if s not in table:
-                    raise DataFormatError(
-                        source,
-                        f"unknown symbol {s!r} (known: {' '.join(sorted(table))})",
-                        line=lineno,
-                        column=col,
-                    )
+            parts = line.split()  # whitespace inside a (stripped) line <=> several parts
+            cells = parts if len(parts) > 1 else list(line)
+            if not known.issuperset(cells):  # the common case is checked at C speed
+                col, s = next((i, c) for i, c in enumerate(cells, start=1) if c not in known)
+                raise DataFormatError(
+                    source,
+                    f"unknown symbol {s!r} (known: {' '.join(sorted(table))})",
+                    line=lineno,
+                    column=col,
+                )
             if width is None:
                 width = len(cells)
             elif len(cells) != width:
@@ -193,6 +197,17 @@ class GridWorld:
     def load(cls, path: str | Path, rewards: Mapping[str, float] | None = None) -> GridWorld:
         """Read a grid file (see :meth:`from_text`)."""
         path = Path(path)
+        if path.is_dir():
+            raise DataFormatError(path, "is a directory, not a grid file")
+        if path.exists():
+            if not path.is_file():  # /dev/zero, a FIFO: reading could never end
+                raise DataFormatError(path, "not a regular file")
+            size = path.stat().st_size
+            if size > MAX_GRID_BYTES:
+                raise DataFormatError(
+                    path, f"{size / 2**20:.0f} MiB is far beyond a grid file "
+                    f"(at most {MAX_GRID_BYTES // 2**20} MiB, about 1e8 cells)"
+                )
         try:
             text = path.read_text(encoding="utf-8")
         except UnicodeDecodeError as exc:
@@ -237,6 +252,10 @@ def neighbours(shape: tuple[int, int]) -> np.ndarray:
     return out
 
 
+#: Peak bytes per state of :func:`transition_model` (17 non-zeros a state as COO triplets,
+#: then CSR) and of the sparse solvers' work arrays.
+SPARSE_BYTES_PER_STATE = 1200  # measured peak: ~1170 (tracemalloc, 300 x 300)
+
 #: The two actions perpendicular to each move (slip targets).
 PERPENDICULAR: tuple[tuple[int, int], ...] = ((LEFT, RIGHT), (UP, DOWN), (LEFT, RIGHT), (UP, DOWN))
 
@@ -251,6 +270,8 @@ def transition_model(
     """
     model = resolve_model(stochastic)
     S = world.n_states
+    validate.check_memory("world", S * SPARSE_BYTES_PER_STATE,
+                          f"the sparse transition model of {S} states")
     nb = neighbours(world.shape)
     states = np.arange(S)
     rows, cols, vals = [], [], []
@@ -269,6 +290,8 @@ def transition_model(
     rows.append(STAY * S + states)
     cols.append(states)
     vals.append(np.ones(S))
+    import scipy.sparse as sp  # only here: importing the grid world stays light
+
     P = sp.coo_array(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
         shape=(N_ACTIONS * S, S),
