@@ -6,38 +6,80 @@ Three formats are read and written:
     The course file layout: ``4 n`` whitespace-separated rows (``q``, ``dq``,
     ``ddq``, ``u``, each with one row per joint) and one column per sample.
     For the 3-DoF Spinbot that is 12 rows (``robolearn/data/README.md``).
+    robolearn writes one leading comment line ``# robolearn-dataset {json}``
+    with the joint names, units, rate and metadata (``numpy.loadtxt`` skips
+    it). A file without that line follows the course's conventions, applied
+    here once: 3 joints are the Spinbot's (units m, rad, m) recorded at
+    :data:`COURSE_RATE`; other joint counts get no units and no rate.
 ``csv``
     One row per sample, a header naming each channel with its unit, e.g.
-    ``q1 [m]``; comma separated.
+    ``q1 [m]``; comma separated. Columns are read by name, in any order
+    (``q1, dq1, ddq1, u1`` for a joint ``q1``; ``j, dq_j, ddq_j, u_j`` for a
+    joint ``j``); an optional ``# robolearn-dataset {json}`` first line
+    carries the rate and metadata.
 ``npz``
     numpy archive with arrays ``q``, ``dq``, ``ddq``, ``u`` of shape (N, n), plus
-    ``rate`` and ``joint_names``.
+    ``rate`` (omitted when unknown), ``joint_names``, ``units`` and ``metadata``
+    (a JSON string).
 
 Writing is byte-for-byte deterministic (fixed float formatting, no time stamps
-inside the files), so the same seed produces the same bytes.
+inside the files), so the same seed produces the same bytes. Reading refuses
+anything that is not a plain file of sane size, values that are not finite or
+beyond :data:`MAX_ABS` (no SI-unit robot signal is that large), fewer than 2
+samples, and unknown channel names, each with a :class:`DataFormatError` that
+names the file and the line, column or key.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import json
+import math
 import re
+import stat
 import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
-from robolearn.errors import DataFormatError
-from robolearn.io import atomic_write_bytes
+from robolearn.errors import DataFormatError, ParameterError
+from robolearn.io import atomic_write_bytes, to_jsonable
 
 FORMATS = ("course", "csv", "npz")
 GROUPS = ("q", "dq", "ddq", "u")
-_SUFFIX_FORMAT = {".txt": "course", ".dat": "course", ".csv": "csv", ".npz": "npz"}
+SUFFIXES = {".txt": "course", ".dat": "course", ".csv": "csv", ".npz": "npz"}
 _FLOAT_FMT = "%.16e"  # round-trips float64 exactly
 
+#: Sample rate of the course recording (Hz), stated by the course material.
+COURSE_RATE = 500.0
+#: Units of the Spinbot's joints, the course file's convention for 3 joints.
+COURSE_UNITS = ("m", "rad", "m")
+#: Largest magnitude accepted in a data file. Joint signals of real robots in SI units
+#: stay far below it; beyond it, products in a regressor overflow float64.
+MAX_ABS = 1e12
+#: Largest data file read (bytes); beyond it a file is refused before reading.
+MAX_FILE_BYTES = 2**30
+#: Default fraction of samples in the training part of :meth:`TorqueDataset.split`.
+TRAIN_FRACTION = 0.7
+#: Units a joint position may have ("" when unknown).
+JOINT_UNITS = ("", "m", "rad")
 
-@dataclass(frozen=True)
+_META_TAG = "# robolearn-dataset "
+_ALT_UNITS = {
+    ("dq", "rad"): {"rad/s"},
+    ("ddq", "rad"): {"rad/s^2", "rad/s2", "rad/s²"},
+    ("u", "rad"): {"Nm", "N m", "N*m", "N.m", "N·m"},
+    ("dq", "m"): {"m/s"},
+    ("ddq", "m"): {"m/s^2", "m/s2", "m/s²"},
+    ("u", "m"): {"N"},
+}
+
+
+@dataclass(frozen=True, eq=False)
 class TorqueDataset:
     """Joint-space samples of an inverse-dynamics data set.
 
@@ -50,7 +92,21 @@ class TorqueDataset:
     joint_names : tuple of str
         One name per joint (defaults to ``q1 .. qn``).
     units : tuple of str
-        Unit of each joint's position (``"m"`` for slides, ``"rad"`` for hinges).
+        Unit of each joint's position (``"m"`` for slides, ``"rad"`` for hinges,
+        ``""`` when unknown).
+    metadata : mapping
+        JSON-able facts about how the data were made, kept through every file
+        format. The simulator sets ``source`` (``"simulation"``), ``model``,
+        ``contact`` (``"disabled"`` or ``"enabled"``), ``constraints``
+        (``"dropped"`` or ``"kept"``), ``constraint_samples`` (how many samples
+        had an active contact, joint-limit or equality constraint),
+        ``dropped_samples``, ``constraint_contaminated`` (bool), ``viscous_added``
+        and ``coulomb_added`` (per joint, on top of the file's damping and
+        frictionloss), ``integrator``, ``seed``. A course file without a header
+        gets ``{"conventions": "course"}``.
+    source : str
+        Where the data came from (the file path after :func:`load_dataset`);
+        error messages name it.
     """
 
     q: np.ndarray
@@ -60,29 +116,48 @@ class TorqueDataset:
     rate: float | None = None
     joint_names: tuple[str, ...] = field(default=())
     units: tuple[str, ...] = field(default=())
+    metadata: Mapping[str, object] = field(default_factory=dict)
+    source: str = "<dataset>"
 
     def __post_init__(self) -> None:
+        src = self.source
         arrays = {}
         for name in GROUPS:
-            arr = np.asarray(getattr(self, name), dtype=float)
+            raw = np.asarray(getattr(self, name))
+            if raw.dtype.kind not in "fiub":
+                raise DataFormatError(src, f"{name} must be real numbers, got dtype {raw.dtype}")
+            arr = np.asarray(raw, dtype=float)
             if arr.ndim == 1:
                 arr = arr[:, None]
             if arr.ndim != 2:
-                raise DataFormatError("<dataset>", f"{name} must be 2-D (N, n), got {arr.shape}")
+                raise DataFormatError(src, f"{name} must be 2-D (N, n), got {arr.shape}")
             arrays[name] = arr
         shapes = {name: a.shape for name, a in arrays.items()}
         if len(set(shapes.values())) != 1:
-            raise DataFormatError("<dataset>", f"q, dq, ddq and u differ in shape: {shapes}")
+            raise DataFormatError(src, f"q, dq, ddq and u differ in shape: {shapes}")
         for name, arr in arrays.items():
+            if arr is getattr(self, name):
+                arr = arr.copy()  # never freeze the caller's array
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         n = arrays["q"].shape[1]
-        names = tuple(self.joint_names) or tuple(f"q{i + 1}" for i in range(n))
-        units = tuple(self.units) or ("",) * n
+        names = tuple(str(s) for s in self.joint_names) or tuple(f"q{i + 1}" for i in range(n))
+        units = tuple(str(s) for s in self.units) or ("",) * n
         if len(names) != n or len(units) != n:
-            raise DataFormatError("<dataset>", f"{n} joints but {len(names)} names/{len(units)} units")
+            raise DataFormatError(src, f"{n} joints but {len(names)} names/{len(units)} units")
+        if len(set(names)) != n:
+            raise DataFormatError(src, f"joint names repeat: {list(names)}")
+        bad = [u for u in units if u not in JOINT_UNITS]
+        if bad:
+            raise DataFormatError(src, f"unknown joint units {bad} (use m, rad or '')")
+        if self.rate is not None:
+            rate = float(self.rate)
+            if not math.isfinite(rate) or rate <= 0:
+                raise DataFormatError(src, f"rate must be a positive finite number of Hz, got {rate}")
+            object.__setattr__(self, "rate", rate)
         object.__setattr__(self, "joint_names", names)
         object.__setattr__(self, "units", units)
+        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
 
     @property
     def n_samples(self) -> int:
@@ -101,34 +176,75 @@ class TorqueDataset:
         """The course layout: array (4n, N) with rows q, dq, ddq, u."""
         return np.vstack([self.q.T, self.dq.T, self.ddq.T, self.u.T])
 
+    def replace(self, **changes) -> TorqueDataset:
+        """A copy with some fields changed (``rate=``, ``units=``, ``metadata=`` ...)."""
+        fields = {"q": self.q, "dq": self.dq, "ddq": self.ddq, "u": self.u, "rate": self.rate,
+                  "joint_names": self.joint_names, "units": self.units,
+                  "metadata": dict(self.metadata), "source": self.source}
+        unknown = set(changes) - set(fields)
+        if unknown:
+            raise TypeError(f"unknown TorqueDataset fields {sorted(unknown)}")
+        fields.update(changes)
+        return TorqueDataset(**fields)
+
     def subset(self, index) -> TorqueDataset:
         """Samples selected by a slice, mask or index array."""
-        return TorqueDataset(
-            self.q[index], self.dq[index], self.ddq[index], self.u[index],
-            self.rate, self.joint_names, self.units,
-        )
+        return self.replace(q=self.q[index], dq=self.dq[index], ddq=self.ddq[index],
+                            u=self.u[index])
+
+    def split(self, fraction: float = TRAIN_FRACTION) -> tuple[TorqueDataset, TorqueDataset]:
+        """The first ``fraction`` of the samples and the rest: ``(train, test)``.
+
+        The split is in time (no shuffling), as the course does with its 70/30
+        split; the training part has ``floor(fraction * N)`` samples.
+
+        Raises
+        ------
+        ParameterError
+            If ``fraction`` is not in (0, 1) or a part would have fewer than 2 samples.
+        """
+        try:
+            fraction = float(fraction)
+        except (TypeError, ValueError):
+            raise ParameterError("fraction", f"must be a number in (0, 1), got {fraction!r}") from None
+        if not 0 < fraction < 1:
+            raise ParameterError("fraction", f"must be in (0, 1), got {fraction}")
+        n = self.n_samples
+        cut = math.floor(fraction * n + 1e-9)
+        if cut < 2 or n - cut < 2:
+            raise ParameterError(
+                "fraction", f"{fraction} of {n} samples ({self.source}) leaves {cut} for training "
+                f"and {n - cut} for testing; each part needs at least 2"
+            )
+        return self.subset(slice(0, cut)), self.subset(slice(cut, None))
 
     def channel_names(self) -> list[str]:
         """Column names with units, e.g. ``['q1 [m]', ..., 'u3 [N]']``."""
         out = []
         for group in GROUPS:
-            for j, (name, unit) in enumerate(zip(self.joint_names, self.units, strict=True)):
-                out.append(f"{_channel(group, name, j)} [{_unit(group, unit)}]")
+            for name, unit in zip(self.joint_names, self.units, strict=True):
+                out.append(f"{_channel(group, name)} [{_unit(group, unit)}]")
         return out
 
 
-def _channel(group: str, joint: str, j: int) -> str:
+def _q_index(joint: str) -> str | None:
+    """``"3"`` for a joint named ``q3``, else None."""
+    m = re.fullmatch(r"q(\d+)", joint)
+    return m.group(1) if m else None
+
+
+def _channel(group: str, joint: str) -> str:
+    """Column name of ``group`` for ``joint``: q1/dq1/ddq1/u1, or j/dq_j/ddq_j/u_j."""
     if group == "q":
         return joint
-    if group == "u":
-        return f"u{j + 1}"
-    return f"{group}{joint[1:]}" if joint.startswith("q") else f"{group}_{joint}"
+    k = _q_index(joint)
+    return f"{group}{k}" if k is not None else f"{group}_{joint}"
 
 
 def _unit(group: str, unit: str) -> str:
     if not unit:
         return {"q": "-", "dq": "1/s", "ddq": "1/s^2", "u": "-"}[group]
-    force = {"m": "N", "rad": "Nm"}.get(unit, "-")
+    force = {"m": "N", "rad": "Nm"}[unit]
     return {"q": unit, "dq": f"{unit}/s", "ddq": f"{unit}/s^2", "u": force}[group]
 
 
@@ -138,41 +254,110 @@ def _resolve_format(path: Path, fmt: str | None) -> str:
             raise DataFormatError(path, f"unknown format {fmt!r} (choose from {', '.join(FORMATS)})")
         return fmt
     try:
-        return _SUFFIX_FORMAT[path.suffix.lower()]
+        return SUFFIXES[path.suffix.lower()]
     except KeyError:
         raise DataFormatError(
-            path, f"cannot tell the format from suffix {path.suffix!r}; pass a format "
-            f"({', '.join(FORMATS)})"
+            path, f"cannot tell the format from suffix {path.suffix!r}; use "
+            f"{', '.join(sorted(SUFFIXES))} or pass a format ({', '.join(FORMATS)})"
         ) from None
 
 
-def _from_rows(path: Path, rows: np.ndarray, n_joints: int | None, **meta) -> TorqueDataset:
-    n_rows = rows.shape[0]
-    if n_joints is not None and n_rows != 4 * n_joints:
+def output_format(path: str | Path, fmt: str | None = None) -> str:
+    """The format a data set written to ``path`` gets; an unknown suffix is an error.
+
+    Used before anything is computed, so that ``--out d.json`` is refused at once
+    instead of writing a file that no reader accepts.
+    """
+    path = Path(path)
+    if str(path) in ("", "."):
+        raise DataFormatError(path, "not a file name")
+    return _resolve_format(path, fmt)
+
+
+# --- reading ----------------------------------------------------------------------------------
+
+
+def _check_file(path: Path, max_bytes: int) -> None:
+    """A plain, readable file of at most ``max_bytes`` (no device, FIFO or directory)."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise FileNotFoundError(2, "No such file or directory", str(path)) from None
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot read it ({exc.strerror or exc})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise DataFormatError(path, "is a directory, not a data file")
+    if not stat.S_ISREG(st.st_mode):
+        raise DataFormatError(path, "not a regular file (a device, pipe or socket); refusing to read it")
+    if st.st_size > max_bytes:
         raise DataFormatError(
-            path, f"expected {4 * n_joints} channels (q, dq, ddq, u for {n_joints} joints), "
-            f"found {n_rows}"
+            path, f"{st.st_size} bytes is beyond the {max_bytes}-byte limit of a data file"
         )
-    if n_rows % 4 or n_rows == 0:
-        raise DataFormatError(path, f"{n_rows} channels is not 4 x joints (q, dq, ddq, u)")
-    n = n_rows // 4
-    return TorqueDataset(*(rows[k * n:(k + 1) * n].T for k in range(4)), **meta)
+
+
+def _read_text(path: Path, fmt: str) -> str:
+    raw = path.read_bytes()
+    if b"\x00" in raw:
+        raise DataFormatError(path, f"not a text file (format {fmt!r}): it contains NUL bytes")
+    try:
+        return raw.decode("utf-8-sig")  # -sig: files saved by Excel start with a BOM
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(path, f"not a UTF-8 text file (format {fmt!r}): byte {exc.start}") from None
+
+
+def _meta_from_comment(path: Path, line: str, lineno: int) -> dict:
+    try:
+        meta = json.loads(line[len(_META_TAG):])
+    except json.JSONDecodeError as exc:
+        raise DataFormatError(path, f"bad robolearn-dataset header ({exc.msg})", line=lineno) from None
+    if not isinstance(meta, dict):
+        raise DataFormatError(path, "bad robolearn-dataset header (not a JSON object)", line=lineno)
+    known = {"joint_names", "units", "rate", "metadata"}
+    if set(meta) - known:
+        raise DataFormatError(path, f"unknown header keys {sorted(set(meta) - known)}", line=lineno)
+    return meta
+
+
+def _check_values(path: Path, values: np.ndarray, where) -> None:
+    """Refuse non-finite and absurd values; ``where(i, j)`` describes position (i, j)."""
+    bad = ~np.isfinite(values) | (np.abs(np.nan_to_num(values, nan=0.0)) > MAX_ABS)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        value = values[i, j]
+        why = "non-finite value" if not np.isfinite(value) else f"absurd magnitude (beyond {MAX_ABS:g})"
+        loc, kwargs = where(int(i), int(j))
+        raise DataFormatError(path, f"{why}{loc}: {float(value)}", **kwargs)
 
 
 def _parse_float(path: Path, token: str, line: int, column: int) -> float:
     try:
-        return float(token)
+        value = float(token)
     except ValueError:
         raise DataFormatError(path, f"not a number: {token!r}", line=line, column=column) from None
+    if not math.isfinite(value):
+        raise DataFormatError(path, f"non-finite value {value}", line=line, column=column)
+    if abs(value) > MAX_ABS:
+        raise DataFormatError(path, f"absurd magnitude (beyond {MAX_ABS:g}): {value}", line=line,
+                              column=column)
+    return value
+
+
+def _course_channel(n: int, row: int) -> str:
+    return f"{GROUPS[row // n]}{row % n + 1}"
 
 
 def _load_course(path: Path, n_joints: int | None) -> TorqueDataset:
-    text = path.read_text()
+    text = _read_text(path, "course")
     rows: list[list[float]] = []
     first_len = None
+    meta = None
     for lineno, line in enumerate(text.splitlines(), start=1):
         tokens = line.split()
-        if not tokens or tokens[0].startswith("#"):
+        if not tokens:
+            continue
+        if tokens[0].startswith("#"):
+            if line.startswith(_META_TAG) and meta is None and not rows:
+                meta = _meta_from_comment(path, line, lineno)
             continue
         values = [_parse_float(path, t, lineno, c) for c, t in enumerate(tokens, start=1)]
         if first_len is None:
@@ -183,31 +368,144 @@ def _load_course(path: Path, n_joints: int | None) -> TorqueDataset:
                 line=lineno,
             )
         rows.append(values)
-        arr = np.asarray(values)
-        if not np.all(np.isfinite(arr)):
-            col = int(np.argmax(~np.isfinite(arr))) + 1
-            raise DataFormatError(path, f"non-finite value {arr[col - 1]}", line=lineno, column=col)
     if not rows:
         raise DataFormatError(path, "empty file: no data rows")
-    return _from_rows(path, np.asarray(rows), n_joints)
+    arr = np.asarray(rows)
+    n_rows = arr.shape[0]
+    if n_joints is not None and n_rows != 4 * n_joints:
+        raise DataFormatError(
+            path, f"expected {4 * n_joints} channels (q, dq, ddq, u for {n_joints} joints), "
+            f"found {n_rows} rows"
+        )
+    if n_rows % 4:
+        raise DataFormatError(path, f"{n_rows} rows is not 4 x joints (q, dq, ddq, u)")
+    n = n_rows // 4
+    if meta is None:  # the course's own conventions, applied here once
+        kwargs = {"metadata": {"conventions": "course"}}
+        if n == len(COURSE_UNITS):
+            kwargs.update(units=COURSE_UNITS, rate=COURSE_RATE)
+    else:
+        kwargs = _meta_kwargs(path, meta, n)
+    return _make(path, *(arr[k * n:(k + 1) * n].T for k in range(4)), **kwargs)
 
 
-_HEADER = re.compile(r"^\s*([A-Za-z_][\w]*)\s*(?:\[(.*)\])?\s*$")
+def _meta_kwargs(path: Path, meta: dict, n: int) -> dict:
+    kwargs: dict = {}
+    for key in ("joint_names", "units"):
+        if key in meta:
+            value = meta[key]
+            if not isinstance(value, list) or not all(isinstance(s, str) for s in value) \
+                    or len(value) != n:
+                raise DataFormatError(path, f"header {key}: need {n} strings, got {value!r}")
+            kwargs[key] = tuple(value)
+    if meta.get("rate") is not None:
+        rate = meta["rate"]
+        if isinstance(rate, bool) or not isinstance(rate, int | float):
+            raise DataFormatError(path, f"header rate: not a number: {rate!r}")
+        kwargs["rate"] = float(rate)
+    if "metadata" in meta:
+        if not isinstance(meta["metadata"], dict):
+            raise DataFormatError(path, "header metadata: not a JSON object")
+        kwargs["metadata"] = meta["metadata"]
+    return kwargs
 
 
-def _load_csv(path: Path, n_joints: int | None) -> TorqueDataset:
-    text = path.read_text()
-    reader = csv.reader(io.StringIO(text))
-    lines = [(i, row) for i, row in enumerate(reader, start=1) if row and any(c.strip() for c in row)]
-    if not lines:
-        raise DataFormatError(path, "empty file: no header")
-    header_line, header = lines[0]
-    names = []
+def _make(path: Path, q, dq, ddq, u, **kwargs) -> TorqueDataset:
+    """The data set, with the dataset-level checks reported against ``path``."""
+    if len(q) < 2:
+        raise DataFormatError(path, f"need at least 2 samples, found {len(q)}")
+    return TorqueDataset(q, dq, ddq, u, source=str(path), **kwargs)
+
+
+_HEADER = re.compile(r"^\s*([A-Za-z_][\w.\-]*)\s*(?:\[(.*)\])?\s*$")
+_DERIVED = re.compile(r"^(ddq|dq|u)(?:(\d+)|_(.+))$")
+
+
+def _csv_layout(path: Path, header: list[str], line: int):
+    """Joint names, units and, per group, the column of each joint, from the header."""
+    cells = []
     for c, cell in enumerate(header, start=1):
         match = _HEADER.match(cell)
         if match is None:
-            raise DataFormatError(path, f"bad header cell {cell!r}", line=header_line, column=c)
-        names.append(match.group(1))
+            raise DataFormatError(path, f"bad header cell {cell!r}", line=line, column=c)
+        cells.append((match.group(1), (match.group(2) or "").strip()))
+    names = [name for name, _ in cells]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise DataFormatError(path, f"repeated column names {dup}", line=line)
+    joints, derived = [], []
+    for c, (name, unit) in enumerate(cells):
+        m = _DERIVED.match(name)
+        if m is None:
+            joints.append((name, unit, c))
+        else:
+            derived.append((m.group(1), m.group(2), m.group(3), unit, c))
+    if all(_q_index(j) is not None for j, _, _ in joints):
+        joints.sort(key=lambda item: int(_q_index(item[0])))  # q1..qn in their numeric order
+    joint_names = [j for j, _, _ in joints]
+    columns = {"q": [c for _, _, c in joints]}
+    units = []
+    for _name, unit, c in joints:
+        unit = "" if unit == "-" else unit
+        if unit not in JOINT_UNITS:
+            raise DataFormatError(path, f"column {header[c].strip()!r}: unknown position unit {unit!r} "
+                                  "(m, rad or -)", line=line, column=c + 1)
+        units.append(unit)
+    for group in GROUPS[1:]:
+        columns[group] = [None] * len(joints)
+    for group, index, joint, unit, c in derived:
+        if joint is not None:
+            where = joint_names.index(joint) if joint in joint_names else None
+        elif f"q{index}" in joint_names:
+            where = joint_names.index(f"q{index}")
+        elif group == "u" and 1 <= int(index) <= len(joints) and joint_names and \
+                not any(_q_index(j) for j in joint_names):
+            where = int(index) - 1  # u1..un of named joints: the joints in column order
+        else:
+            where = None
+        if where is None:
+            raise DataFormatError(
+                path, f"column {header[c].strip()!r} names no joint of this file (joints: "
+                f"{', '.join(joint_names) or 'none'})", line=line, column=c + 1)
+        expected = _unit(group, units[where])
+        if unit and unit != "-" and unit != expected and unit not in _ALT_UNITS.get(
+                (group, units[where]), ()):
+            raise DataFormatError(
+                path, f"column {header[c].strip()!r}: unit {unit!r} does not fit joint "
+                f"{joint_names[where]!r} in {units[where] or '-'} (expected {expected})",
+                line=line, column=c + 1)
+        columns[group][where] = c
+    if not joints:
+        raise DataFormatError(path, "the header names no joint position column", line=line)
+    for group in GROUPS[1:]:
+        missing = [joint_names[k] for k, c in enumerate(columns[group]) if c is None]
+        if missing:
+            raise DataFormatError(
+                path, f"no {group} column for joints {', '.join(missing)}: each joint needs q, dq, "
+                f"ddq and u columns (e.g. q1, dq1, ddq1, u1)", line=line)
+    return joint_names, units, columns
+
+
+def _load_csv(path: Path, n_joints: int | None) -> TorqueDataset:
+    text = _read_text(path, "csv")
+    meta = None
+    lines = []
+    for i, row in enumerate(csv.reader(io.StringIO(text)), start=1):
+        if not row or not any(c.strip() for c in row):
+            continue
+        if row[0].lstrip().startswith("#"):
+            joined = ",".join(row)
+            if joined.startswith(_META_TAG) and meta is None and not lines:
+                meta = _meta_from_comment(path, joined, i)
+            continue
+        lines.append((i, row))
+    if not lines:
+        raise DataFormatError(path, "empty file: no header")
+    header_line, header = lines[0]
+    joint_names, units, columns = _csv_layout(path, header, header_line)
+    n = len(joint_names)
+    if n_joints is not None and n != n_joints:
+        raise DataFormatError(path, f"expected {n_joints} joints ({4 * n_joints} channels), found {n}")
     if len(lines) == 1:
         raise DataFormatError(path, "no data rows after the header")
     values = np.empty((len(lines) - 1, len(header)))
@@ -217,55 +515,111 @@ def _load_csv(path: Path, n_joints: int | None) -> TorqueDataset:
                 path, f"{len(row)} fields, the header has {len(header)}", line=lineno
             )
         values[k] = [_parse_float(path, t.strip(), lineno, c) for c, t in enumerate(row, start=1)]
-        if not np.all(np.isfinite(values[k])):
-            col = int(np.argmax(~np.isfinite(values[k]))) + 1
-            raise DataFormatError(path, f"non-finite value {values[k, col - 1]}", line=lineno,
-                                  column=col)
-    n_cols = values.shape[1]
-    n = n_cols // 4
-    units = []
-    for j in range(n):
-        match = _HEADER.match(header[j])
-        unit = (match.group(2) or "") if match else ""
-        units.append("" if unit == "-" else unit)
-    joint_names = tuple(names[:n]) if n_cols % 4 == 0 else ()
-    return _from_rows(path, values.T, n_joints, joint_names=joint_names, units=tuple(units))
+    kwargs = _meta_kwargs(path, meta, n) if meta is not None else {}
+    if "joint_names" in kwargs and list(kwargs["joint_names"]) != joint_names:
+        raise DataFormatError(path, f"header joint_names {list(kwargs['joint_names'])} differ from the "
+                              f"columns' {joint_names}", line=1)
+    kwargs.update(joint_names=tuple(joint_names), units=tuple(units))
+    groups = [values[:, columns[g]] for g in GROUPS]
+    return _make(path, *groups, **kwargs)
 
 
-def _load_npz(path: Path, n_joints: int | None) -> TorqueDataset:
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+
+
+def _npz_member(path: Path, archive, key: str) -> np.ndarray:
+    try:
+        return archive[key]
+    except ValueError as exc:
+        if "allow_pickle" in str(exc) or "object" in str(exc).lower():
+            raise DataFormatError(path, f"array {key!r} holds Python objects (pickled); only "
+                                  "numeric and string arrays are read") from None
+        raise DataFormatError(path, f"array {key!r} is unreadable ({exc})") from None
+    except (OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise DataFormatError(path, f"array {key!r} is unreadable ({exc})") from None
+
+
+def _load_npz(path: Path, n_joints: int | None, max_bytes: int) -> TorqueDataset:
+    with path.open("rb") as fh:
+        magic = fh.read(6)
+    if magic.startswith(b"\x93NUMPY"):
+        raise DataFormatError(path, "a single .npy array, not an .npz archive of q, dq, ddq, u")
+    if magic[:4] not in _ZIP_MAGIC:
+        raise DataFormatError(path, "not a readable npz archive (not a zip file)")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            unpacked = sum(info.file_size for info in zf.infolist())
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise DataFormatError(path, f"not a readable npz archive ({exc})") from None
+    if unpacked > 4 * max_bytes:
+        raise DataFormatError(path, f"unpacks to {unpacked} bytes, beyond the limit of a data file")
     try:
         archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise DataFormatError(path, f"not a readable npz archive ({exc})") from None
     with archive:
-        missing = [g for g in GROUPS if g not in archive.files]
+        files = set(archive.files)
+        missing = [g for g in GROUPS if g not in files]
         if missing:
             raise DataFormatError(path, f"missing arrays {missing} (need {list(GROUPS)})")
-        arrays = [np.asarray(archive[g], dtype=float) for g in GROUPS]
-        rate = float(archive["rate"]) if "rate" in archive.files else None
-        names = tuple(str(s) for s in archive["joint_names"]) if "joint_names" in archive.files else ()
-        units = tuple(str(s) for s in archive["units"]) if "units" in archive.files else ()
+        unknown = sorted(files - set(GROUPS) - {"rate", "joint_names", "units", "metadata"})
+        if unknown:
+            raise DataFormatError(path, f"unknown arrays {unknown}")
+        raw = {g: _npz_member(path, archive, g) for g in GROUPS}
+        extra = {k: _npz_member(path, archive, k) for k in ("rate", "joint_names", "units", "metadata")
+                 if k in files}
+    arrays = []
+    for g in GROUPS:
+        a = raw[g]
+        if a.dtype.kind not in "fiu":
+            raise DataFormatError(path, f"array {g!r} has dtype {a.dtype}; need real numbers")
+        arrays.append(np.asarray(a, dtype=float))
     shapes = [a.shape for a in arrays]
     if len(set(shapes)) != 1 or arrays[0].ndim != 2:
         raise DataFormatError(path, f"arrays q, dq, ddq, u must share one (N, n) shape, got {shapes}")
-    if n_joints is not None and arrays[0].shape[1] != n_joints:
+    n = arrays[0].shape[1]
+    if n_joints is not None and n != n_joints:
         raise DataFormatError(
-            path, f"expected {n_joints} joints ({4 * n_joints} channels), found "
-            f"{arrays[0].shape[1]} ({4 * arrays[0].shape[1]} channels)"
+            path, f"expected {n_joints} joints ({4 * n_joints} channels), found {n} ({4 * n} channels)"
         )
-    if arrays[0].shape[0] == 0:
-        raise DataFormatError(path, "empty data set: no samples")
+    if n == 0:
+        raise DataFormatError(path, "arrays have no joints (shape (N, 0))")
     for g, a in zip(GROUPS, arrays, strict=True):
-        bad = np.argwhere(~np.isfinite(a))
-        if bad.size:
-            r, c = bad[0]
-            raise DataFormatError(path, f"non-finite value in {g}[{r}, {c}]")
-    rate = rate if rate is None or np.isfinite(rate) else None
-    return TorqueDataset(*arrays, rate=rate, joint_names=names, units=units)
+        _check_values(path, a, lambda i, j, g=g: (f" in {g}[{i}, {j}]", {}))
+    kwargs: dict = {}
+    if "rate" in extra:
+        r = extra["rate"]
+        if r.shape != () or r.dtype.kind not in "fiu":
+            raise DataFormatError(path, f"array 'rate' must be one real number, got {r.dtype} {r.shape}")
+        rate = float(r)
+        if not math.isfinite(rate) or rate <= 0:
+            raise DataFormatError(path, f"array 'rate' must be a positive finite number of Hz, got {rate} "
+                                  "(leave it out when the rate is unknown)")
+        kwargs["rate"] = rate
+    for key in ("joint_names", "units"):
+        if key in extra:
+            a = extra[key]
+            if a.dtype.kind != "U" or a.shape != (n,):
+                raise DataFormatError(path, f"array {key!r} must hold {n} strings, got {a.dtype} {a.shape}")
+            kwargs[key] = tuple(str(s) for s in a)
+    if "metadata" in extra:
+        a = extra["metadata"]
+        try:
+            meta = json.loads(str(a[()])) if a.dtype.kind == "U" and a.shape == () else None
+        except json.JSONDecodeError:
+            meta = None
+        if not isinstance(meta, dict):
+            raise DataFormatError(path, "array 'metadata' must be one JSON object string")
+        kwargs["metadata"] = meta
+    return _make(path, *arrays, **kwargs)
 
 
 def load_dataset(
-    path: str | Path, fmt: str | None = None, *, n_joints: int | None = None
+    path: str | Path,
+    fmt: str | None = None,
+    *,
+    n_joints: int | None = None,
+    max_bytes: int = MAX_FILE_BYTES,
 ) -> TorqueDataset:
     """Read a torque data set in any of the :data:`FORMATS`.
 
@@ -279,46 +633,69 @@ def load_dataset(
     n_joints
         Expected number of joints (3 for the Spinbot); a file with a different
         channel count is an error.
+    max_bytes
+        Largest file accepted (default :data:`MAX_FILE_BYTES`).
+
+    Returns
+    -------
+    TorqueDataset
+        With ``source`` the path. A course file without a robolearn header
+        gets the course's conventions (see the module docstring).
 
     Raises
     ------
     DataFormatError
-        Naming the file and, where it applies, the line and column of the first
-        problem: empty file, ragged rows, non-numeric or non-finite values, a
-        channel count that is not ``4 n`` (or not ``4 n_joints``).
+        Naming the file and, where it applies, the line and column (or the npz
+        key) of the first problem: not a regular file, too large, empty,
+        ragged rows, non-numeric, non-finite or absurd values, unknown CSV
+        column names, fewer than 2 samples, a channel count that is not
+        ``4 n`` (or not ``4 n_joints``), object or complex arrays, a bad rate.
     FileNotFoundError
         When ``path`` does not exist.
     """
     path = Path(path)
     fmt = _resolve_format(path, fmt)
-    if not path.exists():
-        raise FileNotFoundError(2, "No such file or directory", str(path))
     if n_joints is not None and n_joints < 1:
         raise DataFormatError(path, f"n_joints must be >= 1, got {n_joints}")
-    loader = {"course": _load_course, "csv": _load_csv, "npz": _load_npz}[fmt]
-    try:
-        return loader(path, n_joints)
-    except UnicodeDecodeError:
-        raise DataFormatError(path, f"not a text file (format {fmt!r})") from None
+    _check_file(path, max_bytes)
+    if fmt == "npz":
+        return _load_npz(path, n_joints, max_bytes)
+    return {"course": _load_course, "csv": _load_csv}[fmt](path, n_joints)
+
+
+# --- writing ----------------------------------------------------------------------------------
+
+
+def _header_line(ds: TorqueDataset, *, names: bool) -> str:
+    meta: dict = {}
+    if names:
+        meta.update(joint_names=list(ds.joint_names), units=list(ds.units))
+    meta["rate"] = ds.rate
+    meta["metadata"] = to_jsonable(dict(ds.metadata))
+    return _META_TAG + json.dumps(meta, sort_keys=True) + "\n"
 
 
 def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
     """Serialise ``ds`` into the bytes of a ``fmt`` file (deterministic)."""
     if fmt == "course":
         buf = io.StringIO()
+        buf.write(_header_line(ds, names=True))
         np.savetxt(buf, ds.rows(), fmt=_FLOAT_FMT, delimiter=" ")
         return buf.getvalue().encode()
     if fmt == "csv":
         buf = io.StringIO()
+        buf.write(_header_line(ds, names=False))
         buf.write(",".join(ds.channel_names()) + "\n")
         np.savetxt(buf, ds.rows().T, fmt=_FLOAT_FMT, delimiter=",")
         return buf.getvalue().encode()
     if fmt == "npz":
         buf = io.BytesIO()
         arrays = {g: np.ascontiguousarray(getattr(ds, g)) for g in GROUPS}
-        arrays["rate"] = np.float64(np.nan if ds.rate is None else ds.rate)
-        arrays["joint_names"] = np.array(ds.joint_names)
-        arrays["units"] = np.array(ds.units)
+        if ds.rate is not None:
+            arrays["rate"] = np.float64(ds.rate)
+        arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
+        arrays["units"] = np.array(ds.units, dtype=str)
+        arrays["metadata"] = np.array(json.dumps(to_jsonable(dict(ds.metadata)), sort_keys=True))
         # Fixed member time stamps, so that equal data give equal bytes.
         with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             for name, arr in arrays.items():
@@ -328,12 +705,12 @@ def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
                 info.compress_type = zipfile.ZIP_DEFLATED
                 zf.writestr(info, member.getvalue())
         return buf.getvalue()
-    raise DataFormatError("<dataset>", f"unknown format {fmt!r} (choose from {', '.join(FORMATS)})")
+    raise DataFormatError(ds.source, f"unknown format {fmt!r} (choose from {', '.join(FORMATS)})")
 
 
 def save_dataset(ds: TorqueDataset, path: str | Path, fmt: str | None = None) -> Path:
     """Write ``ds`` to ``path`` (atomically) in ``fmt`` or the suffix's format."""
     path = Path(path)
-    fmt = _resolve_format(path, fmt)
+    fmt = output_format(path, fmt)
     atomic_write_bytes(path, dataset_bytes(ds, fmt))
     return path

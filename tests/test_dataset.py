@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robolearn.dataset import TorqueDataset, dataset_bytes, load_dataset, save_dataset
-from robolearn.errors import DataFormatError
+from robolearn.errors import DataFormatError, ParameterError
 from robolearn.spinbot import load_dataset as load_spinbot
 
 
@@ -36,7 +36,9 @@ def test_format_override_and_deterministic_bytes(tmp_path):
 
 def test_csv_header_names_channels_and_units(tmp_path):
     path = save_dataset(_ds(), tmp_path / "d.csv")
-    header = path.read_text().splitlines()[0].split(",")
+    first, header = path.read_text().splitlines()[:2]
+    assert first.startswith("# robolearn-dataset ")
+    header = header.split(",")
     assert header[:3] == ["q1 [m]", "q2 [rad]", "q3 [m]"]
     assert header[3] == "dq1 [m/s]" and header[-2] == "u2 [Nm]" and header[-1] == "u3 [N]"
 
@@ -87,9 +89,9 @@ def test_wrong_channel_count_for_the_spinbot(tmp_path, n_rows):
 
 def test_csv_errors(tmp_path):
     with pytest.raises(DataFormatError, match="line 3: 2 fields"):
-        load_dataset(_write(tmp_path, "a,b,c,d\n1,2,3,4\n1,2\n", "x.csv"))
+        load_dataset(_write(tmp_path, "q1,dq1,ddq1,u1\n1,2,3,4\n1,2\n", "x.csv"))
     with pytest.raises(DataFormatError, match="no data rows"):
-        load_dataset(_write(tmp_path, "a,b,c,d\n", "y.csv"))
+        load_dataset(_write(tmp_path, "q1,dq1,ddq1,u1\n", "y.csv"))
 
 
 def test_npz_errors(tmp_path):
@@ -113,3 +115,179 @@ def test_unknown_suffix_and_format(tmp_path):
         load_dataset(tmp_path / "x.txt", "xml")
     with pytest.raises(FileNotFoundError):
         load_dataset(tmp_path / "missing.txt")
+
+
+# --- reading by name, metadata, conventions --------------------------------------------------
+
+
+def test_csv_columns_are_read_by_name_in_any_order(tmp_path):
+    ds = _ds(n=20)
+    path = save_dataset(ds, tmp_path / "d.csv")
+    _meta, header, *rows = path.read_text().splitlines()
+    cells = [r.split(",") for r in [header, *rows]]
+    order = np.random.default_rng(3).permutation(12)
+    shuffled = "\n".join(",".join(row[k] for k in order) for row in cells)
+    back = load_dataset(_write(tmp_path, shuffled + "\n", "s.csv"))
+    for g in ("q", "dq", "ddq", "u"):
+        np.testing.assert_array_equal(getattr(back, g), getattr(ds, g))
+    assert back.joint_names == ("q1", "q2", "q3") and back.units == ("m", "rad", "m")
+
+
+def test_csv_named_joints_round_trip(tmp_path):
+    ds = _ds().replace(joint_names=("shoulder", "elbow", "wrist"), units=("rad", "rad", "rad"))
+    path = save_dataset(ds, tmp_path / "d.csv")
+    assert "dq_elbow [rad/s]" in path.read_text() and "u_wrist [Nm]" in path.read_text()
+    back = load_dataset(path)
+    assert back.joint_names == ds.joint_names
+    np.testing.assert_array_equal(back.u, ds.u)
+
+
+@pytest.mark.parametrize(
+    ("header", "needle"),
+    [
+        ("a,b,c,d,e,f,g,h,i,j,k,l", "no dq column for joints a, b"),
+        ("q1,dq1,ddq1,u2", "'u2' names no joint"),
+        ("q1,dq1,ddq1,u1,u1", "repeated column names"),
+        ("q1 [m],dq1 [rad/s],ddq1,u1", "unit 'rad/s' does not fit joint 'q1'"),
+        ("q1 [deg],dq1,ddq1,u1", "unknown position unit 'deg'"),
+        ("dq1,ddq1,u1", "names no joint"),
+    ],
+)
+def test_csv_unknown_or_inconsistent_names_are_refused(tmp_path, header, needle):
+    n = len(header.split(","))
+    text = header + "\n" + ",".join(["1"] * n) + "\n" + ",".join(["2"] * n) + "\n"
+    with pytest.raises(DataFormatError, match="line 1") as info:
+        load_dataset(_write(tmp_path, text, "h.csv"))
+    assert needle in str(info.value) and "h.csv" in str(info.value)
+
+
+def test_utf8_bom_loads(tmp_path):
+    path = save_dataset(_ds(), tmp_path / "d.csv")
+    bom = tmp_path / "excel.csv"
+    bom.write_bytes(b"\xef\xbb\xbf" + path.read_text().split("\n", 1)[1].encode())
+    np.testing.assert_array_equal(load_dataset(bom).q, _ds().q)
+
+
+@pytest.mark.parametrize("fmt", ["course", "csv", "npz"])
+def test_metadata_rate_and_names_survive_every_format(tmp_path, fmt):
+    ds = _ds().replace(rate=123.5, joint_names=("a", "b", "c"), units=("rad", "m", "rad"),
+                       metadata={"contact": "disabled", "dropped_samples": 4, "viscous_added": [0.1]})
+    back = load_dataset(save_dataset(ds, tmp_path / f"d.{ {'course': 'txt'}.get(fmt, fmt)}"))
+    assert back.rate == 123.5 and back.joint_names == ("a", "b", "c")
+    assert back.units == ("rad", "m", "rad")
+    assert dict(back.metadata) == {"contact": "disabled", "dropped_samples": 4, "viscous_added": [0.1]}
+    assert back.source.endswith(f"d.{ {'course': 'txt'}.get(fmt, fmt)}")
+
+
+def test_course_conventions_applied_once_at_load(course_data_path, tmp_path):
+    from robolearn.spinbot import course_dataset
+
+    ds = load_dataset(course_data_path)  # the generic reader, no Spinbot-specific repair
+    assert ds.rate == 500.0 and ds.units == ("m", "rad", "m")
+    assert ds.metadata["conventions"] == "course"
+    assert course_dataset().rate == 500.0 and load_spinbot(course_data_path).units == ds.units
+    # Other joint counts have no convention: no units, no rate.
+    text = "\n".join(" ".join(["1.0"] * 5) for _ in range(8))
+    two = load_dataset(_write(tmp_path, text))
+    assert two.rate is None and two.units == ("", "")
+
+
+def test_split_is_the_one_70_30_split(course_data_path):
+    ds = load_dataset(course_data_path)
+    train, test = ds.split()
+    assert (train.n_samples, test.n_samples) == (70, 30)
+    np.testing.assert_array_equal(np.vstack([train.u, test.u]), ds.u)
+    assert train.rate == 500.0 and test.units == ds.units
+    assert ds.split(0.5)[0].n_samples == 50
+    for bad in (0, 1, 1.5, float("nan"), 0.01, "x"):
+        with pytest.raises(ParameterError, match="^fraction"):
+            ds.split(bad)
+
+
+# --- adversarial files ----------------------------------------------------------------------
+
+
+def _npz(tmp_path, name="x.npz", **arrays):
+    base = {g: np.zeros((3, 2)) for g in ("q", "dq", "ddq", "u")}
+    base.update(arrays)
+    path = tmp_path / name
+    with open(path, "wb") as fh:
+        np.savez(fh, **base)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("arrays", "needle"),
+    [
+        ({"u": np.array([[1, "a"]] * 3, dtype=object)}, "'u' holds Python objects"),
+        ({"q": np.zeros((3, 2), dtype=complex)}, "'q' has dtype complex128"),
+        ({"rate": np.float64(np.nan)}, "'rate' must be a positive finite"),
+        ({"rate": np.float64(-5.0)}, "'rate' must be a positive finite"),
+        ({"rate": np.zeros(2)}, "'rate' must be one real number"),
+        ({"joint_names": np.array(["a"])}, "'joint_names' must hold 2 strings"),
+        ({"extra": np.zeros(2)}, "unknown arrays ['extra']"),
+        ({"ddq": np.full((3, 2), 1e300)}, "absurd magnitude (beyond 1e+12) in ddq[0, 0]"),
+        ({g: np.zeros((1, 2)) for g in ("q", "dq", "ddq", "u")}, "need at least 2 samples"),
+    ],
+)
+def test_bad_npz_contents_are_named(tmp_path, arrays, needle):
+    path = _npz(tmp_path, **arrays)
+    with pytest.raises(DataFormatError) as info:
+        load_dataset(path)
+    assert str(info.value).startswith(str(path)) and needle in str(info.value)
+
+
+def test_npy_random_bytes_directory_and_devices_are_named(tmp_path):
+    np.save(tmp_path / "a.npy", np.zeros(3))
+    (tmp_path / "a.npy").rename(tmp_path / "a.npz")
+    with pytest.raises(DataFormatError, match="a single .npy array"):
+        load_dataset(tmp_path / "a.npz")
+    (tmp_path / "r.npz").write_bytes(np.random.default_rng(0).bytes(500))
+    with pytest.raises(DataFormatError, match="not a readable npz archive") as info:
+        load_dataset(tmp_path / "r.npz")
+    assert "pickle" not in str(info.value)
+    (tmp_path / "dir.txt").mkdir()
+    with pytest.raises(DataFormatError, match="dir.txt: is a directory"):
+        load_dataset(tmp_path / "dir.txt")
+    with pytest.raises(DataFormatError, match="/dev/zero: not a regular file"):
+        load_dataset("/dev/zero", "course")
+    (tmp_path / "bin.txt").write_bytes(b"\x00\x01\xff" * 10)
+    with pytest.raises(DataFormatError, match="bin.txt: not a text file"):
+        load_dataset(tmp_path / "bin.txt")
+
+
+def test_oversized_file_is_refused_before_reading(tmp_path):
+    path = _write(tmp_path, "\n".join(" ".join(["1.0"] * 50) for _ in range(12)))
+    with pytest.raises(DataFormatError, match="beyond the 100-byte limit"):
+        load_dataset(path, max_bytes=100)
+
+
+@pytest.mark.parametrize(("token", "needle"), [("1e300", "absurd magnitude"), ("inf", "non-finite"),
+                                              ("-1e13", "absurd magnitude")])
+def test_absurd_values_in_text_name_line_and_column(tmp_path, token, needle):
+    rows = [["1.0"] * 5 for _ in range(12)]
+    rows[9][2] = token
+    with pytest.raises(DataFormatError, match=rf"line 10, column 3: {needle}"):
+        load_dataset(_write(tmp_path, "\n".join(" ".join(r) for r in rows)))
+
+
+def test_one_sample_names_the_file(tmp_path):
+    with pytest.raises(DataFormatError, match=r"one.txt: need at least 2 samples, found 1"):
+        load_dataset(_write(tmp_path, "\n".join(["1.0"] * 12), "one.txt"))
+
+
+def test_output_suffix_must_be_a_format(tmp_path):
+    from robolearn.dataset import output_format
+
+    assert output_format(tmp_path / "d.TXT") == "course" and output_format("d.x", "npz") == "npz"
+    with pytest.raises(DataFormatError, match="d.json: cannot tell the format"):
+        output_format(tmp_path / "d.json")
+    with pytest.raises(DataFormatError, match="d.json: cannot tell the format"):
+        save_dataset(_ds(), tmp_path / "d.json")
+    assert not (tmp_path / "d.json").exists()
+
+
+def test_bad_header_json_is_named(tmp_path):
+    text = "# robolearn-dataset {bad\n" + "\n".join(" ".join(["1.0"] * 5) for _ in range(12))
+    with pytest.raises(DataFormatError, match="line 1: bad robolearn-dataset header"):
+        load_dataset(_write(tmp_path, text))

@@ -11,7 +11,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from robolearn.dataset import TorqueDataset, save_dataset
+from robolearn.dataset import COURSE_RATE, TorqueDataset, save_dataset
 from robolearn.dataset import load_dataset as _load
 from robolearn.spinbot.features import SheetFit, feature_matrix, fit_sheet_model
 from robolearn.spinbot.model import (
@@ -25,15 +25,13 @@ from robolearn.spinbot.simulate import simulate_spinbot
 
 
 def load_dataset(path: str | Path, fmt: str | None = None) -> TorqueDataset:
-    """Read a Spinbot data set (course, csv or npz); it must have 12 channels."""
-    ds = _load(path, fmt, n_joints=3)
-    if ds.units == ("", "", ""):
-        ds = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u, ds.rate, ds.joint_names, ("m", "rad", "m"))
-    return ds
+    """Read a Spinbot data set (course, csv or npz); it must have 3 joints (12 channels).
 
-
-#: Sample rate of the course recording (Hz), stated by the course material.
-COURSE_RATE = 500.0
+    The same reader as :func:`robolearn.dataset.load_dataset`, which applies the
+    course file's conventions (units m, rad, m; 500 Hz) to a course file without
+    a header; only the joint count is checked here.
+    """
+    return _load(path, fmt, n_joints=3)
 
 
 def course_data_path() -> Path:
@@ -44,10 +42,7 @@ def course_data_path() -> Path:
 
 def course_dataset() -> TorqueDataset:
     """The course's real Spinbot recording as a :class:`TorqueDataset` (units and 500 Hz set)."""
-    ds = load_dataset(course_data_path())
-    if ds.rate is None:
-        ds = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u, COURSE_RATE, ds.joint_names, ds.units)
-    return ds
+    return load_dataset(course_data_path())
 
 
 __all__ = [
