@@ -138,6 +138,10 @@ def point_to_point_reference(
 
 WORKSPACE_NUMERIC = "workspace"
 
+#: Fraction of a limited joint's span kept free at each end of a target box, so
+#: that tracking (which overshoots a little under coupling) stays off the limits.
+RANGE_MARGIN = 0.05
+
 
 def default_workspace(model: mujoco.MjModel) -> np.ndarray:
     """The model's own target box, else the central 60% of each limited joint's range.
@@ -159,6 +163,53 @@ def default_workspace(model: mujoco.MjModel) -> np.ndarray:
     return ws
 
 
+def check_workspace(model: mujoco.MjModel, workspace: np.ndarray) -> np.ndarray:
+    """``workspace`` as an (n, 2) array inside every limited joint's range (with margin)."""
+    n = model.njnt
+    ws = np.asarray(workspace, dtype=float)
+    if ws.shape != (n, 2) or not np.all(np.isfinite(ws)) or np.any(ws[:, 0] > ws[:, 1]):
+        raise ParameterError("workspace", f"must be {n} finite [low, high] pairs, got {ws.tolist()}")
+    for j in range(n):
+        if not model.jnt_limited[j]:
+            continue
+        lo, hi = model.jnt_range[j]
+        pad = RANGE_MARGIN * (hi - lo)
+        if ws[j, 0] < lo + pad or ws[j, 1] > hi - pad:
+            raise ParameterError(
+                "workspace", f"joint {model.joint(j).name or j}: targets {ws[j].tolist()} leave its range "
+                f"[{lo:g}, {hi:g}] less a {RANGE_MARGIN:.0%} margin ([{lo + pad:g}, {hi - pad:g}])"
+            )
+    return ws
+
+
+def _torque_limits(spec: mujoco.MjSpec, joints) -> np.ndarray:
+    """Per-joint ``[low, high]`` force limits the file declares (``+-inf`` where none).
+
+    From the joint's ``actuatorfrcrange`` and from the file's actuators on the
+    joint: ``forcerange`` times the gear, and for direct-force actuators
+    (``motor``: fixed gain, no bias) ``ctrlrange`` times gain times gear.
+    """
+    limits = np.tile([-np.inf, np.inf], (len(joints), 1))
+    index = {joint.name: j for j, joint in enumerate(joints)}
+    for j, joint in enumerate(joints):
+        if joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE:
+            limits[j] = [max(limits[j, 0], joint.actfrcrange[0]), min(limits[j, 1], joint.actfrcrange[1])]
+    for act in spec.actuators:
+        j = index.get(act.target)
+        if act.trntype != mujoco.mjtTrn.mjTRN_JOINT or j is None:
+            continue
+        gear = abs(float(act.gear[0])) or 1.0
+        bounds = []
+        if act.forcelimited == mujoco.mjtLimited.mjLIMITED_TRUE:
+            bounds.append(np.asarray(act.forcerange, float) * gear)
+        motor = (act.gaintype == mujoco.mjtGain.mjGAIN_FIXED and act.biastype == mujoco.mjtBias.mjBIAS_NONE)
+        if motor and act.ctrllimited == mujoco.mjtLimited.mjLIMITED_TRUE:
+            bounds.append(np.sort(np.asarray(act.ctrlrange, float) * float(act.gainprm[0]) * gear))
+        for lo, hi in bounds:
+            limits[j] = [max(limits[j, 0], lo), min(limits[j, 1], hi)]
+    return limits
+
+
 def tracking_spec(
     model: ModelLike,
     *,
@@ -167,13 +218,20 @@ def tracking_spec(
     viscous=0.0,
     coulomb=0.0,
     gravity: float | None = None,
+    contact: bool = False,
 ) -> mujoco.MjSpec:
     """A copy of ``model`` rigged for PD tracking with gravity compensation.
 
     Existing actuators and sensors are replaced, free bodies are removed (see
     :func:`robolearn.mjcf.strip_free_bodies`), the time step becomes
-    ``1 / rate``; ``viscous`` and ``coulomb`` set joint damping and
-    frictionloss. Actuator gains are set later (:func:`simulate`), per model.
+    ``1 / rate``. ``viscous`` and ``coulomb`` are *added* to the joint
+    ``damping`` and ``frictionloss`` the file declares (so the simulated
+    friction is the file's plus these). The force limits of the file's
+    actuators become each joint's ``actuatorfrcrange``, so the tracking
+    controller (gravity compensation included) never exceeds them. Contacts
+    are disabled unless ``contact`` (identification data should not contain
+    forces the rigid-body model cannot explain). Actuator gains are set later
+    (:func:`simulate`), per model.
     """
     if integrator not in _INTEGRATORS:
         raise ParameterError("integrator", f"unknown {integrator!r} (choose {sorted(_INTEGRATORS)})")
@@ -185,6 +243,7 @@ def tracking_spec(
     n = len(joints)
     viscous = _per_joint("viscous", viscous, n)
     coulomb = _per_joint("coulomb", coulomb, n)
+    limits = _torque_limits(spec, joints)
     for item in list(spec.actuators) + list(spec.sensors):
         spec.delete(item)
     spec.option.timestep = 1.0 / rate
@@ -192,14 +251,23 @@ def tracking_spec(
     if integrator == "Euler":
         # Damping is integrated explicitly, so that (dq_next - dq) / dt is exactly qacc.
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    if not contact:
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     if gravity is not None:
         spec.option.gravity = [0.0, 0.0, -float(gravity)]
     for body in spec.bodies[1:]:
         body.gravcomp = 1.0
     for j, joint in enumerate(joints):
         joint.actgravcomp = True
-        joint.damping = [viscous[j], 0.0, 0.0]  # linear term only (no polynomial terms)
-        joint.frictionloss = coulomb[j]
+        # Linear term only: the file's damping plus the added viscous friction.
+        joint.damping = [float(joint.damping[0]) + viscous[j], 0.0, 0.0]
+        joint.frictionloss = float(joint.frictionloss) + coulomb[j]
+        if np.all(np.isfinite(limits[j])):
+            joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            joint.actfrcrange = limits[j]
+        elif np.any(np.isfinite(limits[j])):
+            joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            joint.actfrcrange = np.clip(limits[j], -1e10, 1e10)
     for kind in ("pos", "vel"):
         for joint in joints:
             act = spec.add_actuator(
@@ -228,16 +296,61 @@ def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
     model.actuator_biasprm[n:, 2] = -kd
 
 
-def default_gains(model: mujoco.MjModel, q0: np.ndarray, bandwidth_hz: float = 4.0):
-    """Critically damped gains for a closed-loop bandwidth, from the mass matrix at ``q0``."""
-    data = mujoco.MjData(model)
-    data.qpos[:] = q0
+#: Largest ``dt * lambda`` of the closed loop's modes the default gains allow
+#: (lambda: generalised eigenvalues of the gains against the mass matrix). Explicit
+#: Euler and RK4 are stable well beyond it for a critically damped mode.
+STABLE_STEP = 1.0
+
+
+def _mass_matrix(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> np.ndarray:
+    data.qpos[:] = q
     mujoco.mj_forward(model, data)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
-    inertia = np.maximum(np.diag(full) + model.dof_armature, 1e-6)
+    return full
+
+
+def _stiffest_step(model, data, kp, kd, masses) -> float:
+    """Largest ``dt * lambda`` of the closed loop over the mass matrices ``masses``."""
+    from scipy.linalg import eigh
+
+    dt = model.opt.timestep
+    worst = 0.0
+    for m in masses:
+        lam_d = eigh(np.diag(kd), m, eigvals_only=True)[-1]
+        lam_p = eigh(np.diag(kp), m, eigvals_only=True)[-1]
+        worst = max(worst, dt * lam_d, dt * np.sqrt(max(lam_p, 0.0)))
+    return worst
+
+
+def default_gains(
+    model: mujoco.MjModel, q0: np.ndarray, bandwidth_hz: float = 4.0, configurations=None
+):
+    """Critically damped per-joint gains for a closed-loop bandwidth, stable at the model's rate.
+
+    Each joint's inertia is ``M_jj + armature_j`` at ``q0`` (floored at 1e-6). If
+    a closed-loop mode at ``q0`` or at ``configurations`` (array (k, n), e.g.
+    samples of the reference) would then have ``dt * lambda > STABLE_STEP``
+    (lambda: generalised eigenvalues of the gains against the mass matrix), as
+    light distal links of a long chain or a low sample rate cause, the inertia
+    becomes the joint's *apparent* inertia ``1 / (M^-1)_jj`` (what it feels with
+    the others free) and the bandwidth is lowered until every mode satisfies the
+    bound: explicit integration would otherwise explode.
+    """
+    data = mujoco.MjData(model)
+    qs = [np.asarray(q0, float)] + ([] if configurations is None else list(np.asarray(configurations)))
+    masses = [_mass_matrix(model, data, q) for q in qs]
+    full = masses[0]
     omega = 2 * np.pi * bandwidth_hz
-    return inertia * omega**2, 2.0 * inertia * omega
+    inertia = np.maximum(np.diag(full) + model.dof_armature, 1e-6)
+    kp, kd = inertia * omega**2, 2.0 * inertia * omega
+    if _stiffest_step(model, data, kp, kd, masses) <= STABLE_STEP:
+        return kp, kd
+    inertia = np.maximum(1.0 / np.diag(np.linalg.inv(full)), 1e-6)
+    kp, kd = inertia * omega**2, 2.0 * inertia * omega
+    worst = _stiffest_step(model, data, kp, kd, masses)
+    scale = min(1.0, STABLE_STEP / worst) if worst > 0 else 1.0
+    return kp * scale**2, kd * scale
 
 
 def _threads() -> int:
@@ -271,6 +384,49 @@ def _rollout_in_chunks(model, data, x0: np.ndarray, ctrl: np.ndarray):
     return states, sensors
 
 
+def check_seed(seed) -> int | np.random.Generator:
+    """A seed must be a non-negative integer or a :class:`numpy.random.Generator`."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ParameterError("seed", f"must be an integer >= 0 or a numpy Generator, got {seed!r}")
+    return int(seed)
+
+
+#: Constraints whose forces the rigid-body model does not explain: joint limits,
+#: equality constraints and contacts (frictionloss, also a MuJoCo constraint, is the
+#: joint's declared Coulomb friction and stays).
+_CONSTRAINT_BITS = (int(mujoco.mjtDisableBit.mjDSBL_LIMIT) | int(mujoco.mjtDisableBit.mjDSBL_EQUALITY)
+                    | int(mujoco.mjtDisableBit.mjDSBL_CONTACT))
+#: A sample counts as constrained when the constraints change its acceleration by more
+#: than this, relative to 1 + |ddq| (bit-identical without any active constraint).
+CONSTRAINT_TOL = 1e-10
+CONSTRAINT_MODES = ("drop", "keep")
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Samples of one tracking run, before any is dropped.
+
+    Attributes
+    ----------
+    q, dq, ddq, u : ndarray, shape (N, n)
+        Pre-step states, the accelerations the applied forces produced, the forces.
+    constrained : ndarray of bool, shape (N,)
+        Samples in which a joint limit, an equality constraint or a contact acts.
+    saturated : ndarray of bool, shape (N,)
+        Samples in which a joint's actuator force sits at the file's force limit.
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    u: np.ndarray
+    constrained: np.ndarray
+    saturated: np.ndarray
+    ddq_free: np.ndarray
+
+
 def simulate(
     model: ModelLike,
     n_samples: int,
@@ -289,6 +445,8 @@ def simulate(
     savgol_order: int = 3,
     segment_duration: tuple[float, float] = (0.4, 1.2),
     integrator: str = "RK4",
+    contact: bool = False,
+    constraints: str = "drop",
 ) -> TorqueDataset:
     """Generate a torque data set by tracking random point-to-point movements.
 
@@ -297,21 +455,24 @@ def simulate(
     model
         Shipped model name (``"spinbot"``), MJCF path, or :class:`mujoco.MjSpec`.
     n_samples
-        Number of samples (one per control period).
+        Number of samples simulated (one per control period); samples dropped
+        for constraints (see ``constraints``) are not replaced.
     rate
         Control and sample rate in Hz (the physics time step is ``1 / rate``).
     seed
-        Seed or generator for the targets, segment durations and noise.
+        Seed (an integer >= 0) or generator for the targets, segment durations and noise.
     workspace
         Per-joint ``[low, high]`` target bounds, shape (n, 2); default
-        :func:`default_workspace`.
+        :func:`default_workspace`. It must keep a :data:`RANGE_MARGIN` from the
+        ends of every limited joint's range.
     kp, kd
-        PD gains per joint (scalars broadcast); default :func:`default_gains`.
+        PD gains per joint (scalars broadcast); default :func:`default_gains`
+        (lowered, where needed, to stay stable at ``rate``).
     noise
         Measurement noise added to the recorded channels (not to the physics).
     viscous, coulomb
-        Joint friction: viscous damping coefficient and Coulomb friction force
-        (MuJoCo ``damping`` and ``frictionloss``), per joint or scalar.
+        Joint friction *added* to the file's ``damping`` and ``frictionloss``
+        (viscous coefficient and Coulomb force), per joint or scalar.
     gravity
         Magnitude of gravity along -z; default: the model's own.
     estimate_derivatives
@@ -323,21 +484,34 @@ def simulate(
         Range of movement durations in seconds.
     integrator
         ``"RK4"`` (default) or ``"Euler"``.
+    contact
+        Keep the model's contacts (default: disabled, as identification data
+        should be free of them).
+    constraints
+        What to do with samples in which a joint limit, an equality constraint
+        or a contact acts, whose torques the rigid-body model cannot explain:
+        ``"drop"`` them (default) or ``"keep"`` them (opt-in; the data set is
+        then flagged ``constraint_contaminated`` in its metadata). Both count them.
 
     Returns
     -------
     TorqueDataset
-        With ``rate`` set and the model's joint names.
+        With ``rate`` set, the model's joint names and units, and ``metadata``
+        (see :class:`robolearn.dataset.TorqueDataset`).
 
     Raises
     ------
     ParameterError
         On invalid arguments.
     SimulationError
-        If the physics produces non-finite values.
+        If the physics diverges (MuJoCo warnings, non-finite values, states far
+        beyond the reference) or every sample is constrained.
     """
     if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 2:
         raise ParameterError("samples", f"must be an integer >= 2, got {n_samples!r}")
+    seed = check_seed(seed)
+    if constraints not in CONSTRAINT_MODES:
+        raise ParameterError("constraints", f"must be one of {CONSTRAINT_MODES}, got {constraints!r}")
     noise = noise or Noise()
     if estimate_derivatives:
         if savgol_window % 2 == 0 or savgol_window <= savgol_order or savgol_window > n_samples:
@@ -351,50 +525,129 @@ def simulate(
         raise ParameterError("segment_duration", f"need 0 < shortest <= longest, got {segment_duration}")
     rng = np.random.default_rng(seed)
     spec = tracking_spec(
-        model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb, gravity=gravity
+        model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb, gravity=gravity,
+        contact=contact,
     )
-    mj_model = compile_spec(spec)
+    mj_model = compile_spec(spec, _model_label(model))
     n = mj_model.njnt
-    ws = default_workspace(mj_model) if workspace is None else np.asarray(workspace, dtype=float)
-    if ws.shape != (n, 2) or not np.all(np.isfinite(ws)) or np.any(ws[:, 0] > ws[:, 1]):
-        raise ParameterError("workspace", f"must be {n} finite [low, high] pairs, got {ws.tolist()}")
+    ws = check_workspace(mj_model, default_workspace(mj_model) if workspace is None else workspace)
     q_ref, dq_ref, _ = point_to_point_reference(n_samples, rate, ws, rng, segment_duration)
     if kp is None or kd is None:
-        kp0, kd0 = default_gains(mj_model, q_ref[0])
+        probe = q_ref[np.linspace(0, n_samples - 1, min(n_samples, 16)).astype(int)]
+        kp0, kd0 = default_gains(mj_model, q_ref[0], configurations=probe)
         kp = kp0 if kp is None else kp
         kd = kd0 if kd is None else kd
     set_gains(mj_model, _per_joint("kp", kp, n, strict=True), _per_joint("kd", kd, n))
 
-    q, dq, ddq, u = track(mj_model, q_ref, dq_ref)
-    q, dq, ddq, u = noise.apply(q, dq, ddq, u, rng)
+    rec = record(mj_model, q_ref, dq_ref)
+    q, dq, ddq, u = noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng)
     if estimate_derivatives:
         dt = 1.0 / rate
         dq = savgol_filter(q, savgol_window, savgol_order, deriv=1, delta=dt, axis=0)
         ddq = savgol_filter(q, savgol_window, savgol_order, deriv=2, delta=dt, axis=0)
+    meta = {
+        "source": "simulation",
+        "model": _model_label(model),
+        "integrator": integrator,
+        "seed": seed if isinstance(seed, int) else None,
+        "contact": "enabled" if contact else "disabled",
+        "constraints": "dropped" if constraints == "drop" else "kept",
+        "simulated_samples": int(n_samples),
+        "constraint_samples": int(rec.constrained.sum()),
+        "dropped_samples": int(rec.constrained.sum()) if constraints == "drop" else 0,
+        "constraint_contaminated": bool(constraints == "keep" and rec.constrained.any()),
+        "torque_saturated_samples": int(rec.saturated.sum()),
+        "viscous_added": _per_joint("viscous", viscous, n).tolist(),
+        "coulomb_added": _per_joint("coulomb", coulomb, n).tolist(),
+    }
+    keep = ~rec.constrained if constraints == "drop" else np.ones(n_samples, bool)
+    if keep.sum() < 2:
+        raise SimulationError(
+            f"{_model_label(model)}: {int(rec.constrained.sum())} of {n_samples} samples have an active "
+            "joint-limit, equality or contact constraint, leaving fewer than 2; the torques of those "
+            "samples are not rigid-body dynamics (remove the constraint from the model, or keep them "
+            "with constraints='keep' / --keep-constrained, flagged in the metadata)"
+        )
+    return as_dataset(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta)
 
-    return as_dataset(mj_model, q, dq, ddq, u)
+
+def _model_label(model: ModelLike) -> str:
+    if isinstance(model, mujoco.MjSpec):
+        return model.modelname or "<spec>"
+    return str(model)
 
 
-def as_dataset(model: mujoco.MjModel, q, dq, ddq, u) -> TorqueDataset:
+def as_dataset(model: mujoco.MjModel, q, dq, ddq, u, metadata=None) -> TorqueDataset:
     """A :class:`TorqueDataset` with the model's joint names, units and sample rate."""
     n = model.njnt
     names = tuple(model.joint(j).name or f"q{j + 1}" for j in range(n))
     units = tuple("m" if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
                   for j in range(n))
     rate = 1.0 / model.opt.timestep
-    return TorqueDataset(q, dq, ddq, u, rate=float(rate), joint_names=names, units=units)
+    return TorqueDataset(q, dq, ddq, u, rate=float(rate), joint_names=names, units=units,
+                         metadata=metadata or {}, source="<simulation>")
 
 
-def track(
+def _one_step_qacc(model: mujoco.MjModel, pre: np.ndarray, ctrl: np.ndarray, disable: int = 0):
+    """``qacc`` of ``mj_forward`` at every state, natively and in parallel.
+
+    One explicit Euler step (implicit damping off) from each state gives
+    ``dq + dt * qacc`` exactly; ``disable`` adds disable flags (e.g. constraints).
+    """
+    n = model.njnt
+    euler = copy.copy(model)
+    euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP) | disable
+    threads = _threads()
+    one_step, _ = mujoco.rollout.rollout(
+        euler, [mujoco.MjData(euler) for _ in range(threads)], pre, ctrl[:, None, :],
+        chunk_size=max(1, min(1000, len(pre) // threads)),
+    )
+    qvel_at = _state_offset(model, mujoco.mjtState.mjSTATE_QVEL)
+    return (one_step[:, 0, qvel_at:qvel_at + n] - pre[:, qvel_at:qvel_at + n]) / model.opt.timestep
+
+
+def _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages) -> None:
+    """Refuse a run that exploded: MuJoCo warnings, non-finite values, states far off the reference."""
+    rate = 1.0 / model.opt.timestep
+    hint = (f"the PD tracking is unstable for this model at {rate:g} Hz (try a higher rate, or "
+            "lower gains)")
+    if messages:
+        raise SimulationError(f"simulation diverged: MuJoCo warns: {messages[0].strip()}; {hint}")
+    for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
+        if not np.all(np.isfinite(arr)):
+            first = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
+            raise SimulationError(f"simulation diverged: non-finite {name} at sample {first}; {hint}")
+    span = np.ptp(q_ref, axis=0) + 1.0
+    bounds = (("position", q - q_ref, 10.0 * span),
+              ("velocity", dq - dq_ref, 100.0 * (np.max(np.abs(dq_ref), axis=0) + span)))
+    for what, err, bound in bounds:
+        over = np.abs(err) > bound
+        if over.any():
+            i, j = np.argwhere(over)[0]
+            joint = model.joint(int(j)).name or f"q{j + 1}"
+            raise SimulationError(
+                f"simulation diverged: joint {joint} {what} is {abs(err[i, j]):.3g} from its reference "
+                f"at sample {i} (bound {bound[j]:.3g}); {hint}"
+            )
+
+
+def record(
     model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Track a reference with a rig of :func:`tracking_spec` (gains already set).
+) -> Recording:
+    """Track a reference with a rig of :func:`tracking_spec` (gains already set); all samples.
 
     The robot starts at ``q_ref[0]``, at rest or (``start_moving``) with velocity
-    ``dq_ref[0]``; one sample per physics step. Returns ``q, dq, ddq, u``, each
-    (N, n): the pre-step states, the accelerations the applied forces produced
-    and those forces. MuJoCo's warnings are collected and reported in the
-    :class:`SimulationError` raised when the physics diverges.
+    ``dq_ref[0]``; one sample per physics step. Each sample is classified:
+    ``constrained`` when joint limits, equality constraints or contacts change
+    its acceleration (compared with the same state with those constraints off),
+    ``saturated`` when an actuator force sits at the joint's force limit.
+
+    Raises
+    ------
+    SimulationError
+        When the physics diverges (MuJoCo warnings, non-finite values, or states
+        ten spans or a hundred peak velocities away from the reference).
     """
     n = model.njnt
     rate = 1.0 / model.opt.timestep
@@ -417,20 +670,25 @@ def track(
             # Explicit Euler (implicit damping off, see tracking_spec): dq_next = dq + dt qacc.
             ddq = (states[:, qvel_at:qvel_at + n] - dq) * rate
         else:
-            # qacc at every pre-step state, natively and in parallel: one explicit Euler
-            # step from each state gives dq + dt * qacc exactly.
-            euler = copy.copy(model)
-            euler.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-            euler.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
-            threads = _threads()
-            one_step, _ = mujoco.rollout.rollout(
-                euler, [mujoco.MjData(euler) for _ in range(threads)], pre, ctrl[:, None, :],
-                chunk_size=max(1, min(1000, len(pre) // threads)),
-            )
-            ddq = (one_step[:, 0, qvel_at:qvel_at + n] - dq) * rate
-    for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
-        if not np.all(np.isfinite(arr)):
-            first = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
-            detail = f" (MuJoCo: {messages[0]})" if messages else ""
-            raise SimulationError(f"simulation diverged: non-finite {name} at sample {first}{detail}")
-    return q, dq, ddq, u
+            ddq = _one_step_qacc(model, pre, ctrl)
+    _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages)
+    with captured_warnings():
+        ddq_free = _one_step_qacc(model, pre, ctrl, _CONSTRAINT_BITS)
+    constrained = np.any(np.abs(ddq - ddq_free) > CONSTRAINT_TOL * (1.0 + np.abs(ddq)), axis=1)
+    limited = model.jnt_actfrclimited.astype(bool)
+    lo, hi = model.jnt_actfrcrange[:, 0], model.jnt_actfrcrange[:, 1]
+    tol = 1e-9 * (1.0 + np.abs(model.jnt_actfrcrange).max(axis=1))
+    saturated = np.any(limited & ((u <= lo + tol) | (u >= hi - tol)), axis=1)
+    return Recording(q, dq, ddq, u, constrained, saturated, ddq_free)
+
+
+def track(
+    model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``q, dq, ddq, u`` of :func:`record`, every sample (constrained ones included).
+
+    Callers that build data sets should use :func:`record` and drop or flag its
+    ``constrained`` samples, as :func:`simulate` does.
+    """
+    rec = record(model, q_ref, dq_ref, start_moving=start_moving)
+    return rec.q, rec.dq, rec.ddq, rec.u
