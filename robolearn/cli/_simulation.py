@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robolearn.dataset import FORMATS, TorqueDataset, dataset_bytes
+from robolearn.dataset import FORMATS, TorqueDataset, dataset_bytes, output_format
+from robolearn.errors import ParameterError
 from robolearn.io import atomic_write_bytes, dumps
 
 
@@ -27,29 +28,61 @@ def floats(name: str):
     return parse
 
 
+def seed_type(text: str) -> int:
+    """argparse type: a seed, an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
 def add_simulation_options(p: argparse.ArgumentParser, *, default_samples: int | None) -> None:
     """``--out --samples --rate --seed``, noise, friction, derivative estimation, format."""
-    p.add_argument("--out", required=True, type=Path, help="output file")
+    p.add_argument("--out", required=True, type=Path,
+                   help="output file; its suffix picks the format (.txt/.dat course, .csv, .npz)")
     if default_samples is None:
-        p.add_argument("--samples", type=int, required=True, help="number of samples")
+        p.add_argument("--samples", type=int, required=True, help="number of samples simulated")
     else:
         p.add_argument("--samples", type=int, default=default_samples,
-                       help=f"number of samples (default {default_samples})")
+                       help=f"number of samples simulated (default {default_samples})")
     p.add_argument("--rate", type=float, default=500.0, help="control/sample rate in Hz (500)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed_type, default=0, help="random seed, an integer >= 0 (default 0)")
     for group, unit in (("q", "m|rad"), ("dq", "per s"), ("ddq", "per s^2"), ("u", "N|Nm")):
         p.add_argument(f"--noise-{group}", type=float, default=0.0, metavar="STD",
                        help=f"measurement noise std on {group} [{unit}] (0)")
     p.add_argument("--viscous", type=floats("--viscous"), default=0.0, metavar="B",
-                   help="viscous joint friction, one value or one per joint (0)")
+                   help="viscous joint friction ADDED to the file's damping, one value or one per "
+                   "joint (0)")
     p.add_argument("--coulomb", type=floats("--coulomb"), default=0.0, metavar="F",
-                   help="Coulomb joint friction, one value or one per joint (0)")
+                   help="Coulomb joint friction ADDED to the file's frictionloss, one value or one per "
+                   "joint (0)")
     p.add_argument("--estimate-derivatives", action="store_true",
                    help="replace dq, ddq by Savitzky-Golay derivatives of the recorded q")
-    p.add_argument("--savgol-window", type=int, default=21, help="filter window (odd, 21)")
-    p.add_argument("--integrator", choices=("RK4", "Euler"), default="RK4")
+    p.add_argument("--savgol-window", type=int, default=21,
+                   help="Savitzky-Golay window in samples, odd (21)")
+    p.add_argument("--integrator", choices=("RK4", "Euler"), default="RK4",
+                   help="MuJoCo integrator of the simulation (RK4)")
+    p.add_argument("--contact", action="store_true",
+                   help="keep the model's contacts (default: disabled for identification data)")
+    p.add_argument("--keep-constrained", action="store_true",
+                   help="keep samples in which a joint limit, equality constraint or contact acts "
+                   "(default: drop them); the data set is then flagged constraint_contaminated")
     p.add_argument("--format", choices=FORMATS,
                    help="file format (default: from the suffix; .txt is course)")
+
+
+def check_output(args: argparse.Namespace) -> str:
+    """The output format; refuses, before anything runs, an output no reader would accept."""
+    out = Path(args.out)
+    fmt = output_format(out, args.format)
+    if out.is_dir():
+        raise ParameterError("--out", f"{out} is a directory; give a file name")
+    if out.parent.exists() and not out.parent.is_dir():
+        raise ParameterError("--out", f"{out}: {out.parent} is not a directory")
+    return fmt
 
 
 def simulation_kwargs(args: argparse.Namespace) -> dict:
@@ -65,19 +98,28 @@ def simulation_kwargs(args: argparse.Namespace) -> dict:
         "estimate_derivatives": args.estimate_derivatives,
         "savgol_window": args.savgol_window,
         "integrator": args.integrator,
+        "contact": args.contact,
+        "constraints": "keep" if args.keep_constrained else "drop",
     }
 
 
 def write_and_report(ds: TorqueDataset, args: argparse.Namespace, what: str, **extra) -> int:
     """Write the data set atomically, print a line or the ``--json`` summary."""
-    fmt = args.format or {".csv": "csv", ".npz": "npz"}.get(Path(args.out).suffix.lower(), "course")
+    fmt = check_output(args)
     data = dataset_bytes(ds, fmt)
     atomic_write_bytes(args.out, data)
     summary = {"path": str(args.out), "format": fmt, "samples": ds.n_samples, "rate": ds.rate,
                "joints": list(ds.joint_names), "seed": args.seed, **extra,
-               "sha256": hashlib.sha256(data).hexdigest()}
+               "metadata": dict(ds.metadata), "sha256": hashlib.sha256(data).hexdigest()}
     if args.json:
         print(dumps(summary))
     else:
         print(f"wrote {ds.n_samples} samples of {what} at {ds.rate:g} Hz to {args.out} ({fmt})")
+        meta = ds.metadata
+        if meta.get("constraint_samples"):
+            done = "dropped" if meta.get("dropped_samples") else "kept and flagged"
+            print(f"  {meta['constraint_samples']} samples had an active joint-limit, equality or "
+                  f"contact constraint: {done}")
+        if meta.get("torque_saturated_samples"):
+            print(f"  {meta['torque_saturated_samples']} samples hit the file's actuator force limits")
     return 0

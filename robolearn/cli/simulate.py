@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 from robolearn.cli import add_common, examples, subparser
-from robolearn.cli._simulation import add_simulation_options, simulation_kwargs, write_and_report
+from robolearn.cli._simulation import (
+    add_simulation_options,
+    check_output,
+    simulation_kwargs,
+    write_and_report,
+)
 
 
 def register(subparsers) -> None:
@@ -15,6 +20,7 @@ def register(subparsers) -> None:
             "robolearn simulate --model spinbot --samples 2000 --seed 1 --out d.txt",
             "robolearn simulate --model pend2d --samples 5000 --viscous 0.2 --coulomb 0.3 "
             "--noise-u 0.05 --out d.npz",
+            "robolearn simulate --model arm.xml --samples 5000 --keep-constrained --out d.npz",
         ),
     )
     p.add_argument("--model", required=True, help="spinbot, pend2d or a path to an MJCF file")
@@ -26,5 +32,6 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from robolearn.simulate import simulate
 
+    check_output(args)
     ds = simulate(args.model, args.samples, **simulation_kwargs(args))
     return write_and_report(ds, args, args.model, model=args.model)

@@ -9,7 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from robolearn.cli import add_common, examples, subparser
-from robolearn.cli._simulation import add_simulation_options, simulation_kwargs, write_and_report
+from robolearn.cli._simulation import (
+    add_simulation_options,
+    check_output,
+    simulation_kwargs,
+    write_and_report,
+)
 from robolearn.errors import ParameterError
 from robolearn.io import dumps
 
@@ -17,6 +22,7 @@ from robolearn.io import dumps
 def _simulate(args: argparse.Namespace) -> int:
     from robolearn.spinbot import simulate_spinbot
 
+    check_output(args)
     ds = simulate_spinbot(args.samples, m1=args.m1, m2=args.m2, g=args.g,
                           **simulation_kwargs(args))
     return write_and_report(ds, args, "the Spinbot", m1=args.m1, m2=args.m2, g=args.g)
@@ -48,27 +54,31 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from robolearn.dataset import TorqueDataset
     from robolearn.spinbot import fit_sheet_model, load_dataset
     from robolearn.spinbot.evaluate import evaluate
 
+    # Every input is checked before the first figure is written.
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError("--out", f"{out} exists and is not a directory")
+    if args.rate is not None and (not np.isfinite(args.rate) or args.rate <= 0):
+        raise ParameterError("--rate", f"must be a positive number of Hz, got {args.rate}")
     ds = load_dataset(args.data, args.format)
     if args.test is not None:
         train, test = ds, load_dataset(args.test, args.format)
     else:
         if not 0 < args.holdout < 1:
             raise ParameterError("--holdout", f"must be a fraction in (0, 1), got {args.holdout}")
-        split = round(ds.n_samples * (1 - args.holdout))
-        if split < 2 or split >= ds.n_samples:
-            raise ParameterError("--holdout", f"leaves no train or test samples of {ds.n_samples}")
-        train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
-    if args.rate is not None and (not np.isfinite(args.rate) or args.rate <= 0):
-        raise ParameterError("--rate", f"must be a positive number of Hz, got {args.rate}")
-    rate = args.rate or ds.rate or 500.0  # the course recorded at 500 Hz
-    train, test = (TorqueDataset(d.q, d.dq, d.ddq, d.u, rate, d.joint_names, d.units)
-                   for d in (train, test))
+        cut = ds.n_samples - round(args.holdout * ds.n_samples)
+        if cut < 2 or ds.n_samples - cut < 2:
+            raise ParameterError("--holdout", f"{args.holdout} of {ds.n_samples} samples in {args.data} "
+                                 f"leaves {cut} for training and {ds.n_samples - cut} for testing; each "
+                                 "part needs at least 2")
+        train, test = ds.split(cut / ds.n_samples)
+    if args.rate is not None:
+        train, test = train.replace(rate=args.rate), test.replace(rate=args.rate)
     fit = fit_sheet_model(train)
-    result = evaluate(train, test, fit, Path(args.out))
+    result = evaluate(train, test, fit, out)
     result["fit"] = fit.to_dict()
     if args.json:
         print(dumps(result))
@@ -143,7 +153,7 @@ def register(subparsers) -> None:
     ev.add_argument("--holdout", type=float, default=0.3,
                     help="fraction held out at the end when --test is not given (0.3)")
     ev.add_argument("--rate", type=float, help="sample rate in Hz for the time axis "
-                    "(default: the file's, else 500 as in the course recording)")
+                    "(default: the file's; course files without a header are 500 Hz)")
     ev.add_argument("--format", choices=("course", "csv", "npz"), help="override the suffix")
     add_common(ev)
     ev.set_defaults(func=_evaluate)

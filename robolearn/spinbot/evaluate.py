@@ -4,13 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from robolearn.dataset import TorqueDataset
+from robolearn.errors import SimulationError
 from robolearn.figures import save_figure
 from robolearn.spinbot.features import SheetFit, nmse
 from robolearn.spinbot.model import FORCE_UNITS
@@ -28,7 +26,8 @@ def plot_prediction(
     """Three stacked panels: measured and predicted u1, u2, u3 over time."""
     t, xlabel = _time(ds)
     errors = nmse(ds.u, predicted)
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    fig = Figure(figsize=(8, 7))
+    axes = fig.subplots(3, 1, sharex=True)
     for j, ax in enumerate(axes):
         ax.plot(t, ds.u[:, j], color="0.2", lw=1.2, label="measured")
         ax.plot(t, predicted[:, j], color="tab:red", lw=1.2, ls="--", label="predicted")
@@ -49,8 +48,8 @@ def plot_residuals(
     """Residuals u - u_hat per joint over time, with a histogram beside each."""
     t, xlabel = _time(ds)
     res = ds.u - predicted
-    fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex="col",
-                             gridspec_kw={"width_ratios": [4, 1]})
+    fig = Figure(figsize=(9, 7))
+    axes = fig.subplots(3, 2, sharex="col", gridspec_kw={"width_ratios": [4, 1]})
     for j in range(3):
         ax, hx = axes[j]
         ax.plot(t, res[:, j], color="tab:blue", lw=0.8)
@@ -69,12 +68,22 @@ def plot_residuals(
 def evaluate(
     train: TorqueDataset, test: TorqueDataset | None, fit: SheetFit, out: Path
 ) -> dict:
-    """Write Figure 1 and residual plots for the training data (and held-out data)."""
+    """Write Figure 1 and residual plots for the training data (and held-out data).
+
+    Every prediction is computed and checked before the first file is written,
+    so a failure leaves no partial set of figures.
+    """
     out = Path(out)
     result: dict = {"figures": []}
     sets = [("train", train)] + ([("test", test)] if test is not None else [])
+    predictions = {}
     for name, ds in sets:
         pred = fit.predict(ds)
+        if not np.all(np.isfinite(pred)):
+            raise SimulationError(f"{ds.source}: the fitted model predicts non-finite torques")
+        predictions[name] = pred
+    for name, ds in sets:
+        pred = predictions[name]
         label = "training data" if name == "train" else "held-out data"
         result["figures"] += plot_prediction(
             ds, pred, out, f"spinbot_prediction_{name}", f"Spinbot: measured vs predicted ({label})"
