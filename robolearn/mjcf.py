@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import re
+import weakref
 from pathlib import Path
 
 import mujoco
 
 from robolearn.assets import model_path
 from robolearn.errors import ModelError
+from robolearn.mjwarn import captured_warnings
 
 ModelLike = str | Path | mujoco.MjSpec
 
@@ -24,23 +27,80 @@ def resolve_model_path(model: str | Path) -> Path:
     return model_path(str(model))
 
 
+#: The file each spec was read from, so that compile errors can name it.
+_SOURCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _one_line(message: object) -> str:
+    """MuJoCo's multi-line error text as one line (``Error:`` prefixes dropped)."""
+    lines = [ln.strip() for ln in str(message).splitlines() if ln.strip()]
+    text = "; ".join(lines)
+    text = re.sub(r"^(XML )?Error:\s*", "", text)
+
+    def element(m: re.Match) -> str:
+        name = f"'{m.group(1)}'" if m.group(1) else f"#{m.group(2)} (unnamed)"
+        return f"(element {name}" + (f", line {m.group(3)})" if m.group(3) else ")")
+
+    return re.sub(r";\s*Element name '([^']*)', id (\d+)(?:, line (\d+))?", lambda m: " " + element(m), text)
+
+
+def _parse_error(path: Path, exc: ValueError) -> ModelError:
+    text = str(exc)
+    xml = re.search(r"Error=XML_ERROR_(\w+).*?Line number=(\d+)(?::\s*XMLElement name=(\w+))?", text, re.S)
+    if xml:
+        kind, line, element = xml.group(1).lower().replace("_", " "), xml.group(2), xml.group(3)
+        where = f" <{element}>" if element else ""
+        return ModelError(f"{path}, line {line}: invalid XML ({kind}{where})")
+    opening = re.search(r"Error opening file '([^']*)'.*?line (\d+)", text, re.S)
+    if opening:
+        return ModelError(f"{path}, line {opening.group(2)}: cannot open the included file "
+                          f"{opening.group(1)!r}")
+    line = re.search(r"line (\d+)", text)
+    where = f", line {line.group(1)}" if line else ""
+    return ModelError(f"{path}{where}: not a valid MJCF model: {_one_line(text)}")
+
+
 def load_spec(model: ModelLike) -> mujoco.MjSpec:
-    """A fresh :class:`mujoco.MjSpec` from a name, a path or a spec (copied)."""
+    """A fresh :class:`mujoco.MjSpec` from a name, a path or a spec (copied).
+
+    Raises
+    ------
+    ModelError
+        One line naming the file (and line): invalid XML, a missing include,
+        a NaN anywhere in the file, other parse errors.
+    """
     if isinstance(model, mujoco.MjSpec):
-        return model.copy()
+        spec = model.copy()
+        if model in _SOURCES:
+            _SOURCES[spec] = _SOURCES[model]
+        return spec
     path = resolve_model_path(model)
-    try:
-        return mujoco.MjSpec.from_file(str(path))
-    except ValueError as exc:  # MuJoCo reports parse errors as ValueError
-        raise ModelError(f"{path}: cannot parse MJCF ({exc})") from None
+    with captured_warnings() as messages:
+        try:
+            spec = mujoco.MjSpec.from_file(str(path))
+        except ValueError as exc:  # MuJoCo reports parse errors as ValueError
+            raise _parse_error(path, exc) from None
+    if any("nan" in m.lower() for m in messages):
+        raise ModelError(f"{path}: the file contains a NaN value; every number must be finite")
+    _SOURCES[spec] = str(path)
+    return spec
 
 
-def compile_spec(spec: mujoco.MjSpec, what: str = "model") -> mujoco.MjModel:
-    """Compile ``spec``, turning MuJoCo's compiler errors into :class:`ModelError`."""
-    try:
-        return spec.compile()
-    except ValueError as exc:
-        raise ModelError(f"{what}: MuJoCo cannot compile it ({exc})") from None
+def compile_spec(spec: mujoco.MjSpec, what: str | None = None) -> mujoco.MjModel:
+    """Compile ``spec``, turning MuJoCo's compiler errors into one-line :class:`ModelError`.
+
+    The message names ``what``, else the file the spec was read from, else the
+    model's name.
+    """
+    label = what if what not in (None, "model") else _SOURCES.get(spec, what or spec.modelname or "model")
+    with captured_warnings() as messages:
+        try:
+            model = spec.compile()
+        except ValueError as exc:
+            raise ModelError(f"{label}: MuJoCo cannot compile it: {_one_line(exc)}") from None
+    if any("nan" in m.lower() for m in messages):
+        raise ModelError(f"{label}: the model contains a NaN value; every number must be finite")
+    return model
 
 
 def strip_free_bodies(spec: mujoco.MjSpec) -> list[str]:
@@ -54,6 +114,15 @@ def strip_free_bodies(spec: mujoco.MjSpec) -> list[str]:
     for body in list(spec.bodies):
         if any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in body.joints):
             removed.append(body.name)
+    if removed and not any(j.type != mujoco.mjtJoint.mjJNT_FREE for j in _outside(spec, removed)):
+        inside = [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]
+        if inside:
+            label = _SOURCES.get(spec, spec.modelname or "the model")
+            names = ", ".join(j.name or "<unnamed>" for j in inside)
+            raise ModelError(
+                f"{label}: every hinge/slide joint ({names}) sits under a body with a free joint; "
+                "robolearn needs a chain fixed to the world (free bodies and their subtrees are removed)"
+            )
     for eq in list(spec.equalities):
         if eq.name1 in removed or eq.name2 in removed:
             spec.delete(eq)
@@ -68,10 +137,26 @@ def chain_joints(spec: mujoco.MjSpec) -> list[mujoco.MjsJoint]:
     """The 1-DoF joints of ``spec`` in model order; other joint types are an error."""
     joints = list(spec.joints)
     bad = [j.name or "<unnamed>" for j in joints if j.type not in _ONE_DOF]
+    label = _SOURCES.get(spec, spec.modelname or "the model")
     if bad:
         raise ModelError(
-            f"only hinge and slide joints are supported here; found other joints: {', '.join(bad)}"
+            f"{label}: only hinge and slide joints are supported here; found other joints: {', '.join(bad)}"
         )
     if not joints:
-        raise ModelError("the model has no joints")
+        raise ModelError(f"{label}: no hinge or slide joints (outside bodies with a free joint)")
     return joints
+
+
+def _outside(spec: mujoco.MjSpec, removed: list[str]) -> list[mujoco.MjsJoint]:
+    """Joints of ``spec`` not in the subtree of any body named in ``removed``."""
+    out = []
+
+    def walk(body, inside: bool) -> None:
+        inside = inside or body.name in removed
+        if not inside:
+            out.extend(body.joints)
+        for child in body.bodies:
+            walk(child, inside)
+
+    walk(spec.worldbody, False)
+    return out

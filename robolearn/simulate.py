@@ -241,6 +241,14 @@ def tracking_spec(
     strip_free_bodies(spec)
     joints = chain_joints(spec)
     n = len(joints)
+    taken = {j.name for j in joints}
+    for j, joint in enumerate(joints):
+        if not joint.name:  # the rig's actuators and sensors address joints by name
+            name = f"q{j + 1}"
+            while name in taken:
+                name += "_"
+            joint.name = name
+            taken.add(name)
     viscous = _per_joint("viscous", viscous, n)
     coulomb = _per_joint("coulomb", coulomb, n)
     limits = _torque_limits(spec, joints)
