@@ -410,6 +410,9 @@ _CONSTRAINT_BITS = (int(mujoco.mjtDisableBit.mjDSBL_LIMIT) | int(mujoco.mjtDisab
 #: than this, relative to 1 + |ddq| (bit-identical without any active constraint).
 CONSTRAINT_TOL = 1e-10
 CONSTRAINT_MODES = ("drop", "keep")
+#: Fewest samples per movement segment: below it the reference jumps between samples
+#: and no sampled controller can follow it.
+MIN_SEGMENT_SAMPLES = 2
 
 
 @dataclass(frozen=True)
@@ -531,6 +534,12 @@ def simulate(
     lo, hi = segment_duration
     if not (0 < lo <= hi) or not np.isfinite(hi):
         raise ParameterError("segment_duration", f"need 0 < shortest <= longest, got {segment_duration}")
+    if np.isfinite(rate) and rate > 0 and rate * lo < MIN_SEGMENT_SAMPLES:
+        raise ParameterError(
+            "rate", f"{rate:g} Hz samples the shortest movement ({lo:g} s) {rate * lo:.2g} times; "
+            f"tracking needs at least {MIN_SEGMENT_SAMPLES} (a rate >= {MIN_SEGMENT_SAMPLES / lo:g} Hz, or "
+            "longer movements)"
+        )
     rng = np.random.default_rng(seed)
     spec = tracking_spec(
         model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb, gravity=gravity,

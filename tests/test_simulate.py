@@ -1,0 +1,282 @@
+"""Simulated identification data: stable, honest about constraints, refused when it explodes."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from robolearn.cli import main
+from robolearn.errors import ModelError, ParameterError, SimulationError
+from robolearn.mjcf import compile_spec
+from robolearn.simulate import RANGE_MARGIN, simulate, tracking_spec
+from robolearn.spinbot import simulate_spinbot
+
+
+def chain_xml(n, *, mass=0.1, length=0.1, kind="hinge", joint="", world="", extra="", motor=""):
+    """An n-link planar chain of light capsules (no contacts between them)."""
+    body, close = "", ""
+    axis = "0 1 0" if kind == "hinge" else "1 0 0"
+    for i in range(n):
+        body += (f'<body name="l{i}" pos="0 0 {length if i else 0}">'
+                 f'<joint name="j{i}" type="{kind}" axis="{axis}" {joint}/>'
+                 f'<inertial pos="0 0 {length / 2}" mass="{mass}" diaginertia="1e-4 1e-4 1e-5"/>'
+                 f'<geom type="capsule" fromto="0 0 0 0 0 {length}" size="0.01" mass="0"/>')
+        close += "</body>"
+    return (f'<mujoco><compiler angle="radian"/><worldbody>{world}{body}{close}</worldbody>{extra}'
+            f'{motor}</mujoco>')
+
+
+def spec_of(xml: str) -> mujoco.MjSpec:
+    return mujoco.MjSpec.from_string(xml)
+
+
+def inverse_dynamics(xml: str, ds) -> np.ndarray:
+    """MuJoCo's inverse dynamics of the plain model (no rig, contacts off) at every sample."""
+    model = mujoco.MjModel.from_xml_string(xml)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    data = mujoco.MjData(model)
+    out = np.empty_like(ds.u)
+    for i in range(ds.n_samples):
+        data.qpos[:], data.qvel[:], data.qacc[:] = ds.q[i], ds.dq[i], ds.ddq[i]
+        mujoco.mj_inverse(model, data)
+        out[i] = data.qfrc_inverse
+    return out
+
+
+# --- divergence --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("n", "kind"), [(5, "hinge"), (15, "hinge"), (30, "hinge"), (20, "slide")])
+def test_light_long_chains_stay_stable_and_exact(n, kind):
+    """Chains that used to explode (|dq| 1e7 from sample 3) track and satisfy the dynamics."""
+    xml = chain_xml(n, kind=kind)
+    ds = simulate(spec_of(xml), 1000, seed=0)
+    assert ds.n_samples == 1000 and np.abs(ds.dq).max() < 50 and np.abs(ds.ddq).max() < 1e3
+    tau = inverse_dynamics(xml, ds)
+    np.testing.assert_allclose(ds.u, tau, atol=1e-9 * (1 + np.abs(tau).max()))
+
+
+@pytest.mark.parametrize("rate", [5.0, 20.0])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_spinbot_at_low_rates_is_stable(rate, seed):
+    """--rate 5 used to give |q3| 1.8e21; the gains now adapt to the rate."""
+    ds = simulate_spinbot(300, rate=rate, seed=seed)
+    assert np.all(np.abs(ds.q) < 10) and np.abs(ds.ddq).max() < 1e3
+    assert ds.rate == rate
+
+
+def test_a_rate_below_two_samples_per_movement_is_refused():
+    with pytest.raises(ParameterError, match=r"^rate: 1 Hz samples the shortest movement \(0.4 s\) 0.4"):
+        simulate_spinbot(300, rate=1.0)
+
+
+def test_unstable_gains_are_refused_with_the_reason():
+    with pytest.raises(SimulationError, match="simulation diverged: .*at 500 Hz"):
+        simulate(spec_of(chain_xml(5)), 500, kp=1e7, kd=0.0)
+
+
+def test_default_gains_unchanged_where_already_stable():
+    """The Spinbot's gains (diagonal mass matrix, 500 Hz) are the closed-loop formula's."""
+    from robolearn.simulate import default_gains
+
+    model = compile_spec(tracking_spec("spinbot"))
+    q0 = np.array([0.1, 0.0, 0.5])
+    kp, kd = default_gains(model, q0)
+    omega = 2 * np.pi * 4.0
+    inertia = np.array([2.0, 1.5 * 0.25, 1.5])
+    np.testing.assert_allclose(kp, inertia * omega**2, rtol=1e-9)
+    np.testing.assert_allclose(kd, 2 * inertia * omega, rtol=1e-9)
+
+
+# --- constraints, contacts, limits -------------------------------------------------------------
+
+
+LIMITED = 'range="-1.5 1.5" limited="true"'
+
+
+def test_limit_samples_are_dropped_and_counted_or_kept_and_flagged():
+    # A limit margin of 1 rad makes the limit act inside the target box.
+    xml = chain_xml(3, length=0.3, joint=f'{LIMITED} margin="1.0"')
+    ds = simulate(spec_of(xml), 1500, seed=1)
+    meta = ds.metadata
+    assert meta["constraint_samples"] > 0 and meta["dropped_samples"] == meta["constraint_samples"]
+    assert ds.n_samples == 1500 - meta["dropped_samples"] and meta["constraint_contaminated"] is False
+    # What remains is exactly rigid-body dynamics.
+    plain = xml.replace(' margin="1.0"', "")
+    np.testing.assert_allclose(ds.u, inverse_dynamics(plain, ds), atol=1e-9)
+    kept = simulate(spec_of(xml), 1500, seed=1, constraints="keep")
+    assert kept.n_samples == 1500 and kept.metadata["constraint_contaminated"] is True
+    assert kept.metadata["constraints"] == "kept"
+
+
+def test_contacts_are_off_by_default_and_said_so():
+    ground = '<geom type="plane" size="5 5 .1" pos="0 0 0.35"/>'
+    xml = chain_xml(3, length=0.3, world=ground)
+    ds = simulate(spec_of(xml), 500, seed=1)
+    assert ds.metadata["contact"] == "disabled" and ds.metadata["constraint_samples"] == 0
+    with pytest.raises(SimulationError, match="500 of 500 samples have an active"):
+        simulate(spec_of(xml), 500, seed=1, contact=True)
+    kept = simulate(spec_of(xml), 500, seed=1, contact=True, constraints="keep")
+    assert kept.metadata["contact"] == "enabled" and kept.metadata["constraint_contaminated"]
+
+
+def test_an_always_active_equality_needs_the_opt_in():
+    xml = chain_xml(3, extra='<equality><joint joint1="j1" joint2="j0"/></equality>')
+    with pytest.raises(SimulationError, match="keep them with constraints='keep'"):
+        simulate(spec_of(xml), 200)
+    assert simulate(spec_of(xml), 200, constraints="keep").metadata["constraint_samples"] == 200
+
+
+def test_targets_keep_a_margin_inside_the_joint_ranges():
+    xml = chain_xml(2, joint=LIMITED)
+    ds = simulate(spec_of(xml), 2000, seed=3)
+    assert np.abs(ds.q).max() < 1.5 * (1 - 2 * RANGE_MARGIN)
+    with pytest.raises(ParameterError, match="joint j0: targets .* leave its range"):
+        simulate(spec_of(xml), 100, workspace=[[-1.45, 1.0], [-1, 1]])
+
+
+def test_friction_flags_add_to_what_the_file_declares():
+    xml = chain_xml(2, joint='damping="0.3" frictionloss="0.1"')
+    model = compile_spec(tracking_spec(spec_of(xml), viscous=[0.2, 0.0], coulomb=0.05))
+    np.testing.assert_allclose(model.dof_damping, [0.5, 0.3])
+    np.testing.assert_allclose(model.dof_frictionloss, [0.15, 0.15])
+    ds = simulate(spec_of(xml), 100, viscous=0.2)
+    assert ds.metadata["viscous_added"] == [0.2, 0.2] and ds.metadata["coulomb_added"] == [0.0, 0.0]
+
+
+def test_the_files_torque_limits_bound_the_controller():
+    motors = ('<actuator><motor joint="j0" ctrlrange="-0.02 0.02" ctrllimited="true"/>'
+              '<motor joint="j1" gear="2" forcerange="-0.5 0.5" forcelimited="true"/></actuator>')
+    xml = chain_xml(2, mass=0.5, length=0.3, motor=motors)
+    model = compile_spec(tracking_spec(spec_of(xml)))
+    np.testing.assert_allclose(model.jnt_actfrcrange, [[-0.02, 0.02], [-1.0, 1.0]])
+    ds = simulate(spec_of(xml), 500, seed=0)
+    assert np.abs(ds.u[:, 0]).max() <= 0.02 + 1e-12
+    assert ds.metadata["torque_saturated_samples"] > 0
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, True])
+def test_bad_seeds_are_refused(seed):
+    with pytest.raises(ParameterError, match="^seed"):
+        simulate("spinbot", 10, seed=seed)
+
+
+# --- model errors: one line naming the file ------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("xml", "needle"),
+    [
+        ("<mujoco><worldbody><body></worldbody></mujoco>", "line 1: invalid XML (mismatched element"),
+        ('<mujoco><include file="nope.xml"/><worldbody/></mujoco>', "cannot open the included file"),
+        ('<mujoco><worldbody><body><joint type="hinge"/><inertial pos="0 0 0" mass="0" '
+         'diaginertia="0 0 0"/></body></worldbody></mujoco>', "MuJoCo cannot compile it: mass and inertia"),
+        ('<mujoco><worldbody><body><joint type="hinge"/><inertial pos="0 0 0" mass="nan" '
+         'diaginertia="1 1 1"/></body></worldbody></mujoco>', "contains a NaN value"),
+        ('<mujoco><worldbody><body><freejoint/><geom size=".1"/><body><joint name="h" type="hinge"/>'
+         '<geom size=".1"/></body></body></worldbody></mujoco>', "every hinge/slide joint (h) sits under"),
+        ('<mujoco><worldbody><body><geom size=".1"/></body></worldbody></mujoco>', "no hinge or slide"),
+        ("", "not a valid MJCF model"),
+    ],
+)
+def test_model_errors_are_one_line_naming_the_file(tmp_path, capfd, xml, needle):
+    path = tmp_path / "m.xml"
+    path.write_text(xml)
+    with pytest.raises(ModelError) as info:
+        simulate(str(path), 10)
+    message = str(info.value)
+    assert message.startswith(str(path)) and needle in message and "\n" not in message
+    assert main(["simulate", "--model", str(path), "--samples", "10", "--out",
+                 str(tmp_path / "d.npz")]) == 2
+    err = capfd.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and not (tmp_path / "d.npz").exists()
+
+
+# --- CLI ---------------------------------------------------------------------------------------
+
+
+def _run(argv, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    return code, capsys.readouterr()
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["spinbot", "simulate", "--seed", "-1"], "--seed: must be >= 0"),
+        (["simulate", "--model", "spinbot", "--samples", "10", "--seed", "-1"], "--seed: must be >= 0"),
+        (["simulate", "--model", "spinbot", "--samples", "10", "--out", "d.json"], "d.json: cannot tell"),
+        (["spinbot", "simulate", "--out", "."], "not a file name"),
+        (["spinbot", "simulate", "--out", "sub"], "cannot tell the format"),
+    ],
+)
+def test_cli_refuses_before_simulating(tmp_path, monkeypatch, capsys, argv, needle):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    if "--out" not in argv:
+        argv = [*argv, "--out", "d.txt"]
+    code, cap = _run(argv, capsys)
+    assert code == 2 and cap.err.startswith("error: ") and cap.err.count("\n") == 1
+    assert needle in cap.err and "Traceback" not in cap.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]
+
+
+def test_cli_out_under_a_file_or_a_directory_is_refused(tmp_path, capsys):
+    (tmp_path / "f.txt").write_text("x")
+    (tmp_path / "dir.txt").mkdir()
+    for out, needle in ((tmp_path / "f.txt" / "d.txt", "is not a directory"),
+                        (tmp_path / "dir.txt", "is a directory")):
+        code, cap = _run(["spinbot", "simulate", "--samples", "10", "--out", str(out)], capsys)
+        assert code == 2 and needle in cap.err and cap.err.count("\n") == 1
+
+
+def test_cli_metadata_reaches_the_file_and_the_summary(tmp_path, capsys):
+    out = tmp_path / "d.npz"
+    code, cap = _run(["spinbot", "simulate", "--samples", "50", "--rate", "5", "--viscous", "0.1",
+                      "--out", str(out), "--json"], capsys)
+    assert code == 0
+    summary = json.loads(cap.out)
+    assert summary["metadata"]["contact"] == "disabled" and summary["metadata"]["viscous_added"] == [0.1] * 3
+    from robolearn.dataset import load_dataset
+
+    ds = load_dataset(out)
+    assert ds.rate == 5.0 and ds.metadata["dropped_samples"] == 0 and np.all(np.abs(ds.q) < 10)
+
+
+def _subparsers(parser):
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            yield from action.choices.items()
+
+
+def test_every_option_of_simulate_and_spinbot_has_help():
+    from robolearn.cli import build_parser
+
+    top = dict(_subparsers(build_parser()))
+    parsers = {"simulate": top["simulate"], **{f"spinbot {k}": v for k, v in _subparsers(top["spinbot"])}}
+    assert {"simulate", "spinbot simulate", "spinbot evaluate"} <= set(parsers)
+    for name, parser in parsers.items():
+        for action in parser._actions:
+            if action.option_strings:
+                assert action.help and action.help.strip(), f"{name} {action.option_strings} has no help"
+
+
+def test_evaluate_with_a_bad_test_set_writes_nothing(tmp_path, capsys, course_data_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("\n".join(" ".join(["1e300"] * 5) for _ in range(12)))
+    fig = tmp_path / "fig"
+    code, cap = _run(["spinbot", "evaluate", str(course_data_path), "--test", str(bad), "--out", str(fig)],
+                     capsys)
+    assert code == 2 and "bad.txt, line 1, column 1: absurd magnitude" in cap.err
+    assert not fig.exists()
+    code, cap = _run(["spinbot", "evaluate", str(course_data_path), "--holdout", "0.99", "--out", str(fig)],
+                     capsys)
+    assert code == 2 and "--holdout" in cap.err and not fig.exists()
