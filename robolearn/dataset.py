@@ -76,6 +76,8 @@ _ALT_UNITS = {
     ("dq", "m"): {"m/s"},
     ("ddq", "m"): {"m/s^2", "m/s2", "m/s²"},
     ("u", "m"): {"N"},
+    ("uc", "rad"): {"Nm", "N m", "N*m", "N.m", "N·m"},
+    ("uc", "m"): {"N"},
 }
 
 
@@ -107,6 +109,13 @@ class TorqueDataset:
     source : str
         Where the data came from (the file path after :func:`load_dataset`);
         error messages name it.
+    constraint_force : ndarray, shape (N, n), or None
+        Generalised force of the joint-limit, equality and contact constraints
+        in each sample (zero where none acts), recorded only when constrained
+        samples are kept (:func:`robolearn.simulate.simulate` with
+        ``constraints="keep"``): ``u + constraint_force`` is then what the
+        rigid-body model explains. Stored in csv (``uc1``/``uc_j`` columns) and
+        npz (``constraint_force``); the course layout has no place for it.
     """
 
     q: np.ndarray
@@ -118,6 +127,7 @@ class TorqueDataset:
     units: tuple[str, ...] = field(default=())
     metadata: Mapping[str, object] = field(default_factory=dict)
     source: str = "<dataset>"
+    constraint_force: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         src = self.source
@@ -135,6 +145,16 @@ class TorqueDataset:
         shapes = {name: a.shape for name, a in arrays.items()}
         if len(set(shapes.values())) != 1:
             raise DataFormatError(src, f"q, dq, ddq and u differ in shape: {shapes}")
+        if self.constraint_force is not None:
+            fc = np.array(self.constraint_force, dtype=float)
+            if fc.ndim == 1:
+                fc = fc[:, None]
+            if fc.shape != arrays["q"].shape:
+                raise DataFormatError(
+                    src, f"constraint_force has shape {fc.shape}, q has {arrays['q'].shape}"
+                )
+            fc.setflags(write=False)
+            object.__setattr__(self, "constraint_force", fc)
         for name, arr in arrays.items():
             if arr is getattr(self, name):
                 arr = arr.copy()  # never freeze the caller's array
@@ -180,7 +200,8 @@ class TorqueDataset:
         """A copy with some fields changed (``rate=``, ``units=``, ``metadata=`` ...)."""
         fields = {"q": self.q, "dq": self.dq, "ddq": self.ddq, "u": self.u, "rate": self.rate,
                   "joint_names": self.joint_names, "units": self.units,
-                  "metadata": dict(self.metadata), "source": self.source}
+                  "metadata": dict(self.metadata), "source": self.source,
+                  "constraint_force": self.constraint_force}
         unknown = set(changes) - set(fields)
         if unknown:
             raise TypeError(f"unknown TorqueDataset fields {sorted(unknown)}")
@@ -189,8 +210,9 @@ class TorqueDataset:
 
     def subset(self, index) -> TorqueDataset:
         """Samples selected by a slice, mask or index array."""
+        fc = None if self.constraint_force is None else self.constraint_force[index]
         return self.replace(q=self.q[index], dq=self.dq[index], ddq=self.ddq[index],
-                            u=self.u[index])
+                            u=self.u[index], constraint_force=fc)
 
     def split(self, fraction: float = TRAIN_FRACTION) -> tuple[TorqueDataset, TorqueDataset]:
         """The first ``fraction`` of the samples and the rest: ``(train, test)``.
@@ -221,7 +243,8 @@ class TorqueDataset:
     def channel_names(self) -> list[str]:
         """Column names with units, e.g. ``['q1 [m]', ..., 'u3 [N]']``."""
         out = []
-        for group in GROUPS:
+        groups = GROUPS + (("uc",) if self.constraint_force is not None else ())
+        for group in groups:
             for name, unit in zip(self.joint_names, self.units, strict=True):
                 out.append(f"{_channel(group, name)} [{_unit(group, unit)}]")
         return out
@@ -243,9 +266,9 @@ def _channel(group: str, joint: str) -> str:
 
 def _unit(group: str, unit: str) -> str:
     if not unit:
-        return {"q": "-", "dq": "1/s", "ddq": "1/s^2", "u": "-"}[group]
+        return {"q": "-", "dq": "1/s", "ddq": "1/s^2", "u": "-", "uc": "-"}[group]
     force = {"m": "N", "rad": "Nm"}[unit]
-    return {"q": unit, "dq": f"{unit}/s", "ddq": f"{unit}/s^2", "u": force}[group]
+    return {"q": unit, "dq": f"{unit}/s", "ddq": f"{unit}/s^2", "u": force, "uc": force}[group]
 
 
 def _resolve_format(path: Path, fmt: str | None) -> str:
@@ -418,7 +441,7 @@ def _make(path: Path, q, dq, ddq, u, **kwargs) -> TorqueDataset:
 
 
 _HEADER = re.compile(r"^\s*([A-Za-z_][\w.\-]*)\s*(?:\[(.*)\])?\s*$")
-_DERIVED = re.compile(r"^(ddq|dq|u)(?:(\d+)|_(.+))$")
+_DERIVED = re.compile(r"^(ddq|dq|uc|u)(?:(\d+)|_(.+))$")
 
 
 def _csv_layout(path: Path, header: list[str], line: int):
@@ -451,14 +474,14 @@ def _csv_layout(path: Path, header: list[str], line: int):
             raise DataFormatError(path, f"column {header[c].strip()!r}: unknown position unit {unit!r} "
                                   "(m, rad or -)", line=line, column=c + 1)
         units.append(unit)
-    for group in GROUPS[1:]:
+    for group in (*GROUPS[1:], "uc"):
         columns[group] = [None] * len(joints)
     for group, index, joint, unit, c in derived:
         if joint is not None:
             where = joint_names.index(joint) if joint in joint_names else None
         elif f"q{index}" in joint_names:
             where = joint_names.index(f"q{index}")
-        elif group == "u" and 1 <= int(index) <= len(joints) and joint_names and \
+        elif group in ("u", "uc") and 1 <= int(index) <= len(joints) and joint_names and \
                 not any(_q_index(j) for j in joint_names):
             where = int(index) - 1  # u1..un of named joints: the joints in column order
         else:
@@ -483,6 +506,13 @@ def _csv_layout(path: Path, header: list[str], line: int):
             raise DataFormatError(
                 path, f"no {group} column for joints {', '.join(missing)}: each joint needs q, dq, "
                 f"ddq and u columns (e.g. q1, dq1, ddq1, u1)", line=line)
+    present = [c is not None for c in columns["uc"]]
+    if any(present) and not all(present):
+        missing = [joint_names[k] for k, ok in enumerate(present) if not ok]
+        raise DataFormatError(path, f"no uc (constraint force) column for joints {', '.join(missing)}",
+                              line=line)
+    if not any(present):
+        del columns["uc"]
     return joint_names, units, columns
 
 
@@ -521,6 +551,8 @@ def _load_csv(path: Path, n_joints: int | None) -> TorqueDataset:
                               f"columns' {joint_names}", line=1)
     kwargs.update(joint_names=tuple(joint_names), units=tuple(units))
     groups = [values[:, columns[g]] for g in GROUPS]
+    if "uc" in columns:
+        kwargs["constraint_force"] = values[:, columns["uc"]]
     return _make(path, *groups, **kwargs)
 
 
@@ -562,12 +594,12 @@ def _load_npz(path: Path, n_joints: int | None, max_bytes: int) -> TorqueDataset
         missing = [g for g in GROUPS if g not in files]
         if missing:
             raise DataFormatError(path, f"missing arrays {missing} (need {list(GROUPS)})")
-        unknown = sorted(files - set(GROUPS) - {"rate", "joint_names", "units", "metadata"})
+        optional = {"rate", "joint_names", "units", "metadata", "constraint_force"}
+        unknown = sorted(files - set(GROUPS) - optional)
         if unknown:
             raise DataFormatError(path, f"unknown arrays {unknown}")
         raw = {g: _npz_member(path, archive, g) for g in GROUPS}
-        extra = {k: _npz_member(path, archive, k) for k in ("rate", "joint_names", "units", "metadata")
-                 if k in files}
+        extra = {k: _npz_member(path, archive, k) for k in sorted(optional) if k in files}
     arrays = []
     for g in GROUPS:
         a = raw[g]
@@ -587,6 +619,14 @@ def _load_npz(path: Path, n_joints: int | None, max_bytes: int) -> TorqueDataset
     for g, a in zip(GROUPS, arrays, strict=True):
         _check_values(path, a, lambda i, j, g=g: (f" in {g}[{i}, {j}]", {}))
     kwargs: dict = {}
+    if "constraint_force" in extra:
+        fc = extra["constraint_force"]
+        if fc.dtype.kind not in "fiu" or fc.shape != arrays[0].shape:
+            raise DataFormatError(path, f"array 'constraint_force' must be real numbers of shape "
+                                  f"{arrays[0].shape}, got {fc.dtype} {fc.shape}")
+        fc = np.asarray(fc, dtype=float)
+        _check_values(path, fc, lambda i, j: (f" in constraint_force[{i}, {j}]", {}))
+        kwargs["constraint_force"] = fc
     if "rate" in extra:
         r = extra["rate"]
         if r.shape != () or r.dtype.kind not in "fiu":
@@ -678,6 +718,9 @@ def _header_line(ds: TorqueDataset, *, names: bool) -> str:
 def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
     """Serialise ``ds`` into the bytes of a ``fmt`` file (deterministic)."""
     if fmt == "course":
+        if ds.constraint_force is not None:
+            raise DataFormatError(ds.source, "the course layout has no constraint-force channel; "
+                                  "write .npz or .csv")
         buf = io.StringIO()
         buf.write(_header_line(ds, names=True))
         np.savetxt(buf, ds.rows(), fmt=_FLOAT_FMT, delimiter=" ")
@@ -686,11 +729,14 @@ def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
         buf = io.StringIO()
         buf.write(_header_line(ds, names=False))
         buf.write(",".join(ds.channel_names()) + "\n")
-        np.savetxt(buf, ds.rows().T, fmt=_FLOAT_FMT, delimiter=",")
+        rows = ds.rows() if ds.constraint_force is None else np.vstack([ds.rows(), ds.constraint_force.T])
+        np.savetxt(buf, rows.T, fmt=_FLOAT_FMT, delimiter=",")
         return buf.getvalue().encode()
     if fmt == "npz":
         buf = io.BytesIO()
         arrays = {g: np.ascontiguousarray(getattr(ds, g)) for g in GROUPS}
+        if ds.constraint_force is not None:
+            arrays["constraint_force"] = np.ascontiguousarray(ds.constraint_force)
         if ds.rate is not None:
             arrays["rate"] = np.float64(ds.rate)
         arrays["joint_names"] = np.array(ds.joint_names, dtype=str)

@@ -578,6 +578,7 @@ def simulate(
         "coulomb_added": _per_joint("coulomb", coulomb, n).tolist(),
     }
     keep = ~rec.constrained if constraints == "drop" else np.ones(n_samples, bool)
+    force = constraint_forces(mj_model, rec) if constraints == "keep" else None
     if keep.sum() < 2:
         raise SimulationError(
             f"{_model_label(model)}: {int(rec.constrained.sum())} of {n_samples} samples have an active "
@@ -585,7 +586,27 @@ def simulate(
             "samples are not rigid-body dynamics (remove the constraint from the model, or keep them "
             "with constraints='keep' / --keep-constrained, flagged in the metadata)"
         )
-    return as_dataset(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta)
+    ds = as_dataset(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta)
+    return ds if force is None else ds.replace(constraint_force=force)
+
+
+def constraint_forces(model: mujoco.MjModel, rec: Recording) -> np.ndarray:
+    """Generalised constraint force ``M (ddq - ddq_free)`` per sample (zero where none acts).
+
+    ``u + force`` is what the rigid-body model explains: the joint-limit, equality
+    and contact forces of the constrained samples, frictionloss excluded.
+    """
+    force = np.zeros_like(rec.u)
+    data = mujoco.MjData(model)
+    out = np.empty(model.nv)
+    for i in np.flatnonzero(rec.constrained):  # only constrained samples, an opt-in path
+        data.qpos[:] = rec.q[i]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_crb(model, data)
+        mujoco.mj_mulM(model, data, out, rec.ddq[i] - rec.ddq_free[i])
+        force[i] = out
+    return force
 
 
 def _model_label(model: ModelLike) -> str:

@@ -291,3 +291,15 @@ def test_bad_header_json_is_named(tmp_path):
     text = "# robolearn-dataset {bad\n" + "\n".join(" ".join(["1.0"] * 5) for _ in range(12))
     with pytest.raises(DataFormatError, match="line 1: bad robolearn-dataset header"):
         load_dataset(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize("fmt", ["csv", "npz"])
+def test_constraint_force_channel_round_trips(tmp_path, fmt):
+    ds = _ds().replace(constraint_force=np.arange(21.0).reshape(7, 3))
+    back = load_dataset(save_dataset(ds, tmp_path / f"d.{fmt}"))
+    np.testing.assert_array_equal(back.constraint_force, ds.constraint_force)
+    np.testing.assert_array_equal(back.subset(slice(2, 4)).constraint_force, ds.constraint_force[2:4])
+    assert _ds().constraint_force is None and load_dataset(save_dataset(_ds(), tmp_path / f"e.{fmt}")) \
+        .constraint_force is None
+    with pytest.raises(DataFormatError, match="no constraint-force channel"):
+        save_dataset(ds, tmp_path / "d.txt")

@@ -110,6 +110,11 @@ def test_limit_samples_are_dropped_and_counted_or_kept_and_flagged():
     kept = simulate(spec_of(xml), 1500, seed=1, constraints="keep")
     assert kept.n_samples == 1500 and kept.metadata["constraint_contaminated"] is True
     assert kept.metadata["constraints"] == "kept"
+    # The kept samples carry their constraint force: u + force is rigid-body dynamics.
+    tau = inverse_dynamics(plain, kept)
+    assert np.abs(kept.u - tau).max() > 0.1
+    np.testing.assert_allclose(kept.u + kept.constraint_force, tau, atol=1e-9)
+    assert np.count_nonzero(np.any(kept.constraint_force != 0, axis=1)) == meta["constraint_samples"]
 
 
 def test_contacts_are_off_by_default_and_said_so():
@@ -234,6 +239,25 @@ def test_cli_out_under_a_file_or_a_directory_is_refused(tmp_path, capsys):
                         (tmp_path / "dir.txt", "is a directory")):
         code, cap = _run(["spinbot", "simulate", "--samples", "10", "--out", str(out)], capsys)
         assert code == 2 and needle in cap.err and cap.err.count("\n") == 1
+
+
+def test_cli_keep_constrained_writes_the_force_channel(tmp_path, capsys):
+    xml = tmp_path / "eq.xml"
+    xml.write_text(chain_xml(3, extra='<equality><joint joint1="j1" joint2="j0"/></equality>'))
+    base = ["simulate", "--model", str(xml), "--samples", "100"]
+    code, cap = _run([*base, "--out", str(tmp_path / "d.npz")], capsys)
+    assert code == 2 and "100 of 100 samples" in cap.err and not (tmp_path / "d.npz").exists()
+    code, cap = _run([*base, "--keep-constrained", "--out", str(tmp_path / "d.txt")], capsys)
+    assert code == 2 and "--keep-constrained" in cap.err and not (tmp_path / "d.txt").exists()
+    from robolearn.dataset import load_dataset
+
+    for suffix in ("npz", "csv"):
+        out = tmp_path / f"d.{suffix}"
+        code, cap = _run([*base, "--keep-constrained", "--out", str(out)], capsys)
+        assert code == 0 and "100 samples had an active" in cap.out
+        ds = load_dataset(out)
+        assert ds.metadata["constraint_contaminated"] and ds.constraint_force.shape == (100, 3)
+        assert np.abs(ds.constraint_force).max() > 0
 
 
 def test_cli_metadata_reaches_the_file_and_the_summary(tmp_path, capsys):

@@ -69,7 +69,8 @@ def add_simulation_options(p: argparse.ArgumentParser, *, default_samples: int |
                    help="keep the model's contacts (default: disabled for identification data)")
     p.add_argument("--keep-constrained", action="store_true",
                    help="keep samples in which a joint limit, equality constraint or contact acts "
-                   "(default: drop them); the data set is then flagged constraint_contaminated")
+                   "(default: drop them), with their constraint force as channel uc; the data set is "
+                   "then flagged constraint_contaminated (.npz or .csv only)")
     p.add_argument("--format", choices=FORMATS,
                    help="file format (default: from the suffix; .txt is course)")
 
@@ -82,6 +83,9 @@ def check_output(args: argparse.Namespace) -> str:
         raise ParameterError("--out", f"{out} is a directory; give a file name")
     if out.parent.exists() and not out.parent.is_dir():
         raise ParameterError("--out", f"{out}: {out.parent} is not a directory")
+    if getattr(args, "keep_constrained", False) and fmt == "course":
+        raise ParameterError("--keep-constrained", "records the constraint force, which the course "
+                             "layout cannot hold; write .npz or .csv")
     return fmt
 
 
