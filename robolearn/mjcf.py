@@ -18,9 +18,11 @@ def resolve_model_path(model: str | Path) -> Path:
     """A shipped model name (``"spinbot"``) or a path to an MJCF file."""
     path = Path(model)
     if path.suffix.lower() == ".xml" or path.exists() or len(path.parts) > 1:
-        if not path.is_file():
-            raise ModelError(f"{path}: MJCF file not found")
-        return path
+        if path.is_file():
+            return path
+        if not path.exists() and path.parts[0] == "menagerie":  # a shipped third-party robot
+            return model_path(str(model))
+        raise ModelError(f"{path}: MJCF file not found")
     return model_path(str(model))
 
 
