@@ -1,43 +1,79 @@
-"""System identification for any MuJoCo hinge/slide chain (see the README section "Identification").
+"""System identification for any MuJoCo hinge/slide chain (see ``docs/identification.md``).
 
 - :mod:`~robolearn.identification.robot` - the chain as a Pinocchio model;
 - :mod:`~robolearn.identification.regressor` - stacked joint-torque regressor with
-  armature / viscous / Coulomb columns;
+  armature / viscous / Coulomb columns (by default those the MJCF declares);
 - :mod:`~robolearn.identification.base_parameters` - numerical base parameters;
 - :mod:`~robolearn.identification.estimators` - OLS, WLS, physically consistent SDP,
-  hybrid rigid-body + GP;
+  hybrid rigid-body + GP (scikit-learn style), and :class:`SheetLS`, the course sheet's
+  least squares on the Spinbot;
+- :mod:`~robolearn.identification.plausibility` - consistency verdicts with reasons;
+- :mod:`~robolearn.identification.metrics` - nMSE and relative errors;
+- :mod:`~robolearn.identification.truth` - comparison of a fit with the model's own parameters;
+- :mod:`~robolearn.identification.plots` - measured vs predicted torques for any chain;
 - :mod:`~robolearn.identification.excitation` - optimised Fourier-series excitation;
 - :mod:`~robolearn.identification.study` - samples-vs-error comparison;
 - :mod:`~robolearn.identification.reproduce` - the identification part of ``robolearn reproduce``.
+
+The names below are loaded on first use (PEP 562), so ``import robolearn.identification``
+does not pay for MuJoCo, Pinocchio, SciPy, cvxpy or scikit-learn.
 """
 
-from robolearn.identification.base_parameters import BaseParameters, base_parameters
-from robolearn.identification.estimators import (
-    ESTIMATORS,
-    OLS,
-    WLS,
-    HybridGP,
-    IdentifiabilityWarning,
-    PhysicalLS,
-    nmse,
-)
-from robolearn.identification.regressor import TorqueRegressor, random_states
-from robolearn.identification.reproduce import reproduce
-from robolearn.identification.robot import RigidBodyModel, load_robot
+from __future__ import annotations
 
-__all__ = [
-    "ESTIMATORS",
-    "OLS",
-    "WLS",
-    "BaseParameters",
-    "HybridGP",
-    "IdentifiabilityWarning",
-    "PhysicalLS",
-    "RigidBodyModel",
-    "TorqueRegressor",
-    "base_parameters",
-    "load_robot",
-    "nmse",
-    "random_states",
-    "reproduce",
-]
+import importlib
+import sys
+import types
+
+_WHERE = {
+    "BaseParameters": "base_parameters",
+    "base_parameters": "base_parameters",
+    "ESTIMATORS": "estimators",
+    "OLS": "estimators",
+    "WLS": "estimators",
+    "HybridGP": "estimators",
+    "IdentifiabilityWarning": "estimators",
+    "PhysicalLS": "estimators",
+    "SheetLS": "sheet",
+    "nmse": "metrics",
+    "relative_error": "metrics",
+    "violations": "plausibility",
+    "TorqueRegressor": "regressor",
+    "random_states": "regressor",
+    "reproduce": "reproduce",
+    "RigidBodyModel": "robot",
+    "load_robot": "robot",
+    "compare_to_truth": "truth",
+    "torque_figure": "plots",
+}
+
+__all__ = sorted(_WHERE)
+
+
+#: Functions named like the submodule that defines them: the package attribute is the function
+#: (as with an eager ``from .base_parameters import base_parameters``), even after the import
+#: system binds the loaded submodule to the package.
+_SHADOWED = frozenset({"base_parameters", "reproduce"})
+
+
+class _Package(types.ModuleType):
+    def __setattr__(self, name: str, value) -> None:
+        if (name in _SHADOWED and isinstance(value, types.ModuleType)
+                and value.__name__ == f"{self.__name__}.{name}" and hasattr(value, name)):
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -27,58 +27,97 @@ its (numerical) null space - e.g. everything that needs a joint that never
 moved - are reported by an :class:`IdentifiabilityWarning` naming them, their
 estimates are ``nan`` with infinite standard error, and prediction uses the
 minimum-norm solution (which is exact on data like the training data).
+
+Verdicts: ``fit`` sets ``plausible_`` together with ``violations_``, the list of
+violated conditions (per body: negative mass, inertia not positive definite,
+triangle inequality, centre of mass out of bounds; unidentified or non-finite
+estimates; non-finite nMSE) - see :mod:`~robolearn.identification.plausibility`.
+``plausible_`` is True exactly when that list is empty.
+
+Regressor columns default to what the MJCF declares (``armature``, ``viscous``,
+``coulomb`` = ``None``; see :class:`~robolearn.identification.regressor.TorqueRegressor`).
+cvxpy and scikit-learn are imported where used, not with this module.
 """
 
 from __future__ import annotations
 
+import inspect
 import warnings
 
-import cvxpy as cp
 import numpy as np
-import scipy.linalg
-from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from robolearn.errors import ParameterError, RobolearnError
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
+from robolearn.identification.metrics import nmse
+from robolearn.identification.plausibility import base_violations, violations
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.progress import progress
 
 SOLVERS = ("CLARABEL", "SCS")
 
+#: Largest magnitude accepted in q, dq, ddq and u: beyond it the data are badly scaled (wrong
+#: units or an exploded simulation) and the least squares would overflow or lose all precision.
+MAX_ABS = 1e8
+
+__all__ = [
+    "ESTIMATORS",
+    "MAX_ABS",
+    "OLS",
+    "SOLVERS",
+    "WLS",
+    "EstimatorBase",
+    "HybridGP",
+    "IdentifiabilityWarning",
+    "PhysicalLS",
+    "check_U",
+    "consistent_variables",
+    "data_identifiability",
+    "nmse",
+    "physically_consistent",
+    "split_X",
+]
+
 
 class IdentifiabilityWarning(UserWarning):
-    """The data do not excite some base parameters (e.g. a joint never moved)."""
+    """The data do not excite some base parameters (e.g. a joint that never moved)."""
 
 
-def nmse(U: np.ndarray, U_hat: np.ndarray) -> np.ndarray:
-    """Normalised mean squared error per joint: ``mean((u - u_hat)^2) / var(u)``."""
-    U, U_hat = np.asarray(U, float), np.asarray(U_hat, float)
-    var = U.var(axis=0)
-    return ((U - U_hat) ** 2).mean(axis=0) / np.where(var > 0, var, np.nan)
+def _check_scale(name: str, a: np.ndarray) -> None:
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise ParameterError(name, f"contains non-finite values (first at sample {bad[0]})")
+    big = float(np.abs(a).max(initial=0.0))
+    if big > MAX_ABS:
+        raise ParameterError(
+            name, f"values up to {big:.3g} are badly scaled for identification (limit {MAX_ABS:.0e}): "
+            "check the units, or whether the simulation that produced them diverged",
+        )
 
 
 def split_X(X: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``X = [q, dq, ddq]`` (N, 3n) into its three (N, n) blocks, validated."""
-    X = np.asarray(X, dtype=float)
+    try:
+        X = np.asarray(X, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("X", "must be a real numeric array") from None
     if X.ndim != 2 or X.shape[1] != 3 * n:
         raise ParameterError(
             "X", f"expected shape (N, {3 * n}) = [q, dq, ddq] of {n} joints, got {X.shape}"
         )
-    if not np.all(np.isfinite(X)):
-        raise ParameterError("X", "contains non-finite values")
+    _check_scale("X", X)
     return X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
 
 
-def _check_U(U: np.ndarray, N: int, n: int) -> np.ndarray:
-    U = np.asarray(U, dtype=float)
+def check_U(U: np.ndarray, N: int, n: int) -> np.ndarray:
+    try:
+        U = np.asarray(U, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("U", "must be a real numeric array") from None
     if U.ndim == 1 and n == 1:
         U = U[:, None]
     if U.shape != (N, n):
         raise ParameterError("U", f"expected shape ({N}, {n}), got {U.shape}")
-    if not np.all(np.isfinite(U)):
-        raise ParameterError("U", "contains non-finite values")
+    _check_scale("U", U)
     return U
 
 
@@ -102,18 +141,53 @@ def data_identifiability(
     return identified, safe, null
 
 
-class _RigidBody(RegressorMixin, BaseEstimator):
+class EstimatorBase:
+    """scikit-learn's estimator protocol without importing scikit-learn: ``get_params``,
+    ``set_params`` (so :func:`sklearn.base.clone` works), a readable ``repr`` and ``score``
+    (R^2 averaged over joints, as ``RegressorMixin.score`` with uniform averaging)."""
+
+    @classmethod
+    def _param_names(cls) -> list[str]:
+        sig = inspect.signature(cls.__init__)
+        return [p for p in sig.parameters if p != "self"]
+
+    def get_params(self, deep: bool = True) -> dict:
+        return {name: getattr(self, name) for name in self._param_names()}
+
+    def set_params(self, **params):
+        valid = self._param_names()
+        for key, value in params.items():
+            if key not in valid:
+                raise ParameterError(key, f"unknown parameter of {type(self).__name__} (known: {valid})")
+            setattr(self, key, value)
+        return self
+
+    def __repr__(self) -> str:
+        defaults = {k: v.default for k, v in inspect.signature(type(self).__init__).parameters.items()}
+        shown = [f"{k}={v!r}" for k, v in self.get_params().items()
+                 if not (isinstance(defaults.get(k), str | int | float | bool | type(None))
+                         and defaults.get(k) == v)]
+        return f"{type(self).__name__}({', '.join(shown)})"
+
+    def score(self, X, U) -> float:
+        """Mean over joints of ``1 - nMSE`` (the coefficient of determination R^2)."""
+        U = np.asarray(U, dtype=float)
+        return float(np.mean(1.0 - nmse(U, self.predict(X))))
+
+
+class _RigidBody(EstimatorBase):
     """Shared machinery: regressor, base parameters, data checks, prediction."""
 
     def __init__(
         self,
         model="spinbot",
         *,
-        armature: bool = False,
-        viscous: bool = False,
-        coulomb: bool = False,
+        armature: bool | None = None,
+        viscous: bool | None = None,
+        coulomb: bool | None = None,
         seed: int = 0,
         fixed: dict[str, float] | None = None,
+        check_plausibility: bool = True,
     ) -> None:
         self.model = model
         self.armature = armature
@@ -121,6 +195,7 @@ class _RigidBody(RegressorMixin, BaseEstimator):
         self.coulomb = coulomb
         self.seed = seed
         self.fixed = fixed
+        self.check_plausibility = check_plausibility
 
     # -- set-up ---------------------------------------------------------------------------
     def _setup(self, X, U):
@@ -146,10 +221,12 @@ class _RigidBody(RegressorMixin, BaseEstimator):
             self.base_ = base_parameters(reg, seed=self.seed)
         n = reg.n_joints
         q, dq, ddq = split_X(X, n)
-        U = _check_U(U, q.shape[0], n)
+        U = check_U(U, q.shape[0], n)
         if q.shape[0] < 2:
             raise ParameterError("X", f"need at least 2 samples, got {q.shape[0]}")
         Y = reg(q, dq, ddq)
+        if not np.all(np.isfinite(Y)):
+            raise ParameterError("X", "the regressor overflows on these samples (badly scaled data)")
         self.n_features_in_ = 3 * n
         Yb = self.base_.columns(Y[..., self.free_index_])
         return Y, Yb, U - self._fixed_part(Y), U
@@ -202,6 +279,34 @@ class _RigidBody(RegressorMixin, BaseEstimator):
         Yb = self.base_.columns(Y[..., self.free_index_])
         self.condition_number_ = _condition(Yb.reshape(-1, self.base_.n_base))
 
+    def _common_violations(self) -> list[str]:
+        """Reasons that forbid any verdict: unidentified parameters, non-finite numbers."""
+        out = []
+        if not np.all(self.identified_):
+            names = [self.base_.names[k] for k in np.flatnonzero(~self.identified_)]
+            out.append(f"not identifiable from these data: {len(names)} of {self.base_.n_base} base "
+                       f"parameters are not determined ({', '.join(names)})")
+        bad = [j for j, v in zip(self.regressor_.robot.joint_names, self.nmse_, strict=True)
+               if not np.isfinite(v)]
+        if bad:
+            out.append(f"training nMSE is not finite for joints {', '.join(bad)}")
+        return out
+
+    def _set_verdict(self) -> None:
+        """Set ``violations_`` and ``plausible_`` (scikit-learn rule: every fitted attribute in fit)."""
+        reasons = self._common_violations()
+        if not self.check_plausibility:
+            self.violations_ = [*reasons, "plausibility not checked (check_plausibility=False)"]
+            self.plausible_ = False
+            return
+        if not reasons:
+            reasons = base_violations(
+                self.regressor_, self.base_, self.base_parameters_,
+                fixed=dict(zip(self.fixed_index_.tolist(), self.fixed_values_.tolist(), strict=True)),
+            )
+        self.violations_ = reasons
+        self.plausible_ = not reasons
+
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
         return self.base_.columns(Y[..., self.free_index_]) @ self.coef_ + self._fixed_part(Y)
 
@@ -222,15 +327,6 @@ class _RigidBody(RegressorMixin, BaseEstimator):
         """The estimate as name -> value (base parameters for OLS/WLS)."""
         return self.base_parameter_dict()
 
-    @property
-    def plausible_(self) -> bool:
-        """Whether some physically consistent parameter vector has these base parameters."""
-        if not hasattr(self, "_plausible"):
-            self._plausible = physically_consistent(
-                self.regressor_, self.base_, self.base_parameters_,
-                fixed=dict(zip(self.fixed_index_.tolist(), self.fixed_values_.tolist(), strict=True)),
-            )
-        return self._plausible
 
 
 def _condition(A: np.ndarray) -> float:
@@ -246,13 +342,17 @@ class OLS(_RigidBody):
     model
         Shipped name, MJCF path, spec or :class:`~robolearn.identification.robot.RigidBodyModel`.
     armature, viscous, coulomb
-        Add per-joint rotor inertia / viscous / Coulomb friction parameters.
+        Per-joint rotor inertia / viscous / Coulomb friction parameters; ``None`` (default):
+        exactly those the MJCF declares (see :class:`TorqueRegressor`).
     seed
         Seed of the random states used to find the base parameters.
     fixed
         Standard parameters held at given values (name -> value), e.g. the
         sheet's point-mass structure (every moment and inertia of the Spinbot's
         bodies zero, only the masses free); their columns move to the right-hand side.
+    check_plausibility
+        Decide ``plausible_`` with a small semidefinite program (cvxpy); ``False`` skips it
+        (``plausible_`` is then False with the reason "not checked"), e.g. inside studies.
 
     Attributes
     ----------
@@ -263,6 +363,8 @@ class OLS(_RigidBody):
     nmse_ : ndarray (n,)  training nMSE per joint
     condition_number_ : float  of the (unweighted) base regressor
     unidentified_ : list of str  base parameters the data do not determine
+    plausible_ : bool  some physically consistent standard vector has these base parameters
+    violations_ : list of str  why not (empty exactly when ``plausible_``)
     """
 
     def fit(self, X, U) -> OLS:
@@ -273,6 +375,7 @@ class OLS(_RigidBody):
         s2 = float((resid**2).sum()) / max(N * n - int(self.identified_.sum()), 1)
         self.covariance_ = s2 * self._cov_scaled
         self._finish(Y, U)
+        self._set_verdict()
         return self
 
 
@@ -294,16 +397,18 @@ class WLS(_RigidBody):
         self,
         model="spinbot",
         *,
-        armature: bool = False,
-        viscous: bool = False,
-        coulomb: bool = False,
+        armature: bool | None = None,
+        viscous: bool | None = None,
+        coulomb: bool | None = None,
         seed: int = 0,
         fixed: dict[str, float] | None = None,
+        check_plausibility: bool = True,
         max_iter: int = 20,
         tol: float = 1e-6,
     ) -> None:
         super().__init__(
-            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed
+            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed,
+            check_plausibility=check_plausibility,
         )
         self.max_iter = max_iter
         self.tol = tol
@@ -334,10 +439,11 @@ class WLS(_RigidBody):
         self.weights_ = w
         self.covariance_ = self._cov_scaled
         self._finish(Y, U)
+        self._set_verdict()
         return self
 
 
-def _pseudo_inertia_parameters(J: cp.Expression) -> list[cp.Expression]:
+def _pseudo_inertia_parameters(J) -> list:
     """Pinocchio's 10 parameters as linear functions of the pseudo-inertia ``J``.
 
     ``J = [[Sigma, h], [h^T, m]]`` with ``Sigma = tr(I)/2 * 1 - I``, so
@@ -350,8 +456,14 @@ def _pseudo_inertia_parameters(J: cp.Expression) -> list[cp.Expression]:
     ]  # fmt: skip
 
 
-def _consistent_variables(reg: TorqueRegressor):
-    """cvxpy parameter vector built from PSD pseudo-inertias and non-negative friction."""
+def consistent_variables(reg: TorqueRegressor):
+    """cvxpy parameter vector built from PSD pseudo-inertias and non-negative friction.
+
+    Returns ``(pi, Js)``: the standard parameters as a cvxpy expression and the
+    pseudo-inertia variables, one per Pinocchio joint.
+    """
+    import cvxpy as cp
+
     n = reg.n_joints
     Js = [cp.Variable((4, 4), PSD=True, name=f"J{k}") for k in range(n)]
     parts = []
@@ -363,11 +475,16 @@ def _consistent_variables(reg: TorqueRegressor):
     return pi, Js
 
 
-def _solve(problem: cp.Problem, solver: str) -> None:
+def _solve(problem, solver: str) -> None:
+    import cvxpy as cp
+
     try:
         problem.solve(solver=solver)
-    except cp.error.SolverError as exc:
-        raise RobolearnError(f"solver {solver} failed: {exc}") from None
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BaseException as exc:  # solvers may panic (pyo3 PanicException is a BaseException)
+        raise RobolearnError(f"solver {solver} failed ({type(exc).__name__}); the data may be "
+                             "badly scaled") from None
     if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         raise RobolearnError(f"solver {solver}: problem status {problem.status}")
 
@@ -383,24 +500,13 @@ def physically_consistent(
 ) -> bool:
     """Whether some physically consistent standard vector projects onto ``theta``.
 
-    Solves ``min |K pi - theta|`` over consistent ``pi`` (nan entries of ``theta``
-    are ignored) and compares the distance with ``rtol * max(1, |theta|)``.
+    Solves ``min |K pi - theta|`` over consistent ``pi`` and compares the distance with
+    ``rtol * max(1, |theta|)``; non-finite ``theta`` or a solver failure give False
+    (:func:`~robolearn.identification.plausibility.base_violations` says why).
     ``fixed`` maps standard-parameter indices to held values; ``base`` then
     describes the remaining (free) parameters in index order.
     """
-    theta = np.asarray(theta, dtype=float)
-    keep = np.isfinite(theta)
-    if not keep.any():
-        return False
-    pi, _ = _consistent_variables(reg)
-    fixed = fixed or {}
-    free = np.setdiff1d(np.arange(reg.n_parameters), np.array(sorted(fixed), dtype=int))
-    K = base.projection[keep]
-    gap = K @ pi[free] - theta[keep]
-    constraints = [pi[i] == v for i, v in fixed.items()]
-    problem = cp.Problem(cp.Minimize(cp.norm(gap, "inf")), constraints)
-    _solve(problem, solver)
-    return bool(problem.value <= rtol * max(1.0, float(np.abs(theta[keep]).max())))
+    return not base_violations(reg, base, theta, fixed=fixed, solver=solver, rtol=rtol)
 
 
 class PhysicalLS(_RigidBody):
@@ -426,7 +532,9 @@ class PhysicalLS(_RigidBody):
 
     Attributes
     ----------
-    As :class:`OLS`, plus ``parameters_`` (standard, n_parameters) and ``solver_status_``.
+    As :class:`OLS`, plus ``parameters_`` (standard, n_parameters) and ``solver_status_``;
+    ``violations_`` checks ``parameters_`` body by body (the constraints make them consistent
+    up to the solver's tolerance) besides identifiability and finite nMSE.
     ``std_errors_`` are the unconstrained (WLS/OLS) asymptotic values at the same data,
     an approximation that ignores active constraints.
     """
@@ -435,18 +543,20 @@ class PhysicalLS(_RigidBody):
         self,
         model="spinbot",
         *,
-        armature: bool = False,
-        viscous: bool = False,
-        coulomb: bool = False,
+        armature: bool | None = None,
+        viscous: bool | None = None,
+        coulomb: bool | None = None,
         seed: int = 0,
         fixed: dict[str, float] | None = None,
+        check_plausibility: bool = True,
         prior=None,
         regularization: float = 1e-6,
         solver: str = "CLARABEL",
         weighted: bool = False,
     ) -> None:
         super().__init__(
-            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed
+            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed,
+            check_plausibility=check_plausibility,
         )
         self.prior = prior
         self.regularization = regularization
@@ -460,7 +570,7 @@ class PhysicalLS(_RigidBody):
             raise ParameterError("regularization", f"must be >= 0, got {self.regularization}")
         unconstrained = (WLS if self.weighted else OLS)(
             self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-            seed=self.seed, fixed=self.fixed,
+            seed=self.seed, fixed=self.fixed, check_plausibility=False,
         )
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
@@ -476,7 +586,7 @@ class PhysicalLS(_RigidBody):
         self.n_features_in_ = unconstrained.n_features_in_
         n, p = reg.n_joints, reg.n_parameters
         q, dq, ddq = split_X(X, n)
-        U = _check_U(U, q.shape[0], n)
+        U = check_U(U, q.shape[0], n)
         Y = reg(q, dq, ddq)
         w = unconstrained.weights_ if self.weighted else np.ones(n)
         A = (Y * w[None, :, None]).reshape(-1, p)
@@ -487,7 +597,9 @@ class PhysicalLS(_RigidBody):
         prior = np.zeros(p) if self.prior is None else np.asarray(self.prior, dtype=float)
         if prior.shape != (p,) or not np.all(np.isfinite(prior)):
             raise ParameterError("prior", f"expected {p} finite standard parameters")
-        pi, _ = _consistent_variables(reg)
+        import cvxpy as cp
+
+        pi, _ = consistent_variables(reg)
         objective = cp.sum_squares(R @ pi - Q.T @ b) / rows
         if self.regularization > 0:
             objective = objective + self.regularization * cp.sum_squares(pi - prior)
@@ -504,7 +616,14 @@ class PhysicalLS(_RigidBody):
         self.covariance_ = unconstrained.covariance_
         self._finish(Y, U)
         self.base_parameters_ = self.coef_.copy()  # defined by the standard solution
-        self._plausible = True
+        # the verdict on the standard solution itself: named per body, never assumed
+        reasons = self._common_violations()
+        if not np.all(np.isfinite(self.parameters_)):
+            reasons.append(f"solver {self.solver} returned non-finite parameters")
+        else:
+            reasons += violations(reg, self.parameters_)
+        self.violations_ = reasons
+        self.plausible_ = not reasons
         return self
 
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
@@ -533,7 +652,7 @@ def _lbfgs_capped(obj_func, initial_theta, bounds):
     return res.x, res.fun
 
 
-class HybridGP(RegressorMixin, BaseEstimator):
+class HybridGP(EstimatorBase):
     """Rigid-body model plus a per-joint Gaussian-process residual.
 
     The residual ``u - u_rbd`` of each joint is modelled by a GP with an ARD
@@ -576,9 +695,9 @@ class HybridGP(RegressorMixin, BaseEstimator):
         self,
         model="spinbot",
         *,
-        armature: bool = False,
-        viscous: bool = False,
-        coulomb: bool = False,
+        armature: bool | None = None,
+        viscous: bool | None = None,
+        coulomb: bool | None = None,
         seed: int = 0,
         rbd: str = "ols",
         n_subset: int = 300,
@@ -602,13 +721,16 @@ class HybridGP(RegressorMixin, BaseEstimator):
             raise ParameterError("n_subset", f"must be an integer >= 2, got {self.n_subset!r}")
         if isinstance(self.n_inducing, bool) or int(self.n_inducing) < 0:
             raise ParameterError("n_inducing", f"must be an integer >= 0, got {self.n_inducing!r}")
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
         rbd = _RBD[self.rbd](
             self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
             seed=self.seed,
         ).fit(X, U)
         self.rbd_ = rbd
         X = np.asarray(X, dtype=float)
-        U = _check_U(U, X.shape[0], rbd.regressor_.n_joints)
+        U = check_U(U, X.shape[0], rbd.regressor_.n_joints)
         resid = U - rbd.predict(X)
         rng = np.random.default_rng(self.seed)
         N = X.shape[0]
@@ -640,7 +762,7 @@ class HybridGP(RegressorMixin, BaseEstimator):
         self.nmse_ = nmse(U, self.predict(X))
         return self
 
-    def _sparse_weights(self, gp: GaussianProcessRegressor, Z: np.ndarray, r: np.ndarray):
+    def _sparse_weights(self, gp, Z: np.ndarray, r: np.ndarray):
         """DTC weights ``(s^2 K_mm + K_mN K_Nm)^-1 K_mN r`` in the GP's normalised units."""
         signal, noise = gp.kernel_.k1, gp.kernel_.k2.noise_level
         mean, std = float(r.mean()), float(r.std()) or 1.0
@@ -655,6 +777,8 @@ class HybridGP(RegressorMixin, BaseEstimator):
         self._offsets.append((mean, std))
         # A is PSD but can be ill-conditioned (tiny learned noise, close inducing inputs):
         # a symmetric eigen-solve that drops the numerically null directions
+        import scipy.linalg
+
         w, V = scipy.linalg.eigh(A)
         keep = w > 1e-12 * w.max()
         return V[:, keep] @ ((V[:, keep].T @ b) / w[keep])

@@ -184,6 +184,15 @@ def _body_regressor_soa(vl, w, al, aw) -> tuple[np.ndarray, np.ndarray]:
     return f, tau
 
 
+def declared(flag: bool | None, values: np.ndarray, name: str) -> bool:
+    """``flag`` if given, else whether the model declares a non-zero value for some joint."""
+    if flag is None:
+        return bool(np.any(np.asarray(values, dtype=float) != 0.0))
+    if not isinstance(flag, bool | np.bool_):
+        raise ParameterError(name, f"must be True, False or None (from the model), got {flag!r}")
+    return bool(flag)
+
+
 class TorqueRegressor:
     """``Y(q, dq, ddq)`` for a chain, with optional armature / viscous / Coulomb columns.
 
@@ -192,7 +201,11 @@ class TorqueRegressor:
     model
         Anything :func:`robolearn.identification.robot.load_robot` accepts.
     armature, viscous, coulomb
-        Append one column per joint for rotor inertia, viscous and Coulomb friction.
+        One column per joint for rotor inertia (MuJoCo ``armature``), viscous damping
+        (``damping``) and Coulomb friction (``frictionloss``). ``None`` (default): read from
+        the model - a column set is included exactly when the MJCF declares a non-zero value
+        for some joint, so that :meth:`true_parameters` is the simulated model's complete
+        parameter vector. ``True`` / ``False`` force the columns on or off.
     backend
         ``"numpy"`` (vectorised, default) or ``"pinocchio"`` (one call per sample);
         see the module docstring.
@@ -209,13 +222,16 @@ class TorqueRegressor:
         self,
         model,
         *,
-        armature: bool = False,
-        viscous: bool = False,
-        coulomb: bool = False,
+        armature: bool | None = None,
+        viscous: bool | None = None,
+        coulomb: bool | None = None,
         backend: str = "numpy",
     ) -> None:
         self.robot: RigidBodyModel = load_robot(model)
-        self.armature, self.viscous, self.coulomb = bool(armature), bool(viscous), bool(coulomb)
+        m = self.robot.mj_model
+        self.armature = declared(armature, m.dof_armature, "armature")
+        self.viscous = declared(viscous, m.dof_damping, "viscous")
+        self.coulomb = declared(coulomb, m.dof_frictionloss, "coulomb")
         if backend not in BACKENDS:
             raise ParameterError("backend", f"unknown {backend!r} (choose from {BACKENDS})")
         self.backend = backend
@@ -237,7 +253,7 @@ class TorqueRegressor:
             self._coordinate.append((k, float(np.sign(s[k]))) if along else None)
         self._hinge = [t == "hinge" for t in self.robot.joint_types]
         names = self.robot.inertial_parameter_names()
-        for flag, prefix in ((armature, "Ia"), (viscous, "Fv"), (coulomb, "Fc")):
+        for flag, prefix in ((self.armature, "Ia"), (self.viscous, "Fv"), (self.coulomb, "Fc")):
             if flag:
                 names += [f"{prefix}_{j}" for j in self.robot.joint_names]
         self.names: list[str] = names
@@ -255,7 +271,13 @@ class TorqueRegressor:
         return len(self.names)
 
     def true_parameters(self) -> np.ndarray:
-        """The MuJoCo model's own parameter vector in :attr:`names` order."""
+        """The MuJoCo model's own parameter vector in :attr:`names` order.
+
+        With the default (model-declared) columns, ``self(q, dq, ddq) @ true_parameters()``
+        is MuJoCo's ``mj_inverse`` of the unconstrained model (tested), and
+        ``base_parameters(self).project(true_parameters())`` is the ground truth that an
+        identification from noise-free simulated data must recover.
+        """
         m = self.robot.mj_model
         parts = [self.robot.inertial_parameters()]
         if self.armature:

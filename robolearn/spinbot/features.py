@@ -16,11 +16,8 @@ import numpy as np
 
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import DataFormatError
-
-THETA_NAMES = ("m1+m2", "m2", "g(m1+m2)")
-G_NOMINAL = 9.81
-G_TOLERANCE = 0.05  # relative deviation of g that makes an estimate implausible
-Z95 = 1.959963984540054  # two-sided 95% normal quantile
+from robolearn.identification.metrics import nmse  # noqa: F401 - the one nMSE, re-exported
+from robolearn.identification.sheet import G_NOMINAL, G_TOLERANCE, THETA_NAMES, Z95, SheetLS  # noqa: F401
 
 
 def feature_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
@@ -43,7 +40,8 @@ def stacked_features(ds: TorqueDataset) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class SheetFit:
-    """Result of :func:`fit_sheet_model`. All arrays are plain numpy."""
+    """The result of :func:`fit_sheet_model`: a plain-data view of a fitted
+    :class:`~robolearn.identification.sheet.SheetLS` (the one implementation)."""
 
     theta: np.ndarray
     covariance: np.ndarray
@@ -107,55 +105,17 @@ class SheetFit:
         }
 
 
-def nmse(u: np.ndarray, u_hat: np.ndarray) -> np.ndarray:
-    """Per-joint normalised MSE: mean squared error over the variance of the measurement."""
-    var = np.var(u, axis=0)
-    mse = np.mean((u - u_hat) ** 2, axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(var > 0, mse / np.where(var > 0, var, 1.0), np.inf * (mse > 0))
-
-
 def fit_sheet_model(ds: TorqueDataset) -> SheetFit:
-    """Least-squares fit of theta = [m1+m2, m2, g(m1+m2)] (SVD-based ``lstsq``).
-
-    The covariance is the sandwich (heteroscedasticity-consistent) estimate
-    ``(Phi^T Phi)^-1 Phi^T Omega Phi (Phi^T Phi)^-1`` with ``Omega`` holding each
-    joint's residual variance, since the three joints' noise differs in scale
-    and unit.
-    """
-    phi, u = stacked_features(ds)
-    n = ds.n_samples
-    if n < 2:
-        raise DataFormatError("<dataset>", f"need at least 2 samples to fit 3 parameters, got {n}")
-    theta, _, rank, sv = np.linalg.lstsq(phi, u, rcond=None)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
-    residual = (u - phi @ theta).reshape(n, 3)
-    dof = max(3 * n - 3, 1)
-    joint_var = np.sum(residual**2, axis=0) / dof * 3  # per-joint residual variance
-    pinv_normal = np.linalg.pinv(phi.T @ phi)
-    weights = np.tile(joint_var, n)
-    meat = phi.T @ (phi * weights[:, None])
-    cov = pinv_normal @ meat @ pinv_normal
-    u_hat = (phi @ theta).reshape(n, 3)
-    fit = SheetFit(
-        theta=theta,
-        covariance=cov,
-        n_samples=n,
-        condition_number=cond,
-        rmse=np.sqrt(np.mean((ds.u - u_hat) ** 2, axis=0)),
-        nmse=nmse(ds.u, u_hat),
+    """Least-squares fit of theta = [m1+m2, m2, g(m1+m2)]: :class:`SheetLS` on a data set."""
+    if ds.n_joints != 3:
+        raise DataFormatError("<dataset>", f"the Spinbot has 3 joints, the data set has {ds.n_joints}")
+    est = SheetLS().fit(ds.X, ds.u)
+    return SheetFit(
+        theta=est.coef_,
+        covariance=est.covariance_,
+        n_samples=est.n_samples_,
+        condition_number=est.condition_number_,
+        rmse=est.rmse_,
+        nmse=est.nmse_,
+        warnings=list(est.violations_),
     )
-    if rank < 3:
-        fit.warnings.append(
-            f"features are rank deficient (rank {rank} < 3): some parameters are not identifiable"
-        )
-    phys = fit.physical
-    if phys["m1"] < 0:
-        fit.warnings.append(f"m1 = {phys['m1']:.4g} kg is negative (physically implausible)")
-    if phys["m2"] < 0:
-        fit.warnings.append(f"m2 = {phys['m2']:.4g} kg is negative (physically implausible)")
-    if not abs(phys["g"] - G_NOMINAL) <= G_TOLERANCE * G_NOMINAL:
-        fit.warnings.append(
-            f"g = {phys['g']:.4g} m/s^2 is more than {G_TOLERANCE:.0%} away from {G_NOMINAL}"
-        )
-    return fit

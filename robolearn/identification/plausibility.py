@@ -1,0 +1,144 @@
+"""Physical plausibility of identified parameters, with the reasons when it fails.
+
+A standard parameter vector is *physically consistent* when, for every body,
+the mass is non-negative, the rotational inertia about the centre of mass is
+positive definite and its principal moments satisfy the triangle inequalities
+(equivalently, the 4 x 4 pseudo-inertia is positive definite; Wensing, Kim &
+Slotine 2017), the centre of mass lies within a bound of its joint frame, and
+armature and friction coefficients are non-negative. :func:`violations` names
+every failed condition per body or joint.
+
+Base parameters (OLS, WLS) are plausible when some consistent standard vector
+projects onto them; :func:`base_violations` decides that with a small
+semidefinite program and reports the base parameters that no consistent vector
+reaches. A verdict needs identified, finite numbers: non-finite or unidentified
+estimates are violations in themselves, and a solver failure is reported as
+"undecided", never as plausible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Default bound (m) on the distance of a body's centre of mass from its joint frame.
+COM_BOUND = 2.0
+
+
+def _rel_tol(x: float) -> float:
+    return 1e-9 * max(1.0, abs(x))
+
+
+def violations(reg, pi: np.ndarray, *, com_bound: float = COM_BOUND, rtol: float = 1e-7) -> list[str]:
+    """Violated consistency conditions of a standard parameter vector, one string each.
+
+    Parameters
+    ----------
+    reg
+        The :class:`~robolearn.identification.regressor.TorqueRegressor` defining the order.
+    pi
+        Standard parameters (``reg.n_parameters``).
+    com_bound
+        Largest allowed distance (m) of a centre of mass from its joint frame.
+    rtol
+        Relative tolerance of the eigenvalue tests (round-off of an SDP solution).
+    """
+    pi = np.asarray(pi, dtype=float)
+    out: list[str] = []
+    if pi.shape != (reg.n_parameters,):
+        return [f"expected {reg.n_parameters} parameters, got shape {pi.shape}"]
+    bad = [reg.names[i] for i in np.flatnonzero(~np.isfinite(pi))]
+    if bad:
+        return [f"non-finite parameters: {', '.join(bad)}"]
+    for k, link in enumerate(reg.robot.link_names):
+        m, h = pi[10 * k], pi[10 * k + 1 : 10 * k + 4]
+        Ixx, Ixy, Iyy, Ixz, Iyz, Izz = pi[10 * k + 4 : 10 * k + 10]
+        I_o = np.array([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]])
+        scale = max(abs(m), np.abs(I_o).max(), np.abs(h).max())
+        if scale == 0.0:
+            continue  # an inertia-free intermediate joint of a multi-joint body
+        if m < -_rel_tol(scale):
+            out.append(f"body {link}: negative mass {m:.6g} kg")
+            continue
+        if m <= _rel_tol(scale):
+            if np.abs(h).max() > _rel_tol(scale) or np.abs(I_o).max() > _rel_tol(scale):
+                out.append(f"body {link}: zero mass with non-zero first or second moments")
+            continue
+        c = h / m
+        dist = float(np.linalg.norm(c))
+        if dist > com_bound:
+            out.append(f"body {link}: centre of mass {dist:.4g} m from its joint frame "
+                       f"(outside the bound {com_bound:g} m)")
+        I_c = I_o - m * (dist**2 * np.eye(3) - np.outer(c, c))
+        ev = np.linalg.eigvalsh(I_c)
+        tol = rtol * max(float(np.abs(ev).max()), 1e-12)
+        if ev[0] <= -tol:
+            out.append(f"body {link}: inertia about the centre of mass is not positive definite "
+                       f"(principal moments {', '.join(f'{e:.4g}' for e in ev)} kg m^2)")
+        elif ev[0] + ev[1] < ev[2] - tol:
+            out.append(f"body {link}: principal moments {', '.join(f'{e:.4g}' for e in ev)} kg m^2 "
+                       "violate the triangle inequality")
+    n = reg.n_joints
+    k = 10 * n
+    for flag, what in ((reg.armature, "armature"), (reg.viscous, "viscous friction"),
+                       (reg.coulomb, "Coulomb friction")):
+        if not flag:
+            continue
+        for j, joint in enumerate(reg.robot.joint_names):
+            v = pi[k + j]
+            if v < -_rel_tol(v):
+                out.append(f"joint {joint}: negative {what} {v:.6g}")
+        k += n
+    return out
+
+
+def base_violations(
+    reg,
+    base,
+    theta: np.ndarray,
+    *,
+    identified: np.ndarray | None = None,
+    fixed: dict[int, float] | None = None,
+    solver: str = "CLARABEL",
+    rtol: float = 1e-6,
+) -> list[str]:
+    """Why no physically consistent standard vector has the base parameters ``theta``.
+
+    Returns an empty list when one exists. Unidentified or non-finite base parameters
+    are reasons in themselves (a verdict needs identified numbers), and a solver that
+    cannot decide is reported as such.
+    """
+    theta = np.asarray(theta, dtype=float)
+    if identified is not None and not np.all(identified):
+        names = [base.names[i] for i in np.flatnonzero(~np.asarray(identified))]
+        return [f"not identifiable from these data: {len(names)} base parameters are not "
+                f"determined ({', '.join(names)})"]
+    if not np.all(np.isfinite(theta)):
+        names = [base.names[i] for i in np.flatnonzero(~np.isfinite(theta))]
+        return [f"non-finite base parameters: {', '.join(names)}"]
+    import cvxpy as cp
+
+    from robolearn.identification.estimators import consistent_variables
+
+    pi, _ = consistent_variables(reg)
+    fixed = fixed or {}
+    free = np.setdiff1d(np.arange(reg.n_parameters), np.array(sorted(fixed), dtype=int))
+    scale = max(1.0, float(np.abs(theta).max()))
+    t = cp.Variable()
+    gap = base.projection @ pi[free] - theta
+    constraints = [cp.abs(gap) <= t] + [pi[i] == v for i, v in fixed.items()]
+    problem = cp.Problem(cp.Minimize(t), constraints)
+    try:
+        problem.solve(solver=solver)
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BaseException as exc:  # any solver failure (even a pyo3 panic): undecided, never plausible
+        return [f"plausibility undecided: solver {solver} failed ({type(exc).__name__})"]
+    if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or pi.value is None:
+        return [f"plausibility undecided: solver {solver} returned status {problem.status}"]
+    if problem.value <= rtol * scale:
+        return []
+    dist = np.abs(base.projection @ np.asarray(pi.value)[free] - theta)
+    worst = np.argsort(dist)[::-1][: min(5, dist.size)]
+    named = "; ".join(f"{base.names[i]} (off by {dist[i]:.3g})" for i in worst if dist[i] > rtol * scale)
+    return [f"no physically consistent parameters reproduce these base parameters; closest "
+            f"consistent set misses {named}"]
