@@ -23,27 +23,28 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from robolearn.spinbot import fit_sheet_model, load_dataset
+    # the same code path as ``robolearn identify --model spinbot --method sheet``
+    from robolearn.cli.identify import identify
 
-    ds = load_dataset(args.data, args.format)
-    fit = fit_sheet_model(ds)
-    result = fit.to_dict()
-    result["data"] = str(args.data)
+    out, fit, _ = identify("spinbot", args.data, fmt=args.format, method="sheet")
+    result = dict(out["sheet"], data=str(args.data))
+    for note in out["warnings"]:
+        sys.stderr.write(f"warning: {note}\n")
     if args.json:
         print(dumps(result))
         return 0
-    phys, ci = fit.physical, fit.confidence_intervals()
-    print(f"{args.data}: {ds.n_samples} samples")
-    for name, value, se in zip(result["theta_names"], fit.theta, fit.std_errors, strict=True):
+    phys, ci = fit.physical_, fit.confidence_intervals()
+    print(f"{args.data}: {out['samples']} samples")
+    for name, value, se in zip(result["theta_names"], fit.coef_, fit.std_errors_, strict=True):
         print(f"  {name:>10} = {value:10.4f}  (std error {se:.4f})")
     for name, unit in (("m1", "kg"), ("m2", "kg"), ("g", "m/s^2")):
         lo, hi = ci[name]
         print(f"  {name:>10} = {phys[name]:10.4f} {unit}  (95% CI {lo:.4f} .. {hi:.4f})")
-    print("  nMSE per joint: " + ", ".join(f"{v:.3e}" for v in fit.nmse))
-    print(f"  condition number {fit.condition_number:.3g}")
-    for warning in fit.warnings:
+    print("  nMSE per joint: " + ", ".join(f"{v:.3e}" for v in fit.nmse_))
+    print(f"  condition number {fit.condition_number_:.3g}")
+    for warning in fit.violations_:
         print(f"  warning: {warning}")
-    print("  plausible" if fit.plausible else "  IMPLAUSIBLE estimate")
+    print("  plausible" if fit.plausible_ else "  IMPLAUSIBLE estimate")
     return 0
 
 

@@ -1,0 +1,85 @@
+"""Measured versus predicted joint forces for any chain, as a :class:`matplotlib.figure.Figure`.
+
+Library code builds the figure and never selects a backend; ``robolearn identify --plot DIR``
+saves it as PNG and PDF.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from robolearn.errors import ParameterError
+
+
+def torque_figure(
+    u: np.ndarray,
+    u_hat: np.ndarray,
+    joint_names: Sequence[str],
+    joint_types: Sequence[str],
+    *,
+    rate: float | None = None,
+    title: str = "measured vs predicted joint forces",
+    max_columns: int = 3,
+):
+    """One panel per joint (any number of joints): measured and predicted force over time.
+
+    Parameters
+    ----------
+    u, u_hat
+        Measured and predicted forces, shape (N, n).
+    joint_names, joint_types
+        Per joint; the unit follows the type (``"slide"``: N, ``"hinge"``: N m).
+    rate
+        Sample rate in Hz: the x axis is time in seconds (else the sample index).
+    """
+    from matplotlib.figure import Figure
+
+    u, u_hat = np.atleast_2d(np.asarray(u, float)), np.atleast_2d(np.asarray(u_hat, float))
+    if u.shape != u_hat.shape or u.shape[1] != len(joint_names) or len(joint_types) != len(joint_names):
+        raise ParameterError("u_hat", f"shapes differ: u {u.shape}, u_hat {u_hat.shape}, "
+                             f"{len(joint_names)} names, {len(joint_types)} types")
+    n = u.shape[1]
+    cols = max(1, min(max_columns, n))
+    rows = -(-n // cols)
+    fig = Figure(figsize=(4.2 * cols, 2.6 * rows + 0.6), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False)
+    t = np.arange(u.shape[0]) / rate if rate else np.arange(u.shape[0])
+    for j in range(rows * cols):
+        ax = axes[j // cols, j % cols]
+        if j >= n:
+            ax.set_axis_off()
+            continue
+        unit = "N" if joint_types[j] == "slide" else "N m"
+        ax.plot(t, u[:, j], color="0.2", lw=1.2, label="measured")
+        ax.plot(t, u_hat[:, j], color="tab:orange", lw=1.0, ls="--", label="predicted")
+        ax.set_title(joint_names[j], fontsize=10)
+        ax.set_ylabel(f"force [{unit}]")
+        ax.set_xlabel("time [s]" if rate else "sample")
+        ax.grid(alpha=0.3)
+        if j == 0:
+            ax.legend(fontsize=8, loc="best")
+    fig.suptitle(title)
+    return fig
+
+
+def figure_bytes(fig, fmt: str, dpi: int = 150) -> bytes:
+    """The figure encoded as ``fmt`` (``"png"`` or ``"pdf"``), for an atomic write."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi)
+    return buf.getvalue()
+
+
+def save_figure(fig, out_dir: str | Path, stem: str) -> list[Path]:
+    """Write ``stem.png`` (dpi 150) and ``stem.pdf`` into ``out_dir`` atomically."""
+    from robolearn.io import atomic_write_bytes
+
+    out = []
+    for fmt in ("png", "pdf"):
+        path = Path(out_dir) / f"{stem}.{fmt}"
+        atomic_write_bytes(path, figure_bytes(fig, fmt))
+        out.append(path)
+    return out
