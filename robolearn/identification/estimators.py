@@ -49,7 +49,7 @@ import numpy as np
 from robolearn.errors import ParameterError, RobolearnError
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
 from robolearn.identification.metrics import nmse
-from robolearn.identification.plausibility import base_violations, violations
+from robolearn.identification.plausibility import base_violations, listed, violations
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.progress import progress
 
@@ -285,7 +285,7 @@ class _RigidBody(EstimatorBase):
         if not np.all(self.identified_):
             names = [self.base_.names[k] for k in np.flatnonzero(~self.identified_)]
             out.append(f"not identifiable from these data: {len(names)} of {self.base_.n_base} base "
-                       f"parameters are not determined ({', '.join(names)})")
+                       f"parameters are not determined ({listed(names)})")
         bad = [j for j, v in zip(self.regressor_.robot.joint_names, self.nmse_, strict=True)
                if not np.isfinite(v)]
         if bad:

@@ -24,6 +24,13 @@ import numpy as np
 COM_BOUND = 2.0
 
 
+def listed(names, limit: int = 6) -> str:
+    """``a, b, c and 4 more``: a readable prefix of a long list of parameter names."""
+    names = list(names)
+    head = ", ".join(names[:limit])
+    return head if len(names) <= limit else f"{head} and {len(names) - limit} more"
+
+
 def _rel_tol(x: float) -> float:
     return 1e-9 * max(1.0, abs(x))
 
@@ -48,7 +55,7 @@ def violations(reg, pi: np.ndarray, *, com_bound: float = COM_BOUND, rtol: float
         return [f"expected {reg.n_parameters} parameters, got shape {pi.shape}"]
     bad = [reg.names[i] for i in np.flatnonzero(~np.isfinite(pi))]
     if bad:
-        return [f"non-finite parameters: {', '.join(bad)}"]
+        return [f"non-finite parameters: {listed(bad)}"]
     for k, link in enumerate(reg.robot.link_names):
         m, h = pi[10 * k], pi[10 * k + 1 : 10 * k + 4]
         Ixx, Ixy, Iyy, Ixz, Iyz, Izz = pi[10 * k + 4 : 10 * k + 10]
@@ -111,10 +118,10 @@ def base_violations(
     if identified is not None and not np.all(identified):
         names = [base.names[i] for i in np.flatnonzero(~np.asarray(identified))]
         return [f"not identifiable from these data: {len(names)} base parameters are not "
-                f"determined ({', '.join(names)})"]
+                f"determined ({listed(names)})"]
     if not np.all(np.isfinite(theta)):
         names = [base.names[i] for i in np.flatnonzero(~np.isfinite(theta))]
-        return [f"non-finite base parameters: {', '.join(names)}"]
+        return [f"non-finite base parameters: {listed(names)}"]
     import cvxpy as cp
 
     from robolearn.identification.estimators import consistent_variables
@@ -138,7 +145,7 @@ def base_violations(
     if problem.value <= rtol * scale:
         return []
     dist = np.abs(base.projection @ np.asarray(pi.value)[free] - theta)
-    worst = np.argsort(dist)[::-1][: min(5, dist.size)]
+    worst = np.argsort(dist)[::-1][: min(3, dist.size)]
     named = "; ".join(f"{base.names[i]} (off by {dist[i]:.3g})" for i in worst if dist[i] > rtol * scale)
     return [f"no physically consistent parameters reproduce these base parameters; closest "
             f"consistent set misses {named}"]
