@@ -109,7 +109,9 @@ def identify(model, data, *, fmt=None, method="ols", armature=None, viscous=None
                          f"slide); {model} has {', '.join(robot.joint_types)}")
     if method in ("sheet",) and truth:
         raise ParameterError("--truth", "needs a rigid-body method (ols, wls, physical, hybrid)")
-    ds = load_dataset(data, fmt, n_joints=robot.n_joints)
+    # the sheet's 12-channel layout is checked by the loader (it names the file and the count);
+    # any other model by check_dataset, which names the model's joints
+    ds = load_dataset(data, fmt, n_joints=3 if method == "sheet" else None)
     check_dataset(robot, ds, source=str(data), model=str(model))
     notes = range_warnings(robot, ds.q)
     train, test = ds, None

@@ -53,11 +53,11 @@ def torque_figure(
         if j >= n:
             ax.set_axis_off()
             continue
-        unit = "N" if joint_types[j] == "slide" else "N m"
+        label = "force [N]" if joint_types[j] == "slide" else "torque [N m]"
         ax.plot(t, u[:, j], color="0.2", lw=1.2, label="measured")
         ax.plot(t, u_hat[:, j], color="tab:orange", lw=1.0, ls="--", label="predicted")
         ax.set_title(joint_names[j], fontsize=10)
-        ax.set_ylabel(f"force [{unit}]")
+        ax.set_ylabel(label)
         ax.set_xlabel("time [s]" if rate else "sample")
         ax.grid(alpha=0.3)
         if j == 0:

@@ -1,0 +1,225 @@
+"""Identification refuses what it cannot support and says why (issues 11, 12, 14)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+from robolearn.cli import main
+from robolearn.dataset import TorqueDataset, save_dataset
+from robolearn.errors import ModelError, ParameterError
+from robolearn.identification import OLS, WLS, IdentifiabilityWarning, PhysicalLS, TorqueRegressor
+from robolearn.identification.truth import check_dataset, exact_dataset
+
+ARM3 = """<mujoco model="hinge3">
+  <worldbody>
+    <body name="a"><joint name="h1" type="hinge" axis="0 0 1" range="-1 1"/>
+      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.04"/>
+      <body name="b" pos="0.5 0 0"><joint name="h2" type="hinge" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04"/>
+        <body name="c" pos="0.4 0 0"><joint name="h3" type="hinge" axis="0 1 0"/>
+          <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03"/>
+        </body></body></body>
+  </worldbody>
+</mujoco>"""
+
+
+def _run(argv, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    return code, capsys.readouterr()
+
+
+def _one_error_line(captured, needle):
+    err = captured.err
+    assert err.startswith("error: ") and err.count("\n") == 1 and needle in err, err
+    assert "Traceback" not in err and "DLASCL" not in captured.out
+
+
+@pytest.fixture
+def arm3_path(tmp_path):
+    path = tmp_path / "hinge3.xml"
+    path.write_text(ARM3)
+    return path
+
+
+def test_spinbot_data_on_a_three_hinge_arm_is_refused(arm3_path, tmp_path, capsys):
+    ds = exact_dataset("spinbot", 100, seed=0)
+    data = save_dataset(ds, tmp_path / "spin.npz")
+    code, captured = _run(["identify", "--model", str(arm3_path), "--data", str(data)], capsys)
+    assert code == 2
+    _one_error_line(captured, "joint h1 is a hinge")  # the Spinbot names its joints q1..q3
+    from robolearn.identification import load_robot
+
+    robot = load_robot(str(arm3_path))
+    named = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u, joint_names=("x", "h2", "h3"))
+    with pytest.raises(ModelError, match="joint names differ .*'x' vs 'h1'"):
+        check_dataset(robot, named)
+
+
+def test_joint_count_mismatch_names_both(tmp_path, capsys):
+    data = save_dataset(exact_dataset("pend2d", 50, seed=0), tmp_path / "p.npz")
+    code, captured = _run(["identify", "--model", "spinbot", "--data", str(data)], capsys)
+    assert code == 2
+    _one_error_line(captured, "2 joints in the data but spinbot has 3 (q1, q2, q3)")
+
+
+def test_references_outside_the_joint_range_warn(arm3_path, tmp_path, capsys):
+    ds = exact_dataset(str(arm3_path), 300, seed=2)
+    q = ds.q.copy()
+    q[:40, 0] = 1.5  # h1's range is [-1, 1]
+    from robolearn.identification import load_robot
+
+    robot = load_robot(str(arm3_path))
+    bad = TorqueDataset(q, ds.dq, ds.ddq, robot.mj_inverse(q, ds.dq, ds.ddq),
+                        joint_names=ds.joint_names, units=ds.units)
+    data = save_dataset(bad, tmp_path / "out.npz")
+    code, captured = _run(["identify", "--model", str(arm3_path), "--data", str(data), "--json"],
+                          capsys)
+    assert code == 0
+    out = json.loads(captured.out)
+    assert any("joint h1: 40 of 300 samples outside its range" in w for w in out["warnings"])
+
+
+def test_plausible_is_set_in_fit_and_updated_by_a_refit():
+    ds = exact_dataset("menagerie/iiwa14", 400, seed=5)
+    est = OLS("menagerie/iiwa14").fit(ds.X, ds.u)
+    assert est.plausible_ is True and est.violations_ == []
+    est.fit(ds.X, -ds.u)  # flipped torques: gravity points up, inertias negative
+    assert est.plausible_ is False and est.violations_
+    assert "no physically consistent parameters" in est.violations_[0]
+    assert "plausible_" in vars(est)  # a fitted attribute, not a lazily cached property
+
+
+def test_physical_violations_name_the_body():
+    from robolearn.identification.plausibility import violations
+
+    reg = TorqueRegressor("menagerie/ur5e")
+    pi = reg.true_parameters()
+    k = reg.robot.link_names.index("forearm_link")
+    pi[10 * k] = -1.0
+    assert violations(reg, reg.true_parameters()) == []
+    assert violations(reg, pi) == ["body forearm_link: negative mass -1 kg"]
+    pi = reg.true_parameters()
+    pi[10 * k + 4] = -5.0  # Ixx about the joint frame: inertia about the COM not PD
+    assert "body forearm_link: inertia about the centre of mass" in violations(reg, pi)[0]
+    pi = reg.true_parameters()
+    pi[10 * k + 1] = 10.0 * pi[10 * k]  # COM 10 m away
+    assert any("centre of mass" in v and "outside the bound" in v for v in violations(reg, pi))
+
+
+@pytest.mark.parametrize("method", ["ols", "wls", "physical", "sheet"])
+def test_values_near_1e300_are_refused_with_one_line(method, tmp_path, capsys):
+    ds = exact_dataset("spinbot", 200, seed=1)
+    huge = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u * 1e300, joint_names=ds.joint_names,
+                         units=ds.units)
+    data = save_dataset(huge, tmp_path / "huge.npz")
+    code, captured = _run(["identify", "--model", "spinbot", "--data", str(data), "--method",
+                           method], capsys)
+    assert code == 2
+    _one_error_line(captured, "badly scaled")
+    assert captured.out == ""
+
+
+def test_unidentifiable_data_are_never_plausible():
+    ds = exact_dataset("menagerie/ur5e", 300, seed=3)
+    zeros = np.zeros_like(ds.X), np.zeros_like(ds.u)
+    for est in (OLS("menagerie/ur5e"), WLS("menagerie/ur5e"), PhysicalLS("menagerie/ur5e")):
+        for X, U in (zeros, (ds.X[:2], ds.u[:2])):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", IdentifiabilityWarning)
+                est.fit(X, U)
+            assert est.plausible_ is False
+            assert est.violations_[0].startswith("not identifiable from these data")
+
+
+def test_ols_plausibility_never_raises_solver_errors(capsys, tmp_path):
+    ds = exact_dataset("pend2d", 300, seed=0)
+    flipped = TorqueDataset(ds.q, ds.dq, ds.ddq, -ds.u, joint_names=ds.joint_names, units=ds.units)
+    data = save_dataset(flipped, tmp_path / "f.npz")
+    code, captured = _run(["identify", "--model", "pend2d", "--data", str(data), "--json"], capsys)
+    assert code == 0
+    out = json.loads(captured.out)
+    assert out["plausible"] is False and out["violations"]
+    assert "problem status" not in captured.err
+
+
+def test_one_nmse_definition():
+    from robolearn.identification import estimators, metrics
+    from robolearn.spinbot import features
+
+    assert features.nmse is metrics.nmse is estimators.nmse
+    u = np.array([[1.0, 2.0], [1.0, 3.0]])
+    np.testing.assert_array_equal(metrics.nmse(u, u), [0.0, 0.0])
+    assert metrics.nmse(u, u + 1)[0] == np.inf  # zero variance, wrong prediction
+
+
+def test_sheet_is_an_estimator_and_both_commands_agree(course_data_path, capsys):
+    from sklearn.base import clone
+
+    from robolearn.identification import SheetLS
+    from robolearn.spinbot import course_dataset, fit_sheet_model
+
+    ds = course_dataset()
+    est = SheetLS().fit(ds.X, ds.u)
+    assert est is not None and clone(est).get_params() == est.get_params()
+    np.testing.assert_allclose(est.coef_, fit_sheet_model(ds).theta)
+    assert main(["spinbot", "identify", str(course_data_path), "--json"]) == 0
+    a = json.loads(capsys.readouterr().out)
+    assert main(["identify", "--model", "spinbot", "--data", str(course_data_path), "--method",
+                 "sheet", "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)
+    assert a["theta"] == b["sheet"]["theta"] and a["plausible"] == b["plausible"] is False
+    assert b["violations"] == a["warnings"]
+    assert clone(OLS("spinbot", seed=3)).get_params()["seed"] == 3
+
+
+def test_regressor_flags_turn_model_columns_off(capsys, tmp_path):
+    data = save_dataset(exact_dataset("menagerie/ur5e", 400, seed=0), tmp_path / "u.npz")
+    assert main(["identify", "--model", "menagerie/ur5e", "--data", str(data), "--no-viscous",
+                 "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["regressor_columns"] == {"armature": True, "viscous": False, "coulomb": False}
+    assert "far above the noise level" in captured.err  # the file's damping is unexplained
+
+
+def test_import_is_light():
+    code = ("import sys, robolearn.identification as i; "
+            "heavy = [m for m in ('cvxpy', 'sklearn', 'mujoco', 'pinocchio', 'scipy') "
+            "if m in sys.modules]; print(heavy); assert not heavy; "
+            "import robolearn.identification.estimators; "
+            "assert 'cvxpy' not in sys.modules and 'sklearn' not in sys.modules")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_every_identify_option_has_help():
+    from robolearn.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    ident = sub.choices["identify"]
+    missing = [a.dest for a in ident._actions if not a.help and a.dest != "help"]
+    assert missing == []
+
+
+def test_bad_seed_and_holdout_are_one_line_errors(capsys, course_data_path):
+    for argv, needle in ((["--seed", "-1"], "--seed"), (["--holdout", "1.5"], "--holdout")):
+        code, captured = _run(["identify", "--model", "spinbot", "--data", str(course_data_path),
+                               *argv], capsys)
+        assert code == 2
+        _one_error_line(captured, needle)
+
+
+def test_physical_scale_check_happens_before_the_solver():
+    ds = exact_dataset("spinbot", 50, seed=0)
+    with pytest.raises(ParameterError, match="badly scaled"):
+        PhysicalLS("spinbot").fit(ds.X * 1e300, ds.u)
