@@ -28,9 +28,8 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from benchmarks._timing import row
-from robolearn import dmp
 from robolearn.throw import ThrowEnv
-from robolearn.throw import env as throw_env
+from robolearn.throw import _engine as throw_engine
 
 BATCHES = (25, 250, 1000)
 
@@ -91,21 +90,20 @@ class _Bare:
     def __init__(self, env: ThrowEnv, batch: int, thetas: np.ndarray) -> None:
         m = env.model
         p = env.profile
-        serial = batch < throw_env._SERIAL_BELOW or env.nthread <= 1  # as one-throw models
+        serial = batch < throw_engine.SERIAL_BELOW or env.nthread <= 1  # as one-throw models
         nthread = 0 if serial else env.nthread
         self.runner = mj_rollout.Rollout(nthread=nthread)
         self.data = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
         self.models = [m] * batch
         self.nstep = p.n_control_steps * p.n_substeps
-        self.spec = env._control_spec
+        self.spec = env.layout.control_spec
         ncontrol = mujoco.mj_stateSize(m, self.spec)
-        self.init = np.tile(env._initial, (batch, 1))
-        traj = dmp.trajectories(thetas, p.dmp)
-        self.ctrl = np.ascontiguousarray(env._controls(traj, batch))  # incl. the weld schedule
+        self.init = np.tile(env.initial_state, (batch, 1))
+        self.ctrl = np.ascontiguousarray(env.controls(thetas)[1])  # incl. the weld schedule
         assert self.ctrl.shape == (batch, self.nstep, ncontrol)
         self.state = np.empty((batch, self.nstep, self.init.shape[1]))
         self.sens = np.empty((batch, self.nstep, m.nsensordata))
-        self.chunk = max(1, -(-batch // max(throw_env._CHUNK_DIV * env.nthread, 1)))  # as ThrowEnv
+        self.chunk = max(1, -(-batch // max(throw_engine.CHUNK_DIV * env.nthread, 1)))  # as ThrowEnv
 
     def __call__(self) -> None:
         self.runner.rollout(self.models, self.data, self.init, self.ctrl, control_spec=self.spec,
@@ -120,22 +118,22 @@ class _BarePacked(_Bare):
     """Bare rollout of the packed course model ThrowEnv uses (K throws per MjModel)."""
 
     def __init__(self, env: ThrowEnv, batch: int, thetas: np.ndarray) -> None:
-        pack = env._pack(env._copies(batch))
+        engine = env._engine
+        pack = engine.pack(engine.copies(batch))
         self.copies = pack.copies
         rows = pack.rows(batch)
-        serial = batch < env._serial_below or env.nthread <= 1
+        serial = engine.serial(batch)
         nthread = 0 if serial else env.nthread
         self.runner = mj_rollout.Rollout(nthread=nthread)
         self.data = [mujoco.MjData(pack.model) for _ in range(max(nthread, 1))]
         self.models = [pack.model] * rows
         self.nstep = env.profile.n_control_steps
-        self.spec = env._control_spec
-        self.init = pack.pack_state(np.tile(env._initial, (batch, 1)))
-        traj = dmp.trajectories(thetas, env.profile.dmp)
-        self.ctrl = np.ascontiguousarray(pack.pack_controls(env._controls(traj, batch)))
+        self.spec = env.layout.control_spec
+        self.init = pack.pack_state(np.tile(env.initial_state, (batch, 1)))
+        self.ctrl = np.ascontiguousarray(pack.pack_controls(env.controls(thetas)[1]))
         self.state = np.empty((rows, self.nstep, pack.nstate))
         self.sens = np.empty((rows, self.nstep, pack.model.nsensordata))
-        self.chunk = max(1, -(-rows // max(throw_env._CHUNK_DIV * env.nthread, 1)))
+        self.chunk = max(1, -(-rows // max(throw_engine.CHUNK_DIV * env.nthread, 1)))
 
 
 def _paired(fn_a, fn_b, batch: int, rounds: int) -> tuple[float, float]:

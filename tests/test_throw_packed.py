@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robolearn import dmp
-from robolearn.throw import DIVERGENCE_PENALTY, ThrowEnv
+from robolearn.throw import DIVERGENCE_PENALTY, RolloutEngine, ThrowEnv, get_profile
 
 
 @pytest.fixture(scope="module")
@@ -15,22 +15,29 @@ def env():
         yield e
 
 
+@pytest.fixture(scope="module")
+def engine():
+    eng = RolloutEngine(get_profile("course"), 2)
+    yield eng
+    eng.close()
+
+
 @pytest.mark.parametrize("copies", [2, 7, 25])
-def test_packed_equals_single(env, copies):
+def test_packed_equals_single(engine, copies):
     rng = np.random.default_rng(copies)
     thetas = rng.normal(scale=300, size=(31, 10))  # not a multiple of the copies: padding
-    traj = dmp.trajectories(thetas, env.profile.dmp)
-    ctrl = env._controls(traj, len(thetas))
-    init = np.tile(env._initial, (len(thetas), 1))
-    single = env._course(init, ctrl, env._pack(1))
-    packed = env._course(init, ctrl, env._pack(copies))
+    traj = dmp.trajectories(thetas, engine.profile.dmp)
+    ctrl = engine.controls(traj.q, traj.qd)
+    init = np.tile(engine.initial, (len(thetas), 1))
+    single = [(s.copy(), e.copy()) for s, e in engine.course(init, ctrl, engine.pack(1))]
+    packed = engine.course(init, ctrl, engine.pack(copies))
     for (s1, e1), (s2, e2) in zip(single, packed, strict=True):
         np.testing.assert_array_equal(s1, s2)
         np.testing.assert_array_equal(e1, e2)
 
 
-def test_layout_is_the_strided_fast_path(env):
-    assert env._pack(5)._regular
+def test_layout_is_the_strided_fast_path(engine):
+    assert engine.pack(5)._regular
 
 
 def test_a_diverging_throw_leaves_its_row_neighbours_alone(env):
@@ -39,13 +46,13 @@ def test_a_diverging_throw_leaves_its_row_neighbours_alone(env):
     reference = np.array([env.reward(t) for t in thetas[:5]])
     thetas[2] = 1e300  # blows up; MuJoCo resets the whole packed model it shares
     out = env.evaluate(thetas)
-    assert env._copies(60) > 1  # really packed
+    assert env._engine.copies(60) > 1  # really packed
     assert out.diverged.tolist() == [i == 2 for i in range(60)]
     assert out.rewards[2] == DIVERGENCE_PENALTY
     np.testing.assert_allclose(out.rewards[[0, 1, 3, 4]], reference[[0, 1, 3, 4]], rtol=1e-12)
 
 
-def test_batch_size_picks_copies(env):
-    assert env._copies(1) == 1 and env._copies(7) == 7  # serial: one row
-    assert env._copies(25) == 25 and env._copies(60) == 25  # serial: rows of 25
-    assert env._copies(100) == 25 and env._copies(1000) == 25  # pool: at most 25 per row
+def test_batch_size_picks_copies(engine):
+    assert engine.copies(1) == 1 and engine.copies(7) == 7  # serial: one row
+    assert engine.copies(25) == 25 and engine.copies(60) == 25  # serial: rows of 25
+    assert engine.copies(100) == 25 and engine.copies(1000) == 25  # pool: at most 25 per row

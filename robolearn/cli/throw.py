@@ -57,30 +57,52 @@ def _reward(args: argparse.Namespace) -> int:
         print(f"distance_cost  {summary['distance_cost']:.6f}")
         print(f"ball_final     ({bx:.6f}, {bz:.6f}) m")
         print(f"diverged       {summary['diverged']}")
+        if summary["diverged"]:
+            print(f"diverged_at    control step {summary['diverged_at_step']}")
     return 0
 
 
 def _render(args: argparse.Namespace) -> int:
     from robolearn.throw import ThrowEnv
-    from robolearn.throw.render import animation, filmstrip
+    from robolearn.throw.render import animation, check_frame_size, filmstrip
 
+    # Every input is checked before the first file is written.
     theta = parse_theta(args.theta)
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise ParameterError("--out", f"the filmstrip must be a .png file, got {out.name!r}")
+    if out.is_dir() or out.with_suffix(".pdf").is_dir():
+        raise ParameterError("--out", f"{args.out!r} is a directory")
+    try:
+        check_frame_size(args.height, args.width)
+    except ParameterError as exc:
+        raise ParameterError(f"--{exc.name}", str(exc)[len(exc.name) + 2 :]) from None
+    anim = None
+    if not args.no_animation and args.renderer == "mujoco":
+        anim = Path(args.animation) if args.animation else out.with_suffix(".gif")
+        if anim.suffix.lower() not in (".gif", ".mp4"):
+            raise ParameterError("--animation", f"must be a .gif or .mp4 file, got {anim.name!r}")
+        if anim.is_dir():
+            raise ParameterError("--animation", f"{str(anim)!r} is a directory")
+    elif args.animation:
+        raise ParameterError("--animation", "no animation is written with --no-animation or "
+                                            "--renderer schematic")
     env = ThrowEnv(args.profile, nthread=0)
+    summary = env.rollout(theta).summary()
     written = [filmstrip(theta, out_path=out, env=env, height=args.height, width=args.width,
                          renderer=args.renderer)]
     written.append(out.with_suffix(".pdf"))
-    if not args.no_animation and args.renderer == "mujoco":
-        anim = Path(args.animation) if args.animation else out.with_suffix(".gif")
+    if anim is not None:
         written.append(animation(theta, out_path=anim, env=env, height=args.height,
                                  width=args.width))
     if args.json:
-        print(dumps({"files": [str(p) for p in written], "profile": env.profile.name}))
+        print(dumps({"files": [str(p) for p in written], **summary}))
     else:
         for p in written:
             print(p)
+        if summary["diverged"]:
+            print(f"warning: the throw diverged at control step {summary['diverged_at_step']}; "
+                  "the frames stop at its last valid state", file=sys.stderr)
     return 0
 
 
@@ -125,8 +147,10 @@ def register(subparsers) -> None:
     ren.add_argument("--renderer", choices=["mujoco", "schematic"], default="mujoco",
                      help="mujoco: off-screen MuJoCo frames (needs EGL or OSMesa); schematic: "
                           "matplotlib drawing of the same states, no GL, no animation")
-    ren.add_argument("--width", type=int, default=320, help="frame width in pixels")
-    ren.add_argument("--height", type=int, default=240, help="frame height in pixels")
+    ren.add_argument("--width", type=int, default=320, metavar="PX",
+                     help="frame width in pixels, 16..4096 (aspect at most 8:1; default 320)")
+    ren.add_argument("--height", type=int, default=240, metavar="PX",
+                     help="frame height in pixels, 16..4096 (default 240)")
     add_common(ren)
     ren.set_defaults(func=_render)
 

@@ -49,26 +49,16 @@ return, which for zero noise equals :meth:`robolearn.throw.ThrowEnv.rewards`
 
 from __future__ import annotations
 
-import os
-import threading
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
-from mujoco import rollout as mj_rollout
 
 from robolearn import dmp
 from robolearn.errors import ParameterError
-from robolearn.mjwarn import captured_warnings
-from robolearn.throw.env import build_model, release_ball
-from robolearn.throw.profiles import DIVERGENCE_BOUND, DIVERGENCE_PENALTY, ThrowProfile, get_profile
-from robolearn.throw.stepping import ThrowStepper
+from robolearn.throw import RolloutEngine, check_nthread, scoring
+from robolearn.throw.profiles import ThrowProfile, get_profile
 
 __all__ = ["NoisyBatch", "StepBasedThrow", "log_policy", "mean_torque", "score_jacobian"]
-
-_FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
-_CTRL = mujoco.mjtState.mjSTATE_CTRL.value
-_EQ_ACTIVE = mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
 
 
 def score_jacobian(profile: ThrowProfile) -> np.ndarray:
@@ -173,57 +163,22 @@ class StepBasedThrow:
         self, profile: str | ThrowProfile = "course", *, nthread: int | None = None, **overrides
     ) -> None:
         self.profile = get_profile(profile, **overrides)
-        if nthread is None:
-            nthread = min(os.cpu_count() or 1, 8)
-        if not isinstance(nthread, int | np.integer) or nthread < 0:
-            raise ParameterError("nthread", f"must be a non-negative integer, got {nthread!r}")
-        self.nthread = int(nthread)
+        self.nthread = check_nthread(nthread)
         p = self.profile
-        self.model = build_model(p)
-        m = self.model
+        self._engine = RolloutEngine(p, self.nthread)  # the rollout engine of every batched throw
+        self.model = self._engine.model
+        self.layout = self._engine.layout
         self.n_steps = p.n_control_steps
         self.n_params = p.n_params
         self.jacobian = score_jacobian(p)  # (T, 2, P)
         self.jacobian.setflags(write=False)
-        # Addresses in the full-physics state vector [time, qpos, qvel, ...].
-        self._nstate = mujoco.mj_stateSize(m, _FULLPHYSICS)
-        arm = [m.joint(n) for n in ("j1", "j2")]
-        self._arm_q = np.array([1 + j.qposadr[0] for j in arm])
-        self._arm_v = np.array([1 + m.nq + j.dofadr[0] for j in arm])
-        if p.exact_course:
-            bx, bz = m.joint("bx"), m.joint("bz")
-            self._ball_q = np.array([1 + bx.qposadr[0], 1 + bz.qposadr[0]])
-            self._ball_v = np.array([1 + m.nq + bx.dofadr[0], 1 + m.nq + bz.dofadr[0]])
-            self._spec = _CTRL
-        else:
-            adr = m.joint("ball").qposadr[0]
-            self._ball_q = np.array([1 + adr, 1 + adr + 2])
-            self._ball_v = None
-            self._spec = _CTRL | _EQ_ACTIVE
-        self._ncontrol = mujoco.mj_stateSize(m, self._spec)
-        self._sens_u = np.array([m.sensor_adr[m.sensor(n).id] for n in ("u1", "u2")])
-        # Initial state from the stepping engine's reset (arm at the DMP start, ball held).
-        data = mujoco.MjData(m)
-        ThrowStepper(p, m).reset(m, data)
-        self._initial = np.empty(self._nstate)
-        mujoco.mj_getState(m, data, self._initial, _FULLPHYSICS)
-        if p.exact_course:
-            self._eq = None
-        else:
-            n = p.n_control_steps * p.n_substeps
-            t = np.arange(n) * m.opt.timestep
-            self._eq = (t < p.release_time - 1e-9).astype(float)
-        self._lock = threading.Lock()
-        self._runners: dict[str, tuple[mj_rollout.Rollout, list[mujoco.MjData]]] = {}
 
     def __repr__(self) -> str:
         return f"StepBasedThrow(profile={self.profile.name!r}, nthread={self.nthread})"
 
     def close(self) -> None:
         """Shut the rollout pool down."""
-        for runner, _ in self._runners.values():
-            runner.close()
-        self._runners = {}
+        self._engine.close()
 
     def __enter__(self) -> StepBasedThrow:
         return self
@@ -259,69 +214,12 @@ class StepBasedThrow:
         return th, eps
 
     # -------------------------------------------------------------- simulation
-    def _pool(self, batch: int) -> tuple[mj_rollout.Rollout, list[mujoco.MjData]]:
-        # Small batches run on the calling thread: a pool costs more than it saves.
-        key = "serial" if batch < 16 or self.nthread <= 1 else "pool"
-        if key not in self._runners:
-            n = 0 if key == "serial" else self.nthread
-            self._runners[key] = (mj_rollout.Rollout(nthread=n),
-                                  [mujoco.MjData(self.model) for _ in range(max(n, 1))])
-        return self._runners[key]
-
     def _controls(self, thetas: np.ndarray, noise: np.ndarray) -> np.ndarray:
         p = self.profile
         t = self.n_steps
         traj = dmp.trajectories(thetas, p.dmp, validate=False)
-        ctrl = np.empty((thetas.shape[0], t, 4))
         # A PD-target offset of eps / Kp is a torque eps added to the PD law.
-        ctrl[:, :, 0:2] = traj.q[:, :t] + noise / p.kp
-        ctrl[:, :, 2:4] = traj.qd[:, :t]
-        if p.n_substeps > 1:
-            ctrl = np.repeat(ctrl, p.n_substeps, axis=1)
-        if self._eq is not None:
-            full = np.empty((ctrl.shape[0], ctrl.shape[1], self._ncontrol))
-            full[:, :, :4] = ctrl
-            full[:, :, 4] = self._eq
-            ctrl = full
-        return ctrl
-
-    def _rollout(self, runner, datas, init, ctrl) -> tuple[np.ndarray, np.ndarray]:
-        b, n = ctrl.shape[0], ctrl.shape[1]
-        states = np.empty((b, n, self._nstate))
-        sens = np.empty((b, n, self.model.nsensordata))
-        runner.rollout(
-            [self.model] * b, datas, init, np.ascontiguousarray(ctrl), control_spec=self._spec,
-            skip_checks=True, nstep=n, state=states, sensordata=sens,
-        )  # fmt: skip
-        return states, sens
-
-    def _simulate(self, thetas: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_simulate_quietly` with MuJoCo's instability warnings collected, not printed.
-
-        Diverging episodes are flagged from the states; MuJoCo's own stderr messages
-        (and its ``MUJOCO_LOG.TXT``) would only repeat that.
-        """
-        with captured_warnings():
-            return self._simulate_quietly(thetas, noise)
-
-    def _simulate_quietly(self, thetas: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """States after, and sensors during, every physics step: ``(B, n_phys, .)``."""
-        p = self.profile
-        ctrl = self._controls(thetas, noise)
-        init = np.repeat(self._initial[None], thetas.shape[0], axis=0)
-        with self._lock:
-            runner, datas = self._pool(thetas.shape[0])
-            if not p.exact_course:
-                return self._rollout(runner, datas, init, ctrl)
-            # Course: carry the ball up to the release, hand it over, let it fly.
-            n1 = p.release_step + 1
-            s1, e1 = self._rollout(runner, datas, init, ctrl[:, :n1])
-            mid = release_ball(s1[:, -1], self._arm_q, self._arm_v, self._ball_q,
-                               self._ball_v, p.gravity * self.model.opt.timestep)
-            if n1 == ctrl.shape[1]:
-                return s1, e1
-            s2, e2 = self._rollout(runner, datas, mid, ctrl[:, n1:])
-        return np.concatenate([s1, s2], axis=1), np.concatenate([e1, e2], axis=1)
+        return self._engine.controls(traj.q[:, :t] + noise / p.kp, traj.qd[:, :t])
 
     def simulate(self, thetas, noise, *, record: bool = False) -> NoisyBatch:
         """Run throws with given torque noise.
@@ -340,34 +238,32 @@ class StepBasedThrow:
         ParameterError
             Wrong shapes or non-finite entries.
         """
-        p = self.profile
+        p, lay = self.profile, self.layout
         thetas, noise = self._check(thetas, noise)
-        states, sens = self._simulate(thetas, noise)
+        ctrl = self._controls(thetas, noise)
+        with self._engine.lock:
+            sim = self._engine.simulate(ctrl)
+            states, sens = sim.concatenated()
         b, k, t = thetas.shape[0], p.n_substeps, self.n_steps
-        u_phys = sens[:, :, self._sens_u].reshape(b, t, k, 2)
+        u_phys = sens[:, :, lay.torque].reshape(b, t, k, 2)
         with np.errstate(over="ignore", invalid="ignore"):
-            step_usq = np.einsum("btkj,btkj->bt", u_phys, u_phys) / k
-            step_rewards = -p.torque_weight * step_usq
-            torque_cost = -step_rewards.sum(axis=1)
-            ball = states[:, -1, self._ball_q]
-            diff = np.asarray(p.target) - ball
-            distance_cost = p.distance_weight * np.einsum("bj,bj->b", diff, diff)
-            step_rewards[:, -1] -= distance_cost
-            rewards = -torque_cost - distance_cost
-            expected = states.shape[1] * self.model.opt.timestep
-            bad = ~(np.abs(states[:, -1, 0] - expected) <= 1e-6 * max(expected, 1.0))
-            bad |= ~(np.abs(states[:, :, 1:]).max(axis=(1, 2)) < DIVERGENCE_BOUND)
-            bad |= ~np.isfinite(sens).all(axis=(1, 2)) | ~np.isfinite(rewards)
+            step_usq = (u_phys * u_phys).reshape(b, t, 2 * k).sum(axis=2)
+        rewards, parts = scoring.score(p, step_usq.sum(axis=1),
+                                       states[:, -1, lay.state.ball_q], sim.diverged)
+        bad = parts["diverged"]
+        step_rewards = -scoring.torque_cost(p, step_usq)
+        step_rewards[:, -1] -= parts["distance_cost"]
         if bad.any():
-            rewards = np.where(bad, DIVERGENCE_PENALTY, rewards)
             step_rewards[bad] = 0.0
-            step_rewards[bad, -1] = DIVERGENCE_PENALTY
+            step_rewards[bad, -1] = scoring.DIVERGENCE_PENALTY
+        torque_cost, distance_cost, ball = (parts["torque_cost"], parts["distance_cost"],
+                                            parts["ball_final"])
         u = q = qd = None
         if record:
             u = u_phys.mean(axis=2)
-            pts = np.concatenate([np.repeat(self._initial[None, None], b, 0),
-                                  states[:, k - 1 :: k]], axis=1)[:, :t]
-            q, qd = pts[:, :, self._arm_q], pts[:, :, self._arm_v]
+            init = np.broadcast_to(self._engine.initial, (b, 1, lay.nstate))
+            pts = np.concatenate([init, states[:, k - 1 :: k]], axis=1)[:, :t]
+            q, qd = pts[:, :, lay.state.arm_q], pts[:, :, lay.state.arm_v]
         return NoisyBatch(rewards, step_rewards, torque_cost, distance_cost, ball, bad, noise,
                           u, q, qd)
 

@@ -1,47 +1,59 @@
 """The ball-throwing 2-link pendulum of the course's policy-search exercise.
 
-- :class:`ThrowEnv` - batched rewards and full rollouts (profiles ``course`` and ``physical``);
-- :mod:`robolearn.throw.profiles` - every constant of both profiles;
-- :func:`filmstrip` / :func:`animation` - headless renders (:mod:`robolearn.throw.render`);
-- :mod:`robolearn.throw.gym_env` - Gymnasium ``ThrowEpisodicEnv`` and ``ThrowStepEnv``;
-- :mod:`robolearn.throw.dmc` - the step-based task as a dm_control environment;
-- :mod:`robolearn.throw.stepping` - the per-step engine both step-based versions share.
+One engine, thin users:
 
-The Gymnasium and dm_control modules are imported on demand (dm_control is slow to import).
+- :mod:`~robolearn.throw.profiles` - every constant of both profiles (``course``, ``physical``);
+- :mod:`~robolearn.throw.kinematics` - forward kinematics, Jacobian, end-effector velocity,
+  the ball hand-over at the release;
+- :mod:`~robolearn.throw.model` - build/configure the MJCF, :class:`ThrowLayout` (named
+  addresses), the initial state, the weld schedule;
+- :mod:`~robolearn.throw.scoring` - :func:`score` ``-> (reward, parts)`` and the one
+  divergence rule;
+- :class:`RolloutEngine` (private module ``_engine``) - runners, buffers, packing
+  (:mod:`~robolearn.throw.packed`), the course's two-segment rollout;
+- users: :class:`ThrowEnv` (batched rewards and full rollouts),
+  :class:`robolearn.exploration.StepBasedThrow` (noisy throws),
+  :mod:`~robolearn.throw.stepping` (one control step at a time) and the Gymnasium
+  (:mod:`~robolearn.throw.gym_env`) and dm_control (:mod:`~robolearn.throw.dmc`) envs;
+- :func:`filmstrip` / :func:`animation` - headless renders (:mod:`robolearn.throw.render`).
+
+The Gymnasium and dm_control modules are imported on demand (dm_control is slow to import);
+the Gymnasium ids are registered on ``import robolearn``.
 """
 
-from robolearn.throw.env import (
-    ThrowBatch,
-    ThrowEnv,
-    ThrowRollout,
-    build_model,
-    forward_kinematics,
-    jacobian,
-)
-from robolearn.throw.profiles import (
-    COURSE,
-    DIVERGENCE_PENALTY,
-    PHYSICAL,
-    PROFILES,
-    ThrowProfile,
-    get_profile,
-)
+from robolearn.throw._engine import RolloutEngine, Simulation, check_nthread
+from robolearn.throw.env import ThrowBatch, ThrowEnv, ThrowRollout
+from robolearn.throw.kinematics import ee_velocity, forward_kinematics, jacobian, release_ball
+from robolearn.throw.model import ThrowLayout, build_model, configure_model, initial_state
+from robolearn.throw.profiles import COURSE, PHYSICAL, PROFILES, ThrowProfile, get_profile
 from robolearn.throw.render import RenderError, animation, filmstrip
+from robolearn.throw.scoring import DIVERGENCE_BOUND, DIVERGENCE_PENALTY, diverged, score
 
 __all__ = [
     "COURSE",
+    "DIVERGENCE_BOUND",
     "DIVERGENCE_PENALTY",
     "PHYSICAL",
     "PROFILES",
     "RenderError",
+    "RolloutEngine",
+    "Simulation",
     "ThrowBatch",
     "ThrowEnv",
+    "ThrowLayout",
     "ThrowProfile",
     "ThrowRollout",
     "animation",
     "build_model",
+    "check_nthread",
+    "configure_model",
+    "diverged",
+    "ee_velocity",
     "filmstrip",
     "forward_kinematics",
     "get_profile",
+    "initial_state",
     "jacobian",
+    "release_ball",
+    "score",
 ]

@@ -26,9 +26,9 @@ from dm_control.utils import containers
 from dm_env import specs
 
 from robolearn.assets import model_path
-from robolearn.throw.env import configure_model
+from robolearn.throw.model import configure_model, set_torque_mode
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import MODES, ThrowStepper, set_torque_mode
+from robolearn.throw.stepping import MODES, ThrowStepper
 
 __all__ = ["SUITE", "Physics", "ThrowTask", "load", "throw_offset", "throw_torque"]
 

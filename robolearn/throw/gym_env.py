@@ -28,9 +28,10 @@ import numpy as np
 from gymnasium import spaces
 
 from robolearn.errors import ParameterError
-from robolearn.throw.env import ThrowEnv, build_model
+from robolearn.throw.env import ThrowEnv
+from robolearn.throw.model import build_model, set_torque_mode
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import ThrowStepper, set_torque_mode
+from robolearn.throw.stepping import ThrowStepper
 
 __all__ = ["ThrowEpisodicEnv", "ThrowStepEnv"]
 

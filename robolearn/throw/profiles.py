@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 from robolearn.dmp import COURSE_DMP, DMPParams
 from robolearn.errors import ParameterError
+from robolearn.throw.scoring import DIVERGENCE_PENALTY, worst_finite_cost
 
 __all__ = [
     "COURSE",
@@ -39,15 +40,6 @@ __all__ = [
     "ThrowProfile",
     "get_profile",
 ]
-
-#: Reward given to an episode whose physics diverged (non-finite or exploding
-#: state, or MuJoCo resetting the simulation). Finite, so that optimisers can
-#: rank it, and far below any reward of a sane throw (theta = 0 scores -2.1e5).
-DIVERGENCE_PENALTY = -1.0e12
-
-#: A state coordinate beyond this (m, rad, m/s, rad/s) counts as divergence.
-DIVERGENCE_BOUND = 1.0e8
-
 
 @dataclass(frozen=True)
 class ThrowProfile:
@@ -168,6 +160,15 @@ def get_profile(profile: str | ThrowProfile = "course", **overrides) -> ThrowPro
         raise ParameterError("release_step", f"must lie in [0, {prof.n_control_steps})")
     if len(prof.target) != 2 or not all(math.isfinite(v) for v in prof.target):
         raise ParameterError("target", f"must be two finite numbers, got {prof.target!r}")
+    for name in ("torque_weight", "distance_weight"):
+        val = getattr(prof, name)
+        if not (math.isfinite(val) and val >= 0):
+            raise ParameterError(name, f"must be a finite number >= 0, got {val!r}")
+    if worst_finite_cost(prof) >= 1e-3 * abs(DIVERGENCE_PENALTY):
+        raise ParameterError(
+            "distance_weight", "the weights are so large that a finite throw could score below "
+            f"the divergence penalty {DIVERGENCE_PENALTY:g}"
+        )
     if prof.dmp.n_joints != 2:
         raise ParameterError("dmp", "the throwing arm has 2 joints")
     return prof

@@ -32,6 +32,7 @@ __all__ = [
     "FILMSTRIP_STEPS",
     "RenderError",
     "animation",
+    "check_frame_size",
     "filmstrip",
     "gl_backend",
     "make_renderer",
@@ -171,15 +172,11 @@ def render_frame(
 
 
 def _set_pose(model: mujoco.MjModel, data: mujoco.MjData, q, ball) -> None:
-    data.qpos[model.joint("j1").qposadr[0]] = q[0]
-    data.qpos[model.joint("j2").qposadr[0]] = q[1]
-    names = {model.joint(i).name for i in range(model.njnt)}
-    if "bx" in names:
-        data.qpos[model.joint("bx").qposadr[0]] = ball[0]
-        data.qpos[model.joint("bz").qposadr[0]] = ball[1]
-    else:
-        adr = model.joint("ball").qposadr[0]
-        data.qpos[adr : adr + 3] = (ball[0], 0.0, ball[1])
+    from robolearn.throw.model import ThrowLayout
+
+    layout = ThrowLayout.of(model)
+    data.qpos[layout.arm_q] = q
+    data.qpos[layout.ball_q] = ball  # (x, z); the free joint's y stays 0
     mujoco.mj_forward(model, data)
 
 
@@ -202,6 +199,31 @@ def render_rollout(
         return frames
     finally:
         renderer.close()
+
+
+#: Largest frame side (pixels) and most extreme aspect ratio accepted for renders.
+MAX_FRAME_SIDE = 4096
+MAX_ASPECT = 8.0
+
+
+def check_frame_size(height, width) -> None:
+    """Refuse frame sizes that are not positive integers, too large, or too elongated."""
+    for name, val in (("height", height), ("width", width)):
+        if isinstance(val, bool) or not isinstance(val, int | np.integer):
+            raise ParameterError(name, f"must be an integer number of pixels, got {val!r}")
+        if not 16 <= val <= MAX_FRAME_SIDE:
+            raise ParameterError(name, f"must lie in [16, {MAX_FRAME_SIDE}] pixels, got {val}")
+    ratio = max(height / width, width / height)
+    if ratio > MAX_ASPECT:
+        raise ParameterError("width", f"aspect ratio {width}x{height} is more extreme than "
+                                      f"{MAX_ASPECT:g}:1")
+
+
+def _last_valid(result) -> int:
+    """Index of the last control point with a valid state (all of them unless diverged)."""
+    if result.diverged_index is None:
+        return len(result.time) - 1
+    return max(result.diverged_index - 1, 0)
 
 
 def _check_theta(theta, n: int) -> np.ndarray:
@@ -266,10 +288,7 @@ def filmstrip(
     Path
         The PNG written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from robolearn.throw.env import ThrowEnv
 
@@ -282,11 +301,13 @@ def filmstrip(
         raise ParameterError("out_path", f"filmstrip must be a .png file, got {out.name!r}")
     if renderer == "auto":
         renderer = "mujoco" if gl_backend() is not None else "schematic"
+    check_frame_size(height, width)
     result = env.rollout(theta)
     steps = FILMSTRIP_STEPS
-    index = [s - 1 for s in steps]
+    index = [min(s - 1, _last_valid(result)) for s in steps]
     aspect = height / width if renderer == "mujoco" else 1.0
-    fig, axes = plt.subplots(1, len(steps), figsize=(2.6 * len(steps), 2.6 * aspect + 0.9))
+    fig = Figure(figsize=(2.6 * len(steps), 2.6 * aspect + 0.9))
+    axes = fig.subplots(1, len(steps))
     if renderer == "mujoco":
         frames = render_rollout(result, env.model, index, height=height, width=width)
         for ax, frame in zip(axes, frames, strict=True):
@@ -296,20 +317,27 @@ def filmstrip(
     else:
         for ax, i in zip(axes, index, strict=True):
             _schematic_panel(ax, result, i)
-    for ax, s in zip(axes, steps, strict=True):
-        ax.set_title(f"step {s}  (t = {result.time[s - 1]:.2f} s)", fontsize=9)
-    fig.suptitle(
-        f"{env.profile.name} throw: reward {result.reward:.1f}, ball at "
-        f"({result.ball_final[0]:.2f}, {result.ball_final[1]:.2f}) m, target "
-        f"({result.target[0]:.0f}, {result.target[1]:.0f}) m (red); orange dots: ball trace",
-        fontsize=9,
-    )
+    for ax, i in zip(axes, index, strict=True):
+        ax.set_title(f"step {i + 1}  (t = {result.time[i]:.2f} s)", fontsize=9)
+    if result.diverged:
+        title = (f"{env.profile.name} throw DIVERGED in control step {result.diverged_index} "
+                 f"(t = {result.time[result.diverged_index]:.2f} s): the physics blew up; "
+                 "frames up to the last valid state")
+    else:
+        title = (f"{env.profile.name} throw: reward {result.reward:.1f}, ball at "
+                 f"({result.ball_final[0]:.2f}, {result.ball_final[1]:.2f}) m, target "
+                 f"({result.target[0]:.0f}, {result.target[1]:.0f}) m (red); orange dots: "
+                 "ball trace")
+    fig.suptitle(title, fontsize=9, color="red" if result.diverged else "black")
     fig.tight_layout()
-    for path, fmt in ((out, "png"), (out.with_suffix(".pdf"), "pdf")):
+    blobs = []
+    for fmt in ("png", "pdf"):
         buf = io.BytesIO()
         fig.savefig(buf, format=fmt, dpi=150)
-        atomic_write_bytes(path, buf.getvalue())
-    plt.close(fig)
+        blobs.append(buf.getvalue())
+    # Both rendered before either is written: a failure leaves no half of the pair.
+    atomic_write_bytes(out, blobs[0])
+    atomic_write_bytes(out.with_suffix(".pdf"), blobs[1])
     return out
 
 
@@ -337,10 +365,12 @@ def animation(
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ParameterError("out_path", f"animation must be .gif or .mp4, got {out.name!r}")
+    check_frame_size(height, width)
     result = env.rollout(theta)
-    idx = list(range(0, len(result.time), stride))
-    if idx[-1] != len(result.time) - 1:
-        idx.append(len(result.time) - 1)
+    last = _last_valid(result)
+    idx = list(range(0, last + 1, stride))
+    if idx[-1] != last:
+        idx.append(last)
     frames = render_rollout(result, env.model, idx, height=height, width=width)
     fps = 1.0 / (env.profile.control_dt * stride)
     if suffix == ".gif":

@@ -26,25 +26,14 @@ import numpy as np
 
 from robolearn import dmp
 from robolearn.errors import ParameterError
-from robolearn.throw.env import _ee_velocity, forward_kinematics
-from robolearn.throw.profiles import DIVERGENCE_BOUND, DIVERGENCE_PENALTY, ThrowProfile
+from robolearn.throw import scoring
+from robolearn.throw.kinematics import ee_velocity, forward_kinematics
+from robolearn.throw.model import ThrowLayout, reset_data, set_torque_mode, weld_on
+from robolearn.throw.profiles import ThrowProfile
 
 __all__ = ["MODES", "ThrowStepper", "set_torque_mode"]
 
 MODES = ("offset", "torque")
-
-
-def set_torque_mode(model: mujoco.MjModel) -> None:
-    """Turn the PD actuators of a throw model into direct torque motors."""
-    for name in ("p1", "p2"):
-        a = model.actuator(name).id
-        model.actuator_gainprm[a, :] = 0.0
-        model.actuator_gainprm[a, 0] = 1.0
-        model.actuator_biasprm[a, :] = 0.0
-    for name in ("v1", "v2"):
-        a = model.actuator(name).id
-        model.actuator_gainprm[a, :] = 0.0
-        model.actuator_biasprm[a, :] = 0.0
 
 
 class ThrowStepper:
@@ -55,7 +44,7 @@ class ThrowStepper:
     profile : ThrowProfile
     model : MjModel
         Built from the profile's MJCF and configured
-        (:func:`robolearn.throw.env.configure_model`, plus
+        (:func:`robolearn.throw.model.configure_model`, plus
         :func:`set_torque_mode` for ``mode="torque"``).
     mode : {"offset", "torque"}
     base_theta : ndarray (10,) or None
@@ -82,56 +71,35 @@ class ThrowStepper:
         traj = dmp.trajectories(base_theta, profile.dmp)
         self.q_des, self.qd_des = traj.q[0], traj.qd[0]
         self.n_steps = profile.n_control_steps
-        j1, j2 = model.joint("j1"), model.joint("j2")
-        self._q = np.array([j1.qposadr[0], j2.qposadr[0]])
-        self._v = np.array([j1.dofadr[0], j2.dofadr[0]])
-        if profile.exact_course:
-            bx, bz = model.joint("bx"), model.joint("bz")
-            self._bq = np.array([bx.qposadr[0], bz.qposadr[0]])
-            self._bv = np.array([bx.dofadr[0], bz.dofadr[0]])
-            self._eq = None
-        else:
-            b = model.joint("ball")
-            self._bq = np.array([b.qposadr[0], b.qposadr[0] + 2])
-            self._bv = np.array([b.dofadr[0], b.dofadr[0] + 2])
-            self._eq = model.equality("hold").id
-        self._sens = np.array([model.sensor_adr[model.sensor(n).id] for n in ("u1", "u2")])
-        self._act = [model.actuator(n).id for n in ("p1", "p2", "v1", "v2")]
+        self.layout = ThrowLayout.of(model)
         self.step_index = 0
         self.released = False
         self.diverged = False
         self.torque_cost = 0.0
         self.distance_cost = 0.0
         self.last_u = np.zeros(2)
+        self._peak_u = 0.0
 
     # ------------------------------------------------------------------ state
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Put the arm at the DMP start and the ball on the end effector."""
-        mujoco.mj_resetData(model, data)
-        data.qpos[self._q] = self.profile.dmp.start
-        if self.profile.exact_course:
-            data.qpos[self._bq] = forward_kinematics(np.array(self.profile.dmp.start))
-        else:
-            mujoco.mj_kinematics(model, data)
-            adr = model.joint("ball").qposadr[0]
-            data.qpos[adr : adr + 3] = data.site("ee").xpos
-            data.qpos[adr + 3 : adr + 7] = data.xquat[model.body("link2").id]
-            data.eq_active[self._eq] = 1
-        mujoco.mj_forward(model, data)
+        reset_data(model, data, self.profile, self.layout)
         self.step_index = 0
         self.released = False
         self.diverged = False
         self.torque_cost = 0.0
         self.distance_cost = 0.0
         self.last_u = np.zeros(2)
+        self._peak_u = 0.0
 
     def ball(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """Ball position and velocity (x, z) in the course's convention."""
+        lay = self.layout
         if self.profile.exact_course and not self.released:
-            q, qd = data.qpos[self._q], data.qvel[self._v]
-            return forward_kinematics(q), _ee_velocity(q, qd)
-        pos = data.qpos[self._bq].copy()
-        vel = data.qvel[self._bv].copy()
+            q, qd = data.qpos[lay.arm_q], data.qvel[lay.arm_v]
+            return forward_kinematics(q), ee_velocity(q, qd)
+        pos = data.qpos[lay.ball_q].copy()
+        vel = data.qvel[lay.ball_v].copy()
         if self.profile.exact_course:
             vel[1] -= self.profile.gravity * self.profile.control_dt
         return pos, vel
@@ -140,58 +108,57 @@ class ThrowStepper:
         """``[q1, q2, qd1, qd2, ball_x, ball_z, ball_vx, ball_vz, t]`` (float64, 9)."""
         pos, vel = self.ball(data)
         t = self.step_index * self.profile.control_dt
-        return np.concatenate([data.qpos[self._q], data.qvel[self._v], pos, vel, [t]])
+        lay = self.layout
+        return np.concatenate([data.qpos[lay.arm_q], data.qvel[lay.arm_v], pos, vel, [t]])
 
     # ------------------------------------------------------------------- step
     def before(self, data: mujoco.MjData, action: np.ndarray) -> None:
         """Set the controls of the current control step."""
-        i = self.step_index
+        i, lay = self.step_index, self.layout
         if self.mode == "offset":
-            data.ctrl[self._act[0:2]] = self.q_des[i] + action
-            data.ctrl[self._act[2:4]] = self.qd_des[i]
+            data.ctrl[lay.act_pos] = self.q_des[i] + action
+            data.ctrl[lay.act_vel] = self.qd_des[i]
         else:
-            data.ctrl[self._act[0:2]] = action
-            data.ctrl[self._act[2:4]] = 0.0
-        if self._eq is not None:
-            data.eq_active[self._eq] = int(data.time < self.profile.release_time - 1e-9)
+            data.ctrl[lay.act_pos] = action
+            data.ctrl[lay.act_vel] = 0.0
+        if lay.weld is not None:
+            data.eq_active[lay.weld] = int(weld_on(self.profile, data.time))
 
     def record_substep(self, data: mujoco.MjData) -> float:
         """Squared joint torque of the physics step just taken (sensors of its start)."""
-        u = data.sensordata[self._sens]
+        u = data.sensordata[self.layout.torque]
         self.last_u = u.copy()
+        self._peak_u = float(np.maximum(self._peak_u, np.abs(u).max()))  # NaN propagates
         return float(u @ u)
 
     def after(self, model: mujoco.MjModel, data: mujoco.MjData, usq: float) -> tuple[float, bool]:
         """Finish the control step: release, costs, divergence. Returns (reward, done)."""
-        p = self.profile
+        p, lay = self.profile, self.layout
         i = self.step_index
-        step_torque = p.torque_weight * usq / p.n_substeps
+        step_torque = float(scoring.torque_cost(p, usq))
         self.torque_cost += step_torque
         if p.exact_course and i == p.release_step:
-            q, qd = data.qpos[self._q], data.qvel[self._v]
-            data.qpos[self._bq] = forward_kinematics(q)
-            vel = _ee_velocity(q, qd)
+            q, qd = data.qpos[lay.arm_q], data.qvel[lay.arm_v]
+            data.qpos[lay.ball_q] = forward_kinematics(q)
+            vel = ee_velocity(q, qd)
             vel[1] += p.gravity * model.opt.timestep
-            data.qvel[self._bv] = vel
+            data.qvel[lay.ball_v] = vel
             self.released = True
-        elif not p.exact_course and data.time >= p.release_time - 1e-9:
+        elif not p.exact_course and not weld_on(p, data.time):
             self.released = True
         self.step_index = i + 1
-        state = np.concatenate([data.qpos, data.qvel])
-        expected = self.step_index * p.control_dt
-        if (
-            not np.all(np.isfinite(state))
-            or np.abs(state).max() >= DIVERGENCE_BOUND
-            or abs(data.time - expected) > 1e-6
-            or not np.isfinite(step_torque)
-        ):
+        # The divergence rule of every throw, on this step's state and peak torque.
+        state = np.concatenate([[data.time], data.qpos, data.qvel])
+        peak_u, self._peak_u = self._peak_u, 0.0
+        if scoring.diverged([(state[None, None], np.array([[[peak_u]]]))],
+                            self.step_index * p.control_dt)[0]:
             self.diverged = True
-            return DIVERGENCE_PENALTY, True
+            self.torque_cost = self.distance_cost = np.inf
+            return scoring.DIVERGENCE_PENALTY, True
         reward = -step_torque
         done = self.step_index >= self.n_steps
         if done:
-            diff = np.asarray(p.target) - data.qpos[self._bq]
-            self.distance_cost = p.distance_weight * float(diff @ diff)
+            self.distance_cost = float(scoring.distance_cost(p, data.qpos[lay.ball_q]))
             reward -= self.distance_cost
         return reward, done
 

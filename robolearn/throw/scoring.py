@@ -1,0 +1,150 @@
+"""The throw's score and its one divergence rule (every throw consumer uses these).
+
+Score (like Gymnasium's ``reacher._get_rew``): :func:`score` returns
+``reward, parts`` with
+
+    reward = -torque_weight * sum_i ||u_i||^2 - distance_weight * ||target - b_final||^2
+
+Divergence (:func:`diverged`): an episode diverged when any state coordinate or joint
+torque is non-finite or reaches :data:`DIVERGENCE_BOUND` in magnitude, or when MuJoCo
+reset the simulation after a bad acceleration (the time jumps back). A diverged
+episode scores :data:`DIVERGENCE_PENALTY`, which lies below every score a
+non-diverged episode can reach: with every state and torque inside the bound the
+costs are bounded (:func:`worst_finite_cost`; :func:`robolearn.throw.get_profile`
+refuses weights for which that bound is not far above the penalty). Its parts say so:
+``diverged`` is True, the costs are ``inf`` and the final ball position is NaN
+(unknown: what MuJoCo leaves after a reset is not the throw's outcome).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from robolearn.throw.profiles import ThrowProfile
+
+__all__ = [
+    "DIVERGENCE_BOUND",
+    "DIVERGENCE_PENALTY",
+    "distance_cost",
+    "diverged",
+    "diverged_steps",
+    "score",
+    "torque_cost",
+    "worst_finite_cost",
+]
+
+#: A state coordinate (m, rad, m/s, rad/s) or joint torque (N m) of this magnitude counts
+#: as divergence.
+DIVERGENCE_BOUND = 1.0e8
+
+#: Reward of a diverged episode. Finite, so that optimisers can rank it, and below the
+#: reward of every non-diverged episode (see :func:`worst_finite_cost`).
+DIVERGENCE_PENALTY = -1.0e30
+
+
+def worst_finite_cost(profile: ThrowProfile) -> float:
+    """Upper bound of ``torque_cost + distance_cost`` over all non-diverged episodes.
+
+    With ``|u| < B`` per joint and physics step, ``||u||^2 < 2 B^2`` on every control step
+    (the physical profile averages over its substeps), and with the ball inside the bound
+    ``||target - b||^2 < (B + |x_t|)^2 + (B + |z_t|)^2``.
+    """
+    b = DIVERGENCE_BOUND
+    tx, tz = (abs(float(v)) for v in profile.target)
+    return (abs(profile.torque_weight) * profile.n_control_steps * 2.0 * b * b
+            + abs(profile.distance_weight) * ((b + tx) ** 2 + (b + tz) ** 2))
+
+
+def diverged(segments, expected_time: float) -> np.ndarray:
+    """The divergence rule: one flag per episode.
+
+    Parameters
+    ----------
+    segments : list of (states, sensors)
+        Consecutive pieces of a batch of episodes: ``states`` (B, n, nstate)
+        full-physics states (time in column 0) after each physics step, ``sensors``
+        (B, n, nsensor) the torque sensors (or all sensors) during each step.
+    expected_time : float
+        Simulation time at the end of the last segment when nothing was reset.
+
+    Returns
+    -------
+    ndarray (B,) of bool
+    """
+    final_time = segments[-1][0][:, -1, 0]
+    bad = ~(np.abs(final_time - expected_time) <= 1e-6 * max(expected_time, 1.0))
+    with np.errstate(invalid="ignore", over="ignore"):
+        for states, sens in segments:
+            # |time| <= the episode length, far below the bound: include it, so that the
+            # reduction runs over whole contiguous rows. NaN fails the comparison.
+            bad |= ~(np.abs(states.reshape(states.shape[0], -1)).max(axis=1) < DIVERGENCE_BOUND)
+            bad |= ~(np.abs(sens.reshape(sens.shape[0], -1)).max(axis=1) < DIVERGENCE_BOUND)
+    return bad
+
+
+def diverged_steps(states: np.ndarray, sensors: np.ndarray, timestep: float) -> np.ndarray:
+    """The rule of :func:`diverged` step by step: (B, n) flags of one episode-long segment.
+
+    ``states`` (B, n, nstate) after each physics step (time in column 0, the episode
+    starting at t = 0) and ``sensors`` (B, n, nsensor) during it. Used to cut a recorded
+    rollout where it diverged; :func:`diverged` of the same arrays is ``.any(axis=1)``.
+    """
+    n = states.shape[1]
+    expected = np.arange(1, n + 1) * timestep
+    with np.errstate(invalid="ignore", over="ignore"):
+        bad = ~(np.abs(states[:, :, 0] - expected) <= 1e-6 * np.maximum(expected, 1.0))
+        bad |= ~(np.abs(states).max(axis=2) < DIVERGENCE_BOUND)
+        bad |= ~(np.abs(sensors).max(axis=2) < DIVERGENCE_BOUND)
+    return bad
+
+
+def torque_cost(profile: ThrowProfile, usq) -> np.ndarray:
+    """``torque_weight * usq / n_substeps`` for ``usq`` = sum of ``||u||^2`` over physics steps."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return profile.torque_weight * np.asarray(usq, dtype=float) / profile.n_substeps
+
+
+def distance_cost(profile: ThrowProfile, ball) -> np.ndarray:
+    """``distance_weight * ||target - ball||^2`` for ball positions (..., 2)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        diff = np.asarray(profile.target, dtype=float) - np.asarray(ball, dtype=float)
+        return profile.distance_weight * (diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+
+
+def score(profile: ThrowProfile, usq, ball_final, diverged_flags=None) -> tuple[np.ndarray, dict]:
+    """Rewards and their parts for a batch of episodes.
+
+    Parameters
+    ----------
+    profile : ThrowProfile
+    usq : array_like (B,)
+        Sum over all physics steps of the squared joint torques ``||u||^2``.
+    ball_final : array_like (B, 2)
+        Ball position at the last step.
+    diverged_flags : array_like (B,) of bool or None
+        :func:`diverged` of the episodes (None: none diverged).
+
+    Returns
+    -------
+    reward : ndarray (B,)
+    parts : dict
+        ``torque_cost``, ``distance_cost`` (B,), ``ball_final`` (B, 2) and ``diverged``
+        (B,) bool; a diverged episode has infinite costs and a NaN ball position.
+    """
+    tc = np.array(torque_cost(profile, usq), dtype=float, ndmin=1)
+    ball = np.array(ball_final, dtype=float, ndmin=2)
+    dc = np.array(distance_cost(profile, ball), dtype=float, ndmin=1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        reward = -tc - dc
+    bad = ~np.isfinite(reward)
+    if diverged_flags is not None:
+        bad |= np.asarray(diverged_flags, dtype=bool)
+    if bad.any():
+        reward = np.where(bad, DIVERGENCE_PENALTY, reward)
+        tc[bad] = np.inf
+        dc[bad] = np.inf
+        ball[bad] = np.nan
+    return reward, {"torque_cost": tc, "distance_cost": dc, "ball_final": ball, "diverged": bad}
