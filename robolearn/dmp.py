@@ -283,21 +283,34 @@ def response(params: DMPParams = COURSE_DMP) -> tuple[np.ndarray, np.ndarray]:
     return r, flat
 
 
-# OpenBLAS runs a GEMM on all cores once m*n*k exceeds ~2.6e5; its worker threads then
-# spin and steal the cores from mujoco.rollout's thread pool (measured: rollouts 1.3-1.6x
-# slower). Row blocks below that size keep every product on the calling thread.
-_GEMM_SINGLE_THREAD = 200_000
+# The product runs in row blocks of one fixed size, zero-padded: every row then goes through
+# the same BLAS kernel whatever the batch size or its position in the batch, so a
+# trajectory depends on its own weights only (bitwise; a plain GEMM picks kernels and edge
+# code by shape, which changes the last bits). Small blocks also keep OpenBLAS on the
+# calling thread: its worker threads would spin and steal the cores from mujoco.rollout.
+_BLOCK_ROWS = 32
 
 
-def _small_gemms(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` computed in row blocks small enough for single-threaded BLAS."""
-    rows = max(1, _GEMM_SINGLE_THREAD // max(a.shape[1] * b.shape[1], 1))
-    if a.shape[0] <= rows:
-        return a @ b
-    out = np.empty((a.shape[0], b.shape[1]))
-    for start in range(0, a.shape[0], rows):
-        np.matmul(a[start : start + rows], b, out=out[start : start + rows])
-    return out
+@functools.lru_cache(maxsize=32)
+def _response_columns(params: DMPParams) -> np.ndarray:
+    """``response(params)[1].T`` as a C-contiguous (3 + K, 3 n) array (read-only).
+
+    A transposed operand sends OpenBLAS down a path whose rounding depends on the row's
+    position in the block; the contiguous one does not (tested).
+    """
+    cols = np.ascontiguousarray(response(params)[1].T)
+    cols.setflags(write=False)
+    return cols
+
+
+def _blocked_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` in zero-padded blocks of :data:`_BLOCK_ROWS` rows, ``b`` C-contiguous."""
+    n = a.shape[0]
+    blocks = -(-n // _BLOCK_ROWS)
+    padded = np.zeros((blocks * _BLOCK_ROWS, a.shape[1]))
+    padded[:n] = a
+    out = np.matmul(padded.reshape(blocks, _BLOCK_ROWS, a.shape[1]), b)
+    return out.reshape(blocks * _BLOCK_ROWS, b.shape[1])[:n]
 
 
 def trajectories(
@@ -307,6 +320,7 @@ def trajectories(
 
     Same result as :func:`integrate` (to rounding, ~1e-15 relative) at a
     fraction of the cost: the recursion is linear in the weights, start and goal.
+    Each row depends on its own weights only, bitwise, whatever the batch around it.
 
     Parameters
     ----------
@@ -326,13 +340,13 @@ def trajectories(
         w = _weights(weights, params)
     else:
         w = np.asarray(weights, dtype=float).reshape(-1, params.n_joints, params.n_basis)
-    _, flat = response(params)
+    cols = _response_columns(params)
     nb, nj, n = w.shape[0], params.n_joints, params.n_steps
     inputs = np.empty((nb, nj, 3 + params.n_basis))
     inputs[:, :, 0] = params.start
     inputs[:, :, 1] = 0.0 if params.start_velocity is None else params.start_velocity
     inputs[:, :, 2] = params.goal_array
     inputs[:, :, 3:] = w
-    out = _small_gemms(inputs.reshape(nb * nj, -1), flat.T)  # (B*J, 3*n)
+    out = _blocked_product(inputs.reshape(nb * nj, -1), cols)  # (B*J, 3*n)
     out = out.reshape(nb, nj, 3, n).transpose(2, 0, 3, 1)  # (3, B, n, J)
     return DMPTrajectories(out[0], out[1], out[2])

@@ -76,3 +76,16 @@ def test_single_vector_and_errors():
         dmp.DMPParams(dt=-0.1)
     with pytest.raises(ParameterError, match="goal"):
         dmp.DMPParams(start=(0.0, 0.0), goal=(1.0,))
+
+
+def test_rows_are_bitwise_independent_of_the_batch():
+    rng = np.random.default_rng(11)
+    w = rng.normal(scale=300.0, size=(1000, 10))
+    full = dmp.trajectories(w)
+    for size in (1, 7, 25, 250):
+        for start in (0, 3, 611):
+            part = dmp.trajectories(w[start : start + size])
+            for a, b in zip(part, full, strict=True):
+                np.testing.assert_array_equal(a, b[start : start + size])
+    perm = rng.permutation(1000)
+    np.testing.assert_array_equal(dmp.trajectories(w[perm]).q, full.q[perm])

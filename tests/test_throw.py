@@ -163,3 +163,22 @@ def test_divergence_flagged_not_nan(course):
     assert out.rewards[1] == DIVERGENCE_PENALTY
     assert np.isfinite(out.rewards).all()
     assert out.rewards[0] == pytest.approx(-210403.84)
+
+
+@pytest.mark.parametrize("profile, sizes", [("course", (1, 7, 25, 250, 1000)),
+                                            ("physical", (1, 7, 25, 250))])
+def test_reward_depends_only_on_its_own_theta_bitwise(profile, sizes):
+    """Batch size, position and order do not change a single bit of any reward."""
+    env = ThrowEnv(profile, nthread=2)
+    n = sizes[-1]
+    thetas = np.random.default_rng(12).normal(scale=300.0, size=(n, 10))
+    thetas[5] = 1e300  # a diverged neighbour must not matter either
+    ref = env.rewards(thetas)
+    for size in sizes[:-1]:
+        picks = range(0, n, size) if size > 1 else range(0, n, max(1, n // 30))
+        for start in picks:
+            got = env.rewards(thetas[start : start + size])
+            np.testing.assert_array_equal(got, ref[start : start + size])
+    perm = np.random.default_rng(1).permutation(n)
+    np.testing.assert_array_equal(env.rewards(thetas[perm]), ref[perm])
+    np.testing.assert_array_equal(ThrowEnv(profile, nthread=0).rewards(thetas[:25]), ref[:25])
