@@ -8,9 +8,60 @@ Strands
 - :mod:`robolearn.gridworld` / :mod:`robolearn.mdp` - dynamic programming.
 - :mod:`robolearn.throw`, :mod:`robolearn.dmp`, :mod:`robolearn.policy_search` -
   the ball-throwing pendulum and episodic policy search.
+
+Importing robolearn registers the Gymnasium ids ``robolearn/ThrowEpisodic-v0`` and
+``robolearn/ThrowStep-v0`` (string entry points; nothing of robolearn.throw is imported
+until ``gymnasium.make``). Gymnasium itself is not imported here: the ids are registered
+when it is (at once if it already was).
 """
+
+import importlib.util
+import sys
 
 from robolearn.errors import RobolearnError
 
 __version__ = "0.1.0"
-__all__ = ["RobolearnError", "__version__"]
+__all__ = ["RobolearnError", "__version__", "register_gymnasium_envs"]
+
+#: Gymnasium id -> (entry point, vector entry point).
+GYMNASIUM_ENVS = {
+    "robolearn/ThrowEpisodic-v0": ("robolearn.throw.gym_env:ThrowEpisodicEnv",
+                                   "robolearn.throw.gym_env:ThrowEpisodicVectorEnv"),
+    "robolearn/ThrowStep-v0": ("robolearn.throw.gym_env:ThrowStepEnv",
+                               "robolearn.throw.gym_env:ThrowStepVectorEnv"),
+}
+
+
+def register_gymnasium_envs() -> None:
+    """Register robolearn's Gymnasium ids (idempotent)."""
+    import gymnasium
+
+    for env_id, (entry, vector_entry) in GYMNASIUM_ENVS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry, vector_entry_point=vector_entry)
+
+
+class _RegisterAfterGymnasium:
+    """Meta-path finder: run :func:`register_gymnasium_envs` right after ``gymnasium`` is imported."""
+
+    def find_spec(self, fullname, path, target=None):
+        if fullname != "gymnasium":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(fullname)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        exec_module = spec.loader.exec_module
+
+        def exec_and_register(module):
+            exec_module(module)
+            register_gymnasium_envs()
+
+        spec.loader.exec_module = exec_and_register
+        return spec
+
+
+if "gymnasium" in sys.modules:
+    register_gymnasium_envs()
+elif not any(isinstance(f, _RegisterAfterGymnasium) for f in sys.meta_path):
+    sys.meta_path.insert(0, _RegisterAfterGymnasium())

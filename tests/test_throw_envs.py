@@ -129,3 +129,99 @@ def test_dm_control_physical_torque_task():
     assert ts.reward < 0.0
     with pytest.raises(ParameterError, match="task_name"):
         dmc.load("juggle")
+
+
+def test_registered_on_import_robolearn_without_importing_the_env():
+    import subprocess
+    import sys
+
+    code = ("import sys, robolearn, gymnasium as gym; "
+            "assert 'robolearn/ThrowEpisodic-v0' in gym.registry; "
+            "assert 'robolearn/ThrowStep-v0' in gym.registry; "
+            "assert 'robolearn.throw' not in sys.modules; "
+            "spec = gym.registry['robolearn/ThrowEpisodic-v0']; "
+            "assert spec.vector_entry_point.endswith('ThrowEpisodicVectorEnv')")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("profile", ["course", "physical"])
+def test_normalized_actions_pass_the_checker_without_warnings(profile):
+    for env in (ThrowEpisodicEnv(profile, normalize_actions=True),
+                ThrowStepEnv(profile, normalize_actions=True)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check_env(env, skip_render_check=True)
+        assert not [w for w in caught if "action space" in str(w.message)]
+        assert env.action_space.low.min() == -1.0 and env.action_space.high.max() == 1.0
+    env = ThrowEpisodicEnv(profile, normalize_actions=True, theta_bound=500.0)
+    env.reset(seed=0)
+    a = THETA / 500.0
+    assert env.step(a)[1] == pytest.approx(ThrowEnv(profile).reward(THETA), rel=1e-12)
+
+
+def test_make_with_render_mode():
+    env = gym.make("robolearn/ThrowEpisodic-v0", render_mode="rgb_array")
+    assert env.unwrapped.render_mode == "rgb_array"
+    env = gym.make("robolearn/ThrowStep-v0", render_mode="rgb_array")
+    assert env.unwrapped.render_mode == "rgb_array"
+    with pytest.raises(ParameterError, match="render_mode"):
+        ThrowEpisodicEnv("course", render_mode="human")
+
+
+@pytest.mark.parametrize("profile", ["course", "physical"])
+def test_vector_episodic_env_is_native_and_batched(profile):
+    from robolearn.throw.gym_env import ThrowEpisodicVectorEnv
+
+    venv = gym.make_vec("robolearn/ThrowEpisodic-v0", num_envs=6, profile=profile,
+                        vectorization_mode="vector_entry_point")
+    assert isinstance(venv.unwrapped, ThrowEpisodicVectorEnv)
+    assert isinstance(venv.unwrapped, gym.vector.VectorEnv)
+    obs, _ = venv.reset(seed=3)
+    assert obs.shape == (6, 2)
+    thetas = np.random.default_rng(0).normal(scale=300.0, size=(6, 10))
+    obs, rewards, term, trunc, info = venv.step(thetas)
+    np.testing.assert_array_equal(rewards, ThrowEnv(profile).rewards(thetas))
+    assert term.all() and not trunc.any() and info["final_obs"].shape == (6, 2)
+    np.testing.assert_allclose(obs, np.tile(obs[0], (6, 1)))  # same-step autoreset
+    venv.close()
+
+
+def test_seeded_make_vec_run_reproduces_itself():
+    def run(seed):
+        venv = gym.make_vec("robolearn/ThrowEpisodic-v0", num_envs=5, normalize_actions=True,
+                            vectorization_mode="vector_entry_point")
+        venv.reset(seed=seed)
+        out = [venv.step(venv.action_space.sample())[1] for _ in range(3)]
+        venv.close()
+        return np.array(out)
+
+    np.testing.assert_array_equal(run(7), run(7))
+    assert not np.array_equal(run(7), run(8))
+
+
+@pytest.mark.parametrize("profile, mode", [("course", "offset"), ("course", "torque"),
+                                           ("physical", "offset"), ("physical", "torque")])
+def test_step_vector_env_equals_single_envs(profile, mode):
+    n = 3
+    venv = gym.make_vec("robolearn/ThrowStep-v0", num_envs=n, profile=profile, mode=mode,
+                        base_theta=THETA, vectorization_mode="vector_entry_point")
+    singles = [ThrowStepEnv(profile, mode=mode, base_theta=THETA) for _ in range(n)]
+    vobs, _ = venv.reset(seed=0)
+    sobs = np.array([e.reset(seed=0)[0] for e in singles])
+    np.testing.assert_allclose(vobs, sobs, atol=1e-12)
+    rng = np.random.default_rng(1)
+    scale = 0.05 if mode == "offset" else 50.0
+    for _ in range(100):  # 99 steps and the autoreset step
+        actions = scale * rng.standard_normal((n, 2))
+        vobs, vr, vterm, _, _ = venv.step(actions)
+        outs = []
+        for e, a in zip(singles, actions, strict=True):
+            if e._done:
+                outs.append((e.reset()[0], 0.0, False))
+            else:
+                o, r, d, _, _ = e.step(a)
+                outs.append((o, r, d))
+        np.testing.assert_allclose(vobs, np.array([o for o, _, _ in outs]), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(vr, [r for _, r, _ in outs], rtol=1e-9, atol=1e-9)
+        assert vterm.tolist() == [d for _, _, d in outs]
+    venv.close()

@@ -123,3 +123,16 @@ def test_step_env_rgb_array(gl):
     frame = env.render()
     env.close()
     assert frame.shape == (240, 320, 3) and frame.std() > 5.0
+
+
+def test_episodic_env_rgb_array(gl):
+    import gymnasium as gym
+
+    import robolearn  # noqa: F401 - registers the ids
+
+    env = gym.make("robolearn/ThrowEpisodic-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    start = env.render()
+    env.step(np.array([float(v) for v in THETA.split(",")]))
+    end = env.render()
+    assert start.shape == end.shape == (240, 320, 3) and not np.array_equal(start, end)

@@ -14,8 +14,20 @@
     the last step, so the return equals the episodic reward (zero offsets give
     exactly ``ThrowEnv(profile).reward(base_theta)``).
 
-Both are registered as ``robolearn/ThrowEpisodic-v0`` and ``robolearn/ThrowStep-v0``
-when this module is imported, and pass :func:`gymnasium.utils.env_checker.check_env`.
+Vector forms (``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``):
+
+``ThrowEpisodicVectorEnv``
+    N one-step episodes per ``step`` in ONE batched rollout (the engine of
+    :class:`robolearn.throw.ThrowEnv`); same-step autoreset (every step is a whole episode).
+``ThrowStepVectorEnv``
+    N step-based episodes whose ``N`` ``MjData`` advance together in native code
+    (:func:`mujoco.rollout` of one control step from the current states; no Python loop
+    over the environments); next-step autoreset, like Gymnasium's own vector envs.
+
+The ids ``robolearn/ThrowEpisodic-v0`` and ``robolearn/ThrowStep-v0`` are registered on
+``import robolearn`` (string entry points, nothing imported until ``make``). Every env
+takes ``normalize_actions=True`` to act in [-1, 1] (scaled by the bound), and
+``render_mode="rgb_array"``. The single envs pass :func:`gymnasium.utils.env_checker.check_env`.
 """
 
 from __future__ import annotations
@@ -26,17 +38,94 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from mujoco import rollout as mj_rollout
 
+from robolearn import dmp
 from robolearn.errors import ParameterError
+from robolearn.mjwarn import captured_warnings
+from robolearn.throw import scoring
 from robolearn.throw.env import ThrowEnv
-from robolearn.throw.model import build_model, set_torque_mode
+from robolearn.throw.kinematics import ee_velocity, forward_kinematics, release_ball
+from robolearn.throw.model import (
+    ThrowLayout,
+    build_model,
+    initial_state,
+    set_torque_mode,
+)
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import ThrowStepper
+from robolearn.throw.stepping import MODES, ThrowStepper
 
-__all__ = ["ThrowEpisodicEnv", "ThrowStepEnv"]
+__all__ = ["ThrowEpisodicEnv", "ThrowEpisodicVectorEnv", "ThrowStepEnv", "ThrowStepVectorEnv"]
+
+_RENDER_MODES = (None, "rgb_array")
 
 
-class ThrowEpisodicEnv(gym.Env):
+def _bound(name: str, value: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"must be a number, got {value!r}") from None
+    if not (np.isfinite(value) and value > 0):
+        raise ParameterError(name, f"must be positive, got {value!r}")
+    return value
+
+
+def _render_mode(render_mode):
+    if render_mode not in _RENDER_MODES:
+        raise ParameterError("render_mode", f"must be 'rgb_array' or None, got {render_mode!r}")
+    return render_mode
+
+
+def _action_box(bound: float, n: int, normalize: bool) -> spaces.Box:
+    b = 1.0 if normalize else bound
+    return spaces.Box(-b, b, shape=(n,), dtype=np.float64)
+
+
+class _Episodic:
+    """What the single and the vector episodic env share: spaces, scaling, the batched call."""
+
+    def _setup(self, profile, theta_bound, normalize_actions, render_mode, nthread) -> None:
+        self.theta_bound = _bound("theta_bound", theta_bound)
+        self.normalize_actions = bool(normalize_actions)
+        self.render_mode = _render_mode(render_mode)
+        self.sim = ThrowEnv(profile, nthread=nthread)
+        n = self.sim.profile.n_params
+        self._n = n
+        self.single_action = _action_box(self.theta_bound, n, self.normalize_actions)
+        self.single_observation = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64)
+        self._start = forward_kinematics(np.array(self.sim.profile.dmp.start))
+        self._last_theta = None
+        self._renderer = None
+
+    def _thetas(self, actions) -> np.ndarray:
+        a = np.asarray(actions, dtype=float).reshape(-1, self._n)
+        a = np.clip(a, self.single_action.low, self.single_action.high)
+        return a * self.theta_bound if self.normalize_actions else a
+
+    def _run(self, thetas: np.ndarray):
+        out = self.sim.evaluate(thetas)
+        self._last_theta = thetas[-1].copy()
+        obs = np.nan_to_num(out.ball_final, nan=0.0, posinf=0.0, neginf=0.0)
+        info = {"torque_cost": out.torque_cost, "distance_cost": out.distance_cost,
+                "diverged": out.diverged}
+        return obs, out.rewards, info
+
+    def _frame(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from robolearn.throw.render import render_rollout
+
+        theta = np.zeros(self._n) if self._last_theta is None else self._last_theta
+        result = self.sim.rollout(theta)
+        last = len(result.time) - 1 if result.diverged_index is None else max(
+            result.diverged_index - 1, 0)
+        return render_rollout(result, self.sim.model, [last if self._last_theta is not None
+                                                       else 0])[0]
+
+
+class ThrowEpisodicEnv(_Episodic, gym.Env):
     """The throw as a one-step episode: action = theta, reward = return.
 
     Parameters
@@ -44,35 +133,81 @@ class ThrowEpisodicEnv(gym.Env):
     profile : str or ThrowProfile
         ``"course"`` or ``"physical"``.
     theta_bound : float
-        Half-width of the action box (theta components lie in [-bound, bound]).
+        Half-width of the theta box (theta components lie in [-bound, bound]).
+    normalize_actions : bool
+        Act in [-1, 1]^10; theta = action * theta_bound.
+    render_mode : {"rgb_array", None}
+        ``render()`` draws the last throw's final state (the start before any step).
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - gymnasium's API
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 1}  # noqa: RUF012
 
-    def __init__(self, profile: str | ThrowProfile = "course", theta_bound: float = 1000.0):
-        if not (np.isfinite(theta_bound) and theta_bound > 0):
-            raise ParameterError("theta_bound", f"must be positive, got {theta_bound!r}")
-        self.sim = ThrowEnv(profile, nthread=0)
-        n = self.sim.profile.n_params
-        self.action_space = spaces.Box(-theta_bound, theta_bound, shape=(n,), dtype=np.float64)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64)
-        self._start = self.sim.rollout(np.zeros(n)).ball_pos[0].copy()
+    def __init__(self, profile: str | ThrowProfile = "course", theta_bound: float = 1000.0,
+                 normalize_actions: bool = False, render_mode: str | None = None):
+        self._setup(profile, theta_bound, normalize_actions, render_mode, nthread=0)
+        self.action_space = self.single_action
+        self.observation_space = self.single_observation
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         return self._start.copy(), {}
 
     def step(self, action):
-        out = self.sim.evaluate(np.asarray(action, dtype=float)[None])
-        info = {
-            "torque_cost": float(out.torque_cost[0]),
-            "distance_cost": float(out.distance_cost[0]),
-            "diverged": bool(out.diverged[0]),
-        }
-        obs = np.nan_to_num(out.ball_final[0], nan=0.0, posinf=0.0, neginf=0.0)
-        return obs, float(out.rewards[0]), True, False, info
+        obs, rewards, info = self._run(self._thetas(action))
+        info = {k: (bool(v[0]) if k == "diverged" else float(v[0])) for k, v in info.items()}
+        return obs[0], float(rewards[0]), True, False, info
+
+    def render(self):
+        return self._frame()
 
     def close(self) -> None:
+        self.sim.close()
+
+
+class ThrowEpisodicVectorEnv(_Episodic, VectorEnv):
+    """``num_envs`` episodic throws per ``step``, simulated in one batched rollout.
+
+    Every step is a whole episode: ``terminations`` are all True and the environments
+    reset in the same step (``AutoresetMode.SAME_STEP``): the returned observation is the
+    start again and ``infos["final_obs"]`` the ball where it ended. Parameters as
+    :class:`ThrowEpisodicEnv`, plus ``num_envs`` and ``nthread`` (rollout threads; None:
+    all cores).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 1,  # noqa: RUF012
+                                "autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, num_envs: int = 1, profile: str | ThrowProfile = "course",
+                 theta_bound: float = 1000.0, normalize_actions: bool = False,
+                 render_mode: str | None = None, nthread: int | None = None):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ParameterError("num_envs", f"must be an integer >= 1, got {num_envs!r}")
+        self._setup(profile, theta_bound, normalize_actions, render_mode, nthread=nthread)
+        self.num_envs = int(num_envs)
+        self.single_action_space = self.single_action
+        self.single_observation_space = self.single_observation
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.action_space.seed(seed)
+        return np.tile(self._start, (self.num_envs, 1)), {}
+
+    def step(self, actions):
+        thetas = self._thetas(actions)
+        if thetas.shape[0] != self.num_envs:
+            raise ParameterError("actions", f"expected {self.num_envs} rows, got {thetas.shape[0]}")
+        final, rewards, info = self._run(thetas)
+        info["final_obs"] = final
+        done = np.ones(self.num_envs, dtype=bool)
+        return (np.tile(self._start, (self.num_envs, 1)), rewards.copy(), done,
+                np.zeros(self.num_envs, dtype=bool), info)
+
+    def render(self):
+        return self._frame()
+
+    def close_extras(self, **kwargs) -> None:
         self.sim.close()
 
 
@@ -89,6 +224,8 @@ class ThrowStepEnv(gym.Env):
     action_bound : float or None
         Half-width of the action box; default 1 rad (offset) or 2000 N m (torque).
     render_mode : {"rgb_array", None}
+    normalize_actions : bool
+        Act in [-1, 1]^2; the action is scaled by ``action_bound``.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 100}  # noqa: RUF012
@@ -100,6 +237,7 @@ class ThrowStepEnv(gym.Env):
         base_theta=None,
         action_bound: float | None = None,
         render_mode: str | None = None,
+        normalize_actions: bool = False,
     ) -> None:
         self.profile = get_profile(profile)
         self.model = build_model(self.profile)
@@ -109,12 +247,10 @@ class ThrowStepEnv(gym.Env):
         self.stepper = ThrowStepper(self.profile, self.model, mode=mode, base_theta=base_theta)
         if action_bound is None:
             action_bound = 1.0 if mode == "offset" else 2000.0
-        if not (np.isfinite(action_bound) and action_bound > 0):
-            raise ParameterError("action_bound", f"must be positive, got {action_bound!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ParameterError("render_mode", f"must be 'rgb_array' or None, got {render_mode!r}")
-        self.render_mode = render_mode
-        self.action_space = spaces.Box(-action_bound, action_bound, shape=(2,), dtype=np.float64)
+        self.action_bound = _bound("action_bound", action_bound)
+        self.normalize_actions = bool(normalize_actions)
+        self.render_mode = _render_mode(render_mode)
+        self.action_space = _action_box(self.action_bound, 2, self.normalize_actions)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float64)
         self._renderer = None
         self._done = True
@@ -128,8 +264,12 @@ class ThrowStepEnv(gym.Env):
     def step(self, action):
         if self._done:
             raise ParameterError("step", "episode is over; call reset() first")
-        action = np.clip(np.asarray(action, dtype=float).reshape(2), -1e12, 1e12)
-        reward, done = self.stepper.control_step(self.model, self.data, action)
+        action = np.asarray(action, dtype=float).reshape(2)
+        if self.normalize_actions:
+            action = np.clip(action, -1.0, 1.0) * self.action_bound
+        action = np.clip(action, -1e9, 1e9)  # beyond MuJoCo's control range; |u| > 1e8 diverges
+        with captured_warnings():
+            reward, done = self.stepper.control_step(self.model, self.data, action)
         self._done = done
         obs = np.nan_to_num(self.stepper.observation(self.data), nan=0.0, posinf=0, neginf=0)
         info = {
@@ -156,13 +296,157 @@ class ThrowStepEnv(gym.Env):
             self._renderer = None
 
 
+class ThrowStepVectorEnv(VectorEnv):
+    """``num_envs`` step-based throws advanced together in native code.
+
+    Each ``step`` rolls every environment's ``MjData`` one control step (``n_substeps``
+    physics steps) with :func:`mujoco.rollout` from the current full-physics states: one
+    native call, no Python loop over the environments. Rewards, observations, release
+    and divergence follow :class:`ThrowStepEnv` exactly (tested). Next-step autoreset:
+    the step after an environment's last one resets it (reward 0, not terminated).
+    Parameters as :class:`ThrowStepEnv`, plus ``num_envs`` and ``nthread``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
+
+    def __init__(self, num_envs: int = 1, profile: str | ThrowProfile = "course",
+                 mode: str = "offset", base_theta=None, action_bound: float | None = None,
+                 normalize_actions: bool = False, render_mode: str | None = None,
+                 nthread: int | None = 0):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ParameterError("num_envs", f"must be an integer >= 1, got {num_envs!r}")
+        if mode not in MODES:
+            raise ParameterError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
+        if render_mode is not None:
+            raise ParameterError("render_mode", "the step vector env does not render")
+        from robolearn.throw._engine import check_nthread
+
+        self.num_envs = int(num_envs)
+        self.profile = p = get_profile(profile)
+        self.mode = mode
+        self.model = build_model(p)
+        if mode == "torque":
+            set_torque_mode(self.model)
+        self.layout = ThrowLayout.of(self.model)
+        ref = ThrowStepper(p, self.model, mode=mode, base_theta=base_theta)  # validates theta
+        traj = dmp.trajectories(ref.base_theta, p.dmp)
+        self._q_des, self._qd_des = traj.q[0], traj.qd[0]
+        if action_bound is None:
+            action_bound = 1.0 if mode == "offset" else 2000.0
+        self.action_bound = _bound("action_bound", action_bound)
+        self.normalize_actions = bool(normalize_actions)
+        self.single_action_space = _action_box(self.action_bound, 2, self.normalize_actions)
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float64)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        nthread = check_nthread(nthread)
+        self._runner = mj_rollout.Rollout(nthread=nthread)
+        self._datas = [mujoco.MjData(self.model) for _ in range(max(nthread, 1))]
+        self._models = [self.model] * self.num_envs
+        self._initial = initial_state(self.model, p, self.layout)
+        n, k, lay = self.num_envs, p.n_substeps, self.layout
+        self._state = np.tile(self._initial, (n, 1))
+        self._ctrl = np.zeros((n, k, lay.ncontrol))
+        self._out = np.empty((n, k, lay.nstate))
+        self._sens = np.empty((n, k, self.model.nsensordata))
+        self._t = np.zeros(n, dtype=int)
+        self._released = np.zeros(n, dtype=bool)
+        self._reset_next = np.zeros(n, dtype=bool)
+        self._torque = np.zeros(n)
+
+    def _obs(self) -> np.ndarray:
+        p, cols, st = self.profile, self.layout.state, self._state
+        q, qd = st[:, cols.arm_q], st[:, cols.arm_v]
+        pos, vel = st[:, cols.ball_q].copy(), st[:, cols.ball_v].copy()
+        if p.exact_course:
+            held = ~self._released
+            pos[held] = forward_kinematics(q[held])
+            vel[held] = ee_velocity(q[held], qd[held])
+            vel[~held, 1] -= p.gravity * p.control_dt
+        obs = np.concatenate([q, qd, pos, vel, (self._t * p.control_dt)[:, None]], axis=1)
+        return np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+
+    def _reset_rows(self, rows) -> None:
+        self._state[rows] = self._initial
+        self._t[rows] = 0
+        self._released[rows] = False
+        self._torque[rows] = 0.0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.action_space.seed(seed)
+        self._reset_rows(slice(None))
+        self._reset_next[:] = False
+        return self._obs(), {}
+
+    def step(self, actions):
+        p, lay = self.profile, self.layout
+        a = np.asarray(actions, dtype=float).reshape(self.num_envs, 2)
+        if self.normalize_actions:
+            a = np.clip(a, -1.0, 1.0) * self.action_bound
+        a = np.clip(a, -1e9, 1e9)
+        restart = self._reset_next.copy()
+        if restart.any():
+            self._reset_rows(restart)
+        live = ~restart
+        i = np.minimum(self._t, p.n_control_steps - 1)
+        if self.mode == "offset":
+            self._ctrl[:, :, 0:2] = (self._q_des[i] + a)[:, None]
+            self._ctrl[:, :, 2:4] = self._qd_des[i][:, None]
+        else:
+            self._ctrl[:, :, 0:2] = a[:, None]
+            self._ctrl[:, :, 2:4] = 0.0
+        if lay.weld is not None:
+            h = self.model.opt.timestep
+            times = self._state[:, 0][:, None] + h * np.arange(p.n_substeps)
+            self._ctrl[:, :, 4] = times < p.release_time - 1e-9
+        with captured_warnings():
+            self._runner.rollout(self._models, self._datas, self._state, self._ctrl,
+                                 control_spec=lay.control_spec, skip_checks=True,
+                                 nstep=p.n_substeps, state=self._out, sensordata=self._sens)
+        u = self._sens[:, :, lay.torque]
+        with np.errstate(over="ignore", invalid="ignore"):
+            usq = (u * u).reshape(self.num_envs, -1).sum(axis=1)
+        step_torque = scoring.torque_cost(p, usq)
+        new = self._out[:, -1].copy()
+        t_next = self._t + 1
+        if p.exact_course:
+            hand = live & (self._t == p.release_step)
+            if hand.any():
+                new[hand] = release_ball(new[hand], lay.state, p.gravity * self.model.opt.timestep)
+                self._released |= hand
+        else:
+            self._released |= new[:, 0] >= p.release_time - 1e-9
+        # The divergence rule of every throw, on this control step's states and torques.
+        shifted = self._out.copy()
+        shifted[:, :, 0] -= (self._t * p.control_dt)[:, None]
+        bad = scoring.diverged([(shifted, u)], p.control_dt) & live
+        done = live & ((t_next >= p.n_control_steps) | bad)
+        rewards = np.where(live, -step_torque, 0.0)
+        self._torque += np.where(live, step_torque, 0.0)
+        last = done & ~bad
+        dist = np.zeros(self.num_envs)
+        if last.any():
+            dist[last] = scoring.distance_cost(p, new[last][:, lay.state.ball_q])
+            rewards[last] -= dist[last]
+        rewards[bad] = scoring.DIVERGENCE_PENALTY
+        self._state[live] = new[live]
+        self._t[live] = t_next[live]
+        self._reset_next = done
+        info = {"torque_cost": np.where(bad, np.inf, self._torque),
+                "distance_cost": np.where(bad, np.inf, dist), "diverged": bad,
+                "u": u.mean(axis=1)}
+        return self._obs(), rewards, done, np.zeros(self.num_envs, dtype=bool), info
+
+    def close_extras(self, **kwargs) -> None:
+        self._runner.close()
+
+
 def _register() -> None:
-    for env_id, entry in (
-        ("robolearn/ThrowEpisodic-v0", "robolearn.throw.gym_env:ThrowEpisodicEnv"),
-        ("robolearn/ThrowStep-v0", "robolearn.throw.gym_env:ThrowStepEnv"),
-    ):
-        if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry)
+    """Register the ids now (``import robolearn`` does it as soon as gymnasium is imported)."""
+    from robolearn import register_gymnasium_envs
+
+    register_gymnasium_envs()
 
 
 _register()
