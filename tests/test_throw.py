@@ -10,65 +10,13 @@ from hypothesis.extra.numpy import arrays
 
 from robolearn.errors import ParameterError
 from robolearn.throw import DIVERGENCE_PENALTY, ThrowEnv
+from robolearn.throw.reference import course_throw
 
 
 def spec_throw(theta: np.ndarray) -> dict:
-    """The course task written straight from the issue text, one episode, plain loops."""
-    dt, n = 0.01, 100
-    alpha, tau, alpha_z = 25.0, 1.0, 8.0 / 3.0
-    beta = alpha / 4.0
-    start = np.array([-np.pi, 0.0])
-    goal = start.copy()
-    c = np.array([np.exp(-alpha_z * k / 4.0) for k in range(5)])
-    h = np.array([0.5 / (0.65 * (c[k + 1] - c[k]) ** 2) for k in range(4)] + [0.0])
-    h[4] = h[3]
-    w = np.asarray(theta, dtype=float)
-    w1, w2 = w[0:5], w[5:10]
-    q_des = np.zeros((n, 2))
-    qd_des = np.zeros((n, 2))
-    q_des[0] = start
-    x = 1.0
-    for i in range(n - 1):
-        psi = np.exp(-h * (x - c) ** 2)
-        f = np.array([w1 @ psi, w2 @ psi]) * x / psi.sum()
-        qdd = (alpha * (beta * (goal - q_des[i]) - qd_des[i] / tau) + f) * tau**2
-        qd_des[i + 1] = qd_des[i] + qdd * dt
-        q_des[i + 1] = q_des[i] + qd_des[i + 1] * dt
-        x = x - alpha_z * x * tau * dt
-
-    def fk(q):
-        return np.array(
-            [np.sin(q[0]) + np.sin(q[0] + q[1]), np.cos(q[0]) + np.cos(q[0] + q[1])]
-        )
-
-    def jac(q):
-        s1, c1 = np.sin(q[0]), np.cos(q[0])
-        s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
-        return np.array([[c1 + c12, c12], [-s1 - s12, -s12]])
-
-    kp = 1400.0
-    kd = 2.0 * np.sqrt(kp)
-    q = np.zeros((n, 2))
-    qd = np.zeros((n, 2))
-    u = np.zeros((n - 1, 2))
-    b = np.zeros((n, 2))
-    bd = np.zeros((n, 2))
-    q[0] = start
-    b[0] = fk(q[0])
-    for i in range(n - 1):
-        u[i] = kp * (q_des[i] - q[i]) + kd * (qd_des[i] - qd[i])
-        qd[i + 1] = qd[i] + u[i] * dt
-        q[i + 1] = q[i] + qd[i + 1] * dt
-        if i <= 50:
-            b[i + 1] = fk(q[i + 1])
-            bd[i + 1] = jac(q[i + 1]) @ qd[i + 1]
-        else:
-            b[i + 1] = b[i] + bd[i] * dt
-            bd[i + 1] = bd[i] - np.array([0.0, 10.0 * dt])
-    torque = 1e-4 * np.sum(u**2)
-    dist = 1e4 * np.sum((np.array([2.0, 1.0]) - b[-1]) ** 2)
-    return {"reward": -torque - dist, "torque": torque, "dist": dist, "q": q, "qd": qd,
-            "u": u, "b": b, "bd": bd, "q_des": q_des, "qd_des": qd_des}
+    """One episode of the numpy implementation of the course spec (the benchmark's baseline)."""
+    out = course_throw(np.asarray(theta, dtype=float)[None])
+    return {k: (float(v[0]) if v.ndim == 1 else v[0]) for k, v in out.items()}
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +52,8 @@ def test_batch_equals_single_and_spec(course):
     thetas = rng.normal(scale=500.0, size=(40, 10))
     batch = course.evaluate(thetas)
     single = np.array([course.reward(t) for t in thetas])
-    ref = np.array([spec_throw(t)["reward"] for t in thetas])
+    ref = course_throw(thetas)["reward"]
+    np.testing.assert_allclose(ref, [spec_throw(t)["reward"] for t in thetas], rtol=1e-14)
     np.testing.assert_allclose(batch.rewards, single, rtol=1e-12)
     np.testing.assert_allclose(batch.rewards, ref, rtol=1e-6)
     np.testing.assert_allclose(

@@ -1,17 +1,26 @@
 """K throws in one MuJoCo model: the course profile's batch engine.
 
-A course-profile throw is a 4-DoF model (two hinges, two ball slides) whose
-MuJoCo step costs about a microsecond, most of it per-step overhead rather
-than arithmetic. :class:`PackedModel` attaches ``K`` independent copies of the
-arm and ball to one world, so one ``mj_step`` advances ``K`` throws and the
-overhead is shared. The copies share no joint, contact or constraint (the
-course model has contacts disabled), so each copy's dynamics are exactly those
-of the single model.
+A course-profile throw is a 4-DoF system (two arm joints, the ball's x and z) whose
+MuJoCo step costs about a microsecond, most of it per-step overhead rather than
+arithmetic. :class:`PackedModel` puts ``K`` independent throws into one world, so one
+``mj_step`` advances ``K`` throws and the overhead is shared.
 
-:meth:`PackedModel.pack_state` / :meth:`unpack` convert between the packed
-layout and the single model's full-physics state and sensor layout, so that
-everything downstream (hand-over at the release, scoring, divergence checks)
-works per episode as if each throw had its own model.
+The packed model is the course's dynamics in joint space, built in code: per throw an
+"arm" body of mass 1 on two orthogonal horizontal slides (its coordinates are the joint
+angles q1, q2: joint-space inertia exactly diag(1, 1), and gravity, acting along z, exerts
+exactly no force on them) driven by the same position and velocity actuators as the
+hinges of ``models/pend2d_course.xml``, and the ball body on two slides (x, z) under
+gravity. These are exactly the course's equations - the unit-inertia, uncoupled,
+gravity-free arm the hinge MJCF approximates with armature 1 and 1e-12 kg links (to
+~1e-13 relative in the rewards) - with fewer bodies, no geometry and no gravity
+compensation per throw, which makes a packed step several times cheaper. The copies
+share no joint, contact (disabled) or constraint, so each copy's dynamics are exactly
+those of ``copies=1``.
+
+:meth:`PackedModel.pack_state` / :meth:`unpack` convert between the packed layout and
+the single (hinge) model's full-physics state and sensor layout, so that everything
+downstream (hand-over at the release, scoring, divergence checks) works per episode as
+if each throw had its own model.
 """
 
 from __future__ import annotations
@@ -19,18 +28,42 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from robolearn.assets import model_path
 from robolearn.throw.profiles import ThrowProfile
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _JOINTS = ("j1", "j2", "bx", "bz")
 _ACTUATORS = ("p1", "p2", "v1", "v2")
 _SENSORS = ("u1", "u2")
-_SCENERY = ("backdrop", "target", "shoulder_marker")
 
 
 def _prefix(k: int) -> str:
     return "" if k == 0 else f"c{k}_"
+
+
+def _packed_xml(copies: int) -> str:
+    """MJCF of ``copies`` joint-space course throws (gains and options are set after compiling)."""
+    bodies, acts, sens = [], [], []
+    for k in range(copies):
+        p = _prefix(k)
+        bodies.append(
+            f'<body name="{p}arm"><joint name="{p}j1" type="slide" axis="1 0 0"/>'
+            f'<joint name="{p}j2" type="slide" axis="0 1 0"/>'
+            '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>'
+            f'<body name="{p}ball"><joint name="{p}bx" type="slide" axis="1 0 0"/>'
+            f'<joint name="{p}bz" type="slide" axis="0 0 1"/>'
+            '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>')
+        acts.append(f'<position name="{p}p1" joint="{p}j1" kp="1"/>'
+                    f'<position name="{p}p2" joint="{p}j2" kp="1"/>')
+        acts.append(f'<velocity name="{p}v1" joint="{p}j1" kv="1"/>'
+                    f'<velocity name="{p}v2" joint="{p}j2" kv="1"/>')
+        sens.append(f'<jointactuatorfrc name="{p}u1" joint="{p}j1"/>'
+                    f'<jointactuatorfrc name="{p}u2" joint="{p}j2"/>')
+    # Actuators copy-major in the order p1, p2, v1, v2 (the single model's order).
+    acts = ["".join(acts[2 * k : 2 * k + 2]) for k in range(copies)]
+    return ('<mujoco model="pend2d_course_packed"><compiler autolimits="true"/>'
+            '<option integrator="Euler"><flag contact="disable"/></option>'
+            f'<worldbody>{"".join(bodies)}</worldbody>'
+            f'<actuator>{"".join(acts)}</actuator><sensor>{"".join(sens)}</sensor></mujoco>')
 
 
 class PackedModel:
@@ -39,29 +72,23 @@ class PackedModel:
     Parameters
     ----------
     profile : ThrowProfile
-        A profile with ``exact_course`` (the model file must hold bodies
-        ``link1`` and ``ball`` and the joints, actuators and sensors above).
+        A profile with ``exact_course``.
     single : MjModel
-        The configured single-throw model (gains, gravity, time step are copied
-        from it, so the profile's overrides carry over).
+        The configured single-throw (hinge) model: gains, gravity and time step are
+        copied from it, so the profile's overrides carry over.
     copies : int
         Throws per packed model (``K``).
     """
 
     def __init__(self, profile: ThrowProfile, single: mujoco.MjModel, copies: int) -> None:
+        if not profile.exact_course:
+            raise ValueError("packing is the course profile's engine")
         self.copies = int(copies)
-        spec = mujoco.MjSpec.from_file(str(model_path(profile.model_file)))
-        for k in range(1, self.copies):
-            child = mujoco.MjSpec.from_file(str(model_path(profile.model_file)))
-            for item in list(child.geoms) + list(child.sites) + list(child.lights):
-                if item.name in _SCENERY or isinstance(item, mujoco.MjsLight):
-                    child.delete(item)
-            for body in ("link1", "ball"):
-                spec.worldbody.add_frame().attach_body(child.body(body), _prefix(k), "")
-        model = spec.compile()
+        model = mujoco.MjModel.from_xml_string(_packed_xml(self.copies))
         self.model = model
         model.opt.gravity[:] = single.opt.gravity
         model.opt.timestep = single.opt.timestep
+        model.opt.integrator = single.opt.integrator
         model.opt.disableflags = single.opt.disableflags
         self.nstate = mujoco.mj_stateSize(model, _FULLPHYSICS)
         nq = model.nq
