@@ -66,6 +66,16 @@ def test_batch_equals_single_and_spec(course):
     np.testing.assert_allclose(batch.rewards, -batch.torque_cost - batch.distance_cost)
 
 
+def test_batched_rewards_match_the_numpy_spec_to_1e12(course):
+    thetas = np.random.default_rng(21).normal(scale=500.0, size=(300, 10))
+    thetas[0] = 0.0
+    ref = course_throw(thetas)
+    out = course.evaluate(thetas)
+    np.testing.assert_allclose(out.rewards, ref["reward"], rtol=1e-12)
+    np.testing.assert_allclose(out.torque_cost, ref["torque"], rtol=1e-11)
+    np.testing.assert_allclose(out.ball_final, ref["b"][:, -1], rtol=0, atol=1e-11)
+
+
 def test_rollout_trajectory_matches_spec(course):
     theta = np.random.default_rng(7).normal(scale=400.0, size=10)
     ref = spec_throw(theta)

@@ -54,5 +54,9 @@ def test_a_diverging_throw_leaves_its_row_neighbours_alone(env):
 
 def test_batch_size_picks_copies(engine):
     assert engine.copies(1) == 1 and engine.copies(7) == 7  # serial: one row
-    assert engine.copies(25) == 25 and engine.copies(60) == 25  # serial: rows of 25
-    assert engine.copies(100) == 25 and engine.copies(1000) == 25  # pool: at most 25 per row
+    assert engine.copies(25) == 32 and engine.copies(60) == 64  # serial: one row, padded
+    assert engine.copies(250) == 128 and engine.copies(1000) == 128  # pool: rows of <= 128
+    assert engine.copies(100) == 56  # two rows, one per thread
+    for batch in (9, 63, 64, 100, 250, 1000, 1500):
+        k = engine.copies(batch)
+        assert k <= 128 and -(-batch // k) * k - batch < max(8, batch // 4)  # little padding

@@ -44,8 +44,11 @@ COURSE_SERIAL_BELOW = 64
 # between threads) but enough that a preempted thread does not stall a call.
 CHUNK_DIV = 4
 #: Most course-profile throws simulated per packed MuJoCo model (one mj_step advances
-#: them all); a batch is spread over as many packed rows as there are threads.
-MAX_PACKED_COPIES = 25
+#: them all; measured: the cost per throw-step falls up to ~100-150 copies); a batch is
+#: spread over as many packed rows as there are threads.
+MAX_PACKED_COPIES = 128
+# Copies are rounded up to a multiple of this, so that few packed models get compiled.
+_COPIES_STEP = 8
 
 
 def check_nthread(nthread: int | None) -> int:
@@ -135,10 +138,16 @@ class RolloutEngine:
         return pack
 
     def copies(self, batch: int) -> int:
-        """Throws per packed model for a batch: one packed row per thread, at most 25 each."""
-        if batch < self._serial_below or self.nthread <= 1:
-            return min(batch, MAX_PACKED_COPIES)
-        return max(1, min(MAX_PACKED_COPIES, -(-batch // self.nthread)))
+        """Throws per packed model for a batch: rows a multiple of the threads, <= 128 each.
+
+        The results do not depend on it (packing is exact, tested bitwise).
+        """
+        if batch <= _COPIES_STEP:
+            return batch
+        lanes = 1 if self.serial(batch) else self.nthread
+        rows = lanes * -(-batch // (lanes * MAX_PACKED_COPIES))
+        copies = -(-batch // rows)
+        return min(MAX_PACKED_COPIES, _COPIES_STEP * -(-copies // _COPIES_STEP))
 
     def serial(self, batch: int) -> bool:
         """Whether a batch runs on the calling thread."""

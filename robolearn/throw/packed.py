@@ -11,9 +11,11 @@ angles q1, q2: joint-space inertia exactly diag(1, 1), and gravity, acting along
 exactly no force on them) driven by the same position and velocity actuators as the
 hinges of ``models/pend2d_course.xml``, and the ball body on two slides (x, z) under
 gravity. These are exactly the course's equations - the unit-inertia, uncoupled,
-gravity-free arm the hinge MJCF approximates with armature 1 and 1e-12 kg links (to
-~1e-13 relative in the rewards) - with fewer bodies, no geometry and no gravity
-compensation per throw, which makes a packed step several times cheaper. The copies
+gravity-free arm the hinge MJCF approximates with armature 1 and 1e-12 kg links - with
+fewer bodies, no geometry, no gravity compensation and one PD actuator per joint (see
+:meth:`PackedModel.pack_controls`), which makes a packed step about twice as cheap. The
+rewards match the course's numpy specification to ~1e-14 relative (the hinge model's
+1e-12 kg links: ~6e-13; tested against :mod:`robolearn.throw.reference`). The copies
 share no joint, contact (disabled) or constraint, so each copy's dynamics are exactly
 those of ``copies=1``.
 
@@ -32,7 +34,7 @@ from robolearn.throw.profiles import ThrowProfile
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _JOINTS = ("j1", "j2", "bx", "bz")
-_ACTUATORS = ("p1", "p2", "v1", "v2")
+_ACTUATORS = ("a1", "a2")
 _SENSORS = ("u1", "u2")
 
 
@@ -52,14 +54,10 @@ def _packed_xml(copies: int) -> str:
             f'<body name="{p}ball"><joint name="{p}bx" type="slide" axis="1 0 0"/>'
             f'<joint name="{p}bz" type="slide" axis="0 0 1"/>'
             '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>')
-        acts.append(f'<position name="{p}p1" joint="{p}j1" kp="1"/>'
-                    f'<position name="{p}p2" joint="{p}j2" kp="1"/>')
-        acts.append(f'<velocity name="{p}v1" joint="{p}j1" kv="1"/>'
-                    f'<velocity name="{p}v2" joint="{p}j2" kv="1"/>')
+        acts.append(f'<general name="{p}a1" joint="{p}j1" biastype="affine"/>'
+                    f'<general name="{p}a2" joint="{p}j2" biastype="affine"/>')
         sens.append(f'<jointactuatorfrc name="{p}u1" joint="{p}j1"/>'
                     f'<jointactuatorfrc name="{p}u2" joint="{p}j2"/>')
-    # Actuators copy-major in the order p1, p2, v1, v2 (the single model's order).
-    acts = ["".join(acts[2 * k : 2 * k + 2]) for k in range(copies)]
     return ('<mujoco model="pend2d_course_packed"><compiler autolimits="true"/>'
             '<option integrator="Euler"><flag contact="disable"/></option>'
             f'<worldbody>{"".join(bodies)}</worldbody>'
@@ -99,10 +97,15 @@ class PackedModel:
             cols.append([0] + [1 + j.qposadr[0] for j in joints]
                         + [1 + nq + j.dofadr[0] for j in joints])
             acts = [model.actuator(p + a).id for a in _ACTUATORS]
-            for a, name in zip(acts, _ACTUATORS, strict=True):  # the single model's gains
-                src = single.actuator(name).id
-                model.actuator_gainprm[a] = single.actuator_gainprm[src]
-                model.actuator_biasprm[a] = single.actuator_biasprm[src]
+            for a, j in zip(acts, ("1", "2"), strict=True):  # the single model's PD gains
+                kp = single.actuator_gainprm[single.actuator("p" + j).id, 0]
+                kd = single.actuator_gainprm[single.actuator("v" + j).id, 0]
+                model.actuator_gainprm[a, :] = 0.0
+                model.actuator_gainprm[a, 0] = kp
+                model.actuator_biasprm[a, :] = 0.0
+                model.actuator_biasprm[a, 1] = single.actuator_biasprm[single.actuator("p" + j).id, 1]
+                model.actuator_biasprm[a, 2] = single.actuator_biasprm[single.actuator("v" + j).id, 2]
+                self._kd_over_kp = kd / kp
             ctrl.append(acts)
             sens.append([model.sensor_adr[model.sensor(p + s).id] for s in _SENSORS])
         #: (K, 9): packed state column of each single-model state column, per copy.
@@ -141,13 +144,19 @@ class PackedModel:
         return out
 
     def pack_controls(self, ctrl: np.ndarray) -> np.ndarray:
-        """Single-model controls (B, n, 4) -> packed (rows, n, 4K); padding repeats row 0."""
+        """Single-model controls (B, n, 4) -> packed (rows, n, 2K); padding repeats row 0.
+
+        Each packed joint has one PD actuator, ``u = kp c - kp q - kd qd`` with
+        ``c = q_des + (kd / kp) qd_des``: the single model's position plus velocity
+        actuator in one (equal to rounding, ~1e-16 relative).
+        """
         batch, n, _ = ctrl.shape
         rows = self.rows(batch)
-        padded = np.empty((rows * self.copies, n, ctrl.shape[2]))
-        padded[:batch] = ctrl
-        padded[batch:] = ctrl[0]
-        grouped = padded.reshape(rows, self.copies, n, -1).transpose(0, 2, 1, 3)
+        padded = np.empty((rows * self.copies, n, 2))
+        np.multiply(ctrl[:, :, 2:4], self._kd_over_kp, out=padded[:batch])
+        padded[:batch] += ctrl[:, :, 0:2]
+        padded[batch:] = padded[0]
+        grouped = padded.reshape(rows, self.copies, n, 2).transpose(0, 2, 1, 3)
         if self._regular:
             return np.ascontiguousarray(grouped).reshape(rows, n, self.model.nu)
         out = np.empty((rows, n, self.model.nu))
