@@ -53,15 +53,15 @@ for name in ["pg", "natural", "em", "cma"]:
 # Mean baseline at alpha 0.1 and 0.4, no baseline, and a learned (log) sigma.
 
 # %%
+budget = {"trials": TRIALS, "iterations": ITERATIONS}
 configs = {
-    "no baseline, alpha 0.1": RunConfig(baseline="none", alpha=0.1),
-    "mean baseline, alpha 0.1": RunConfig(alpha=0.1),
-    "mean baseline, alpha 0.4": RunConfig(alpha=0.4),
-    "learned sigma, alpha 0.4": RunConfig(alpha=0.4, learn_sigma=True, sigma_min=0.1),
+    "no baseline, alpha 0.1": RunConfig(baseline="none", alpha=0.1, **budget),
+    "mean baseline, alpha 0.1": RunConfig(alpha=0.1, **budget),
+    "mean baseline, alpha 0.4": RunConfig(alpha=0.4, **budget),
+    "learned sigma, alpha 0.4": RunConfig(alpha=0.4, learn_sigma=True, sigma_min=0.1, **budget),
 }
 results = {}
 for label, cfg in configs.items():
-    cfg.trials, cfg.iterations = TRIALS, ITERATIONS
     results[label] = run_experiment(cfg)
     s = results[label]
     print(f"{label:26s} final {s['final_mean_return']:10.4g}  CI {np.round(s['final_ci95'], 1)}"

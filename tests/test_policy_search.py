@@ -219,7 +219,9 @@ QUAD = Quadratic(center=[2.0, -1.0, 0.5], scale=1.0)
 
 
 def _cfg(**kw):
-    base = {"trials": 4, "iterations": 6, "samples": 8, "sigma0": 1.0, "alpha": 0.05}
+    base = {"trials": 4, "iterations": 6, "samples": 8, "sigma0": 1.0}
+    if kw.get("method", "pg") == "pg":
+        base["alpha"] = 0.05
     return RunConfig(**(base | kw))
 
 
@@ -238,8 +240,8 @@ def test_resume_after_interrupt_gives_identical_numbers(tmp_path):
     assert not (tmp_path / "cut" / "summary.json").exists()
     with pytest.raises(ParameterError, match="resume"):
         run_experiment(_cfg(method="cma"), tmp_path / "cut", objective=QUAD)
-    with pytest.raises(ParameterError, match="alpha"):
-        run_experiment(_cfg(method="cma", alpha=0.3), tmp_path / "cut", objective=QUAD,
+    with pytest.raises(ParameterError, match="sigma_min"):
+        run_experiment(_cfg(method="cma", sigma_min=0.3), tmp_path / "cut", objective=QUAD,
                        resume=True)
     resumed = run_experiment(_cfg(method="cma"), tmp_path / "cut", objective=QUAD, resume=True)
     a = np.load(tmp_path / "full" / "results.npz")
@@ -338,6 +340,14 @@ def test_config_validation_names_the_parameter():
 # ---------------------------------------------------------------- CLI
 
 
+def _cli(argv):
+    """``main`` with argparse's own errors (SystemExit 2) turned into the exit code."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code
+
+
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
@@ -351,7 +361,7 @@ def test_config_validation_names_the_parameter():
     ],
 )
 def test_cli_invalid_hyper_parameters_are_one_line_errors(tmp_path, capsys, args, needle):
-    rc = main(["search", "run", "--out", str(tmp_path / "r"), "--quiet", *args])
+    rc = _cli(["search", "run", "--out", str(tmp_path / "r"), "--quiet", *args])
     err = capsys.readouterr().err
     assert rc == 2
     assert err.startswith("error: ") and err.count("\n") == 1 and needle in err

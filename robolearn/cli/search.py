@@ -7,8 +7,6 @@
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 from pathlib import Path
 
@@ -16,18 +14,37 @@ from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
 from robolearn.io import dumps
 
-#: Flag name -> RunConfig field; ``None`` defaults mean "the course's value, or the
-#: stored run's value with --resume".
-_HYPER = {
-    "method": "method", "baseline": "baseline", "alpha": "alpha", "learn_sigma": "learn_sigma",
-    "sigma_min": "sigma_min", "alpha_sigma": "alpha_sigma", "epsilon": "epsilon",
-    "temperature": "temperature", "trials": "trials", "iterations": "iterations",
-    "samples": "samples", "profile": "profile", "seed": "seed", "sigma0": "sigma0",
-    "mu0": "mu0",
-}
+
+def _hyper_help() -> dict[str, tuple[str, str, type, tuple | None]]:
+    """Flag -> (help, defaults per method, type, choices), generated from the method configs."""
+    from dataclasses import fields
+
+    from robolearn.policy_search.config import METHOD_CONFIGS
+
+    out: dict[str, tuple[str, dict[str, object], type, tuple | None]] = {}
+    for method, cls in METHOD_CONFIGS.items():
+        for f in fields(cls):
+            help_, defaults, typ, ch = out.get(f.name, (f.metadata["help"], {}, type(f.default),
+                                                        f.metadata.get("choices")))
+            defaults[method] = f.default
+            out[f.name] = (help_, defaults, typ, ch)
+    return {name: (h, "; ".join(f"{m} {_fmt(v)}" for m, v in d.items()), t, ch)
+            for name, (h, d, t, ch) in out.items()}
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, bool):
+        return "on" if v else "off"
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
 
 
 def register(subparsers) -> None:
+    from robolearn.policy_search.config import METHODS, run_fields
+
     p = subparser(subparsers, "search", help="policy search on the ball-throwing task",
                   epilog=examples(
                       "robolearn search run --baseline mean --alpha 0.1 --out runs/mean01",
@@ -38,82 +55,107 @@ def register(subparsers) -> None:
     r = subparser(sub, "run", help="run or resume a policy-search experiment",
                   description="Trials x iterations x episodes of a search method on the throwing "
                   "task; writes config.json, log/iter_*.json, checkpoint.pkl, results.npz and "
-                  "summary.json into --out.",
+                  "summary.json into --out (locked while it runs). An option that does not "
+                  "apply to the chosen method is an error.",
                   epilog=examples(
                       "robolearn search run --method pg --baseline none --alpha 0.1 --out runs/nb",
                       "robolearn search run --alpha 0.4 --learn-sigma --sigma-min 0.1 --out runs/ls",
-                      "robolearn search run --method cma --out runs/cma --workers 2",
+                      "robolearn search run --method cma --out runs/cma",
                       "robolearn search run --out runs/nb --resume",
                       "robolearn search run --out runs/x --scheduler tcp://10.0.0.5:8786 --json"))
-    r.add_argument("--method", choices=None, default=None,
-                   help="pg | natural | em | cma (default pg)")
-    r.add_argument("--baseline", default=None, help="none | mean | optimal (default mean)")
-    r.add_argument("--alpha", type=float, default=None,
-                   help="learning rate of pg, mu <- mu + alpha grad/N (default 0.1)")
-    r.add_argument("--learn-sigma", action="store_true", default=None,
-                   help="also learn sigma (pg: in log sigma; natural; em)")
-    r.add_argument("--sigma-min", type=float, default=None,
-                   help="lower bound on sigma when it is learned (default 0.1)")
-    r.add_argument("--alpha-sigma", type=float, default=None,
-                   help="pg step size on log sigma, standardised returns (default 0.1)")
-    r.add_argument("--epsilon", type=float, default=None,
-                   help="natural gradient: KL bound per iteration (default 2.0)")
-    r.add_argument("--temperature", type=float, default=None,
-                   help="em: lambda of the exponential transformation (default 7)")
-    r.add_argument("--sigma0", type=float, default=None, help="initial sigma (default 10)")
-    r.add_argument("--mu0", type=float, default=None, help="initial mean, every dim (default 0)")
-    r.add_argument("--trials", type=int, default=None, help="independent trials (default 10)")
-    r.add_argument("--iterations", type=int, default=None, help="iterations (default 100)")
-    r.add_argument("--samples", type=int, default=None, help="episodes per iteration (default 25)")
-    r.add_argument("--profile", default=None, help="course | physical (default course)")
-    r.add_argument("--seed", type=int, default=None, help="run seed (default 0)")
+    r.add_argument("--method", choices=METHODS, default=None,
+                   help="search method (default pg)")
+    for name, (help_, defaults, typ, choices) in _hyper_help().items():
+        text = f"{help_} (default: {defaults})"
+        if typ is bool:
+            r.add_argument(_flag(name), action=argparse.BooleanOptionalAction, default=None,
+                           help=text)
+        else:
+            r.add_argument(_flag(name), type=typ, default=None, choices=choices,
+                           metavar=None if choices else name.upper(), help=text)
+    for f in run_fields():
+        r.add_argument(_flag(f.name), type=type(f.default), default=None,
+                       choices=f.metadata.get("choices"),
+                       metavar=None if f.metadata.get("choices") else f.name.upper(),
+                       help=f"{f.metadata['help']} (default {_fmt(f.default)})")
     r.add_argument("--out", required=True, type=Path, help="run directory")
-    r.add_argument("--resume", action="store_true", help="continue the run in --out")
+    r.add_argument("--resume", action="store_true",
+                   help="continue the run in --out (omitted options come from it)")
     par = r.add_mutually_exclusive_group()
     par.add_argument("--workers", type=int, default=None,
-                     help="local worker processes (default: CPU count, at most --trials)")
-    par.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://host:port")
+                     help="local worker processes (default 1: one batched, multi-threaded call "
+                     "per iteration; more pay only for very large batches)")
+    par.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="Dask scheduler address, tcp://HOST:PORT")
+    r.add_argument("--worker-timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="with --scheduler: fail (resumably) after this long without any Dask "
+                   "worker (default 60)")
     add_common(r)
     r.set_defaults(func=_run)
 
     pl = subparser(sub, "plot", help="learning curves of run directories",
                    epilog=examples("robolearn search plot runs/nb --out fig5.png",
                                    "robolearn search plot runs/a runs/b --out cmp.pdf --symlog"))
-    pl.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
+    pl.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR",
+                    help="finished run directories (each holds summary.json, results.npz)")
     pl.add_argument("--out", required=True, type=Path,
                     help="figure file; PNG and PDF are both written (suffix .png or .pdf)")
     pl.add_argument("--symlog", action="store_true", help="symmetric-log y axis")
-    pl.add_argument("--title", default=None)
+    pl.add_argument("--title", default=None, help="figure title (default: none)")
     add_common(pl)
     pl.set_defaults(func=_plot)
 
 
-def _run(args: argparse.Namespace) -> int:
-    from robolearn.policy_search.runner import CONFIG, RunConfig, run_experiment
+def _given(args: argparse.Namespace) -> dict[str, object]:
+    from robolearn.policy_search.config import hyper_names, run_fields
 
-    given = {field: getattr(args, flag) for flag, field in _HYPER.items()
-             if getattr(args, flag) is not None}
-    base = RunConfig()
+    names = ["method", *hyper_names(), *(f.name for f in run_fields())]
+    return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+
+
+def _check_applicable(given: dict[str, object], method: str, learn_sigma: object) -> None:
+    """Refuse an option the chosen method would silently ignore."""
+    from robolearn.policy_search.config import method_config
+
+    method_config(method, **{k: v for k, v in given.items()
+                             if k not in ("method",) and k in _hyper_help()})
+    if method != "cma" and not learn_sigma:
+        for name in ("sigma_min", "alpha_sigma"):
+            if name in given:
+                raise ParameterError(name.replace("_", "-"),
+                                     f"applies only with --learn-sigma (method {method})")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from robolearn.policy_search.config import RunConfig
+    from robolearn.policy_search.executor import check_scheduler_address
+    from robolearn.policy_search.rundir import RunDir
+    from robolearn.policy_search.runner import run_experiment
+
+    given = _given(args)
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("workers", f"must be >= 1, got {args.workers}")
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler)
+    if not (args.worker_timeout > 0):
+        raise ParameterError("worker-timeout", f"must be > 0, got {args.worker_timeout:g}")
     if args.resume:
-        cfg_path = args.out / CONFIG
-        if not cfg_path.is_file():
-            raise ParameterError("resume", f"{args.out}: no {CONFIG} to resume")
-        base = RunConfig.from_dict(json.loads(cfg_path.read_text()))
+        base = RunDir(args.out).stored_config()
         for k, v in given.items():
             if getattr(base, k) != v:
                 raise ParameterError(
                     k.replace("_", "-"),
                     f"{v} differs from the run being resumed ({getattr(base, k)})")
-    cfg = RunConfig.from_dict(base.to_dict() | given)
-    if cfg.objective is None:
-        cfg.objective = {"kind": "throw", "profile": cfg.profile}
-    cfg.validate()
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError("workers", f"must be >= 1, got {args.workers}")
-    workers = args.workers if args.workers is not None else min(cfg.trials, os.cpu_count() or 1)
-    summary = run_experiment(cfg, args.out, resume=args.resume, workers=workers,
-                             scheduler=args.scheduler)
-    keys = ("final_mean_return", "final_ci95", "diverged", "wall_seconds", "episodes")
+        cfg = base
+    else:
+        method = str(given.get("method", "pg"))
+        _check_applicable(given, method, given.get("learn_sigma"))
+        cfg = RunConfig(**given)
+    RunDir(args.out).check_writable()
+    summary = run_experiment(cfg, args.out, resume=args.resume, workers=args.workers or 1,
+                             scheduler=args.scheduler, worker_timeout=args.worker_timeout)
+    keys = ("final_mean_return", "final_ci95", "final_mean_return_finite", "final_ci95_finite",
+            "finite_trials", "diverged", "wall_seconds", "episodes")
     if args.json:
         out = {k: summary[k] for k in keys} | {
             "method": cfg.method, "run_dir": str(args.out),
@@ -122,10 +164,13 @@ def _run(args: argparse.Namespace) -> int:
         }
         print(dumps(out))
     else:
-        lo, hi = summary["final_ci95"]
-        print(f"{cfg.method}: final mean return {summary['final_mean_return']:.6g} "
-              f"(95% CI {lo:.6g} .. {hi:.6g}) over {cfg.trials} trials; "
-              f"diverged: {summary['diverged_trials']}/{cfg.trials}; "
+        lo, hi = summary["final_ci95_finite"]
+        n, nf = cfg.trials, summary["finite_trials"]
+        over = f"over {n} trials" if nf == n else f"over the {nf} finite of {n} trials"
+        stats = (f"final mean return {summary['final_mean_return_finite']:.6g} "
+                 f"(95% CI {lo:.6g} .. {hi:.6g}) {over}" if nf else
+                 f"no trial finished with a finite return ({n} trials)")
+        print(f"{cfg.method}: {stats}; diverged: {summary['diverged_trials']}/{n}; "
               f"{summary['episodes']} episodes in {summary['wall_seconds']:.1f} s -> {args.out}")
     return 0
 

@@ -1,19 +1,33 @@
 """Episodic policy search over DMP parameters.
 
+- :mod:`~robolearn.policy_search.config` - every default: one frozen configuration per
+  method (:class:`PGConfig`, :class:`NaturalConfig`, :class:`EMConfig`,
+  :class:`CMAConfig`) and the run's :class:`RunConfig`;
 - :mod:`~robolearn.policy_search.distribution` - the diagonal Gaussian search
   distribution, its log-likelihood gradients and Fisher information;
 - :mod:`~robolearn.policy_search.estimators` - likelihood-ratio gradients with
   baselines;
 - :mod:`~robolearn.policy_search.optimizers` - policy gradient, natural gradient,
   reward-weighted ML (EM) and CMA-ES behind one ask/tell interface;
-- :mod:`~robolearn.policy_search.runner` - the resumable, distributable experiment
-  runner; :mod:`~robolearn.policy_search.plots` - the learning-curve figures;
+- :mod:`~robolearn.policy_search.objectives` - the objective protocol
+  ``evaluate(thetas) -> (rewards, diverged)`` and its implementations;
+- :mod:`~robolearn.policy_search.runner` - the batched, resumable experiment runner
+  (:func:`run_experiment`, :func:`run_many`), with its run directory
+  (:mod:`~robolearn.policy_search.rundir`) and executors
+  (:mod:`~robolearn.policy_search.executor`);
 - :func:`reproduce` - the course's Figures 5-8 plus the method comparison.
 """
 
+from robolearn.policy_search.config import (
+    CMAConfig,
+    EMConfig,
+    NaturalConfig,
+    PGConfig,
+    RunConfig,
+)
 from robolearn.policy_search.distribution import DiagonalGaussian
 from robolearn.policy_search.estimators import likelihood_ratio_gradient
-from robolearn.policy_search.objectives import Quadratic
+from robolearn.policy_search.objectives import Objective, Quadratic
 from robolearn.policy_search.optimizers import (
     CMAES,
     NaturalGradient,
@@ -21,12 +35,18 @@ from robolearn.policy_search.optimizers import (
     RewardWeightedML,
     make_method,
 )
-from robolearn.policy_search.runner import RunConfig, load_run, run_experiment
+from robolearn.policy_search.rundir import load_run
+from robolearn.policy_search.runner import run_experiment, run_many
 
 __all__ = [
     "CMAES",
+    "CMAConfig",
     "DiagonalGaussian",
+    "EMConfig",
+    "NaturalConfig",
     "NaturalGradient",
+    "Objective",
+    "PGConfig",
     "PolicyGradient",
     "Quadratic",
     "RewardWeightedML",
@@ -36,6 +56,7 @@ __all__ = [
     "make_method",
     "reproduce",
     "run_experiment",
+    "run_many",
 ]
 
 

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from robolearn.errors import ParameterError
-from robolearn.policy_search.runner import RunConfig, run_experiment
+from robolearn.policy_search.config import RunConfig
+from robolearn.policy_search.runner import run_many
 
 #: name -> (legend label, RunConfig keyword arguments)
 COURSE_SET: dict[str, tuple[str, dict[str, Any]]] = {
@@ -87,25 +88,30 @@ def run_set(
     workers: int = 1,
     reuse_duplicates: bool = True,
 ) -> dict[str, dict[str, Any]]:
-    """Run the named configurations; return ``name -> summary`` (with arrays)."""
+    """Run the named configurations; return ``name -> summary`` (with arrays).
+
+    All configurations advance together (:func:`run_many`): one batched call per
+    iteration evaluates every trial of every configuration.
+    """
     table = COURSE_SET | COMPARISON
+    unknown = [n for n in names if n not in table]
+    if unknown:
+        raise ParameterError("configuration", f"unknown configuration {unknown[0]!r}")
+    todo = [n for n in dict.fromkeys(names)
+            if not (reuse_duplicates and n in _DUPLICATE and _DUPLICATE[n] in names)]
+    configs = [RunConfig(profile=profile, trials=trials, iterations=iterations, samples=samples,
+                         seed=seed, **table[n][1]) for n in todo]
+    dirs = [None if out_dir is None else Path(out_dir) / n for n in todo]
+    summaries = run_many(configs, dirs, resume=True, workers=workers, desc="policy search")
     out: dict[str, dict[str, Any]] = {}
-    for name in names:
-        if name not in table:
-            raise ParameterError("configuration", f"unknown configuration {name!r}")
-        if reuse_duplicates and name in _DUPLICATE and _DUPLICATE[name] in out:
-            out[name] = out[_DUPLICATE[name]]
-            continue
-        _, kw = table[name]
-        cfg = RunConfig(profile=profile, trials=trials, iterations=iterations, samples=samples,
-                        seed=seed, **kw)
-        cfg.objective = {"kind": "throw", "profile": profile}
-        run_dir = None if out_dir is None else Path(out_dir) / name
-        summary = run_experiment(cfg, run_dir, resume=True, workers=workers, desc=name)
+    for name, summary, run_dir in zip(todo, summaries, dirs, strict=True):
         if "arrays" not in summary:
             with np.load(Path(run_dir) / "results.npz") as data:
                 summary["arrays"] = {k: data[k] for k in data.files}
         out[name] = summary
+    for name in names:
+        if name not in out:
+            out[name] = out[_DUPLICATE[name]]
     return out
 
 

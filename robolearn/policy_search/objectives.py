@@ -8,20 +8,41 @@ optimised and a worker process (local pool or Dask) can rebuild the objective:
 - ``{"kind": "quadratic", ...}`` - :class:`Quadratic`, a test problem with a known
   gradient.
 
-Every objective is evaluated through :func:`evaluate`, which returns the returns and a
-per-episode divergence flag (never raises on overflow).
+Every objective follows the :class:`Objective` protocol: ``dim``, ``spec()`` and
+``evaluate(thetas) -> (rewards, diverged)``, the rewards of a ``(B, D)`` batch and a
+per-episode divergence flag (never raising on overflow). The reward of a row must
+depend only on that row, never on the batch it came in: the runner batches the
+episodes of many trials (and configurations) into one call and promises the numbers of
+evaluating each trial on its own.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from robolearn.errors import ModelError, ParameterError
+from robolearn.errors import ParameterError
+from robolearn.policy_search.config import PROFILES
 
-PROFILES: tuple[str, ...] = ("course", "physical")
+__all__ = ["PROFILES", "CallableObjective", "Objective", "Quadratic", "ThrowObjective",
+           "as_objective", "from_spec"]
+
+
+@runtime_checkable
+class Objective(Protocol):
+    """What the runner optimises (maximises)."""
+
+    dim: int
+
+    def spec(self) -> dict[str, Any]:
+        """A JSON-able description (``{"kind": ...}``) from which :func:`from_spec` rebuilds it."""
+        ...
+
+    def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rewards (B,) and divergence flags (B,) of a batch of parameter vectors (B, D)."""
+        ...
 
 
 class Quadratic:
@@ -83,10 +104,8 @@ class ThrowObjective:
     def __init__(self, profile: str) -> None:
         if profile not in PROFILES:
             raise ParameterError("profile", f"unknown profile {profile!r}; choose one of {PROFILES}")
-        try:
-            from robolearn.throw import ThrowEnv
-        except ImportError as exc:  # pragma: no cover - depends on the other strand
-            raise ModelError(f"the throwing environment is not available: {exc}") from exc
+        from robolearn.throw import ThrowEnv
+
         self.profile = profile
         self.env = ThrowEnv(profile=profile)
         self.dim = 10
@@ -107,10 +126,8 @@ class ThrowObjective:
 
 
 def _unpack_evaluation(out: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Accept the environment's evaluation result as a pair, a dict or an object."""
-    if isinstance(out, dict):
-        return out["rewards"], out["diverged"]
-    if isinstance(out, tuple | list) and len(out) == 2:
+    """The environment's ``(rewards, diverged)``: a pair, or a batch with those attributes."""
+    if isinstance(out, tuple) and len(out) == 2:
         return out[0], out[1]
     return out.rewards, out.diverged
 

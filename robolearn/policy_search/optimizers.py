@@ -29,23 +29,21 @@ import numpy as np
 
 from robolearn.errors import ParameterError
 from robolearn.policy_search import distribution as dist
-from robolearn.policy_search.estimators import BASELINES, likelihood_ratio_gradient
+from robolearn.policy_search.config import (
+    METHOD_CONFIGS,
+    METHODS,
+    CMAConfig,
+    EMConfig,
+    NaturalConfig,
+    PGConfig,
+)
+from robolearn.policy_search.estimators import likelihood_ratio_gradient
 
-METHODS: tuple[str, ...] = ("pg", "natural", "em", "cma")
+__all__ = ["CMAES", "METHODS", "NaturalGradient", "PolicyGradient", "RewardWeightedML",
+           "SearchMethod", "make_method"]
 
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise ParameterError(name, f"must be a finite number > 0, got {value}")
-    return value
-
-
-def _non_negative(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value < 0:
-        raise ParameterError(name, f"must be a finite number >= 0, got {value}")
-    return value
+# The keyword defaults of the method classes are read from these (one definition each).
+_PG, _NAT, _EM, _CMA = PGConfig(), NaturalConfig(), EMConfig(), CMAConfig()
 
 
 def _samples(n: int, baseline: str = "none", minimum: int = 1) -> int:
@@ -131,22 +129,23 @@ class PolicyGradient(SearchMethod):
         sigma0,
         samples: int = 25,
         *,
-        alpha: float = 0.1,
-        baseline: str = "mean",
-        learn_sigma: bool = False,
-        sigma_min: float = 0.1,
-        alpha_sigma: float = 0.1,
-        leave_one_out: bool = False,
+        alpha: float = _PG.alpha,
+        baseline: str = _PG.baseline,
+        learn_sigma: bool = _PG.learn_sigma,
+        sigma_min: float = _PG.sigma_min,
+        alpha_sigma: float = _PG.alpha_sigma,
+        leave_one_out: bool = _PG.leave_one_out,
         seed: int | np.random.Generator = 0,
     ) -> None:
-        if baseline not in BASELINES:
-            raise ParameterError("baseline", f"unknown baseline {baseline!r}; choose {BASELINES}")
+        self.config = PGConfig(alpha=alpha, baseline=baseline, learn_sigma=bool(learn_sigma),
+                               sigma_min=sigma_min, alpha_sigma=alpha_sigma,
+                               leave_one_out=bool(leave_one_out))
         super().__init__(mu0, sigma0, _samples(samples, baseline), seed)
-        self.alpha = _positive("alpha", alpha)
+        self.alpha = float(alpha)
         self.baseline = baseline
         self.learn_sigma = bool(learn_sigma)
-        self.sigma_min = _non_negative("sigma_min", sigma_min)
-        self.alpha_sigma = _positive("alpha_sigma", alpha_sigma)
+        self.sigma_min = float(sigma_min)
+        self.alpha_sigma = float(alpha_sigma)
         self.leave_one_out = bool(leave_one_out)
 
     def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
@@ -201,19 +200,19 @@ class NaturalGradient(SearchMethod):
         sigma0,
         samples: int = 25,
         *,
-        epsilon: float = 0.2,
-        baseline: str = "optimal",
-        learn_sigma: bool = True,
-        sigma_min: float = 0.1,
+        epsilon: float = _NAT.epsilon,
+        baseline: str = _NAT.baseline,
+        learn_sigma: bool = _NAT.learn_sigma,
+        sigma_min: float = _NAT.sigma_min,
         seed: int | np.random.Generator = 0,
     ) -> None:
-        if baseline not in BASELINES:
-            raise ParameterError("baseline", f"unknown baseline {baseline!r}; choose {BASELINES}")
+        self.config = NaturalConfig(epsilon=epsilon, baseline=baseline,
+                                    learn_sigma=bool(learn_sigma), sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, baseline), seed)
-        self.epsilon = _positive("epsilon", epsilon)
+        self.epsilon = float(epsilon)
         self.baseline = baseline
         self.learn_sigma = bool(learn_sigma)
-        self.sigma_min = _non_negative("sigma_min", sigma_min)
+        self.sigma_min = float(sigma_min)
 
     def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
         d = self.dist
@@ -271,15 +270,17 @@ class RewardWeightedML(SearchMethod):
         sigma0,
         samples: int = 25,
         *,
-        temperature: float = 7.0,
-        learn_sigma: bool = False,
-        sigma_min: float = 0.1,
+        temperature: float = _EM.temperature,
+        learn_sigma: bool = _EM.learn_sigma,
+        sigma_min: float = _EM.sigma_min,
         seed: int | np.random.Generator = 0,
     ) -> None:
+        self.config = EMConfig(temperature=temperature, learn_sigma=bool(learn_sigma),
+                               sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, "none", minimum=2), seed)
-        self.temperature = _positive("temperature", temperature)
+        self.temperature = float(temperature)
         self.learn_sigma = bool(learn_sigma)
-        self.sigma_min = _non_negative("sigma_min", sigma_min)
+        self.sigma_min = float(sigma_min)
 
     def weights(self, returns: np.ndarray) -> np.ndarray:
         """Normalised exponential weights of the returns (sum 1)."""
@@ -320,12 +321,20 @@ class _GeneratorRandn:
 
 
 class CMAES(SearchMethod):
-    """CMA-ES (``cma.CMAEvolutionStrategy``) with population N, maximising the return.
+    """CMA-ES (``cma.CMAEvolutionStrategy``) with population N, *maximising* the return.
 
     Samples come from this object's generator (cma's ``randn`` option), so the global
-    numpy RNG is never used and a pickled checkpoint resumes exactly. cma's own stopping
-    criteria are ignored: the runner decides the number of iterations. ``sigma`` reports
-    the per-dimension standard deviation sigma * sqrt(diag C).
+    numpy RNG is never used and a pickled checkpoint resumes exactly. The interface
+    follows pycma's ``OOOptimizer``: :meth:`ask`, :meth:`tell`, :meth:`stop` (pycma's
+    own termination criteria, which the runner does not consult: it runs a fixed number
+    of iterations), :attr:`result` and :meth:`optimize`. The only sign flip is here:
+    pycma minimises ``-return``.
+
+    ``sigma0`` may be a vector: its largest entry is pycma's step size and the ratios
+    its ``CMA_stds``. :attr:`sigma` is pycma's true per-coordinate sampling spread
+    ``es.stds`` (step size x ``sigma_vec`` x sqrt(diag C)). ``sigma_min`` is pycma's
+    ``minstd`` floor on that spread; 0 (the default) disables it, so CMA-ES converges
+    as finely as pycma's own ``cma.fmin``.
     """
 
     name = "cma"
@@ -336,13 +345,14 @@ class CMAES(SearchMethod):
         sigma0,
         samples: int = 25,
         *,
-        sigma_min: float = 0.0,
+        sigma_min: float = _CMA.sigma_min,
         seed: int | np.random.Generator = 0,
     ) -> None:
         import cma
 
+        self.config = CMAConfig(sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, "none", minimum=2), seed)
-        self.sigma_min = _non_negative("sigma_min", sigma_min)
+        self.sigma_min = float(sigma_min)
         s0 = self.dist.sigma
         opts = {
             "popsize": self.samples,
@@ -350,13 +360,9 @@ class CMAES(SearchMethod):
             "seed": float("nan"),
             "verbose": -9,
             "CMA_stds": (s0 / s0.max()).tolist(),
-            "minstd": self.sigma_min,
-            "tolfun": 0,
-            "tolfunhist": 0,
-            "tolx": 0,
-            "tolstagnation": 10**9,
-            "tolflatfitness": 10**9,
         }
+        if self.sigma_min > 0:
+            opts["minstd"] = self.sigma_min
         self.es = cma.CMAEvolutionStrategy(self.dist.mu.tolist(), float(s0.max()), opts)
         self._asked: list[np.ndarray] | None = None
 
@@ -366,7 +372,8 @@ class CMAES(SearchMethod):
 
     @property
     def sigma(self) -> np.ndarray:
-        return float(self.es.sigma) * np.sqrt(np.asarray(self.es.sm.variances, float))
+        """Per-coordinate sampling spread, pycma's ``es.stds`` (shape (D,))."""
+        return np.asarray(self.es.stds, float).copy()
 
     def ask(self) -> np.ndarray:
         self._asked = self.es.ask()
@@ -389,8 +396,36 @@ class CMAES(SearchMethod):
         self.es.tell(asked, cost.tolist())
         self._asked = None
 
+    def stop(self) -> dict[str, Any]:
+        """pycma's termination criteria that hold now (empty: keep going)."""
+        return dict(self.es.stop())
+
+    @property
+    def result(self) -> dict[str, Any]:
+        """Best parameters found and their return (maximised), evaluations, iterations."""
+        r = self.es.result
+        return {"xbest": None if r.xbest is None else np.asarray(r.xbest, float),
+                "fbest": -float(r.fbest) if r.fbest is not None else math.nan,
+                "evaluations": int(r.evaluations), "iterations": int(r.iterations),
+                "mean": self.mean, "stds": self.sigma, "stop": self.stop()}
+
+    def optimize(self, objective, iterations: int | None = None) -> CMAES:
+        """Ask/tell on ``objective(thetas) -> returns`` until :meth:`stop` (or ``iterations``)."""
+        n = 0
+        while not self.stop() and (iterations is None or n < iterations):
+            th = self.ask()
+            self.tell(th, np.asarray(objective(th), float))
+            n += 1
+        return self
+
     def describe(self) -> dict[str, Any]:
         return super().describe() | {"sigma_min": self.sigma_min}
+
+
+_CLASSES: dict[str, type[SearchMethod]] = {
+    "pg": PolicyGradient, "natural": NaturalGradient, "em": RewardWeightedML, "cma": CMAES,
+}
+assert tuple(_CLASSES) == METHODS
 
 
 def make_method(
@@ -400,37 +435,21 @@ def make_method(
     samples: int,
     mu0: float | np.ndarray = 0.0,
     sigma0: float | np.ndarray = 10.0,
-    alpha: float = 0.1,
-    baseline: str = "mean",
-    learn_sigma: bool = False,
-    sigma_min: float = 0.1,
-    alpha_sigma: float = 0.1,
-    epsilon: float = 0.2,
-    temperature: float = 7.0,
-    leave_one_out: bool = False,
     seed: int | np.random.Generator = 0,
+    **hyper: Any,
 ) -> SearchMethod:
-    """Build a search method by name from the runner's flat hyper-parameters.
+    """Build a search method by name from flat hyper-parameters.
 
-    Hyper-parameters a method does not use are ignored (but still validated by the
-    runner's configuration).
+    ``hyper`` may hold any hyper-parameter of any method (the runner's flat set);
+    those ``method`` does not take are ignored here, ``None`` means the method's
+    default. The runner's :class:`~robolearn.policy_search.config.RunConfig` refuses
+    inapplicable ones before this is called.
     """
     if method not in METHODS:
         raise ParameterError("method", f"unknown method {method!r}; choose one of {METHODS}")
+    from dataclasses import fields
+
+    known = {f.name for f in fields(METHOD_CONFIGS[method])}
+    kw = {k: v for k, v in hyper.items() if k in known and v is not None}
     mu0 = np.broadcast_to(np.asarray(mu0, float), (int(dim),)).copy()
-    if method == "pg":
-        return PolicyGradient(
-            mu0, sigma0, samples, alpha=alpha, baseline=baseline, learn_sigma=learn_sigma,
-            sigma_min=sigma_min, alpha_sigma=alpha_sigma, leave_one_out=leave_one_out, seed=seed,
-        )
-    if method == "natural":
-        return NaturalGradient(
-            mu0, sigma0, samples, epsilon=epsilon,
-            baseline=baseline, learn_sigma=learn_sigma, sigma_min=sigma_min, seed=seed,
-        )
-    if method == "em":
-        return RewardWeightedML(
-            mu0, sigma0, samples, temperature=temperature, learn_sigma=learn_sigma,
-            sigma_min=sigma_min, seed=seed,
-        )
-    return CMAES(mu0, sigma0, samples, sigma_min=sigma_min, seed=seed)
+    return _CLASSES[method](mu0, sigma0, samples, seed=seed, **kw)

@@ -1,29 +1,23 @@
-"""Experiment runner: trials x iterations x episodes, resumable and distributable.
+"""Experiment runner: trials x iterations x episodes, batched, resumable and distributable.
 
-A run is described by a :class:`RunConfig`. Each trial gets its own search method
-whose generator is seeded from ``numpy.random.SeedSequence(seed).spawn(trials)``, so a
-trial's numbers depend only on the run seed and its index - not on how trials are
-spread over processes. Trials are stepped in lockstep, one iteration at a time, by
-"groups": every group evaluates the episodes of all its live trials in one batched
-call to the objective. Serial runs use one group, a local pool (``workers=N``) or a
-Dask cluster (``scheduler=ADDRESS``) one group per worker; the client process owns the
-run directory and writes after every iteration, so workers need no shared disk.
+A run is described by a frozen :class:`~robolearn.policy_search.config.RunConfig`.
+Each trial gets its own search method whose generator is seeded from
+``numpy.random.SeedSequence(seed).spawn(trials)``, so a trial's numbers depend only on
+the run seed and its index.
 
-Run directory
--------------
-``config.json``
-    the configuration (hyper-parameters, objective spec, seeds).
-``log/iter_0001.json`` ...
-    per iteration and trial: mean return, per-episode returns, mu and sigma of the
-    distribution that generated the episodes, divergence flags.
-``checkpoint.pkl``
-    pickled state of every trial (method, generator) after the last finished
-    iteration; ``resume=True`` continues from it to exactly the numbers of an
-    uninterrupted run.
-``results.npz``, ``summary.json``
-    the arrays and the summary when the run finishes.
-
-Every file is written atomically (temporary file + rename).
+Batching
+--------
+Trials advance in lockstep, one iteration at a time. :func:`run_many` steps several
+configurations together: every round, all live trials of all configurations that
+share an objective ask for their episodes, and those are evaluated in *one* batched
+call (the course figure set: 6 configurations x 10 trials x 25 episodes = 1500
+episodes per call); then each trial is told its own rows. The objective's reward of a
+row depends only on that row (:class:`~robolearn.policy_search.objectives.Objective`),
+so the numbers are bitwise those of evaluating each trial on its own. A local pool
+(``workers=N``) or a Dask cluster (``scheduler=ADDRESS``) splits the round's trials
+into one group per worker, for what does not fit one call; the client process owns the
+run directories (:mod:`~robolearn.policy_search.rundir`) and writes after every
+iteration, so workers need no shared disk.
 
 Divergence
 ----------
@@ -39,108 +33,43 @@ Confidence interval
 Per iteration, each trial contributes its average return over the episodes; the
 curve is the mean over trials and the 95% interval is the Student-t interval
 ``mean +- t_{0.975, n-1} s / sqrt(n)`` (s the sample standard deviation over the n
-trials, n = 10 by default).
+trials, n = 10 by default). The summary also gives the statistics of the finite
+trials alone, with the number of diverged ones.
 """
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import math
 import os
 import pickle
 import time
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field, fields
-from multiprocessing import get_context
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robolearn import __version__
-from robolearn.errors import ParameterError, RobolearnError
-from robolearn.io import atomic_write_bytes, write_json
-from robolearn.policy_search.estimators import BASELINES
-from robolearn.policy_search.objectives import PROFILES, as_objective, from_spec
-from robolearn.policy_search.optimizers import METHODS, SearchMethod, make_method
+from robolearn.errors import ParameterError
+from robolearn.policy_search.config import RunConfig
+from robolearn.policy_search.executor import Executor, check_scheduler_address
+from robolearn.policy_search.objectives import as_objective, from_spec
+from robolearn.policy_search.optimizers import SearchMethod, make_method
+from robolearn.policy_search.rundir import (
+    CHECKPOINT,
+    CONFIG,
+    LOG_DIR,
+    RESULTS,
+    SUMMARY,
+    RunDir,
+    load_run,
+)
 from robolearn.progress import bar
 
-CHECKPOINT = "checkpoint.pkl"
-CONFIG = "config.json"
-SUMMARY = "summary.json"
-RESULTS = "results.npz"
-LOG_DIR = "log"
-
-
-@dataclass
-class RunConfig:
-    """Hyper-parameters of one experiment (defaults: the course's)."""
-
-    method: str = "pg"
-    baseline: str = "mean"
-    alpha: float = 0.1
-    learn_sigma: bool = False
-    sigma_min: float = 0.1
-    alpha_sigma: float = 0.1
-    epsilon: float = 2.0
-    temperature: float = 7.0
-    leave_one_out: bool = False
-    trials: int = 10
-    iterations: int = 100
-    samples: int = 25
-    mu0: float = 0.0
-    sigma0: float = 10.0
-    profile: str = "course"
-    seed: int = 0
-    divergence_factor: float = 1e3
-    objective: dict[str, Any] | None = field(default=None)
-
-    def validate(self) -> RunConfig:
-        """Check every hyper-parameter; raise :class:`ParameterError` naming it."""
-        if self.method not in METHODS:
-            raise ParameterError("method", f"unknown method {self.method!r}; choose one of "
-                                 f"{', '.join(METHODS)}")
-        if self.baseline not in BASELINES:
-            raise ParameterError("baseline", f"unknown baseline {self.baseline!r}; choose one "
-                                 f"of {', '.join(BASELINES)}")
-        if self.profile not in PROFILES:
-            raise ParameterError("profile", f"unknown profile {self.profile!r}; choose one of "
-                                 f"{', '.join(PROFILES)}")
-        for name in ("alpha", "alpha_sigma", "epsilon", "temperature", "sigma0",
-                     "divergence_factor"):
-            v = float(getattr(self, name))
-            if not math.isfinite(v) or v <= 0:
-                raise ParameterError(name, f"must be a finite number > 0, got {v:g}")
-        if not math.isfinite(float(self.sigma_min)) or self.sigma_min < 0:
-            raise ParameterError("sigma_min", f"must be >= 0, got {self.sigma_min:g}")
-        if not math.isfinite(float(self.mu0)):
-            raise ParameterError("mu0", "must be finite")
-        for name in ("trials", "iterations", "samples"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or int(v) < 1:
-                raise ParameterError(name, f"must be an integer >= 1, got {v}")
-        needs_two = (self.method in ("pg", "natural") and self.baseline != "none") or (
-            self.method in ("em", "cma"))
-        if needs_two and self.samples < 2:
-            what = f"a {self.baseline} baseline" if self.method in ("pg", "natural") else (
-                f"method {self.method}")
-            raise ParameterError("samples", f"{what} needs at least 2 episodes, got {self.samples}")
-        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
-            raise ParameterError("seed", f"must be an integer >= 0, got {self.seed}")
-        return self
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
-        known = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in data.items() if k in known})
-
-    @property
-    def episodes(self) -> int:
-        return self.trials * self.iterations * self.samples
+__all__ = ["CHECKPOINT", "CONFIG", "LOG_DIR", "RESULTS", "SUMMARY", "RunConfig", "Trial",
+           "confidence_interval", "load_run", "make_trials", "run_experiment", "run_many",
+           "step_group", "summarise", "trial_seeds"]
 
 
 @dataclass
@@ -149,6 +78,8 @@ class Trial:
 
     index: int
     method: SearchMethod
+    divergence_factor: float
+    iteration: int = 0
     diverged: bool = False
     nonfinite_at: int | None = None
     first_mean: float | None = None
@@ -160,26 +91,20 @@ def trial_seeds(seed: int, trials: int) -> list[np.random.SeedSequence]:
 
 
 def make_trials(cfg: RunConfig, dim: int) -> list[Trial]:
-    out = []
-    for i, ss in enumerate(trial_seeds(cfg.seed, cfg.trials)):
-        method = make_method(
-            cfg.method, dim=dim, samples=cfg.samples, mu0=cfg.mu0, sigma0=cfg.sigma0,
-            alpha=cfg.alpha, baseline=cfg.baseline, learn_sigma=cfg.learn_sigma,
-            sigma_min=cfg.sigma_min, alpha_sigma=cfg.alpha_sigma, epsilon=cfg.epsilon,
-            temperature=cfg.temperature, leave_one_out=cfg.leave_one_out,
-            seed=np.random.default_rng(ss),
-        )
-        out.append(Trial(i, method))
-    return out
+    hyper = cfg.hyper.to_dict()
+    return [Trial(i, make_method(cfg.method, dim=dim, samples=cfg.samples, mu0=cfg.mu0,
+                                 sigma0=cfg.sigma0, seed=np.random.default_rng(ss), **hyper),
+                  float(cfg.divergence_factor))
+            for i, ss in enumerate(trial_seeds(cfg.seed, cfg.trials))]
 
 
-def step_group(
-    trials: list[Trial], objective: Any, iteration: int, divergence_factor: float
-) -> tuple[list[Trial], list[dict[str, Any]]]:
-    """Advance every trial of a group by one iteration (one batched evaluation).
+def step_group(trials: list[Trial], objective: Any) -> tuple[list[Trial], list[dict[str, Any]]]:
+    """Advance every trial by one iteration, all episodes in one batched evaluation.
 
-    Returns the (mutated) trials and one record per trial. ``objective`` is an
-    objective object or a spec (rebuilt and cached in this process).
+    The trials may belong to different configurations (each carries its own
+    iteration count and divergence factor). Returns the (mutated) trials and one
+    record per trial. ``objective`` is an objective or a spec (rebuilt and cached in
+    this process).
     """
     if isinstance(objective, dict):
         objective = from_spec(objective)
@@ -189,7 +114,7 @@ def step_group(
         if t.nonfinite_at is None:  # frozen trials are not evaluated again
             th = t.method.ask()
             if not np.all(np.isfinite(th)):
-                t.diverged, t.nonfinite_at = True, iteration
+                t.diverged, t.nonfinite_at = True, t.iteration
                 th = None
         asked.append(th)
     live = [a for a in asked if a is not None]
@@ -200,6 +125,8 @@ def step_group(
     records = []
     pos = 0
     for t, th in zip(trials, asked, strict=True):
+        it = t.iteration
+        t.iteration += 1
         mu, sigma = t.method.mean.copy(), t.method.sigma.copy()
         n = t.method.samples
         if th is None:
@@ -211,17 +138,17 @@ def step_group(
         with np.errstate(all="ignore"):
             mean = float(np.mean(r))
         if b.any():
-            t.diverged, t.nonfinite_at = True, iteration
+            t.diverged, t.nonfinite_at = True, it
             mean = math.nan
         else:
             if t.first_mean is None:
                 t.first_mean = mean
-            floor = t.first_mean - divergence_factor * max(abs(t.first_mean), 1.0)
+            floor = t.first_mean - t.divergence_factor * max(abs(t.first_mean), 1.0)
             if mean < floor:
                 t.diverged = True
             t.method.tell(th, r)
             if not (np.all(np.isfinite(t.method.mean)) and np.all(np.isfinite(t.method.sigma))):
-                t.diverged, t.nonfinite_at = True, iteration + 1
+                t.diverged, t.nonfinite_at = True, it + 1
         records.append({"mean_return": mean, "returns": np.where(b, np.nan, r), "mu": mu,
                         "sigma": sigma, "diverged": bool(t.diverged)})
     return trials, records
@@ -229,11 +156,11 @@ def step_group(
 
 def _step_task(payload: bytes) -> bytes:
     """Worker entry point (process pool / Dask): pickled in, pickled out."""
-    trials, objective, iteration, factor = pickle.loads(payload)
-    return pickle.dumps(step_group(trials, objective, iteration, factor))
+    trials, objective = pickle.loads(payload)
+    return pickle.dumps(step_group(trials, objective))
 
 
-def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[Any, Any, Any]:
     """Mean over trials and the Student-t ``level`` interval (lo, hi) along axis 0.
 
     Works on arrays (trials, ...) and returns arrays; non-finite trials make the
@@ -252,78 +179,192 @@ def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[float,
     return mean, mean - half, mean + half
 
 
-def _write_iteration(run_dir: Path, it: int, records: list[dict[str, Any]]) -> None:
-    write_json(run_dir / LOG_DIR / f"iter_{it + 1:04d}.json", {
-        "iteration": it + 1,
-        "trials": [dict(r, trial=i) for i, r in enumerate(records)],
-    })
+@dataclass
+class _Run:
+    """One configuration while it runs."""
+
+    config: RunConfig
+    objective: Any
+    payload: Any  # what a worker rebuilds the objective from (spec, or the object)
+    folder: RunDir | None
+    trials: list[Trial] | None = None
+    history: list[list[dict[str, Any]]] = dataclasses.field(default_factory=list)
+    start: int = 0
+    elapsed: float = 0.0
+    started: float = 0.0
 
 
-def _load_iterations(run_dir: Path, upto: int, trials: int) -> list[list[dict[str, Any]]]:
+def _resolve(config: RunConfig, objective: Any) -> tuple[RunConfig, Any, Any]:
+    """The configuration with its objective spec filled in once, the objective, its payload."""
+    if not isinstance(config, RunConfig):
+        raise ParameterError("config", f"must be a RunConfig, got {type(config).__name__}")
+    if objective is None:
+        spec = config.objective or {"kind": "throw", "profile": config.profile}
+        obj = from_spec(spec)
+    else:
+        obj = as_objective(objective, config.profile)
+        spec = obj.spec()
+    if config.objective != spec:
+        config = dataclasses.replace(config, objective=spec)
+    payload = spec if spec["kind"] in ("throw", "quadratic") else obj
+    return config, obj, payload
+
+
+def _open(run: _Run, resume: bool) -> None:
+    """Lock the folder and load the checkpoint (resume) or write the configuration."""
+    cfg, folder = run.config, run.folder
+    dim = int(getattr(run.objective, "dim", 10))
+    if folder is not None:
+        folder.acquire()
+        if resume and folder.holds_run():
+            stored = folder.stored_config()
+            if stored.to_dict() != cfg.to_dict():
+                diff = [k for k, v in cfg.to_dict().items() if stored.to_dict().get(k) != v]
+                raise ParameterError("resume", f"{folder.path}: configuration differs from the "
+                                     f"stored run in {', '.join(diff)}")
+            state = folder.load_checkpoint(cfg)
+            if state is not None:
+                run.start, run.trials, run.elapsed = (state["iteration"], state["trials"],
+                                                      state["elapsed"])
+                run.history = folder.load_iterations(run.start, cfg.trials)
+        elif folder.holds_run():
+            raise ParameterError(
+                "out", f"{folder.path} already holds a run; pass --resume to continue it or "
+                "choose another directory")
+        else:
+            folder.write_config(cfg)
+    if run.trials is None:
+        run.trials = make_trials(cfg, dim)
+
+
+def run_many(
+    configs: Sequence[RunConfig],
+    out_dirs: Sequence[str | os.PathLike | None] | None = None,
+    *,
+    objective: Any = None,
+    resume: bool = False,
+    workers: int = 1,
+    scheduler: str | None = None,
+    worker_timeout: float = 60.0,
+    callback: Callable[[int, int, list[dict[str, Any]]], None] | None = None,
+    desc: str | None = None,
+) -> list[dict[str, Any]]:
+    """Run several configurations in lockstep, batching all their episodes per round.
+
+    Parameters
+    ----------
+    configs : sequence of RunConfig
+    out_dirs : sequence of path or None, optional
+        One run directory per configuration (None: in memory). See :func:`run_experiment`.
+    objective : optional
+        One objective for every configuration (default: each configuration's spec, or
+        the throwing task of its profile). Configurations with equal specs share one
+        batched call per round.
+    resume, workers, scheduler : see :func:`run_experiment`.
+    worker_timeout : float
+        Dask: seconds without any worker before the run fails (resumable).
+    callback : callable, optional
+        ``callback(config_index, iteration, records)`` after each finished (and
+        checkpointed) iteration, 1-based; an exception raised there interrupts the run.
+
+    Returns
+    -------
+    list of dict
+        One summary per configuration (:func:`summarise`).
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
+        raise ParameterError("workers", f"must be an integer >= 1, got {workers}")
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
+    if not configs:
+        raise ParameterError("configs", "need at least one configuration")
+    out_dirs = list(out_dirs) if out_dirs is not None else [None] * len(configs)
+    if len(out_dirs) != len(configs):
+        raise ParameterError("out_dirs", f"{len(out_dirs)} folders for {len(configs)} configs")
+    runs = []
+    for cfg, d in zip(configs, out_dirs, strict=True):
+        cfg, obj, payload = _resolve(cfg, objective)
+        folder = RunDir(d) if d is not None else None
+        if folder is not None:
+            folder.check_writable()
+        runs.append(_Run(cfg, obj, payload, folder))
+    paths = [str(Path(r.folder.path).resolve()) for r in runs if r.folder is not None]
+    if len(set(paths)) != len(paths):
+        raise ParameterError("out_dirs", "two configurations share one run directory")
+    executor = None
     out = []
-    for it in range(upto):
-        path = run_dir / LOG_DIR / f"iter_{it + 1:04d}.json"
-        data = json.loads(path.read_text())
-        recs = []
-        for r in data["trials"][:trials]:
-            recs.append({
-                "mean_return": _num(r["mean_return"]),
-                "returns": np.array([_num(v) for v in r["returns"]]),
-                "mu": np.array([_num(v) for v in r["mu"]]),
-                "sigma": np.array([_num(v) for v in r["sigma"]]),
-                "diverged": bool(r["diverged"]),
-            })
-        out.append(recs)
+    try:
+        # connect (Dask) before the first write: a bad address leaves nothing behind
+        executor = Executor(int(workers), scheduler, worker_timeout=worker_timeout)
+        for run in runs:
+            _open(run, resume)
+        _loop(runs, executor, callback, desc)
+        for run in runs:
+            summary, arrays = summarise(run.config, run.history, run.trials, run.objective,
+                                        run.elapsed)
+            if run.folder is not None:
+                run.folder.write_results(summary, arrays)
+            else:
+                summary["arrays"] = arrays
+            out.append(summary)
+    finally:
+        if executor is not None:
+            executor.close()
+        for run in runs:
+            if run.folder is not None:
+                run.folder.release()
     return out
 
 
-def _num(v: Any) -> float:
-    return float(v)  # JSON holds non-finite values as "nan"/"inf"/"-inf" strings
+def _loop(runs: list[_Run], executor: Executor | None, callback, desc) -> None:
+    rounds = max((r.config.iterations - r.start for r in runs), default=0)
+    if rounds <= 0:
+        return
+    label = desc or ("search " + "+".join(sorted({r.config.method for r in runs})))
+    pbar = bar(rounds, label)
+    t0 = time.perf_counter()
+    for run in runs:
+        run.started = run.elapsed
+    for _ in range(rounds):
+        active = [r for r in runs if r.start + _it_done(r) < r.config.iterations]
+        # one batched call per shared objective (equal specs share; objects by identity)
+        groups: dict[Any, list[_Run]] = {}
+        for r in active:
+            key = (repr(r.payload) if isinstance(r.payload, dict) else id(r.payload))
+            groups.setdefault(key, []).append(r)
+        for members in groups.values():
+            trials = [t for r in members for t in r.trials]
+            if executor is None or executor.kind == "serial":
+                trials, records = step_group(trials, members[0].objective)
+            else:
+                k = max(1, min(len(trials), executor.slots))
+                parts = [list(a) for a in np.array_split(np.arange(len(trials)), k)]
+                payloads = [pickle.dumps(([trials[i] for i in g], members[0].payload))
+                            for g in parts]
+                results = [pickle.loads(b) for b in executor.map(_step_task, payloads)]
+                trials = [t for res in results for t in res[0]]
+                records = [rec for res in results for rec in res[1]]
+            pos = 0
+            for r in members:
+                n = len(r.trials)
+                r.trials, recs = trials[pos:pos + n], records[pos:pos + n]
+                pos += n
+                it = r.start + _it_done(r)
+                r.history.append(recs)
+                r.elapsed = r.started + time.perf_counter() - t0
+                if r.folder is not None:
+                    r.folder.write_iteration(it, recs)
+                    r.folder.save_checkpoint(r.config, {
+                        "iteration": it + 1, "trials": r.trials, "elapsed": r.elapsed})
+                if callback is not None:
+                    callback(runs.index(r), it + 1, recs)
+        pbar.update(1)
+    pbar.close()
 
 
-class _Executor:
-    """Serial, local process pool, or Dask client: ``map(payloads) -> results``."""
-
-    def __init__(self, workers: int, scheduler: str | None) -> None:
-        self.kind = "serial"
-        self.pool = None
-        self.client = None
-        self.slots = 1
-        if scheduler:
-            try:
-                from distributed import Client
-            except ImportError as exc:  # pragma: no cover
-                raise RobolearnError(f"--scheduler needs dask.distributed: {exc}") from exc
-            try:
-                self.client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ParameterError("scheduler", f"cannot connect to {scheduler}: {exc}") from exc
-            self.kind = "dask"
-            nthreads = self.client.nthreads()
-            self.slots = max(1, sum(nthreads.values()))
-        elif workers > 1:
-            self.kind = "pool"
-            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
-            self.slots = workers
-
-    def map(self, func: Callable[[bytes], bytes], payloads: list[bytes]) -> list[bytes]:
-        if self.pool is not None:
-            return list(self.pool.map(func, payloads))
-        if self.client is not None:
-            futures = [self.client.submit(func, p, pure=False) for p in payloads]
-            return self.client.gather(futures)
-        return [func(p) for p in payloads]  # pragma: no cover - serial path steps directly
-
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.shutdown()
-        if self.client is not None:
-            self.client.close()
-
-
-def _groups(n: int, slots: int) -> list[list[int]]:
-    k = max(1, min(n, slots))
-    return [list(a) for a in np.array_split(np.arange(n), k)]
+def _it_done(run: _Run) -> int:
+    """Iterations finished in this session (the history also holds the loaded ones)."""
+    return len(run.history) - run.start
 
 
 def run_experiment(
@@ -334,29 +375,31 @@ def run_experiment(
     resume: bool = False,
     workers: int = 1,
     scheduler: str | None = None,
+    worker_timeout: float = 60.0,
     callback: Callable[[int, list[dict[str, Any]]], None] | None = None,
     desc: str | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume) an experiment; return its summary (also ``summary.json``).
+    """Run (or resume) one experiment.
 
     Parameters
     ----------
     config : RunConfig
-        Hyper-parameters; validated here.
+        Not modified (frozen); the summary's ``config`` holds the objective spec.
     out_dir : path, optional
-        Run directory. ``None`` keeps everything in memory (no checkpoints).
+        Run directory (see :mod:`~robolearn.policy_search.rundir`); None runs in memory.
     objective : optional
-        ``None`` for the throwing task of ``config.profile``, an objective object
-        (``evaluate(thetas) -> (returns, diverged)`` and ``spec()``, e.g.
-        :class:`~robolearn.policy_search.objectives.Quadratic`), a spec dict, or a
-        callable ``f(thetas) -> returns`` with a ``dim`` attribute.
+        An objective (:class:`~robolearn.policy_search.objectives.Objective`), a
+        spec dict, or a callable with a ``dim``; default: the throwing task of
+        ``config.profile`` (or ``config.objective``).
     resume : bool
-        Continue the run stored in ``out_dir`` from its checkpoint. Without it an
-        existing run directory is an error.
+        Continue the run stored in ``out_dir`` (its configuration must match);
+        without it an existing run directory is an error.
     workers : int
-        Local worker processes (1: serial in this process).
+        Local worker processes (1: in this process, one batched call per iteration).
     scheduler : str, optional
         Address of a Dask scheduler (``tcp://host:8786``); overrides ``workers``.
+    worker_timeout : float
+        Dask: seconds without any worker before the run fails (resumable).
     callback : callable, optional
         ``callback(iteration, records)`` after each finished (and checkpointed)
         iteration, 1-based; an exception raised there interrupts the run.
@@ -367,90 +410,18 @@ def run_experiment(
         See :func:`summarise`; the arrays are in ``summary["arrays"]`` when run in
         memory, and in ``results.npz`` otherwise.
     """
-    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
-        raise ParameterError("workers", f"must be an integer >= 1, got {workers}")
-    run_dir = Path(out_dir) if out_dir is not None else None
-    if config.objective is None and objective is not None:
-        obj = as_objective(objective, config.profile)
-        config.objective = obj.spec()
-    elif config.objective is not None and objective is None:
-        obj = as_objective(config.objective)
-    else:
-        obj = as_objective(objective, config.profile)
-        config.objective = obj.spec()
-    config.validate()
-    dim = int(getattr(obj, "dim", 10))
-
-    start_it, elapsed = 0, 0.0
-    history: list[list[dict[str, Any]]] = []
-    trials: list[Trial] | None = None
-    if run_dir is not None:
-        cfg_path = run_dir / CONFIG
-        if resume and (run_dir / CHECKPOINT).is_file():
-            stored = RunConfig.from_dict(json.loads(cfg_path.read_text()))
-            if stored.to_dict() != config.to_dict():
-                diff = [k for k, v in config.to_dict().items() if stored.to_dict().get(k) != v]
-                raise ParameterError(
-                    "resume", f"{run_dir}: configuration differs from the stored run in "
-                    f"{', '.join(diff)}")
-            state = pickle.loads((run_dir / CHECKPOINT).read_bytes())
-            start_it, trials, elapsed = state["iteration"], state["trials"], state["elapsed"]
-            history = _load_iterations(run_dir, start_it, config.trials)
-        elif cfg_path.exists() and not resume:
-            raise ParameterError(
-                "out", f"{run_dir} already holds a run; pass --resume to continue it or choose "
-                "another directory")
-        else:
-            write_json(cfg_path, config.to_dict() | {"robolearn_version": __version__})
-    if trials is None:
-        trials = make_trials(config, dim)
-
-    payload_obj = config.objective if config.objective["kind"] in ("throw", "quadratic") else obj
-    executor = _Executor(int(workers), scheduler) if start_it < config.iterations else None
-    t0 = time.perf_counter()
-    try:
-        groups = _groups(config.trials, executor.slots if executor else 1)
-        pbar = bar(config.iterations - start_it, desc or f"search {config.method}")
-        for it in range(start_it, config.iterations):
-            if executor is None or executor.kind == "serial":
-                trials, records = step_group(trials, obj, it, config.divergence_factor)
-            else:
-                payloads = [pickle.dumps(([trials[i] for i in g], payload_obj, it,
-                                          config.divergence_factor)) for g in groups]
-                results = [pickle.loads(r) for r in executor.map(_step_task, payloads)]
-                trials = [t for res in results for t in res[0]]
-                records = [r for res in results for r in res[1]]
-            history.append(records)
-            if run_dir is not None:
-                _write_iteration(run_dir, it, records)
-                atomic_write_bytes(run_dir / CHECKPOINT, pickle.dumps({
-                    "iteration": it + 1, "trials": trials,
-                    "elapsed": elapsed + time.perf_counter() - t0,
-                }))
-            pbar.update(1)
-            if callback is not None:
-                callback(it + 1, records)
-        pbar.close()
-    finally:
-        if executor is not None:
-            executor.close()
-    elapsed += time.perf_counter() - t0
-    summary, arrays = summarise(config, history, trials, obj, elapsed)
-    if run_dir is not None:
-        buf = _npz_bytes(arrays)
-        atomic_write_bytes(run_dir / RESULTS, buf)
-        write_json(run_dir / SUMMARY, summary)
-    else:
-        summary["arrays"] = arrays
-    return summary
+    cb = None if callback is None else (lambda _i, it, recs: callback(it, recs))
+    return run_many([config], [out_dir], objective=objective, resume=resume, workers=workers,
+                    scheduler=scheduler, worker_timeout=worker_timeout, callback=cb,
+                    desc=desc)[0]
 
 
-def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
-    import io
-
-    bio = io.BytesIO()
-    np.savez(bio, **arrays)
-    return bio.getvalue()
+def _finite_stats(final: np.ndarray) -> tuple[float, list[float], int]:
+    ok = np.isfinite(final)
+    if not ok.any():
+        return math.nan, [math.nan, math.nan], 0
+    m, lo, hi = confidence_interval(final[ok])
+    return float(m), [float(lo), float(hi)], int(ok.sum())
 
 
 def summarise(
@@ -477,11 +448,16 @@ def summarise(
     curve, lo, hi = confidence_interval(mean_returns)
     best = int(np.nanargmax(mu_return)) if np.isfinite(mu_return).any() else 0
     final = float(curve[-1]) if n_it else math.nan
+    last = mean_returns[:, -1] if n_it else np.full(n_tr, np.nan)
+    f_mean, f_ci, f_n = _finite_stats(last)
     summary = {
         "method": config.method,
         "config": config.to_dict(),
         "final_mean_return": final,
         "final_ci95": [float(lo[-1]), float(hi[-1])] if n_it else [math.nan, math.nan],
+        "final_mean_return_finite": f_mean,
+        "final_ci95_finite": f_ci,
+        "finite_trials": f_n,
         "diverged": bool(diverged.any()),
         "diverged_trials": int(diverged.sum()),
         "nonfinite_at": [t.nonfinite_at for t in trials],
@@ -491,7 +467,7 @@ def summarise(
         "curve_mean": curve,
         "curve_ci95_low": lo,
         "curve_ci95_high": hi,
-        "final_mean_return_per_trial": mean_returns[:, -1] if n_it else [],
+        "final_mean_return_per_trial": last,
         "final_mu_return_per_trial": mu_return,
         "best_trial": best,
         "best_theta": final_mu[best],
@@ -501,15 +477,3 @@ def summarise(
     arrays = {"returns": returns, "mean_returns": mean_returns, "mu": mus, "sigma": sigmas,
               "final_mu": final_mu, "final_sigma": final_sigma, "diverged": diverged}
     return summary, arrays
-
-
-def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
-    """Load a finished run: ``{"config", "summary", "arrays"}``."""
-    run_dir = Path(run_dir)
-    summary_path = run_dir / SUMMARY
-    if not summary_path.is_file():
-        raise ParameterError("run_dir", f"{run_dir}: no {SUMMARY} (not a finished run directory)")
-    summary = json.loads(summary_path.read_text())
-    with np.load(run_dir / RESULTS) as data:
-        arrays = {k: data[k] for k in data.files}
-    return {"config": summary["config"], "summary": summary, "arrays": arrays}

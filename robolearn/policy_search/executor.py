@@ -1,0 +1,151 @@
+"""Where the groups of trials run: in this process, a local process pool, or Dask.
+
+The runner evaluates all episodes of an iteration in one batched call when it runs
+serially (the throwing environment is multi-threaded itself), so a pool or a cluster
+pays only when one call does not fit one machine: many trials, or the physical
+profile's sweeps. Each executor maps a picklable task over byte payloads.
+
+Faults
+------
+- Local workers watch their parent (a daemon thread polling ``os.getppid``) and exit
+  when it dies, so a SIGKILLed ``search run`` leaves no orphans.
+- Dask: the scheduler address is checked before anything is written; losing the
+  scheduler, or every worker for ``worker_timeout`` seconds, raises
+  :class:`~robolearn.errors.SimulationError` with a one-line message. The run folder
+  holds the last finished iteration and resumes with ``--resume``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from robolearn.errors import ParameterError, SimulationError
+
+_ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/]+(:\d+)?/?$")
+
+
+def check_scheduler_address(address: str) -> str:
+    """Refuse what cannot be a Dask scheduler address (``tcp://host:port``)."""
+    if not isinstance(address, str) or not _ADDRESS.match(address):
+        raise ParameterError("scheduler", f"{address!r} is not a Dask scheduler address; "
+                             "expected tcp://HOST:PORT")
+    return address
+
+
+def _watch_parent(parent: int, period: float = 0.5) -> None:
+    while True:
+        time.sleep(period)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _worker_init(parent: int) -> None:
+    """Pool initializer: die with the parent (a killed parent would otherwise orphan us)."""
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                     name="robolearn-parent-watch").start()
+
+
+class Executor:
+    """Serial, local process pool, or Dask client: ``map(func, payloads) -> results``.
+
+    Parameters
+    ----------
+    workers : int
+        Local worker processes; 1 runs in this process.
+    scheduler : str, optional
+        Dask scheduler address; overrides ``workers``.
+    worker_timeout : float
+        Seconds a Dask run may go without any worker before it fails.
+    """
+
+    def __init__(self, workers: int = 1, scheduler: str | None = None, *,
+                 worker_timeout: float = 60.0) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ParameterError("workers", f"must be an integer >= 1, got {workers!r}")
+        self.kind = "serial"
+        self.pool = None
+        self.client = None
+        self.slots = 1
+        self.worker_timeout = float(worker_timeout)
+        if scheduler:
+            check_scheduler_address(scheduler)
+            import logging
+
+            from distributed import Client
+
+            # distributed logs every reconnection attempt; errors are ours to report
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            try:
+                self.client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ParameterError("scheduler", f"cannot connect to {scheduler}: "
+                                     f"{type(exc).__name__}") from None
+            self.address = scheduler
+            self.kind = "dask"
+            self.slots = max(1, sum(self.client.nthreads().values()))
+        elif workers > 1:
+            from concurrent.futures import ProcessPoolExecutor
+            from multiprocessing import get_context
+
+            self.kind = "pool"
+            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                                            initializer=_worker_init, initargs=(os.getpid(),))
+            self.slots = workers
+
+    def map(self, func: Callable[[bytes], bytes], payloads: list[bytes]) -> list[bytes]:
+        if self.pool is not None:
+            return list(self.pool.map(func, payloads))
+        if self.client is not None:
+            return self._dask_map(func, payloads)
+        return [func(p) for p in payloads]
+
+    def _dask_map(self, func: Callable[[bytes], bytes], payloads: list[bytes]) -> list[bytes]:
+        from distributed import wait
+
+        try:
+            futures = [self.client.submit(func, p, pure=False) for p in payloads]
+            no_worker_since: float | None = None
+            while True:
+                done = wait(futures, timeout=1.0, return_when="ALL_COMPLETED")
+                if not done.not_done:
+                    break
+                if self.client.status in ("closed", "closing", "closed-with-error"):
+                    raise OSError("connection closed")
+                workers = len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
+                if workers:
+                    no_worker_since = None
+                elif no_worker_since is None:
+                    no_worker_since = time.monotonic()
+                elif time.monotonic() - no_worker_since > self.worker_timeout:
+                    raise SimulationError(
+                        f"scheduler {self.address}: no Dask worker for {self.worker_timeout:g} s; "
+                        "the run folder holds the last finished iteration (--resume continues)")
+            return self.client.gather(futures)
+        except SimulationError:
+            raise
+        except Exception as exc:
+            raise SimulationError(
+                f"scheduler {self.address}: lost the Dask cluster ({type(exc).__name__}); the run "
+                "folder holds the last finished iteration (--resume continues)") from None
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+            self.pool = None
+        if self.client is not None:
+            try:
+                self.client.close(timeout=5)
+            except Exception:
+                pass
+            self.client = None
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
