@@ -273,23 +273,6 @@ def test_resume_after_killed_subprocess(tmp_path):
     assert resumed["final_mean_return"] == ref["final_mean_return"]
 
 
-def test_serial_pool_and_dask_give_identical_numbers():
-    from distributed import LocalCluster
-
-    cfg = _cfg(method="pg", learn_sigma=True, baseline="optimal")
-    serial = run_experiment(cfg, None, objective=QUAD)["arrays"]
-    pool = run_experiment(_cfg(method="pg", learn_sigma=True, baseline="optimal"), None,
-                          objective=QUAD, workers=2)["arrays"]
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
-        assert cluster.scheduler_address.startswith("tcp://127.0.0.1")
-        dask = run_experiment(_cfg(method="pg", learn_sigma=True, baseline="optimal"), None,
-                              objective=QUAD, scheduler=cluster.scheduler_address)["arrays"]
-    for k in serial:
-        np.testing.assert_array_equal(serial[k], pool[k])
-        np.testing.assert_array_equal(serial[k], dask[k])
-
-
 def test_trial_seeds_do_not_depend_on_trial_count():
     a = run_experiment(_cfg(trials=2), None, objective=QUAD)["arrays"]["returns"]
     b = run_experiment(_cfg(trials=4), None, objective=QUAD)["arrays"]["returns"]

@@ -111,9 +111,11 @@ class Executor:
             futures = [self.client.submit(func, p, pure=False) for p in payloads]
             no_worker_since: float | None = None
             while True:
-                done = wait(futures, timeout=1.0, return_when="ALL_COMPLETED")
-                if not done.not_done:
+                try:
+                    wait(futures, timeout=1.0)
                     break
+                except TimeoutError:
+                    pass
                 if self.client.status in ("closed", "closing", "closed-with-error"):
                     raise OSError("connection closed")
                 workers = len(self.client.scheduler_info(n_workers=-1).get("workers", {}))

@@ -226,10 +226,25 @@ class RunDir:
         return out
 
     def write_results(self, summary: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-        bio = io.BytesIO()
-        np.savez(bio, **arrays)
-        atomic_write_bytes(self.path / RESULTS, bio.getvalue())
+        atomic_write_bytes(self.path / RESULTS, npz_bytes(arrays))
         write_json(self.path / SUMMARY, summary)
+
+
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """An ``.npz`` whose bytes depend only on the arrays.
+
+    ``numpy.savez`` stamps every member with the current time, so two runs with the
+    same numbers would differ in bytes; here every member has the zip epoch.
+    """
+    import zipfile
+
+    bio = io.BytesIO()
+    with zipfile.ZipFile(bio, "w", compression=zipfile.ZIP_STORED) as zf:
+        for key, value in arrays.items():
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            with zf.open(info, "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
+    return bio.getvalue()
 
 
 def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
