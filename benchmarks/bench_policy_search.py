@@ -1,11 +1,12 @@
-"""Benchmark: the course's whole policy-search experiment set on the course profile.
+"""Benchmark: the course's policy-search figure set, batched across trials and configurations.
 
-The six runs of Figures 5-8 (10 trials x 100 iterations x 25 episodes each, 150k
-episodes, through the runner with run directories, checkpoints and logs), against the
-environment's own batched cost per episode measured in the same process (``ThrowEnv
-.evaluate`` on batches of 25 and 250, the sizes the runner uses). Targets: the set in
-under 60 s on the 2-core machine (the course's implementation: about 14 minutes), and
-the runner's cost per episode within 2x of the environment's.
+The six runs of Figures 5-8 (10 trials x 100 iterations x 25 episodes each, 150 000
+episodes) end to end through :func:`run_many` with run directories, checkpoints and
+logs: every iteration evaluates all 6 x 10 x 25 = 1500 episodes in one call. Baselines
+in the same process: each trial stepped on its own (25 episodes per call, the
+per-trial runner) and each configuration on its own (250 per call). Target: the set
+in under 6 s on the 2-core machine. The physical profile's set is measured on a few
+iterations and projected to 150 000 episodes.
 """
 
 from __future__ import annotations
@@ -14,55 +15,73 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from robolearn.policy_search.config import RunConfig
+from robolearn.policy_search.experiments import COURSE_SET
+from robolearn.policy_search.objectives import from_spec
+from robolearn.policy_search.runner import make_trials, run_experiment, run_many, step_group
 
-from robolearn.policy_search.experiments import COURSE_SET, run_set
+
+def _configs(profile: str, iterations: int) -> list[RunConfig]:
+    return [RunConfig(profile=profile, trials=10, iterations=iterations, samples=25, **kw)
+            for _, kw in COURSE_SET.values()]
 
 
-def _env_cost(batch: int, repeats: int) -> float:
-    from robolearn.throw import ThrowEnv
+def _batched(configs: list[RunConfig]) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        run_many(configs, [Path(tmp) / str(i) for i in range(len(configs))])
+        return time.perf_counter() - t
 
-    env = ThrowEnv(profile="course")
-    rng = np.random.default_rng(0)
-    thetas = 10.0 * rng.standard_normal((batch, 10))
-    env.evaluate(thetas)
+
+def _per_trial(configs: list[RunConfig]) -> float:
+    """Each trial alone: one 25-episode call per trial and iteration (in memory)."""
     t = time.perf_counter()
-    for _ in range(repeats):
-        env.evaluate(thetas)
-    return (time.perf_counter() - t) / (repeats * batch)
+    for cfg in configs:
+        obj = from_spec({"kind": "throw", "profile": cfg.profile})
+        for trial in make_trials(cfg, 10):
+            for _ in range(cfg.iterations):
+                step_group([trial], obj)
+    return time.perf_counter() - t
+
+
+def _per_config(configs: list[RunConfig]) -> float:
+    t = time.perf_counter()
+    for cfg in configs:
+        run_experiment(cfg, None)
+    return time.perf_counter() - t
 
 
 def run(quick: bool) -> list[dict]:
-    trials, iterations = (10, 20) if quick else (10, 100)
-    names = list(COURSE_SET)
-    env25 = _env_cost(25, 20 if quick else 100)
-    env250 = _env_cost(250, 4 if quick else 20)
-    env_cost = min(env25, env250)
-    with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        runs = run_set(names, Path(tmp), trials=trials, iterations=iterations, samples=25,
-                       reuse_duplicates=False)
-        wall = time.perf_counter() - t
-    episodes = sum(r["episodes"] for r in runs.values())
-    per_episode = wall / episodes
+    iterations = 20 if quick else 100
+    course = _configs("course", iterations)
+    episodes = sum(c.episodes for c in course)
     scale = 150_000 / episodes
+    _batched(_configs("course", 2))  # warm-up: model building, packing, imports
+    batched = _batched(course)
+    per_trial = _per_trial(course)
+    per_config = _per_config(course)
     rows = [
-        {"benchmark": "policy_search", "case": f"course set, {len(names)} runs x {trials} x "
-         f"{iterations} x 25 ({episodes} episodes)", "value": wall, "unit": "s",
-         "baseline": "course implementation ~840 s for 150k episodes",
-         "ratio": 840.0 / (wall * scale), "target": "< 60 s for 150k episodes"},
-        {"benchmark": "policy_search", "case": "runner cost per episode (all included)",
-         "value": per_episode * 1e3, "unit": "ms",
-         "baseline": f"ThrowEnv.evaluate per episode, best of batch 25/250 "
-         f"({env_cost * 1e3:.3f} ms)",
-         "ratio": per_episode / env_cost, "target": "ratio <= 2"},
-        {"benchmark": "policy_search", "case": "env batched cost per episode, batch 25",
-         "value": env25 * 1e3, "unit": "ms", "baseline": "batch 250",
-         "ratio": env25 / env250, "target": "info"},
-        {"benchmark": "policy_search", "case": "projected 150k-episode set",
-         "value": wall * scale, "unit": "s", "baseline": "60 s target",
-         "ratio": wall * scale / 60.0, "target": "ratio < 1"},
+        {"benchmark": "policy_search", "case": f"course set, 6 runs x 10 x {iterations} x 25 "
+         f"({episodes} episodes), 1500 episodes per call, run folders included",
+         "value": batched * scale, "unit": "s (per 150k episodes)",
+         "baseline": f"each trial on its own, 25 episodes per call ({per_trial * scale:.1f} s)",
+         "ratio": per_trial / batched, "target": "< 6 s for 150k episodes"},
+        {"benchmark": "policy_search", "case": "course set, batched across configurations",
+         "value": batched * scale, "unit": "s (per 150k episodes)",
+         "baseline": f"each configuration on its own, 250 per call ({per_config * scale:.1f} s)",
+         "ratio": per_config / batched, "target": "info"},
     ]
+    phys_it = 1 if quick else 3
+    physical = _configs("physical", phys_it)
+    _batched(_configs("physical", 1)) if not quick else None
+    p_eps = sum(c.episodes for c in physical)
+    p_batched = _batched(physical)
+    p_trial = _per_trial(physical)
+    rows.append({"benchmark": "policy_search", "case": f"physical set, 6 x 10 x {phys_it} x 25 "
+                 f"({p_eps} episodes), projected to 150k episodes",
+                 "value": p_batched * 150_000 / p_eps, "unit": "s (per 150k episodes)",
+                 "baseline": f"each trial on its own ({p_trial * 150_000 / p_eps:.0f} s)",
+                 "ratio": p_trial / p_batched, "target": "info"})
     return rows
 
 

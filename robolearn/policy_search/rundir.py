@@ -35,7 +35,7 @@ import numpy as np
 
 from robolearn import __version__
 from robolearn.errors import DataFormatError, ParameterError
-from robolearn.io import atomic_write_bytes, write_json
+from robolearn.io import atomic_write_bytes, to_jsonable, write_json
 from robolearn.policy_search.config import RunConfig
 
 CHECKPOINT = "checkpoint.pkl"
@@ -163,10 +163,10 @@ class RunDir:
         return read_config(self.config_path)
 
     def write_iteration(self, it: int, records: list[dict[str, Any]]) -> None:
-        write_json(self.iteration_path(it), {
-            "iteration": it + 1,
-            "trials": [dict(r, trial=i) for i, r in enumerate(records)],
-        })
+        trials = [{k: _fast_json(v) for k, v in r.items()} | {"trial": i}
+                  for i, r in enumerate(records)]
+        text = json.dumps({"iteration": it + 1, "trials": trials}, separators=(",", ":"))
+        _replace_quickly(self.iteration_path(it), (text + "\n").encode())
 
     def save_checkpoint(self, config: RunConfig, state: dict[str, Any]) -> None:
         payload = {"version": CHECKPOINT_VERSION, "config_sha256": config.digest()} | state
@@ -245,6 +245,34 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
             with zf.open(info, "w", force_zip64=True) as fh:
                 np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
     return bio.getvalue()
+
+
+def _replace_quickly(path: Path, data: bytes) -> None:
+    """Atomic (temporary file + rename) but not fsynced: for the iteration logs.
+
+    A killed process never leaves a partial log; after an OS crash a log may be lost,
+    and resume then names it. The checkpoint written after the logs is fsynced
+    (:func:`robolearn.io.atomic_write_bytes`). Skipping the per-log fsync saves ~8 ms
+    per iteration and configuration on a busy disk (600 logs in the course set).
+    """
+    import uuid
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _fast_json(value: Any) -> Any:
+    """JSON-able value; finite arrays skip the element-wise walk of ``to_jsonable``."""
+    if isinstance(value, np.ndarray) and np.all(np.isfinite(value)):
+        return value.tolist()
+    return to_jsonable(value)
 
 
 def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:

@@ -192,6 +192,8 @@ class _Run:
     start: int = 0
     elapsed: float = 0.0
     started: float = 0.0
+    saved: int = 0  # iterations whose logs are on disk
+    flushed: float = 0.0  # perf_counter of the last checkpoint
 
 
 def _resolve(config: RunConfig, objective: Any) -> tuple[RunConfig, Any, Any]:
@@ -246,6 +248,7 @@ def run_many(
     workers: int = 1,
     scheduler: str | None = None,
     worker_timeout: float = 60.0,
+    checkpoint_every: float = 2.0,
     callback: Callable[[int, int, list[dict[str, Any]]], None] | None = None,
     desc: str | None = None,
 ) -> list[dict[str, Any]]:
@@ -263,6 +266,11 @@ def run_many(
     resume, workers, scheduler : see :func:`run_experiment`.
     worker_timeout : float
         Dask: seconds without any worker before the run fails (resumable).
+    checkpoint_every : float
+        Seconds between checkpoints (iteration logs and ``checkpoint.pkl``, written
+        together); also at the last iteration, and after every iteration when a
+        ``callback`` is given. A killed run resumes from its last checkpoint to the
+        same numbers; 0 checkpoints every iteration.
     callback : callable, optional
         ``callback(config_index, iteration, records)`` after each finished (and
         checkpointed) iteration, 1-based; an exception raised there interrupts the run.
@@ -276,6 +284,11 @@ def run_many(
         raise ParameterError("workers", f"must be an integer >= 1, got {workers}")
     if scheduler is not None:
         check_scheduler_address(scheduler)
+    if not (math.isfinite(float(checkpoint_every)) and checkpoint_every >= 0):
+        raise ParameterError("checkpoint_every", f"must be a finite number >= 0, got "
+                             f"{checkpoint_every}")
+    if not (float(worker_timeout) > 0):
+        raise ParameterError("worker_timeout", f"must be > 0, got {worker_timeout}")
     if not configs:
         raise ParameterError("configs", "need at least one configuration")
     out_dirs = list(out_dirs) if out_dirs is not None else [None] * len(configs)
@@ -298,7 +311,7 @@ def run_many(
         executor = Executor(int(workers), scheduler, worker_timeout=worker_timeout)
         for run in runs:
             _open(run, resume)
-        _loop(runs, executor, callback, desc)
+        _loop(runs, executor, callback, desc, float(checkpoint_every))
         for run in runs:
             summary, arrays = summarise(run.config, run.history, run.trials, run.objective,
                                         run.elapsed)
@@ -316,7 +329,8 @@ def run_many(
     return out
 
 
-def _loop(runs: list[_Run], executor: Executor | None, callback, desc) -> None:
+def _loop(runs: list[_Run], executor: Executor | None, callback, desc,
+          checkpoint_every: float) -> None:
     rounds = max((r.config.iterations - r.start for r in runs), default=0)
     if rounds <= 0:
         return
@@ -325,6 +339,7 @@ def _loop(runs: list[_Run], executor: Executor | None, callback, desc) -> None:
     t0 = time.perf_counter()
     for run in runs:
         run.started = run.elapsed
+        run.saved, run.flushed = len(run.history), time.perf_counter()
     for _ in range(rounds):
         active = [r for r in runs if r.start + _it_done(r) < r.config.iterations]
         # one batched call per shared objective (equal specs share; objects by identity)
@@ -352,14 +367,25 @@ def _loop(runs: list[_Run], executor: Executor | None, callback, desc) -> None:
                 it = r.start + _it_done(r)
                 r.history.append(recs)
                 r.elapsed = r.started + time.perf_counter() - t0
-                if r.folder is not None:
-                    r.folder.write_iteration(it, recs)
-                    r.folder.save_checkpoint(r.config, {
-                        "iteration": it + 1, "trials": r.trials, "elapsed": r.elapsed})
+                last = it + 1 == r.config.iterations
+                due = time.perf_counter() - r.flushed >= checkpoint_every
+                if r.folder is not None and (callback is not None or last or due):
+                    _flush(r)
                 if callback is not None:
                     callback(runs.index(r), it + 1, recs)
         pbar.update(1)
     pbar.close()
+
+
+def _flush(run: _Run) -> None:
+    """Write the iteration logs not yet on disk, then the checkpoint of the current state."""
+    done = len(run.history)
+    for it in range(run.saved, done):
+        run.folder.write_iteration(it, run.history[it])
+    run.folder.save_checkpoint(run.config, {"iteration": done, "trials": run.trials,
+                                            "elapsed": run.elapsed})
+    run.saved = done
+    run.flushed = time.perf_counter()
 
 
 def _it_done(run: _Run) -> int:
@@ -376,6 +402,7 @@ def run_experiment(
     workers: int = 1,
     scheduler: str | None = None,
     worker_timeout: float = 60.0,
+    checkpoint_every: float = 2.0,
     callback: Callable[[int, list[dict[str, Any]]], None] | None = None,
     desc: str | None = None,
 ) -> dict[str, Any]:
@@ -400,6 +427,8 @@ def run_experiment(
         Address of a Dask scheduler (``tcp://host:8786``); overrides ``workers``.
     worker_timeout : float
         Dask: seconds without any worker before the run fails (resumable).
+    checkpoint_every : float
+        Seconds between checkpoints (see :func:`run_many`).
     callback : callable, optional
         ``callback(iteration, records)`` after each finished (and checkpointed)
         iteration, 1-based; an exception raised there interrupts the run.
@@ -412,7 +441,8 @@ def run_experiment(
     """
     cb = None if callback is None else (lambda _i, it, recs: callback(it, recs))
     return run_many([config], [out_dir], objective=objective, resume=resume, workers=workers,
-                    scheduler=scheduler, worker_timeout=worker_timeout, callback=cb,
+                    scheduler=scheduler, worker_timeout=worker_timeout,
+                    checkpoint_every=checkpoint_every, callback=cb,
                     desc=desc)[0]
 
 
