@@ -164,15 +164,20 @@ def _run(args: argparse.Namespace) -> int:
         }
         print(dumps(out))
     else:
-        lo, hi = summary["final_ci95_finite"]
-        n, nf = cfg.trials, summary["finite_trials"]
-        over = f"over {n} trials" if nf == n else f"over the {nf} finite of {n} trials"
-        stats = (f"final mean return {summary['final_mean_return_finite']:.6g} "
-                 f"(95% CI {lo:.6g} .. {hi:.6g}) {over}" if nf else
-                 f"no trial finished with a finite return ({n} trials)")
-        print(f"{cfg.method}: {stats}; diverged: {summary['diverged_trials']}/{n}; "
-              f"{summary['episodes']} episodes in {summary['wall_seconds']:.1f} s -> {args.out}")
+        print(summary_line(summary, str(args.out)))
     return 0
+
+
+def summary_line(summary: dict, out: str) -> str:
+    """The one-line report of a finished run: finite trials' statistics and divergences."""
+    lo, hi = summary["final_ci95_finite"]
+    n, nf = summary["config"]["trials"], summary["finite_trials"]
+    over = f"over {n} trials" if nf == n else f"over the {nf} finite of {n} trials"
+    stats = (f"final mean return {summary['final_mean_return_finite']:.6g} "
+             f"(95% CI {lo:.6g} .. {hi:.6g}) {over}" if nf else
+             f"no trial finished with a finite return ({n} trials)")
+    return (f"{summary['method']}: {stats}; diverged: {summary['diverged_trials']}/{n}; "
+            f"{summary['episodes']} episodes in {summary['wall_seconds']:.1f} s -> {out}")
 
 
 def _plot(args: argparse.Namespace) -> int:

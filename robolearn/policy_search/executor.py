@@ -12,7 +12,7 @@ Faults
 - Dask: the scheduler address is checked before anything is written; losing the
   scheduler, or every worker for ``worker_timeout`` seconds, raises
   :class:`~robolearn.errors.SimulationError` with a one-line message. The run folder
-  holds the last finished iteration and resumes with ``--resume``.
+  holds the last checkpoint and resumes with ``--resume``.
 """
 
 from __future__ import annotations
@@ -50,6 +50,29 @@ def _worker_init(parent: int) -> None:
                      name="robolearn-parent-watch").start()
 
 
+def _mute_distributed() -> list[tuple[Any, int]]:
+    """Silence distributed's own logging while we hold a client; return what to restore.
+
+    A lost scheduler makes distributed log dozens of traceback lines per reconnection
+    attempt; the failure reaches the user as one error of ours instead. Records
+    propagate to the handlers of the ``distributed`` logger whatever the ancestors'
+    levels, so the loggers *and* those handlers are raised.
+    """
+    import logging
+
+    saved: list[tuple[Any, int]] = []
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict
+                               if n.startswith("distributed.")]
+    for name in names:
+        lg = logging.getLogger(name)
+        saved.append((lg, lg.level))
+        lg.setLevel(logging.CRITICAL + 1)
+        for h in lg.handlers:
+            saved.append((h, h.level))
+            h.setLevel(logging.CRITICAL + 1)
+    return saved
+
+
 class Executor:
     """Serial, local process pool, or Dask client: ``map(func, payloads) -> results``.
 
@@ -74,12 +97,9 @@ class Executor:
         self.worker_timeout = float(worker_timeout)
         if scheduler:
             check_scheduler_address(scheduler)
-            import logging
-
             from distributed import Client
 
-            # distributed logs every reconnection attempt; errors are ours to report
-            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            self._muted = _mute_distributed()
             try:
                 self.client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError) as exc:
@@ -126,14 +146,14 @@ class Executor:
                 elif time.monotonic() - no_worker_since > self.worker_timeout:
                     raise SimulationError(
                         f"scheduler {self.address}: no Dask worker for {self.worker_timeout:g} s; "
-                        "the run folder holds the last finished iteration (--resume continues)")
+                        "the run folder holds the last checkpoint (--resume continues)")
             return self.client.gather(futures)
         except SimulationError:
             raise
         except Exception as exc:
             raise SimulationError(
                 f"scheduler {self.address}: lost the Dask cluster ({type(exc).__name__}); the run "
-                "folder holds the last finished iteration (--resume continues)") from None
+                "folder holds the last checkpoint (--resume continues)") from None
 
     def close(self) -> None:
         if self.pool is not None:
@@ -145,6 +165,9 @@ class Executor:
             except Exception:
                 pass
             self.client = None
+        for obj, level in getattr(self, "_muted", []):
+            obj.setLevel(level)
+        self._muted = []
 
     def __enter__(self) -> Executor:
         return self
