@@ -107,14 +107,15 @@ def build_parser(only: str | None = None) -> ArgumentParser:
     """
     parser = ArgumentParser(
         prog="robolearn",
-        description="Robot-learning exercises on real physics (MuJoCo, Pinocchio).",
+        description="Robot-learning exercises on real physics (MuJoCo, Pinocchio).\n\n"
+        "Exit status: 0 ok, 1 internal error (a bug), 2 bad input (one 'error:' line), "
+        "3 not converged (result flagged), 130 interrupted, 141 output pipe closed.",
         epilog=examples(
             "robolearn reproduce --quick --out reproduce",
             "robolearn spinbot simulate --samples 1000 --seed 1 --out data.txt",
             "robolearn spinbot identify data.txt --json",
             "robolearn <command> --help",
-        ) + "\n\nexit status: 0 ok, 1 internal error (a bug), 2 bad input (one 'error:' line), "
-        "3 not converged (result flagged), 130 interrupted, 141 output pipe closed",
+        ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"robolearn {__version__}")

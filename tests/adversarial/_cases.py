@@ -33,7 +33,7 @@ BASE: dict[str, list[str]] = {
 NON_NEGATIVE_FLOATS = {
     "--discount", "--eps", "--rate", "--noise-q", "--noise-dq", "--noise-ddq", "--noise-u",
     "--holdout", "--alpha", "--sigma-min", "--alpha-sigma", "--epsilon", "--temperature",
-    "--sigma0", "--torque-limit", "--m1", "--m2",
+    "--sigma0", "--torque-limit", "--m1", "--m2", "--worker-timeout",
 }
 
 #: Input paths (files read) and output paths (written) per command.

@@ -28,27 +28,16 @@ _REPRO = "reproduce strand"
 
 #: Case id -> (reason, per-case time limit in seconds).  Each names what is wrong today.
 KNOWN_FAILURES: dict[str, tuple[str, float]] = {
-    "identify --seed -1": (f"{_IDENT}: --seed -1 reaches numpy (ValueError, exit 1)", 20),
-    "reproduce --seed -1": (f"{_REPRO}: --seed -1 reaches numpy after creating --out", 20),
-    "simulate --seed -1": (f"{_SPINBOT}: --seed -1 reaches numpy (ValueError, exit 1)", 20),
-    "spinbot simulate --seed -1": (f"{_SPINBOT}: --seed -1 reaches numpy (exit 1)", 20),
     "simulate --savgol-window -1": (f"{_SPINBOT}: negative --savgol-window accepted", 20),
     "spinbot simulate --savgol-window -1": (f"{_SPINBOT}: negative --savgol-window accepted", 20),
-    "throw render --width -1": (f"{_THROW}: --width -1 renders (no size validation)", 20),
-    "throw render --height -1": (f"{_THROW}: --height -1 renders (no size validation)", 20),
     "reproduce --course-data empty file": (
         f"{_REPRO}: prints a progress line and leaves --out behind before refusing", 20),
     "reproduce --course-data random bytes": (
         f"{_REPRO}: prints a progress line and leaves --out behind before refusing", 20),
-    "reproduce --out empty": (f"{_REPRO}: an empty --out starts the whole run", 3),
-    "search run --out empty": (f"{_SEARCH}: an empty --out runs into the working folder", 20),
-    "search run --out the working folder": (f"{_SEARCH}: --out . is accepted", 20),
-    "simulate --out empty": (f"{_SPINBOT}: error names the internal .tmp file", 20),
-    "simulate --out a directory": (f"{_SPINBOT}: error names the internal .tmp file", 20),
-    "spinbot simulate --out empty": (f"{_SPINBOT}: error names the internal .tmp file", 20),
-    "spinbot simulate --out a directory": (f"{_SPINBOT}: error names the internal .tmp file", 20),
     "spinbot evaluate --out empty": (f"{_SPINBOT}: an empty --out writes into the working "
                                      "folder", 3),
+    "search run --worker-timeout inf": (f"{_SEARCH}: an infinite --worker-timeout is accepted "
+                                        "(waits forever for lost workers)", 20),
 }
 
 
@@ -78,39 +67,27 @@ def test_unusable_path_is_refused(tmp_path, cid, argv):
 
 
 _B = _cases.BASE
-#: Issue 14's silently ignored or mis-handled inputs in other strands.
+#: Issue 14's silently ignored or mis-handled inputs in other strands (all refused now).
 ISSUE_CASES = [
     pytest.param(["search", "run", *_B["search run"][:-2], "--scheduler", "foo"],
-                 marks=pytest.mark.xfail(strict=True, reason=f"{_SEARCH}: --scheduler foo is an "
-                                         "internal ValueError and leaves config.json"),
                  id="search run --scheduler foo"),
     pytest.param(["search", "run", *_B["search run"], "--method", "pg", "--epsilon", "0.5"],
-                 marks=pytest.mark.xfail(strict=True, reason=f"{_SEARCH}: --epsilon ignored by pg"),
                  id="search run --epsilon with pg"),
     pytest.param(["search", "run", *_B["search run"], "--method", "cma", "--temperature", "3"],
-                 marks=pytest.mark.xfail(strict=True,
-                                         reason=f"{_SEARCH}: --temperature ignored by cma"),
                  id="search run --temperature with cma"),
     pytest.param(["throw", "render", *_B["throw render"], "--width", "0"],
-                 marks=pytest.mark.xfail(strict=True, reason=f"{_THROW}: --width 0 accepted"),
                  id="throw render --width 0"),
     pytest.param(["throw", "render", "--out", "r.png", "--renderer", "schematic",
-                  "--animation", "x.avi"],
-                 marks=pytest.mark.xfail(strict=True, reason=f"{_THROW}: --animation x.avi: PNG "
-                                         "and PDF written, suffix not refused"),
-                 id="throw render --animation x.avi"),
+                  "--animation", "x.avi"], id="throw render --animation x.avi"),
     pytest.param(["spinbot", "simulate", "--out", "d.json", "--samples", "20"],
-                 marks=pytest.mark.xfail(strict=True, reason=f"{_SPINBOT}: an --out suffix that "
-                                         "is not a format writes course format"),
                  id="spinbot simulate --out d.json"),
     pytest.param(["identify", *_B["identify"], "--method", "hybrid", "--seed=-1"],
-                 marks=pytest.mark.xfail(strict=True, reason=f"{_IDENT}: --seed -1 with hybrid"),
                  id="identify --method hybrid --seed -1"),
 ]
 
 
 @pytest.mark.parametrize("argv", ISSUE_CASES)
-def test_issue_14_cases_in_other_strands(tmp_path, argv):
+def test_issue_14_cases_of_other_strands(tmp_path, argv):
     assert_refused(run_cli(_cases.resolve(argv, tmp_path), tmp_path))
 
 
@@ -187,11 +164,7 @@ def test_broken_pipe_in_process_is_quiet(monkeypatch, tmp_path):
 # --- every option documents itself -----------------------------------------------------
 
 #: Options without help text today, owned by other strands (each engineer adds their own).
-MISSING_HELP = {
-    "identify --format": _IDENT, "identify --method": _IDENT, "identify --seed": _IDENT,
-    "simulate --integrator": _SPINBOT, "spinbot simulate --integrator": _SPINBOT,
-    "search plot runs": _SEARCH, "search plot --title": _SEARCH,
-}
+MISSING_HELP: dict[str, str] = {}
 
 
 def _help_params():
