@@ -39,6 +39,7 @@ class ParameterError(RobolearnError):
 
     def __init__(self, name: str, message: str) -> None:
         self.name = name
+        self.message = message  # without the name, to re-raise under another one
         super().__init__(f"{name}: {message}")
 
 

@@ -61,9 +61,17 @@ def _check_output_dir(path: str, flag: str) -> None:
         raise ParameterError(flag, f"{path}: {parent} is not writable")
 
 
-def _json_grid(a) -> list:
-    """A numpy grid as nested lists for ``json.dumps``'s C encoder (finite values only)."""
-    return a.tolist()
+#: Library argument name -> the flag a user typed, for errors raised by the solvers.
+_FLAGS = {"horizon": "--horizon", "max_horizon": "--max-horizon", "reward": "--reward",
+          "max_iter": "--max-iter", "world": "--grid"}
+#: Largest grid ``--plot`` draws (one arrow and one mesh vertex per cell).
+PLOT_MAX_CELLS = 40_000
+
+
+def _as_flag(exc: ParameterError) -> ParameterError:
+    """The same error under the command-line flag's name."""
+    flag = _FLAGS.get(exc.name)
+    return exc if flag is None else ParameterError(flag, exc.message)
 
 
 def _ties(optimal) -> list[dict]:
@@ -111,16 +119,17 @@ def _solve(args) -> int:
         horizon = 15  # the course's finite horizon
     if args.plot is not None:
         _check_output_dir(args.plot, "--plot")
+        if world.n_states > PLOT_MAX_CELLS:
+            n, m = world.shape
+            raise ParameterError("--plot", f"the {n} x {m} grid has more than {PLOT_MAX_CELLS} "
+                                 "cells, too many to draw (one arrow per cell); solve without "
+                                 "--plot and use --json")
     try:
         sol = gw.solve(world, horizon=horizon, discount=args.discount,
                        stochastic=args.stochastic, eps=args.eps, method=args.method,
                        max_iter=args.max_iter)
     except ParameterError as exc:  # name the flag the user typed
-        flags = {"horizon": "--horizon", "reward": "--reward", "max_iter": "--max-iter",
-                 "world": "--grid"}
-        if exc.name in flags:
-            raise ParameterError(flags[exc.name], str(exc).split(": ", 1)[1]) from None
-        raise
+        raise _as_flag(exc) from None
     converged = sol.horizon is not None or bool(sol.result.converged)
     values, policy, optimal = sol.at()
     plots = []
@@ -140,8 +149,8 @@ def _solve(args) -> int:
             "discount": sol.discount,
             "stochastic": bool(sol.stochastic),
             "converged": converged,
-            "values": _json_grid(values),
-            "policy": _json_grid(policy),
+            "values": values.tolist(),  # plain lists: json's C encoder, no numpy walk
+            "policy": policy.tolist(),
             "ties": _ties(optimal),
             "actions": list(gw.ACTION_NAMES),
         }
@@ -189,12 +198,9 @@ def _sweep(args) -> int:
     try:
         sw = horizon_sweep(world, (r, c), args.max_horizon, stochastic=args.stochastic)
     except ParameterError as exc:
-        if exc.name in ("max_horizon", "horizon"):
-            raise ParameterError("--max-horizon", str(exc).split(": ", 1)[1]) from None
-        if exc.name in ("reward", "world"):
-            flag = "--reward" if exc.name == "reward" else "--grid"
-            raise ParameterError(flag, str(exc).split(": ", 1)[1]) from None
-        raise
+        if exc.name == "horizon":  # the sweep's horizon is --max-horizon
+            raise ParameterError("--max-horizon", exc.message) from None
+        raise _as_flag(exc) from None
     if args.json:
         print(dumps({**sw.to_dict(), "stochastic": bool(args.stochastic)}))
         return 0

@@ -234,3 +234,10 @@ def test_refusal_through_the_real_interpreter(tmp_path):
                 tmp_path, subprocess_=True)
     assert o.code == 3 and json.loads(o.out)["converged"] is False
     assert o.err.count("\n") == 1 and o.err.startswith("error: value iteration not converged")
+
+
+def test_plot_of_a_huge_grid_is_refused_before_solving(tmp_path):
+    grid = tmp_path / "big.txt"
+    grid.write_text(gw.course_world().tile(201, 200).to_text())
+    assert_refused(run_cli(["gridworld", "solve", "--grid", str(grid), "--plot", "figs"],
+                           tmp_path), "--plot", "201 x 200 grid has more than 40000 cells")
