@@ -193,3 +193,31 @@ def test_every_command_has_help_and_examples():
         if isinstance(action, argparse._SubParsersAction):
             for choice in action._choices_actions:
                 assert choice.help and choice.help.strip(), choice.dest
+
+
+# --- valid runs stay quiet -----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["gridworld", "solve", "--discount", "0.8", "--stochastic", "--json"],
+        ["gridworld", "sweep", "--state", "8", "3", "--max-horizon", "12"],
+        ["throw", "reward", "--json"],
+        ["spinbot", "identify", "{COURSE}", "--json"],
+        pytest.param(["identify", "--model", "spinbot", "--data", "{COURSE}", "--json"],
+                     marks=pytest.mark.xfail(strict=True, reason=f"{_IDENT}: identify --json on "
+                                             "the course data: TypeError, mappingproxy is not "
+                                             "JSON serializable (exit 1)")),
+        ["spinbot", "simulate", "--out", "d.txt", "--samples", "50", "--json"],
+    ],
+    ids=["gridworld solve", "gridworld sweep", "throw reward", "spinbot identify", "identify",
+         "spinbot simulate"],
+)
+def test_valid_runs_exit_0_without_warnings(tmp_path, argv):
+    """No RuntimeWarning (or any other) reaches the user from a run that succeeds."""
+    from ._harness import assert_ok
+
+    o = run_cli(_cases.resolve(argv, tmp_path), tmp_path)
+    assert_ok(o)
+    assert not o.warnings and "Warning" not in o.err, o.describe()
