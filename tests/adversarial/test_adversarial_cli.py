@@ -206,9 +206,10 @@ def test_every_command_has_help_and_examples():
         ["throw", "reward", "--json"],
         ["spinbot", "identify", "{COURSE}", "--json"],
         pytest.param(["identify", "--model", "spinbot", "--data", "{COURSE}", "--json"],
-                     marks=pytest.mark.xfail(strict=True, reason=f"{_IDENT}: identify --json on "
-                                             "the course data: TypeError, mappingproxy is not "
-                                             "JSON serializable (exit 1)")),
+                     marks=pytest.mark.xfail(strict=True, reason=f"{_IDENT} + paths strand: "
+                                             "identify --json puts a mappingproxy in its output "
+                                             "that robolearn.io.to_jsonable does not convert "
+                                             "(TypeError, exit 1) in the merged tree")),
         ["spinbot", "simulate", "--out", "d.txt", "--samples", "50", "--json"],
     ],
     ids=["gridworld solve", "gridworld sweep", "throw reward", "spinbot identify", "identify",
