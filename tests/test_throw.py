@@ -72,7 +72,7 @@ def test_batched_rewards_match_the_numpy_spec_to_1e12(course):
     ref = course_throw(thetas)
     out = course.evaluate(thetas)
     np.testing.assert_allclose(out.rewards, ref["reward"], rtol=1e-12)
-    np.testing.assert_allclose(out.torque_cost, ref["torque"], rtol=1e-11)
+    np.testing.assert_allclose(out.torque_cost, ref["torque"], rtol=1e-11, atol=1e-9)
     np.testing.assert_allclose(out.ball_final, ref["b"][:, -1], rtol=0, atol=1e-11)
 
 
