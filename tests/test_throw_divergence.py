@@ -55,9 +55,10 @@ def test_stepwise_rule_agrees_with_the_episode_rule(course):
     thetas = np.zeros((3, 10))
     thetas[1] = 1e300
     thetas[2, 3] = 1e9
-    _, ctrl = course.controls(thetas)
-    sim = course._engine.simulate(ctrl)
-    states, sens = sim.concatenated()
+    traj, _ = course.controls(thetas)
+    with course._engine.lock:
+        sim = course._engine.simulate(traj.q, traj.qd)
+        states, sens = sim.concatenated()
     steps = scoring.diverged_steps(states, sens[:, :, course.layout.torque],
                                    course.model.opt.timestep)
     np.testing.assert_array_equal(steps.any(axis=1), sim.diverged)

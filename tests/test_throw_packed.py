@@ -27,17 +27,33 @@ def test_packed_equals_single(engine, copies):
     rng = np.random.default_rng(copies)
     thetas = rng.normal(scale=300, size=(31, 10))  # not a multiple of the copies: padding
     traj = dmp.trajectories(thetas, engine.profile.dmp)
-    ctrl = engine.controls(traj.q, traj.qd)
-    init = np.tile(engine.initial, (len(thetas), 1))
-    single = [(s.copy(), e.copy()) for s, e in engine.course(init, ctrl, engine.pack(1))]
-    packed = engine.course(init, ctrl, engine.pack(copies))
-    for (s1, e1), (s2, e2) in zip(single, packed, strict=True):
-        np.testing.assert_array_equal(s1, s2)
-        np.testing.assert_array_equal(e1, e2)
+    with engine.lock:
+        one = engine._course(traj.q, traj.qd, copies=1)
+        single = [(s.copy(), e.copy()) for s, e in one.segments()]
+        packed = engine._course(traj.q, traj.qd, copies=copies)
+        for (s1, e1), (s2, e2) in zip(single, packed.segments(), strict=True):
+            np.testing.assert_array_equal(s1, s2)
+            np.testing.assert_array_equal(e1, e2)
+    for name in ("torque_sq", "ball", "diverged"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
 
 
-def test_layout_is_the_strided_fast_path(engine):
-    assert engine.pack(5)._regular
+def test_packed_layout_and_read_outs(engine):
+    pack = engine.pack(5)
+    assert pack.nstate == 1 + 8 * 5 and pack.model.nu == 10 and pack.model.nsensordata == 10
+    rng = np.random.default_rng(2)
+    states = rng.normal(size=(3, 7, pack.nstate))
+    sens = rng.normal(size=(3, 7, pack.model.nsensordata))
+    st, se = pack.unpack(states, sens, 13)
+    np.testing.assert_array_equal(pack.last_states(states, 13), st[:, -1])
+    np.testing.assert_array_equal(pack.ball(states, 13), st[:, -1, 3:5])
+    np.testing.assert_array_equal(pack.torque_sq(sens, 13), (se * se).reshape(13, -1).sum(axis=1))
+    peak, upeak, final = pack.peaks(states, sens, 13)
+    np.testing.assert_array_equal(peak, np.abs(st).reshape(13, -1).max(axis=1))
+    np.testing.assert_array_equal(upeak, np.abs(se).reshape(13, -1).max(axis=1))
+    np.testing.assert_array_equal(final, st[:, -1, 0])
+    back = pack.last_states(pack.pack_state(st[:, 2])[:, None], 13)
+    np.testing.assert_array_equal(back[:, 1:], st[:, 2, 1:])
 
 
 def test_a_diverging_throw_leaves_its_row_neighbours_alone(env):

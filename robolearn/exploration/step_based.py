@@ -214,12 +214,12 @@ class StepBasedThrow:
         return th, eps
 
     # -------------------------------------------------------------- simulation
-    def _controls(self, thetas: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    def _references(self, thetas: np.ndarray, noise: np.ndarray):
         p = self.profile
         t = self.n_steps
         traj = dmp.trajectories(thetas, p.dmp, validate=False)
         # A PD-target offset of eps / Kp is a torque eps added to the PD law.
-        return self._engine.controls(traj.q[:, :t] + noise / p.kp, traj.qd[:, :t])
+        return traj.q[:, :t] + noise / p.kp, traj.qd[:, :t]
 
     def simulate(self, thetas, noise, *, record: bool = False) -> NoisyBatch:
         """Run throws with given torque noise.
@@ -240,9 +240,9 @@ class StepBasedThrow:
         """
         p, lay = self.profile, self.layout
         thetas, noise = self._check(thetas, noise)
-        ctrl = self._controls(thetas, noise)
+        q_des, qd_des = self._references(thetas, noise)
         with self._engine.lock:
-            sim = self._engine.simulate(ctrl)
+            sim = self._engine.simulate(q_des, qd_des)
             states, sens = sim.concatenated()
         b, k, t = thetas.shape[0], p.n_substeps, self.n_steps
         u_phys = sens[:, :, lay.torque].reshape(b, t, k, 2)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import os
 import threading
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -60,38 +59,47 @@ def check_nthread(nthread: int | None) -> int:
     return int(nthread)
 
 
-@dataclass
 class Simulation:
-    """A simulated batch: ``segments`` [(states, sensordata), ...] and ``diverged`` (B,).
+    """A simulated batch of B throws.
 
-    Concatenated over the segments, ``states[:, k]`` is the state after physics step
-    ``k`` and ``sensordata[:, k]`` the sensors evaluated during step ``k``. The arrays
-    may be the engine's reused buffers: copy what must outlive the engine's lock.
+    Attributes
+    ----------
+    torque_sq : ndarray (B,)
+        Sum over all physics steps of ``||u||^2``.
+    ball : ndarray (B, 2)
+        Ball position after the last step.
+    diverged : ndarray (B,) of bool
+        :func:`robolearn.throw.scoring.diverged`.
+
+    :meth:`segments` gives the full states and sensors (built on demand: the course's
+    packed outputs are unpacked only when asked for).
     """
 
-    segments: list
-    diverged: np.ndarray
+    def __init__(self, torque_sq, ball, diverged, segments) -> None:
+        self.torque_sq = torque_sq
+        self.ball = ball
+        self.diverged = diverged
+        self._segments = segments
 
-    def torque_sq(self, layout: ThrowLayout) -> np.ndarray:
-        """Sum of ``||u||^2`` over all physics steps, per episode (batch-independent order)."""
-        total = 0.0
-        for _, sens in self.segments:
-            u = sens[:, :, layout.torque]
-            with np.errstate(over="ignore", invalid="ignore"):
-                total = total + (u * u).reshape(u.shape[0], -1).sum(axis=1)
-        return total
+    def segments(self) -> list:
+        """[(states (B, n, nstate), sensordata (B, n, nsensor)), ...] of consecutive segments.
 
-    def final_ball(self, layout: ThrowLayout) -> np.ndarray:
-        """Ball position (x, z) after the last physics step, (B, 2)."""
-        return self.segments[-1][0][:, -1, layout.state.ball_q]
+        Call it under the engine's lock, before the next simulation (it may read the
+        engine's reused buffers). Concatenated, ``states[:, k]`` is the state after physics step ``k`` and
+        ``sensordata[:, k]`` the sensors evaluated during step ``k``.
+        """
+        if callable(self._segments):
+            self._segments = self._segments()
+        return self._segments
 
     def concatenated(self) -> tuple[np.ndarray, np.ndarray]:
         """States and sensors of all segments joined on the step axis (copies)."""
-        if len(self.segments) == 1:
-            s, e = self.segments[0]
+        segs = self.segments()
+        if len(segs) == 1:
+            s, e = segs[0]
             return s.copy(), e.copy()
-        return (np.concatenate([s for s, _ in self.segments], axis=1),
-                np.concatenate([e for _, e in self.segments], axis=1))
+        return (np.concatenate([s for s, _ in segs], axis=1),
+                np.concatenate([e for _, e in segs], axis=1))
 
 
 class RolloutEngine:
@@ -206,67 +214,104 @@ class RolloutEngine:
         return ctrl
 
     # ----------------------------------------------------------------- simulation
-    def simulate(self, ctrl: np.ndarray) -> Simulation:
-        """Roll a batch under ``ctrl`` (from :meth:`controls`); call with :attr:`lock` held.
+    def simulate(self, q_des: np.ndarray, qd_des: np.ndarray) -> Simulation:
+        """Roll a batch tracking references (B, >= n_control_steps, 2); hold :attr:`lock`.
 
         MuJoCo's instability warnings are collected, not printed: divergence is
         flagged by :func:`robolearn.throw.scoring.diverged`.
         """
+        n = self.profile.n_control_steps
+        q_des, qd_des = q_des[:, :n], qd_des[:, :n]
         with captured_warnings():
-            return self._simulate(ctrl)
+            if not self.profile.exact_course:
+                return self._physical(q_des, qd_des)
+            return self._course(q_des, qd_des)
 
-    def _simulate(self, ctrl: np.ndarray) -> Simulation:
-        batch = ctrl.shape[0]
+    def _physical(self, q_des, qd_des) -> Simulation:
+        batch = q_des.shape[0]
+        ctrl = self.controls(q_des, qd_des)
         init = self.buf(f"init{batch}", (batch, self.layout.nstate))
         init[:] = self.initial
-        expected = self.n_phys * self.model.opt.timestep
-        if not self.profile.exact_course:
-            segment = self._segment(init, ctrl, None)
-            return Simulation([segment], scoring.diverged([segment], expected))
-        pack = self.pack(self.copies(batch))
-        segments = self.course(init, ctrl, pack)
-        bad = scoring.diverged(segments, expected)
-        if bad.any() and pack.copies > 1:
-            copies = pack.copies
-            rows = np.unique(np.flatnonzero(bad) // copies)
-            redo = (rows[:, None] * copies + np.arange(copies)).ravel()
-            redo = redo[redo < batch]
-            again = self.course(init[redo], ctrl[redo], self.pack(1))
-            for (st, se), (st1, se1) in zip(segments, again, strict=True):
-                st[redo], se[redo] = st1, se1
-            bad[redo] = scoring.diverged(again, expected)
-        return Simulation(segments, bad)
+        nstep = ctrl.shape[1]
+        states = self.buf(f"st{batch}_{nstep}", (batch, nstep, self.layout.nstate))
+        sens = self.buf(f"se{batch}_{nstep}", (batch, nstep, self.model.nsensordata))
+        self._roll(self.model, batch, init, ctrl, states, sens, self.layout.control_spec)
+        segments = [(states, sens)]
+        u = sens[:, :, self.layout.torque]
+        with np.errstate(over="ignore", invalid="ignore"):
+            usq = (u * u).reshape(batch, -1).sum(axis=1)
+        bad = scoring.diverged(segments, self.n_phys * self.model.opt.timestep)
+        return Simulation(usq, states[:, -1, self.layout.state.ball_q].copy(), bad, segments)
 
-    def _segment(self, init: np.ndarray, ctrl: np.ndarray, packed: PackedModel | None):
-        """Roll ``init`` (B, nstate) under ``ctrl`` (B, n, .), packed or one throw per model."""
-        batch, nstep = ctrl.shape[:2]
-        if packed is None:
-            model, rows, nstate, spec = self.model, batch, self.layout.nstate, \
-                self.layout.control_spec
-            tag = f"s{batch}_{nstep}"
-            x0, u = init, np.ascontiguousarray(ctrl)
-        else:
-            model, rows, nstate, spec = packed.model, packed.rows(batch), packed.nstate, _CTRL
-            tag = f"p{packed.copies}_{rows}_{nstep}"
-            x0, u = packed.pack_state(init), packed.pack_controls(ctrl)
-        states = self.buf("st" + tag, (rows, nstep, nstate))
-        sens = self.buf("se" + tag, (rows, nstep, model.nsensordata))
+    def _roll(self, model, batch, x0, u, states, sens, spec) -> None:
+        rows = x0.shape[0]
         runner, datas = self._runner(batch, model)
         chunk = max(1, -(-rows // max(CHUNK_DIV * self.nthread, 1)))
         runner.rollout(
             self._model_list(rows, model), datas, x0, u, control_spec=spec, skip_checks=True,
-            nstep=nstep, state=states, sensordata=sens, chunk_size=chunk,
+            nstep=u.shape[1], state=states, sensordata=sens, chunk_size=chunk,
         )
-        if packed is None:
-            return states, sens
-        return packed.unpack(states, sens, batch)
 
-    def course(self, init: np.ndarray, ctrl: np.ndarray, packed: PackedModel):
-        """Course throws: hold segment (steps 0..r), hand-over, flight segment."""
+    def _course(self, q_des, qd_des, copies: int | None = None) -> Simulation:
+        """Course throws, packed: hold segment (steps 0..r), hand-over, flight segment.
+
+        Scores and divergence are read from the packed outputs directly; rows holding a
+        diverged throw are run again one throw per model (MuJoCo resets a whole packed
+        model when one of its copies blows up).
+        """
         p = self.profile
+        batch = q_des.shape[0]
+        pack = self.pack(self.copies(batch) if copies is None else copies)
+        rows = pack.rows(batch)
         n1 = p.release_step + 1
-        s1, e1 = self._segment(init, ctrl[:, :n1], packed)
-        if n1 == p.n_control_steps:
-            return [(s1, e1)]
-        mid = release_ball(s1[:, -1], self.layout.state, p.gravity * self.model.opt.timestep)
-        return [(s1, e1), self._segment(mid, ctrl[:, n1:], packed)]
+        bounds = [(0, n1), (n1, p.n_control_steps)] if n1 < p.n_control_steps else [(0, n1)]
+        outs = []
+        state = np.broadcast_to(self.initial, (batch, self.layout.nstate))
+        for i, (a, b) in enumerate(bounds):
+            tag = f"{pack.copies}_{rows}_{i}"
+            x0 = pack.pack_state(state, out=self.buf("x" + tag, (rows, pack.nstate)))
+            u = pack.pack_references(q_des[:, a:b], qd_des[:, a:b],
+                                     out=self.buf("u" + tag, (rows, b - a, pack.model.nu)))
+            st = self.buf("s" + tag, (rows, b - a, pack.nstate))
+            se = self.buf("e" + tag, (rows, b - a, pack.model.nsensordata))
+            self._roll(pack.model, batch, x0, u, st, se, _CTRL)
+            outs.append((st, se))
+            if i + 1 < len(bounds):
+                state = release_ball(pack.last_states(st, batch), self.layout.state,
+                                     p.gravity * self.model.opt.timestep)
+        expected = self.n_phys * self.model.opt.timestep
+        peak = upeak = 0.0
+        usq = 0.0
+        for st, se in outs:
+            sp, up, final = pack.peaks(st, se, batch)
+            peak, upeak = np.maximum(peak, sp), np.maximum(upeak, up)
+            usq = usq + pack.torque_sq(se, batch)
+        bad = scoring.diverged_from_peaks(final, peak, upeak, expected)
+        ball = pack.ball(outs[-1][0], batch)
+
+        def segments():  # call before the buffers are reused (under the engine's lock)
+            return [pack.unpack(st, se, batch) for st, se in outs]
+
+        sim = Simulation(usq, ball, bad, segments)
+        if bad.any() and pack.copies > 1:
+            sim = self._redo(sim, q_des, qd_des, bad, pack.copies)
+        return sim
+
+    def _redo(self, sim: Simulation, q_des, qd_des, bad, copies) -> Simulation:
+        """Run the packed rows holding a diverged throw again, one throw per model."""
+        batch = q_des.shape[0]
+        rows = np.unique(np.flatnonzero(bad) // copies)
+        redo = (rows[:, None] * copies + np.arange(copies)).ravel()
+        redo = redo[redo < batch]
+        again = self._course(q_des[redo], qd_des[redo], copies=1)
+        usq, ball, flags = sim.torque_sq.copy(), sim.ball.copy(), sim.diverged.copy()
+        usq[redo], ball[redo], flags[redo] = again.torque_sq, again.ball, again.diverged
+        base = sim._segments
+
+        def segments():
+            full = base() if callable(base) else base
+            for (st, se), (st1, se1) in zip(full, again.segments(), strict=True):
+                st[redo], se[redo] = st1, se1
+            return full
+
+        return Simulation(usq, ball, flags, segments)

@@ -206,13 +206,12 @@ class ThrowEnv:
 
     # -------------------------------------------------------------- simulation
     def controls(self, thetas: np.ndarray) -> tuple[dmp.DMPTrajectories, np.ndarray]:
-        """DMP trajectories of validated ``thetas`` and the rollout controls they give."""
+        """DMP trajectories of ``thetas`` and the one-throw-per-model rollout controls they give."""
         traj = dmp.trajectories(thetas, self.profile.dmp, validate=False)
         return traj, self._engine.controls(traj.q, traj.qd)
 
     def _score(self, sim) -> ThrowBatch:
-        reward, parts = scoring.score(self.profile, sim.torque_sq(self.layout),
-                                      sim.final_ball(self.layout), sim.diverged)
+        reward, parts = scoring.score(self.profile, sim.torque_sq, sim.ball, sim.diverged)
         return ThrowBatch(reward, parts["torque_cost"], parts["distance_cost"],
                           parts["ball_final"], parts["diverged"])
 
@@ -233,9 +232,9 @@ class ThrowEnv:
             Wrong shape, or a NaN/inf entry.
         """
         thetas = self._thetas(thetas)
-        _, ctrl = self.controls(thetas)
+        traj = dmp.trajectories(thetas, self.profile.dmp, validate=False)
         with self._engine.lock:
-            return self._score(self._engine.simulate(ctrl))
+            return self._score(self._engine.simulate(traj.q, traj.qd))
 
     def rewards(self, thetas) -> np.ndarray:
         """Rewards of a batch of throws, shape (B,) (see :meth:`evaluate`)."""
@@ -257,9 +256,9 @@ class ThrowEnv:
         """
         theta = self._theta(theta)
         p, lay = self.profile, self.layout
-        traj, ctrl = self.controls(theta)
+        traj = dmp.trajectories(theta, self.profile.dmp, validate=False)
         with self._engine.lock:
-            sim = self._engine.simulate(ctrl)
+            sim = self._engine.simulate(traj.q, traj.qd)
             score = self._score(sim)
             states, sens = sim.concatenated()
         k = p.n_substeps

@@ -36,6 +36,9 @@ _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _JOINTS = ("j1", "j2", "bx", "bz")
 _ACTUATORS = ("a1", "a2")
 _SENSORS = ("u1", "u2")
+_NOTHING_TO_DO = ("mjDSBL_CONSTRAINT", "mjDSBL_EQUALITY", "mjDSBL_FRICTIONLOSS", "mjDSBL_LIMIT",
+                  "mjDSBL_SPRING", "mjDSBL_DAMPER", "mjDSBL_CLAMPCTRL", "mjDSBL_WARMSTART",
+                  "mjDSBL_FILTERPARENT", "mjDSBL_MIDPHASE")
 
 
 def _prefix(k: int) -> str:
@@ -118,66 +121,121 @@ class PackedModel:
         ) != single_cols:
             raise ValueError("the packed layout does not match the single model's state")
         # MuJoCo lays the copies out one after the other; then (un)packing is reshaping
-        # strided views instead of gathering columns.
+        # strided views instead of gathering columns (the layout the code relies on).
         K, nj = self.copies, len(_JOINTS)
         regular = np.concatenate([np.zeros((K, 1), int),
                                   1 + np.arange(K * nj).reshape(K, nj),
                                   1 + K * nj + np.arange(K * nj).reshape(K, nj)], axis=1)
-        self._regular = (np.array_equal(self.state_cols, regular)
-                         and np.array_equal(self.ctrl_cols, np.arange(model.nu))
-                         and np.array_equal(self.sensor_cols.ravel(), np.arange(model.nsensordata))
-                         and self.nstate == 1 + 2 * K * nj)
+        if not (np.array_equal(self.state_cols, regular)
+                and np.array_equal(self.ctrl_cols, np.arange(model.nu))
+                and np.array_equal(self.sensor_cols.ravel(), np.arange(model.nsensordata))
+                and self.nstate == 1 + 2 * K * nj):
+            raise ValueError("unexpected layout of the packed model")
+        # Stages this model has nothing for (no constraint, limit, spring, damper or
+        # friction): skipping them changes no bit and saves ~15% of a step.
+        for name in _NOTHING_TO_DO:
+            model.opt.disableflags |= getattr(mujoco.mjtDisableBit, name).value
 
     def rows(self, batch: int) -> int:
         """Packed rollout rows needed for ``batch`` throws."""
         return -(-batch // self.copies)
 
-    def pack_state(self, states: np.ndarray) -> np.ndarray:
+    def pack_state(self, states: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Single-model states (B, 9) -> packed states (rows, nstate); padding repeats row 0."""
-        rows = self.rows(states.shape[0])
-        padded = np.empty((rows * self.copies, states.shape[1]))
-        padded[: states.shape[0]] = states
-        padded[states.shape[0]:] = states[0]
-        out = np.empty((rows, self.nstate))
-        for k in range(self.copies):
-            out[:, self.state_cols[k]] = padded[k:: self.copies]
+        batch, K, nj = states.shape[0], self.copies, len(_JOINTS)
+        rows = self.rows(batch)
+        if out is None:
+            out = np.empty((rows, self.nstate))
+        if rows * K != batch:
+            padded = np.empty((rows * K, states.shape[1]))
+            padded[:batch] = states
+            padded[batch:] = states[0]
+            states = padded
+        grouped = states.reshape(rows, K, -1)
+        out[:, 1 : 1 + K * nj].reshape(rows, K, nj)[...] = grouped[:, :, 1 : 1 + nj]
+        out[:, 1 + K * nj :].reshape(rows, K, nj)[...] = grouped[:, :, 1 + nj :]
+        out[:, 0] = states[0, 0]  # one time per packed model: all copies start together
         return out
 
-    def pack_controls(self, ctrl: np.ndarray) -> np.ndarray:
-        """Single-model controls (B, n, 4) -> packed (rows, n, 2K); padding repeats row 0.
+    def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray,
+                        out: np.ndarray | None = None) -> np.ndarray:
+        """References (B, n, 2) -> packed controls (rows, n, 2K); padding repeats row 0.
 
         Each packed joint has one PD actuator, ``u = kp c - kp q - kd qd`` with
         ``c = q_des + (kd / kp) qd_des``: the single model's position plus velocity
         actuator in one (equal to rounding, ~1e-16 relative).
         """
-        batch, n, _ = ctrl.shape
-        rows = self.rows(batch)
-        padded = np.empty((rows * self.copies, n, 2))
-        np.multiply(ctrl[:, :, 2:4], self._kd_over_kp, out=padded[:batch])
-        padded[:batch] += ctrl[:, :, 0:2]
-        padded[batch:] = padded[0]
-        grouped = padded.reshape(rows, self.copies, n, 2).transpose(0, 2, 1, 3)
-        if self._regular:
-            return np.ascontiguousarray(grouped).reshape(rows, n, self.model.nu)
-        out = np.empty((rows, n, self.model.nu))
-        out[:, :, self.ctrl_cols] = grouped.reshape(rows, n, -1)
+        batch, n, _ = q_des.shape
+        rows, K = self.rows(batch), self.copies
+        if out is None:
+            out = np.empty((rows, n, 2 * K))
+        grouped = out.reshape(rows, n, K, 2).transpose(0, 2, 1, 3)  # a view: (rows, K, n, 2)
+        if rows * K == batch:
+            np.multiply(qd_des.reshape(rows, K, n, 2), self._kd_over_kp, out=grouped)
+            grouped += q_des.reshape(rows, K, n, 2)
+            return out
+        flat = np.empty((rows * K, n, 2))
+        np.multiply(qd_des, self._kd_over_kp, out=flat[:batch])
+        flat[:batch] += q_des
+        flat[batch:] = flat[0]
+        grouped[...] = flat.reshape(rows, K, n, 2)
         return out
+
+    def pack_controls(self, ctrl: np.ndarray) -> np.ndarray:
+        """Single-model controls (B, n, 4) (desired angles, desired rates) -> packed (rows, n, 2K)."""
+        return self.pack_references(ctrl[:, :, 0:2], ctrl[:, :, 2:4])
+
+    # ------------------------------------------------------- per-throw read-outs
+    def _blocks(self, states: np.ndarray):
+        rows, n = states.shape[:2]
+        K, nj = self.copies, len(_JOINTS)
+        return (states[:, :, 1 : 1 + K * nj].reshape(rows, n, K, nj),
+                states[:, :, 1 + K * nj :].reshape(rows, n, K, nj))
+
+    def last_states(self, states: np.ndarray, batch: int) -> np.ndarray:
+        """Single-model states (B, 9) after the last step of packed ``states`` (rows, n, .)."""
+        rows, K, nj = states.shape[0], self.copies, len(_JOINTS)
+        last = states[:, -1]
+        out = np.empty((rows * K, 1 + 2 * nj))
+        out[:, 0] = np.repeat(last[:, 0], K)
+        out[:, 1 : 1 + nj] = last[:, 1 : 1 + K * nj].reshape(rows * K, nj)
+        out[:, 1 + nj :] = last[:, 1 + K * nj :].reshape(rows * K, nj)
+        return out[:batch]
+
+    def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
+        """Per throw: largest |state coordinate| and |torque| over the steps, final time (B,)."""
+        rows, n = states.shape[:2]
+        K = self.copies
+        with np.errstate(invalid="ignore"):
+            q, v = self._blocks(np.abs(states))
+            peak = np.maximum(q.max(axis=(1, 3)), v.max(axis=(1, 3)))  # (rows, K); NaN stays
+            peak = np.maximum(peak, np.abs(states[:, :, 0]).max(axis=1)[:, None])
+            u = np.abs(sensors).reshape(rows, n, K, 2).max(axis=(1, 3))
+        final = np.repeat(states[:, -1, 0], K)
+        return peak.ravel()[:batch], u.ravel()[:batch], final[:batch]
+
+    def torque_sq(self, sensors: np.ndarray, batch: int) -> np.ndarray:
+        """Sum over the steps of ``||u||^2`` per throw (B,), in the order of the unpacked rows."""
+        rows, n = sensors.shape[:2]
+        u = sensors.reshape(rows, n, self.copies, 2).transpose(0, 2, 1, 3)
+        u = np.ascontiguousarray(u).reshape(rows * self.copies, 2 * n)[:batch]
+        with np.errstate(over="ignore", invalid="ignore"):
+            return (u * u).sum(axis=1)
+
+    def ball(self, states: np.ndarray, batch: int) -> np.ndarray:
+        """Ball position (x, z) after the last step, per throw (B, 2)."""
+        q = self._blocks(states[:, -1:])[0][:, 0]  # (rows, K, 4)
+        return q[:, :, 2:4].reshape(-1, 2)[:batch].copy()
 
     def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int):
         """Packed outputs (rows, n, .) -> per-throw states (B, n, 9) and sensors (B, n, 2)."""
         rows, n = states.shape[:2]
-        K = self.copies
-        if self._regular:
-            nj = len(_JOINTS)
-            st = np.empty((rows, K, n, 1 + 2 * nj))
-            st[..., 0] = states[:, None, :, 0]
-            st[..., 1:1 + nj] = states[:, :, 1:1 + K * nj].reshape(rows, n, K, nj).transpose(0, 2, 1, 3)
-            st[..., 1 + nj:] = states[:, :, 1 + K * nj:].reshape(rows, n, K, nj).transpose(0, 2, 1, 3)
-            se = sensors.reshape(rows, n, K, -1).transpose(0, 2, 1, 3)
-            return (st.reshape(rows * K, n, -1)[:batch],
-                    np.ascontiguousarray(se.reshape(rows * K, n, -1)[:batch]))
-        st = states[:, :, self.state_cols]  # (rows, n, K, 9)
-        se = sensors[:, :, self.sensor_cols]  # (rows, n, K, 2)
-        st = st.transpose(0, 2, 1, 3).reshape(rows * self.copies, n, -1)[:batch]
-        se = se.transpose(0, 2, 1, 3).reshape(rows * self.copies, n, -1)[:batch]
-        return np.ascontiguousarray(st), np.ascontiguousarray(se)
+        K, nj = self.copies, len(_JOINTS)
+        st = np.empty((rows, K, n, 1 + 2 * nj))
+        st[..., 0] = states[:, None, :, 0]
+        q, v = self._blocks(states)
+        st[..., 1 : 1 + nj] = q.transpose(0, 2, 1, 3)
+        st[..., 1 + nj :] = v.transpose(0, 2, 1, 3)
+        se = sensors.reshape(rows, n, K, -1).transpose(0, 2, 1, 3)
+        return (st.reshape(rows * K, n, -1)[:batch],
+                np.ascontiguousarray(se.reshape(rows * K, n, -1)[:batch]))

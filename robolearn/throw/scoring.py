@@ -30,6 +30,7 @@ __all__ = [
     "DIVERGENCE_PENALTY",
     "distance_cost",
     "diverged",
+    "diverged_from_peaks",
     "diverged_steps",
     "score",
     "torque_cost",
@@ -74,14 +75,33 @@ def diverged(segments, expected_time: float) -> np.ndarray:
     -------
     ndarray (B,) of bool
     """
-    final_time = segments[-1][0][:, -1, 0]
-    bad = ~(np.abs(final_time - expected_time) <= 1e-6 * max(expected_time, 1.0))
+    peak = upeak = 0.0
     with np.errstate(invalid="ignore", over="ignore"):
         for states, sens in segments:
             # |time| <= the episode length, far below the bound: include it, so that the
-            # reduction runs over whole contiguous rows. NaN fails the comparison.
-            bad |= ~(np.abs(states.reshape(states.shape[0], -1)).max(axis=1) < DIVERGENCE_BOUND)
-            bad |= ~(np.abs(sens.reshape(sens.shape[0], -1)).max(axis=1) < DIVERGENCE_BOUND)
+            # reduction runs over whole contiguous rows. NaN propagates through max.
+            peak = np.maximum(peak, np.abs(states.reshape(states.shape[0], -1)).max(axis=1))
+            upeak = np.maximum(upeak, np.abs(sens.reshape(sens.shape[0], -1)).max(axis=1))
+    return diverged_from_peaks(segments[-1][0][:, -1, 0], peak, upeak, expected_time)
+
+
+def diverged_from_peaks(final_time, state_peak, torque_peak, expected_time: float) -> np.ndarray:
+    """The rule itself, on per-episode summaries (how :func:`diverged` and packed runs apply it).
+
+    Parameters
+    ----------
+    final_time : ndarray (B,)
+        Simulation time after the last step.
+    state_peak, torque_peak : ndarray (B,)
+        Largest magnitude of any state coordinate / joint torque over the episode (NaN if
+        any was NaN).
+    expected_time : float
+        The final time when nothing was reset.
+    """
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(final_time - expected_time) <= 1e-6 * max(expected_time, 1.0))
+        bad |= ~(state_peak < DIVERGENCE_BOUND)
+        bad |= ~(torque_peak < DIVERGENCE_BOUND)
     return bad
 
 
