@@ -126,12 +126,12 @@ def _course_rows(quick: bool, rng) -> list[dict]:
 
 def _physical_rows(quick: bool, rng) -> list[dict]:
     rows = []
-    budget = 500 if quick else 5_000
+    budget = 100 if quick else 5_000
     env = ThrowEnv("physical")
-    for batch in BATCHES:
+    for batch in BATCHES[:2] if quick else BATCHES:  # ~1-6 ms per episode
         thetas = 100.0 * rng.standard_normal((batch, 10))
         bare = _Bare(env, thetas)
-        rounds = max(3 if quick else 7, budget // batch)
+        rounds = max(2 if quick else 7, budget // batch)
         env.rewards(thetas)
         bare()
         ours, bare_t = _paired(lambda t=thetas: env.rewards(t), bare, batch, rounds)
