@@ -123,6 +123,18 @@ def test_cli_render_refuses_before_writing(tmp_path, capsys, extra):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_cli_render_refuses_unwritable_outputs(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for out in (blocker / "x.png", tmp_path, tmp_path / "d.png"):
+        if out == tmp_path / "d.png":
+            (tmp_path / "d.pdf").mkdir()
+        assert main(["throw", "render", "--renderer", "schematic", "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error: --out") and ".tmp" not in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.pdf", "file"]
+
+
 def test_cli_render_json_flags_a_diverged_throw(tmp_path, capsys):
     out = tmp_path / "d.png"
     assert main(["throw", "render", "--renderer", "schematic", "--theta=" + ",".join(["1e300"] * 10),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -62,6 +63,19 @@ def _reward(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_output(path: Path, option: str) -> None:
+    """Refuse an output path that cannot be written, before anything is written."""
+    if path.is_dir():
+        raise ParameterError(option, f"{str(path)!r} is a directory")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ParameterError(option, f"{str(path)!r} lies under {str(parent)!r}, which is a file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ParameterError(option, f"cannot write under {str(parent)!r} (permission denied)")
+
+
 def _render(args: argparse.Namespace) -> int:
     from robolearn.throw import ThrowEnv
     from robolearn.throw.render import animation, check_frame_size, filmstrip
@@ -71,8 +85,8 @@ def _render(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise ParameterError("--out", f"the filmstrip must be a .png file, got {out.name!r}")
-    if out.is_dir() or out.with_suffix(".pdf").is_dir():
-        raise ParameterError("--out", f"{args.out!r} is a directory")
+    _check_output(out, "--out")
+    _check_output(out.with_suffix(".pdf"), "--out")
     try:
         check_frame_size(args.height, args.width)
     except ParameterError as exc:
@@ -82,8 +96,7 @@ def _render(args: argparse.Namespace) -> int:
         anim = Path(args.animation) if args.animation else out.with_suffix(".gif")
         if anim.suffix.lower() not in (".gif", ".mp4"):
             raise ParameterError("--animation", f"must be a .gif or .mp4 file, got {anim.name!r}")
-        if anim.is_dir():
-            raise ParameterError("--animation", f"{str(anim)!r} is a directory")
+        _check_output(anim, "--animation")
     elif args.animation:
         raise ParameterError("--animation", "no animation is written with --no-animation or "
                                             "--renderer schematic")
