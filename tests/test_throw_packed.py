@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -76,3 +77,25 @@ def test_batch_size_picks_copies(engine):
     for batch in (9, 63, 64, 100, 250, 1000, 1500):
         k = engine.copies(batch)
         assert k <= 128 and -(-batch // k) * k - batch < max(8, batch // 4)  # little padding
+
+
+def test_hold_segment_without_ball_bodies_is_bitwise_the_same_arm(engine):
+    """The hold segment runs arms only: the arm's states and torques do not change a bit."""
+    rng = np.random.default_rng(4)
+    thetas = rng.normal(scale=300, size=(16, 10))
+    traj = dmp.trajectories(thetas, engine.profile.dmp)
+    init = np.tile(engine.initial, (16, 1))
+    outs = []
+    for ball in (True, False):
+        pk = engine.pack(8, ball=ball)
+        assert pk.model.nq == (32 if ball else 16)
+        x0 = pk.pack_state(init)
+        u = pk.pack_references(traj.q[:, :51], traj.qd[:, :51])
+        st = np.empty((pk.rows(16), 51, pk.nstate))
+        se = np.empty((pk.rows(16), 51, pk.model.nsensordata))
+        engine._roll(pk.model, 16, x0, u, st, se, mujoco.mjtState.mjSTATE_CTRL.value)
+        outs.append(pk.unpack(st, se, 16))
+    (s_ball, e_ball), (s_arm, e_arm) = outs
+    arm = [0, 1, 2, 5, 6]
+    np.testing.assert_array_equal(s_ball[:, :, arm], s_arm[:, :, arm])
+    np.testing.assert_array_equal(e_ball, e_arm)

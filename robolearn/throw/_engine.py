@@ -128,7 +128,7 @@ class RolloutEngine:
         self._datas: dict[tuple[int, bool], list[mujoco.MjData]] = {}
         self._models: dict[tuple[int, int], list[mujoco.MjModel]] = {}
         self._bufs: dict[str, np.ndarray] = {}
-        self._packs: dict[int, PackedModel] = {}
+        self._packs: dict[tuple[int, bool], PackedModel] = {}
 
     # ------------------------------------------------------------------ resources
     def close(self) -> None:
@@ -138,11 +138,12 @@ class RolloutEngine:
                 r.close()
         self._pool = self._serial = None
 
-    def pack(self, copies: int) -> PackedModel:
-        """The packed course model with ``copies`` throws (cached)."""
-        pack = self._packs.get(copies)
+    def pack(self, copies: int, ball: bool = True) -> PackedModel:
+        """The packed course model with ``copies`` throws (cached); ``ball=False``: arms only."""
+        pack = self._packs.get((copies, ball))
         if pack is None:
-            pack = self._packs[copies] = PackedModel(self.profile, self.model, copies)
+            pack = self._packs[(copies, ball)] = PackedModel(self.profile, self.model, copies,
+                                                             ball=ball)
         return pack
 
     def copies(self, batch: int) -> int:
@@ -261,36 +262,41 @@ class RolloutEngine:
         """
         p = self.profile
         batch = q_des.shape[0]
-        pack = self.pack(self.copies(batch) if copies is None else copies)
+        copies = self.copies(batch) if copies is None else copies
+        pack = self.pack(copies)
         rows = pack.rows(batch)
         n1 = p.release_step + 1
-        bounds = [(0, n1), (n1, p.n_control_steps)] if n1 < p.n_control_steps else [(0, n1)]
+        if n1 < p.n_control_steps:  # the hold segment needs no ball body (it sits on the tip)
+            bounds = [(0, n1), (n1, p.n_control_steps)]
+            packs = [self.pack(copies, ball=False), pack]
+        else:
+            bounds, packs = [(0, n1)], [pack]
         outs = []
         state = np.broadcast_to(self.initial, (batch, self.layout.nstate))
-        for i, (a, b) in enumerate(bounds):
-            tag = f"{pack.copies}_{rows}_{i}"
-            x0 = pack.pack_state(state, out=self.buf("x" + tag, (rows, pack.nstate)))
-            u = pack.pack_references(q_des[:, a:b], qd_des[:, a:b],
-                                     out=self.buf("u" + tag, (rows, b - a, pack.model.nu)))
-            st = self.buf("s" + tag, (rows, b - a, pack.nstate))
-            se = self.buf("e" + tag, (rows, b - a, pack.model.nsensordata))
-            self._roll(pack.model, batch, x0, u, st, se, _CTRL)
+        for i, ((a, b), pk) in enumerate(zip(bounds, packs, strict=True)):
+            tag = f"{pk.copies}_{pk.has_ball}_{rows}_{i}"
+            x0 = pk.pack_state(state, out=self.buf("x" + tag, (rows, pk.nstate)))
+            u = pk.pack_references(q_des[:, a:b], qd_des[:, a:b],
+                                   out=self.buf("u" + tag, (rows, b - a, pk.model.nu)))
+            st = self.buf("s" + tag, (rows, b - a, pk.nstate))
+            se = self.buf("e" + tag, (rows, b - a, pk.model.nsensordata))
+            self._roll(pk.model, batch, x0, u, st, se, _CTRL)
             outs.append((st, se))
             if i + 1 < len(bounds):
-                state = release_ball(pack.last_states(st, batch), self.layout.state,
+                state = release_ball(pk.last_states(st, batch), self.layout.state,
                                      p.gravity * self.model.opt.timestep)
         expected = self.n_phys * self.model.opt.timestep
         peak = upeak = 0.0
         usq = 0.0
-        for st, se in outs:
-            sp, up, final = pack.peaks(st, se, batch)
+        for (st, se), pk in zip(outs, packs, strict=True):
+            sp, up, final = pk.peaks(st, se, batch)
             peak, upeak = np.maximum(peak, sp), np.maximum(upeak, up)
-            usq = usq + pack.torque_sq(se, batch)
+            usq = usq + pk.torque_sq(se, batch)
         bad = scoring.diverged_from_peaks(final, peak, upeak, expected)
         ball = pack.ball(outs[-1][0], batch)
 
         def segments():  # call before the buffers are reused (under the engine's lock)
-            return [pack.unpack(st, se, batch) for st, se in outs]
+            return [pk.unpack(st, se, batch) for (st, se), pk in zip(outs, packs, strict=True)]
 
         sim = Simulation(usq, ball, bad, segments)
         if bad.any() and pack.copies > 1:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robolearn.throw.kinematics import ee_velocity, forward_kinematics
 from robolearn.throw.profiles import ThrowProfile
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -45,8 +46,12 @@ def _prefix(k: int) -> str:
     return "" if k == 0 else f"c{k}_"
 
 
-def _packed_xml(copies: int) -> str:
-    """MJCF of ``copies`` joint-space course throws (gains and options are set after compiling)."""
+def _packed_xml(copies: int, ball: bool = True) -> str:
+    """MJCF of ``copies`` joint-space course throws (gains and options are set after compiling).
+
+    ``ball=False``: the arms only, for the segment in which the ball sits on the end
+    effector (its body would be simulated for nothing).
+    """
     bodies, acts, sens = [], [], []
     for k in range(copies):
         p = _prefix(k)
@@ -54,9 +59,9 @@ def _packed_xml(copies: int) -> str:
             f'<body name="{p}arm"><joint name="{p}j1" type="slide" axis="1 0 0"/>'
             f'<joint name="{p}j2" type="slide" axis="0 1 0"/>'
             '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>'
-            f'<body name="{p}ball"><joint name="{p}bx" type="slide" axis="1 0 0"/>'
-            f'<joint name="{p}bz" type="slide" axis="0 0 1"/>'
-            '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>')
+            + (f'<body name="{p}ball"><joint name="{p}bx" type="slide" axis="1 0 0"/>'
+               f'<joint name="{p}bz" type="slide" axis="0 0 1"/>'
+               '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>' if ball else ""))
         acts.append(f'<general name="{p}a1" joint="{p}j1" biastype="affine"/>'
                     f'<general name="{p}a2" joint="{p}j2" biastype="affine"/>')
         sens.append(f'<jointactuatorfrc name="{p}u1" joint="{p}j1"/>'
@@ -79,13 +84,19 @@ class PackedModel:
         copied from it, so the profile's overrides carry over.
     copies : int
         Throws per packed model (``K``).
+    ball : bool
+        False: arms only (the hold segment); states and sensors (un)pack to the single
+        model's layout all the same, the ball on the end effector.
     """
 
-    def __init__(self, profile: ThrowProfile, single: mujoco.MjModel, copies: int) -> None:
+    def __init__(self, profile: ThrowProfile, single: mujoco.MjModel, copies: int,
+                 ball: bool = True) -> None:
         if not profile.exact_course:
             raise ValueError("packing is the course profile's engine")
         self.copies = int(copies)
-        model = mujoco.MjModel.from_xml_string(_packed_xml(self.copies))
+        self.has_ball = bool(ball)
+        self._joints = _JOINTS if ball else _JOINTS[:2]
+        model = mujoco.MjModel.from_xml_string(_packed_xml(self.copies, self.has_ball))
         self.model = model
         model.opt.gravity[:] = single.opt.gravity
         model.opt.timestep = single.opt.timestep
@@ -96,7 +107,7 @@ class PackedModel:
         cols, ctrl, sens = [], [], []
         for k in range(self.copies):
             p = _prefix(k)
-            joints = [model.joint(p + j) for j in _JOINTS]
+            joints = [model.joint(p + j) for j in self._joints]
             cols.append([0] + [1 + j.qposadr[0] for j in joints]
                         + [1 + nq + j.dofadr[0] for j in joints])
             acts = [model.actuator(p + a).id for a in _ACTUATORS]
@@ -116,13 +127,11 @@ class PackedModel:
         self.ctrl_cols = np.array(ctrl).ravel()  # copy-major, like the packed controls
         self.sensor_cols = np.array(sens)
         single_cols = 1 + single.nq + single.nv
-        if self.state_cols.shape[1] != single_cols or mujoco.mj_stateSize(
-            single, _FULLPHYSICS
-        ) != single_cols:
+        if single.nq != len(_JOINTS) or mujoco.mj_stateSize(single, _FULLPHYSICS) != single_cols:
             raise ValueError("the packed layout does not match the single model's state")
         # MuJoCo lays the copies out one after the other; then (un)packing is reshaping
         # strided views instead of gathering columns (the layout the code relies on).
-        K, nj = self.copies, len(_JOINTS)
+        K, nj = self.copies, len(self._joints)
         regular = np.concatenate([np.zeros((K, 1), int),
                                   1 + np.arange(K * nj).reshape(K, nj),
                                   1 + K * nj + np.arange(K * nj).reshape(K, nj)], axis=1)
@@ -142,7 +151,8 @@ class PackedModel:
 
     def pack_state(self, states: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Single-model states (B, 9) -> packed states (rows, nstate); padding repeats row 0."""
-        batch, K, nj = states.shape[0], self.copies, len(_JOINTS)
+        batch, K, nj = states.shape[0], self.copies, len(self._joints)
+        sq, sv = slice(1, 1 + nj), slice(1 + len(_JOINTS), 1 + len(_JOINTS) + nj)
         rows = self.rows(batch)
         if out is None:
             out = np.empty((rows, self.nstate))
@@ -152,8 +162,8 @@ class PackedModel:
             padded[batch:] = states[0]
             states = padded
         grouped = states.reshape(rows, K, -1)
-        out[:, 1 : 1 + K * nj].reshape(rows, K, nj)[...] = grouped[:, :, 1 : 1 + nj]
-        out[:, 1 + K * nj :].reshape(rows, K, nj)[...] = grouped[:, :, 1 + nj :]
+        out[:, 1 : 1 + K * nj].reshape(rows, K, nj)[...] = grouped[:, :, sq]
+        out[:, 1 + K * nj :].reshape(rows, K, nj)[...] = grouped[:, :, sv]
         out[:, 0] = states[0, 0]  # one time per packed model: all copies start together
         return out
 
@@ -188,19 +198,29 @@ class PackedModel:
     # ------------------------------------------------------- per-throw read-outs
     def _blocks(self, states: np.ndarray):
         rows, n = states.shape[:2]
-        K, nj = self.copies, len(_JOINTS)
+        K, nj = self.copies, len(self._joints)
         return (states[:, :, 1 : 1 + K * nj].reshape(rows, n, K, nj),
                 states[:, :, 1 + K * nj :].reshape(rows, n, K, nj))
 
+    def _single(self, states: np.ndarray) -> np.ndarray:
+        """Packed states (rows, n, .) -> single-layout (rows * K, n, 9); without a ball
+        model, the ball where it is held: on the end effector, with its velocity."""
+        rows, n = states.shape[:2]
+        K, nj, nfull = self.copies, len(self._joints), len(_JOINTS)
+        st = np.empty((rows, K, n, 1 + 2 * nfull))
+        st[..., 0] = states[:, None, :, 0]
+        q, v = self._blocks(states)
+        st[..., 1 : 1 + nj] = q.transpose(0, 2, 1, 3)
+        st[..., 1 + nfull : 1 + nfull + nj] = v.transpose(0, 2, 1, 3)
+        if not self.has_ball:
+            arm_q, arm_v = st[..., 1:3], st[..., 1 + nfull : 3 + nfull]
+            st[..., 3:5] = forward_kinematics(arm_q)
+            st[..., 3 + nfull :] = ee_velocity(arm_q, arm_v)
+        return st.reshape(rows * K, n, -1)
+
     def last_states(self, states: np.ndarray, batch: int) -> np.ndarray:
         """Single-model states (B, 9) after the last step of packed ``states`` (rows, n, .)."""
-        rows, K, nj = states.shape[0], self.copies, len(_JOINTS)
-        last = states[:, -1]
-        out = np.empty((rows * K, 1 + 2 * nj))
-        out[:, 0] = np.repeat(last[:, 0], K)
-        out[:, 1 : 1 + nj] = last[:, 1 : 1 + K * nj].reshape(rows * K, nj)
-        out[:, 1 + nj :] = last[:, 1 + K * nj :].reshape(rows * K, nj)
-        return out[:batch]
+        return self._single(states[:, -1:])[:batch, 0]
 
     def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
         """Per throw: largest |state coordinate| and |torque| over the steps, final time (B,)."""
@@ -224,18 +244,14 @@ class PackedModel:
 
     def ball(self, states: np.ndarray, batch: int) -> np.ndarray:
         """Ball position (x, z) after the last step, per throw (B, 2)."""
+        if not self.has_ball:
+            return self.last_states(states, batch)[:, 3:5].copy()
         q = self._blocks(states[:, -1:])[0][:, 0]  # (rows, K, 4)
         return q[:, :, 2:4].reshape(-1, 2)[:batch].copy()
 
     def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int):
         """Packed outputs (rows, n, .) -> per-throw states (B, n, 9) and sensors (B, n, 2)."""
         rows, n = states.shape[:2]
-        K, nj = self.copies, len(_JOINTS)
-        st = np.empty((rows, K, n, 1 + 2 * nj))
-        st[..., 0] = states[:, None, :, 0]
-        q, v = self._blocks(states)
-        st[..., 1 : 1 + nj] = q.transpose(0, 2, 1, 3)
-        st[..., 1 + nj :] = v.transpose(0, 2, 1, 3)
-        se = sensors.reshape(rows, n, K, -1).transpose(0, 2, 1, 3)
-        return (st.reshape(rows * K, n, -1)[:batch],
-                np.ascontiguousarray(se.reshape(rows * K, n, -1)[:batch]))
+        se = sensors.reshape(rows, n, self.copies, -1).transpose(0, 2, 1, 3)
+        return (self._single(states)[:batch],
+                np.ascontiguousarray(se.reshape(rows * self.copies, n, -1)[:batch]))
