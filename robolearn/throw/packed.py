@@ -223,14 +223,19 @@ class PackedModel:
         return self._single(states[:, -1:])[:batch, 0]
 
     def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
-        """Per throw: largest |state coordinate| and |torque| over the steps, final time (B,)."""
-        rows, n = states.shape[:2]
-        K = self.copies
-        with np.errstate(invalid="ignore"):
-            q, v = self._blocks(np.abs(states))
-            peak = np.maximum(q.max(axis=(1, 3)), v.max(axis=(1, 3)))  # (rows, K); NaN stays
-            peak = np.maximum(peak, np.abs(states[:, :, 0]).max(axis=1)[:, None])
-            u = np.abs(sensors).reshape(rows, n, K, 2).max(axis=(1, 3))
+        """Per throw: largest |state coordinate| and |torque| over the steps, final time (B,).
+
+        Reduced over the steps first (contiguous, vectorised over the columns), then per
+        copy; max and min propagate NaN.
+        """
+        rows = states.shape[0]
+        K, nj = self.copies, len(self._joints)
+        col = np.maximum(states.max(axis=1), -states.min(axis=1))  # (rows, nstate)
+        peak = np.maximum(col[:, 1 : 1 + K * nj].reshape(rows, K, nj).max(axis=2),
+                          col[:, 1 + K * nj :].reshape(rows, K, nj).max(axis=2))
+        peak = np.maximum(peak, col[:, :1])  # the row's time
+        ucol = np.maximum(sensors.max(axis=1), -sensors.min(axis=1))  # (rows, 2K)
+        u = ucol.reshape(rows, K, 2).max(axis=2)
         final = np.repeat(states[:, -1, 0], K)
         return peak.ravel()[:batch], u.ravel()[:batch], final[:batch]
 
