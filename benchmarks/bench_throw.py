@@ -27,7 +27,6 @@ from mujoco import rollout as mj_rollout
 
 from benchmarks._timing import row
 from robolearn.throw import ThrowEnv
-from robolearn.throw import _engine as throw_engine
 from robolearn.throw.reference import course_throw
 
 BATCHES = (25, 250, 1000)
@@ -51,8 +50,7 @@ class _Bare:
 
     def __init__(self, env: ThrowEnv, thetas: np.ndarray) -> None:
         m, batch = env.model, thetas.shape[0]
-        serial = batch < throw_engine.SERIAL_BELOW or env.nthread <= 1
-        nthread = 0 if serial else env.nthread
+        nthread = 0 if env.engine.serial(batch) else env.nthread
         self.runner = mj_rollout.Rollout(nthread=nthread)
         self.data = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
         self.models = [m] * batch
@@ -62,7 +60,7 @@ class _Bare:
         self.nstep = self.ctrl.shape[1]
         self.state = np.empty((batch, self.nstep, self.init.shape[1]))
         self.sens = np.empty((batch, self.nstep, m.nsensordata))
-        self.chunk = max(1, -(-batch // max(throw_engine.CHUNK_DIV * env.nthread, 1)))
+        self.chunk = env.engine.chunk_size(batch)
 
     def __call__(self) -> None:
         self.runner.rollout(self.models, self.data, self.init, self.ctrl, control_spec=self.spec,
@@ -77,7 +75,7 @@ class _BarePacked(_Bare):
     """Bare rollout of the packed course model ThrowEnv uses (K throws per MjModel)."""
 
     def __init__(self, env: ThrowEnv, thetas: np.ndarray) -> None:
-        engine, batch = env._engine, thetas.shape[0]
+        engine, batch = env.engine, thetas.shape[0]
         pack = engine.pack(engine.copies(batch))
         self.copies = pack.copies
         rows = pack.rows(batch)
@@ -91,7 +89,7 @@ class _BarePacked(_Bare):
         self.ctrl = np.ascontiguousarray(pack.pack_controls(env.controls(thetas)[1]))
         self.state = np.empty((rows, self.nstep, pack.nstate))
         self.sens = np.empty((rows, self.nstep, pack.model.nsensordata))
-        self.chunk = max(1, -(-rows // max(throw_engine.CHUNK_DIV * env.nthread, 1)))
+        self.chunk = engine.chunk_size(rows)
 
 
 def _course_rows(quick: bool, rng) -> list[dict]:

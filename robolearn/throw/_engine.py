@@ -244,10 +244,14 @@ class RolloutEngine:
         bad = scoring.diverged(segments, self.n_phys * self.model.opt.timestep)
         return Simulation(usq, states[:, -1, self.layout.state.ball_q].copy(), bad, segments)
 
+    def chunk_size(self, rows: int) -> int:
+        """Rollouts per chunk handed to a pool thread for ``rows`` rollouts."""
+        return max(1, -(-rows // max(CHUNK_DIV * self.nthread, 1)))
+
     def _roll(self, model, batch, x0, u, states, sens, spec) -> None:
         rows = x0.shape[0]
         runner, datas = self._runner(batch, model)
-        chunk = max(1, -(-rows // max(CHUNK_DIV * self.nthread, 1)))
+        chunk = self.chunk_size(rows)
         runner.rollout(
             self._model_list(rows, model), datas, x0, u, control_spec=spec, skip_checks=True,
             nstep=u.shape[1], state=states, sensordata=sens, chunk_size=chunk,

@@ -161,6 +161,11 @@ class ThrowEnv:
         self.layout = self._engine.layout
 
     @property
+    def engine(self) -> RolloutEngine:
+        """The rollout engine (runners, buffers, packed models) this env runs on."""
+        return self._engine
+
+    @property
     def initial_state(self) -> np.ndarray:
         """Full-physics state at t = 0 (read-only)."""
         return self._engine.initial
