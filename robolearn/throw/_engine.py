@@ -201,18 +201,13 @@ class RolloutEngine:
         steps; with a weld, its on/off schedule as the last column.
         """
         p = self.profile
-        batch, n = q_des.shape[0], p.n_control_steps
-        ctrl = np.empty((batch, n, 4))
-        ctrl[:, :, 0:2] = q_des[:, :n]
-        ctrl[:, :, 2:4] = qd_des[:, :n]
-        if p.n_substeps > 1:
-            ctrl = np.repeat(ctrl, p.n_substeps, axis=1)
+        batch, n, k = q_des.shape[0], p.n_control_steps, p.n_substeps
+        ctrl = np.empty((batch, n, k, self.layout.ncontrol))
+        ctrl[:, :, :, 0:2] = q_des[:, :n, None]  # held over the control step's physics steps
+        ctrl[:, :, :, 2:4] = qd_des[:, :n, None]
         if self.eq is not None:
-            full = np.empty((batch, ctrl.shape[1], self.layout.ncontrol))
-            full[:, :, :4] = ctrl
-            full[:, :, 4] = self.eq
-            ctrl = full
-        return ctrl
+            ctrl[:, :, :, 4] = self.eq.reshape(n, k)
+        return ctrl.reshape(batch, n * k, -1)
 
     # ----------------------------------------------------------------- simulation
     def simulate(self, q_des: np.ndarray, qd_des: np.ndarray) -> Simulation:

@@ -80,9 +80,15 @@ def diverged(segments, expected_time: float) -> np.ndarray:
         for states, sens in segments:
             # |time| <= the episode length, far below the bound: include it, so that the
             # reduction runs over whole contiguous rows. NaN propagates through max.
-            peak = np.maximum(peak, np.abs(states.reshape(states.shape[0], -1)).max(axis=1))
-            upeak = np.maximum(upeak, np.abs(sens.reshape(sens.shape[0], -1)).max(axis=1))
+            peak = np.maximum(peak, _peak(states))
+            upeak = np.maximum(upeak, _peak(sens))
     return diverged_from_peaks(segments[-1][0][:, -1, 0], peak, upeak, expected_time)
+
+
+def _peak(x: np.ndarray) -> np.ndarray:
+    """``|x|.max()`` per episode (first axis) without an ``abs`` temporary; NaN propagates."""
+    flat = x.reshape(x.shape[0], -1)
+    return np.maximum(flat.max(axis=1), -flat.min(axis=1))
 
 
 def diverged_from_peaks(final_time, state_peak, torque_peak, expected_time: float) -> np.ndarray:
