@@ -55,9 +55,10 @@ def test_stepwise_rule_agrees_with_the_episode_rule(course):
     thetas = np.zeros((3, 10))
     thetas[1] = 1e300
     thetas[2, 3] = 1e9
-    _, ctrl = course.controls(thetas)
-    sim = course._engine.simulate(ctrl)
-    states, sens = sim.concatenated()
+    traj, _ = course.controls(thetas)
+    with course._engine.lock:
+        sim = course._engine.simulate(traj.q, traj.qd)
+        states, sens = sim.concatenated()
     steps = scoring.diverged_steps(states, sens[:, :, course.layout.torque],
                                    course.model.opt.timestep)
     np.testing.assert_array_equal(steps.any(axis=1), sim.diverged)
@@ -120,6 +121,18 @@ def test_cli_render_refuses_before_writing(tmp_path, capsys, extra):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: --")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_render_refuses_unwritable_outputs(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for out in (blocker / "x.png", tmp_path, tmp_path / "d.png"):
+        if out == tmp_path / "d.png":
+            (tmp_path / "d.pdf").mkdir()
+        assert main(["throw", "render", "--renderer", "schematic", "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error: --out") and ".tmp" not in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.pdf", "file"]
 
 
 def test_cli_render_json_flags_a_diverged_throw(tmp_path, capsys):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -27,17 +28,33 @@ def test_packed_equals_single(engine, copies):
     rng = np.random.default_rng(copies)
     thetas = rng.normal(scale=300, size=(31, 10))  # not a multiple of the copies: padding
     traj = dmp.trajectories(thetas, engine.profile.dmp)
-    ctrl = engine.controls(traj.q, traj.qd)
-    init = np.tile(engine.initial, (len(thetas), 1))
-    single = [(s.copy(), e.copy()) for s, e in engine.course(init, ctrl, engine.pack(1))]
-    packed = engine.course(init, ctrl, engine.pack(copies))
-    for (s1, e1), (s2, e2) in zip(single, packed, strict=True):
-        np.testing.assert_array_equal(s1, s2)
-        np.testing.assert_array_equal(e1, e2)
+    with engine.lock:
+        one = engine._course(traj.q, traj.qd, copies=1)
+        single = [(s.copy(), e.copy()) for s, e in one.segments()]
+        packed = engine._course(traj.q, traj.qd, copies=copies)
+        for (s1, e1), (s2, e2) in zip(single, packed.segments(), strict=True):
+            np.testing.assert_array_equal(s1, s2)
+            np.testing.assert_array_equal(e1, e2)
+    for name in ("torque_sq", "ball", "diverged"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
 
 
-def test_layout_is_the_strided_fast_path(engine):
-    assert engine.pack(5)._regular
+def test_packed_layout_and_read_outs(engine):
+    pack = engine.pack(5)
+    assert pack.nstate == 1 + 8 * 5 and pack.model.nu == 10 and pack.model.nsensordata == 10
+    rng = np.random.default_rng(2)
+    states = rng.normal(size=(3, 7, pack.nstate))
+    sens = rng.normal(size=(3, 7, pack.model.nsensordata))
+    st, se = pack.unpack(states, sens, 13)
+    np.testing.assert_array_equal(pack.last_states(states, 13), st[:, -1])
+    np.testing.assert_array_equal(pack.ball(states, 13), st[:, -1, 3:5])
+    np.testing.assert_array_equal(pack.torque_sq(sens, 13), (se * se).reshape(13, -1).sum(axis=1))
+    peak, upeak, final = pack.peaks(states, sens, 13)
+    np.testing.assert_array_equal(peak, np.abs(st).reshape(13, -1).max(axis=1))
+    np.testing.assert_array_equal(upeak, np.abs(se).reshape(13, -1).max(axis=1))
+    np.testing.assert_array_equal(final, st[:, -1, 0])
+    back = pack.last_states(pack.pack_state(st[:, 2])[:, None], 13)
+    np.testing.assert_array_equal(back[:, 1:], st[:, 2, 1:])
 
 
 def test_a_diverging_throw_leaves_its_row_neighbours_alone(env):
@@ -60,3 +77,25 @@ def test_batch_size_picks_copies(engine):
     for batch in (9, 63, 64, 100, 250, 1000, 1500):
         k = engine.copies(batch)
         assert k <= 128 and -(-batch // k) * k - batch < max(8, batch // 4)  # little padding
+
+
+def test_hold_segment_without_ball_bodies_is_bitwise_the_same_arm(engine):
+    """The hold segment runs arms only: the arm's states and torques do not change a bit."""
+    rng = np.random.default_rng(4)
+    thetas = rng.normal(scale=300, size=(16, 10))
+    traj = dmp.trajectories(thetas, engine.profile.dmp)
+    init = np.tile(engine.initial, (16, 1))
+    outs = []
+    for ball in (True, False):
+        pk = engine.pack(8, ball=ball)
+        assert pk.model.nq == (32 if ball else 16)
+        x0 = pk.pack_state(init)
+        u = pk.pack_references(traj.q[:, :51], traj.qd[:, :51])
+        st = np.empty((pk.rows(16), 51, pk.nstate))
+        se = np.empty((pk.rows(16), 51, pk.model.nsensordata))
+        engine._roll(pk.model, 16, x0, u, st, se, mujoco.mjtState.mjSTATE_CTRL.value)
+        outs.append(pk.unpack(st, se, 16))
+    (s_ball, e_ball), (s_arm, e_arm) = outs
+    arm = [0, 1, 2, 5, 6]
+    np.testing.assert_array_equal(s_ball[:, :, arm], s_arm[:, :, arm])
+    np.testing.assert_array_equal(e_ball, e_arm)
