@@ -42,6 +42,11 @@ from robolearn.spinbot import (
 )
 from robolearn.spinbot.evaluate import evaluate
 
+try:  # figures inline under Jupyter; plain `python` just saves them
+    from IPython.display import Image, display
+except ImportError:  # pragma: no cover
+    Image = display = None
+
 QUICK = os.environ.get("ROBOLEARN_QUICK") == "1"
 OUT = Path(os.environ.get("ROBOLEARN_OUT", "notebook_output")) / "01_model_learning"
 N = 500 if QUICK else 5000
@@ -63,16 +68,47 @@ print("closed form", closed_form_torques(q, dq, ddq))
 
 # %% [markdown]
 # ## A simulated data set: PD control with gravity compensation at 500 Hz
+# Three fits of the same motion: noise-free, noise on the torques only, and the noise
+# of a real rig, which also disturbs the measured positions, velocities and, above all,
+# accelerations. The truth is m1 = 0.5 kg, m2 = 1.5 kg, g = 9.81 m/s^2.
 
 # %%
-clean = simulate_spinbot(N, seed=1)
-noisy = simulate_spinbot(N, seed=1, noise=Noise(q=1e-4, dq=1e-2, ddq=0.5, u=0.2))
-fit_clean = fit_sheet_model(clean)
-fit_noisy = fit_sheet_model(noisy)
-print("noise-free:", {k: round(v, 6) for k, v in fit_clean.physical.items()})
-print("noisy:     ", {k: round(v, 4) for k, v in fit_noisy.physical.items()})
-print("95% CI (noisy):", {k: tuple(round(x, 4) for x in v)
-                          for k, v in fit_noisy.confidence_intervals().items()})
+TRUTH = {"m1": 0.5, "m2": 1.5, "g": 9.81}
+datasets = {
+    "noise-free": simulate_spinbot(N, seed=1),
+    "torque noise (0.2)": simulate_spinbot(N, seed=1, noise=Noise(u=0.2)),
+    "rig noise (q, dq, ddq 0.5, u)": simulate_spinbot(
+        N, seed=1, noise=Noise(q=1e-4, dq=1e-2, ddq=0.5, u=0.2)),
+}
+fits = {name: fit_sheet_model(ds) for name, ds in datasets.items()}
+covers = {}
+for name, fit in fits.items():
+    estimate = {k: round(float(v), 3) for k, v in fit.physical.items()}
+    if name == "noise-free":  # zero-width intervals: compare the estimate itself
+        error = max(abs(float(fit.physical[k]) - TRUTH[k]) for k in TRUTH)
+        print(f"{name:30s}", estimate, f" largest error {error:.1e}")
+        continue
+    ci = fit.confidence_intervals()
+    covers[name] = all(ci[k][0] <= TRUTH[k] <= ci[k][1] for k in TRUTH)
+    print(f"{name:30s}", estimate, " 95% intervals contain the truth:", covers[name])
+noisy = datasets["rig noise (q, dq, ddq 0.5, u)"]
+fit_noisy = fits["rig noise (q, dq, ddq 0.5, u)"]
+
+# %% [markdown]
+# Noise-free data give the truth to rounding, and torque noise alone leaves the
+# estimate unbiased: its 95% intervals contain the true values. With the rig's noise
+# the estimate is far off (g well above 9.81, m1 too small or negative) and the
+# intervals miss the truth. The acceleration noise is noise *in the features*
+# (errors in variables): least squares then shrinks the coefficient of ddq1, theta1 =
+# m1 + m2, so g = theta3 / theta1 rises, and the intervals, which model noise in the
+# torques only, cannot account for it. Better accelerations (filtered, or
+# estimated from the encoder signal with `--estimate-derivatives`) are the remedy, not a
+# better torque sensor. The next cell checks these statements on the numbers.
+
+# %%
+print("torque-noise fit contains the truth:", covers["torque noise (0.2)"])
+print("rig-noise fit: g =", round(float(fit_noisy.physical["g"]), 2), "m/s^2, contains the truth:",
+      covers["rig noise (q, dq, ddq 0.5, u)"])
 
 # %% [markdown]
 # ## Friction: the sheet's model no longer fits
@@ -85,22 +121,30 @@ print("nMSE with friction:", fit_rough.nmse, "warnings:", fit_rough.warnings)
 # %% [markdown]
 # ## The course's own measurements
 # On the real recording (shipped with the package) ordinary least squares gives a
-# negative m1: the data are noisy and the model is incomplete. The physically
-# consistent estimator of `robolearn.identification` fixes that.
+# negative m1, which no physical robot has: the data are noisy and the sheet's model is
+# incomplete. Notebook 02 (and `robolearn identify --method physical`) fits a physically
+# consistent model instead.
 
 # %%
 from robolearn.spinbot import course_dataset
 
 fit_course = fit_sheet_model(course_dataset())
 print("theta =", np.round(fit_course.theta, 4), "->", fit_course.physical)
+print("m1 =", round(float(fit_course.physical["m1"]), 4), "kg; plausible:", fit_course.plausible)
 print("warnings:", fit_course.warnings)
 
 # %% [markdown]
 # ## Figure 1: measured vs predicted torques, on training and held-out data
+# The sheet's figure for the torque-noise data set: fitted on the first 70 % of the
+# samples, predicted on the rest. The figures are saved under `$ROBOLEARN_OUT`.
 
 # %%
-split = int(0.7 * noisy.n_samples)
-result = evaluate(noisy.subset(slice(0, split)), noisy.subset(slice(split, None)),
-                  fit_sheet_model(noisy.subset(slice(0, split))), OUT)
-print("held-out nMSE:", result["nmse_test"])
-print("figures:", [str(p) for p in result["figures"] if p.suffix == ".png"])
+data1 = datasets["torque noise (0.2)"]
+split = int(0.7 * data1.n_samples)
+train1, test1 = data1.subset(slice(0, split)), data1.subset(slice(split, None))
+result = evaluate(train1, test1, fit_sheet_model(train1), OUT)
+print("held-out nMSE per joint:", np.round(result["nmse_test"], 4))
+for png in (p for p in result["figures"] if p.suffix == ".png"):
+    print("saved", png)
+    if display is not None:
+        display(Image(filename=str(png)))

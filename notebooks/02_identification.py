@@ -25,6 +25,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from IPython.display import Image, display
 
 from robolearn.identification import (
     OLS,
@@ -68,8 +69,11 @@ for model in ("spinbot", "pend2d"):
 
 # %% [markdown]
 # ## Estimators on simulated pendulum data with friction
-# The rigid-body model knows nothing of the joint friction; the hybrid's GP learns it
-# from the residuals (sparse predictor over all training samples).
+# The simulation has viscous and Coulomb joint friction. OLS, WLS and the physically
+# consistent fit know nothing of it; "OLS + friction columns" has exactly the model class
+# of the simulation; the hybrid adds a Gaussian-process model of the rigid-body model's
+# residuals (sparse predictor over all training samples). Each is scored on its training
+# data and on a held-out trajectory.
 
 # %%
 friction = {"viscous": 0.5, "coulomb": 0.3}
@@ -83,11 +87,37 @@ estimators = {
     "hybrid RBD + GP": HybridGP("pend2d", n_subset=150 if QUICK else 300,
                                 n_inducing=200 if QUICK else 500),
 }
+scores = {}
 for name, est in estimators.items():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         est.fit(train.X, train.u)
-    print(f"{name:26s} held-out nMSE per joint: {np.round(nmse(test.u, est.predict(test.X)), 6)}")
+    scores[name] = {"train": nmse(train.u, est.predict(train.X)),
+                    "held-out": nmse(test.u, est.predict(test.X))}
+    print(f"{name:26s} nMSE per joint: training {np.round(scores[name]['train'], 6)}, "
+          f"held-out {np.round(scores[name]['held-out'], 6)}")
+
+# %% [markdown]
+# What the numbers show:
+#
+# * The model with friction columns is the best on held-out data by orders of
+#   magnitude: when the missing physics is known, adding it as regressor columns wins.
+# * On its *training* data the hybrid's GP absorbs the friction, and its nMSE falls far
+#   below OLS's.
+# * On the held-out trajectory that advantage does not carry over: the hybrid is no
+#   better than plain OLS on at least one joint. The GP learned the residual only near
+#   the training states, and the held-out motion visits others. A GP residual helps when
+#   test motions stay close to the training data; it is no substitute for the physics.
+#
+# The next cell checks each statement on the numbers above.
+
+# %%
+ols, fric, hyb = scores["OLS"], scores["OLS + friction columns"], scores["hybrid RBD + GP"]
+print("friction columns best held-out on every joint:",
+      all(bool(np.all(fric["held-out"] <= s["held-out"])) for s in scores.values()))
+print("hybrid / OLS training nMSE per joint:", np.round(hyb["train"] / ols["train"], 3))
+print("hybrid / OLS held-out nMSE per joint:", np.round(hyb["held-out"] / ols["held-out"], 3),
+      "-> better on every joint:", bool(np.all(hyb["held-out"] < ols["held-out"])))
 
 # %% [markdown]
 # ## Excitation design
@@ -111,4 +141,7 @@ print(" | ".join(table["header"]))
 for row in table["rows"]:
     print(" | ".join(f"{v:.3g}" for v in row))
 paths = plot_study(study, OUT, "excitation_study_pend2d")
-print("wrote", *paths)
+for path in paths:
+    print("saved", path)
+    if str(path).endswith(".png"):
+        display(Image(filename=str(path)))

@@ -20,18 +20,29 @@
 
 # %%
 import os
+from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from IPython.display import Image, display
 
 from robolearn import gridworld as gw
 from robolearn.gridworld import analysis, model_free, plots
 from robolearn.mdp import policy_iteration
 
 QUICK = os.environ.get("ROBOLEARN_QUICK") == "1"
+OUT = Path(os.environ.get("ROBOLEARN_OUT", "notebook_output")) / "03_gridworld"
+OUT.mkdir(parents=True, exist_ok=True)
+
+
+def show(fig, name):
+    """Save ``fig`` as OUT/name.png and show that image inline (whatever the backend)."""
+    path = OUT / f"{name}.png"
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    display(Image(filename=str(path)))
+
+
 world = gw.course_world()
 print(world.to_text())
 
@@ -40,9 +51,9 @@ print(world.to_text())
 
 # %%
 fin = gw.solve(world, horizon=15)
-fig = plots.course_figure(fin)
 print(gw.policy_text(fin.policy))
 print("tied cells:", fin.ties())
+show(plots.course_figure(fin), "fig2_finite_T15_deterministic")
 
 # %% [markdown]
 # ## Infinite horizon, gamma = 0.8 (Figure 3) and the mesh plot
@@ -54,15 +65,15 @@ inf = gw.solve(world, discount=0.8)
 exact = gw.solve(world, discount=0.8, method="pi")
 print("VI sweeps:", inf.iterations, " max |V_VI - V_PI| =",
       np.max(np.abs(inf.values - exact.values)))
-fig = plots.course_figure(inf)
-fig = plots.plot_mesh(world, inf.values, clip=True)
+show(plots.course_figure(inf), "fig3_infinite_gamma0.8")
+show(plots.plot_mesh(world, inf.values, clip=True), "mesh_gamma0.8")
 
 # %% [markdown]
 # ## Finite horizon T = 15, stochastic (Figure 4) and the most common action
 
 # %%
 sto = gw.solve(world, horizon=15, stochastic=True)
-fig = plots.course_figure(sto)
+show(plots.course_figure(sto), "fig4_finite_T15_stochastic")
 counts = analysis.most_common_action(sto)
 print("most common action:", counts["most_common_name"], counts["reported"],
       "tied cells:", counts["tied_cells"])
@@ -95,6 +106,5 @@ episodes = 2000 if QUICK else 20000
 q = model_free.q_learning(mdp, 0.8, ref.values, episodes=episodes, seed=0)
 td = model_free.td0_linear(mdp, ref.policy, 0.8, model_free.one_hot_features(90),
                            ref.values, episodes=episodes, seed=0)
-fig = plots.plot_convergence(q.episodes, {"Q-learning": q.errors, "TD(0)": td.errors})
 print("final relative errors:", q.errors[-1], td.errors[-1])
-plt.close("all")
+show(plots.plot_convergence(q.episodes, {"Q-learning": q.errors, "TD(0)": td.errors}), "model_free")

@@ -30,11 +30,9 @@
 import os
 import time
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from IPython.display import Image, display
 
 from robolearn import dmp
 from robolearn.throw import ThrowEnv
@@ -67,6 +65,7 @@ axes[0].legend(fontsize=7)
 fig.tight_layout()
 fig.savefig(f"{OUT}/dmp.png", dpi=150)
 plt.close(fig)
+display(Image(filename=f"{OUT}/dmp.png"))
 
 # %% [markdown]
 # ## Rewards: the course reference and a batch
@@ -98,6 +97,7 @@ ax.legend(fontsize=7)
 fig.tight_layout()
 fig.savefig(f"{OUT}/paths.png", dpi=150)
 plt.close(fig)
+display(Image(filename=f"{OUT}/paths.png"))
 
 # %% [markdown]
 # ## Throughput: batched rewards per episode
@@ -134,6 +134,11 @@ print(f"random search: {history[0]:.1f} -> {history[-1]:.1f}")
 # The same task step by step: Gymnasium (`ThrowStepEnv`) and dm_control (`dmc.load`).
 
 # %%
+from robolearn.throw.render import gl_backend
+
+# dm_control picks its GL backend when imported and, left alone, tries GLFW first (a
+# window system), which warns on a headless machine. Hand it the backend that works.
+os.environ.setdefault("MUJOCO_GL", gl_backend() or "disable")
 from robolearn.throw import dmc
 from robolearn.throw.gym_env import ThrowStepEnv
 
@@ -159,5 +164,6 @@ try:
     path = filmstrip(best, "course", f"{OUT}/filmstrip.png",
                      height=120 if QUICK else 240, width=160 if QUICK else 320)
     print("wrote", path)
+    display(Image(filename=str(path)))
 except RenderError as exc:
     print("no rendering:", exc)

@@ -19,11 +19,9 @@
 import os
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from IPython.display import Image, display
 
 from robolearn.policy_search import Quadratic, RunConfig, make_method, run_experiment
 from robolearn.policy_search.plots import draw_curves
@@ -72,10 +70,31 @@ fig, ax = plt.subplots(figsize=(7, 4.4))
 draw_curves(ax, [(k, v["arrays"]["mean_returns"]) for k, v in results.items()], symlog=True)
 ax.set_title("Policy gradient on the course throw (mean and 95% band over trials)")
 fig.savefig(OUT / "05_policy_search_curves.png", dpi=100)
+plt.close(fig)
+display(Image(filename=str(OUT / "05_policy_search_curves.png")))
 
 # %% [markdown]
-# Without a baseline the return explodes; the mean baseline learns steadily, alpha 0.4
-# plateaus at the noise level of sigma = 10, and learning log sigma removes that plateau.
+# Reading the curves: each line printed above gives a configuration's final mean return
+# and its 95% interval over the trials. In the course's setting (10 trials x 100
+# iterations, as `robolearn reproduce` runs it) the report shows: without a baseline
+# the return diverges (Figure 5); with the mean baseline alpha 0.1 learns steadily and
+# alpha 0.4 faster, up to a plateau near -60 that the fixed sigma = 10 sets; learning
+# sigma goes past that plateau (Figure 8). A reduced run (`ROBOLEARN_QUICK=1`: 3 trials
+# x 25 iterations) is too short for all of this; the next cell prints which of these
+# comparisons hold in this run.
+
+# %%
+final = {k: v["final_mean_return"] for k, v in results.items()}
+nb = results["no baseline, alpha 0.1"]
+print(f"no baseline: diverged in {nb['diverged_trials']} of {TRIALS} trials")
+print("mean baseline beats no baseline at alpha 0.1:",
+      final["mean baseline, alpha 0.1"] > final["no baseline, alpha 0.1"])
+print("alpha 0.4 beats alpha 0.1 (mean baseline):",
+      final["mean baseline, alpha 0.4"] > final["mean baseline, alpha 0.1"])
+print("learned sigma beats fixed sigma at alpha 0.4:",
+      final["learned sigma, alpha 0.4"] > final["mean baseline, alpha 0.4"])
+
+# %% [markdown]
 # The best throw found:
 
 # %%

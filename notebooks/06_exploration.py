@@ -33,6 +33,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from IPython.display import Image, display
 
 from robolearn.exploration import (
     StepBasedThrow,
@@ -102,4 +103,6 @@ from robolearn.exploration import reproduce
 res = reproduce(OUT, quick=QUICK)
 for sentence in res["summary"]:
     print("-", sentence)
-[f["path"] for f in res["figures"]]
+for f in res["figures"]:
+    print("saved", f["path"])
+    display(Image(filename=str(f["path"])))
