@@ -100,6 +100,7 @@ def point_to_point_reference(
     workspace: np.ndarray,
     rng: np.random.Generator,
     segment_duration: tuple[float, float] = (0.4, 1.2),
+    max_velocity: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Random minimum-jerk movements between targets drawn uniformly in ``workspace``.
 
@@ -113,6 +114,9 @@ def point_to_point_reference(
         Source of the targets and segment durations.
     segment_duration
         ``(shortest, longest)`` segment duration in seconds, drawn uniformly.
+    max_velocity
+        Per-joint speed limit (``inf`` for none): a segment that would exceed it
+        is slowed down (a minimum-jerk move peaks at ``1.875 * distance / duration``).
 
     Returns
     -------
@@ -128,6 +132,11 @@ def point_to_point_reference(
     n_seg = len(bounds) - 1
     targets = lo + (hi - lo) * rng.random((n_seg + 1, len(lo)))
     bounds = np.asarray(bounds)
+    if max_velocity is not None and np.any(np.isfinite(max_velocity)):
+        vmax = np.asarray(max_velocity, dtype=float)
+        vmax = np.where(vmax > 0, vmax, np.inf)
+        needed = 1.875 * np.max(np.abs(np.diff(targets, axis=0)) / vmax, axis=1)
+        bounds = np.concatenate([[0.0], np.cumsum(np.maximum(np.diff(bounds), needed))])
     seg = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, n_seg - 1)
     duration = (bounds[seg + 1] - bounds[seg])[:, None]
     s = ((t - bounds[seg]) / duration[:, 0])[:, None]
@@ -143,11 +152,24 @@ WORKSPACE_NUMERIC = "workspace"
 RANGE_MARGIN = 0.05
 
 
-def default_workspace(model: mujoco.MjModel) -> np.ndarray:
+def _position_limits(model: mujoco.MjModel, position_limits: np.ndarray | None) -> np.ndarray:
+    limits = np.tile([-np.inf, np.inf], (model.njnt, 1))
+    for j in range(model.njnt):
+        if model.jnt_limited[j]:
+            limits[j] = model.jnt_range[j]
+    if position_limits is not None:
+        pl = np.asarray(position_limits, dtype=float)
+        limits = np.column_stack([np.maximum(limits[:, 0], pl[:, 0]), np.minimum(limits[:, 1], pl[:, 1])])
+    return limits
+
+
+def default_workspace(model: mujoco.MjModel, position_limits: np.ndarray | None = None) -> np.ndarray:
     """The model's own target box, else the central 60% of each limited joint's range.
 
     A model declares its box as ``<custom><numeric name="workspace" data="lo1 hi1
     lo2 hi2 ..."/></custom>``; unlimited joints without one get ``[-1, 1]``.
+    ``position_limits`` (array (n, 2), e.g. the ``ctrlrange`` of the file's
+    position servos, see :func:`declared_limits`) narrow the joint ranges.
     """
     for i in range(model.nnumeric):
         if model.numeric(i).name == WORKSPACE_NUMERIC:
@@ -155,24 +177,24 @@ def default_workspace(model: mujoco.MjModel) -> np.ndarray:
             if data.size == 2 * model.njnt:
                 return data.reshape(model.njnt, 2).copy()
     ws = np.tile([-1.0, 1.0], (model.njnt, 1))
-    for j in range(model.njnt):
-        if model.jnt_limited[j]:
-            lo, hi = model.jnt_range[j]
+    for j, (lo, hi) in enumerate(_position_limits(model, position_limits)):
+        if np.isfinite(lo) and np.isfinite(hi):
             mid, half = 0.5 * (lo + hi), 0.3 * (hi - lo)
             ws[j] = [mid - half, mid + half]
     return ws
 
 
-def check_workspace(model: mujoco.MjModel, workspace: np.ndarray) -> np.ndarray:
+def check_workspace(
+    model: mujoco.MjModel, workspace: np.ndarray, position_limits: np.ndarray | None = None
+) -> np.ndarray:
     """``workspace`` as an (n, 2) array inside every limited joint's range (with margin)."""
     n = model.njnt
     ws = np.asarray(workspace, dtype=float)
     if ws.shape != (n, 2) or not np.all(np.isfinite(ws)) or np.any(ws[:, 0] > ws[:, 1]):
         raise ParameterError("workspace", f"must be {n} finite [low, high] pairs, got {ws.tolist()}")
-    for j in range(n):
-        if not model.jnt_limited[j]:
+    for j, (lo, hi) in enumerate(_position_limits(model, position_limits)):
+        if not (np.isfinite(lo) and np.isfinite(hi)):
             continue
-        lo, hi = model.jnt_range[j]
         pad = RANGE_MARGIN * (hi - lo)
         if ws[j, 0] < lo + pad or ws[j, 1] > hi - pad:
             raise ParameterError(
@@ -182,32 +204,55 @@ def check_workspace(model: mujoco.MjModel, workspace: np.ndarray) -> np.ndarray:
     return ws
 
 
-def _torque_limits(spec: mujoco.MjSpec, joints) -> np.ndarray:
-    """Per-joint ``[low, high]`` force limits the file declares (``+-inf`` where none).
+def _limited(spec: mujoco.MjSpec, flag, rng) -> bool:
+    """MuJoCo's rule: ``limited="true"``, or ``"auto"`` with autolimits and a range given."""
+    if flag == mujoco.mjtLimited.mjLIMITED_TRUE:
+        return True
+    auto = flag == mujoco.mjtLimited.mjLIMITED_AUTO and bool(spec.compiler.autolimits)
+    return auto and float(rng[0]) < float(rng[1])
 
-    From the joint's ``actuatorfrcrange`` and from the file's actuators on the
-    joint: ``forcerange`` times the gear, and for direct-force actuators
-    (``motor``: fixed gain, no bias) ``ctrlrange`` times gain times gear.
+
+def _intersect(limits: np.ndarray, j: int, lo: float, hi: float) -> None:
+    limits[j] = [max(limits[j, 0], lo), min(limits[j, 1], hi)]
+
+
+def declared_limits(spec: mujoco.MjSpec, joints) -> dict[str, np.ndarray]:
+    """Per-joint ``[low, high]`` limits the file declares, ``+-inf`` where none.
+
+    ``"position"``: the joint ``range`` and the ``ctrlrange`` of position servos on
+    the joint (divided by the gear); ``"velocity"``: the ``ctrlrange`` of velocity
+    servos; ``"torque"``: the joint's ``actuatorfrcrange``, each actuator's
+    ``forcerange`` times its gear, and for direct-force actuators (``motor``:
+    fixed gain, no bias) ``ctrlrange`` times gain times gear. ``limited="auto"``
+    counts as MuJoCo counts it (autolimits and a range given).
     """
-    limits = np.tile([-np.inf, np.inf], (len(joints), 1))
-    index = {joint.name: j for j, joint in enumerate(joints)}
+    n = len(joints)
+    out = {kind: np.tile([-np.inf, np.inf], (n, 1)) for kind in ("position", "velocity", "torque")}
+    index = {joint.name: j for j, joint in enumerate(joints) if joint.name}
     for j, joint in enumerate(joints):
-        if joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE:
-            limits[j] = [max(limits[j, 0], joint.actfrcrange[0]), min(limits[j, 1], joint.actfrcrange[1])]
+        if _limited(spec, joint.limited, joint.range):
+            _intersect(out["position"], j, *joint.range)
+        if _limited(spec, joint.actfrclimited, joint.actfrcrange):
+            _intersect(out["torque"], j, *joint.actfrcrange)
     for act in spec.actuators:
         j = index.get(act.target)
         if act.trntype != mujoco.mjtTrn.mjTRN_JOINT or j is None:
             continue
-        gear = abs(float(act.gear[0])) or 1.0
-        bounds = []
-        if act.forcelimited == mujoco.mjtLimited.mjLIMITED_TRUE:
-            bounds.append(np.asarray(act.forcerange, float) * gear)
-        motor = (act.gaintype == mujoco.mjtGain.mjGAIN_FIXED and act.biastype == mujoco.mjtBias.mjBIAS_NONE)
-        if motor and act.ctrllimited == mujoco.mjtLimited.mjLIMITED_TRUE:
-            bounds.append(np.sort(np.asarray(act.ctrlrange, float) * float(act.gainprm[0]) * gear))
-        for lo, hi in bounds:
-            limits[j] = [max(limits[j, 0], lo), min(limits[j, 1], hi)]
-    return limits
+        gear = float(act.gear[0]) or 1.0
+        if _limited(spec, act.forcelimited, act.forcerange):
+            _intersect(out["torque"], j, *np.sort(np.asarray(act.forcerange, float) * abs(gear)))
+        if not _limited(spec, act.ctrllimited, act.ctrlrange) or act.gaintype != mujoco.mjtGain.mjGAIN_FIXED:
+            continue
+        ctrl = np.asarray(act.ctrlrange, float)
+        gain, bias = float(act.gainprm[0]), np.asarray(act.biasprm[:3], float)
+        if act.biastype == mujoco.mjtBias.mjBIAS_NONE:
+            _intersect(out["torque"], j, *np.sort(ctrl * gain * gear))
+        elif act.biastype == mujoco.mjtBias.mjBIAS_AFFINE and gain > 0 and bias[0] == 0:
+            if bias[1] == -gain:  # position servo: ctrl is the target of gear * q
+                _intersect(out["position"], j, *np.sort(ctrl / gear))
+            elif bias[1] == 0 and bias[2] == -gain:  # velocity servo
+                _intersect(out["velocity"], j, *np.sort(ctrl / gear))
+    return out
 
 
 def tracking_spec(
@@ -220,6 +265,21 @@ def tracking_spec(
     gravity: float | None = None,
     contact: bool = False,
 ) -> mujoco.MjSpec:
+    """A copy of ``model`` rigged for PD tracking with gravity compensation; see :func:`rig`."""
+    return rig(model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb,
+               gravity=gravity, contact=contact)[0]
+
+
+def rig(
+    model: ModelLike,
+    *,
+    rate: float = 500.0,
+    integrator: str = "RK4",
+    viscous=0.0,
+    coulomb=0.0,
+    gravity: float | None = None,
+    contact: bool = False,
+) -> tuple[mujoco.MjSpec, dict[str, np.ndarray]]:
     """A copy of ``model`` rigged for PD tracking with gravity compensation.
 
     Existing actuators and sensors are replaced, free bodies are removed (see
@@ -231,7 +291,8 @@ def tracking_spec(
     controller (gravity compensation included) never exceeds them. Contacts
     are disabled unless ``contact`` (identification data should not contain
     forces the rigid-body model cannot explain). Actuator gains are set later
-    (:func:`simulate`), per model.
+    (:func:`simulate`), per model. Returns the spec and the file's
+    :func:`declared_limits`.
     """
     if integrator not in _INTEGRATORS:
         raise ParameterError("integrator", f"unknown {integrator!r} (choose {sorted(_INTEGRATORS)})")
@@ -251,7 +312,8 @@ def tracking_spec(
             taken.add(name)
     viscous = _per_joint("viscous", viscous, n)
     coulomb = _per_joint("coulomb", coulomb, n)
-    limits = _torque_limits(spec, joints)
+    declared = declared_limits(spec, joints)
+    limits = declared["torque"]
     for item in list(spec.actuators) + list(spec.sensors):
         spec.delete(item)
     spec.option.timestep = 1.0 / rate
@@ -292,7 +354,7 @@ def tracking_spec(
             objtype=mujoco.mjtObj.mjOBJ_JOINT,
             objname=joint.name,
         )
-    return spec
+    return spec, declared
 
 
 def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
@@ -541,14 +603,18 @@ def simulate(
             "longer movements)"
         )
     rng = np.random.default_rng(seed)
-    spec = tracking_spec(
+    spec, declared = rig(
         model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb, gravity=gravity,
         contact=contact,
     )
     mj_model = compile_spec(spec, _model_label(model))
     n = mj_model.njnt
-    ws = check_workspace(mj_model, default_workspace(mj_model) if workspace is None else workspace)
-    q_ref, dq_ref, _ = point_to_point_reference(n_samples, rate, ws, rng, segment_duration)
+    position = declared["position"]
+    ws = check_workspace(mj_model, default_workspace(mj_model, position) if workspace is None else workspace,
+                         position)
+    q_ref, dq_ref, _ = point_to_point_reference(
+        n_samples, rate, ws, rng, segment_duration, max_velocity=np.abs(declared["velocity"]).min(axis=1)
+    )
     if kp is None or kd is None:
         probe = q_ref[np.linspace(0, n_samples - 1, min(n_samples, 16)).astype(int)]
         kp0, kd0 = default_gains(mj_model, q_ref[0], configurations=probe)

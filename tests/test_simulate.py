@@ -304,3 +304,33 @@ def test_evaluate_with_a_bad_test_set_writes_nothing(tmp_path, capsys, course_da
     code, cap = _run(["spinbot", "evaluate", str(course_data_path), "--holdout", "0.99", "--out", str(fig)],
                      capsys)
     assert code == 2 and "--holdout" in cap.err and not fig.exists()
+
+
+def test_servo_ranges_of_the_file_bound_targets_speeds_and_forces():
+    """Menagerie-style servos (limits by autolimits): ctrlrange of a position servo bounds the
+    targets, of a velocity servo the speed; forcerange bounds the force."""
+    servos = ('<actuator><position joint="j0" kp="10" ctrlrange="-0.5 0.5" forcerange="-3 3"/>'
+              '<velocity joint="j1" kv="1" ctrlrange="-0.2 0.2"/></actuator>')
+    xml = chain_xml(2, mass=0.5, length=0.3, motor=servos)
+    from robolearn.mjcf import chain_joints
+    from robolearn.simulate import declared_limits
+
+    spec = spec_of(xml)
+    limits = declared_limits(spec, chain_joints(spec))
+    np.testing.assert_array_equal(limits["position"][0], [-0.5, 0.5])
+    np.testing.assert_array_equal(limits["velocity"][1], [-0.2, 0.2])
+    np.testing.assert_array_equal(limits["torque"], [[-3, 3], [-np.inf, np.inf]])
+    ds = simulate(spec_of(xml), 3000, seed=2)
+    assert np.abs(ds.q[:, 0]).max() < 0.5 * 0.6 + 0.05
+    # The reference respects the speed limit (the tracking itself lags a little).
+    from robolearn.simulate import point_to_point_reference
+
+    rng = np.random.default_rng(0)
+    ws = np.array([[-0.3, 0.3], [-1.0, 1.0]])
+    _, dq_ref, _ = point_to_point_reference(5000, 500.0, ws, rng, max_velocity=np.array([np.inf, 0.2]))
+    assert 0.15 < np.abs(dq_ref[:, 1]).max() <= 0.2 + 1e-12
+    _, free, _ = point_to_point_reference(5000, 500.0, ws, np.random.default_rng(0))
+    assert np.abs(free[:, 1]).max() > 1.0
+    assert np.abs(ds.u[:, 0]).max() <= 3 + 1e-12
+    with pytest.raises(ParameterError, match="joint j0: targets"):
+        simulate(spec_of(xml), 100, workspace=[[-0.6, 0.6], [-1, 1]])
