@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -101,6 +101,8 @@ def point_to_point_reference(
     rng: np.random.Generator,
     segment_duration: tuple[float, float] = (0.4, 1.2),
     max_velocity: np.ndarray | None = None,
+    max_torque: np.ndarray | None = None,
+    torque: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Random minimum-jerk movements between targets drawn uniformly in ``workspace``.
 
@@ -117,6 +119,12 @@ def point_to_point_reference(
     max_velocity
         Per-joint speed limit (``inf`` for none): a segment that would exceed it
         is slowed down (a minimum-jerk move peaks at ``1.875 * distance / duration``).
+    max_torque, torque
+        Per-joint force limit and a function ``torque(q, dq, ddq) -> (k, n)`` of the
+        forces a reference needs (e.g. inverse dynamics): segments that need more
+        than :data:`TORQUE_HEADROOM` of a limit are slowed down, for up to
+        :data:`TORQUE_ROUNDS` rounds (a move that gravity alone makes infeasible
+        stays; the simulator counts saturated samples).
 
     Returns
     -------
@@ -137,12 +145,50 @@ def point_to_point_reference(
         vmax = np.where(vmax > 0, vmax, np.inf)
         needed = 1.875 * np.max(np.abs(np.diff(targets, axis=0)) / vmax, axis=1)
         bounds = np.concatenate([[0.0], np.cumsum(np.maximum(np.diff(bounds), needed))])
+    ref = _min_jerk_segments(t, bounds, targets)
+    if torque is None or max_torque is None or not np.any(np.isfinite(max_torque)):
+        return ref
+    limit = np.where(np.asarray(max_torque, float) > 0, np.asarray(max_torque, float), np.inf)
+    step = max(1, min(n_samples // 20_000, int(rate * segment_duration[0] / 10)))
+    probe = np.arange(0, n_samples, step)
+    for _ in range(TORQUE_ROUNDS):
+        seg = np.clip(np.searchsorted(bounds, t[probe], side="right") - 1, 0, n_seg - 1)
+        need = np.max(np.abs(torque(*(x[probe] for x in ref))) / limit, axis=1) / TORQUE_HEADROOM
+        ratio = np.ones(n_seg)
+        np.maximum.at(ratio, seg, need)
+        if ratio.max() <= 1.0:
+            break
+        bounds = np.concatenate([[0.0], np.cumsum(np.diff(bounds) * np.minimum(ratio, 4.0))])
+        ref = _min_jerk_segments(t, bounds, targets)
+    return ref
+
+
+#: Share of a declared force limit a reference may need (the rest is left for feedback).
+TORQUE_HEADROOM = 0.8
+#: Rounds of slowing down segments whose reference needs more than the force limits.
+TORQUE_ROUNDS = 6
+
+
+def _min_jerk_segments(t: np.ndarray, bounds: np.ndarray, targets: np.ndarray):
+    """Minimum-jerk moves from ``targets[k]`` to ``targets[k + 1]`` over ``bounds[k]..bounds[k + 1]``."""
+    n_seg = len(bounds) - 1
     seg = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, n_seg - 1)
     duration = (bounds[seg + 1] - bounds[seg])[:, None]
     s = ((t - bounds[seg]) / duration[:, 0])[:, None]
     p, dp, ddp = min_jerk(s)
     delta = targets[seg + 1] - targets[seg]
     return targets[seg] + delta * p, delta * dp / duration, delta * ddp / duration**2
+
+
+def inverse_dynamics(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+    """``qfrc_inverse`` of :func:`mujoco.mj_inverse` at each sample (a loop; used on a subsample)."""
+    data = mujoco.MjData(model)
+    out = np.empty_like(q)
+    for i in range(len(q)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = q[i], dq[i], ddq[i]
+        mujoco.mj_inverse(model, data)
+        out[i] = data.qfrc_inverse
+    return out
 
 
 WORKSPACE_NUMERIC = "workspace"
@@ -380,17 +426,28 @@ def _mass_matrix(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> n
     return full
 
 
-def _stiffest_step(model, data, kp, kd, masses) -> float:
-    """Largest ``dt * lambda`` of the closed loop over the mass matrices ``masses``."""
+def _stiffest_step(model, kp, kd, masses, *, damping: bool = False) -> float:
+    """Largest ``dt * lambda`` of the closed loop's modes over the mass matrices ``masses``.
+
+    With ``damping`` the joints' own damping is added to ``kd`` and only the damping
+    modes count.
+    """
     from scipy.linalg import eigh
 
     dt = model.opt.timestep
+    extra = np.asarray(model.dof_damping, float) if damping else 0.0
     worst = 0.0
     for m in masses:
-        lam_d = eigh(np.diag(kd), m, eigvals_only=True)[-1]
-        lam_p = eigh(np.diag(kp), m, eigvals_only=True)[-1]
-        worst = max(worst, dt * lam_d, dt * np.sqrt(max(lam_p, 0.0)))
+        worst = max(worst, dt * eigh(np.diag(kd + extra), m, eigvals_only=True)[-1])
+        if not damping:
+            lam_p = eigh(np.diag(kp), m, eigvals_only=True)[-1]
+            worst = max(worst, dt * np.sqrt(max(lam_p, 0.0)))
     return worst
+
+
+#: Largest ``dt * lambda`` of the joints' own damping that explicit integration
+#: (RK4, or Euler with explicit damping) takes: RK4's real stability bound is 2.79.
+DAMPING_STEP = 2.5
 
 
 def default_gains(
@@ -401,26 +458,52 @@ def default_gains(
     Each joint's inertia is ``M_jj + armature_j`` at ``q0`` (floored at 1e-6). If
     a closed-loop mode at ``q0`` or at ``configurations`` (array (k, n), e.g.
     samples of the reference) would then have ``dt * lambda > STABLE_STEP``
-    (lambda: generalised eigenvalues of the gains against the mass matrix), as
-    light distal links of a long chain or a low sample rate cause, the inertia
-    becomes the joint's *apparent* inertia ``1 / (M^-1)_jj`` (what it feels with
-    the others free) and the bandwidth is lowered until every mode satisfies the
-    bound: explicit integration would otherwise explode.
+    (lambda: generalised eigenvalues of the gains plus the joints' damping
+    against the mass matrix), as light distal links of a long chain or a low
+    sample rate cause, the inertia becomes the joint's *apparent* inertia
+    ``1 / (M^-1)_jj`` (what it feels with the others free) and the bandwidth is
+    lowered until every mode satisfies the bound: explicit integration would
+    otherwise explode.
+
+    Raises
+    ------
+    ParameterError
+        ``rate``: when the file's joint damping alone is too stiff for explicit
+        integration at this rate (the message gives the rate that works).
     """
     data = mujoco.MjData(model)
     qs = [np.asarray(q0, float)] + ([] if configurations is None else list(np.asarray(configurations)))
     masses = [_mass_matrix(model, data, q) for q in qs]
     full = masses[0]
+    zero = np.zeros(model.nv)
+    own = _stiffest_step(model, zero, zero, masses, damping=True)
+    rate = 1.0 / model.opt.timestep
+    if own > DAMPING_STEP:
+        raise ParameterError(
+            "rate", f"the model's joint damping is too stiff for explicit integration at {rate:g} Hz "
+            f"(dt * damping / inertia = {own:.3g}); use a rate >= {rate * own / DAMPING_STEP:.0f} Hz"
+        )
+    def stable(kp, kd) -> bool:
+        return (_stiffest_step(model, kp, kd, masses) <= STABLE_STEP
+                and _stiffest_step(model, kp, kd, masses, damping=True) <= DAMPING_STEP)
+
     omega = 2 * np.pi * bandwidth_hz
     inertia = np.maximum(np.diag(full) + model.dof_armature, 1e-6)
     kp, kd = inertia * omega**2, 2.0 * inertia * omega
-    if _stiffest_step(model, data, kp, kd, masses) <= STABLE_STEP:
+    if stable(kp, kd):
         return kp, kd
     inertia = np.maximum(1.0 / np.diag(np.linalg.inv(full)), 1e-6)
     kp, kd = inertia * omega**2, 2.0 * inertia * omega
-    worst = _stiffest_step(model, data, kp, kd, masses)
-    scale = min(1.0, STABLE_STEP / worst) if worst > 0 else 1.0
-    return kp * scale**2, kd * scale
+    if stable(kp, kd):
+        return kp, kd
+    lo, hi = 0.0, 1.0
+    for _ in range(40):  # bisection on the bandwidth scale
+        mid = 0.5 * (lo + hi)
+        if stable(kp * mid**2, kd * mid):
+            lo = mid
+        else:
+            hi = mid
+    return kp * lo**2, kd * lo
 
 
 def _threads() -> int:
@@ -613,7 +696,9 @@ def simulate(
     ws = check_workspace(mj_model, default_workspace(mj_model, position) if workspace is None else workspace,
                          position)
     q_ref, dq_ref, _ = point_to_point_reference(
-        n_samples, rate, ws, rng, segment_duration, max_velocity=np.abs(declared["velocity"]).min(axis=1)
+        n_samples, rate, ws, rng, segment_duration, max_velocity=np.abs(declared["velocity"]).min(axis=1),
+        max_torque=np.abs(declared["torque"]).min(axis=1),
+        torque=lambda q, dq, ddq: inverse_dynamics(mj_model, q, dq, ddq),
     )
     if kp is None or kd is None:
         probe = q_ref[np.linspace(0, n_samples - 1, min(n_samples, 16)).astype(int)]

@@ -144,7 +144,7 @@ def test_targets_keep_a_margin_inside_the_joint_ranges():
 
 
 def test_friction_flags_add_to_what_the_file_declares():
-    xml = chain_xml(2, joint='damping="0.3" frictionloss="0.1"')
+    xml = chain_xml(2, mass=1.0, length=0.5, joint='damping="0.3" frictionloss="0.1"')
     model = compile_spec(tracking_spec(spec_of(xml), viscous=[0.2, 0.0], coulomb=0.05))
     np.testing.assert_allclose(model.dof_damping, [0.5, 0.3])
     np.testing.assert_allclose(model.dof_frictionloss, [0.15, 0.15])
@@ -334,3 +334,29 @@ def test_servo_ranges_of_the_file_bound_targets_speeds_and_forces():
     assert np.abs(ds.u[:, 0]).max() <= 3 + 1e-12
     with pytest.raises(ParameterError, match="joint j0: targets"):
         simulate(spec_of(xml), 100, workspace=[[-0.6, 0.6], [-1, 1]])
+
+
+def test_references_are_slowed_down_to_fit_the_force_limits():
+    """A UR5e-like joint (damping 200 N m s/rad, forcerange +-150 N m) saturated in almost every
+    sample when the reference ignored the limit; slowed down it needs at most 80% of it."""
+    servos = ('<actuator><position joint="j0" kp="100" forcerange="-150 150"/>'
+              '<position joint="j1" kp="100" forcerange="-150 150"/></actuator>')
+    xml = chain_xml(2, mass=2.0, length=0.4, joint='damping="200" armature="1" range="-6 6"',
+                    motor=servos)
+    ds = simulate(spec_of(xml), 2000, seed=2)
+    assert ds.metadata["torque_saturated_samples"] == 0
+    assert np.abs(ds.u).max() < 150
+    from robolearn import simulate as sim
+
+    monkey = sim.TORQUE_ROUNDS
+    try:
+        sim.TORQUE_ROUNDS = 0  # the reference as drawn, ignoring the limit
+        assert simulate(spec_of(xml), 2000, seed=2).metadata["torque_saturated_samples"] > 500
+    finally:
+        sim.TORQUE_ROUNDS = monkey
+
+
+def test_damping_too_stiff_for_the_rate_is_refused_with_the_rate_that_works():
+    xml = chain_xml(2, mass=2.0, length=0.4, joint='damping="200"')
+    with pytest.raises(ParameterError, match=r"^rate: the model's joint damping .* use a rate >= \d+ Hz"):
+        simulate(spec_of(xml), 200)
