@@ -692,6 +692,7 @@ def simulate(
     )
     mj_model = compile_spec(spec, _model_label(model))
     n = mj_model.njnt
+    _check_memory(mj_model, int(n_samples))
     position = declared["position"]
     ws = check_workspace(mj_model, default_workspace(mj_model, position) if workspace is None else workspace,
                          position)
@@ -758,6 +759,27 @@ def constraint_forces(model: mujoco.MjModel, rec: Recording) -> np.ndarray:
         mujoco.mj_mulM(model, data, out, rec.ddq[i] - rec.ddq_free[i])
         force[i] = out
     return force
+
+
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _check_memory(model: mujoco.MjModel, n_samples: int) -> None:
+    """Refuse, before allocating, a run whose arrays would not fit in this machine's memory."""
+    state = mujoco.mj_stateSize(model, _FULL)
+    # states, pre-step states and two one-step rollouts, controls, sensors, 8 channel arrays
+    per_sample = 8 * (4 * state + 2 * model.nu + model.nsensordata + 8 * model.njnt)
+    need = per_sample * n_samples
+    total = _physical_memory()
+    if total is not None and need > 0.8 * total:
+        raise ParameterError(
+            "samples", f"{n_samples} samples need about {need / 2**30:.1f} GiB, more than 80% of this "
+            f"machine's {total / 2**30:.1f} GiB; simulate fewer (or in several runs with other seeds)"
+        )
 
 
 def _model_label(model: ModelLike) -> str:

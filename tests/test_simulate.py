@@ -163,6 +163,11 @@ def test_the_files_torque_limits_bound_the_controller():
     assert ds.metadata["torque_saturated_samples"] > 0
 
 
+def test_a_run_beyond_the_machines_memory_is_refused_before_allocating():
+    with pytest.raises(ParameterError, match=r"^samples: 10000000000000 samples need about .* GiB"):
+        simulate("spinbot", 10**13)
+
+
 @pytest.mark.parametrize("seed", [-1, 1.5, True])
 def test_bad_seeds_are_refused(seed):
     with pytest.raises(ParameterError, match="^seed"):
