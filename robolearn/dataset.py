@@ -294,6 +294,10 @@ def output_format(path: str | Path, fmt: str | None = None) -> str:
     path = Path(path)
     if str(path) in ("", "."):
         raise DataFormatError(path, "not a file name")
+    suffix_fmt = SUFFIXES.get(path.suffix.lower())
+    if fmt is not None and suffix_fmt is not None and fmt != suffix_fmt:
+        raise DataFormatError(path, f"format {fmt!r} does not match the suffix {path.suffix!r} "
+                              f"({suffix_fmt}); readers go by the suffix")
     return _resolve_format(path, fmt)
 
 
@@ -520,7 +524,14 @@ def _load_csv(path: Path, n_joints: int | None) -> TorqueDataset:
     text = _read_text(path, "csv")
     meta = None
     lines = []
-    for i, row in enumerate(csv.reader(io.StringIO(text)), start=1):
+    reader = csv.reader(io.StringIO(text, newline=""))
+    rows = []
+    try:
+        for row in reader:
+            rows.append((reader.line_num, row))
+    except csv.Error as exc:
+        raise DataFormatError(path, f"not valid CSV ({exc})", line=reader.line_num) from None
+    for i, row in rows:
         if not row or not any(c.strip() for c in row):
             continue
         if row[0].lstrip().startswith("#"):
@@ -567,8 +578,8 @@ def _npz_member(path: Path, archive, key: str) -> np.ndarray:
             raise DataFormatError(path, f"array {key!r} holds Python objects (pickled); only "
                                   "numeric and string arrays are read") from None
         raise DataFormatError(path, f"array {key!r} is unreadable ({exc})") from None
-    except (OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
-        raise DataFormatError(path, f"array {key!r} is unreadable ({exc})") from None
+    except Exception as exc:  # a damaged member: zlib, zipfile, format errors of every kind
+        raise DataFormatError(path, f"array {key!r} is unreadable ({type(exc).__name__}: {exc})") from None
 
 
 def _load_npz(path: Path, n_joints: int | None, max_bytes: int) -> TorqueDataset:
@@ -581,13 +592,13 @@ def _load_npz(path: Path, n_joints: int | None, max_bytes: int) -> TorqueDataset
     try:
         with zipfile.ZipFile(path) as zf:
             unpacked = sum(info.file_size for info in zf.infolist())
-    except (OSError, zipfile.BadZipFile) as exc:
+    except (OSError, zipfile.BadZipFile, NotImplementedError, ValueError, EOFError) as exc:
         raise DataFormatError(path, f"not a readable npz archive ({exc})") from None
     if unpacked > 4 * max_bytes:
         raise DataFormatError(path, f"unpacks to {unpacked} bytes, beyond the limit of a data file")
     try:
         archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, NotImplementedError) as exc:
         raise DataFormatError(path, f"not a readable npz archive ({exc})") from None
     with archive:
         files = set(archive.files)

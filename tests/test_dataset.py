@@ -303,3 +303,56 @@ def test_constraint_force_channel_round_trips(tmp_path, fmt):
         .constraint_force is None
     with pytest.raises(DataFormatError, match="no constraint-force channel"):
         save_dataset(ds, tmp_path / "d.txt")
+
+
+def test_a_format_that_contradicts_the_suffix_is_refused(tmp_path):
+    from robolearn.dataset import output_format
+
+    with pytest.raises(DataFormatError, match="format 'course' does not match the suffix '.npz'"):
+        output_format(tmp_path / "d.npz", "course")
+    assert output_format(tmp_path / "d.data", "csv") == "csv"
+
+
+# --- fuzzing: any bytes either load or raise DataFormatError -----------------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+def _valid_bytes(fmt: str) -> bytes:
+    return dataset_bytes(_ds(n=4), fmt)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(fmt=st.sampled_from(["course", "csv", "npz"]), data=st.data())
+def test_mutated_files_load_or_raise_data_format_error(tmp_path, fmt, data):
+    raw = bytearray(_valid_bytes(fmt))
+    for _ in range(data.draw(st.integers(1, 6))):
+        op = data.draw(st.sampled_from(["flip", "cut", "insert"]))
+        i = data.draw(st.integers(0, max(0, len(raw) - 1)))
+        if op == "flip" and raw:
+            raw[i] = data.draw(st.integers(0, 255))
+        elif op == "cut":
+            del raw[i:i + data.draw(st.integers(1, 50))]
+        else:
+            raw[i:i] = data.draw(st.binary(min_size=1, max_size=20))
+    path = tmp_path / f"f.{ {'course': 'txt'}.get(fmt, fmt)}"
+    path.write_bytes(bytes(raw))
+    try:
+        ds = load_dataset(path)
+    except DataFormatError as exc:
+        assert str(exc).startswith(str(path)) and "\n" not in str(exc)
+    else:  # what loads is sane
+        assert ds.n_samples >= 2 and np.all(np.isfinite(ds.X)) and np.all(np.abs(ds.u) <= 1e12)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=st.text(alphabet=st.sampled_from(list("0123456789.,-+eE naif#[]qdu_\n\t\ufeff")), max_size=300))
+def test_random_text_loads_or_raises_data_format_error(tmp_path, text):
+    for suffix in ("txt", "csv"):
+        path = tmp_path / f"r.{suffix}"
+        path.write_text(text, encoding="utf-8")
+        try:
+            load_dataset(path)
+        except DataFormatError as exc:
+            assert "\n" not in str(exc)
