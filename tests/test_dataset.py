@@ -356,3 +356,22 @@ def test_random_text_loads_or_raises_data_format_error(tmp_path, text):
             load_dataset(path)
         except DataFormatError as exc:
             assert "\n" not in str(exc)
+
+
+@pytest.mark.parametrize("fmt", ["course", "csv", "npz"])
+def test_byte_flips_load_or_raise_data_format_error(tmp_path, fmt):
+    """Seeded byte flips (they once reached zlib.error, NotImplementedError and csv.Error)."""
+    rng = np.random.default_rng(0)
+    good = dataset_bytes(TorqueDataset(*(rng.normal(size=(50, 3)) for _ in range(4)), rate=500.0), fmt)
+    path = tmp_path / f"f.{ {'course': 'txt'}.get(fmt, fmt)}"
+    refused = 0
+    for _ in range(150):
+        raw = bytearray(good)
+        for i in rng.integers(0, len(raw), size=rng.integers(1, 5)):
+            raw[i] = rng.integers(0, 256)
+        path.write_bytes(bytes(raw))
+        try:
+            load_dataset(path)
+        except DataFormatError:
+            refused += 1
+    assert refused > 100
