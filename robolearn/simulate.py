@@ -492,7 +492,10 @@ def default_gains(
     kp, kd = inertia * omega**2, 2.0 * inertia * omega
     if stable(kp, kd):
         return kp, kd
-    inertia = np.maximum(1.0 / np.diag(np.linalg.inv(full)), 1e-6)
+    # The lightest each joint ever feels along the reference: with these gains every mode
+    # of dt * M^-1 Kd stays below n * 2 omega dt wherever the mass matrix was probed.
+    apparent = np.min([1.0 / np.diag(np.linalg.inv(m)) for m in masses], axis=0)
+    inertia = np.maximum(apparent, 1e-6)
     kp, kd = inertia * omega**2, 2.0 * inertia * omega
     if stable(kp, kd):
         return kp, kd
