@@ -846,6 +846,24 @@ def _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages) -> None:
             )
 
 
+def _near_joint_limits(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
+    """Samples in which some limited joint is within its ``margin`` of a range end
+    (where MuJoCo adds a limit constraint row)."""
+    limited = model.jnt_limited.astype(bool)
+    if not limited.any():
+        return np.zeros(len(q), bool)
+    lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
+    dist = np.minimum(q - lo, hi - q)
+    return np.any(limited & (dist < model.jnt_margin + 1e-9), axis=1)
+
+
+def _other_constraints_possible(model: mujoco.MjModel) -> bool:
+    """Whether an equality, a tendon limit or a contact could act in this rig."""
+    contact = not (model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) and model.ngeom > 1
+    tendon = model.ntendon > 0 and bool(np.any(model.tendon_limited))
+    return bool(contact or model.neq > 0 or tendon)
+
+
 def record(
     model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False
 ) -> Recording:
@@ -886,9 +904,12 @@ def record(
         else:
             ddq = _one_step_qacc(model, pre, ctrl)
     _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages)
-    with captured_warnings():
-        ddq_free = _one_step_qacc(model, pre, ctrl, _CONSTRAINT_BITS)
-    constrained = np.any(np.abs(ddq - ddq_free) > CONSTRAINT_TOL * (1.0 + np.abs(ddq)), axis=1)
+    if _other_constraints_possible(model) or _near_joint_limits(model, q).any():
+        with captured_warnings():
+            ddq_free = _one_step_qacc(model, pre, ctrl, _CONSTRAINT_BITS)
+        constrained = np.any(np.abs(ddq - ddq_free) > CONSTRAINT_TOL * (1.0 + np.abs(ddq)), axis=1)
+    else:  # no constraint row can exist in any sample: nothing to compare
+        ddq_free, constrained = ddq, np.zeros(len(q), bool)
     limited = model.jnt_actfrclimited.astype(bool)
     lo, hi = model.jnt_actfrcrange[:, 0], model.jnt_actfrcrange[:, 1]
     tol = 1e-9 * (1.0 + np.abs(model.jnt_actfrcrange).max(axis=1))
