@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import mujoco
 import numpy as np
@@ -73,9 +74,11 @@ def test_a_rate_below_two_samples_per_movement_is_refused():
         simulate_spinbot(300, rate=1.0)
 
 
-def test_unstable_gains_are_refused_with_the_reason():
+def test_unstable_gains_are_refused_with_the_reason(capfd, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(SimulationError, match="simulation diverged: .*at 500 Hz"):
         simulate(spec_of(chain_xml(5)), 500, kp=1e7, kd=0.0)
+    assert "unstable" not in capfd.readouterr().err and not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 def test_default_gains_unchanged_where_already_stable():
@@ -263,6 +266,14 @@ def test_cli_keep_constrained_writes_the_force_channel(tmp_path, capsys):
         ds = load_dataset(out)
         assert ds.metadata["constraint_contaminated"] and ds.constraint_force.shape == (100, 3)
         assert np.abs(ds.constraint_force).max() > 0
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc")
+def test_cli_unwritable_output_names_the_users_path(capsys):
+    out = "/proc/self/robolearn-d.txt"  # no file can be created there, even by root
+    code, cap = _run(["spinbot", "simulate", "--samples", "10", "--out", out], capsys)
+    assert code == 2 and f"cannot write {out}" in cap.err and ".tmp" not in cap.err
+    assert cap.err.count("\n") == 1
 
 
 def test_cli_metadata_reaches_the_file_and_the_summary(tmp_path, capsys):

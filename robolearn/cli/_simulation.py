@@ -111,7 +111,10 @@ def write_and_report(ds: TorqueDataset, args: argparse.Namespace, what: str, **e
     """Write the data set atomically, print a line or the ``--json`` summary."""
     fmt = check_output(args)
     data = dataset_bytes(ds, fmt)
-    atomic_write_bytes(args.out, data)
+    try:
+        atomic_write_bytes(args.out, data)
+    except OSError as exc:  # name the user's path, not the temporary file
+        raise ParameterError("--out", f"cannot write {args.out} ({exc.strerror or exc})") from None
     summary = {"path": str(args.out), "format": fmt, "samples": ds.n_samples, "rate": ds.rate,
                "joints": list(ds.joint_names), "seed": args.seed, **extra,
                "metadata": dict(ds.metadata), "sha256": hashlib.sha256(data).hexdigest()}

@@ -78,7 +78,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.rate is not None:
         train, test = train.replace(rate=args.rate), test.replace(rate=args.rate)
     fit = fit_sheet_model(train)
-    result = evaluate(train, test, fit, out)
+    try:
+        result = evaluate(train, test, fit, out)
+    except OSError as exc:  # name the user's path, not a temporary file
+        raise ParameterError("--out", f"cannot write figures into {out} ({exc.strerror or exc})") from None
     result["fit"] = fit.to_dict()
     if args.json:
         print(dumps(result))
