@@ -42,7 +42,6 @@ import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 
 import numpy as np
 
@@ -177,7 +176,7 @@ class TorqueDataset:
             object.__setattr__(self, "rate", rate)
         object.__setattr__(self, "joint_names", names)
         object.__setattr__(self, "units", units)
-        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+        object.__setattr__(self, "metadata", dict(self.metadata))  # a copy: JSON-able as it is
 
     @property
     def n_samples(self) -> int:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -175,7 +177,8 @@ def test_metadata_rate_and_names_survive_every_format(tmp_path, fmt):
     back = load_dataset(save_dataset(ds, tmp_path / f"d.{ {'course': 'txt'}.get(fmt, fmt)}"))
     assert back.rate == 123.5 and back.joint_names == ("a", "b", "c")
     assert back.units == ("rad", "m", "rad")
-    assert dict(back.metadata) == {"contact": "disabled", "dropped_samples": 4, "viscous_added": [0.1]}
+    assert back.metadata == {"contact": "disabled", "dropped_samples": 4, "viscous_added": [0.1]}
+    assert json.loads(json.dumps(back.metadata)) == back.metadata  # plain JSON-able dict
     assert back.source.endswith(f"d.{ {'course': 'txt'}.get(fmt, fmt)}")
 
 
