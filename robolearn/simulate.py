@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -100,6 +100,9 @@ def point_to_point_reference(
     workspace: np.ndarray,
     rng: np.random.Generator,
     segment_duration: tuple[float, float] = (0.4, 1.2),
+    max_velocity: np.ndarray | None = None,
+    max_torque: np.ndarray | None = None,
+    torque: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Random minimum-jerk movements between targets drawn uniformly in ``workspace``.
 
@@ -113,6 +116,15 @@ def point_to_point_reference(
         Source of the targets and segment durations.
     segment_duration
         ``(shortest, longest)`` segment duration in seconds, drawn uniformly.
+    max_velocity
+        Per-joint speed limit (``inf`` for none): a segment that would exceed it
+        is slowed down (a minimum-jerk move peaks at ``1.875 * distance / duration``).
+    max_torque, torque
+        Per-joint force limit and a function ``torque(q, dq, ddq) -> (k, n)`` of the
+        forces a reference needs (e.g. inverse dynamics): segments that need more
+        than :data:`TORQUE_HEADROOM` of a limit are slowed down, for up to
+        :data:`TORQUE_ROUNDS` rounds (a move that gravity alone makes infeasible
+        stays; the simulator counts saturated samples).
 
     Returns
     -------
@@ -128,12 +140,55 @@ def point_to_point_reference(
     n_seg = len(bounds) - 1
     targets = lo + (hi - lo) * rng.random((n_seg + 1, len(lo)))
     bounds = np.asarray(bounds)
+    if max_velocity is not None and np.any(np.isfinite(max_velocity)):
+        vmax = np.asarray(max_velocity, dtype=float)
+        vmax = np.where(vmax > 0, vmax, np.inf)
+        needed = 1.875 * np.max(np.abs(np.diff(targets, axis=0)) / vmax, axis=1)
+        bounds = np.concatenate([[0.0], np.cumsum(np.maximum(np.diff(bounds), needed))])
+    ref = _min_jerk_segments(t, bounds, targets)
+    if torque is None or max_torque is None or not np.any(np.isfinite(max_torque)):
+        return ref
+    limit = np.where(np.asarray(max_torque, float) > 0, np.asarray(max_torque, float), np.inf)
+    step = max(1, min(n_samples // 20_000, int(rate * segment_duration[0] / 10)))
+    probe = np.arange(0, n_samples, step)
+    for _ in range(TORQUE_ROUNDS):
+        seg = np.clip(np.searchsorted(bounds, t[probe], side="right") - 1, 0, n_seg - 1)
+        need = np.max(np.abs(torque(*(x[probe] for x in ref))) / limit, axis=1) / TORQUE_HEADROOM
+        ratio = np.ones(n_seg)
+        np.maximum.at(ratio, seg, need)
+        if ratio.max() <= 1.0:
+            break
+        bounds = np.concatenate([[0.0], np.cumsum(np.diff(bounds) * np.minimum(ratio, 4.0))])
+        ref = _min_jerk_segments(t, bounds, targets)
+    return ref
+
+
+#: Share of a declared force limit a reference may need (the rest is left for feedback).
+TORQUE_HEADROOM = 0.8
+#: Rounds of slowing down segments whose reference needs more than the force limits.
+TORQUE_ROUNDS = 6
+
+
+def _min_jerk_segments(t: np.ndarray, bounds: np.ndarray, targets: np.ndarray):
+    """Minimum-jerk moves from ``targets[k]`` to ``targets[k + 1]`` over ``bounds[k]..bounds[k + 1]``."""
+    n_seg = len(bounds) - 1
     seg = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, n_seg - 1)
     duration = (bounds[seg + 1] - bounds[seg])[:, None]
     s = ((t - bounds[seg]) / duration[:, 0])[:, None]
     p, dp, ddp = min_jerk(s)
     delta = targets[seg + 1] - targets[seg]
     return targets[seg] + delta * p, delta * dp / duration, delta * ddp / duration**2
+
+
+def inverse_dynamics(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+    """``qfrc_inverse`` of :func:`mujoco.mj_inverse` at each sample (a loop; used on a subsample)."""
+    data = mujoco.MjData(model)
+    out = np.empty_like(q)
+    for i in range(len(q)):
+        data.qpos[:], data.qvel[:], data.qacc[:] = q[i], dq[i], ddq[i]
+        mujoco.mj_inverse(model, data)
+        out[i] = data.qfrc_inverse
+    return out
 
 
 WORKSPACE_NUMERIC = "workspace"
@@ -143,11 +198,24 @@ WORKSPACE_NUMERIC = "workspace"
 RANGE_MARGIN = 0.05
 
 
-def default_workspace(model: mujoco.MjModel) -> np.ndarray:
+def _position_limits(model: mujoco.MjModel, position_limits: np.ndarray | None) -> np.ndarray:
+    limits = np.tile([-np.inf, np.inf], (model.njnt, 1))
+    for j in range(model.njnt):
+        if model.jnt_limited[j]:
+            limits[j] = model.jnt_range[j]
+    if position_limits is not None:
+        pl = np.asarray(position_limits, dtype=float)
+        limits = np.column_stack([np.maximum(limits[:, 0], pl[:, 0]), np.minimum(limits[:, 1], pl[:, 1])])
+    return limits
+
+
+def default_workspace(model: mujoco.MjModel, position_limits: np.ndarray | None = None) -> np.ndarray:
     """The model's own target box, else the central 60% of each limited joint's range.
 
     A model declares its box as ``<custom><numeric name="workspace" data="lo1 hi1
     lo2 hi2 ..."/></custom>``; unlimited joints without one get ``[-1, 1]``.
+    ``position_limits`` (array (n, 2), e.g. the ``ctrlrange`` of the file's
+    position servos, see :func:`declared_limits`) narrow the joint ranges.
     """
     for i in range(model.nnumeric):
         if model.numeric(i).name == WORKSPACE_NUMERIC:
@@ -155,24 +223,24 @@ def default_workspace(model: mujoco.MjModel) -> np.ndarray:
             if data.size == 2 * model.njnt:
                 return data.reshape(model.njnt, 2).copy()
     ws = np.tile([-1.0, 1.0], (model.njnt, 1))
-    for j in range(model.njnt):
-        if model.jnt_limited[j]:
-            lo, hi = model.jnt_range[j]
+    for j, (lo, hi) in enumerate(_position_limits(model, position_limits)):
+        if np.isfinite(lo) and np.isfinite(hi):
             mid, half = 0.5 * (lo + hi), 0.3 * (hi - lo)
             ws[j] = [mid - half, mid + half]
     return ws
 
 
-def check_workspace(model: mujoco.MjModel, workspace: np.ndarray) -> np.ndarray:
+def check_workspace(
+    model: mujoco.MjModel, workspace: np.ndarray, position_limits: np.ndarray | None = None
+) -> np.ndarray:
     """``workspace`` as an (n, 2) array inside every limited joint's range (with margin)."""
     n = model.njnt
     ws = np.asarray(workspace, dtype=float)
     if ws.shape != (n, 2) or not np.all(np.isfinite(ws)) or np.any(ws[:, 0] > ws[:, 1]):
         raise ParameterError("workspace", f"must be {n} finite [low, high] pairs, got {ws.tolist()}")
-    for j in range(n):
-        if not model.jnt_limited[j]:
+    for j, (lo, hi) in enumerate(_position_limits(model, position_limits)):
+        if not (np.isfinite(lo) and np.isfinite(hi)):
             continue
-        lo, hi = model.jnt_range[j]
         pad = RANGE_MARGIN * (hi - lo)
         if ws[j, 0] < lo + pad or ws[j, 1] > hi - pad:
             raise ParameterError(
@@ -182,32 +250,55 @@ def check_workspace(model: mujoco.MjModel, workspace: np.ndarray) -> np.ndarray:
     return ws
 
 
-def _torque_limits(spec: mujoco.MjSpec, joints) -> np.ndarray:
-    """Per-joint ``[low, high]`` force limits the file declares (``+-inf`` where none).
+def _limited(spec: mujoco.MjSpec, flag, rng) -> bool:
+    """MuJoCo's rule: ``limited="true"``, or ``"auto"`` with autolimits and a range given."""
+    if flag == mujoco.mjtLimited.mjLIMITED_TRUE:
+        return True
+    auto = flag == mujoco.mjtLimited.mjLIMITED_AUTO and bool(spec.compiler.autolimits)
+    return auto and float(rng[0]) < float(rng[1])
 
-    From the joint's ``actuatorfrcrange`` and from the file's actuators on the
-    joint: ``forcerange`` times the gear, and for direct-force actuators
-    (``motor``: fixed gain, no bias) ``ctrlrange`` times gain times gear.
+
+def _intersect(limits: np.ndarray, j: int, lo: float, hi: float) -> None:
+    limits[j] = [max(limits[j, 0], lo), min(limits[j, 1], hi)]
+
+
+def declared_limits(spec: mujoco.MjSpec, joints) -> dict[str, np.ndarray]:
+    """Per-joint ``[low, high]`` limits the file declares, ``+-inf`` where none.
+
+    ``"position"``: the joint ``range`` and the ``ctrlrange`` of position servos on
+    the joint (divided by the gear); ``"velocity"``: the ``ctrlrange`` of velocity
+    servos; ``"torque"``: the joint's ``actuatorfrcrange``, each actuator's
+    ``forcerange`` times its gear, and for direct-force actuators (``motor``:
+    fixed gain, no bias) ``ctrlrange`` times gain times gear. ``limited="auto"``
+    counts as MuJoCo counts it (autolimits and a range given).
     """
-    limits = np.tile([-np.inf, np.inf], (len(joints), 1))
-    index = {joint.name: j for j, joint in enumerate(joints)}
+    n = len(joints)
+    out = {kind: np.tile([-np.inf, np.inf], (n, 1)) for kind in ("position", "velocity", "torque")}
+    index = {joint.name: j for j, joint in enumerate(joints) if joint.name}
     for j, joint in enumerate(joints):
-        if joint.actfrclimited == mujoco.mjtLimited.mjLIMITED_TRUE:
-            limits[j] = [max(limits[j, 0], joint.actfrcrange[0]), min(limits[j, 1], joint.actfrcrange[1])]
+        if _limited(spec, joint.limited, joint.range):
+            _intersect(out["position"], j, *joint.range)
+        if _limited(spec, joint.actfrclimited, joint.actfrcrange):
+            _intersect(out["torque"], j, *joint.actfrcrange)
     for act in spec.actuators:
         j = index.get(act.target)
         if act.trntype != mujoco.mjtTrn.mjTRN_JOINT or j is None:
             continue
-        gear = abs(float(act.gear[0])) or 1.0
-        bounds = []
-        if act.forcelimited == mujoco.mjtLimited.mjLIMITED_TRUE:
-            bounds.append(np.asarray(act.forcerange, float) * gear)
-        motor = (act.gaintype == mujoco.mjtGain.mjGAIN_FIXED and act.biastype == mujoco.mjtBias.mjBIAS_NONE)
-        if motor and act.ctrllimited == mujoco.mjtLimited.mjLIMITED_TRUE:
-            bounds.append(np.sort(np.asarray(act.ctrlrange, float) * float(act.gainprm[0]) * gear))
-        for lo, hi in bounds:
-            limits[j] = [max(limits[j, 0], lo), min(limits[j, 1], hi)]
-    return limits
+        gear = float(act.gear[0]) or 1.0
+        if _limited(spec, act.forcelimited, act.forcerange):
+            _intersect(out["torque"], j, *np.sort(np.asarray(act.forcerange, float) * abs(gear)))
+        if not _limited(spec, act.ctrllimited, act.ctrlrange) or act.gaintype != mujoco.mjtGain.mjGAIN_FIXED:
+            continue
+        ctrl = np.asarray(act.ctrlrange, float)
+        gain, bias = float(act.gainprm[0]), np.asarray(act.biasprm[:3], float)
+        if act.biastype == mujoco.mjtBias.mjBIAS_NONE:
+            _intersect(out["torque"], j, *np.sort(ctrl * gain * gear))
+        elif act.biastype == mujoco.mjtBias.mjBIAS_AFFINE and gain > 0 and bias[0] == 0:
+            if bias[1] == -gain:  # position servo: ctrl is the target of gear * q
+                _intersect(out["position"], j, *np.sort(ctrl / gear))
+            elif bias[1] == 0 and bias[2] == -gain:  # velocity servo
+                _intersect(out["velocity"], j, *np.sort(ctrl / gear))
+    return out
 
 
 def tracking_spec(
@@ -220,6 +311,21 @@ def tracking_spec(
     gravity: float | None = None,
     contact: bool = False,
 ) -> mujoco.MjSpec:
+    """A copy of ``model`` rigged for PD tracking with gravity compensation; see :func:`rig`."""
+    return rig(model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb,
+               gravity=gravity, contact=contact)[0]
+
+
+def rig(
+    model: ModelLike,
+    *,
+    rate: float = 500.0,
+    integrator: str = "RK4",
+    viscous=0.0,
+    coulomb=0.0,
+    gravity: float | None = None,
+    contact: bool = False,
+) -> tuple[mujoco.MjSpec, dict[str, np.ndarray]]:
     """A copy of ``model`` rigged for PD tracking with gravity compensation.
 
     Existing actuators and sensors are replaced, free bodies are removed (see
@@ -231,7 +337,8 @@ def tracking_spec(
     controller (gravity compensation included) never exceeds them. Contacts
     are disabled unless ``contact`` (identification data should not contain
     forces the rigid-body model cannot explain). Actuator gains are set later
-    (:func:`simulate`), per model.
+    (:func:`simulate`), per model. Returns the spec and the file's
+    :func:`declared_limits`.
     """
     if integrator not in _INTEGRATORS:
         raise ParameterError("integrator", f"unknown {integrator!r} (choose {sorted(_INTEGRATORS)})")
@@ -251,7 +358,8 @@ def tracking_spec(
             taken.add(name)
     viscous = _per_joint("viscous", viscous, n)
     coulomb = _per_joint("coulomb", coulomb, n)
-    limits = _torque_limits(spec, joints)
+    declared = declared_limits(spec, joints)
+    limits = declared["torque"]
     for item in list(spec.actuators) + list(spec.sensors):
         spec.delete(item)
     spec.option.timestep = 1.0 / rate
@@ -292,7 +400,7 @@ def tracking_spec(
             objtype=mujoco.mjtObj.mjOBJ_JOINT,
             objname=joint.name,
         )
-    return spec
+    return spec, declared
 
 
 def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
@@ -318,17 +426,28 @@ def _mass_matrix(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> n
     return full
 
 
-def _stiffest_step(model, data, kp, kd, masses) -> float:
-    """Largest ``dt * lambda`` of the closed loop over the mass matrices ``masses``."""
+def _stiffest_step(model, kp, kd, masses, *, damping: bool = False) -> float:
+    """Largest ``dt * lambda`` of the closed loop's modes over the mass matrices ``masses``.
+
+    With ``damping`` the joints' own damping is added to ``kd`` and only the damping
+    modes count.
+    """
     from scipy.linalg import eigh
 
     dt = model.opt.timestep
+    extra = np.asarray(model.dof_damping, float) if damping else 0.0
     worst = 0.0
     for m in masses:
-        lam_d = eigh(np.diag(kd), m, eigvals_only=True)[-1]
-        lam_p = eigh(np.diag(kp), m, eigvals_only=True)[-1]
-        worst = max(worst, dt * lam_d, dt * np.sqrt(max(lam_p, 0.0)))
+        worst = max(worst, dt * eigh(np.diag(kd + extra), m, eigvals_only=True)[-1])
+        if not damping:
+            lam_p = eigh(np.diag(kp), m, eigvals_only=True)[-1]
+            worst = max(worst, dt * np.sqrt(max(lam_p, 0.0)))
     return worst
+
+
+#: Largest ``dt * lambda`` of the joints' own damping that explicit integration
+#: (RK4, or Euler with explicit damping) takes: RK4's real stability bound is 2.79.
+DAMPING_STEP = 2.5
 
 
 def default_gains(
@@ -339,26 +458,55 @@ def default_gains(
     Each joint's inertia is ``M_jj + armature_j`` at ``q0`` (floored at 1e-6). If
     a closed-loop mode at ``q0`` or at ``configurations`` (array (k, n), e.g.
     samples of the reference) would then have ``dt * lambda > STABLE_STEP``
-    (lambda: generalised eigenvalues of the gains against the mass matrix), as
-    light distal links of a long chain or a low sample rate cause, the inertia
-    becomes the joint's *apparent* inertia ``1 / (M^-1)_jj`` (what it feels with
-    the others free) and the bandwidth is lowered until every mode satisfies the
-    bound: explicit integration would otherwise explode.
+    (lambda: generalised eigenvalues of the gains plus the joints' damping
+    against the mass matrix), as light distal links of a long chain or a low
+    sample rate cause, the inertia becomes the joint's *apparent* inertia
+    ``1 / (M^-1)_jj`` (what it feels with the others free) and the bandwidth is
+    lowered until every mode satisfies the bound: explicit integration would
+    otherwise explode.
+
+    Raises
+    ------
+    ParameterError
+        ``rate``: when the file's joint damping alone is too stiff for explicit
+        integration at this rate (the message gives the rate that works).
     """
     data = mujoco.MjData(model)
     qs = [np.asarray(q0, float)] + ([] if configurations is None else list(np.asarray(configurations)))
     masses = [_mass_matrix(model, data, q) for q in qs]
     full = masses[0]
+    zero = np.zeros(model.nv)
+    own = _stiffest_step(model, zero, zero, masses, damping=True)
+    rate = 1.0 / model.opt.timestep
+    if own > DAMPING_STEP:
+        raise ParameterError(
+            "rate", f"the model's joint damping is too stiff for explicit integration at {rate:g} Hz "
+            f"(dt * damping / inertia = {own:.3g}); use a rate >= {rate * own / DAMPING_STEP:.0f} Hz"
+        )
+    def stable(kp, kd) -> bool:
+        return (_stiffest_step(model, kp, kd, masses) <= STABLE_STEP
+                and _stiffest_step(model, kp, kd, masses, damping=True) <= DAMPING_STEP)
+
     omega = 2 * np.pi * bandwidth_hz
     inertia = np.maximum(np.diag(full) + model.dof_armature, 1e-6)
     kp, kd = inertia * omega**2, 2.0 * inertia * omega
-    if _stiffest_step(model, data, kp, kd, masses) <= STABLE_STEP:
+    if stable(kp, kd):
         return kp, kd
-    inertia = np.maximum(1.0 / np.diag(np.linalg.inv(full)), 1e-6)
+    # The lightest each joint ever feels along the reference: with these gains every mode
+    # of dt * M^-1 Kd stays below n * 2 omega dt wherever the mass matrix was probed.
+    apparent = np.min([1.0 / np.diag(np.linalg.inv(m)) for m in masses], axis=0)
+    inertia = np.maximum(apparent, 1e-6)
     kp, kd = inertia * omega**2, 2.0 * inertia * omega
-    worst = _stiffest_step(model, data, kp, kd, masses)
-    scale = min(1.0, STABLE_STEP / worst) if worst > 0 else 1.0
-    return kp * scale**2, kd * scale
+    if stable(kp, kd):
+        return kp, kd
+    lo, hi = 0.0, 1.0
+    for _ in range(40):  # bisection on the bandwidth scale
+        mid = 0.5 * (lo + hi)
+        if stable(kp * mid**2, kd * mid):
+            lo = mid
+        else:
+            hi = mid
+    return kp * lo**2, kd * lo
 
 
 def _threads() -> int:
@@ -541,14 +689,21 @@ def simulate(
             "longer movements)"
         )
     rng = np.random.default_rng(seed)
-    spec = tracking_spec(
+    spec, declared = rig(
         model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb, gravity=gravity,
         contact=contact,
     )
     mj_model = compile_spec(spec, _model_label(model))
     n = mj_model.njnt
-    ws = check_workspace(mj_model, default_workspace(mj_model) if workspace is None else workspace)
-    q_ref, dq_ref, _ = point_to_point_reference(n_samples, rate, ws, rng, segment_duration)
+    _check_memory(mj_model, int(n_samples))
+    position = declared["position"]
+    ws = check_workspace(mj_model, default_workspace(mj_model, position) if workspace is None else workspace,
+                         position)
+    q_ref, dq_ref, _ = point_to_point_reference(
+        n_samples, rate, ws, rng, segment_duration, max_velocity=np.abs(declared["velocity"]).min(axis=1),
+        max_torque=np.abs(declared["torque"]).min(axis=1),
+        torque=lambda q, dq, ddq: inverse_dynamics(mj_model, q, dq, ddq),
+    )
     if kp is None or kd is None:
         probe = q_ref[np.linspace(0, n_samples - 1, min(n_samples, 16)).astype(int)]
         kp0, kd0 = default_gains(mj_model, q_ref[0], configurations=probe)
@@ -607,6 +762,27 @@ def constraint_forces(model: mujoco.MjModel, rec: Recording) -> np.ndarray:
         mujoco.mj_mulM(model, data, out, rec.ddq[i] - rec.ddq_free[i])
         force[i] = out
     return force
+
+
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _check_memory(model: mujoco.MjModel, n_samples: int) -> None:
+    """Refuse, before allocating, a run whose arrays would not fit in this machine's memory."""
+    state = mujoco.mj_stateSize(model, _FULL)
+    # states, pre-step states and two one-step rollouts, controls, sensors, 8 channel arrays
+    per_sample = 8 * (4 * state + 2 * model.nu + model.nsensordata + 8 * model.njnt)
+    need = per_sample * n_samples
+    total = _physical_memory()
+    if total is not None and need > 0.8 * total:
+        raise ParameterError(
+            "samples", f"{n_samples} samples need about {need / 2**30:.1f} GiB, more than 80% of this "
+            f"machine's {total / 2**30:.1f} GiB; simulate fewer (or in several runs with other seeds)"
+        )
 
 
 def _model_label(model: ModelLike) -> str:
@@ -670,6 +846,24 @@ def _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages) -> None:
             )
 
 
+def _near_joint_limits(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
+    """Samples in which some limited joint is within its ``margin`` of a range end
+    (where MuJoCo adds a limit constraint row)."""
+    limited = model.jnt_limited.astype(bool)
+    if not limited.any():
+        return np.zeros(len(q), bool)
+    lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
+    dist = np.minimum(q - lo, hi - q)
+    return np.any(limited & (dist < model.jnt_margin + 1e-9), axis=1)
+
+
+def _other_constraints_possible(model: mujoco.MjModel) -> bool:
+    """Whether an equality, a tendon limit or a contact could act in this rig."""
+    contact = not (model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) and model.ngeom > 1
+    tendon = model.ntendon > 0 and bool(np.any(model.tendon_limited))
+    return bool(contact or model.neq > 0 or tendon)
+
+
 def record(
     model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False
 ) -> Recording:
@@ -710,9 +904,12 @@ def record(
         else:
             ddq = _one_step_qacc(model, pre, ctrl)
     _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages)
-    with captured_warnings():
-        ddq_free = _one_step_qacc(model, pre, ctrl, _CONSTRAINT_BITS)
-    constrained = np.any(np.abs(ddq - ddq_free) > CONSTRAINT_TOL * (1.0 + np.abs(ddq)), axis=1)
+    if _other_constraints_possible(model) or _near_joint_limits(model, q).any():
+        with captured_warnings():
+            ddq_free = _one_step_qacc(model, pre, ctrl, _CONSTRAINT_BITS)
+        constrained = np.any(np.abs(ddq - ddq_free) > CONSTRAINT_TOL * (1.0 + np.abs(ddq)), axis=1)
+    else:  # no constraint row can exist in any sample: nothing to compare
+        ddq_free, constrained = ddq, np.zeros(len(q), bool)
     limited = model.jnt_actfrclimited.astype(bool)
     lo, hi = model.jnt_actfrcrange[:, 0], model.jnt_actfrcrange[:, 1]
     tol = 1e-9 * (1.0 + np.abs(model.jnt_actfrcrange).max(axis=1))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import mujoco
 import numpy as np
@@ -73,9 +74,11 @@ def test_a_rate_below_two_samples_per_movement_is_refused():
         simulate_spinbot(300, rate=1.0)
 
 
-def test_unstable_gains_are_refused_with_the_reason():
+def test_unstable_gains_are_refused_with_the_reason(capfd, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(SimulationError, match="simulation diverged: .*at 500 Hz"):
         simulate(spec_of(chain_xml(5)), 500, kp=1e7, kd=0.0)
+    assert "unstable" not in capfd.readouterr().err and not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 def test_default_gains_unchanged_where_already_stable():
@@ -144,7 +147,7 @@ def test_targets_keep_a_margin_inside_the_joint_ranges():
 
 
 def test_friction_flags_add_to_what_the_file_declares():
-    xml = chain_xml(2, joint='damping="0.3" frictionloss="0.1"')
+    xml = chain_xml(2, mass=1.0, length=0.5, joint='damping="0.3" frictionloss="0.1"')
     model = compile_spec(tracking_spec(spec_of(xml), viscous=[0.2, 0.0], coulomb=0.05))
     np.testing.assert_allclose(model.dof_damping, [0.5, 0.3])
     np.testing.assert_allclose(model.dof_frictionloss, [0.15, 0.15])
@@ -161,6 +164,11 @@ def test_the_files_torque_limits_bound_the_controller():
     ds = simulate(spec_of(xml), 500, seed=0)
     assert np.abs(ds.u[:, 0]).max() <= 0.02 + 1e-12
     assert ds.metadata["torque_saturated_samples"] > 0
+
+
+def test_a_run_beyond_the_machines_memory_is_refused_before_allocating():
+    with pytest.raises(ParameterError, match=r"^samples: 10000000000000 samples need about .* GiB"):
+        simulate("spinbot", 10**13)
 
 
 @pytest.mark.parametrize("seed", [-1, 1.5, True])
@@ -260,6 +268,14 @@ def test_cli_keep_constrained_writes_the_force_channel(tmp_path, capsys):
         assert np.abs(ds.constraint_force).max() > 0
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc")
+def test_cli_unwritable_output_names_the_users_path(capsys):
+    out = "/proc/self/robolearn-d.txt"  # no file can be created there, even by root
+    code, cap = _run(["spinbot", "simulate", "--samples", "10", "--out", out], capsys)
+    assert code == 2 and f"cannot write {out}" in cap.err and ".tmp" not in cap.err
+    assert cap.err.count("\n") == 1
+
+
 def test_cli_metadata_reaches_the_file_and_the_summary(tmp_path, capsys):
     out = tmp_path / "d.npz"
     code, cap = _run(["spinbot", "simulate", "--samples", "50", "--rate", "5", "--viscous", "0.1",
@@ -304,3 +320,59 @@ def test_evaluate_with_a_bad_test_set_writes_nothing(tmp_path, capsys, course_da
     code, cap = _run(["spinbot", "evaluate", str(course_data_path), "--holdout", "0.99", "--out", str(fig)],
                      capsys)
     assert code == 2 and "--holdout" in cap.err and not fig.exists()
+
+
+def test_servo_ranges_of_the_file_bound_targets_speeds_and_forces():
+    """Menagerie-style servos (limits by autolimits): ctrlrange of a position servo bounds the
+    targets, of a velocity servo the speed; forcerange bounds the force."""
+    servos = ('<actuator><position joint="j0" kp="10" ctrlrange="-0.5 0.5" forcerange="-3 3"/>'
+              '<velocity joint="j1" kv="1" ctrlrange="-0.2 0.2"/></actuator>')
+    xml = chain_xml(2, mass=0.5, length=0.3, motor=servos)
+    from robolearn.mjcf import chain_joints
+    from robolearn.simulate import declared_limits
+
+    spec = spec_of(xml)
+    limits = declared_limits(spec, chain_joints(spec))
+    np.testing.assert_array_equal(limits["position"][0], [-0.5, 0.5])
+    np.testing.assert_array_equal(limits["velocity"][1], [-0.2, 0.2])
+    np.testing.assert_array_equal(limits["torque"], [[-3, 3], [-np.inf, np.inf]])
+    ds = simulate(spec_of(xml), 3000, seed=2)
+    assert np.abs(ds.q[:, 0]).max() < 0.5 * 0.6 + 0.05
+    # The reference respects the speed limit (the tracking itself lags a little).
+    from robolearn.simulate import point_to_point_reference
+
+    rng = np.random.default_rng(0)
+    ws = np.array([[-0.3, 0.3], [-1.0, 1.0]])
+    _, dq_ref, _ = point_to_point_reference(5000, 500.0, ws, rng, max_velocity=np.array([np.inf, 0.2]))
+    assert 0.15 < np.abs(dq_ref[:, 1]).max() <= 0.2 + 1e-12
+    _, free, _ = point_to_point_reference(5000, 500.0, ws, np.random.default_rng(0))
+    assert np.abs(free[:, 1]).max() > 1.0
+    assert np.abs(ds.u[:, 0]).max() <= 3 + 1e-12
+    with pytest.raises(ParameterError, match="joint j0: targets"):
+        simulate(spec_of(xml), 100, workspace=[[-0.6, 0.6], [-1, 1]])
+
+
+def test_references_are_slowed_down_to_fit_the_force_limits():
+    """A UR5e-like joint (damping 200 N m s/rad, forcerange +-150 N m) saturated in almost every
+    sample when the reference ignored the limit; slowed down it needs at most 80% of it."""
+    servos = ('<actuator><position joint="j0" kp="100" forcerange="-150 150"/>'
+              '<position joint="j1" kp="100" forcerange="-150 150"/></actuator>')
+    xml = chain_xml(2, mass=2.0, length=0.4, joint='damping="200" armature="1" range="-6 6"',
+                    motor=servos)
+    ds = simulate(spec_of(xml), 2000, seed=2)
+    assert ds.metadata["torque_saturated_samples"] == 0
+    assert np.abs(ds.u).max() < 150
+    from robolearn import simulate as sim
+
+    monkey = sim.TORQUE_ROUNDS
+    try:
+        sim.TORQUE_ROUNDS = 0  # the reference as drawn, ignoring the limit
+        assert simulate(spec_of(xml), 2000, seed=2).metadata["torque_saturated_samples"] > 500
+    finally:
+        sim.TORQUE_ROUNDS = monkey
+
+
+def test_damping_too_stiff_for_the_rate_is_refused_with_the_rate_that_works():
+    xml = chain_xml(2, mass=2.0, length=0.4, joint='damping="200"')
+    with pytest.raises(ParameterError, match=r"^rate: the model's joint damping .* use a rate >= \d+ Hz"):
+        simulate(spec_of(xml), 200)
