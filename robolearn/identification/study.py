@@ -134,7 +134,8 @@ def sample_size_study(
     if excitation is None:
         excitation = optimize_excitation(reg, seed=seed, **(excitation_options or {}))
     test = simulate(model, int(n_test), rate=rate, seed=seed + 10_000)
-    est0 = ESTIMATORS[estimator](model).fit(test.X, test.u)  # base parameters, once
+    # the study reads errors, not verdicts: skip the plausibility SDP of every fit
+    est0 = ESTIMATORS[estimator](model, check_plausibility=False).fit(test.X, test.u)
     truth = est0.base_.project(reg.true_parameters())
     shape = (int(repeats), len(counts))
     err = {d: np.empty(shape) for d in DESIGNS}
@@ -152,7 +153,7 @@ def sample_size_study(
                 part = ds.subset(slice(0, N))
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", IdentifiabilityWarning)
-                    est = ESTIMATORS[estimator](model).fit(part.X, part.u)
+                    est = ESTIMATORS[estimator](model, check_plausibility=False).fit(part.X, part.u)
                 theta = np.nan_to_num(est.base_parameters_, nan=0.0)
                 err[d][r, i] = np.linalg.norm(theta - truth) / np.linalg.norm(truth)
                 score[d][r, i] = float(np.mean(nmse(test.u, est.predict(test.X))))
