@@ -121,20 +121,34 @@ def check_U(U: np.ndarray, N: int, n: int) -> np.ndarray:
     return U
 
 
+def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
+    """SVD ``U diag(s) Vt`` of the R factor of a tall (N n x r) matrix ``B`` (same singular
+    values and right vectors as ``B``, at the cost of one QR without Q), and ``Q^T b`` from
+    the QR of ``[B, b]``. Rows are zero-padded to at least ``r + 1``."""
+    r = B.shape[1]
+    M = B if b is None else np.column_stack([B, b])
+    if M.shape[0] < M.shape[1]:  # fewer rows than parameters: pad so that Vt is square
+        M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
+    R = np.linalg.qr(M, mode="r")
+    U, s, Vt = np.linalg.svd(R[:r, :r])
+    return U, s, Vt, (None if b is None else R[:r, r])
+
+
 def data_identifiability(
-    A: np.ndarray, names: tuple[str, ...], rtol: float = 1e-7
+    A: np.ndarray, names: tuple[str, ...], rtol: float = 1e-7, *, svd=None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Which columns of a stacked (weighted) base regressor ``A`` the data determine.
 
     Returns ``(identified, scale, null)``: a boolean mask per column, the column
-    norms used for scaling and a basis of the scaled null space (columns).
+    norms used for scaling and a basis of the scaled null space (columns). ``svd``:
+    ``(s, Vt)`` of the column-scaled ``A`` if already computed.
     """
     scale = np.linalg.norm(A, axis=0)
     safe = np.where(scale > 0, scale, 1.0)
-    B = A / safe
-    if B.shape[0] < B.shape[1]:  # fewer rows than parameters: pad so that Vt is square
-        B = np.vstack([B, np.zeros((B.shape[1] - B.shape[0], B.shape[1]))])
-    _, s, Vt = np.linalg.svd(B, full_matrices=False)
+    if svd is None:
+        _, s, Vt, _ = _tall_svd(A / safe)
+    else:
+        s, Vt = svd
     null = Vt[s <= rtol * max(s.max(initial=0.0), 1e-300)].T
     identified = np.linalg.norm(null, axis=1) < 1e-6 if null.size else np.ones(A.shape[1], bool)
     identified &= scale > 0
@@ -241,14 +255,21 @@ class _RigidBody(EstimatorBase):
         _N, _n, r = Yb.shape
         A = (Yb * weights[None, :, None]).reshape(-1, r)
         b = (U * weights[None, :]).reshape(-1)
-        ident, scale, _ = data_identifiability(A, self.base_.names)
+        scale = np.linalg.norm(A, axis=0)
+        scale = np.where(scale > 0, scale, 1.0)
+        Us, s, Vt, Qtb = _tall_svd(A / scale, b)
+        ident, _, _ = data_identifiability(A, self.base_.names, svd=(s, Vt))
         self.identified_ = ident
-        theta_s, *_ = np.linalg.lstsq(A / scale, b, rcond=1e-7)
-        coef = theta_s / scale
-        self.coef_ = coef
-        # covariance: (A^T A)^-1 in the identified subspace (weights already whiten)
-        ApA = (A / scale).T @ (A / scale)
-        cov_s = np.linalg.pinv(ApA, rcond=1e-7, hermitian=True)
+        # minimum-norm least squares (numpy's lstsq with rcond 1e-7) from the same SVD
+        smax = s.max(initial=0.0)
+        keep = s > 1e-7 * smax
+        rhs = Us.T @ Qtb
+        theta_s = Vt[keep].T @ (rhs[keep] / s[keep])
+        self.coef_ = theta_s / scale
+        # covariance: (A^T A)^-1 in the identified subspace (weights already whiten); the
+        # eigenvalues of A^T A are s^2, truncated as pinv(A^T A, rcond=1e-7) would
+        keep2 = s**2 > 1e-7 * smax**2
+        cov_s = (Vt[keep2].T / s[keep2] ** 2) @ Vt[keep2]
         self._cov_scaled = cov_s / np.outer(scale, scale)
         missing = [self.base_.names[k] for k in np.flatnonzero(~ident)]
         self.unidentified_ = missing
@@ -330,7 +351,7 @@ class _RigidBody(EstimatorBase):
 
 
 def _condition(A: np.ndarray) -> float:
-    s = np.linalg.svd(A, compute_uv=False)
+    s = np.linalg.svd(np.linalg.qr(A, mode="r") if A.shape[0] > A.shape[1] else A, compute_uv=False)
     return float(s[0] / s[-1]) if s.size and s[-1] > 0 else float("inf")
 
 
