@@ -8,6 +8,13 @@ For 100k random Spinbot and pend2d states (20k with ``quick``), in the same run:
   regressor), the per-sample floor of Pinocchio's Python API.
 
 Target: stacking within 1.5x of the bare ``rnea`` loop.
+
+Identification study on a real robot (the Franka Panda arm of MuJoCo Menagerie, 7 joints,
+10 000 samples; 2 000 with ``quick``): ``robolearn.simulate`` plus an OLS fit with the
+model's default columns (regressor, base parameters, least squares, plausibility SDP),
+against the per-sample Pinocchio regressor cost (one ``computeJointTorqueRegressor`` call
+per sample on the same states) - what stacking the regressor alone costs through
+Pinocchio's Python API.
 """
 
 from __future__ import annotations
@@ -45,6 +52,35 @@ def _measure(model: str, n: int) -> list[dict]:
     ]
 
 
+def _panda_study(n: int) -> list[dict]:
+    from robolearn.identification import OLS
+    from robolearn.simulate import simulate
+
+    model = "menagerie/panda_nohand"
+    reg = TorqueRegressor(model)
+    ds = simulate(model, n, seed=0)
+    OLS(model).fit(ds.X[:200], ds.u[:200])  # warm-up: cvxpy import, first compile
+
+    def study():
+        data = simulate(model, n, seed=0)
+        return OLS(model).fit(data.X, data.u)
+
+    def pinocchio_regressor():
+        q = ds.q - reg.robot.q_offset
+        pm, pd = reg.robot.pin_model, reg.robot.pin_model.createData()
+        for i in range(n):
+            pin.computeJointTorqueRegressor(pm, pd, q[i], ds.dq[i], ds.ddq[i])
+
+    t_study = best_time(study, 2)
+    t_pin = best_time(pinocchio_regressor, 2)
+    case = f"Panda arm (menagerie/panda_nohand), {n} samples"
+    return [
+        row("simulate + identify (OLS, default columns)", case, t_study, "s",
+            "per-sample pinocchio.computeJointTorqueRegressor loop", t_study / t_pin, ""),
+        row("per-sample pinocchio.computeJointTorqueRegressor", case, t_pin, "s", "", None, ""),
+    ]
+
+
 def run(quick: bool = False) -> list[dict]:
     n = 20_000 if quick else 100_000
-    return _measure("spinbot", n) + _measure("pend2d", n)
+    return _measure("spinbot", n) + _measure("pend2d", n) + _panda_study(2_000 if quick else 10_000)
