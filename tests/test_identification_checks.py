@@ -223,3 +223,39 @@ def test_physical_scale_check_happens_before_the_solver():
     ds = exact_dataset("spinbot", 50, seed=0)
     with pytest.raises(ParameterError, match="badly scaled"):
         PhysicalLS("spinbot").fit(ds.X * 1e300, ds.u)
+
+
+ARM2_FORCE = """<mujoco model="arm2_force">
+  <worldbody>
+    <body name="l1"><joint name="j1" axis="0 1 0" range="-1.5 1.5"/>
+      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.03" mass="1"/>
+      <body name="l2" pos="0.5 0 0"><joint name="j2" axis="0 1 0" range="-1.5 1.5"/>
+        <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.03" mass="1"/>
+      </body></body>
+  </worldbody>
+  <actuator>
+    <motor joint="j1" forcerange="-{f1} {f1}"/>
+    <motor joint="j2" forcerange="-{f2} {f2}"/>
+  </actuator>
+</mujoco>"""
+
+
+def test_excitation_respects_joint_ranges_and_force_limits():
+    import mujoco
+
+    from robolearn.identification.excitation import default_limits, optimize_excitation, torque_limits
+
+    small = {"harmonics": 2, "n_starts": 1, "max_iter": 10, "n_grid": 30, "n_constraint_grid": 60}
+    reg = TorqueRegressor(mujoco.MjSpec.from_string(ARM2_FORCE.format(f1=16, f2=5)))
+    np.testing.assert_array_equal(torque_limits(reg.robot), [16.0, 5.0])
+    lim = default_limits(reg)
+    assert np.all(lim.q[:, 0] >= -1.5 + 0.15 - 1e-12) and np.all(lim.q[:, 1] <= 1.5 - 0.15 + 1e-12)
+    res = optimize_excitation(reg, seed=1, **small)
+    assert 0 < res.max_force_ratio <= 1.0
+    q, dq, ddq = res.trajectory(np.linspace(0, 2, 300))
+    assert np.all(np.abs(q) <= 1.35 + 1e-9)
+    assert np.all(np.abs(reg(q, dq, ddq) @ reg.true_parameters()).max(axis=0) <= [16.0, 5.0])
+    # a horizontal arm: gravity alone (9.81 N m at joint 1 near q = 0) exceeds 3 N m
+    weak = TorqueRegressor(mujoco.MjSpec.from_string(ARM2_FORCE.format(f1=3, f2=4)))
+    with pytest.raises(ParameterError, match="force limits"):
+        optimize_excitation(weak, seed=1, **small)

@@ -15,8 +15,15 @@ scipy's SLSQP minimises from a few random feasible starts (finite-difference
 gradient; the best local optimum is kept).
 
 Limits (:func:`default_limits`): positions in the model's workspace box
-(:func:`robolearn.simulate.default_workspace`), speeds up to ``2 / s`` times the
-box width and accelerations up to ``20 / s^2`` times it. For the shipped models:
+(:func:`robolearn.simulate.default_workspace`) clipped to each limited joint's range
+shrunk by 5 % of its width, speeds up to ``2 / s`` times the box width and
+accelerations up to ``20 / s^2`` times it; and the joint forces the MJCF allows
+(:func:`torque_limits`: ``actuatorfrcrange`` of the joint, ``forcerange`` x gear of its
+actuators). The optimiser enforces the kinematic limits as linear constraints; the
+force limit is checked on the constraint grid with the model's own parameters, and
+the velocity and acceleration limits are tightened and the design repeated (up to
+four times) until the forces fit, else :class:`~robolearn.errors.ParameterError`.
+For the shipped models:
 
 - Spinbot: ``q1 in [0, 0.25] m``, ``q2 in [-1, 1] rad``, ``q3 in [0.3, 0.8] m``;
   ``|dq| <= (0.5 m/s, 4 rad/s, 1 m/s)``; ``|ddq| <= (5 m/s^2, 40 rad/s^2, 10 m/s^2)``;
@@ -87,11 +94,52 @@ class Limits:
         return {"q": self.q.tolist(), "dq": self.dq.tolist(), "ddq": self.ddq.tolist()}
 
 
+#: Fraction of a joint's range kept free at each end by an excitation trajectory.
+RANGE_MARGIN = 0.05
+
+
 def default_limits(regressor: TorqueRegressor) -> Limits:
-    """Workspace box, speed ``2 / s`` x width, acceleration ``20 / s^2`` x width (see module)."""
-    ws = default_workspace(regressor.robot.mj_model)
+    """Workspace box inside the joint ranges (5 % margin), speed ``2 / s`` x width,
+    acceleration ``20 / s^2`` x width (see module)."""
+    m = regressor.robot.mj_model
+    ws = default_workspace(m)
+    for j in range(m.njnt):
+        if m.jnt_limited[j]:
+            lo, hi = m.jnt_range[j]
+            pad = RANGE_MARGIN * (hi - lo)
+            ws[j] = [max(ws[j, 0], lo + pad), min(ws[j, 1], hi - pad)]
     width = ws[:, 1] - ws[:, 0]
     return Limits(ws, 2.0 * width, 20.0 * width)
+
+
+def torque_limits(robot) -> np.ndarray:
+    """Largest joint force the MJCF allows per joint (``inf`` where it declares none).
+
+    The smaller of the joint's ``actuatorfrcrange`` and the sum over the actuators that
+    drive the joint directly of ``max |forcerange| x |gear|``.
+    """
+    import mujoco
+
+    m = robot.mj_model
+    out = np.full(m.njnt, np.inf)
+    for j in range(m.njnt):
+        if m.jnt_actfrclimited[j]:
+            out[j] = float(np.abs(m.jnt_actfrcrange[j]).max())
+    per_joint = np.zeros(m.njnt)
+    limited = np.zeros(m.njnt, bool)
+    unlimited = np.zeros(m.njnt, bool)
+    for a in range(m.nu):
+        if int(m.actuator_trntype[a]) != int(mujoco.mjtTrn.mjTRN_JOINT):
+            continue
+        j = int(m.actuator_trnid[a, 0])
+        if m.actuator_forcelimited[a]:
+            per_joint[j] += float(np.abs(m.actuator_forcerange[a]).max() * abs(m.actuator_gear[a, 0]))
+            limited[j] = True
+        else:
+            unlimited[j] = True
+    ok = limited & ~unlimited
+    out[ok] = np.minimum(out[ok], per_joint[ok])
+    return out
 
 
 @dataclass(frozen=True)
@@ -194,12 +242,13 @@ class ExcitationResult:
     limits: Limits
     n_evaluations: int
     success: bool
+    max_force_ratio: float = 0.0  # largest |u_j| / force limit_j on the constraint grid
 
     def to_dict(self) -> dict:
         return {"trajectory": self.trajectory.to_dict(), "condition_number": self.condition_number,
                 "initial_condition_number": self.initial_condition_number,
                 "limits": self.limits.to_dict(), "n_evaluations": self.n_evaluations,
-                "success": self.success}
+                "success": self.success, "max_force_ratio": self.max_force_ratio}
 
 
 def _random_feasible(rng, n, K, frequency, limits: Limits, maps, grid_n: int) -> np.ndarray:
@@ -268,11 +317,36 @@ def optimize_excitation(
     if not np.isfinite(frequency) or frequency <= 0:
         raise ParameterError("frequency", f"must be a positive number of Hz, got {frequency}")
     base = base or base_parameters(reg)
-    n, K = reg.n_joints, int(harmonics)
+    n = reg.n_joints
     limits = limits or default_limits(reg)
     if limits.q.shape[0] != n:
         raise ParameterError("limits", f"{limits.q.shape[0]} joints given, the model has {n}")
     rng = np.random.default_rng(seed)
+    force_max = torque_limits(reg.robot)
+    pi = reg.true_parameters()
+    t_con = np.arange(n_constraint_grid) / (frequency * n_constraint_grid)
+    for _attempt in range(5):
+        result = _design(reg, base, limits, int(harmonics), frequency, n_grid, n_constraint_grid,
+                         n_starts, max_iter, rng)
+        q, dq, ddq = result.trajectory(t_con)
+        u = reg(q, dq, ddq) @ pi
+        ratio = float(np.max(np.abs(u).max(axis=0) / force_max))
+        result = ExcitationResult(**{**vars(result), "max_force_ratio": ratio})
+        if ratio <= 1.0:
+            return result
+        # forces grow with speed^2 and acceleration: tighten both and design again
+        limits = Limits(limits.q, limits.dq * 0.8 / np.sqrt(ratio), limits.ddq * 0.8 / ratio)
+    raise ParameterError(
+        "limits", f"no excitation within the MJCF's force limits: the best design needs "
+        f"{ratio:.3g} x the allowed joint force even at |dq| <= {limits.dq.round(3).tolist()}, "
+        f"|ddq| <= {limits.ddq.round(3).tolist()} (gravity alone may exceed them)"
+    )
+
+
+def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
+            n_constraint_grid: int, n_starts: int, max_iter: int, rng) -> ExcitationResult:
+    """One SLSQP design within the kinematic ``limits`` (see :func:`optimize_excitation`)."""
+    n = reg.n_joints
     period = 1.0 / frequency
     t_obj = np.arange(n_grid) * period / n_grid
     t_con = np.arange(n_constraint_grid) * period / n_constraint_grid
