@@ -259,3 +259,26 @@ def test_excitation_respects_joint_ranges_and_force_limits():
     weak = TorqueRegressor(mujoco.MjSpec.from_string(ARM2_FORCE.format(f1=3, f2=4)))
     with pytest.raises(ParameterError, match="force limits"):
         optimize_excitation(weak, seed=1, **small)
+
+
+def test_plot_dir_that_is_a_file_is_refused_before_any_work(tmp_path, capsys, course_data_path):
+    target = tmp_path / "taken"
+    target.write_text("x")
+    code, captured = _run(["identify", "--model", "spinbot", "--data", str(course_data_path),
+                           "--plot", str(target)], capsys)
+    assert code == 2
+    _one_error_line(captured, "not a directory")
+    assert target.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def test_cli_physical_on_zero_data_is_not_plausible(tmp_path, capsys):
+    ds = exact_dataset("pend2d", 50, seed=0)
+    zero = TorqueDataset(np.zeros_like(ds.q), np.zeros_like(ds.dq), np.zeros_like(ds.ddq),
+                         np.zeros_like(ds.u), joint_names=ds.joint_names, units=ds.units)
+    data = save_dataset(zero, tmp_path / "zero.npz")
+    code, captured = _run(["identify", "--model", "pend2d", "--data", str(data), "--method",
+                           "physical", "--json"], capsys)
+    assert code == 0
+    out = json.loads(captured.out)
+    assert out["plausible"] is False and out["violations"][0].startswith("not identifiable")
+    assert "RuntimeWarning" not in captured.err
