@@ -34,7 +34,7 @@ _WHERE = {
     "HybridGP": "estimators",
     "IdentifiabilityWarning": "estimators",
     "PhysicalLS": "estimators",
-    "SheetLS": "sheet",
+    "SheetLS": "estimators",
     "nmse": "metrics",
     "relative_error": "metrics",
     "violations": "plausibility",
