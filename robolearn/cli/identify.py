@@ -46,7 +46,7 @@ def register(subparsers) -> None:
                        help=f"identify {what} per joint; default: exactly when the MJCF declares "
                             f"a non-zero {key}")
     p.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL",
-                   help="cvxpy solver of --method physical and of the plausibility check")
+                   help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the random states that define the base parameters (and of the "
                         "GP subsets of --method hybrid); an integer >= 0")
@@ -191,8 +191,6 @@ def run(args) -> int:
         sys.stderr.write(f"warning: {note}\n")
     if args.json:
         print(dumps(out))
-        return 0
-    if args.quiet:
         return 0
     print(f"{args.method} identification of {args.model} from {out['training_samples']} samples")
     width = max(len(k) for k in out["base_parameters"])
