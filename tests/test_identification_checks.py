@@ -116,9 +116,12 @@ def test_physical_violations_name_the_body():
 
 
 @pytest.mark.parametrize("method", ["ols", "wls", "physical", "sheet"])
-def test_values_near_1e300_are_refused_with_one_line(method, tmp_path, capsys):
+def test_badly_scaled_values_are_refused_with_one_line(method, tmp_path, capsys):
     ds = exact_dataset("spinbot", 200, seed=1)
-    huge = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u * 1e300, joint_names=ds.joint_names,
+    with pytest.raises(ParameterError, match="badly scaled"):  # near 1e300, in the library
+        OLS("spinbot").fit(ds.X, ds.u * 1e300)
+    # torques of 1e10 N pass any reader's sanity bound but not the least squares'
+    huge = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u * 1e9, joint_names=ds.joint_names,
                          units=ds.units)
     data = save_dataset(huge, tmp_path / "huge.npz")
     code, captured = _run(["identify", "--model", "spinbot", "--data", str(data), "--method",

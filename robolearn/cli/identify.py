@@ -80,6 +80,35 @@ def _is_spinbot(robot) -> bool:
     return robot.n_joints == 3 and tuple(robot.joint_types) == ("slide", "hinge", "slide")
 
 
+def _apply_metadata(robot, ds):
+    """What a simulated data set's metadata says the fit must account for.
+
+    Returns ``(data set to fit, added friction per kind, notes)``: a recorded constraint
+    force channel is added back to ``u`` (``u + constraint_force`` is what the rigid-body
+    model explains); friction added by the simulator on top of the file's (``viscous_added``,
+    ``coulomb_added``) switches its columns on; constraint-contaminated data are noted.
+    """
+    from robolearn.dataset import TorqueDataset
+
+    meta = dict(getattr(ds, "metadata", None) or {})
+    notes, added = [], {}
+    for key, flag in (("viscous_added", "viscous"), ("coulomb_added", "coulomb")):
+        vals = np.asarray(meta.get(key, []), dtype=float).ravel()
+        if vals.size == robot.n_joints and np.all(np.isfinite(vals)) and np.any(vals != 0):
+            added[flag] = vals
+    fc = getattr(ds, "constraint_force", None)
+    if fc is not None:
+        fc = np.asarray(fc, dtype=float)
+        active = int(np.any(fc != 0, axis=1).sum())
+        notes.append(f"{active} of {ds.n_samples} samples carry a recorded constraint force "
+                     "(contact, joint limit or equality); fitting u + constraint_force")
+        ds = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u + fc, ds.rate, ds.joint_names, ds.units)
+    elif meta.get("constraint_contaminated"):
+        notes.append("the data set's metadata flags constraint-contaminated samples without a "
+                     "constraint force channel: their torques are not explained by the model")
+    return ds, added, notes
+
+
 def identify(model, data, *, fmt=None, method="ols", armature=None, viscous=None, coulomb=None,
              solver="CLARABEL", seed=0, holdout=0.0, truth=False) -> tuple[dict, object, object]:
     """The whole ``identify`` pipeline: returns ``(result dict, estimator, evaluation data)``.
@@ -114,6 +143,13 @@ def identify(model, data, *, fmt=None, method="ols", armature=None, viscous=None
     ds = load_dataset(data, fmt, n_joints=3 if method == "sheet" else None)
     check_dataset(robot, ds, source=str(data), model=str(model))
     notes = range_warnings(robot, ds.q)
+    meta = {str(k): v for k, v in dict(getattr(ds, "metadata", None) or {}).items()}
+    ds, added, more = _apply_metadata(robot, ds)
+    notes += more
+    if "viscous" in added and viscous is None:
+        viscous = True  # friction simulated on top of the file's: its columns are needed
+    if "coulomb" in added and coulomb is None:
+        coulomb = True
     train, test = ds, None
     if holdout > 0:
         split = round(ds.n_samples * (1 - holdout))
@@ -163,9 +199,17 @@ def identify(model, data, *, fmt=None, method="ols", armature=None, viscous=None
     else:
         notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE")
     if truth:
-        cmp = compare_to_truth(est, None if test is None else test.X, None if test is None else test.u)
+        pi = None
+        if added:  # the simulated model: the file's parameters plus the recorded friction
+            reg = rbd.regressor_
+            pi = reg.true_parameters()
+            for flag, prefix in (("viscous", "Fv"), ("coulomb", "Fc")):
+                if flag in added and f"{prefix}_{robot.joint_names[0]}" in reg.names:
+                    for j, name in enumerate(robot.joint_names):
+                        pi[reg.names.index(f"{prefix}_{name}")] += added[flag][j]
+        cmp = compare_to_truth(est, None if test is None else test.X, None if test is None else test.u,
+                               true_parameters=pi)
         out["truth"] = cmp
-    meta = getattr(ds, "metadata", None)
     if meta:
         out["data_metadata"] = meta
     out["warnings"] = notes

@@ -155,19 +155,23 @@ def exact_dataset(
                          units=joint_units(robot))
 
 
-def compare_to_truth(est, X_test=None, U_test=None) -> dict:
+def compare_to_truth(est, X_test=None, U_test=None, *, true_parameters=None) -> dict:
     """A fitted rigid-body estimator against the model's own parameters.
 
-    Returns ``relative_base_error`` (``|theta - K pi_true| / |K pi_true|`` over the
-    identified base parameters), the per-parameter ``truth`` and ``estimate`` and, with
-    held-out data, ``heldout_nmse`` per joint and ``heldout_relative_error``
-    (``|U_hat - U| / |U|``).
+    Returns ``relative_base_error`` (``|theta - K pi_true| / |K pi_true|``), the
+    per-parameter ``truth`` and ``estimate`` and, with held-out data, ``heldout_nmse`` per
+    joint and ``heldout_relative_error`` (``|U_hat - U| / |U|``). ``true_parameters``
+    (standard, in the regressor's order) replaces ``regressor_.true_parameters()``, e.g.
+    when the simulation added friction to the file's.
     """
     rbd = getattr(est, "rbd_", est)
     reg: TorqueRegressor = rbd.regressor_
     if rbd.fixed_index_.size:
         raise ParameterError("est", "a fit with fixed parameters has no ground truth to compare")
-    truth = rbd.base_.project(reg.true_parameters())
+    pi = reg.true_parameters() if true_parameters is None else np.asarray(true_parameters, float)
+    if pi.shape != (reg.n_parameters,):
+        raise ParameterError("true_parameters", f"expected {reg.n_parameters} values, got {pi.shape}")
+    truth = rbd.base_.project(pi)
     theta = np.asarray(rbd.base_parameters_, dtype=float)
     out = {
         "relative_base_error": relative_error(theta, truth),
