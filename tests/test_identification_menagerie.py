@@ -138,3 +138,36 @@ def test_panda_finger_coupling_is_off_in_the_data_and_would_bias_it(capsys, tmp_
     assert main(["identify", "--model", name, "--data", str(path), "--json"]) == 0
     captured = capsys.readouterr()
     assert "finger_joint" in captured.err and "far above the noise level" in captured.err
+
+
+_FIELDS = getattr(__import__("robolearn.dataset", fromlist=["TorqueDataset"]).TorqueDataset,
+                  "__dataclass_fields__", {})
+
+
+@pytest.mark.skipif("metadata" not in _FIELDS, reason="needs the simulator's data-set metadata")
+@pytest.mark.parametrize("name", ["menagerie/panda_nohand", "menagerie/ur5e"])
+def test_simulate_then_identify_recovers_the_truth(name, tmp_path, capsys):
+    data = tmp_path / "sim.npz"
+    assert main(["simulate", "--model", name, "--samples", "3000", "--seed", "1", "--out",
+                 str(data), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["identify", "--model", name, "--data", str(data), "--holdout", "0.3",
+                 "--truth", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["truth"]["relative_base_error"] < 1e-8
+    assert out["truth"]["heldout_relative_error"] < 1e-8 and out["plausible"] is True
+
+
+@pytest.mark.skipif("constraint_force" not in _FIELDS, reason="needs the constraint-force channel")
+def test_panda_hand_constraint_force_channel_is_added_back(tmp_path, capsys):
+    data = tmp_path / "hand.npz"
+    assert main(["simulate", "--model", "menagerie/panda", "--samples", "1500", "--seed", "2",
+                 "--keep-constrained", "--out", str(data), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["identify", "--model", "menagerie/panda", "--data", str(data), "--holdout",
+                 "0.3", "--truth", "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert "fitting u + constraint_force" in captured.err
+    assert out["data_metadata"]["constraints"] == "kept"
+    assert out["truth"]["relative_base_error"] < 1e-8 and out["plausible"] is True
