@@ -94,8 +94,13 @@ def test_plausible_is_set_in_fit_and_updated_by_a_refit():
     assert est.plausible_ is True and est.violations_ == []
     est.fit(ds.X, -ds.u)  # flipped torques: gravity points up, inertias negative
     assert est.plausible_ is False and est.violations_
-    assert "no physically consistent parameters" in est.violations_[0]
+    assert any("no physically consistent parameters" in v for v in est.violations_)
     assert "plausible_" in vars(est)  # a fitted attribute, not a lazily cached property
+    spin = exact_dataset("spinbot", 300, seed=0)
+    flipped = OLS("spinbot").fit(spin.X, -spin.u)
+    assert "body arm: negative mass -1.5 kg (base parameter m_arm)" in flipped.violations_
+    assert any(v.startswith("bodies carriage, turntable: negative total mass")
+               for v in flipped.violations_)
 
 
 def test_physical_violations_name_the_body():

@@ -144,8 +144,34 @@ def base_violations(
         return [f"plausibility undecided: solver {solver} returned status {problem.status}"]
     if problem.value <= rtol * scale:
         return []
+    out = _sign_violations(base, theta, scale)
     dist = np.abs(base.projection @ np.asarray(pi.value)[free] - theta)
     worst = np.argsort(dist)[::-1][: min(3, dist.size)]
     named = "; ".join(f"{base.names[i]} (off by {dist[i]:.3g})" for i in worst if dist[i] > rtol * scale)
-    return [f"no physically consistent parameters reproduce these base parameters; closest "
-            f"consistent set misses {named}"]
+    return [*out, f"no physically consistent parameters reproduce these base parameters; "
+                  f"closest consistent set misses {named}"]
+
+
+_NON_NEGATIVE = {"m": "mass", "Ia": "armature", "Fv": "viscous friction", "Fc": "Coulomb friction"}
+
+
+def _sign_violations(base, theta: np.ndarray, scale: float) -> list[str]:
+    """Base parameters that are sums of masses (or of one joint's armature/friction) with
+    positive weights, yet negative: named per body or joint."""
+    out = []
+    for k, row in enumerate(base.projection):
+        nz = np.flatnonzero(row)
+        kinds = {base.standard_names[i].split("_", 1)[0] for i in nz}
+        if len(kinds) != 1 or np.any(row[nz] <= 0) or theta[k] >= -1e-9 * scale:
+            continue
+        kind = kinds.pop()
+        if kind not in _NON_NEGATIVE:
+            continue
+        owners = [base.standard_names[i].split("_", 1)[1] for i in nz]
+        one, many = ("body", "bodies") if kind == "m" else ("joint", "joints")
+        who = f"{one} {owners[0]}" if len(owners) == 1 else f"{many} {', '.join(owners)}"
+        unit = " kg" if kind == "m" else ""
+        total = "" if len(owners) == 1 else "total "
+        out.append(f"{who}: negative {total}{_NON_NEGATIVE[kind]} {theta[k]:.4g}{unit} (base "
+                   f"parameter {base.names[k]})")
+    return out
