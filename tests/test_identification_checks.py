@@ -290,3 +290,22 @@ def test_cli_physical_on_zero_data_is_not_plausible(tmp_path, capsys):
     out = json.loads(captured.out)
     assert out["plausible"] is False and out["violations"][0].startswith("not identifiable")
     assert "RuntimeWarning" not in captured.err
+
+
+def test_default_columns_follow_the_file_for_friction_loss_too():
+    import mujoco
+
+    from robolearn.identification import random_states
+
+    xml = ARM3.replace('<joint name="h2" type="hinge" axis="0 1 0"/>',
+                       '<joint name="h2" type="hinge" axis="0 1 0" frictionloss="0.4" damping="0.2"/>')
+    reg = TorqueRegressor(mujoco.MjSpec.from_string(xml))
+    assert (reg.armature, reg.viscous, reg.coulomb) == (False, True, True)
+    q, dq, ddq = random_states(reg.robot, 200, 3)
+    dq = np.where(np.abs(dq) < 0.1, 0.1 * np.sign(dq + 1e-300), dq)  # saturated friction
+    m = reg.robot.mj_model  # friction loss stays a constraint; contacts and limits go
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT)
+    np.testing.assert_allclose(reg(q, dq, ddq) @ reg.true_parameters(),
+                               reg.robot.mj_inverse(q, dq, ddq), atol=1e-9)
+    with pytest.raises(ParameterError, match="coulomb"):
+        TorqueRegressor("spinbot", coulomb="yes")
