@@ -94,8 +94,13 @@ def test_plausible_is_set_in_fit_and_updated_by_a_refit():
     assert est.plausible_ is True and est.violations_ == []
     est.fit(ds.X, -ds.u)  # flipped torques: gravity points up, inertias negative
     assert est.plausible_ is False and est.violations_
-    assert "no physically consistent parameters" in est.violations_[0]
+    assert any("no physically consistent parameters" in v for v in est.violations_)
     assert "plausible_" in vars(est)  # a fitted attribute, not a lazily cached property
+    spin = exact_dataset("spinbot", 300, seed=0)
+    flipped = OLS("spinbot").fit(spin.X, -spin.u)
+    assert "body arm: negative mass -1.5 kg (base parameter m_arm)" in flipped.violations_
+    assert any(v.startswith("bodies carriage, turntable: negative total mass")
+               for v in flipped.violations_)
 
 
 def test_physical_violations_name_the_body():
@@ -116,9 +121,12 @@ def test_physical_violations_name_the_body():
 
 
 @pytest.mark.parametrize("method", ["ols", "wls", "physical", "sheet"])
-def test_values_near_1e300_are_refused_with_one_line(method, tmp_path, capsys):
+def test_badly_scaled_values_are_refused_with_one_line(method, tmp_path, capsys):
     ds = exact_dataset("spinbot", 200, seed=1)
-    huge = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u * 1e300, joint_names=ds.joint_names,
+    with pytest.raises(ParameterError, match="badly scaled"):  # near 1e300, in the library
+        OLS("spinbot").fit(ds.X, ds.u * 1e300)
+    # torques of 1e10 N pass any reader's sanity bound but not the least squares'
+    huge = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u * 1e9, joint_names=ds.joint_names,
                          units=ds.units)
     data = save_dataset(huge, tmp_path / "huge.npz")
     code, captured = _run(["identify", "--model", "spinbot", "--data", str(data), "--method",
@@ -223,3 +231,81 @@ def test_physical_scale_check_happens_before_the_solver():
     ds = exact_dataset("spinbot", 50, seed=0)
     with pytest.raises(ParameterError, match="badly scaled"):
         PhysicalLS("spinbot").fit(ds.X * 1e300, ds.u)
+
+
+ARM2_FORCE = """<mujoco model="arm2_force">
+  <worldbody>
+    <body name="l1"><joint name="j1" axis="0 1 0" range="-1.5 1.5"/>
+      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.03" mass="1"/>
+      <body name="l2" pos="0.5 0 0"><joint name="j2" axis="0 1 0" range="-1.5 1.5"/>
+        <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.03" mass="1"/>
+      </body></body>
+  </worldbody>
+  <actuator>
+    <motor joint="j1" forcerange="-{f1} {f1}"/>
+    <motor joint="j2" forcerange="-{f2} {f2}"/>
+  </actuator>
+</mujoco>"""
+
+
+def test_excitation_respects_joint_ranges_and_force_limits():
+    import mujoco
+
+    from robolearn.identification.excitation import default_limits, optimize_excitation, torque_limits
+
+    small = {"harmonics": 2, "n_starts": 1, "max_iter": 10, "n_grid": 30, "n_constraint_grid": 60}
+    reg = TorqueRegressor(mujoco.MjSpec.from_string(ARM2_FORCE.format(f1=16, f2=5)))
+    np.testing.assert_array_equal(torque_limits(reg.robot), [16.0, 5.0])
+    lim = default_limits(reg)
+    assert np.all(lim.q[:, 0] >= -1.5 + 0.15 - 1e-12) and np.all(lim.q[:, 1] <= 1.5 - 0.15 + 1e-12)
+    res = optimize_excitation(reg, seed=1, **small)
+    assert 0 < res.max_force_ratio <= 1.0
+    q, dq, ddq = res.trajectory(np.linspace(0, 2, 300))
+    assert np.all(np.abs(q) <= 1.35 + 1e-9)
+    assert np.all(np.abs(reg(q, dq, ddq) @ reg.true_parameters()).max(axis=0) <= [16.0, 5.0])
+    # a horizontal arm: gravity alone (9.81 N m at joint 1 near q = 0) exceeds 3 N m
+    weak = TorqueRegressor(mujoco.MjSpec.from_string(ARM2_FORCE.format(f1=3, f2=4)))
+    with pytest.raises(ParameterError, match="force limits"):
+        optimize_excitation(weak, seed=1, **small)
+
+
+def test_plot_dir_that_is_a_file_is_refused_before_any_work(tmp_path, capsys, course_data_path):
+    target = tmp_path / "taken"
+    target.write_text("x")
+    code, captured = _run(["identify", "--model", "spinbot", "--data", str(course_data_path),
+                           "--plot", str(target)], capsys)
+    assert code == 2
+    _one_error_line(captured, "not a directory")
+    assert target.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def test_cli_physical_on_zero_data_is_not_plausible(tmp_path, capsys):
+    ds = exact_dataset("pend2d", 50, seed=0)
+    zero = TorqueDataset(np.zeros_like(ds.q), np.zeros_like(ds.dq), np.zeros_like(ds.ddq),
+                         np.zeros_like(ds.u), joint_names=ds.joint_names, units=ds.units)
+    data = save_dataset(zero, tmp_path / "zero.npz")
+    code, captured = _run(["identify", "--model", "pend2d", "--data", str(data), "--method",
+                           "physical", "--json"], capsys)
+    assert code == 0
+    out = json.loads(captured.out)
+    assert out["plausible"] is False and out["violations"][0].startswith("not identifiable")
+    assert "RuntimeWarning" not in captured.err
+
+
+def test_default_columns_follow_the_file_for_friction_loss_too():
+    import mujoco
+
+    from robolearn.identification import random_states
+
+    xml = ARM3.replace('<joint name="h2" type="hinge" axis="0 1 0"/>',
+                       '<joint name="h2" type="hinge" axis="0 1 0" frictionloss="0.4" damping="0.2"/>')
+    reg = TorqueRegressor(mujoco.MjSpec.from_string(xml))
+    assert (reg.armature, reg.viscous, reg.coulomb) == (False, True, True)
+    q, dq, ddq = random_states(reg.robot, 200, 3)
+    dq = np.where(np.abs(dq) < 0.1, 0.1 * np.sign(dq + 1e-300), dq)  # saturated friction
+    m = reg.robot.mj_model  # friction loss stays a constraint; contacts and limits go
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT)
+    np.testing.assert_allclose(reg(q, dq, ddq) @ reg.true_parameters(),
+                               reg.robot.mj_inverse(q, dq, ddq), atol=1e-9)
+    with pytest.raises(ParameterError, match="coulomb"):
+        TorqueRegressor("spinbot", coulomb="yes")
