@@ -44,6 +44,8 @@ import numpy as np
 from robolearn.errors import ParameterError
 from robolearn.exploration.estimators import episode_gradient, step_gradient
 from robolearn.exploration.step_based import StepBasedThrow
+from robolearn.policy_search.config import PROFILES, check_fields
+from robolearn.policy_search.optimizers import SearchMethod
 from robolearn.policy_search.runner import confidence_interval
 from robolearn.progress import progress
 from robolearn.throw import ThrowEnv
@@ -52,7 +54,9 @@ __all__ = [
     "FULL",
     "METHODS",
     "QUICK",
+    "EpisodeLearner",
     "LearnConfig",
+    "StepLearner",
     "curve_summary",
     "gradient_variance",
     "learn",
@@ -70,31 +74,13 @@ LABELS = {
 }
 
 
-def _check_method(method: str) -> str:
-    if method not in METHODS:
-        raise ParameterError("method", f"must be one of {METHODS}, got {method!r}")
-    return method
-
-
-def _positive_int(name: str, value) -> int:
-    if not isinstance(value, int | np.integer) or value < 1:
-        raise ParameterError(name, f"must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
-def _positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
-    return v
-
-
 @dataclass(frozen=True)
 class LearnConfig:
-    """One learning experiment (all trials of one method).
+    """One learning experiment (all trials of one method); validated on construction.
+
+    The fields and their checks use the policy-search configuration machinery
+    (:mod:`robolearn.policy_search.config`), so a bad value raises the same
+    :class:`~robolearn.errors.ParameterError` naming the field.
 
     Attributes
     ----------
@@ -112,27 +98,107 @@ class LearnConfig:
         Initial mean (zeros, as in the course).
     """
 
-    method: str
-    alpha: float
-    sigma: float
-    trials: int = 10
-    iterations: int = 100
-    episodes: int = 25
-    seed: int = 0
-    profile: str = "course"
+    method: str = field(metadata={"check": "choice", "choices": METHODS, "help": "learner"})
+    alpha: float = field(metadata={"check": "positive", "help": "normalised step length"})
+    sigma: float = field(metadata={"check": "positive", "help": "exploration noise"})
+    trials: int = field(default=10, metadata={"check": "count", "help": "trials"})
+    iterations: int = field(default=100, metadata={"check": "count", "help": "iterations"})
+    episodes: int = field(default=25, metadata={"check": "count", "help": "episodes per iteration"})
+    seed: int = field(default=0, metadata={"check": "seed", "help": "seed"})
+    profile: str = field(default="course", metadata={"check": "choice", "choices": PROFILES,
+                                                     "help": "throw profile"})
     mu0: tuple[float, ...] = field(default=(0.0,) * 10)
 
-    def validate(self) -> LearnConfig:
-        _check_method(self.method)
-        _positive("alpha", self.alpha)
-        _positive("sigma", self.sigma)
-        _positive_int("trials", self.trials)
-        _positive_int("iterations", self.iterations)
-        if _positive_int("episodes", self.episodes) < 2:
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.episodes < 2:
             raise ParameterError("episodes", "the mean baseline needs at least 2 episodes")
         if len(self.mu0) != 10 or not np.all(np.isfinite(self.mu0)):
             raise ParameterError("mu0", "must be 10 finite numbers")
+
+    def validate(self) -> LearnConfig:
+        """Return self (construction validated every field)."""
         return self
+
+
+def _positive(name: str, value) -> float:
+    """A finite number > 0 (the check of the configurations, for plain arguments)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"must be a number, got {value!r}") from None
+    if not (np.isfinite(v) and v > 0):
+        raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
+    return v
+
+
+def _positive_int(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ParameterError(name, f"must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _normalised(g: np.ndarray) -> np.ndarray:
+    """``g / ||g||`` (0 where the norm is 0 or not finite): the step direction of every learner."""
+    norm = np.linalg.norm(g[None, :], axis=1)[0]  # the row-wise norm, as for a batch of learners
+    return g / norm if np.isfinite(norm) and norm > 0 else np.zeros_like(g)
+
+
+class EpisodeLearner(SearchMethod):
+    """Parameter-space exploration: the course's estimator with a normalised step (ask/tell).
+
+    A :class:`~robolearn.policy_search.optimizers.SearchMethod` like the runner's:
+    :meth:`ask` samples ``theta_i ~ N(mu, sigma^2 I)`` from the trial's generator,
+    :meth:`tell` takes the returns, estimates the likelihood-ratio gradient with the mean
+    baseline and moves ``mu <- mu + alpha g / ||g||``.
+    """
+
+    name = "episode"
+
+    def __init__(self, mu0, sigma: float, episodes: int, *, alpha: float,
+                 seed: int | np.random.Generator = 0, leave_one_out: bool = False) -> None:
+        super().__init__(mu0, sigma, episodes, seed)
+        self.alpha = float(alpha)
+        self.noise = float(sigma)
+        self.leave_one_out = bool(leave_one_out)
+
+    def gradient(self, thetas: np.ndarray, returns: np.ndarray) -> np.ndarray:
+        return episode_gradient(thetas, self.dist.mu, self.noise, returns,
+                                leave_one_out=self.leave_one_out)
+
+    def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
+        self.dist.mu = self.dist.mu + self.alpha * _normalised(self.gradient(thetas, returns))
+
+
+class StepLearner:
+    """Step-based exploration: Gaussian torque noise at every control step (ask/tell).
+
+    :meth:`ask` draws the noise ``(episodes, T, 2)`` for throws of the current mean;
+    :meth:`tell` takes the throws' per-step scores and rewards, estimates the gradient
+    (REINFORCE or G(PO)MDP, mean baselines) and takes the normalised step. Not an
+    episodic :class:`SearchMethod`: the estimators need the per-step rewards, which the
+    episodic objective protocol ``(rewards, diverged)`` does not carry.
+    """
+
+    def __init__(self, method: str, mu0, sigma: float, episodes: int, n_steps: int, *,
+                 alpha: float, seed: int | np.random.Generator = 0) -> None:
+        self.name = method
+        self.mean = np.array(mu0, dtype=float)
+        self.noise, self.alpha = float(sigma), float(alpha)
+        self.samples, self.n_steps = int(episodes), int(n_steps)
+        self.rng = np.random.default_rng(seed)
+
+    def ask(self) -> np.ndarray:
+        return self.noise * self.rng.standard_normal((self.samples, self.n_steps, 2))
+
+    def gradients(self, scores: np.ndarray, step_rewards: np.ndarray,
+                  methods: tuple[str, ...], leave_one_out: bool = False) -> dict[str, np.ndarray]:
+        return {m: step_gradient(m, scores, step_rewards, "mean", leave_one_out=leave_one_out)
+                for m in methods}
+
+    def tell(self, scores: np.ndarray, step_rewards: np.ndarray) -> None:
+        g = self.gradients(scores, step_rewards, (self.name,))[self.name]
+        self.mean = self.mean + self.alpha * _normalised(g)
 
 
 _SIMS: dict[str, tuple[ThrowEnv, StepBasedThrow]] = {}
@@ -153,41 +219,39 @@ def _trial_rngs(seed: int, n: int, purpose: int) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in root.spawn(n)]
 
 
-def _estimate(
-    kind: str, mus: np.ndarray, sigma: float, episodes: int, rngs: list[np.random.Generator],
-    env: ThrowEnv, sb: StepBasedThrow, *, methods: tuple[str, ...] | None = None,
-    leave_one_out: bool = False,
-) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """One batch of ``episodes`` per row of ``mus``.
-
-    ``kind`` is ``"episode"`` or a step-based kind (``"step"``, ``"reinforce"``,
-    ``"gpomdp"``); ``methods`` lists the estimators to evaluate on the same
-    episodes (default: ``(kind,)``). Returns ``{method: gradients (K, P)}`` and
-    the returns ``(K, episodes)``.
-    """
-    k, p = mus.shape
-    methods = (kind,) if methods is None else methods
+def _learners(kind: str, mus: np.ndarray, sigma: float, episodes: int,
+              rngs: list[np.random.Generator], alpha: float, sb: StepBasedThrow) -> list:
     if kind == "episode":
-        eps = np.stack([r.standard_normal((episodes, p)) for r in rngs])  # (K, N, P)
-        thetas = mus[:, None, :] + sigma * eps
-        returns = env.rewards(thetas.reshape(k * episodes, p)).reshape(k, episodes)
-        grads = np.stack([episode_gradient(thetas[i], mus[i], sigma, returns[i],
-                                           leave_one_out=leave_one_out) for i in range(k)])
-        return {"episode": grads}, returns
+        return [EpisodeLearner(mu, sigma, episodes, alpha=alpha, seed=r)
+                for mu, r in zip(mus, rngs, strict=True)]
+    return [StepLearner(kind, mu, sigma, episodes, sb.n_steps, alpha=alpha, seed=r)
+            for mu, r in zip(mus, rngs, strict=True)]
+
+
+def _episodes(learners: list, env: ThrowEnv, sb: StepBasedThrow):
+    """One batched rollout of every learner's asked episodes.
+
+    Returns ``(asked, returns (K, N), scores (K, N, T, P) or None, step rewards or None)``.
+    """
+    k, n = len(learners), learners[0].samples
+    asked = [ln.ask() for ln in learners]
+    if isinstance(learners[0], EpisodeLearner):
+        returns = env.rewards(np.vstack(asked)).reshape(k, n)
+        return asked, returns, None, None
     t = sb.n_steps
-    noise = np.stack([sigma * r.standard_normal((episodes, t, 2)) for r in rngs])  # (K, N, T, 2)
-    thetas = np.repeat(mus, episodes, axis=0)
-    batch = sb.simulate(thetas, noise.reshape(k * episodes, t, 2))
-    scores = sb.scores(batch.noise, sigma).reshape(k, episodes, t, p)
-    step_r = batch.step_rewards.reshape(k, episodes, t)
-    out = {m: np.stack([step_gradient(m, scores[i], step_r[i], "mean",
-                                      leave_one_out=leave_one_out) for i in range(k)])
-           for m in methods}
-    return out, batch.rewards.reshape(k, episodes)
+    thetas = np.repeat(np.array([ln.mean for ln in learners]), n, axis=0)
+    batch = sb.simulate(thetas, np.stack(asked).reshape(k * n, t, 2))
+    p = thetas.shape[1]
+    scores = sb.scores(batch.noise, learners[0].noise).reshape(k, n, t, p)
+    return asked, batch.rewards.reshape(k, n), scores, batch.step_rewards.reshape(k, n, t)
 
 
 def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
-    """Run all trials of one method, vectorised over trials (one batched rollout per iteration).
+    """Run all trials of one method, batched over trials (one rollout per iteration).
+
+    Each trial is an ask/tell learner (:class:`EpisodeLearner`, :class:`StepLearner`)
+    with its own generator; every iteration evaluates the noise-free return of each
+    mean, then all trials' exploratory episodes in one batched call.
 
     Returns
     -------
@@ -200,24 +264,27 @@ def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
         ``diverged`` (trials,) bool; ``episodes`` (total budget
         used); ``wall_seconds``; ``config``.
     """
-    cfg.validate()
+    cfg = cfg.validate()
     env, sb = _Sims.get(cfg.profile)
-    rngs = _trial_rngs(cfg.seed, cfg.trials, 1)
     mus = np.tile(np.asarray(cfg.mu0, float), (cfg.trials, 1))
+    learners = _learners(cfg.method, mus, cfg.sigma, cfg.episodes,
+                         _trial_rngs(cfg.seed, cfg.trials, 1), cfg.alpha, sb)
     returns = np.empty((cfg.trials, cfg.iterations))
     mean_returns = np.empty((cfg.trials, cfg.iterations + 1))
     history = np.empty((cfg.trials, cfg.iterations + 1, mus.shape[1]))
     t0 = time.perf_counter()
     for it in progress(range(cfg.iterations), desc=desc or cfg.method):
+        mus = np.array([ln.mean for ln in learners])
         mean_returns[:, it] = env.rewards(mus)
         history[:, it] = mus
-        out, ret = _estimate(cfg.method, mus, cfg.sigma, cfg.episodes, rngs, env, sb)
-        grads = out[cfg.method]
+        asked, ret, scores, step_r = _episodes(learners, env, sb)
+        for i, ln in enumerate(learners):
+            if scores is None:
+                ln.tell(asked[i], ret[i])
+            else:
+                ln.tell(scores[i], step_r[i])
         returns[:, it] = ret.mean(axis=1)
-        norm = np.linalg.norm(grads, axis=1, keepdims=True)
-        ok = np.isfinite(norm) & (norm > 0)
-        step = np.where(ok, grads / np.where(ok, norm, 1.0), 0.0)
-        mus = mus + cfg.alpha * step
+    mus = np.array([ln.mean for ln in learners])
     mean_returns[:, -1] = env.rewards(mus)
     history[:, -1] = mus
     from robolearn.throw import DIVERGENCE_PENALTY
@@ -339,11 +406,16 @@ def gradient_variance(
     returns = []
     chunk = max(1, 2000 // episodes)  # at most ~2000 episodes per native call
     for lo in range(0, batches, chunk):
-        mus = np.tile(theta, (len(rngs[lo:lo + chunk]), 1))
-        out, r = _estimate(kind, mus, sigma, episodes, rngs[lo:lo + chunk], env, sb,
-                           methods=methods)
-        for m in methods:
-            grads[m].append(out[m])
+        part = rngs[lo:lo + chunk]
+        learners = _learners("episode" if kind == "episode" else "reinforce",
+                             np.tile(theta, (len(part), 1)), sigma, episodes, part, 1.0, sb)
+        asked, r, scores, step_r = _episodes(learners, env, sb)
+        for i, ln in enumerate(learners):
+            if scores is None:
+                grads["episode"].append(ln.gradient(asked[i], r[i])[None, :])
+            else:
+                for m, g in ln.gradients(scores[i], step_r[i], methods).items():
+                    grads[m].append(g[None, :])
         returns.append(r)
     ret_mean = float(np.mean(np.concatenate(returns)))
     rows = []

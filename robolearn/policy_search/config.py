@@ -38,8 +38,13 @@ def _f(default: Any, help: str, **meta: Any) -> Any:
     return field(default=default, metadata={"help": help, **meta})
 
 
-def _check_fields(obj: Any) -> None:
-    """Validate every field of a config dataclass from its metadata ``check``."""
+def check_fields(obj: Any) -> None:
+    """Validate every field of a config dataclass from its metadata ``check``.
+
+    ``check`` is one of ``bool``, ``choice`` (with ``choices``), ``positive``,
+    ``non_negative``, ``finite``, ``count`` (integer >= 1), ``seed`` (integer >= 0);
+    a failure raises :class:`ParameterError` naming the field.
+    """
     for f in fields(obj):
         kind = f.metadata.get("check")
         value = getattr(obj, f.name)
@@ -76,7 +81,7 @@ class MethodConfig:
     method = "base"
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        check_fields(self)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -210,7 +215,7 @@ class RunConfig:
     objective: dict[str, Any] | None = field(default=None, metadata={"help": "objective spec"})
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        check_fields(self)
         hyper = {n: getattr(self, n) for n in hyper_names()}
         cfg = method_config(self.method, **hyper)
         for name in hyper:
