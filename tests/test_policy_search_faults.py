@@ -159,9 +159,11 @@ def test_leftover_temporary_files_are_cleaned_on_resume(tmp_path):
     junk = [out / ".checkpoint.pkl.0123abcd.tmp", out / "log" / ".iter_0004.json.89ef.tmp"]
     for j in junk:
         j.write_bytes(b"partial")
+    mine = out / ".notes.tmp"  # not ours: left alone
+    mine.write_text("keep")
     resumed = run_experiment(CFG, out, objective=QUAD, resume=True)
     assert not any(j.exists() for j in junk)
-    assert not list(out.rglob("*.tmp"))
+    assert list(out.rglob("*.tmp")) == [mine]
     ref = run_experiment(CFG, None, objective=QUAD)
     assert resumed["final_mean_return"] == ref["final_mean_return"]
 

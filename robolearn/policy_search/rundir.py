@@ -141,11 +141,13 @@ class RunDir:
         self.release()
 
     def clean_temporaries(self) -> list[Path]:
-        """Remove the ``.NAME.<hex>.tmp`` files of interrupted atomic writes."""
+        """Remove the ``.NAME.<hex>.tmp`` files of interrupted atomic writes of our files."""
+        patterns = [(self.path, f".{name}.*.tmp") for name in (CHECKPOINT, CONFIG, SUMMARY, RESULTS)]
+        patterns.append((self.path / LOG_DIR, ".iter_*.json.*.tmp"))
         removed = []
-        for folder in (self.path, self.path / LOG_DIR):
+        for folder, pattern in patterns:
             if folder.is_dir():
-                for tmp in folder.glob(".*.tmp"):
+                for tmp in folder.glob(pattern):
                     tmp.unlink(missing_ok=True)
                     removed.append(tmp)
         return removed
