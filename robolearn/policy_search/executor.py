@@ -103,8 +103,8 @@ class Executor:
             try:
                 self.client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError) as exc:
-                raise ParameterError("scheduler", f"cannot connect to {scheduler}: "
-                                     f"{type(exc).__name__}") from None
+                why = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+                raise ParameterError("scheduler", f"cannot connect to {scheduler} ({why})") from None
             self.address = scheduler
             self.kind = "dask"
             self.slots = max(1, sum(self.client.nthreads().values()))
