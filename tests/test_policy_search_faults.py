@@ -145,7 +145,9 @@ def test_plot_of_corrupt_results_or_summary_is_one_error_line(tmp_path, capsys):
         assert _cli(["search", "plot", str(out), "--out", str(fig), "-q"]) == 2
         _one_error(capsys, "results.npz")
     (out / "results.npz").write_bytes(good)
-    for text in ("", "{", "[]"):
+    broken = json.loads((out / "summary.json").read_text())
+    broken["config"] = broken["config"] | {"alpha": None, "method": "natural"}
+    for text in ("", "{", "[]", json.dumps(broken)):
         (out / "summary.json").write_text(text)
         assert _cli(["search", "plot", str(out), "--out", str(fig), "-q"]) == 2
         _one_error(capsys, "summary.json")

@@ -289,6 +289,10 @@ def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
         raise DataFormatError(summary_path, f"corrupt summary ({exc})") from None
     if not isinstance(summary, dict) or not isinstance(summary.get("config"), dict):
         raise DataFormatError(summary_path, "not a run summary (no 'config')")
+    try:
+        RunConfig.from_dict(summary["config"])
+    except ParameterError as exc:
+        raise DataFormatError(summary_path, f"not a run configuration: {exc}") from None
     results = run_dir / RESULTS
     try:
         with np.load(results, allow_pickle=False) as data:
