@@ -56,6 +56,11 @@ def baseline_values(
     Row i holds the baseline used for sample i (all rows equal unless ``leave_one_out``).
     """
     scores, returns = _check(scores, returns, baseline)
+    return _baseline_values(scores, returns, baseline, leave_one_out)
+
+
+def _baseline_values(scores: np.ndarray, returns: np.ndarray, baseline: str,
+                     leave_one_out: bool) -> np.ndarray:
     n, p = scores.shape
     if baseline == "none":
         return np.zeros((n, p))
@@ -108,6 +113,6 @@ def likelihood_ratio_gradient(
     with np.errstate(over="ignore", invalid="ignore"):
         if baseline == "none":
             return scores.T @ returns / n
-        b = baseline_values(scores, returns, baseline, leave_one_out=leave_one_out)
+        b = _baseline_values(scores, returns, baseline, leave_one_out)
         adv = returns[:, None] - b
         return np.sum(scores * adv, axis=0) / n

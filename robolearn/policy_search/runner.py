@@ -166,7 +166,9 @@ def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[Any, A
     Works on arrays (trials, ...) and returns arrays; non-finite trials make the
     result non-finite (divergence is reported, not averaged away).
     """
-    from scipy import stats
+    # scipy.special.stdtrit is what scipy.stats.t.ppf evaluates (same numbers), without
+    # the seconds that importing scipy.stats costs every process
+    from scipy.special import stdtrit
 
     values = np.asarray(values, float)
     n = values.shape[0]
@@ -175,7 +177,7 @@ def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[Any, A
         if n < 2:
             half = np.full_like(mean, np.nan)
         else:
-            half = stats.t.ppf(0.5 + level / 2, n - 1) * np.std(values, axis=0, ddof=1) / np.sqrt(n)
+            half = stdtrit(n - 1, 0.5 + level / 2) * np.std(values, axis=0, ddof=1) / np.sqrt(n)
     return mean, mean - half, mean + half
 
 
