@@ -154,6 +154,19 @@ def test_plot_of_corrupt_results_or_summary_is_one_error_line(tmp_path, capsys):
     assert not fig.exists()
 
 
+def test_plot_refuses_bad_figure_paths(tmp_path, capsys):
+    out = tmp_path / "r"
+    run_experiment(CFG, out, objective=QUAD)
+    f = tmp_path / "file"
+    f.write_text("x")
+    (tmp_path / "d.png").mkdir()
+    for target, needle in ((tmp_path / "x.avi", "suffix"), (f / "sub.png", "not a directory"),
+                           ("", "not a figure"), (tmp_path / "d.png", "is a directory")):
+        assert _cli(["search", "plot", str(out), "--out", str(target), "-q"]) == 2
+        _one_error(capsys, needle)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.png", "file", "r"]
+
+
 def test_leftover_temporary_files_are_cleaned_on_resume(tmp_path):
     out = tmp_path / "r"
     _interrupted(out)

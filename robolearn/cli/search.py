@@ -180,8 +180,26 @@ def summary_line(summary: dict, out: str) -> str:
             f"{summary['episodes']} episodes in {summary['wall_seconds']:.1f} s -> {out}")
 
 
+def _check_figure_out(out: Path) -> None:
+    """Refuse a figure path that cannot be written, before any run is loaded."""
+    if str(out) in ("", ".") or out.name in ("", ".", ".."):
+        raise ParameterError("out", f"{str(out)!r} is not a figure file name")
+    if out.suffix.lower() not in (".png", ".pdf"):
+        raise ParameterError("out", f"{out}: the suffix must be .png or .pdf (both are written)")
+    for p in (out.with_suffix(".png"), out.with_suffix(".pdf")):
+        if p.is_dir():
+            raise ParameterError("out", f"{p} is a directory")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ParameterError("out", f"{out}: {parent} is not a directory")
+            break
+
+
 def _plot(args: argparse.Namespace) -> int:
     from robolearn.policy_search.plots import plot_runs
+
+    _check_figure_out(args.out)
 
     paths = plot_runs(args.runs, args.out, symlog=args.symlog, title=args.title)
     if args.json:
