@@ -51,19 +51,29 @@ def _per_config(configs: list[RunConfig]) -> float:
     return time.perf_counter() - t
 
 
+def _interleaved(profile: str, iterations: int, reps: int) -> tuple[float, float, float, int]:
+    """Batched, per-trial and per-configuration times, measured in alternation.
+
+    Each of ``reps`` rounds runs all three on ``iterations`` iterations, so a change of
+    the machine's load during the benchmark affects the three alike.
+    """
+    configs = _configs(profile, iterations)
+    times = [0.0, 0.0, 0.0]
+    for _ in range(reps):
+        for k, f in enumerate((_batched, _per_trial, _per_config)):
+            times[k] += f(configs)
+    return times[0], times[1], times[2], reps * sum(c.episodes for c in configs)
+
+
 def run(quick: bool) -> list[dict]:
-    iterations = 20 if quick else 100
-    course = _configs("course", iterations)
-    episodes = sum(c.episodes for c in course)
-    scale = 150_000 / episodes
+    iterations, reps = (10, 1) if quick else (20, 5)
     _batched(_configs("course", 2))  # warm-up: model building, packing, imports
-    batched = _batched(course)
-    per_trial = _per_trial(course)
-    per_config = _per_config(course)
+    batched, per_trial, per_config, episodes = _interleaved("course", iterations, reps)
+    scale = 150_000 / episodes
     rows = [
-        {"benchmark": "policy_search", "case": f"course set, 6 runs x 10 x {iterations} x 25 "
-         f"({episodes} episodes), 1500 episodes per call, run folders included",
-         "value": batched * scale, "unit": "s (per 150k episodes)",
+        {"benchmark": "policy_search", "case": f"course set, 6 runs x 10 trials x 25 episodes, "
+         f"{reps} x {iterations} iterations ({episodes} episodes), 1500 episodes per call, "
+         "run folders included", "value": batched * scale, "unit": "s (per 150k episodes)",
          "baseline": f"each trial on its own, 25 episodes per call ({per_trial * scale:.1f} s)",
          "ratio": per_trial / batched, "target": "< 6 s for 150k episodes"},
         {"benchmark": "policy_search", "case": "course set, batched across configurations",
@@ -71,16 +81,14 @@ def run(quick: bool) -> list[dict]:
          "baseline": f"each configuration on its own, 250 per call ({per_config * scale:.1f} s)",
          "ratio": per_config / batched, "target": "info"},
     ]
-    phys_it = 1 if quick else 3
-    physical = _configs("physical", phys_it)
-    _batched(_configs("physical", 1)) if not quick else None
-    p_eps = sum(c.episodes for c in physical)
-    p_batched = _batched(physical)
-    p_trial = _per_trial(physical)
-    rows.append({"benchmark": "policy_search", "case": f"physical set, 6 x 10 x {phys_it} x 25 "
-                 f"({p_eps} episodes), projected to 150k episodes",
-                 "value": p_batched * 150_000 / p_eps, "unit": "s (per 150k episodes)",
-                 "baseline": f"each trial on its own ({p_trial * 150_000 / p_eps:.0f} s)",
+    _batched(_configs("physical", 1))
+    p_batched, p_trial, p_config, p_eps = _interleaved("physical", 1, 1 if quick else 2)
+    p_scale = 150_000 / p_eps
+    rows.append({"benchmark": "policy_search", "case": f"physical set, 6 x 10 x 25 episodes on "
+                 f"{p_eps // 1500} iterations, projected to 150k episodes",
+                 "value": p_batched * p_scale, "unit": "s (per 150k episodes)",
+                 "baseline": f"each trial on its own ({p_trial * p_scale:.0f} s; each "
+                 f"configuration on its own {p_config * p_scale:.0f} s)",
                  "ratio": p_trial / p_batched, "target": "info"})
     return rows
 
