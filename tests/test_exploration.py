@@ -205,6 +205,34 @@ def test_learning_improves_and_is_jsonable():
     json.loads(dumps(res))
 
 
+def test_learners_are_ask_tell_methods_with_a_normalised_step(sb):
+    from robolearn.exploration.compare import EpisodeLearner, StepLearner
+    from robolearn.policy_search.optimizers import SearchMethod
+
+    env = ThrowEnv("course")
+    ep = EpisodeLearner(np.zeros(10), 10.0, 8, alpha=30.0, seed=1)
+    assert isinstance(ep, SearchMethod)
+    th = ep.ask()
+    assert th.shape == (8, 10)
+    r = env.rewards(th)
+    g = episode_gradient(th, np.zeros(10), 10.0, r)
+    ep.tell(th, r)
+    np.testing.assert_allclose(ep.mean, 30.0 * g / np.linalg.norm(g), rtol=1e-12)
+    with pytest.raises(ParameterError, match="returns"):
+        ep.tell(th, r[:3])
+    st = StepLearner("gpomdp", np.zeros(10), 5.0, 6, sb.n_steps, alpha=20.0, seed=2)
+    noise = st.ask()
+    batch = sb.simulate(np.zeros((6, 10)), noise)
+    scores = sb.scores(batch.noise, 5.0)
+    g = step_gradient("gpomdp", scores, batch.step_rewards)
+    st.tell(scores, batch.step_rewards)
+    np.testing.assert_allclose(st.mean, 20.0 * g / np.linalg.norm(g), rtol=1e-12)
+    # a zero gradient (all returns equal) leaves the mean where it is
+    flat = EpisodeLearner(np.ones(10), 1.0, 4, alpha=5.0, seed=0)
+    flat.tell(flat.ask(), np.zeros(4))
+    np.testing.assert_array_equal(flat.mean, np.ones(10))
+
+
 def test_error_paths(sb):
     with pytest.raises(ParameterError, match="thetas"):
         sb.simulate(np.zeros(9), np.zeros((1, 99, 2)))
