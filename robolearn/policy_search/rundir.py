@@ -61,7 +61,8 @@ def read_config(path: Path) -> RunConfig:
     try:
         return RunConfig.from_dict(data)
     except ParameterError as exc:
-        raise DataFormatError(path, f"not a run configuration: {exc}") from None
+        raise DataFormatError(path, f"not a run configuration of this robolearn version ({exc}); "
+                              "start the run afresh in another folder") from None
 
 
 class RunDir:
