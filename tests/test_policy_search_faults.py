@@ -145,11 +145,26 @@ def test_plot_of_corrupt_results_or_summary_is_one_error_line(tmp_path, capsys):
         assert _cli(["search", "plot", str(out), "--out", str(fig), "-q"]) == 2
         _one_error(capsys, "results.npz")
     (out / "results.npz").write_bytes(good)
-    for text in ("", "{", "[]"):
+    broken = json.loads((out / "summary.json").read_text())
+    broken["config"] = broken["config"] | {"alpha": None, "method": "natural"}
+    for text in ("", "{", "[]", json.dumps(broken)):
         (out / "summary.json").write_text(text)
         assert _cli(["search", "plot", str(out), "--out", str(fig), "-q"]) == 2
         _one_error(capsys, "summary.json")
     assert not fig.exists()
+
+
+def test_plot_refuses_bad_figure_paths(tmp_path, capsys):
+    out = tmp_path / "r"
+    run_experiment(CFG, out, objective=QUAD)
+    f = tmp_path / "file"
+    f.write_text("x")
+    (tmp_path / "d.png").mkdir()
+    for target, needle in ((tmp_path / "x.avi", "suffix"), (f / "sub.png", "not a directory"),
+                           ("", "not a figure"), (tmp_path / "d.png", "is a directory")):
+        assert _cli(["search", "plot", str(out), "--out", str(target), "-q"]) == 2
+        _one_error(capsys, needle)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.png", "file", "r"]
 
 
 def test_leftover_temporary_files_are_cleaned_on_resume(tmp_path):
@@ -159,9 +174,11 @@ def test_leftover_temporary_files_are_cleaned_on_resume(tmp_path):
     junk = [out / ".checkpoint.pkl.0123abcd.tmp", out / "log" / ".iter_0004.json.89ef.tmp"]
     for j in junk:
         j.write_bytes(b"partial")
+    mine = out / ".notes.tmp"  # not ours: left alone
+    mine.write_text("keep")
     resumed = run_experiment(CFG, out, objective=QUAD, resume=True)
     assert not any(j.exists() for j in junk)
-    assert not list(out.rglob("*.tmp"))
+    assert list(out.rglob("*.tmp")) == [mine]
     ref = run_experiment(CFG, None, objective=QUAD)
     assert resumed["final_mean_return"] == ref["final_mean_return"]
 

@@ -61,7 +61,8 @@ def read_config(path: Path) -> RunConfig:
     try:
         return RunConfig.from_dict(data)
     except ParameterError as exc:
-        raise DataFormatError(path, f"not a run configuration: {exc}") from None
+        raise DataFormatError(path, f"not a run configuration of this robolearn version ({exc}); "
+                              "start the run afresh in another folder") from None
 
 
 class RunDir:
@@ -141,11 +142,13 @@ class RunDir:
         self.release()
 
     def clean_temporaries(self) -> list[Path]:
-        """Remove the ``.NAME.<hex>.tmp`` files of interrupted atomic writes."""
+        """Remove the ``.NAME.<hex>.tmp`` files of interrupted atomic writes of our files."""
+        patterns = [(self.path, f".{name}.*.tmp") for name in (CHECKPOINT, CONFIG, SUMMARY, RESULTS)]
+        patterns.append((self.path / LOG_DIR, ".iter_*.json.*.tmp"))
         removed = []
-        for folder in (self.path, self.path / LOG_DIR):
+        for folder, pattern in patterns:
             if folder.is_dir():
-                for tmp in folder.glob(".*.tmp"):
+                for tmp in folder.glob(pattern):
                     tmp.unlink(missing_ok=True)
                     removed.append(tmp)
         return removed
@@ -287,6 +290,10 @@ def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
         raise DataFormatError(summary_path, f"corrupt summary ({exc})") from None
     if not isinstance(summary, dict) or not isinstance(summary.get("config"), dict):
         raise DataFormatError(summary_path, "not a run summary (no 'config')")
+    try:
+        RunConfig.from_dict(summary["config"])
+    except ParameterError as exc:
+        raise DataFormatError(summary_path, f"not a run configuration: {exc}") from None
     results = run_dir / RESULTS
     try:
         with np.load(results, allow_pickle=False) as data:
