@@ -309,3 +309,11 @@ def test_default_columns_follow_the_file_for_friction_loss_too():
                                reg.robot.mj_inverse(q, dq, ddq), atol=1e-9)
     with pytest.raises(ParameterError, match="coulomb"):
         TorqueRegressor("spinbot", coulomb="yes")
+
+
+def test_complex_or_object_inputs_are_errors_not_truncated():
+    ds = exact_dataset("spinbot", 30, seed=0)
+    with pytest.raises(ParameterError, match="complex"):
+        OLS("spinbot").fit(ds.X + 0j, ds.u)
+    with pytest.raises(ParameterError, match="real numeric"):
+        OLS("spinbot").fit(ds.X, np.array([["a"] * 3] * 30, dtype=object))

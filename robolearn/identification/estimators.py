@@ -86,6 +86,16 @@ class IdentifiabilityWarning(UserWarning):
     """The data do not excite some base parameters (e.g. a joint that never moved)."""
 
 
+def _as_real(name: str, a) -> np.ndarray:
+    """``a`` as a float array; complex or non-numeric input is an error, never truncated."""
+    if np.iscomplexobj(a):
+        raise ParameterError(name, "complex values are not joint data (a real array is needed)")
+    try:
+        return np.asarray(a, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, "must be a real numeric array") from None
+
+
 def _check_scale(name: str, a: np.ndarray) -> None:
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0]
@@ -100,10 +110,7 @@ def _check_scale(name: str, a: np.ndarray) -> None:
 
 def split_X(X: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``X = [q, dq, ddq]`` (N, 3n) into its three (N, n) blocks, validated."""
-    try:
-        X = np.asarray(X, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError("X", "must be a real numeric array") from None
+    X = _as_real("X", X)
     if X.ndim != 2 or X.shape[1] != 3 * n:
         raise ParameterError(
             "X", f"expected shape (N, {3 * n}) = [q, dq, ddq] of {n} joints, got {X.shape}"
@@ -113,10 +120,7 @@ def split_X(X: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def check_U(U: np.ndarray, N: int, n: int) -> np.ndarray:
-    try:
-        U = np.asarray(U, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError("U", "must be a real numeric array") from None
+    U = _as_real("U", U)
     if U.ndim == 1 and n == 1:
         U = U[:, None]
     if U.shape != (N, n):
