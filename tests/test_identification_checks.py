@@ -317,3 +317,40 @@ def test_complex_or_object_inputs_are_errors_not_truncated():
         OLS("spinbot").fit(ds.X + 0j, ds.u)
     with pytest.raises(ParameterError, match="real numeric"):
         OLS("spinbot").fit(ds.X, np.array([["a"] * 3] * 30, dtype=object))
+
+
+def _random_body(rng) -> np.ndarray:
+    """Pinocchio's 10 parameters of a random physical body (point masses in a box)."""
+    import pinocchio as pin
+
+    m = rng.uniform(0.1, 5.0)
+    c = rng.uniform(-0.3, 0.3, 3)
+    L = rng.normal(size=(3, 3)) * 0.1
+    I_c = L @ L.T + 1e-4 * np.eye(3)  # PD; a PD inertia from masses satisfies the triangle law
+    w, V = np.linalg.eigh(I_c)
+    if w[0] + w[1] < w[2]:  # keep it physical: clip the largest principal moment
+        w[2] = w[0] + w[1]
+    return pin.Inertia(m, c, V @ np.diag(w) @ V.T).toDynamicParameters()
+
+
+def test_violations_accept_physical_and_name_broken_bodies():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from robolearn.identification.plausibility import violations
+
+    reg = TorqueRegressor("menagerie/iiwa14")
+    n = reg.n_joints
+
+    @settings(max_examples=40, deadline=None)
+    @given(st.integers(0, 2**32 - 1), st.integers(0, n - 1))
+    def check(seed, k):
+        rng = np.random.default_rng(seed)
+        pi = np.concatenate([_random_body(rng) for _ in range(n)])
+        assert violations(reg, pi) == []
+        bad = pi.copy()
+        bad[10 * k] = -bad[10 * k]
+        name = reg.robot.link_names[k]
+        assert violations(reg, bad) == [f"body {name}: negative mass {bad[10 * k]:.6g} kg"]
+
+    check()

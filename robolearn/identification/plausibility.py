@@ -79,7 +79,7 @@ def violations(reg, pi: np.ndarray, *, com_bound: float = COM_BOUND, rtol: float
         ev = np.linalg.eigvalsh(I_c)
         tol = rtol * max(float(np.abs(ev).max()), 1e-12)
         if ev[0] <= -tol:
-            out.append(f"body {link}: inertia about the centre of mass is not positive definite "
+            out.append(f"body {link}: inertia about the centre of mass is not positive semidefinite "
                        f"(principal moments {', '.join(f'{e:.4g}' for e in ev)} kg m^2)")
         elif ev[0] + ev[1] < ev[2] - tol:
             out.append(f"body {link}: principal moments {', '.join(f'{e:.4g}' for e in ev)} kg m^2 "
