@@ -145,7 +145,7 @@ _FIELDS = getattr(__import__("robolearn.dataset", fromlist=["TorqueDataset"]).To
 
 
 @pytest.mark.skipif("metadata" not in _FIELDS, reason="needs the simulator's data-set metadata")
-@pytest.mark.parametrize("name", ["menagerie/panda_nohand", "menagerie/ur5e"])
+@pytest.mark.parametrize("name", ["menagerie/panda_nohand", "menagerie/ur5e", "menagerie/iiwa14"])
 def test_simulate_then_identify_recovers_the_truth(name, tmp_path, capsys):
     data = tmp_path / "sim.npz"
     assert main(["simulate", "--model", name, "--samples", "3000", "--seed", "1", "--out",
