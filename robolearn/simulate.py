@@ -19,6 +19,21 @@ With the (explicit) Euler integrator ``qacc = (dq_next - dq) / dt`` exactly.
 RK4's final ``qacc`` belongs to an intermediate stage, so a second, batched,
 one-step explicit-Euler rollout from every pre-step state recovers it natively
 the same way.
+
+The data are honest about what the rigid-body model can explain:
+
+- the targets stay inside the joint ranges and position-servo ``ctrlrange`` (with
+  :data:`RANGE_MARGIN`), the reference speed inside velocity-servo ``ctrlrange``, and
+  movements are slowed down until their inverse dynamics fit the declared force
+  limits, which also bound the controller (:func:`declared_limits`);
+- contacts are disabled unless asked for; samples in which a joint limit, an
+  equality constraint or a contact acts are found by re-evaluating each state with
+  those constraints off (one more batched rollout, skipped when no constraint row
+  can exist) and dropped, or kept with their constraint force on request; the data
+  set's ``metadata`` counts them (:func:`record`, :func:`simulate`);
+- default gains are lowered where the closed loop would be too stiff for the
+  explicit integrator at the rate, and a run that still diverges is a
+  :class:`~robolearn.errors.SimulationError`, never a file.
 """
 
 from __future__ import annotations
