@@ -166,8 +166,18 @@ class RunDir:
         return read_config(self.config_path)
 
     def write_iteration(self, it: int, records: list[dict[str, Any]]) -> None:
-        trials = [{k: _fast_json(v) for k, v in r.items()} | {"trial": i}
-                  for i, r in enumerate(records)]
+        # one finiteness check and one tolist per field over all trials (not per trial)
+        columns: dict[str, list[Any]] = {}
+        for key in ("returns", "mu", "sigma"):
+            rows = [r[key] for r in records]
+            if len({np.shape(v) for v in rows}) == 1:
+                stacked = np.asarray(rows, float)
+                columns[key] = (stacked.tolist() if np.all(np.isfinite(stacked))
+                                else to_jsonable(stacked))
+        trials = []
+        for i, r in enumerate(records):
+            row = {k: (columns[k][i] if k in columns else _fast_json(v)) for k, v in r.items()}
+            trials.append(row | {"trial": i})
         text = json.dumps({"iteration": it + 1, "trials": trials}, separators=(",", ":"))
         _replace_quickly(self.iteration_path(it), (text + "\n").encode())
 
