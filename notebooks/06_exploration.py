@@ -97,9 +97,10 @@ for r in rows:
 # ## The whole comparison: learning curves and the variance sweep
 
 # %%
-from robolearn.exploration import reproduce
+from robolearn.exploration.compare import run_comparison
+from robolearn.exploration.report import report
 
-res = reproduce(OUT, quick=QUICK)
+res = report(run_comparison(quick=QUICK), OUT)
 for sentence in res["summary"]:
     print("-", sentence)
 [f["path"] for f in res["figures"]]

@@ -12,6 +12,13 @@ A report is a list of blocks; each block is a dict with a ``kind``:
 
 Markdown links figures by relative path; HTML inlines them as base64, so
 ``report.html`` can be mailed or opened anywhere.
+
+The report contract of ``robolearn reproduce``: each strand has a
+``robolearn/<strand>/report.py`` with ``part(out_dir, options) -> Part``. It writes
+its figures under ``out_dir`` (absolute) and returns a :class:`Part`: a title,
+report blocks and the numbers for ``results.json``. :class:`Options` carries the
+run's settings (quick, seed, profiles, course data) to every part; each random
+process of a part derives its seed from ``options.seed``.
 """
 
 from __future__ import annotations
@@ -20,9 +27,51 @@ import base64
 import html
 import os
 import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from robolearn.errors import ParameterError
 from robolearn.io import atomic_write_text
+
+
+@dataclass(frozen=True)
+class Options:
+    """What a reproduce run does; every part receives it (and it is part of the cache key).
+
+    Attributes
+    ----------
+    quick : bool
+        The reduced setting of every part (minutes instead of tens of minutes).
+    seed : int
+        Base seed (>= 0); every stochastic part derives its generators from it.
+    profiles : tuple of str
+        Throwing-task profiles for policy search (``"course"``, ``"physical"``).
+    course_data : str or None
+        The course Spinbot recording; ``None`` skips the course-data rows.
+    """
+
+    quick: bool = False
+    seed: int = 0
+    profiles: tuple[str, ...] = ("course",)
+    course_data: str | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("--seed", f"must be a non-negative integer, got {self.seed!r}")
+
+
+@dataclass
+class Part:
+    """One part of the report: its title, report blocks and numbers (for ``results.json``)."""
+
+    title: str
+    blocks: list[dict] = field(default_factory=list)
+    numbers: dict = field(default_factory=dict)
+
+    @property
+    def figures(self) -> list[Path]:
+        """The figure files the blocks show."""
+        return [Path(b["path"]) for b in self.blocks if b["kind"] == "figure"]
 
 _CSS = """
 body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; max-width: 60em;
@@ -52,9 +101,32 @@ def figure(path: str | Path, caption: str) -> dict:
     return {"kind": "figure", "path": Path(path), "caption": caption}
 
 
+def figures(items: list, *, base: Path | None = None) -> list[dict]:
+    """Figure blocks for the PNGs among ``items`` (``(path, caption)`` pairs or
+    ``{"path", "caption"}`` dicts); a relative path is taken relative to ``base``."""
+    blocks = []
+    for item in items:
+        if isinstance(item, dict):
+            path, caption = Path(item["path"]), item.get("caption", "")
+        else:
+            path, caption = Path(item[0]), item[1]
+        if path.suffix.lower() == ".png":
+            if not path.is_absolute() and base is not None:
+                path = Path(base) / path
+            blocks.append(figure(path, caption))
+    return blocks
+
+
+def titled_table(title: str, header: list[str], rows: list[list]) -> list[dict]:
+    """A bold title line and its table."""
+    return ([paragraph(f"**{title}**")] if title else []) + [table(header, rows)]
+
+
 def fmt(value, digits: int = 4) -> str:
-    """Compact number formatting for tables."""
-    if isinstance(value, bool) or value is None:
+    """Compact number formatting for tables (``None``, a missing number, is ``n/a``)."""
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
         return str(value)
     if isinstance(value, int):
         return str(value)

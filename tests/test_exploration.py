@@ -244,9 +244,10 @@ def test_error_paths(sb):
 
 @pytest.mark.slow
 def test_reproduce_quick(tmp_path):
-    from robolearn.exploration import reproduce
+    from robolearn.exploration.compare import run_comparison
+    from robolearn.exploration.report import report
 
-    res = reproduce(tmp_path, quick=True)
+    res = report(run_comparison(quick=True), tmp_path)
     json.loads(dumps(res))
     assert {"figures", "tables", "summary"} <= set(res)
     for fig in res["figures"]:

@@ -104,7 +104,9 @@ def test_model_free_argument_errors(world):
 
 
 def test_reproduce_writes_figures_and_answers(tmp_path):
-    res = gw.reproduce(tmp_path, quick=True)
+    from robolearn.gridworld.report import course_results
+
+    res = course_results(tmp_path, quick=True)
     assert res["first_change"] == {"deterministic": 11, "stochastic": 2}
     assert res["most_common_action"]["most_common_name"] == "stay"
     assert res["iterations"]["deterministic"] == 101

@@ -46,7 +46,7 @@ def test_solve_plot_writes_png_and_pdf(tmp_path, capsys):
         "gridworld_finite_T5_deterministic_mesh.png",
         "gridworld_finite_T5_deterministic_mesh.pdf",
     ])
-    assert len(out["plots"]) == 4
+    assert len(out["files"]) == 4
     assert (tmp_path / "gridworld_finite_T5_deterministic.png").read_bytes()[:4] == b"\x89PNG"
 
 

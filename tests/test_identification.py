@@ -394,7 +394,7 @@ def test_reproduce_quick_returns_figures_tables_and_numbers(tmp_path):
     import json
     from pathlib import Path
 
-    from robolearn.identification import reproduce
+    from robolearn.identification.report import identify_all as reproduce
     from robolearn.io import dumps
 
     res = reproduce(tmp_path, quick=True, course_data=None)

@@ -45,7 +45,7 @@ def test_reproduce_quick_writes_figures_and_numbers(tmp_path):
     import json
 
     from robolearn.io import dumps
-    from robolearn.policy_search import reproduce
+    from robolearn.policy_search.report import run_figures as reproduce
 
     res = reproduce(tmp_path, quick=True)
     json.loads(dumps(res))

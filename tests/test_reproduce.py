@@ -8,11 +8,12 @@ import pytest
 
 from robolearn import reproduce as rep
 from robolearn.cli import main
+from robolearn.spinbot import report as spinbot_report
 
 
 @pytest.fixture
 def only_model_learning(monkeypatch):
-    monkeypatch.setattr(rep, "parts_for", lambda opt: [("model_learning", rep.part_model_learning)])
+    monkeypatch.setattr(rep, "parts_for", lambda opt: [("model_learning", spinbot_report.part)])
 
 
 def test_report_and_reuse(tmp_path, only_model_learning):
@@ -29,18 +30,18 @@ def test_report_and_reuse(tmp_path, only_model_learning):
     numbers = results["numbers"]["model_learning"]
     assert numbers["simulated, noise-free"]["m2"] == pytest.approx(1.5, rel=1e-6)
     assert results["provenance"]["packages"]["mujoco"]
-    assert summary["provenance"]["reused"] == []
+    assert summary["timings"]["reused"] == []
     # A second run reuses the finished part instead of recomputing it ...
     logs.clear()
     again = rep.reproduce(tmp_path, opt, log=logs.append)
-    assert again["provenance"]["reused"] == ["model_learning"]
+    assert again["timings"]["reused"] == ["model_learning"]
     assert any("reusing" in line for line in logs)
     # ... unless the configuration changed or a figure went missing.
     (tmp_path / "model_learning" / "simulated" / "spinbot_prediction_test.png").unlink()
     third = rep.reproduce(tmp_path, opt, log=logs.append)
-    assert third["provenance"]["reused"] == []
+    assert third["timings"]["reused"] == []
     fourth = rep.reproduce(tmp_path, rep.Options(quick=True, seed=1), log=logs.append)
-    assert fourth["provenance"]["reused"] == []
+    assert fourth["timings"]["reused"] == []
 
 
 def test_course_result_in_the_report(tmp_path, only_model_learning, course_data_path):
@@ -68,7 +69,9 @@ def test_filmstrip_says_how_it_was_drawn(tmp_path, monkeypatch):
     import robolearn.throw.render as render
 
     monkeypatch.setattr(render, "gl_backend", lambda: None)
-    fig = rep._throw_filmstrip(np.zeros(10), "course", tmp_path / "strip.png", "zero weights")
+    from robolearn.policy_search.report import throw_filmstrip
+
+    fig = throw_filmstrip(np.zeros(10), "course", tmp_path / "strip.png", "zero weights")
     assert "schematic drawn from the MuJoCo rollout" in fig["caption"]
     assert (tmp_path / "strip.png").stat().st_size > 5000
     assert (tmp_path / "strip.pdf").is_file()
@@ -83,7 +86,9 @@ def test_profiles_side_by_side_table():
               "configurations": {"a": conf("alpha 0.1", -1700.0), "b": conf("none", -1e9, True)}}
     physical = {"trials": 2, "iterations": 30, "samples": 25,
                 "configurations": {"a": conf("alpha 0.1", -400.0)}}
-    heading, text, table = rep._profiles_side_by_side(course, physical)
+    from robolearn.policy_search.report import profiles_side_by_side
+
+    heading, text, table = profiles_side_by_side(course, physical)
     assert heading["kind"] == "heading"
     assert table["header"] == ["configuration", "course profile", "physical profile"]
     assert table["rows"] == [["alpha 0.1", "-1700 [-1701, -1699]", "-400 [-401, -399]"]]
@@ -118,3 +123,36 @@ def test_relative_out_is_not_joined_to_itself(tmp_path, monkeypatch, only_model_
 
     assert check_report(tmp_path / "rel out") == []
     assert (tmp_path / "rel out" / "model_learning" / "simulated" / "spinbot_prediction_train.png").is_file()
+
+
+def _same_file(a, b) -> bool:
+    return a.read_bytes() == b.read_bytes()
+
+
+def _numbers(out, seed, only):
+    rep.reproduce(out, rep.Options(quick=True, seed=seed), log=lambda m: None, only=only)
+    return json.loads((out / "results.json").read_text())
+
+
+def test_seed_reaches_the_fast_stochastic_parts(tmp_path):
+    only = ("model_learning", "gridworld")
+    one, two = _numbers(tmp_path / "s1", 1, only), _numbers(tmp_path / "s2", 2, only)
+    for part in only:
+        assert one["numbers"][part] != two["numbers"][part], part
+    assert one["numbers"]["gridworld"]["expected_return"]["seed"] == 1
+    again = _numbers(tmp_path / "again", 1, only)
+    assert again == one  # results.json: no wall time, no path of the run folder
+    assert _same_file(tmp_path / "again" / "results.json", tmp_path / "s1" / "results.json")
+    timings = json.loads((tmp_path / "s1" / "timings.json").read_text())
+    assert set(timings["wall_seconds"]) == set(only)
+
+
+@pytest.mark.slow
+def test_seed_reaches_every_part_and_fixes_results_json(tmp_path):
+    one, two = _numbers(tmp_path / "s1", 1, None), _numbers(tmp_path / "s2", 2, None)
+    assert set(one["numbers"]) == {"model_learning", "identification", "gridworld",
+                                   "policy_search_course", "exploration"}
+    for part in one["numbers"]:
+        assert one["numbers"][part] != two["numbers"][part], part
+    _numbers(tmp_path / "again", 1, None)
+    assert _same_file(tmp_path / "again" / "results.json", tmp_path / "s1" / "results.json")

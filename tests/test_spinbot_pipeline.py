@@ -125,7 +125,7 @@ def test_cli_simulate_identify_round_trip(tmp_path, capsys):
         assert main(["spinbot", "simulate", "--samples", "200", "--seed", "9", "--m1", "0.8",
                      "--out", str(out), "--json"]) == 0
         summary = json.loads(capsys.readouterr().out)
-        assert summary["samples"] == 200 and summary["path"] == str(out)
+        assert summary["samples"] == 200 and summary["files"] == [str(out)]
         assert main(["spinbot", "identify", str(out), "--json"]) == 0
         res = json.loads(capsys.readouterr().out)
         assert res["m1"] == pytest.approx(0.8, rel=1e-6) and res["plausible"] is True

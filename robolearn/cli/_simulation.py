@@ -73,7 +73,7 @@ def write_and_report(ds: TorqueDataset, args: argparse.Namespace, what: str, **e
     fmt = args.format or {".csv": "csv", ".npz": "npz"}.get(Path(args.out).suffix.lower(), "course")
     data = dataset_bytes(ds, fmt)
     atomic_write_bytes(args.out, data)
-    summary = {"path": str(args.out), "format": fmt, "samples": ds.n_samples, "rate": ds.rate,
+    summary = {"files": [str(args.out)], "format": fmt, "samples": ds.n_samples, "rate": ds.rate,
                "joints": list(ds.joint_names), "seed": args.seed, **extra,
                "sha256": hashlib.sha256(data).hexdigest()}
     if args.json:

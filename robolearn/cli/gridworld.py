@@ -72,7 +72,7 @@ def _solve(args) -> int:
             out["error_bound"] = sol.result.error_bound
             out["method"] = sol.result.method
         if plots:
-            out["plots"] = plots
+            out["files"] = plots
         print(dumps(out))
         return 0
     print(sol.describe() + (f", {sol.iterations} iterations" if sol.iterations else ""))

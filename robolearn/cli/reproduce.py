@@ -19,12 +19,10 @@ def _run(args: argparse.Namespace) -> int:
     only = tuple(p.strip() for p in args.only.split(",") if p.strip()) if args.only else None
     summary = reproduce(out, opt, log=log, only=only)
     if args.json:
-        print(dumps({"report": summary["report"], "html": summary["html"],
-                     "results": str(out / "results.json"),
-                     "wall_seconds": summary["provenance"]["wall_seconds"],
-                     "reused": summary["provenance"]["reused"]}))
+        print(dumps({"files": summary["files"], "wall_seconds": summary["timings"]["wall_seconds"],
+                     "reused": summary["timings"]["reused"]}))
     else:
-        print(f"wrote {summary['report']} and {summary['html']}")
+        print(f"wrote {out / 'report.md'}, {out / 'report.html'} and {out / 'results.json'}")
     return 0
 
 
@@ -55,7 +53,9 @@ def register(subparsers) -> None:
     parser.add_argument("--course-data", metavar="FILE",
                         help="course Spinbot recording (default: the copy shipped in "
                              "robolearn/data/spinbotdata.txt)")
-    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="base seed (>= 0, default 0); every random process of every part "
+                             "derives its seed from it")
     parser.add_argument("--only", metavar="PART[,PART]",
                         help="run only these parts (model_learning, identification, gridworld, "
                              "policy_search_<profile>, exploration); default: all")

@@ -135,7 +135,7 @@ def _plot(args: argparse.Namespace) -> int:
 
     paths = plot_runs(args.runs, args.out, symlog=args.symlog, title=args.title)
     if args.json:
-        print(dumps({"figures": [str(p) for p in paths]}))
+        print(dumps({"files": [str(p) for p in paths]}))
     else:
         sys.stdout.write("wrote " + ", ".join(str(p) for p in paths) + "\n")
     return 0

@@ -70,13 +70,14 @@ def _evaluate(args: argparse.Namespace) -> int:
     fit = fit_sheet_model(train)
     result = evaluate(train, test, fit, Path(args.out))
     result["fit"] = fit.to_dict()
+    result["files"] = result.pop("figures")  # the one JSON key for written files
     if args.json:
         print(dumps(result))
     else:
         print(f"trained on {train.n_samples} samples, tested on {test.n_samples}")
         print("  nMSE train: " + ", ".join(f"{v:.3e}" for v in result["nmse_train"]))
         print("  nMSE test:  " + ", ".join(f"{v:.3e}" for v in result["nmse_test"]))
-        for path in result["figures"]:
+        for path in result["files"]:
             print(f"  wrote {path}")
     return 0
 

@@ -6,13 +6,11 @@ import os
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter
 
-from robolearn.figures import save_figure
+from robolearn.figures import new_figure, save_figure
 from robolearn.policy_search.plots import draw_curves
 
 __all__ = ["plot_learning_curves", "plot_variance", "save_figure"]
@@ -37,7 +35,8 @@ def plot_learning_curves(result: dict, path: str | os.PathLike) -> list[Path]:
     """
     runs, tuning = result["runs"], result["tuning"]
     episodes = result["settings"]["episodes"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=True)
+    fig = new_figure((12, 4.6))
+    axes = fig.subplots(1, 2, sharey=True)
     panels = (("mean_returns", "return of the mean parameters (noise-free)"),
               ("returns", "mean return of the exploratory episodes"))
     for ax, (key, title) in zip(axes, panels, strict=True):
@@ -60,24 +59,34 @@ def plot_variance(result: dict, path: str | os.PathLike) -> list[Path]:
     rows = result["variance"]
     points = list(dict.fromkeys(r["point"] for r in rows))
     methods = list(dict.fromkeys(r["method"] for r in rows))
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig = new_figure((12, 5.0))
+    axes = fig.subplots(1, 2)
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     styles = ["-", "--", ":"]
     markers = {"episode": "o", "reinforce": "s", "gpomdp": "^"}
+    # REINFORCE and G(PO)MDP nearly coincide on this task: a small shift along the (log)
+    # noise axis and different markers keep both visible.
+    shift = {"episode": 1.0, "reinforce": 0.95, "gpomdp": 1.05}
     for pi, point in enumerate(points):
         for mi, m in enumerate(methods):
             sel = sorted((r for r in rows if r["point"] == point and r["method"] == m),
                          key=lambda r: r["factor"])
             if not sel:
                 continue
-            f = np.array([r["factor"] for r in sel])
+            f = np.array([r["factor"] for r in sel]) * shift.get(m, 1.0)
             kw = {"color": colors[mi % len(colors)], "ls": styles[pi % len(styles)],
-                  "marker": markers.get(m, "o"), "ms": 5, "mfc": "none" if m == "gpomdp" else None}
-            label = f"{SHORT.get(m, m)}, {point}"
-            axes[0].plot(f, [r["relative_variance"] for r in sel], label=label, **kw)
+                  "marker": markers.get(m, "o"), "ms": 6 if m == "gpomdp" else 5,
+                  "mfc": "none" if m == "gpomdp" else None}
+            axes[0].plot(f, [r["relative_variance"] for r in sel], **kw)
             cos = np.array([r["cosine"] for r in sel])
             se = np.array([r["cosine_se"] for r in sel])
-            axes[1].errorbar(f, cos, yerr=1.96 * se, label=label, capsize=2, **kw)
+            axes[1].errorbar(f, cos, yerr=1.96 * se, capsize=2, **kw)
+    # one legend entry per estimator (colour, marker) and one per theta (line style)
+    handles = [Line2D([], [], color=colors[mi % len(colors)], marker=markers.get(m, "o"),
+                      mfc="none" if m == "gpomdp" else None, ls="-", label=SHORT.get(m, m))
+               for mi, m in enumerate(methods)]
+    handles += [Line2D([], [], color="0.35", ls=styles[pi % len(styles)], label=f"at {point}")
+                for pi, point in enumerate(points)]
     sig = result["sigmas"]
     xlab = (f"noise level / reference  (reference: sigma_theta = {sig['episode']:g}, "
             f"sigma_u = {sig['reinforce']:.3g} N m)")
@@ -94,9 +103,8 @@ def plot_variance(result: dict, path: str | os.PathLike) -> list[Path]:
     axes[1].set_title("direction quality of one batch's estimate", fontsize=10)
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-    handles, labels = axes[1].get_legend_handles_labels()
     fig.suptitle("Gradient estimates at fixed theta over independent batches "
                  "(grad R: finite differences of the noise-free return)", fontsize=11)
-    fig.tight_layout(rect=(0, 0.16, 1, 1))
-    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     return save_figure(fig, path)

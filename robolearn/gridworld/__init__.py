@@ -12,7 +12,6 @@ Quick start::
 See :mod:`robolearn.mdp` for the general solvers and their conventions.
 """
 
-from robolearn.gridworld.course_figures import reproduce
 from robolearn.gridworld.solver import GridSolution, policy_text, solve
 from robolearn.gridworld.structured import grid_q_values, solve_discounted
 from robolearn.gridworld.world import (
@@ -55,7 +54,6 @@ __all__ = [
     "grid_q_values",
     "neighbours",
     "policy_text",
-    "reproduce",
     "solve",
     "solve_discounted",
     "transition_model",

@@ -9,11 +9,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 from robolearn import figures
 from robolearn.gridworld.solver import GridSolution
@@ -26,15 +24,15 @@ _LABELLED = ("T", "C", "D", "W")
 _ANNOTATE_MAX_CELLS = 400
 
 
-def save_figure(fig: plt.Figure, out_dir: str | Path, stem: str) -> list[Path]:
+def save_figure(fig: Figure, out_dir: str | Path, stem: str) -> list[Path]:
     """Write ``out_dir/stem.png`` (dpi 150) and ``out_dir/stem.pdf``; close the figure."""
     return figures.save_figure(fig, Path(out_dir) / stem)
 
 
 def _axes(ax, figsize=(6.0, 5.0)):
     if ax is None:
-        fig, ax = plt.subplots(figsize=figsize)
-        return fig, ax
+        fig = figures.new_figure(figsize)
+        return fig, fig.subplots()
     return ax.figure, ax
 
 
@@ -56,7 +54,7 @@ def _grid_axes(ax, world: GridWorld) -> None:
 
 def plot_world(
     world: GridWorld, ax=None, *, title: str | None = "Grid world", corner_labels: bool = False
-) -> plt.Figure:
+) -> Figure:
     """The world in copper tones: dangerous cells dark, T/C/D/W labelled.
 
     ``corner_labels`` puts the letters small in the cell corners (for overlays).
@@ -97,7 +95,7 @@ def plot_values(
     clip: bool = True,
     title: str | None = None,
     annotate: bool | None = None,
-) -> plt.Figure:
+) -> Figure:
     """Heat map of a value grid; ``clip=True`` shows negative values as 0 (as the course)."""
     fig, ax = _axes(ax)
     V = np.asarray(values, dtype=float).reshape(world.shape)
@@ -125,7 +123,7 @@ def plot_policy(
     *,
     optimal: np.ndarray | None = None,
     title: str | None = None,
-) -> plt.Figure:
+) -> Figure:
     """Policy arrows over the world; a dot marks "stay".
 
     With ``optimal`` (``(rows, cols, 5)`` bool) the other tied optimal actions are drawn
@@ -172,10 +170,10 @@ def plot_mesh(
     *,
     clip: bool = False,
     title: str | None = None,
-) -> plt.Figure:
+) -> Figure:
     """3-D mesh (surface with grid lines) of a value grid; the sheet asks for a mesh plot."""
     if ax is None:
-        fig = plt.figure(figsize=(7.0, 5.5))
+        fig = figures.new_figure((7.0, 5.5))
         ax = fig.add_subplot(projection="3d")
     fig = ax.figure
     V = np.asarray(values, dtype=float).reshape(world.shape)
@@ -185,7 +183,9 @@ def plot_mesh(
     ax.plot_surface(C, R, Z, cmap="viridis", edgecolor="k", linewidth=0.3, alpha=0.9)
     ax.set_xlabel("column")
     ax.set_ylabel("row")
-    ax.set_zlabel("value (reward units)")
+    # compact tick labels ("-100k", not "-100000") and padding keep the z label clear of them
+    ax.zaxis.set_major_formatter(FuncFormatter(lambda v, _pos: _fmt(v)))
+    ax.set_zlabel("value (reward units)", labelpad=10)
     ax.set_ylim(n - 1, 0)  # row 0 at the back, as in the top-down pictures
     ax.view_init(elev=35, azim=-60)
     ax.set_title(title or "Value function (mesh)")
@@ -198,10 +198,11 @@ def course_figure(
     steps_left: int | None = None,
     clip: bool = True,
     title: str | None = None,
-) -> plt.Figure:
+) -> Figure:
     """The course's figure layout: value heat map (left) and policy over the world (right)."""
     values, policy, optimal = solution.at(steps_left)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13.0, 5.0))
+    fig = figures.new_figure((13.0, 5.0))
+    a1, a2 = fig.subplots(1, 2)
     plot_values(solution.world, values, a1, clip=clip, title="Values" + (
         f" ({steps_left} steps left)" if steps_left is not None else ""))
     plot_policy(solution.world, policy, a2, optimal=optimal,
@@ -219,7 +220,7 @@ def plot_convergence(
     title: str = "Model-free learning vs. value iteration",
     ylabel: str = r"$\|V - V^*\|_\infty / \|V^*\|_\infty$",
     floors: Mapping[str, float] | None = None,
-) -> plt.Figure:
+) -> Figure:
     """Error curves against the number of episodes (log y); optional horizontal floors."""
     fig, ax = _axes(ax, figsize=(7.0, 4.5))
     ep = np.asarray(episodes, dtype=float)
@@ -236,10 +237,51 @@ def plot_convergence(
     return fig
 
 
+def plot_horizon_sweep(sweeps: Mapping[str, object]) -> Figure:
+    """Optimal first actions of one cell against the horizon, ties shown as ties.
+
+    ``sweeps`` maps a label (``"deterministic"``) to a
+    :class:`~robolearn.gridworld.analysis.HorizonSweep`. A filled marker is the one
+    optimal action; where several actions are optimal (a tie) every one of them is
+    drawn hollow and joined by a bar, so no tie-breaking rule decides the picture.
+    """
+    fig = figures.new_figure((8.6, 4.2))
+    ax = fig.subplots()
+    offsets = np.linspace(-0.14, 0.14, len(sweeps)) if len(sweeps) > 1 else [0.0]
+    for i, ((label, sw), dy) in enumerate(zip(sweeps.items(), offsets, strict=True)):
+        color = f"C{i}"
+        unique_t, unique_a, tied_t, tied_a = [], [], [], []
+        for t, opt in zip(sw.horizons, sw.optimal_sets, strict=True):
+            opt = sorted(opt)
+            if len(opt) == 1:
+                unique_t.append(t)
+                unique_a.append(opt[0] + dy)
+            else:
+                tied_t += [t] * len(opt)
+                tied_a += [a + dy for a in opt]
+                ax.plot([t, t], [opt[0] + dy, opt[-1] + dy], color=color, lw=0.8, alpha=0.5)
+        changes = ", ".join(map(str, sw.set_change_points)) or "never"
+        ax.plot(unique_t, unique_a, "o", color=color, ms=5.5,
+                label=f"{label}: the optimal action (set changes at T = {changes})")
+        if tied_t:
+            ax.plot(tied_t, tied_a, "o", mfc="none", mec=color, ms=7, mew=1.3,
+                    label=f"{label}: tied optimal actions")
+    ax.set_yticks(range(len(ACTION_NAMES)), ACTION_NAMES)
+    ax.set_ylim(-0.5, len(ACTION_NAMES) - 0.5)
+    ax.set_xlabel("horizon T (steps left at the start)")
+    ax.set_ylabel("optimal first action")
+    r, c = next(iter(sweeps.values())).cell
+    ax.set_title(f"Optimal first action in cell ({r},{c}) = course state ({r + 1},{c + 1})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+    return fig
+
+
 __all__ = [
     "ACTION_NAMES",
     "course_figure",
     "plot_convergence",
+    "plot_horizon_sweep",
     "plot_mesh",
     "plot_policy",
     "plot_values",

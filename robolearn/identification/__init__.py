@@ -8,7 +8,7 @@
   hybrid rigid-body + GP;
 - :mod:`~robolearn.identification.excitation` - optimised Fourier-series excitation;
 - :mod:`~robolearn.identification.study` - samples-vs-error comparison;
-- :mod:`~robolearn.identification.reproduce` - the identification part of ``robolearn reproduce``.
+- :mod:`~robolearn.identification.report` - the identification part of ``robolearn reproduce``.
 """
 
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
@@ -22,7 +22,6 @@ from robolearn.identification.estimators import (
     nmse,
 )
 from robolearn.identification.regressor import TorqueRegressor, random_states
-from robolearn.identification.reproduce import reproduce
 from robolearn.identification.robot import RigidBodyModel, load_robot
 
 __all__ = [
@@ -39,5 +38,4 @@ __all__ = [
     "load_robot",
     "nmse",
     "random_states",
-    "reproduce",
 ]

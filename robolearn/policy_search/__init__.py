@@ -8,7 +8,8 @@
   reward-weighted ML (EM) and CMA-ES behind one ask/tell interface;
 - :mod:`~robolearn.policy_search.runner` - the resumable, distributable experiment
   runner; :mod:`~robolearn.policy_search.plots` - the learning-curve figures;
-- :func:`reproduce` - the course's Figures 5-8 plus the method comparison.
+- :mod:`~robolearn.policy_search.experiments` - the course's Figures 5-8 plus the method
+  comparison as run configurations; :mod:`~robolearn.policy_search.report` - their report part.
 """
 
 from robolearn.policy_search.distribution import DiagonalGaussian
@@ -34,13 +35,5 @@ __all__ = [
     "likelihood_ratio_gradient",
     "load_run",
     "make_method",
-    "reproduce",
     "run_experiment",
 ]
-
-
-def reproduce(*args, **kwargs):
-    """See :func:`robolearn.policy_search.experiments.reproduce`."""
-    from robolearn.policy_search.experiments import reproduce as _reproduce
-
-    return _reproduce(*args, **kwargs)

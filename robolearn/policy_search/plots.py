@@ -16,12 +16,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from robolearn.figures import save_figure
+from robolearn.figures import new_figure, save_figure
 from robolearn.policy_search.runner import confidence_interval, load_run
 
 Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
@@ -29,7 +26,7 @@ Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
 
 def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False) -> None:
     """Draw mean curves with shaded 95% bands onto ``ax``."""
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, (label, values) in enumerate(series):
         values = np.asarray(values, float)
         n_trials, n_it = values.shape
@@ -75,13 +72,18 @@ def plot_curves(
     symlog: bool = False,
     note: str | None = None,
 ) -> list[Path]:
-    """One figure of learning curves; writes ``out`` as PNG and PDF, returns both paths."""
-    fig, ax = plt.subplots(figsize=(7.0, 4.4))
+    """One figure of learning curves; writes ``out`` as PNG and PDF, returns both paths.
+
+    ``note`` (the setting, e.g. "trials x iterations") goes under the x axis label,
+    where no legend or curve can cover it.
+    """
+    fig = new_figure((7.0, 4.6))
+    ax = fig.subplots()
     draw_curves(ax, series, symlog=symlog)
     ax.set_title(title)
     if note:
-        ax.text(0.01, 0.99, note, transform=ax.transAxes, fontsize=7, color="0.35",
-                va="top", ha="left")
+        ax.annotate(note, xy=(0.0, 0.0), xycoords="axes fraction", xytext=(0, -34),
+                    textcoords="offset points", fontsize=7, color="0.35", va="top", ha="left")
     return save_figure(fig, out)
 
 
@@ -93,7 +95,8 @@ def plot_side_by_side(
     symlog: bool = False,
 ) -> list[Path]:
     """Several panels (e.g. course and physical profile) in one row."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.4), squeeze=False)
+    fig = new_figure((6.2 * len(panels), 4.4))
+    axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, (sub, series) in zip(axes[0], panels, strict=True):
         draw_curves(ax, series, symlog=symlog)
         ax.set_title(sub)

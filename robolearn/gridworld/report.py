@@ -2,46 +2,80 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
+from robolearn import report as rp
 from robolearn.gridworld import analysis, model_free, plots
 from robolearn.gridworld.solver import solve
 from robolearn.gridworld.world import ACTION_NAMES, course_world, transition_model
 from robolearn.mdp import policy_iteration
+from robolearn.report import Options, Part
 
+TITLE = "Grid world: dynamic programming"
 #: The course's state "(9,4)" (1-based) in 0-based (row, column).
 COURSE_STATE = (8, 3)
 #: Start cell of the Monte Carlo check (its stochastic T=15 return has real variance).
 MC_START = (4, 7)
 
 
-def _sweep_figure(sweeps: dict[str, analysis.HorizonSweep]) -> plt.Figure:
-    fig, ax = plt.subplots(figsize=(8.0, 3.8))
-    for i, (label, sw) in enumerate(sweeps.items()):
-        T = sw.horizons
-        for t, opt in zip(T, sw.optimal_sets, strict=True):
-            ax.scatter([t] * len(opt), opt, s=14, color=f"C{i}", alpha=0.35, lw=0)
-        ax.step(T, sw.actions, where="mid", color=f"C{i}", lw=1.8,
-                label=f"{label}: reported action (changes at T = "
-                f"{', '.join(map(str, sw.change_points)) or 'never'})")
-    ax.set_yticks(range(5), ACTION_NAMES)
-    ax.set_xlabel("horizon T (steps left at the start)")
-    ax.set_ylabel("first action")
-    r, c = next(iter(sweeps.values())).cell
-    ax.set_title(f"Optimal first action in cell ({r},{c}) = course state ({r + 1},{c + 1}); "
-                 "dots: all tied optimal actions")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="center right")
-    fig.tight_layout()
-    return fig
+def _actions(names: list[int]) -> str:
+    return " or ".join(ACTION_NAMES[a] for a in names)
 
 
-def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
+def _horizon_answer(sw: analysis.HorizonSweep) -> str:
+    """What the robot does for each run of horizons with the same optimal set, ties named."""
+    runs, start = [], 1
+    sets = [sorted(s) for s in sw.optimal_sets]
+    for t in range(1, len(sets) + 1):
+        if t == len(sets) or sets[t] != sets[start - 1]:
+            opt = sets[start - 1]
+            span = f"T = {start}" if t == start else f"T = {start}..{t}"
+            what = _actions(opt) + (" (tied)" if len(opt) > 1 else "")
+            runs.append(f"{span}: {what}")
+            start = t + 1
+    return "; ".join(runs)
+
+
+def part(out_dir: Path, options: Options) -> Part:
+    """The grid-world part of the report: Figures 2-4, the horizon analysis, model-free learning."""
+    res = course_results(out_dir, quick=options.quick, seed=options.seed)
+    fc, v15 = res["first_change"], res["values_T15"]
+    mc, er, it = res["most_common_action"], res["expected_return"], res["iterations"]
+    mf = res["model_free"]
+    counts = ", ".join(f"{name} {n}" for name, n in zip(ACTION_NAMES, mc["reported"], strict=True))
+    sweeps = res["horizon_sweep"]
+    summary = [
+        "The course world: 9 x 10 cells, rewards T 1000, C -3000, D 35, W -100, dangerous "
+        "O -1e5 (passable), collected when an action starts; actions down, right, up, left, "
+        "stay. Course state (9,4) is (8,3) in the 0-based indexing used here.",
+        "**At which horizon does the robot in (9,4) act differently?** Optimal first actions "
+        f"by horizon, ties shown as ties. Deterministic: {sweeps['deterministic']['answer']} "
+        f"(V_15 = {v15['deterministic']:g}; the greedy T = 15 path returns "
+        f"{res['greedy_path']['return']:g}). Stochastic: {sweeps['stochastic']['answer']} "
+        f"(V_15 = {v15['stochastic']:g}). With the lowest-id tie rule the reported action "
+        f"changes at T = {fc['deterministic']} (deterministic) and T = {fc['stochastic']} "
+        "(stochastic).",
+        f"**Most common action, stochastic model, T = 15:** {mc['most_common_name']} "
+        f"(counts with the lowest-id tie rule: {counts}; {mc['tied_cells']} cells have tied "
+        "actions, counted explicitly in the results).",
+        f"Infinite horizon, gamma = 0.8: value iteration stops after {it['deterministic']} "
+        f"sweeps (deterministic) and {it['stochastic']} (stochastic) with the sup-norm rule "
+        f"||V_n+1 - V_n|| < eps (1 - gamma) / gamma, eps = 1e-6; policy iteration needs "
+        f"{it['deterministic_pi']} and {it['stochastic_pi']} exact evaluations.",
+        f"Expected return of the stochastic T = 15 policy from {tuple(er['start'])}: "
+        f"{er['exact']:.2f} exactly; Monte Carlo over {er['episodes']} episodes (seed "
+        f"{er['seed']}) {er['monte_carlo_mean']:.1f} +- {er['monte_carlo_stderr']:.1f} (one "
+        "standard error; the -1e5 cells make the return heavy-tailed).",
+        f"Model-free ({mf['episodes']} episodes): Q-learning reaches a relative sup-norm "
+        f"error of {mf['q_learning_deterministic']:.1e} (deterministic) and "
+        f"{mf['q_learning_stochastic']:.1e} (stochastic) against value iteration, TD(0) "
+        f"{mf['td0_deterministic']:.1e} and {mf['td0_stochastic']:.1e}.",
+    ]
+    blocks = [rp.paragraph(s) for s in summary] + rp.figures(res.pop("figures"), base=out_dir)
+    return Part(TITLE, blocks, res)
+
+
+def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> dict:
     """Write the course's grid-world figures into ``out_dir`` and return the key numbers.
 
     Figures (each as ``.png`` and ``.pdf``): ``gridworld_world``,
@@ -56,6 +90,8 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
     quick
         Fewer learning episodes, Monte Carlo samples and horizons (seconds instead of
         ten-odd seconds); the dynamic-programming answers are identical.
+    seed
+        The Monte Carlo check uses ``seed``, Q-learning ``seed + 1``, TD(0) ``seed + 2``.
 
     Returns
     -------
@@ -63,7 +99,8 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
         ``state``: the analysed cell ``[8, 3]`` (course "(9,4)");
         ``horizon_sweep``: per model (``deterministic``, ``stochastic``) the sweep dict of
         :meth:`HorizonSweep.to_dict` (``actions`` for T = 1..N, ``optimal_sets``,
-        ``change_points``, ``set_change_points``, ``values``);
+        ``change_points``, ``set_change_points``, ``values``) plus ``answer``, the optimal
+        sets by runs of horizons in words;
         ``first_change``: per model, the first horizon at which the reported action changes;
         ``values_T15``: ``V_15`` of the cell per model;
         ``greedy_path``: deterministic T=15 path from the cell (``cells``, ``actions``,
@@ -106,7 +143,9 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
              f"{name} of the course: values (clipped at 0) and optimal policy, "
              f"{sol.describe()}.")
 
-    fig = plt.figure(figsize=(13.0, 5.5))
+    from robolearn.figures import new_figure
+
+    fig = new_figure((13.0, 5.8))
     plots.plot_mesh(world, inf_det.values, fig.add_subplot(1, 2, 1, projection="3d"),
                     clip=True, title="V*, gamma=0.8, clipped at 0")
     plots.plot_mesh(world, inf_det.values, fig.add_subplot(1, 2, 2, projection="3d"),
@@ -120,15 +159,17 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
         "deterministic": analysis.horizon_sweep(world, COURSE_STATE, max_h),
         "stochastic": analysis.horizon_sweep(world, COURSE_STATE, max_h, stochastic=True),
     }
-    emit(_sweep_figure(sweeps), "gridworld_horizon_sweep",
+    emit(plots.plot_horizon_sweep(sweeps), "gridworld_horizon_sweep",
          "Optimal first action of course state (9,4) for every horizon T: where the robot "
-         "acts differently.")
+         "acts differently (hollow markers: tied optimal actions). Deterministic: "
+         f"{_horizon_answer(sweeps['deterministic'])}. Stochastic: "
+         f"{_horizon_answer(sweeps['stochastic'])}.")
 
     path = analysis.greedy_path(fin_det, COURSE_STATE)
     mc_episodes = 2_000 if quick else 20_000
     exact = analysis.expected_return(fin_sto, MC_START)
     mc_mean, mc_se = analysis.monte_carlo_return(fin_sto, MC_START, episodes=mc_episodes,
-                                                 seed=0)
+                                                 seed=seed)
 
     episodes = 4_000 if quick else 20_000
     curves, final = {}, {}
@@ -136,10 +177,10 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
     for label, stochastic in (("deterministic", False), ("stochastic", True)):
         mdp = transition_model(world, stochastic)
         exact_pi = policy_iteration(mdp, 0.8)
-        q = model_free.q_learning(mdp, 0.8, exact_pi.values, episodes=episodes, seed=1)
+        q = model_free.q_learning(mdp, 0.8, exact_pi.values, episodes=episodes, seed=seed + 1)
         td = model_free.td0_linear(mdp, exact_pi.policy, 0.8,
                                    model_free.one_hot_features(mdp.n_states), exact_pi.values,
-                                   episodes=episodes, seed=2)
+                                   episodes=episodes, seed=seed + 2)
         curves[f"Q-learning, {label}"] = q.errors
         curves[f"TD(0) one-hot features, {label}"] = td.errors
         final[f"q_learning_{label}"] = float(q.errors[-1])
@@ -154,7 +195,7 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
 
     return {
         "state": list(COURSE_STATE),
-        "horizon_sweep": {k: v.to_dict() for k, v in sweeps.items()},
+        "horizon_sweep": {k: v.to_dict() | {"answer": _horizon_answer(v)} for k, v in sweeps.items()},
         "first_change": {
             k: (v.change_points[0] if v.change_points else None) for k, v in sweeps.items()
         },
@@ -173,6 +214,7 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
             "monte_carlo_mean": mc_mean,
             "monte_carlo_stderr": mc_se,
             "episodes": mc_episodes,
+            "seed": seed,
         },
         "most_common_action": {
             **analysis.most_common_action(fin_sto),
@@ -190,7 +232,7 @@ def reproduce(out_dir: str | Path, quick: bool = False) -> dict:
             "finite_T15_stochastic": len(fin_sto.ties()),
             "infinite_gamma0.8_stochastic": len(inf_sto.ties()),
         },
-        "model_free": final,
+        "model_free": final | {"seeds": {"q_learning": seed + 1, "td0": seed + 2}},
         "figures": figures,
         "answers": {
             "horizon_change": "deterministic: the robot in (9,4) acts differently from T = "

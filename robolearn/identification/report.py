@@ -1,4 +1,4 @@
-"""The identification part of ``robolearn reproduce``: every estimator on course and simulated data."""
+"""The identification part of the report: every estimator on course and simulated data."""
 
 from __future__ import annotations
 
@@ -18,7 +18,10 @@ from robolearn.identification.estimators import (
     nmse,
 )
 from robolearn.identification.study import STUDY_NOISE, plot_study, sample_size_study
+from robolearn.report import Options, Part
 from robolearn.simulate import Noise
+
+TITLE = "Model learning: regressor identification"
 
 Z95 = 1.959963984540054
 M1, M2 = "m_carriage + m_turntable", "m_arm"
@@ -89,8 +92,20 @@ def _fit_all(train: TorqueDataset, test: TorqueDataset, quick: bool, seed: int) 
     return out
 
 
-def reproduce(out_dir: Path, quick: bool = False, course_data: Path | None = None,
-              seed: int = 0) -> dict:
+def part(out_dir: Path, options: Options) -> Part:
+    """The identification part of the report (see :func:`identify_all`)."""
+    from robolearn import report as rp
+
+    res = identify_all(out_dir, options.quick, options.course_data, seed=options.seed)
+    blocks = [rp.paragraph(s) for s in res.pop("summary")]
+    for tab in res.pop("tables"):
+        blocks += rp.titled_table(tab.get("title", ""), tab["header"], tab["rows"])
+    blocks += rp.figures(res.pop("figures"), base=out_dir)
+    return Part(TITLE, blocks, res)
+
+
+def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | None = None,
+                 seed: int = 0) -> dict:
     """Identification on the course data (if given) and on simulated Spinbot data.
 
     Data sets: the course recording (first 70% to fit, last 30% held out) and
@@ -103,8 +118,10 @@ def reproduce(out_dir: Path, quick: bool = False, course_data: Path | None = Non
     Returns
     -------
     dict
-        ``figures``, ``tables``, ``summary`` (see :mod:`robolearn.reproduce`) and the numbers
-        (``results`` per data set and method, ``study``).
+        ``figures`` (path, caption), ``tables`` (title, header, rows), ``summary``
+        (sentences) and the numbers (``results`` per data set and method, ``study``).
+        Simulated training sets use seeds ``seed + 1..3``, their held-out sets
+        ``seed + 101..103``, the estimators and the excitation study ``seed``.
     """
     from robolearn.spinbot import load_dataset, simulate_spinbot
 

@@ -1,0 +1,228 @@
+"""The policy-search part of the report: Figures 5-8 and the method comparison on one profile.
+
+Captions and sentences are written from the run's own numbers (a quick run whose
+no-baseline trials do not diverge says so).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robolearn import report as rp
+from robolearn.policy_search.experiments import COMPARISON, COURSE_SET, course_facts, run_set, settings
+from robolearn.report import Options, Part
+
+#: (file key, title, members) of each figure.
+FIGURES: list[tuple[str, str, list[str]]] = [
+    ("fig5_no_baseline", "Figure 5: policy gradient without baseline (alpha 0.1)",
+     ["fig5_no_baseline_a0.1"]),
+    ("fig6_mean_baseline", "Figure 6: policy gradient with the mean baseline (alpha 0.1)",
+     ["fig6_mean_baseline_a0.1"]),
+    ("fig7_learning_rates", "Figure 7: learning rates with the mean baseline",
+     ["fig6_mean_baseline_a0.1", "fig7_mean_baseline_a0.2", "fig7_mean_baseline_a0.4"]),
+    ("fig8_learned_variance", "Figure 8: learned against fixed variance (alpha 0.4)",
+     ["fig8_learned_sigma_a0.4", "fig7_mean_baseline_a0.4"]),
+    ("comparison", "Natural gradient, EM and CMA-ES against the best gradient run",
+     ["fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma"]),
+]
+
+
+def _g(value: Any) -> str:
+    """A return for prose: ``n/a`` when missing or not finite."""
+    if value is None or not math.isfinite(float(value)):
+        return "n/a (diverged)"
+    return f"{float(value):.4g}"
+
+
+def _diverged(conf: dict) -> str:
+    return f"{conf['diverged_trials']}/{conf['trials']} trials diverged"
+
+
+def captions(confs: dict[str, dict], facts: dict | None) -> dict[str, str]:
+    """The figure captions, from the measured numbers of this run."""
+    nb, m01 = confs["fig5_no_baseline_a0.1"], confs["fig6_mean_baseline_a0.1"]
+    m02, m04 = confs["fig7_mean_baseline_a0.2"], confs["fig7_mean_baseline_a0.4"]
+    ls = confs["fig8_learned_sigma_a0.4"]
+    if nb["diverged_trials"]:
+        fig5 = (f"Without a baseline the gradient estimate is dominated by the return scale and "
+                f"the mean jumps away: {_diverged(nb)} (each ends with a cross), as in the course.")
+    else:
+        fig5 = (f"Without a baseline the gradient estimate is dominated by the return scale; in "
+                f"this run no trial diverged within {nb['iterations']} iterations (final mean "
+                f"return {_g(nb['final_mean_return'])}), unlike the course's 100-iteration run.")
+    fig6 = (f"Subtracting the mean return: final mean return {_g(m01['final_mean_return'])} after "
+            f"{m01['iterations']} iterations (the course reached about -1.7e3 after 100).")
+    finals = [m01["final_mean_return"], m02["final_mean_return"], m04["final_mean_return"]]
+    ordered = (all(v is not None and math.isfinite(v) for v in finals)
+               and finals[0] < finals[1] < finals[2])
+    at50 = (f"; alpha 0.4 at iteration 50: {_g(facts['mean_baseline_a0.4_at_50']['measured'])}"
+            if facts else "")
+    fig7 = (("Larger steps learn faster" if ordered else "The step sizes do not order the returns here")
+            + f": final mean return alpha 0.1 {_g(finals[0])}, 0.2 {_g(finals[1])}, 0.4 "
+            f"{_g(finals[2])}{at50} (the course: alpha 0.4 plateaus near -60 within about 50 "
+            "iterations, the exploration noise of sigma = 10 limiting the average return).")
+    better = (ls["final_mean_return"] is not None and m04["final_mean_return"] is not None
+              and ls["final_mean_return"] > m04["final_mean_return"])
+    fig8 = ("Learning log sigma (standardised returns, own step size 0.1, floor 0.1) "
+            + ("lifts the noise plateau of the fixed sigma = 10" if better else
+               "does not beat the fixed sigma = 10 in this run")
+            + f": final mean return {_g(ls['final_mean_return'])} against {_g(m04['final_mean_return'])}.")
+    comp = ("Beyond the course, at the same budget of episodes: "
+            + "; ".join(f"{confs[k]['label']} {_g(confs[k]['final_mean_return'])}"
+                        for k in ("fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma"))
+            + " (final mean return).")
+    return {"fig5_no_baseline": fig5, "fig6_mean_baseline": fig6, "fig7_learning_rates": fig7,
+            "fig8_learned_variance": fig8, "comparison": comp}
+
+
+def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int = 0) -> dict[str, Any]:
+    """Run Figures 5-8 and the comparison on ``profile``; write the figures; return the numbers.
+
+    Parameters
+    ----------
+    out_dir : Path
+        Output folder: ``runs/<quick|full>/seed<seed>/<profile>/<configuration>/`` run
+        directories (reused when present) and ``policy_search_<profile>_<figure>.png/.pdf``.
+    quick : bool
+        Reduced setting: course 4 trials x 60 iterations, physical 2 x 30 (25 episodes
+        each); otherwise the course's 10 x 100 x 25.
+    profile : {"course", "physical"}
+    seed : int
+        Run seed of every configuration (trials spawn their generators from it).
+
+    Returns
+    -------
+    dict
+        ``profile``, ``quick``, ``trials``, ``iterations``, ``samples``, ``seed``;
+        ``configurations``: name -> {``label``, ``final_mean_return``, ``final_ci95``
+        ([lo, hi], Student-t over trials), ``diverged``, ``diverged_trials``, ``trials``,
+        ``iterations``, ``best_theta`` (final mean of the best trial), ``best_theta_return``,
+        ``episodes``, ``wall_seconds``, ``config``}; ``course_facts`` (course profile only);
+        ``figures``: list of {``path`` (PNG), ``pdf``, ``caption``}; ``wall_seconds``.
+    """
+    from robolearn.policy_search.plots import plot_curves
+
+    out_dir = Path(out_dir)
+    setting = settings(quick, profile)
+    t0 = time.perf_counter()
+    names = list(COURSE_SET) + list(COMPARISON)
+    runs = run_set(names, out_dir / "runs" / ("quick" if quick else "full") / f"seed{seed}" / profile,
+                   profile=profile, seed=seed, **setting)
+    table = COURSE_SET | COMPARISON
+    configurations = {}
+    for name in names:
+        s = runs[name]
+        configurations[name] = {
+            "label": table[name][0],
+            "final_mean_return": s["final_mean_return"],
+            "final_ci95": s["final_ci95"],
+            "diverged": s["diverged"],
+            "diverged_trials": s["diverged_trials"],
+            "trials": setting["trials"],
+            "iterations": setting["iterations"],
+            "best_theta": np.asarray(s["best_theta"]).tolist(),
+            "best_theta_return": s["best_theta_return"],
+            "episodes": s["episodes"],
+            "wall_seconds": s["wall_seconds"],
+            "config": s["config"],
+        }
+    facts = course_facts(runs) if profile == "course" else None
+    text = captions(configurations, facts)
+    figures = []
+    per = f"{setting['trials']} trials x {setting['iterations']} iterations x {setting['samples']}"
+    for key, title, members in FIGURES:
+        series = [(table[m][0], runs[m]["arrays"]["mean_returns"]) for m in members]
+        png, pdf = plot_curves(series, out_dir / f"policy_search_{profile}_{key}.png",
+                               title=f"{title} [{profile}]", symlog=True,
+                               note=f"{per} episodes; shaded: 95% t-interval over trials")
+        figures.append({"path": str(png), "pdf": str(pdf),
+                        "caption": f"{text[key]} Profile {profile}, {per} episodes."})
+    result = {
+        "profile": profile, "quick": bool(quick), **setting, "seed": seed,
+        "configurations": configurations, "figures": figures,
+        "wall_seconds": time.perf_counter() - t0,
+    }
+    if facts is not None:
+        result["course_facts"] = facts
+    return result
+
+
+def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
+    """Figures 5-8, the method comparison and the best throw on ``profile``."""
+    out_dir = Path(out_dir)
+    res = run_figures(out_dir, quick=options.quick, profile=profile, seed=options.seed)
+    confs = res["configurations"]
+    rows = []
+    for c in confs.values():
+        lo, hi = c["final_ci95"]
+        rows.append([c["label"], c["final_mean_return"], f"[{rp.fmt(lo)}, {rp.fmt(hi)}]",
+                     f"**{c['diverged_trials']}/{c['trials']}**" if c["diverged"] else "no",
+                     int(c["episodes"])])
+    blocks = [rp.paragraph(
+        f"{res['trials']} trials x {res['iterations']} iterations x {res['samples']} "
+        f"episodes per configuration{' (quick setting)' if options.quick else ''}, run seed "
+        f"{res['seed']}; search distribution N(mu, sigma^2 I) with mu_0 = 0, sigma_0 = 10; 95% "
+        "intervals are Student-t over the trials' average returns at the final iteration.")]
+    facts = res.get("course_facts")
+    if facts:
+        nb = facts["no_baseline_diverges"]["measured"]
+        blocks.append(rp.paragraph(
+            "Course expectations: no baseline at alpha 0.1 diverges -> "
+            f"{'diverged' if nb else 'did not diverge in this run'}; "
+            f"mean baseline alpha 0.1 about -1.7e3 after 100 iterations -> "
+            f"{_g(facts['mean_baseline_a0.1_final']['measured'])} after "
+            f"{facts['mean_baseline_a0.1_final']['iterations']}; alpha 0.4 plateaus near "
+            f"-60 within about 50 iterations -> {_g(facts['mean_baseline_a0.4_at_50']['measured'])}"
+            f" at 50, {_g(facts['mean_baseline_a0.4_final']['measured'])} at the end."))
+    blocks += rp.titled_table(f"Final returns ({profile} profile)",
+                              ["configuration", "final mean return", "95% interval", "diverged",
+                               "episodes"], rows)
+    best_name = max(confs, key=lambda k: -np.inf if confs[k]["diverged"]
+                    else confs[k]["best_theta_return"])
+    best = confs[best_name]
+    figures = list(res.pop("figures"))
+    figures.append(throw_filmstrip(best["best_theta"], profile, out_dir / f"best_throw_{profile}.png",
+                                   f"Best throw ({best['label']}, {profile} profile): "
+                                   f"return {best['best_theta_return']:.4g}"))
+    blocks += rp.figures(figures, base=out_dir)
+    return Part(f"Policy search ({profile} profile)", blocks, res)
+
+
+def throw_filmstrip(theta, profile: str, path: Path, caption: str) -> dict:
+    """The best throw as a filmstrip: MuJoCo off-screen frames, or a schematic without GL."""
+    from robolearn.throw import filmstrip
+    from robolearn.throw.render import gl_backend
+
+    backend = gl_backend()
+    filmstrip(np.asarray(theta), profile, path, renderer="mujoco" if backend else "schematic")
+    how = (f"MuJoCo off-screen render ({backend})" if backend else
+           "schematic drawn from the MuJoCo rollout: no OpenGL backend here")
+    return {"path": str(path), "caption": f"{caption}; frames at steps 1, 25, 50, 75, 100 ({how})."}
+
+
+def profiles_side_by_side(course: dict, physical: dict) -> list[dict]:
+    """Report blocks: one table of every configuration's final return on both profiles."""
+    rows = []
+    for key, c in course["configurations"].items():
+        p = physical["configurations"].get(key)
+        if p is None:
+            continue
+        cells = []
+        for conf in (c, p):
+            lo, hi = conf["final_ci95"]
+            flag = " (diverged)" if conf["diverged"] else ""
+            cells.append(f"{rp.fmt(conf['final_mean_return'])} [{rp.fmt(lo)}, {rp.fmt(hi)}]{flag}")
+        rows.append([c["label"], *cells])
+    setting = (f"course {course['trials']} x {course['iterations']}, physical "
+               f"{physical['trials']} x {physical['iterations']} (trials x iterations, "
+               f"{course['samples']} episodes each)")
+    return [rp.heading("Policy search: course and physical profiles side by side", 2),
+            rp.paragraph(f"Final mean return with its 95% interval; {setting}. The physical "
+                         "profile adds gravity, real link inertia and a welded ball, so its "
+                         "returns are not on the course's scale: compare rankings."),
+            rp.table(["configuration", "course profile", "physical profile"], rows)]

@@ -1,0 +1,86 @@
+"""The model-learning part of the report: the sheet's least squares on course and simulated data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from robolearn import report as rp
+from robolearn.report import Options, Part
+
+TITLE = "Model learning: the sheet's features"
+#: The simulated Spinbot's true parameters (the MJCF's masses and gravity).
+TRUTH = {"m1": 0.5, "m2": 1.5, "g": 9.81}
+
+
+def part(out_dir: Path, options: Options) -> Part:
+    """Fit theta = [m1+m2, m2, g(m1+m2)] on the course recording and on simulated data.
+
+    Simulated sets (noise-free, noisy, encoders only, friction) use seeds
+    ``options.seed + i``; Figure 1 (measured vs predicted, training and held-out
+    last 30%) is drawn for the course data and the noisy simulation.
+    """
+    from robolearn.simulate import Noise
+    from robolearn.spinbot import fit_sheet_model, load_dataset, simulate_spinbot
+    from robolearn.spinbot.evaluate import evaluate
+
+    out_dir = Path(out_dir)
+    n = 1000 if options.quick else 5000
+    cases = {
+        "noise-free": {},
+        "noisy": {"noise": Noise(q=1e-4, dq=1e-3, ddq=0.05, u=0.2)},
+        "encoders only (Savitzky-Golay dq, ddq)": {"noise": Noise(q=1e-5, u=0.2),
+                                                    "estimate_derivatives": True},
+        "friction": {"viscous": 1.0, "coulomb": 0.5, "noise": Noise(u=0.2)},
+    }
+    sets = {}
+    if options.course_data:
+        sets["course data"] = load_dataset(options.course_data)
+    for i, (name, kwargs) in enumerate(cases.items()):
+        sets[f"simulated, {name}"] = simulate_spinbot(n, seed=options.seed + i, **kwargs)
+    rows, numbers, blocks = [], {}, []
+    for name, ds in sets.items():
+        fit = fit_sheet_model(ds)
+        ci = fit.confidence_intervals()
+        phys = fit.physical
+        numbers[name] = fit.to_dict() | {"samples": ds.n_samples}
+        rows.append([name, ds.n_samples]
+                    + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" for k in ("m1", "m2", "g")]
+                    + [float(v) for v in fit.nmse] + ["yes" if fit.plausible else "**no**"])
+    blocks.append(rp.paragraph(
+        "Least squares with the sheet's features, theta = [m1+m2, m2, g(m1+m2)]; simulated "
+        f"data from the MuJoCo Spinbot (true m1 = {TRUTH['m1']}, m2 = {TRUTH['m2']}, "
+        f"g = {TRUTH['g']}) tracking random minimum-jerk movements with PD + gravity "
+        f"compensation at 500 Hz ({n} samples each, seeds {options.seed}..{options.seed + 3}). "
+        "Intervals: 95%, normal approximation with a heteroscedasticity-consistent covariance "
+        "(delta method for m1 and g)."))
+    blocks.append(rp.table(["data", "N", "m1 [kg]", "m2 [kg]", "g [m/s^2]", "nMSE u1", "nMSE u2",
+                            "nMSE u3", "plausible"], rows))
+    if "course data" in numbers:
+        c = numbers["course data"]
+        verdict = "negative: implausible" if c["m1"] < 0 else "plausible" if c["plausible"] else "implausible"
+        blocks.append(rp.paragraph(
+            f"On the course recording theta = [{c['theta'][0]:.4f}, {c['theta'][1]:.4f}, "
+            f"{c['theta'][2]:.4f}], i.e. m1 = {c['m1']:.3f} kg ({verdict}), "
+            f"g = {c['g']:.3f} m/s^2. " + "; ".join(c["warnings"])))
+    figures = []
+    for name, ds in sets.items():
+        if name not in ("course data", "simulated, noisy"):
+            continue
+        split = int(0.7 * ds.n_samples)
+        train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
+        if train.rate is None:  # the course file has no rate; it was recorded at 500 Hz
+            from robolearn.dataset import TorqueDataset
+
+            train, test = (TorqueDataset(d.q, d.dq, d.ddq, d.u, 500.0, d.joint_names, d.units)
+                           for d in (train, test))
+        sub = out_dir / ("course" if name == "course data" else "simulated")
+        res = evaluate(train, test, fit_sheet_model(train), sub)
+        numbers[name]["nmse_heldout"] = res["nmse_test"]
+        png = [p for p in res["figures"] if p.suffix == ".png"]
+        figures += [
+            (png[0], f"Figure 1 ({name}): measured vs predicted u1, u2, u3 on the training part"),
+            (png[2], f"Figure 1 ({name}): measured vs predicted on the held-out last 30%"),
+            (png[3], f"Residuals on the held-out part ({name})"),
+        ]
+    blocks += rp.figures(figures, base=out_dir)
+    return Part(TITLE, blocks, numbers)
