@@ -69,7 +69,8 @@ def output_file(path: str | os.PathLike, arg: str = "--out",
     """
     p = _user_path(path, arg)
     shown = os.fspath(path)
-    if p.is_dir() or str(shown).endswith(("/", os.sep)):
+    if (p.is_dir() or str(shown).endswith(("/", os.sep)) or p.name in ("", ".", "..")
+            or p.absolute().resolve().is_dir()):
         raise ParameterError(arg, f"{shown}: is a folder; name a file")
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise ParameterError(arg, f"{shown}: unsupported suffix {p.suffix or '(none)'!r} "

@@ -107,18 +107,46 @@ def test_relative_output_from_another_directory(case, tmp_path):
         assert broken_links(cwd / OUT / "r" / "report.md") == [], md[:500]
 
 
-@pytest.mark.parametrize("out", ["afile", "afile/sub", ".", "", "sub/../."])
-def test_bad_output_folder_is_one_error_line_naming_it(out, tmp_path, monkeypatch, capsys):
+#: every writing command, its output argument last (in-process: the checks come before any work)
+WRITERS = {
+    "reproduce": ["reproduce", "--quick", "--only", "model_learning", "--out"],
+    "spinbot simulate": ["spinbot", "simulate", "--samples", "10", "--out"],
+    "simulate": ["simulate", "--model", "pend2d", "--samples", "10", "--out"],
+    "spinbot evaluate": ["spinbot", "evaluate", "afile", "--out"],
+    "throw render": ["throw", "render", "--theta", THETA, "--renderer", "schematic", "--out"],
+    "search run": ["search", "run", "--trials", "1", "--iterations", "1", "--samples", "2",
+                   "--workers", "1", "--out"],
+    "search plot": ["search", "plot", "afile", "--out"],
+    "gridworld solve --plot": ["gridworld", "solve", "--horizon", "2", "--plot"],
+}
+
+
+@pytest.mark.parametrize("out", ["afile/sub", "afile/sub/x.png", ".", "sub/../."])
+@pytest.mark.parametrize("command", list(WRITERS))
+def test_bad_output_path_is_one_error_line_naming_it(command, out, tmp_path, monkeypatch, capsys):
     from robolearn.cli import main
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("keep me")
-    assert main(["reproduce", "--quick", "--only", "model_learning", "--out", out]) == 2
+    assert main([*WRITERS[command], out]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: --out: ") and err.count("\n") == 1
-    assert (out or "empty") in err and ".tmp" not in err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert (out in err or str(Path(out)) in err) and ".tmp" not in err  # argparse's Path() may normalise
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]  # nothing written
     assert (tmp_path / "afile").read_text() == "keep me"
+
+
+@pytest.mark.parametrize("out", ["afile", ""])
+def test_reproduce_refuses_a_file_or_an_empty_out(out, tmp_path, monkeypatch, capsys):
+    from robolearn.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("keep me")
+    assert main([*WRITERS["reproduce"], out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --out: ") and err.count("\n") == 1
+    assert (out or "empty path") in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 
 
 def test_writers_name_the_users_path_not_their_temporary_file(tmp_path):

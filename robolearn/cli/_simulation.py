@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from robolearn.dataset import FORMATS, TorqueDataset, dataset_bytes
-from robolearn.io import atomic_write_bytes, dumps
+from robolearn.io import atomic_write_bytes, dumps, output_file
 
 
 def floats(name: str):
@@ -56,6 +56,7 @@ def simulation_kwargs(args: argparse.Namespace) -> dict:
     """Keyword arguments of :func:`robolearn.simulate.simulate` from the parsed options."""
     from robolearn.simulate import Noise
 
+    output_file(args.out, "--out")  # called before the simulation: refuse a bad path first
     return {
         "rate": args.rate,
         "seed": args.seed,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
+from robolearn.io import output_dir
 
 
 def _reward(text: str) -> tuple[str, float]:
@@ -39,6 +40,8 @@ def _solve(args) -> int:
         raise ParameterError("--discount", f"must lie in [0, 1), got {args.discount:g}")
     if not args.eps > 0:
         raise ParameterError("--eps", f"must be positive, got {args.eps:g}")
+    if args.plot is not None:
+        output_dir(args.plot, "--plot")  # before the solve: refuse a file, '.', a path under a file
     world = _load(args)
     horizon = args.horizon if args.discount is None and args.horizon is not None else None
     if args.discount is None and horizon is None:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
-from robolearn.io import dumps
+from robolearn.io import dumps, output_dir, output_file
 
 #: Flag name -> RunConfig field; ``None`` defaults mean "the course's value, or the
 #: stored run's value with --resume".
@@ -91,6 +91,7 @@ def register(subparsers) -> None:
 def _run(args: argparse.Namespace) -> int:
     from robolearn.policy_search.runner import CONFIG, RunConfig, run_experiment
 
+    output_dir(args.out, "--out")  # before any work: refuse a file, '.', a path under a file
     given = {field: getattr(args, flag) for flag, field in _HYPER.items()
              if getattr(args, flag) is not None}
     base = RunConfig()
@@ -133,6 +134,7 @@ def _run(args: argparse.Namespace) -> int:
 def _plot(args: argparse.Namespace) -> int:
     from robolearn.policy_search.plots import plot_runs
 
+    output_file(args.out, "--out", suffixes=(".png", ".pdf"))
     paths = plot_runs(args.runs, args.out, symlog=args.symlog, title=args.title)
     if args.json:
         print(dumps({"files": [str(p) for p in paths]}))

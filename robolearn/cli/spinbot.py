@@ -11,7 +11,7 @@ import numpy as np
 from robolearn.cli import add_common, examples, subparser
 from robolearn.cli._simulation import add_simulation_options, simulation_kwargs, write_and_report
 from robolearn.errors import ParameterError
-from robolearn.io import dumps
+from robolearn.io import dumps, output_dir
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -52,6 +52,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from robolearn.spinbot import fit_sheet_model, load_dataset
     from robolearn.spinbot.evaluate import evaluate
 
+    output_dir(args.out, "--out")  # before any work or write
     ds = load_dataset(args.data, args.format)
     if args.test is not None:
         train, test = ds, load_dataset(args.test, args.format)

@@ -10,7 +10,7 @@ import numpy as np
 
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
-from robolearn.io import dumps
+from robolearn.io import dumps, output_file
 
 N_THETA = 10
 
@@ -65,7 +65,7 @@ def _render(args: argparse.Namespace) -> int:
     from robolearn.throw.render import animation, filmstrip
 
     theta = parse_theta(args.theta)
-    out = Path(args.out)
+    out = output_file(args.out, "--out")
     if out.suffix.lower() != ".png":
         raise ParameterError("--out", f"the filmstrip must be a .png file, got {out.name!r}")
     env = ThrowEnv(args.profile, nthread=0)
