@@ -19,14 +19,16 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)  ## create .venv and install robolearn with its test extras
 
 reproduce: $(STAMP)  ## run every experiment of the exercise into $(OUT)/report.html
-	$(BIN)/robolearn reproduce --out $(OUT)
+	$(BIN)/robolearn reproduce --out "$(OUT)"
+	$(BIN)/python tools/check_report.py "$(OUT)"
 
 reproduce-quick: $(STAMP)  ## the reduced (~2 min) version of reproduce
-	$(BIN)/robolearn reproduce --quick --out $(OUT)
+	$(BIN)/robolearn reproduce --quick --out "$(OUT)"
+	$(BIN)/python tools/check_report.py "$(OUT)"
 
 gallery: $(STAMP)  ## full reproduce run, then refresh the README's thumbnails in docs/gallery
-	$(BIN)/robolearn reproduce --out $(OUT)
-	rm -rf docs/gallery && cp -r $(OUT)/gallery docs/gallery
+	$(BIN)/robolearn reproduce --out "$(OUT)"
+	rm -rf docs/gallery && cp -r "$(OUT)/gallery" docs/gallery
 
 lint: $(STAMP)  ## ruff check
 	$(BIN)/ruff check .
