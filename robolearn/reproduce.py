@@ -230,7 +230,7 @@ GALLERY = (
     ("gridworld/gridworld_horizon_sweep.png", "When the robot in (9,4) acts differently"),
     ("gridworld/gridworld_model_free_convergence.png", "Q-learning and TD(0) converge to V*"),
     ("policy_search_course/policy_search_course_fig5_no_baseline.png",
-     "Figure 5: no baseline, alpha 0.1 (diverges)"),
+     "Figure 5: no baseline, alpha 0.1"),
     ("policy_search_course/policy_search_course_fig6_mean_baseline.png",
      "Figure 6: mean baseline, alpha 0.1"),
     ("policy_search_course/policy_search_course_fig7_learning_rates.png",

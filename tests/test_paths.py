@@ -72,9 +72,7 @@ CASES: dict[str, tuple[list[list[str]], list[str]]] = {
     "experiments/identification_study.py": (
         [experiment("identification_study", "--quick", "--models", "spinbot", "--out", f"{OUT}/id")],
         ["id/identification_study_spinbot.png", "id/identification_study_spinbot.json"]),
-    "experiments/policy_search_figures.py": (
-        [experiment("policy_search_figures", "--quick", "--profiles", "course", "--out", f"{OUT}/ps")],
-        ["ps/policy_search_course_fig5_no_baseline.png", "ps/policy_search_results.json"]),
+
     "python -m benchmarks": (
         [[sys.executable, "-m", "benchmarks", "--quick", "--only", "identification",
           "--out", f"{OUT}/bench.json"]],
@@ -82,7 +80,17 @@ CASES: dict[str, tuple[list[list[str]], list[str]]] = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+#: the slowest case (~20 s) runs with ``-m slow``; its paths go through the same helpers
+SLOW_CASES = {
+    "experiments/policy_search_figures.py": (
+        [experiment("policy_search_figures", "--quick", "--profiles", "course", "--out", f"{OUT}/ps")],
+        ["ps/policy_search_course_fig5_no_baseline.png", "ps/policy_search_results.json"]),
+}
+CASES |= SLOW_CASES
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW_CASES else c
+                                  for c in CASES])
 def test_relative_output_from_another_directory(case, tmp_path):
     commands, expected = CASES[case]
     cwd = tmp_path / "somewhere else"

@@ -41,6 +41,11 @@ def plot_learning_curves(result: dict, path: str | os.PathLike) -> list[Path]:
               ("returns", "mean return of the exploratory episodes"))
     for ax, (key, title) in zip(axes, panels, strict=True):
         draw_curves(ax, _labelled(runs, key, tuning), symlog=True)
+        # G(PO)MDP and REINFORCE nearly coincide on this task: dash G(PO)MDP so both show
+        for line in ax.get_lines():
+            if str(line.get_label()).startswith(SHORT["gpomdp"]):
+                line.set_linestyle((0, (4, 3)))
+        ax.legend(loc="best", fontsize=8)
         ax.xaxis.set_major_formatter(FuncFormatter(lambda t, _pos: f"{t * episodes:g}"))
         ax.set_xlim(0, max(r[key].shape[1] for r in runs.values()) + 1)
         ax.set_xlabel(f"episodes ({episodes} per iteration)")
