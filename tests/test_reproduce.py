@@ -156,3 +156,59 @@ def test_seed_reaches_every_part_and_fixes_results_json(tmp_path):
         assert one["numbers"][part] != two["numbers"][part], part
     _numbers(tmp_path / "again", 1, None)
     assert _same_file(tmp_path / "again" / "results.json", tmp_path / "s1" / "results.json")
+
+
+def _conf(label, ret, diverged=0, trials=4, iterations=60):
+    return {"label": label, "final_mean_return": ret, "diverged": bool(diverged),
+            "diverged_trials": diverged, "trials": trials, "iterations": iterations}
+
+
+def test_policy_search_captions_follow_the_run():
+    from robolearn.policy_search.report import captions
+
+    confs = {"fig5_no_baseline_a0.1": _conf("none", -2000.0),
+             "fig6_mean_baseline_a0.1": _conf("a0.1", -2.7e4),
+             "fig7_mean_baseline_a0.2": _conf("a0.2", -584.0),
+             "fig7_mean_baseline_a0.4": _conf("a0.4", -64.7),
+             "fig8_learned_sigma_a0.4": _conf("ls", -20.3),
+             "natural_kl2": _conf("nat", -3e4), "em_lambda7": _conf("em", -5e4),
+             "cma": _conf("cma", -44.2)}
+    calm = captions(confs, None)
+    assert "explodes" not in calm["fig5_no_baseline"]
+    assert "no trial diverged within 60 iterations" in calm["fig5_no_baseline"]
+    assert calm["fig7_learning_rates"].startswith("Larger steps learn faster")
+    assert "lifts the noise plateau" in calm["fig8_learned_variance"]
+    confs["fig5_no_baseline_a0.1"] = _conf("none", float("nan"), diverged=3)
+    confs["fig7_mean_baseline_a0.2"] = _conf("a0.2", -5e4)
+    wild = captions(confs, None)
+    assert "3/4 trials diverged" in wild["fig5_no_baseline"]
+    assert wild["fig7_learning_rates"].startswith("The step sizes do not order")
+
+
+def test_horizon_answer_names_ties():
+    from types import SimpleNamespace
+
+    from robolearn.gridworld.report import _horizon_answer
+
+    sw = SimpleNamespace(optimal_sets=[[0, 1, 2, 3, 4], [0, 4], [0, 4], [1], [1]])
+    assert _horizon_answer(sw) == ("T = 1: down or right or up or left or stay (tied); "
+                                   "T = 2..3: down or stay (tied); T = 4..5: right")
+
+
+def test_gradient_variance_legend_has_one_entry_per_estimator_and_theta(tmp_path, monkeypatch):
+    from robolearn.exploration import plots
+
+    rows = [{"point": p, "method": m, "factor": f, "relative_variance": 1.0 + f, "cosine": 0.5,
+             "cosine_se": 0.01} for p in ("theta = 0", "mid", "end")
+            for m in ("episode", "reinforce", "gpomdp") for f in (0.5, 2.0)]
+    legends = []
+    real = plots.save_figure
+    monkeypatch.setattr(plots, "save_figure",
+                        lambda fig, path: legends.extend(fig.legends) or real(fig, path))
+    plots.plot_variance({"variance": rows, "sigmas": {"episode": 10, "reinforce": 5.25},
+                         "settings": {"episodes": 25}}, tmp_path / "v")
+    (legend,) = legends
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert labels == ["episode-based", "step-based REINFORCE", "step-based G(PO)MDP",
+                      "at theta = 0", "at mid", "at end"]
+    assert (tmp_path / "v.png").is_file()
