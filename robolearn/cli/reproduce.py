@@ -35,17 +35,20 @@ def register(subparsers) -> None:
             "Run every experiment of the exercise headless and seeded: Spinbot model "
             "learning and identification, grid-world dynamic programming, policy search "
             "on the throwing pendulum and the exploration comparison. Writes DIR/report.md, "
-            "a self-contained DIR/report.html, every figure as PNG and PDF and "
-            "DIR/results.json. Re-running with the same --out reuses finished parts."
+            "a self-contained DIR/report.html, every figure as PNG and PDF, "
+            "DIR/results.json (every number; the same seed gives the same file) and "
+            "DIR/timings.json. Re-running with the same --out reuses finished parts."
         ),
         epilog=examples(
             "robolearn reproduce --quick --out reproduce",
             "robolearn reproduce --profile both --out full",
+            "robolearn reproduce --quick --only model_learning,gridworld --seed 1 --out r1",
             "robolearn reproduce --course-data robolearn/data/spinbotdata.txt --out r --json",
         ),
     )
     parser.add_argument("--out", default="reproduce",
-                        help="output directory (default: ./reproduce)")
+                        help="output folder, relative to the current directory or absolute "
+                             "(default: ./reproduce)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced trials/iterations (about 2 minutes on 2 cores)")
     parser.add_argument("--profile", choices=("course", "physical", "both"), default="course",
