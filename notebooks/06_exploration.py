@@ -33,6 +33,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from IPython.display import Image, display
 
 from robolearn.exploration import (
     StepBasedThrow,
@@ -103,4 +104,6 @@ from robolearn.exploration.report import report
 res = report(run_comparison(quick=QUICK), OUT)
 for sentence in res["summary"]:
     print("-", sentence)
-[f["path"] for f in res["figures"]]
+for f in res["figures"]:
+    print("saved", f["path"])
+    display(Image(filename=str(f["path"])))

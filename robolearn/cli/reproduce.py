@@ -22,7 +22,7 @@ def _run(args: argparse.Namespace) -> int:
         print(dumps({"files": summary["files"], "wall_seconds": summary["timings"]["wall_seconds"],
                      "reused": summary["timings"]["reused"]}))
     else:
-        print(f"wrote {out / 'report.md'}, {out / 'report.html'} and {out / 'results.json'}")
+        print(f"wrote {out / 'report.md'} and {out / 'report.html'}")
     return 0
 
 

@@ -23,17 +23,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from robolearn.errors import ParameterError
+from robolearn import validate
 from robolearn.gridworld.world import GridWorld, StochasticModel, resolve_model
 from robolearn.mdp import (
     InfiniteHorizonResult,
-    _check_discount,
-    _check_eps,
+    check_finite_values,
+    check_value_scale,
+    discounted_scale,
     greedy,
     stopping_threshold,
 )
 
 _BLOCK_CELLS = 16384
+#: Peak bytes per cell of :func:`solve_discounted`: two padded value grids, the (S, 5) action
+#: values and the greedy policy's arrays.
+STRUCTURED_BYTES_PER_STATE = 150  # measured: ~120 (tracemalloc, 300 x 300)
 
 
 def _refresh_ghosts(Vp: np.ndarray) -> None:
@@ -81,13 +85,15 @@ def solve_discounted(
     fraction of the time and memory: a 1000 x 1000 stochastic world at
     ``gamma = 0.8``, ``eps = 1e-6`` takes about a second on one core.
     """
-    gamma = _check_discount(discount)
-    eps = _check_eps(eps)
-    if int(max_iter) < 1:
-        raise ParameterError("max_iter", "must be >= 1")
+    gamma = validate.discount("discount", discount)
+    eps = validate.positive("eps", eps)
+    max_iter = validate.positive_int("max_iter", max_iter)
+    R = world.rewards
+    check_value_scale(float(np.max(np.abs(R))), discounted_scale(gamma), f"discount {gamma:g}")
     model = resolve_model(stochastic)
     n, m = world.shape
-    R = world.rewards
+    validate.check_memory("world", world.n_states * STRUCTURED_BYTES_PER_STATE,
+                          f"value iteration on {n} x {m} cells")
     thr = stopping_threshold(gamma, eps)
     s, p, f = model.success, model.slip, model.fail
     Vp = np.zeros((n + 2, m + 2))
@@ -138,6 +144,7 @@ def solve_discounted(
             converged = True
             break
     V = Vp[1:-1, 1:-1].ravel().copy()
+    check_finite_values(V)
     Q = grid_q_values(world, V, gamma, model)
     policy, optimal, ties = greedy(Q, tie_tol)
     bound = 0.0 if gamma == 0 else gamma / (1 - gamma) * residual

@@ -1,17 +1,28 @@
 """K throws in one MuJoCo model: the course profile's batch engine.
 
-A course-profile throw is a 4-DoF model (two hinges, two ball slides) whose
-MuJoCo step costs about a microsecond, most of it per-step overhead rather
-than arithmetic. :class:`PackedModel` attaches ``K`` independent copies of the
-arm and ball to one world, so one ``mj_step`` advances ``K`` throws and the
-overhead is shared. The copies share no joint, contact or constraint (the
-course model has contacts disabled), so each copy's dynamics are exactly those
-of the single model.
+A course-profile throw is a 4-DoF system (two arm joints, the ball's x and z) whose
+MuJoCo step costs about a microsecond, most of it per-step overhead rather than
+arithmetic. :class:`PackedModel` puts ``K`` independent throws into one world, so one
+``mj_step`` advances ``K`` throws and the overhead is shared.
 
-:meth:`PackedModel.pack_state` / :meth:`unpack` convert between the packed
-layout and the single model's full-physics state and sensor layout, so that
-everything downstream (hand-over at the release, scoring, divergence checks)
-works per episode as if each throw had its own model.
+The packed model is the course's dynamics in joint space, built in code: per throw an
+"arm" body of mass 1 on two orthogonal horizontal slides (its coordinates are the joint
+angles q1, q2: joint-space inertia exactly diag(1, 1), and gravity, acting along z, exerts
+exactly no force on them) driven by the same position and velocity actuators as the
+hinges of ``models/pend2d_course.xml``, and the ball body on two slides (x, z) under
+gravity. These are exactly the course's equations - the unit-inertia, uncoupled,
+gravity-free arm the hinge MJCF approximates with armature 1 and 1e-12 kg links - with
+fewer bodies, no geometry, no gravity compensation and one PD actuator per joint (see
+:meth:`PackedModel.pack_controls`), which makes a packed step about twice as cheap. The
+rewards match the course's numpy specification to ~1e-14 relative (the hinge model's
+1e-12 kg links: ~6e-13; tested against :mod:`robolearn.throw.reference`). The copies
+share no joint, contact (disabled) or constraint, so each copy's dynamics are exactly
+those of ``copies=1``.
+
+:meth:`PackedModel.pack_state` / :meth:`unpack` convert between the packed layout and
+the single (hinge) model's full-physics state and sensor layout, so that everything
+downstream (hand-over at the release, scoring, divergence checks) works per episode as
+if each throw had its own model.
 """
 
 from __future__ import annotations
@@ -19,18 +30,46 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from robolearn.assets import model_path
+from robolearn.throw.kinematics import ee_velocity, forward_kinematics
 from robolearn.throw.profiles import ThrowProfile
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _JOINTS = ("j1", "j2", "bx", "bz")
-_ACTUATORS = ("p1", "p2", "v1", "v2")
+_ACTUATORS = ("a1", "a2")
 _SENSORS = ("u1", "u2")
-_SCENERY = ("backdrop", "target", "shoulder_marker")
+_NOTHING_TO_DO = ("mjDSBL_CONSTRAINT", "mjDSBL_EQUALITY", "mjDSBL_FRICTIONLOSS", "mjDSBL_LIMIT",
+                  "mjDSBL_SPRING", "mjDSBL_DAMPER", "mjDSBL_CLAMPCTRL", "mjDSBL_WARMSTART",
+                  "mjDSBL_FILTERPARENT", "mjDSBL_MIDPHASE")
 
 
 def _prefix(k: int) -> str:
     return "" if k == 0 else f"c{k}_"
+
+
+def _packed_xml(copies: int, ball: bool = True) -> str:
+    """MJCF of ``copies`` joint-space course throws (gains and options are set after compiling).
+
+    ``ball=False``: the arms only, for the segment in which the ball sits on the end
+    effector (its body would be simulated for nothing).
+    """
+    bodies, acts, sens = [], [], []
+    for k in range(copies):
+        p = _prefix(k)
+        bodies.append(
+            f'<body name="{p}arm"><joint name="{p}j1" type="slide" axis="1 0 0"/>'
+            f'<joint name="{p}j2" type="slide" axis="0 1 0"/>'
+            '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>'
+            + (f'<body name="{p}ball"><joint name="{p}bx" type="slide" axis="1 0 0"/>'
+               f'<joint name="{p}bz" type="slide" axis="0 0 1"/>'
+               '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>' if ball else ""))
+        acts.append(f'<general name="{p}a1" joint="{p}j1" biastype="affine"/>'
+                    f'<general name="{p}a2" joint="{p}j2" biastype="affine"/>')
+        sens.append(f'<jointactuatorfrc name="{p}u1" joint="{p}j1"/>'
+                    f'<jointactuatorfrc name="{p}u2" joint="{p}j2"/>')
+    return ('<mujoco model="pend2d_course_packed"><compiler autolimits="true"/>'
+            '<option integrator="Euler"><flag contact="disable"/></option>'
+            f'<worldbody>{"".join(bodies)}</worldbody>'
+            f'<actuator>{"".join(acts)}</actuator><sensor>{"".join(sens)}</sensor></mujoco>')
 
 
 class PackedModel:
@@ -39,43 +78,48 @@ class PackedModel:
     Parameters
     ----------
     profile : ThrowProfile
-        A profile with ``exact_course`` (the model file must hold bodies
-        ``link1`` and ``ball`` and the joints, actuators and sensors above).
+        A profile with ``exact_course``.
     single : MjModel
-        The configured single-throw model (gains, gravity, time step are copied
-        from it, so the profile's overrides carry over).
+        The configured single-throw (hinge) model: gains, gravity and time step are
+        copied from it, so the profile's overrides carry over.
     copies : int
         Throws per packed model (``K``).
+    ball : bool
+        False: arms only (the hold segment); states and sensors (un)pack to the single
+        model's layout all the same, the ball on the end effector.
     """
 
-    def __init__(self, profile: ThrowProfile, single: mujoco.MjModel, copies: int) -> None:
+    def __init__(self, profile: ThrowProfile, single: mujoco.MjModel, copies: int,
+                 ball: bool = True) -> None:
+        if not profile.exact_course:
+            raise ValueError("packing is the course profile's engine")
         self.copies = int(copies)
-        spec = mujoco.MjSpec.from_file(str(model_path(profile.model_file)))
-        for k in range(1, self.copies):
-            child = mujoco.MjSpec.from_file(str(model_path(profile.model_file)))
-            for item in list(child.geoms) + list(child.sites) + list(child.lights):
-                if item.name in _SCENERY or isinstance(item, mujoco.MjsLight):
-                    child.delete(item)
-            for body in ("link1", "ball"):
-                spec.worldbody.add_frame().attach_body(child.body(body), _prefix(k), "")
-        model = spec.compile()
+        self.has_ball = bool(ball)
+        self._joints = _JOINTS if ball else _JOINTS[:2]
+        model = mujoco.MjModel.from_xml_string(_packed_xml(self.copies, self.has_ball))
         self.model = model
         model.opt.gravity[:] = single.opt.gravity
         model.opt.timestep = single.opt.timestep
+        model.opt.integrator = single.opt.integrator
         model.opt.disableflags = single.opt.disableflags
         self.nstate = mujoco.mj_stateSize(model, _FULLPHYSICS)
         nq = model.nq
         cols, ctrl, sens = [], [], []
         for k in range(self.copies):
             p = _prefix(k)
-            joints = [model.joint(p + j) for j in _JOINTS]
+            joints = [model.joint(p + j) for j in self._joints]
             cols.append([0] + [1 + j.qposadr[0] for j in joints]
                         + [1 + nq + j.dofadr[0] for j in joints])
             acts = [model.actuator(p + a).id for a in _ACTUATORS]
-            for a, name in zip(acts, _ACTUATORS, strict=True):  # the single model's gains
-                src = single.actuator(name).id
-                model.actuator_gainprm[a] = single.actuator_gainprm[src]
-                model.actuator_biasprm[a] = single.actuator_biasprm[src]
+            for a, j in zip(acts, ("1", "2"), strict=True):  # the single model's PD gains
+                kp = single.actuator_gainprm[single.actuator("p" + j).id, 0]
+                kd = single.actuator_gainprm[single.actuator("v" + j).id, 0]
+                model.actuator_gainprm[a, :] = 0.0
+                model.actuator_gainprm[a, 0] = kp
+                model.actuator_biasprm[a, :] = 0.0
+                model.actuator_biasprm[a, 1] = single.actuator_biasprm[single.actuator("p" + j).id, 1]
+                model.actuator_biasprm[a, 2] = single.actuator_biasprm[single.actuator("v" + j).id, 2]
+                self._kd_over_kp = kd / kp
             ctrl.append(acts)
             sens.append([model.sensor_adr[model.sensor(p + s).id] for s in _SENSORS])
         #: (K, 9): packed state column of each single-model state column, per copy.
@@ -83,65 +127,136 @@ class PackedModel:
         self.ctrl_cols = np.array(ctrl).ravel()  # copy-major, like the packed controls
         self.sensor_cols = np.array(sens)
         single_cols = 1 + single.nq + single.nv
-        if self.state_cols.shape[1] != single_cols or mujoco.mj_stateSize(
-            single, _FULLPHYSICS
-        ) != single_cols:
+        if single.nq != len(_JOINTS) or mujoco.mj_stateSize(single, _FULLPHYSICS) != single_cols:
             raise ValueError("the packed layout does not match the single model's state")
         # MuJoCo lays the copies out one after the other; then (un)packing is reshaping
-        # strided views instead of gathering columns.
-        K, nj = self.copies, len(_JOINTS)
+        # strided views instead of gathering columns (the layout the code relies on).
+        K, nj = self.copies, len(self._joints)
         regular = np.concatenate([np.zeros((K, 1), int),
                                   1 + np.arange(K * nj).reshape(K, nj),
                                   1 + K * nj + np.arange(K * nj).reshape(K, nj)], axis=1)
-        self._regular = (np.array_equal(self.state_cols, regular)
-                         and np.array_equal(self.ctrl_cols, np.arange(model.nu))
-                         and np.array_equal(self.sensor_cols.ravel(), np.arange(model.nsensordata))
-                         and self.nstate == 1 + 2 * K * nj)
+        if not (np.array_equal(self.state_cols, regular)
+                and np.array_equal(self.ctrl_cols, np.arange(model.nu))
+                and np.array_equal(self.sensor_cols.ravel(), np.arange(model.nsensordata))
+                and self.nstate == 1 + 2 * K * nj):
+            raise ValueError("unexpected layout of the packed model")
+        # Stages this model has nothing for (no constraint, limit, spring, damper or
+        # friction): skipping them changes no bit and saves ~15% of a step.
+        for name in _NOTHING_TO_DO:
+            model.opt.disableflags |= getattr(mujoco.mjtDisableBit, name).value
 
     def rows(self, batch: int) -> int:
         """Packed rollout rows needed for ``batch`` throws."""
         return -(-batch // self.copies)
 
-    def pack_state(self, states: np.ndarray) -> np.ndarray:
+    def pack_state(self, states: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Single-model states (B, 9) -> packed states (rows, nstate); padding repeats row 0."""
-        rows = self.rows(states.shape[0])
-        padded = np.empty((rows * self.copies, states.shape[1]))
-        padded[: states.shape[0]] = states
-        padded[states.shape[0]:] = states[0]
-        out = np.empty((rows, self.nstate))
-        for k in range(self.copies):
-            out[:, self.state_cols[k]] = padded[k:: self.copies]
+        batch, K, nj = states.shape[0], self.copies, len(self._joints)
+        sq, sv = slice(1, 1 + nj), slice(1 + len(_JOINTS), 1 + len(_JOINTS) + nj)
+        rows = self.rows(batch)
+        if out is None:
+            out = np.empty((rows, self.nstate))
+        if rows * K != batch:
+            padded = np.empty((rows * K, states.shape[1]))
+            padded[:batch] = states
+            padded[batch:] = states[0]
+            states = padded
+        grouped = states.reshape(rows, K, -1)
+        out[:, 1 : 1 + K * nj].reshape(rows, K, nj)[...] = grouped[:, :, sq]
+        out[:, 1 + K * nj :].reshape(rows, K, nj)[...] = grouped[:, :, sv]
+        out[:, 0] = states[0, 0]  # one time per packed model: all copies start together
+        return out
+
+    def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray,
+                        out: np.ndarray | None = None) -> np.ndarray:
+        """References (B, n, 2) -> packed controls (rows, n, 2K); padding repeats row 0.
+
+        Each packed joint has one PD actuator, ``u = kp c - kp q - kd qd`` with
+        ``c = q_des + (kd / kp) qd_des``: the single model's position plus velocity
+        actuator in one (equal to rounding, ~1e-16 relative).
+        """
+        batch, n, _ = q_des.shape
+        rows, K = self.rows(batch), self.copies
+        if out is None:
+            out = np.empty((rows, n, 2 * K))
+        grouped = out.reshape(rows, n, K, 2).transpose(0, 2, 1, 3)  # a view: (rows, K, n, 2)
+        if rows * K == batch:
+            np.multiply(qd_des.reshape(rows, K, n, 2), self._kd_over_kp, out=grouped)
+            grouped += q_des.reshape(rows, K, n, 2)
+            return out
+        flat = np.empty((rows * K, n, 2))
+        np.multiply(qd_des, self._kd_over_kp, out=flat[:batch])
+        flat[:batch] += q_des
+        flat[batch:] = flat[0]
+        grouped[...] = flat.reshape(rows, K, n, 2)
         return out
 
     def pack_controls(self, ctrl: np.ndarray) -> np.ndarray:
-        """Single-model controls (B, n, 4) -> packed (rows, n, 4K); padding repeats row 0."""
-        batch, n, _ = ctrl.shape
-        rows = self.rows(batch)
-        padded = np.empty((rows * self.copies, n, ctrl.shape[2]))
-        padded[:batch] = ctrl
-        padded[batch:] = ctrl[0]
-        grouped = padded.reshape(rows, self.copies, n, -1).transpose(0, 2, 1, 3)
-        if self._regular:
-            return np.ascontiguousarray(grouped).reshape(rows, n, self.model.nu)
-        out = np.empty((rows, n, self.model.nu))
-        out[:, :, self.ctrl_cols] = grouped.reshape(rows, n, -1)
-        return out
+        """Single-model controls (B, n, 4) (desired angles, desired rates) -> packed (rows, n, 2K)."""
+        return self.pack_references(ctrl[:, :, 0:2], ctrl[:, :, 2:4])
+
+    # ------------------------------------------------------- per-throw read-outs
+    def _blocks(self, states: np.ndarray):
+        rows, n = states.shape[:2]
+        K, nj = self.copies, len(self._joints)
+        return (states[:, :, 1 : 1 + K * nj].reshape(rows, n, K, nj),
+                states[:, :, 1 + K * nj :].reshape(rows, n, K, nj))
+
+    def _single(self, states: np.ndarray) -> np.ndarray:
+        """Packed states (rows, n, .) -> single-layout (rows * K, n, 9); without a ball
+        model, the ball where it is held: on the end effector, with its velocity."""
+        rows, n = states.shape[:2]
+        K, nj, nfull = self.copies, len(self._joints), len(_JOINTS)
+        st = np.empty((rows, K, n, 1 + 2 * nfull))
+        st[..., 0] = states[:, None, :, 0]
+        q, v = self._blocks(states)
+        st[..., 1 : 1 + nj] = q.transpose(0, 2, 1, 3)
+        st[..., 1 + nfull : 1 + nfull + nj] = v.transpose(0, 2, 1, 3)
+        if not self.has_ball:
+            arm_q, arm_v = st[..., 1:3], st[..., 1 + nfull : 3 + nfull]
+            st[..., 3:5] = forward_kinematics(arm_q)
+            st[..., 3 + nfull :] = ee_velocity(arm_q, arm_v)
+        return st.reshape(rows * K, n, -1)
+
+    def last_states(self, states: np.ndarray, batch: int) -> np.ndarray:
+        """Single-model states (B, 9) after the last step of packed ``states`` (rows, n, .)."""
+        return self._single(states[:, -1:])[:batch, 0]
+
+    def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
+        """Per throw: largest |state coordinate| and |torque| over the steps, final time (B,).
+
+        Reduced over the steps first (contiguous, vectorised over the columns), then per
+        copy; max and min propagate NaN.
+        """
+        rows = states.shape[0]
+        K, nj = self.copies, len(self._joints)
+        col = np.maximum(states.max(axis=1), -states.min(axis=1))  # (rows, nstate)
+        peak = np.maximum(col[:, 1 : 1 + K * nj].reshape(rows, K, nj).max(axis=2),
+                          col[:, 1 + K * nj :].reshape(rows, K, nj).max(axis=2))
+        peak = np.maximum(peak, col[:, :1])  # the row's time
+        ucol = np.maximum(sensors.max(axis=1), -sensors.min(axis=1))  # (rows, 2K)
+        u = ucol.reshape(rows, K, 2).max(axis=2)
+        final = np.repeat(states[:, -1, 0], K)
+        return peak.ravel()[:batch], u.ravel()[:batch], final[:batch]
+
+    def torque_sq(self, sensors: np.ndarray, batch: int) -> np.ndarray:
+        """Sum over the steps of ``||u||^2`` per throw (B,), in the order of the unpacked rows."""
+        rows, n = sensors.shape[:2]
+        u = sensors.reshape(rows, n, self.copies, 2).transpose(0, 2, 1, 3)
+        u = np.ascontiguousarray(u).reshape(rows * self.copies, 2 * n)[:batch]
+        with np.errstate(over="ignore", invalid="ignore"):
+            return (u * u).sum(axis=1)
+
+    def ball(self, states: np.ndarray, batch: int) -> np.ndarray:
+        """Ball position (x, z) after the last step, per throw (B, 2)."""
+        if not self.has_ball:
+            return self.last_states(states, batch)[:, 3:5].copy()
+        q = self._blocks(states[:, -1:])[0][:, 0]  # (rows, K, 4)
+        return q[:, :, 2:4].reshape(-1, 2)[:batch].copy()
 
     def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int):
         """Packed outputs (rows, n, .) -> per-throw states (B, n, 9) and sensors (B, n, 2)."""
         rows, n = states.shape[:2]
-        K = self.copies
-        if self._regular:
-            nj = len(_JOINTS)
-            st = np.empty((rows, K, n, 1 + 2 * nj))
-            st[..., 0] = states[:, None, :, 0]
-            st[..., 1:1 + nj] = states[:, :, 1:1 + K * nj].reshape(rows, n, K, nj).transpose(0, 2, 1, 3)
-            st[..., 1 + nj:] = states[:, :, 1 + K * nj:].reshape(rows, n, K, nj).transpose(0, 2, 1, 3)
-            se = sensors.reshape(rows, n, K, -1).transpose(0, 2, 1, 3)
-            return (st.reshape(rows * K, n, -1)[:batch],
-                    np.ascontiguousarray(se.reshape(rows * K, n, -1)[:batch]))
-        st = states[:, :, self.state_cols]  # (rows, n, K, 9)
-        se = sensors[:, :, self.sensor_cols]  # (rows, n, K, 2)
-        st = st.transpose(0, 2, 1, 3).reshape(rows * self.copies, n, -1)[:batch]
-        se = se.transpose(0, 2, 1, 3).reshape(rows * self.copies, n, -1)[:batch]
-        return np.ascontiguousarray(st), np.ascontiguousarray(se)
+        se = sensors.reshape(rows, n, self.copies, -1).transpose(0, 2, 1, 3)
+        return (self._single(states)[:batch],
+                np.ascontiguousarray(se.reshape(rows * self.copies, n, -1)[:batch]))
