@@ -37,19 +37,19 @@ def _check_ancestors(path: Path, arg: str, shown: str) -> None:
             return
 
 
-def output_dir(path: str | os.PathLike, arg: str = "--out") -> Path:
+def output_dir(path: str | os.PathLike, arg: str = "--out", *, allow_cwd: bool = False) -> Path:
     """Check ``path`` as an output folder (it need not exist yet) and return it.
 
     Refused, with a :class:`~robolearn.errors.ParameterError` naming ``arg`` and the
-    user's path: an empty path, the current directory itself (output would mix with
-    the user's files), an existing file, a path under a file, an unwritable place.
-    Nothing is created.
+    user's path: an empty path, an existing file, a path under a file, an unwritable
+    place, and (unless ``allow_cwd``, for a few loose figures) the current directory
+    itself: a report or run folder would mix with the user's files. Nothing is created.
     """
     p = _user_path(path, arg)
     shown = os.fspath(path)
     if p.exists() and not p.is_dir():
         raise ParameterError(arg, f"{shown}: is a file, not a folder")
-    if p.absolute().resolve() == Path.cwd().resolve():
+    if not allow_cwd and p.absolute().resolve() == Path.cwd().resolve():
         raise ParameterError(arg, f"{shown}: is the current directory; name a folder for the output")
     if p.is_dir():
         if not os.access(p, os.W_OK | os.X_OK):

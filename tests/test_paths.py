@@ -129,8 +129,12 @@ WRITERS = {
 }
 
 
-@pytest.mark.parametrize("out", ["afile/sub", "afile/sub/x.png", ".", "sub/../."])
-@pytest.mark.parametrize("command", list(WRITERS))
+#: (command, bad output path); loose figures may go into the current folder (``--plot .``)
+BAD_OUTPUTS = [(c, o) for c in WRITERS for o in ("afile/sub", "afile/sub/x.png", ".", "sub/../.")
+               if not (c == "gridworld solve --plot" and o in (".", "sub/../."))]
+
+
+@pytest.mark.parametrize(("command", "out"), BAD_OUTPUTS)
 def test_bad_output_path_is_one_error_line_naming_it(command, out, tmp_path, monkeypatch, capsys):
     from robolearn.cli import main
 

@@ -115,7 +115,7 @@ def _solve(args) -> int:
     validate.positive("--eps", args.eps)
     validate.positive_int("--max-iter", args.max_iter)
     if args.plot is not None:
-        output_dir(args.plot, "--plot")  # before the solve: refuse a file, '.', a path under a file
+        output_dir(args.plot, "--plot", allow_cwd=True)  # before the solve: a file, under a file
     world = _load(args)
     horizon = args.horizon if args.discount is None and args.horizon is not None else None
     if args.discount is None and horizon is None:
