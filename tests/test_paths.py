@@ -72,9 +72,7 @@ CASES: dict[str, tuple[list[list[str]], list[str]]] = {
     "experiments/identification_study.py": (
         [experiment("identification_study", "--quick", "--models", "spinbot", "--out", f"{OUT}/id")],
         ["id/identification_study_spinbot.png", "id/identification_study_spinbot.json"]),
-    "experiments/policy_search_figures.py": (
-        [experiment("policy_search_figures", "--quick", "--profiles", "course", "--out", f"{OUT}/ps")],
-        ["ps/policy_search_course_fig5_no_baseline.png", "ps/policy_search_results.json"]),
+
     "python -m benchmarks": (
         [[sys.executable, "-m", "benchmarks", "--quick", "--only", "identification",
           "--out", f"{OUT}/bench.json"]],
@@ -82,7 +80,17 @@ CASES: dict[str, tuple[list[list[str]], list[str]]] = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+#: the slowest case (~20 s) runs with ``-m slow``; its paths go through the same helpers
+SLOW_CASES = {
+    "experiments/policy_search_figures.py": (
+        [experiment("policy_search_figures", "--quick", "--profiles", "course", "--out", f"{OUT}/ps")],
+        ["ps/policy_search_course_fig5_no_baseline.png", "ps/policy_search_results.json"]),
+}
+CASES |= SLOW_CASES
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW_CASES else c
+                                  for c in CASES])
 def test_relative_output_from_another_directory(case, tmp_path):
     commands, expected = CASES[case]
     cwd = tmp_path / "somewhere else"
@@ -107,18 +115,50 @@ def test_relative_output_from_another_directory(case, tmp_path):
         assert broken_links(cwd / OUT / "r" / "report.md") == [], md[:500]
 
 
-@pytest.mark.parametrize("out", ["afile", "afile/sub", ".", "", "sub/../."])
-def test_bad_output_folder_is_one_error_line_naming_it(out, tmp_path, monkeypatch, capsys):
+#: every writing command, its output argument last (in-process: the checks come before any work)
+WRITERS = {
+    "reproduce": ["reproduce", "--quick", "--only", "model_learning", "--out"],
+    "spinbot simulate": ["spinbot", "simulate", "--samples", "10", "--out"],
+    "simulate": ["simulate", "--model", "pend2d", "--samples", "10", "--out"],
+    "spinbot evaluate": ["spinbot", "evaluate", "afile", "--out"],
+    "throw render": ["throw", "render", "--theta", THETA, "--renderer", "schematic", "--out"],
+    "search run": ["search", "run", "--trials", "1", "--iterations", "1", "--samples", "2",
+                   "--workers", "1", "--out"],
+    "search plot": ["search", "plot", "afile", "--out"],
+    "gridworld solve --plot": ["gridworld", "solve", "--horizon", "2", "--plot"],
+}
+
+
+#: (command, bad output path); loose figures may go into the current folder (``--plot .``)
+BAD_OUTPUTS = [(c, o) for c in WRITERS for o in ("afile/sub", "afile/sub/x.png", ".", "sub/../.")
+               if not (c == "gridworld solve --plot" and o in (".", "sub/../."))]
+
+
+@pytest.mark.parametrize(("command", "out"), BAD_OUTPUTS)
+def test_bad_output_path_is_one_error_line_naming_it(command, out, tmp_path, monkeypatch, capsys):
     from robolearn.cli import main
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("keep me")
-    assert main(["reproduce", "--quick", "--only", "model_learning", "--out", out]) == 2
+    assert main([*WRITERS[command], out]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: --out: ") and err.count("\n") == 1
-    assert (out or "empty") in err and ".tmp" not in err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert (out in err or str(Path(out)) in err) and ".tmp" not in err  # argparse's Path() may normalise
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]  # nothing written
     assert (tmp_path / "afile").read_text() == "keep me"
+
+
+@pytest.mark.parametrize("out", ["afile", ""])
+def test_reproduce_refuses_a_file_or_an_empty_out(out, tmp_path, monkeypatch, capsys):
+    from robolearn.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("keep me")
+    assert main([*WRITERS["reproduce"], out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --out: ") and err.count("\n") == 1
+    assert (out or "empty path") in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 
 
 def test_writers_name_the_users_path_not_their_temporary_file(tmp_path):

@@ -115,7 +115,7 @@ def write_and_report(ds: TorqueDataset, args: argparse.Namespace, what: str, **e
         atomic_write_bytes(args.out, data)
     except OSError as exc:  # name the user's path, not the temporary file
         raise ParameterError("--out", f"cannot write {args.out} ({exc.strerror or exc})") from None
-    summary = {"path": str(args.out), "format": fmt, "samples": ds.n_samples, "rate": ds.rate,
+    summary = {"files": [str(args.out)], "format": fmt, "samples": ds.n_samples, "rate": ds.rate,
                "joints": list(ds.joint_names), "seed": args.seed, **extra,
                "metadata": dict(ds.metadata), "sha256": hashlib.sha256(data).hexdigest()}
     if args.json:

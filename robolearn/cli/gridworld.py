@@ -6,6 +6,7 @@ import sys
 
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
+from robolearn.io import output_dir
 
 
 def _reward(text: str) -> tuple[str, float]:
@@ -113,6 +114,8 @@ def _solve(args) -> int:
         validate.discount("--discount", args.discount)
     validate.positive("--eps", args.eps)
     validate.positive_int("--max-iter", args.max_iter)
+    if args.plot is not None:
+        output_dir(args.plot, "--plot", allow_cwd=True)  # before the solve: a file, under a file
     world = _load(args)
     horizon = args.horizon if args.discount is None and args.horizon is not None else None
     if args.discount is None and horizon is None:
@@ -159,7 +162,7 @@ def _solve(args) -> int:
             out["error_bound"] = float(sol.result.error_bound)
             out["method"] = sol.result.method
         if plots:
-            out["plots"] = plots
+            out["files"] = plots
         # Plain json: every number here is a finite Python float/int (the solvers refuse
         # overflow), so the generic numpy-aware walk of robolearn.io.dumps is not needed.
         sys.stdout.write(json.dumps(out) + "\n")

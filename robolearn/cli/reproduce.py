@@ -19,12 +19,10 @@ def _run(args: argparse.Namespace) -> int:
     only = tuple(p.strip() for p in args.only.split(",") if p.strip()) if args.only else None
     summary = reproduce(out, opt, log=log, only=only)
     if args.json:
-        print(dumps({"report": summary["report"], "html": summary["html"],
-                     "results": str(out / "results.json"),
-                     "wall_seconds": summary["provenance"]["wall_seconds"],
-                     "reused": summary["provenance"]["reused"]}))
+        print(dumps({"files": summary["files"], "wall_seconds": summary["timings"]["wall_seconds"],
+                     "reused": summary["timings"]["reused"]}))
     else:
-        print(f"wrote {summary['report']} and {summary['html']}")
+        print(f"wrote {out / 'report.md'} and {out / 'report.html'}")
     return 0
 
 
@@ -37,17 +35,20 @@ def register(subparsers) -> None:
             "Run every experiment of the exercise headless and seeded: Spinbot model "
             "learning and identification, grid-world dynamic programming, policy search "
             "on the throwing pendulum and the exploration comparison. Writes DIR/report.md, "
-            "a self-contained DIR/report.html, every figure as PNG and PDF and "
-            "DIR/results.json. Re-running with the same --out reuses finished parts."
+            "a self-contained DIR/report.html, every figure as PNG and PDF, "
+            "DIR/results.json (every number; the same seed gives the same file) and "
+            "DIR/timings.json. Re-running with the same --out reuses finished parts."
         ),
         epilog=examples(
             "robolearn reproduce --quick --out reproduce",
             "robolearn reproduce --profile both --out full",
+            "robolearn reproduce --quick --only model_learning,gridworld --seed 1 --out r1",
             "robolearn reproduce --course-data robolearn/data/spinbotdata.txt --out r --json",
         ),
     )
     parser.add_argument("--out", default="reproduce",
-                        help="output directory (default: ./reproduce)")
+                        help="output folder, relative to the current directory or absolute "
+                             "(default: ./reproduce)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced trials/iterations (about 2 minutes on 2 cores)")
     parser.add_argument("--profile", choices=("course", "physical", "both"), default="course",
@@ -55,7 +56,9 @@ def register(subparsers) -> None:
     parser.add_argument("--course-data", metavar="FILE",
                         help="course Spinbot recording (default: the copy shipped in "
                              "robolearn/data/spinbotdata.txt)")
-    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="base seed (>= 0, default 0); every random process of every part "
+                             "derives its seed from it")
     parser.add_argument("--only", metavar="PART[,PART]",
                         help="run only these parts (model_learning, identification, gridworld, "
                              "policy_search_<profile>, exploration); default: all")

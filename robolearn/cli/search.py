@@ -12,7 +12,7 @@ from pathlib import Path
 
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
-from robolearn.io import dumps
+from robolearn.io import dumps, output_dir
 
 
 def _hyper_help() -> dict[str, tuple[str, str, type, tuple | None]]:
@@ -132,6 +132,7 @@ def _run(args: argparse.Namespace) -> int:
     from robolearn.policy_search.rundir import RunDir
     from robolearn.policy_search.runner import run_experiment
 
+    output_dir(args.out, "--out")  # before any work: refuse a file, '.', a path under a file
     given = _given(args)
     if args.workers is not None and args.workers < 1:
         raise ParameterError("workers", f"must be >= 1, got {args.workers}")
@@ -203,7 +204,7 @@ def _plot(args: argparse.Namespace) -> int:
 
     paths = plot_runs(args.runs, args.out, symlog=args.symlog, title=args.title)
     if args.json:
-        print(dumps({"figures": [str(p) for p in paths]}))
+        print(dumps({"files": [str(p) for p in paths]}))
     else:
         sys.stdout.write("wrote " + ", ".join(str(p) for p in paths) + "\n")
     return 0

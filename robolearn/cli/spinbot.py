@@ -16,7 +16,7 @@ from robolearn.cli._simulation import (
     write_and_report,
 )
 from robolearn.errors import ParameterError
-from robolearn.io import dumps
+from robolearn.io import dumps, output_dir
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -59,9 +59,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from robolearn.spinbot.evaluate import evaluate
 
     # Every input is checked before the first figure is written.
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError("--out", f"{out} exists and is not a directory")
+    out = output_dir(args.out, "--out")  # a file, a path under a file, '.', unwritable: refused
     if args.rate is not None and (not np.isfinite(args.rate) or args.rate <= 0):
         raise ParameterError("--rate", f"must be a positive number of Hz, got {args.rate}")
     ds = load_dataset(args.data, args.format)
@@ -84,13 +82,14 @@ def _evaluate(args: argparse.Namespace) -> int:
     except OSError as exc:  # name the user's path, not a temporary file
         raise ParameterError("--out", f"cannot write figures into {out} ({exc.strerror or exc})") from None
     result["fit"] = fit.to_dict()
+    result["files"] = result.pop("figures")  # the one JSON key for written files
     if args.json:
         print(dumps(result))
     else:
         print(f"trained on {train.n_samples} samples, tested on {test.n_samples}")
         print("  nMSE train: " + ", ".join(f"{v:.3e}" for v in result["nmse_train"]))
         print("  nMSE test:  " + ", ".join(f"{v:.3e}" for v in result["nmse_test"]))
-        for path in result["figures"]:
+        for path in result["files"]:
             print(f"  wrote {path}")
     return 0
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
-from robolearn.io import dumps
+from robolearn.io import dumps, output_file
 
 N_THETA = 10
 
@@ -82,7 +82,7 @@ def _render(args: argparse.Namespace) -> int:
 
     # Every input is checked before the first file is written.
     theta = parse_theta(args.theta)
-    out = Path(args.out)
+    out = output_file(args.out, "--out")
     if out.suffix.lower() != ".png":
         raise ParameterError("--out", f"the filmstrip must be a .png file, got {out.name!r}")
     _check_output(out, "--out")

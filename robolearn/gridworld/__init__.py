@@ -34,16 +34,6 @@ from robolearn.gridworld.world import (
     transition_model,
 )
 
-
-def __getattr__(name: str):
-    # The figure code pulls in matplotlib (~0.6 s): load it only when asked for.
-    if name == "reproduce":
-        from robolearn.gridworld.course_figures import reproduce
-
-        return reproduce
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = [
     "ACTION_ARROWS",
     "ACTION_DELTAS",
@@ -64,7 +54,6 @@ __all__ = [
     "grid_q_values",
     "neighbours",
     "policy_text",
-    "reproduce",
     "solve",
     "solve_discounted",
     "transition_model",

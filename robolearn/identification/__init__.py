@@ -13,7 +13,7 @@
 - :mod:`~robolearn.identification.plots` - measured vs predicted torques for any chain;
 - :mod:`~robolearn.identification.excitation` - optimised Fourier-series excitation;
 - :mod:`~robolearn.identification.study` - samples-vs-error comparison;
-- :mod:`~robolearn.identification.reproduce` - the identification part of ``robolearn reproduce``.
+- :mod:`~robolearn.identification.report` - the identification part of ``robolearn reproduce``.
 
 The names below are loaded on first use (PEP 562), so ``import robolearn.identification``
 does not pay for MuJoCo, Pinocchio, SciPy, cvxpy or scikit-learn.
@@ -40,7 +40,6 @@ _WHERE = {
     "violations": "plausibility",
     "TorqueRegressor": "regressor",
     "random_states": "regressor",
-    "reproduce": "reproduce",
     "RigidBodyModel": "robot",
     "load_robot": "robot",
     "compare_to_truth": "truth",
@@ -53,7 +52,7 @@ __all__ = sorted(_WHERE)
 #: Functions named like the submodule that defines them: the package attribute is the function
 #: (as with an eager ``from .base_parameters import base_parameters``), even after the import
 #: system binds the loaded submodule to the package.
-_SHADOWED = frozenset({"base_parameters", "reproduce"})
+_SHADOWED = frozenset({"base_parameters"})
 
 
 class _Package(types.ModuleType):

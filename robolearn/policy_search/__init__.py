@@ -15,7 +15,8 @@
   (:func:`run_experiment`, :func:`run_many`), with its run directory
   (:mod:`~robolearn.policy_search.rundir`) and executors
   (:mod:`~robolearn.policy_search.executor`);
-- :func:`reproduce` - the course's Figures 5-8 plus the method comparison.
+- :mod:`~robolearn.policy_search.experiments` - the course's Figures 5-8 plus the method
+  comparison as run configurations; :mod:`~robolearn.policy_search.report` - their report part.
 """
 
 from robolearn.policy_search.config import (
@@ -54,14 +55,6 @@ __all__ = [
     "likelihood_ratio_gradient",
     "load_run",
     "make_method",
-    "reproduce",
     "run_experiment",
     "run_many",
 ]
-
-
-def reproduce(*args, **kwargs):
-    """See :func:`robolearn.policy_search.experiments.reproduce`."""
-    from robolearn.policy_search.experiments import reproduce as _reproduce
-
-    return _reproduce(*args, **kwargs)

@@ -222,7 +222,7 @@ def test_relative_paths_with_spaces_and_non_ascii_from_another_folder(tmp_path):
     assert_ok(o)
     out = json.loads(o.out)
     assert out["values"][0][1] == pytest.approx(2000.0, abs=1e-5)
-    assert all((here / p).is_file() for p in out["plots"])
+    assert all((here / p).is_file() for p in out["files"])
     assert sorted(o.created)[0] == "figs"
 
 
