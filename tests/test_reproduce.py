@@ -145,6 +145,8 @@ def test_seed_reaches_the_fast_stochastic_parts(tmp_path):
     assert _same_file(tmp_path / "again" / "results.json", tmp_path / "s1" / "results.json")
     timings = json.loads((tmp_path / "s1" / "timings.json").read_text())
     assert set(timings["wall_seconds"]) == set(only)
+    text = (tmp_path / "s1" / "results.json").read_text()
+    assert '"nan"' not in text and '"seconds"' not in text and '"wall_seconds"' not in text
 
 
 @pytest.mark.slow
