@@ -164,15 +164,14 @@ def sample_size_study(
 
 def plot_study(result: StudyResult, out: Path, stem: str = "identification_study") -> list[Path]:
     """Parameter error and held-out nMSE vs N (median and quartiles); PNG + PDF paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import matplotlib.ticker
+
+    from robolearn.figures import new_figure, save_figure
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig = new_figure((10, 4), constrained_layout=True)
+    axes = fig.subplots(1, 2)
     N = np.asarray(result.sample_counts)
     styles = {"random": ("tab:orange", "s", "random point-to-point"),
               "excitation": ("tab:blue", "o", "optimised Fourier excitation")}
@@ -196,10 +195,4 @@ def plot_study(result: StudyResult, out: Path, stem: str = "identification_study
     n = result.noise
     fig.suptitle(f"{result.model}: {result.estimator.upper()}, noise std q {n.q}, dq {n.dq}, "
                  f"ddq {n.ddq}, u {n.u} (median, quartiles shaded)")
-    paths = []
-    for suffix in ("png", "pdf"):
-        path = out / f"{stem}.{suffix}"
-        fig.savefig(path, dpi=150)
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out / stem)
