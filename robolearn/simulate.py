@@ -687,13 +687,16 @@ def simulate(
     if constraints not in CONSTRAINT_MODES:
         raise ParameterError("constraints", f"must be one of {CONSTRAINT_MODES}, got {constraints!r}")
     noise = noise or Noise()
-    if estimate_derivatives:
-        if savgol_window % 2 == 0 or savgol_window <= savgol_order or savgol_window > n_samples:
-            raise ParameterError(
-                "savgol_window",
-                f"must be odd, > order {savgol_order} and <= samples ({n_samples}); "
-                f"got {savgol_window}",
-            )
+    # Checked even when no derivatives are estimated: a bad window is a mistake either way.
+    if (isinstance(savgol_window, bool) or not isinstance(savgol_window, int | np.integer)
+            or savgol_window % 2 == 0 or savgol_window <= savgol_order
+            or (estimate_derivatives and savgol_window > n_samples)):
+        raise ParameterError(
+            "savgol_window",
+            f"must be an odd integer > order {savgol_order}"
+            + (f" and <= samples ({n_samples})" if estimate_derivatives else "")
+            + f"; got {savgol_window!r}",
+        )
     lo, hi = segment_duration
     if not (0 < lo <= hi) or not np.isfinite(hi):
         raise ParameterError("segment_duration", f"need 0 < shortest <= longest, got {segment_duration}")

@@ -39,6 +39,17 @@ def seed_type(text: str) -> int:
     return value
 
 
+def odd_window(text: str) -> int:
+    """argparse type: a Savitzky-Golay window, an odd integer > 3 (the filter's order)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value <= 3 or value % 2 == 0:
+        raise argparse.ArgumentTypeError(f"must be an odd integer > 3, got {value}")
+    return value
+
+
 def add_simulation_options(p: argparse.ArgumentParser, *, default_samples: int | None) -> None:
     """``--out --samples --rate --seed``, noise, friction, derivative estimation, format."""
     p.add_argument("--out", required=True, type=Path,
@@ -61,7 +72,7 @@ def add_simulation_options(p: argparse.ArgumentParser, *, default_samples: int |
                    "joint (0)")
     p.add_argument("--estimate-derivatives", action="store_true",
                    help="replace dq, ddq by Savitzky-Golay derivatives of the recorded q")
-    p.add_argument("--savgol-window", type=int, default=21,
+    p.add_argument("--savgol-window", type=odd_window, default=21,
                    help="Savitzky-Golay window in samples, odd (21)")
     p.add_argument("--integrator", choices=("RK4", "Euler"), default="RK4",
                    help="MuJoCo integrator of the simulation (RK4)")
