@@ -59,6 +59,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     from robolearn.spinbot.evaluate import evaluate
 
     # Every input is checked before the first figure is written.
+    if not args.out.strip():  # Path("") is the working folder: refuse rather than write there
+        raise ParameterError("--out", "empty path; give a directory for the figures")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ParameterError("--out", f"{out} exists and is not a directory")
@@ -152,7 +154,7 @@ def register(subparsers) -> None:
         ),
     )
     ev.add_argument("data", type=Path, help="training data set")
-    ev.add_argument("--out", required=True, type=Path, help="directory for the figures")
+    ev.add_argument("--out", required=True, help="directory for the figures")
     ev.add_argument("--test", type=Path, help="held-out data set (default: split off the end)")
     ev.add_argument("--holdout", type=float, default=0.3,
                     help="fraction held out at the end when --test is not given (0.3)")
