@@ -20,22 +20,16 @@ from robolearn.cli import build_parser, main
 from . import _cases
 from ._harness import assert_refused, run_cli
 
-_SPINBOT = "spinbot/simulation strand"
-_IDENT = "identification strand"
 _THROW = "throw strand"
 _SEARCH = "policy-search strand"
 _REPRO = "reproduce strand"
 
 #: Case id -> (reason, per-case time limit in seconds).  Each names what is wrong today.
 KNOWN_FAILURES: dict[str, tuple[str, float]] = {
-    "simulate --savgol-window -1": (f"{_SPINBOT}: negative --savgol-window accepted", 20),
-    "spinbot simulate --savgol-window -1": (f"{_SPINBOT}: negative --savgol-window accepted", 20),
     "reproduce --course-data empty file": (
         f"{_REPRO}: prints a progress line and leaves --out behind before refusing", 20),
     "reproduce --course-data random bytes": (
         f"{_REPRO}: prints a progress line and leaves --out behind before refusing", 20),
-    "spinbot evaluate --out empty": (f"{_SPINBOT}: an empty --out writes into the working "
-                                     "folder", 3),
     "search run --worker-timeout inf": (f"{_SEARCH}: an infinite --worker-timeout is accepted "
                                         "(waits forever for lost workers)", 20),
 }
@@ -205,11 +199,7 @@ def test_every_command_has_help_and_examples():
         ["gridworld", "sweep", "--state", "8", "3", "--max-horizon", "12"],
         ["throw", "reward", "--json"],
         ["spinbot", "identify", "{COURSE}", "--json"],
-        pytest.param(["identify", "--model", "spinbot", "--data", "{COURSE}", "--json"],
-                     marks=pytest.mark.xfail(strict=True, reason=f"{_IDENT} + paths strand: "
-                                             "identify --json puts a mappingproxy in its output "
-                                             "that robolearn.io.to_jsonable does not convert "
-                                             "(TypeError, exit 1) in the merged tree")),
+        ["identify", "--model", "spinbot", "--data", "{COURSE}", "--json"],
         ["spinbot", "simulate", "--out", "d.txt", "--samples", "50", "--json"],
     ],
     ids=["gridworld solve", "gridworld sweep", "throw reward", "spinbot identify", "identify",
