@@ -272,8 +272,9 @@ def test_cli_keep_constrained_writes_the_force_channel(tmp_path, capsys):
 def test_cli_unwritable_output_names_the_users_path(capsys):
     out = "/proc/self/robolearn-d.txt"  # no file can be created there, even by root
     code, cap = _run(["spinbot", "simulate", "--samples", "10", "--out", out], capsys)
-    assert code == 2 and f"cannot write {out}" in cap.err and ".tmp" not in cap.err
-    assert cap.err.count("\n") == 1
+    # The wording is robolearn.io's or the CLI's; what matters: one line naming the user's path.
+    assert code == 2 and cap.err.startswith("error: ") and cap.err.count("\n") == 1
+    assert out in cap.err and "cannot write" in cap.err and ".tmp" not in cap.err
 
 
 def test_cli_metadata_reaches_the_file_and_the_summary(tmp_path, capsys):
