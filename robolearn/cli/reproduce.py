@@ -15,6 +15,10 @@ def _run(args: argparse.Namespace) -> int:
     profiles = ("course", "physical") if args.profile == "both" else (args.profile,)
     opt = Options(quick=args.quick, profiles=profiles,
                   course_data=find_course_data(args.course_data), seed=args.seed)
+    if args.course_data:  # a malformed file is refused before any progress line or folder
+        from robolearn.spinbot import load_dataset
+
+        load_dataset(opt.course_data)
     log = (lambda msg: None) if args.quiet else None
     only = tuple(p.strip() for p in args.only.split(",") if p.strip()) if args.only else None
     summary = reproduce(out, opt, log=log, only=only)

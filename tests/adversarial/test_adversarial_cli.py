@@ -22,14 +22,9 @@ from ._harness import assert_refused, run_cli
 
 _THROW = "throw strand"
 _SEARCH = "policy-search strand"
-_REPRO = "reproduce strand"
 
 #: Case id -> (reason, per-case time limit in seconds).  Each names what is wrong today.
 KNOWN_FAILURES: dict[str, tuple[str, float]] = {
-    "reproduce --course-data empty file": (
-        f"{_REPRO}: prints a progress line and leaves --out behind before refusing", 20),
-    "reproduce --course-data random bytes": (
-        f"{_REPRO}: prints a progress line and leaves --out behind before refusing", 20),
     "search run --worker-timeout inf": (f"{_SEARCH}: an infinite --worker-timeout is accepted "
                                         "(waits forever for lost workers)", 20),
 }
