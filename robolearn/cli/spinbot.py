@@ -151,7 +151,7 @@ def register(subparsers) -> None:
         ),
     )
     ev.add_argument("data", type=Path, help="training data set")
-    ev.add_argument("--out", required=True, type=Path, help="directory for the figures")
+    ev.add_argument("--out", required=True, help="directory for the figures")
     ev.add_argument("--test", type=Path, help="held-out data set (default: split off the end)")
     ev.add_argument("--holdout", type=float, default=0.3,
                     help="fraction held out at the end when --test is not given (0.3)")
