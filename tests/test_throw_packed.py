@@ -99,3 +99,59 @@ def test_hold_segment_without_ball_bodies_is_bitwise_the_same_arm(engine):
     arm = [0, 1, 2, 5, 6]
     np.testing.assert_array_equal(s_ball[:, :, arm], s_arm[:, :, arm])
     np.testing.assert_array_equal(e_ball, e_arm)
+
+
+# ------------------------------------------------------------------ physical profile
+@pytest.mark.parametrize("options", [{}, {"torque_limit": 20.0}, {"ground": True}])
+def test_packed_physical_equals_single_bitwise(options):
+    """Welds, islands and balls per copy: a packed physical throw is its single-model self."""
+    prof = get_profile("physical", **options)
+    eng = RolloutEngine(prof, 2)
+    try:
+        rng = np.random.default_rng(7)
+        thetas = rng.normal(scale=300, size=(19, 10))  # not a multiple of the copies: padding
+        traj = dmp.trajectories(thetas, prof.dmp)
+        with eng.lock:
+            one = eng._physical(traj.q, traj.qd, copies=1)
+            (s1, e1), = [(s.copy(), e.copy()) for s, e in one.segments()]
+            for copies in (2, 8):
+                packed = eng._physical(traj.q, traj.qd, copies=copies)
+                (s2, e2), = packed.segments()
+                np.testing.assert_array_equal(s1, s2)
+                np.testing.assert_array_equal(e1, e2)
+                for name in ("torque_sq", "ball", "diverged"):
+                    np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
+    finally:
+        eng.close()
+
+
+def test_packed_physical_model_layout():
+    prof = get_profile("physical")
+    pack = RolloutEngine(prof, 0).pack(3)
+    m = pack.model
+    assert (m.nq, m.nv, m.nu, m.neq, m.nsensordata) == (27, 24, 12, 3, 6)
+    assert [m.geom(i).name for i in range(m.ngeom)].count("ground") == 1  # one world
+    balls = [m.geom(p + "ball").id for p in ("", "c1_", "c2_")]
+    assert (m.geom_conaffinity[balls] == 0).all()  # balls never collide with each other
+    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART
+    assert m.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
+    rng = np.random.default_rng(3)
+    states = rng.normal(size=(7, 1 + 9 + 8))
+    states[:, 0] = 0.25
+    packed = pack.pack_state(states)
+    sens = rng.normal(size=(3, 1, m.nsensordata))
+    st, se = pack.unpack(packed[:, None], sens, 7)
+    np.testing.assert_array_equal(st[:, 0], states)
+    np.testing.assert_array_equal(se[:, 0], sens.reshape(9, 2)[:7])
+
+
+def test_a_diverging_physical_throw_leaves_its_row_neighbours_alone():
+    with ThrowEnv("physical", nthread=2) as env:
+        rng = np.random.default_rng(0)
+        thetas = rng.normal(scale=300, size=(20, 10))
+        reference = env.rewards(thetas[:4])
+        thetas[2] = 1e300
+        out = env.evaluate(thetas)
+        assert env._engine.copies(20) > 1
+        assert out.diverged.tolist() == [i == 2 for i in range(20)]
+        np.testing.assert_array_equal(out.rewards[[0, 1, 3]], reference[[0, 1, 3]])

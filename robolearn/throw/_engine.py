@@ -11,8 +11,12 @@ rolled in two native segments, up to the release and after it; in between the ba
 receives the end effector's position and velocity (:func:`~robolearn.throw.kinematics.
 release_ball`). MuJoCo resets a whole model when one of its copies blows up, so packed
 rows holding a diverged throw are run again one throw per model.
-``physical`` profile: one rollout per throw; the weld holding the ball is switched off
-at the release time through ``eq_active`` in the controls.
+``physical`` profile: several throws per packed MjModel too
+(:class:`~robolearn.throw.packed.PackedPhysical`: one weld, constraint island and ball per
+copy, no contact between copies), rolled in one segment; each weld is switched off at the
+release time through ``eq_active`` in the controls. A copy's numbers are those of a
+single-throw model bit for bit; rows holding a diverged throw are run again one throw
+per model, as for the course.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from robolearn.mjwarn import captured_warnings
 from robolearn.throw import scoring
 from robolearn.throw.kinematics import release_ball
 from robolearn.throw.model import ThrowLayout, build_model, eq_schedule, initial_state
-from robolearn.throw.packed import PackedModel
+from robolearn.throw.packed import PackedModel, PackedPhysical
 from robolearn.throw.profiles import ThrowProfile
 
 _CTRL = mujoco.mjtState.mjSTATE_CTRL.value
@@ -46,6 +50,9 @@ CHUNK_DIV = 4
 #: them all; measured: the cost per throw-step falls up to ~100-150 copies); a batch is
 #: spread over as many packed rows as there are threads.
 MAX_PACKED_COPIES = 128
+#: The same for physical throws (measured: a packed step is ~10 us per throw-step cheaper
+#: up to ~16-32 copies, then flat; the welds' solver work grows with the copies).
+MAX_PHYSICAL_COPIES = 32
 # Copies are rounded up to a multiple of this, so that few packed models get compiled.
 _COPIES_STEP = 8
 
@@ -128,7 +135,8 @@ class RolloutEngine:
         self._datas: dict[tuple[int, bool], list[mujoco.MjData]] = {}
         self._models: dict[tuple[int, int], list[mujoco.MjModel]] = {}
         self._bufs: dict[str, np.ndarray] = {}
-        self._packs: dict[tuple[int, bool], PackedModel] = {}
+        self._packs: dict[tuple[int, bool], PackedModel | PackedPhysical] = {}
+        self._max_copies = MAX_PACKED_COPIES if profile.exact_course else MAX_PHYSICAL_COPIES
 
     # ------------------------------------------------------------------ resources
     def close(self) -> None:
@@ -138,25 +146,29 @@ class RolloutEngine:
                 r.close()
         self._pool = self._serial = None
 
-    def pack(self, copies: int, ball: bool = True) -> PackedModel:
-        """The packed course model with ``copies`` throws (cached); ``ball=False``: arms only."""
+    def pack(self, copies: int, ball: bool = True) -> PackedModel | PackedPhysical:
+        """The packed model with ``copies`` throws (cached); course ``ball=False``: arms only."""
         pack = self._packs.get((copies, ball))
         if pack is None:
-            pack = self._packs[(copies, ball)] = PackedModel(self.profile, self.model, copies,
-                                                             ball=ball)
+            if self.profile.exact_course:
+                pack = PackedModel(self.profile, self.model, copies, ball=ball)
+            else:
+                pack = PackedPhysical(self.profile, copies)
+            self._packs[(copies, ball)] = pack
         return pack
 
     def copies(self, batch: int) -> int:
-        """Throws per packed model for a batch: rows a multiple of the threads, <= 128 each.
+        """Throws per packed model for a batch: rows a multiple of the threads, each at most
+        :data:`MAX_PACKED_COPIES` (course) / :data:`MAX_PHYSICAL_COPIES` (physical).
 
         The results do not depend on it (packing is exact, tested bitwise).
         """
         if batch <= _COPIES_STEP:
             return batch
         lanes = 1 if self.serial(batch) else self.nthread
-        rows = lanes * -(-batch // (lanes * MAX_PACKED_COPIES))
+        rows = lanes * -(-batch // (lanes * self._max_copies))
         copies = -(-batch // rows)
-        return min(MAX_PACKED_COPIES, _COPIES_STEP * -(-copies // _COPIES_STEP))
+        return min(self._max_copies, _COPIES_STEP * -(-copies // _COPIES_STEP))
 
     def serial(self, batch: int) -> bool:
         """Whether a batch runs on the calling thread."""
@@ -223,21 +235,40 @@ class RolloutEngine:
                 return self._physical(q_des, qd_des)
             return self._course(q_des, qd_des)
 
-    def _physical(self, q_des, qd_des) -> Simulation:
+    def _physical(self, q_des, qd_des, copies: int | None = None, tag: str = "") -> Simulation:
+        """Physical throws, packed (one segment); unpacked into the single-model layout.
+
+        ``tag`` names the buffers (a re-run of diverged rows gets its own).
+        """
         batch = q_des.shape[0]
+        copies = self.copies(batch) if copies is None else copies
         ctrl = self.controls(q_des, qd_des)
-        init = self.buf(f"init{batch}", (batch, self.layout.nstate))
-        init[:] = self.initial
         nstep = ctrl.shape[1]
-        states = self.buf(f"st{batch}_{nstep}", (batch, nstep, self.layout.nstate))
-        sens = self.buf(f"se{batch}_{nstep}", (batch, nstep, self.model.nsensordata))
-        self._roll(self.model, batch, init, ctrl, states, sens, self.layout.control_spec)
+        states = self.buf(f"st{tag}{batch}_{nstep}", (batch, nstep, self.layout.nstate))
+        sens = self.buf(f"se{tag}{batch}_{nstep}", (batch, nstep, self.model.nsensordata))
+        init = np.broadcast_to(self.initial, (batch, self.layout.nstate))
+        if copies == 1:
+            x0 = self.buf(f"init{tag}{batch}", (batch, self.layout.nstate))
+            x0[:] = init
+            self._roll(self.model, batch, x0, ctrl, states, sens, self.layout.control_spec)
+        else:
+            pk = self.pack(copies)
+            rows, key = pk.rows(batch), f"p{tag}{copies}_{batch}"
+            x0 = pk.pack_state(init, out=self.buf("x" + key, (rows, pk.nstate)))
+            u = pk.pack_controls(ctrl, out=self.buf("u" + key, (rows, nstep, pk.model.nu + pk.model.neq)))
+            st = self.buf("s" + key, (rows, nstep, pk.nstate))
+            se = self.buf("e" + key, (rows, nstep, pk.model.nsensordata))
+            self._roll(pk.model, batch, x0, u, st, se, pk.control_spec)
+            pk.unpack(st, se, batch, out_states=states, out_sensors=sens)
         segments = [(states, sens)]
         u = sens[:, :, self.layout.torque]
         with np.errstate(over="ignore", invalid="ignore"):
             usq = (u * u).reshape(batch, -1).sum(axis=1)
         bad = scoring.diverged(segments, self.n_phys * self.model.opt.timestep)
-        return Simulation(usq, states[:, -1, self.layout.state.ball_q].copy(), bad, segments)
+        sim = Simulation(usq, states[:, -1, self.layout.state.ball_q].copy(), bad, segments)
+        if bad.any() and copies > 1:
+            sim = self._redo(sim, q_des, qd_des, bad, copies)
+        return sim
 
     def chunk_size(self, rows: int) -> int:
         """Rollouts per chunk handed to a pool thread for ``rows`` rollouts."""
@@ -308,7 +339,10 @@ class RolloutEngine:
         rows = np.unique(np.flatnonzero(bad) // copies)
         redo = (rows[:, None] * copies + np.arange(copies)).ravel()
         redo = redo[redo < batch]
-        again = self._course(q_des[redo], qd_des[redo], copies=1)
+        if self.profile.exact_course:
+            again = self._course(q_des[redo], qd_des[redo], copies=1)
+        else:
+            again = self._physical(q_des[redo], qd_des[redo], copies=1, tag="redo")
         usq, ball, flags = sim.torque_sq.copy(), sim.ball.copy(), sim.diverged.copy()
         usq[redo], ball[redo], flags[redo] = again.torque_sq, again.ball, again.diverged
         base = sim._segments

@@ -49,25 +49,42 @@ def build_model(profile: ThrowProfile) -> mujoco.MjModel:
     return model
 
 
-def configure_model(model: mujoco.MjModel, profile: ThrowProfile) -> None:
-    """Write the profile's gains, gravity, timestep, target and options into ``model``."""
+def configure_model(model: mujoco.MjModel, profile: ThrowProfile, prefix: str = "") -> None:
+    """Write the profile's gains, gravity, timestep, target and options into ``model``.
+
+    ``prefix``: configure the throw whose elements are named ``prefix + name`` (the
+    copies of a packed model, :mod:`robolearn.throw.packed`); the target site and the
+    ground belong to the unprefixed throw only.
+
+    The physical profile's constraint solver runs without warm start and with sparse
+    Jacobians: the only two settings under which the weld's solve in a model of several
+    throws (one constraint island each) does not depend on the other throws (MuJoCo
+    chooses the warm start for the whole model at once, and switches to sparse
+    Jacobians above 60 dofs). Newton solves the weld's quadratic problem in one
+    iteration either way; the numbers move by ~1e-13 relative.
+    """
     for name in ("p1", "p2"):
-        a = model.actuator(name).id
+        a = model.actuator(prefix + name).id
         model.actuator_gainprm[a, 0] = profile.kp
         model.actuator_biasprm[a, 1] = -profile.kp
     for name in ("v1", "v2"):
-        a = model.actuator(name).id
+        a = model.actuator(prefix + name).id
         model.actuator_gainprm[a, 0] = profile.kd
         model.actuator_biasprm[a, 2] = -profile.kd
     model.opt.gravity[:] = (0.0, 0.0, -profile.gravity)
     model.opt.timestep = profile.control_dt / profile.n_substeps
-    site = model.site("target").id
-    model.site_pos[site] = (profile.target[0], 0.0, profile.target[1])
+    if not profile.exact_course:
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
+        model.opt.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE.value
     if profile.torque_limit is not None:
         for name in ("j1", "j2"):
-            j = model.joint(name).id
+            j = model.joint(prefix + name).id
             model.jnt_actfrclimited[j] = 1
             model.jnt_actfrcrange[j] = (-profile.torque_limit, profile.torque_limit)
+    if prefix:
+        return
+    site = model.site("target").id
+    model.site_pos[site] = (profile.target[0], 0.0, profile.target[1])
     if "ground" in {model.geom(i).name for i in range(model.ngeom)}:
         g = model.geom("ground").id
         if profile.ground:

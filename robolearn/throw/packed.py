@@ -260,3 +260,135 @@ class PackedModel:
         se = sensors.reshape(rows, n, self.copies, -1).transpose(0, 2, 1, 3)
         return (self._single(states)[:batch],
                 np.ascontiguousarray(se.reshape(rows * self.copies, n, -1)[:batch]))
+
+
+# ------------------------------------------------------------------------ physical profile
+# (Not springs and dampers: with both off MuJoCo skips its passive stage, gravity
+# compensation included.)
+_PHYSICAL_IDLE = ("mjDSBL_FRICTIONLOSS", "mjDSBL_LIMIT")
+
+
+class PackedPhysical:
+    """``copies`` physical-profile throws in one compiled model, each exactly as if alone.
+
+    Copy 0 is the shipped MJCF itself (names unprefixed, the world's planes, sites and
+    lights); copies ``k >= 1`` are its arm, ball, weld, actuators and sensors attached
+    with the prefix ``c{k}_`` (:class:`mujoco.MjSpec`), configured per copy by
+    :func:`robolearn.throw.model.configure_model`. What keeps a copy's numbers those of
+    a single-throw model, bit for bit (tested for any neighbours, torque limit, ground):
+
+    - no contact between copies: the balls keep ``contype`` but get ``conaffinity`` 0, so
+      they collide with the ground (when it is on) and never with each other;
+    - each weld is its own constraint island (MuJoCo's island solver, the default:
+      separate Newton iterations, line searches and termination per island);
+    - the two solver settings that would still couple the islands are fixed for single
+      and packed models alike by the profile (:func:`~robolearn.throw.model.configure_model`:
+      no warm start, whose choice MuJoCo makes for the whole model; sparse Jacobians,
+      which MuJoCo otherwise switches on above 60 dofs);
+    - stages with nothing to do (joint limits, friction loss; contact without ground) are
+      disabled: a bitwise no-op that saves time.
+
+    MuJoCo lays the copies out one after the other, so (un)packing states, controls and
+    sensors is reshaping (the layout is checked at construction).
+    """
+
+    def __init__(self, profile: ThrowProfile, copies: int) -> None:
+        from robolearn.assets import model_path
+        from robolearn.throw.model import configure_model
+
+        if profile.exact_course:
+            raise ValueError("PackedPhysical packs the physical profile")
+        self.copies = K = int(copies)
+        path = str(model_path(profile.model_file))
+        spec = mujoco.MjSpec.from_file(path)
+        for k in range(1, K):
+            child = mujoco.MjSpec.from_file(path)
+            world = child.worldbody
+            for element in [*world.geoms, *world.sites, *world.lights]:
+                child.delete(element)
+            spec.attach(child, frame=spec.worldbody.add_frame(), prefix=_prefix(k))
+        for k in range(K):
+            spec.geom(_prefix(k) + "ball").conaffinity = 0
+        model = spec.compile()
+        for k in range(K):
+            configure_model(model, profile, prefix=_prefix(k))
+        for name in _PHYSICAL_IDLE + (() if profile.ground else ("mjDSBL_CONTACT",)):
+            model.opt.disableflags |= getattr(mujoco.mjtDisableBit, name).value
+        self.model = model
+        self.nstate = mujoco.mj_stateSize(model, _FULLPHYSICS)
+        self.control_spec = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
+        # The per-copy sizes and the copy-major layout the reshapes rely on.
+        self.nq, self.nv = model.nq // K, model.nv // K
+        self.nu, self.nsensor = model.nu // K, model.nsensordata // K
+        sizes = (model.nq, model.nv, model.nu, model.nsensordata)
+        regular = (self.nstate == 1 + model.nq + model.nv and model.neq == K
+                   and all(K * s == t for s, t in zip((self.nq, self.nv, self.nu, self.nsensor),
+                                                       sizes, strict=True)))
+        for k in range(K):
+            p = _prefix(k)
+            regular &= (model.joint(p + "j1").qposadr[0] == k * self.nq
+                        and model.joint(p + "ball").qposadr[0] == k * self.nq + 2
+                        and model.joint(p + "j1").dofadr[0] == k * self.nv
+                        and model.actuator(p + "p1").id == k * self.nu
+                        and model.sensor_adr[model.sensor(p + "u1").id] == k * self.nsensor
+                        and model.equality(p + "hold").id == k)
+        if not regular:
+            raise ValueError("unexpected layout of the packed physical model")
+
+    def rows(self, batch: int) -> int:
+        """Packed rollout rows needed for ``batch`` throws."""
+        return -(-batch // self.copies)
+
+    def _grouped(self, x: np.ndarray, batch: int) -> np.ndarray:
+        """(B, ...) -> (rows, K, ...), padding with copies of row 0."""
+        rows, K = self.rows(batch), self.copies
+        if rows * K != batch:
+            padded = np.empty((rows * K, *x.shape[1:]))
+            padded[:batch] = x
+            padded[batch:] = x[0]
+            x = padded
+        return x.reshape((rows, K, *x.shape[1:]))
+
+    def pack_state(self, states: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Single-model states (B, 1 + nq + nv) -> packed (rows, nstate)."""
+        batch, nq, nv, K = states.shape[0], self.nq, self.nv, self.copies
+        g = self._grouped(states, batch)
+        rows = g.shape[0]
+        out = np.empty((rows, self.nstate)) if out is None else out
+        out[:, 0] = states[0, 0]  # one time per packed model: all copies start together
+        out[:, 1 : 1 + K * nq].reshape(rows, K, nq)[...] = g[:, :, 1 : 1 + nq]
+        out[:, 1 + K * nq :].reshape(rows, K, nv)[...] = g[:, :, 1 + nq :]
+        return out
+
+    def pack_controls(self, ctrl: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Single-model controls (B, n, nu + 1) (actuators, weld on/off) -> (rows, n, K (nu + 1))."""
+        batch, n = ctrl.shape[:2]
+        K, nu = self.copies, self.nu
+        g = self._grouped(ctrl, batch)  # (rows, K, n, nu + 1)
+        rows = g.shape[0]
+        out = np.empty((rows, n, K * (nu + 1))) if out is None else out
+        out[:, :, : K * nu].reshape(rows, n, K, nu)[...] = g[..., :nu].transpose(0, 2, 1, 3)
+        out[:, :, K * nu :] = g[..., nu].transpose(0, 2, 1)
+        return out
+
+    def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int,
+               out_states: np.ndarray | None = None, out_sensors: np.ndarray | None = None):
+        """Packed outputs (rows, n, .) -> per-throw states (B, n, 1 + nq + nv) and sensors (B, n, .)."""
+        rows, n = states.shape[:2]
+        K, nq, nv, ns = self.copies, self.nq, self.nv, self.nsensor
+        if out_states is None:
+            out_states = np.empty((batch, n, 1 + nq + nv))
+        if out_sensors is None:
+            out_sensors = np.empty((batch, n, ns))
+        q = states[:, :, 1 : 1 + K * nq].reshape(rows, n, K, nq).transpose(0, 2, 1, 3)
+        v = states[:, :, 1 + K * nq :].reshape(rows, n, K, nv).transpose(0, 2, 1, 3)
+        s = sensors.reshape(rows, n, K, ns).transpose(0, 2, 1, 3)
+        full, last = divmod(batch, K)  # whole packed rows, then the throws of a padded one
+        for dst, src in ((out_states[..., 1 : 1 + nq], q), (out_states[..., 1 + nq :], v),
+                         (out_sensors, s), (out_states[..., :1], None)):
+            if src is None:  # the time column: one per packed row
+                src = np.broadcast_to(states[:, None, :, :1], (rows, K, n, 1))
+            dst[: full * K].reshape(full, K, n, dst.shape[-1])[...] = src[:full]
+            if last:
+                dst[full * K :] = src[full, :last]
+        return out_states, out_sensors
