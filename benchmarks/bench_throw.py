@@ -10,8 +10,12 @@ call so that both see the same load on the shared 2-core machine; lower quartile
   and 1000: at most its cost per episode (ratio <= 1).
 - the same against the bare :func:`mujoco.rollout` of the packed model ThrowEnv runs
   (its physical limit).
-- ``physical rewards, B``: ``ThrowEnv("physical").rewards`` against bare one-throw-per-model
-  ``mujoco.rollout`` of the same 495 steps with the same controls and threads.
+- ``physical rewards, B``: ``ThrowEnv("physical").rewards`` (packed, 13-32 throws per
+  MjModel) against bare one-throw-per-model ``mujoco.rollout`` of the same 495 steps with
+  the same controls and threads (target <= 0.5x), and against the same with the MJCF's
+  default solver options (dense Jacobian, warm start: ~1e-14 relative away from the
+  profile's numbers, which fixes sparse Jacobians and no warm start so that packing is
+  exact; see :class:`robolearn.throw.packed.PackedPhysical`).
 - ``course: 150k episodes``: the course figure set's episode count at the B = 250 cost.
 - vector envs: episodes (steps) per second of ``gymnasium.make_vec(...,
   vectorization_mode="vector_entry_point")`` against ``SyncVectorEnv`` of the same env.
@@ -19,6 +23,7 @@ call so that both see the same load on the shared 2-core machine; lower quartile
 
 from __future__ import annotations
 
+import copy
 import time
 
 import mujoco
@@ -69,6 +74,14 @@ class _Bare:
 
     def close(self) -> None:
         self.runner.close()
+
+
+def _default_solver(model: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of a physical throw model with the MJCF's default solver options."""
+    m = copy.copy(model)
+    m.opt.jacobian = mujoco.mjtJacobian.mjJAC_AUTO.value
+    m.opt.disableflags &= ~mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
+    return m
 
 
 class _BarePacked(_Bare):
@@ -124,19 +137,29 @@ def _course_rows(quick: bool, rng) -> list[dict]:
 
 def _physical_rows(quick: bool, rng) -> list[dict]:
     rows = []
-    budget = 100 if quick else 5_000
+    budget = 100 if quick else 3_000
     env = ThrowEnv("physical")
-    for batch in BATCHES[:2] if quick else BATCHES:  # ~1-6 ms per episode
+    for batch in BATCHES[:2] if quick else BATCHES:  # ~1-3 ms per episode
         thetas = 100.0 * rng.standard_normal((batch, 10))
         bare = _Bare(env, thetas)
-        rounds = max(2 if quick else 7, budget // batch)
+        default = _Bare(env, thetas)
+        default.models = [_default_solver(env.model)] * batch
+        rounds = max(2 if quick else 5, budget // batch)
         env.rewards(thetas)
         bare()
+        default()
         ours, bare_t = _paired(lambda t=thetas: env.rewards(t), bare, batch, rounds)
+        ours_d, default_t = _paired(lambda t=thetas: env.rewards(t), default, batch, rounds)
         bare.close()
+        default.close()
+        copies = env.engine.copies(batch)
         rows.append(row("throw", f"physical rewards, B={batch}", ours * 1e6, "us/episode",
                         f"bare mujoco.rollout, one throw per model, 495 steps "
-                        f"({bare_t * 1e6:.1f} us/episode)", ours / bare_t, "<= 0.5x"))
+                        f"({bare_t * 1e6:.1f} us/episode; ours: {copies} throws per MjModel)",
+                        ours / bare_t, "<= 0.5x"))
+        rows.append(row("throw", f"physical rewards, B={batch}, vs default solver", ours_d * 1e6,
+                        "us/episode", "the same, MJCF's default solver options (dense, warm "
+                        f"start; {default_t * 1e6:.1f} us/episode)", ours_d / default_t, "report"))
     env.close()
     return rows
 

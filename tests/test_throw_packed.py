@@ -127,7 +127,10 @@ def test_packed_physical_equals_single_bitwise(options):
 
 def test_packed_physical_model_layout():
     prof = get_profile("physical")
-    pack = RolloutEngine(prof, 0).pack(3)
+    eng = RolloutEngine(prof, 2)
+    assert eng.copies(7) == 7 and eng.copies(25) == 13  # two rows, one per thread, no padding
+    assert eng.copies(250) == 32 and eng.copies(1000) == 32
+    pack = eng.pack(3)
     m = pack.model
     assert (m.nq, m.nv, m.nu, m.neq, m.nsensordata) == (27, 24, 12, 3, 6)
     assert [m.geom(i).name for i in range(m.ngeom)].count("ground") == 1  # one world

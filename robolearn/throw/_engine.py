@@ -53,7 +53,9 @@ MAX_PACKED_COPIES = 128
 #: The same for physical throws (measured: a packed step is ~10 us per throw-step cheaper
 #: up to ~16-32 copies, then flat; the welds' solver work grows with the copies).
 MAX_PHYSICAL_COPIES = 32
-# Copies are rounded up to a multiple of this, so that few packed models get compiled.
+# Course copies are rounded up to a multiple of this, so that few packed models get
+# compiled; physical ones are not (a physical throw costs ~20x a course one, padding is
+# dear, and a packed model compiles in ~2 ms per copy).
 _COPIES_STEP = 8
 
 
@@ -137,6 +139,7 @@ class RolloutEngine:
         self._bufs: dict[str, np.ndarray] = {}
         self._packs: dict[tuple[int, bool], PackedModel | PackedPhysical] = {}
         self._max_copies = MAX_PACKED_COPIES if profile.exact_course else MAX_PHYSICAL_COPIES
+        self._copies_step = _COPIES_STEP if profile.exact_course else 1
 
     # ------------------------------------------------------------------ resources
     def close(self) -> None:
@@ -168,7 +171,8 @@ class RolloutEngine:
         lanes = 1 if self.serial(batch) else self.nthread
         rows = lanes * -(-batch // (lanes * self._max_copies))
         copies = -(-batch // rows)
-        return min(self._max_copies, _COPIES_STEP * -(-copies // _COPIES_STEP))
+        step = self._copies_step
+        return min(self._max_copies, step * -(-copies // step))
 
     def serial(self, batch: int) -> bool:
         """Whether a batch runs on the calling thread."""
