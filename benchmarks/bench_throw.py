@@ -13,9 +13,9 @@ call so that both see the same load on the shared 2-core machine; lower quartile
 - ``physical rewards, B``: ``ThrowEnv("physical").rewards`` (packed, 13-32 throws per
   MjModel) against bare one-throw-per-model ``mujoco.rollout`` of the same 495 steps with
   the same controls and threads (target <= 0.5x), and against the same with the MJCF's
-  default solver options (dense Jacobian, warm start: ~1e-14 relative away from the
-  profile's numbers, which fixes sparse Jacobians and no warm start so that packing is
-  exact; see :class:`robolearn.throw.packed.PackedPhysical`).
+  default solver options (Newton, dense Jacobian, warm start: ~1e-14 relative away from
+  the profile's numbers, which fixes CG, sparse Jacobians and no warm start so that
+  packing is exact and cheap; see :class:`robolearn.throw.packed.PackedPhysical`).
 - ``course: 150k episodes``: the course figure set's episode count at the B = 250 cost.
 - vector envs: episodes (steps) per second of ``gymnasium.make_vec(...,
   vectorization_mode="vector_entry_point")`` against ``SyncVectorEnv`` of the same env.
@@ -80,6 +80,7 @@ def _default_solver(model: mujoco.MjModel) -> mujoco.MjModel:
     """A copy of a physical throw model with the MJCF's default solver options."""
     m = copy.copy(model)
     m.opt.jacobian = mujoco.mjtJacobian.mjJAC_AUTO.value
+    m.opt.solver = mujoco.mjtSolver.mjSOL_NEWTON.value
     m.opt.disableflags &= ~mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
     return m
 
@@ -158,8 +159,9 @@ def _physical_rows(quick: bool, rng) -> list[dict]:
                         f"({bare_t * 1e6:.1f} us/episode; ours: {copies} throws per MjModel)",
                         ours / bare_t, "<= 0.5x"))
         rows.append(row("throw", f"physical rewards, B={batch}, vs default solver", ours_d * 1e6,
-                        "us/episode", "the same, MJCF's default solver options (dense, warm "
-                        f"start; {default_t * 1e6:.1f} us/episode)", ours_d / default_t, "report"))
+                        "us/episode", "the same, MJCF's default solver options (Newton, "
+                        f"dense, warm start; {default_t * 1e6:.1f} us/episode)",
+                        ours_d / default_t, "report"))
     env.close()
     return rows
 

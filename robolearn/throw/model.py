@@ -57,11 +57,13 @@ def configure_model(model: mujoco.MjModel, profile: ThrowProfile, prefix: str = 
     ground belong to the unprefixed throw only.
 
     The physical profile's constraint solver runs without warm start and with sparse
-    Jacobians: the only two settings under which the weld's solve in a model of several
+    Jacobians: the two settings under which the weld's solve in a model of several
     throws (one constraint island each) does not depend on the other throws (MuJoCo
     chooses the warm start for the whole model at once, and switches to sparse
-    Jacobians above 60 dofs). Newton solves the weld's quadratic problem in one
-    iteration either way; the numbers move by ~1e-13 relative.
+    Jacobians above 60 dofs). It is CG rather than the MJCF's Newton: on the weld's
+    small islands it needs the same single iteration and costs ~25% less per step in a
+    packed model. Together these move the physical numbers by ~1e-14 relative from the
+    MJCF's defaults (tested to 1e-12).
     """
     for name in ("p1", "p2"):
         a = model.actuator(prefix + name).id
@@ -76,6 +78,7 @@ def configure_model(model: mujoco.MjModel, profile: ThrowProfile, prefix: str = 
     if not profile.exact_course:
         model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
         model.opt.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE.value
+        model.opt.solver = mujoco.mjtSolver.mjSOL_CG.value
     if profile.torque_limit is not None:
         for name in ("j1", "j2"):
             j = model.joint(prefix + name).id
