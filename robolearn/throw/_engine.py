@@ -240,37 +240,51 @@ class RolloutEngine:
             return self._course(q_des, qd_des)
 
     def _physical(self, q_des, qd_des, copies: int | None = None, tag: str = "") -> Simulation:
-        """Physical throws, packed (one segment); unpacked into the single-model layout.
+        """Physical throws, packed (one segment).
 
-        ``tag`` names the buffers (a re-run of diverged rows gets its own).
+        Packed: scores and divergence are read from the packed outputs (the same bits as
+        from the unpacked ones); the single-model states and sensors are unpacked only
+        when asked for. ``tag`` names the buffers (a re-run of diverged rows gets its own).
         """
         batch = q_des.shape[0]
         copies = self.copies(batch) if copies is None else copies
         ctrl = self.controls(q_des, qd_des)
         nstep = ctrl.shape[1]
-        states = self.buf(f"st{tag}{batch}_{nstep}", (batch, nstep, self.layout.nstate))
-        sens = self.buf(f"se{tag}{batch}_{nstep}", (batch, nstep, self.model.nsensordata))
+        expected = self.n_phys * self.model.opt.timestep
         init = np.broadcast_to(self.initial, (batch, self.layout.nstate))
+        shapes = ((batch, nstep, self.layout.nstate), (batch, nstep, self.model.nsensordata))
         if copies == 1:
+            states = self.buf(f"st{tag}{batch}_{nstep}", shapes[0])
+            sens = self.buf(f"se{tag}{batch}_{nstep}", shapes[1])
             x0 = self.buf(f"init{tag}{batch}", (batch, self.layout.nstate))
             x0[:] = init
             self._roll(self.model, batch, x0, ctrl, states, sens, self.layout.control_spec)
-        else:
-            pk = self.pack(copies)
-            rows, key = pk.rows(batch), f"p{tag}{copies}_{batch}"
-            x0 = pk.pack_state(init, out=self.buf("x" + key, (rows, pk.nstate)))
-            u = pk.pack_controls(ctrl, out=self.buf("u" + key, (rows, nstep, pk.model.nu + pk.model.neq)))
-            st = self.buf("s" + key, (rows, nstep, pk.nstate))
-            se = self.buf("e" + key, (rows, nstep, pk.model.nsensordata))
-            self._roll(pk.model, batch, x0, u, st, se, pk.control_spec)
-            pk.unpack(st, se, batch, out_states=states, out_sensors=sens)
-        segments = [(states, sens)]
-        u = sens[:, :, self.layout.torque]
-        with np.errstate(over="ignore", invalid="ignore"):
-            usq = (u * u).reshape(batch, -1).sum(axis=1)
-        bad = scoring.diverged(segments, self.n_phys * self.model.opt.timestep)
-        sim = Simulation(usq, states[:, -1, self.layout.state.ball_q].copy(), bad, segments)
-        if bad.any() and copies > 1:
+            segments = [(states, sens)]
+            u = sens[:, :, self.layout.torque]
+            with np.errstate(over="ignore", invalid="ignore"):
+                usq = (u * u).reshape(batch, -1).sum(axis=1)
+            bad = scoring.diverged(segments, expected)
+            ball = states[:, -1, self.layout.state.ball_q].copy()
+            return Simulation(usq, ball, bad, segments)
+        pk = self.pack(copies)
+        rows, key = pk.rows(batch), f"p{tag}{copies}_{batch}"
+        x0 = pk.pack_state(init, out=self.buf("x" + key, (rows, pk.nstate)))
+        u = pk.pack_controls(ctrl, out=self.buf("u" + key, (rows, nstep, pk.model.nu + pk.model.neq)))
+        st = self.buf("s" + key, (rows, nstep, pk.nstate))
+        se = self.buf("e" + key, (rows, nstep, pk.model.nsensordata))
+        self._roll(pk.model, batch, x0, u, st, se, pk.control_spec)
+        peak, upeak, final = pk.peaks(st, se, batch)
+        bad = scoring.diverged_from_peaks(final, peak, upeak, expected)
+        usq = pk.torque_sq(se, self.layout.torque, batch)
+        ball = pk.last_q(st, self.layout.ball_q, batch)
+
+        def segments():  # call before the buffers are reused (under the engine's lock)
+            out = (self.buf(f"st{tag}{batch}_{nstep}", shapes[0]),
+                   self.buf(f"se{tag}{batch}_{nstep}", shapes[1]))
+            return [pk.unpack(st, se, batch, *out)]
+
+        sim = Simulation(usq, ball, bad, segments)
+        if bad.any():
             sim = self._redo(sim, q_des, qd_des, bad, copies)
         return sim
 

@@ -392,3 +392,35 @@ class PackedPhysical:
             if last:
                 dst[full * K :] = src[full, :last]
         return out_states, out_sensors
+
+    # ------------------------------------------------------- per-throw read-outs
+    def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
+        """Per throw: largest |state coordinate| (time included) and |sensor| over the steps,
+        and the final time (B,); reduced over the steps first (contiguous), then per copy.
+        Max and min are exact in any order and propagate NaN: the values of the unpacked
+        rule (:func:`robolearn.throw.scoring.diverged`) bit for bit."""
+        rows = states.shape[0]
+        K, nq, nv = self.copies, self.nq, self.nv
+        col = np.maximum(states.max(axis=1), -states.min(axis=1))  # (rows, nstate)
+        peak = np.maximum(col[:, 1 : 1 + K * nq].reshape(rows, K, nq).max(axis=2),
+                          col[:, 1 + K * nq :].reshape(rows, K, nv).max(axis=2))
+        peak = np.maximum(peak, col[:, :1])
+        ucol = np.maximum(sensors.max(axis=1), -sensors.min(axis=1))
+        upeak = ucol.reshape(rows, K, self.nsensor).max(axis=2)
+        final = np.repeat(states[:, -1, 0], K)
+        return peak.ravel()[:batch], upeak.ravel()[:batch], final[:batch]
+
+    def torque_sq(self, sensors: np.ndarray, torque: np.ndarray, batch: int) -> np.ndarray:
+        """Sum over the steps of ``||u||^2`` per throw (B,), ``torque``: the per-copy sensor
+        columns; summed over contiguous per-throw rows, like the unpacked path."""
+        rows, n = sensors.shape[:2]
+        u = sensors.reshape(rows, n, self.copies, self.nsensor)[..., torque].transpose(0, 2, 1, 3)
+        u = np.ascontiguousarray(u).reshape(rows * self.copies, -1)[:batch]
+        with np.errstate(over="ignore", invalid="ignore"):
+            return (u * u).sum(axis=1)
+
+    def last_q(self, states: np.ndarray, cols: np.ndarray, batch: int) -> np.ndarray:
+        """Per throw (B, len(cols)): the per-copy ``qpos`` entries ``cols`` after the last step."""
+        rows = states.shape[0]
+        q = states[:, -1, 1 : 1 + self.copies * self.nq].reshape(rows, self.copies, self.nq)
+        return q[:, :, cols].reshape(rows * self.copies, -1)[:batch].copy()
