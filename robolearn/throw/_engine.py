@@ -50,8 +50,8 @@ CHUNK_DIV = 4
 #: them all; measured: the cost per throw-step falls up to ~100-150 copies); a batch is
 #: spread over as many packed rows as there are threads.
 MAX_PACKED_COPIES = 128
-#: The same for physical throws (measured: a packed step is ~10 us per throw-step cheaper
-#: up to ~16-32 copies, then flat; the welds' solver work grows with the copies).
+#: The same for physical throws (measured per throw-step against one throw per model:
+#: 0.53-0.55x while the welds hold, 0.40-0.45x in flight, flat from 16 to 64 copies).
 MAX_PHYSICAL_COPIES = 32
 # Course copies are rounded up to a multiple of this, so that few packed models get
 # compiled; physical ones are not (a physical throw costs ~20x a course one, padding is

@@ -58,9 +58,10 @@ def configure_model(model: mujoco.MjModel, profile: ThrowProfile, prefix: str = 
 
     The physical profile's constraint solver runs without warm start and with sparse
     Jacobians: the two settings under which the weld's solve in a model of several
-    throws (one constraint island each) does not depend on the other throws (MuJoCo
-    chooses the warm start for the whole model at once, and switches to sparse
-    Jacobians above 60 dofs). It is CG rather than the MJCF's Newton: on the weld's
+    throws (one constraint island each) did not depend on the other throws, bit for bit
+    (:class:`robolearn.throw.packed.PackedPhysical`; with warm start or MuJoCo's
+    automatic dense/sparse switch at 60 dofs the copies drifted apart at ~1e-12). It is
+    CG rather than the MJCF's Newton: on the weld's
     small islands it needs the same single iteration and costs ~25% less per step in a
     packed model. Together these move the physical numbers by ~1e-14 relative from the
     MJCF's defaults (tested to 1e-12).

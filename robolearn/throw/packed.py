@@ -280,11 +280,13 @@ class PackedPhysical:
     - no contact between copies: the balls keep ``contype`` but get ``conaffinity`` 0, so
       they collide with the ground (when it is on) and never with each other;
     - each weld is its own constraint island (MuJoCo's island solver, the default:
-      separate Newton iterations, line searches and termination per island);
-    - the two solver settings that would still couple the islands are fixed for single
-      and packed models alike by the profile (:func:`~robolearn.throw.model.configure_model`:
-      no warm start, whose choice MuJoCo makes for the whole model; sparse Jacobians,
-      which MuJoCo otherwise switches on above 60 dofs);
+      separate solver iterations, line searches and termination per island);
+    - the two solver settings that still coupled the copies (measured) are fixed for
+      single and packed models alike by the profile
+      (:func:`~robolearn.throw.model.configure_model`): no warm start (with it, a copy's
+      weld force drifted from its single-model value at ~1e-12 after a few steps) and
+      sparse Jacobians (MuJoCo's automatic choice turns sparse above 60 dofs, ~1e-12
+      from the dense single model; a dense packed model is exact but costs O(K^2));
     - stages with nothing to do (joint limits, friction loss; contact without ground) are
       disabled: a bitwise no-op that saves time.
 

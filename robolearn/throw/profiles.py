@@ -14,7 +14,9 @@ and the reward form
 ``physical``
     1 m / 1 kg rods, gravity 9.81 on arm and ball, a 0.1 kg free ball welded to
     the end effector until 0.5 s, native gravity compensation, 5 physics
-    steps of 2 ms per 10 ms control step (``models/pend2d.xml``). The torque
+    steps of 2 ms per 10 ms control step (``models/pend2d.xml``; constraint
+    solver CG, sparse Jacobians, no warm start: see
+    :func:`robolearn.throw.model.configure_model`). The torque
     cost is the same sum over control steps, approximated by the mean of
     ``||u||^2`` over the physics steps of each control step.
 
