@@ -146,6 +146,9 @@ def test_packed_physical_model_layout():
     st, se = pack.unpack(packed[:, None], sens, 7)
     np.testing.assert_array_equal(st[:, 0], states)
     np.testing.assert_array_equal(se[:, 0], sens.reshape(9, 2)[:7])
+    q, qd = rng.normal(size=(2, 7, prof.n_control_steps, 2))
+    np.testing.assert_array_equal(pack.pack_references(q, qd, eng.eq),
+                                  pack.pack_controls(eng.controls(q, qd)))
 
 
 def test_a_diverging_physical_throw_leaves_its_row_neighbours_alone():

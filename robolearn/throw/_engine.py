@@ -246,10 +246,10 @@ class RolloutEngine:
         from the unpacked ones); the single-model states and sensors are unpacked only
         when asked for. ``tag`` names the buffers (a re-run of diverged rows gets its own).
         """
-        batch = q_des.shape[0]
+        batch, n = q_des.shape[0], self.profile.n_control_steps
+        q_des, qd_des = q_des[:, :n], qd_des[:, :n]
         copies = self.copies(batch) if copies is None else copies
-        ctrl = self.controls(q_des, qd_des)
-        nstep = ctrl.shape[1]
+        nstep = self.n_phys
         expected = self.n_phys * self.model.opt.timestep
         init = np.broadcast_to(self.initial, (batch, self.layout.nstate))
         shapes = ((batch, nstep, self.layout.nstate), (batch, nstep, self.model.nsensordata))
@@ -258,6 +258,7 @@ class RolloutEngine:
             sens = self.buf(f"se{tag}{batch}_{nstep}", shapes[1])
             x0 = self.buf(f"init{tag}{batch}", (batch, self.layout.nstate))
             x0[:] = init
+            ctrl = self.controls(q_des, qd_des)
             self._roll(self.model, batch, x0, ctrl, states, sens, self.layout.control_spec)
             segments = [(states, sens)]
             u = sens[:, :, self.layout.torque]
@@ -269,7 +270,8 @@ class RolloutEngine:
         pk = self.pack(copies)
         rows, key = pk.rows(batch), f"p{tag}{copies}_{batch}"
         x0 = pk.pack_state(init, out=self.buf("x" + key, (rows, pk.nstate)))
-        u = pk.pack_controls(ctrl, out=self.buf("u" + key, (rows, nstep, pk.model.nu + pk.model.neq)))
+        u = pk.pack_references(q_des, qd_des, self.eq,
+                               out=self.buf("u" + key, (rows, nstep, pk.model.nu + pk.model.neq)))
         st = self.buf("s" + key, (rows, nstep, pk.nstate))
         se = self.buf("e" + key, (rows, nstep, pk.model.nsensordata))
         self._roll(pk.model, batch, x0, u, st, se, pk.control_spec)

@@ -373,6 +373,30 @@ class PackedPhysical:
         out[:, :, K * nu :] = g[..., nu].transpose(0, 2, 1)
         return out
 
+    def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray, eq: np.ndarray,
+                        out: np.ndarray | None = None) -> np.ndarray:
+        """References (B, n, 2) held over ``len(eq) // n`` physics steps each, weld schedule
+        ``eq`` (physics steps,) -> packed controls (rows, len(eq), K (nu + 1)).
+
+        The same numbers as :meth:`pack_controls` of the engine's single-model controls,
+        written straight into ``out`` (no per-throw intermediate; padding repeats throw 0).
+        """
+        batch, n = q_des.shape[:2]
+        K, nu, rows = self.copies, self.nu, self.rows(batch)
+        sub = eq.shape[0] // n
+        if out is None:
+            out = np.empty((rows, n * sub, K * (nu + 1)))
+        view = out.reshape(rows, n, sub, K * (nu + 1))
+        act = view[..., : K * nu].reshape(rows, n, sub, K, nu)
+        full, last = divmod(batch, K)
+        for cols, ref in ((slice(0, 2), q_des), (slice(2, 4), qd_des)):
+            act[:full, :, :, :, cols] = ref[: full * K].reshape(full, K, n, 1, 2).transpose(0, 2, 3, 1, 4)
+            if full < rows:  # the padded row
+                act[full, :, :, :last, cols] = ref[full * K :].transpose(1, 0, 2)[:, None]
+                act[full, :, :, last:, cols] = ref[0][:, None, None]
+        view[..., K * nu :] = eq.reshape(n, sub)[None, :, :, None]
+        return out
+
     def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int,
                out_states: np.ndarray | None = None, out_sensors: np.ndarray | None = None):
         """Packed outputs (rows, n, .) -> per-throw states (B, n, 1 + nq + nv) and sensors (B, n, .)."""
