@@ -260,3 +260,193 @@ class PackedModel:
         se = sensors.reshape(rows, n, self.copies, -1).transpose(0, 2, 1, 3)
         return (self._single(states)[:batch],
                 np.ascontiguousarray(se.reshape(rows * self.copies, n, -1)[:batch]))
+
+
+# ------------------------------------------------------------------------ physical profile
+# (Not springs and dampers: with both off MuJoCo skips its passive stage, gravity
+# compensation included.)
+_PHYSICAL_IDLE = ("mjDSBL_FRICTIONLOSS", "mjDSBL_LIMIT")
+
+
+class PackedPhysical:
+    """``copies`` physical-profile throws in one compiled model, each exactly as if alone.
+
+    Copy 0 is the shipped MJCF itself (names unprefixed, the world's planes, sites and
+    lights); copies ``k >= 1`` are its arm, ball, weld, actuators and sensors attached
+    with the prefix ``c{k}_`` (:class:`mujoco.MjSpec`), configured per copy by
+    :func:`robolearn.throw.model.configure_model`. What keeps a copy's numbers those of
+    a single-throw model, bit for bit (tested for any neighbours, torque limit, ground):
+
+    - no contact between copies: the balls keep ``contype`` but get ``conaffinity`` 0, so
+      they collide with the ground (when it is on) and never with each other;
+    - each weld is its own constraint island (MuJoCo's island solver, the default:
+      separate solver iterations, line searches and termination per island);
+    - the two solver settings that still coupled the copies (measured) are fixed for
+      single and packed models alike by the profile
+      (:func:`~robolearn.throw.model.configure_model`): no warm start (with it, a copy's
+      weld force drifted from its single-model value at ~1e-12 after a few steps) and
+      sparse Jacobians (MuJoCo's automatic choice turns sparse above 60 dofs, ~1e-12
+      from the dense single model; a dense packed model is exact but costs O(K^2));
+    - stages with nothing to do (joint limits, friction loss; contact without ground) are
+      disabled: a bitwise no-op that saves time.
+
+    MuJoCo lays the copies out one after the other, so (un)packing states, controls and
+    sensors is reshaping (the layout is checked at construction).
+    """
+
+    def __init__(self, profile: ThrowProfile, copies: int) -> None:
+        from robolearn.assets import model_path
+        from robolearn.throw.model import configure_model
+
+        if profile.exact_course:
+            raise ValueError("PackedPhysical packs the physical profile")
+        self.copies = K = int(copies)
+        path = str(model_path(profile.model_file))
+        spec = mujoco.MjSpec.from_file(path)
+        for k in range(1, K):
+            child = mujoco.MjSpec.from_file(path)
+            world = child.worldbody
+            for element in [*world.geoms, *world.sites, *world.lights]:
+                child.delete(element)
+            spec.attach(child, frame=spec.worldbody.add_frame(), prefix=_prefix(k))
+        for k in range(K):
+            spec.geom(_prefix(k) + "ball").conaffinity = 0
+        model = spec.compile()
+        for k in range(K):
+            configure_model(model, profile, prefix=_prefix(k))
+        for name in _PHYSICAL_IDLE + (() if profile.ground else ("mjDSBL_CONTACT",)):
+            model.opt.disableflags |= getattr(mujoco.mjtDisableBit, name).value
+        self.model = model
+        self.nstate = mujoco.mj_stateSize(model, _FULLPHYSICS)
+        self.control_spec = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
+        # The per-copy sizes and the copy-major layout the reshapes rely on.
+        self.nq, self.nv = model.nq // K, model.nv // K
+        self.nu, self.nsensor = model.nu // K, model.nsensordata // K
+        sizes = (model.nq, model.nv, model.nu, model.nsensordata)
+        regular = (self.nstate == 1 + model.nq + model.nv and model.neq == K
+                   and all(K * s == t for s, t in zip((self.nq, self.nv, self.nu, self.nsensor),
+                                                       sizes, strict=True)))
+        for k in range(K):
+            p = _prefix(k)
+            regular &= (model.joint(p + "j1").qposadr[0] == k * self.nq
+                        and model.joint(p + "ball").qposadr[0] == k * self.nq + 2
+                        and model.joint(p + "j1").dofadr[0] == k * self.nv
+                        and model.actuator(p + "p1").id == k * self.nu
+                        and model.sensor_adr[model.sensor(p + "u1").id] == k * self.nsensor
+                        and model.equality(p + "hold").id == k)
+        if not regular:
+            raise ValueError("unexpected layout of the packed physical model")
+
+    def rows(self, batch: int) -> int:
+        """Packed rollout rows needed for ``batch`` throws."""
+        return -(-batch // self.copies)
+
+    def _grouped(self, x: np.ndarray, batch: int) -> np.ndarray:
+        """(B, ...) -> (rows, K, ...), padding with copies of row 0."""
+        rows, K = self.rows(batch), self.copies
+        if rows * K != batch:
+            padded = np.empty((rows * K, *x.shape[1:]))
+            padded[:batch] = x
+            padded[batch:] = x[0]
+            x = padded
+        return x.reshape((rows, K, *x.shape[1:]))
+
+    def pack_state(self, states: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Single-model states (B, 1 + nq + nv) -> packed (rows, nstate)."""
+        batch, nq, nv, K = states.shape[0], self.nq, self.nv, self.copies
+        g = self._grouped(states, batch)
+        rows = g.shape[0]
+        out = np.empty((rows, self.nstate)) if out is None else out
+        out[:, 0] = states[0, 0]  # one time per packed model: all copies start together
+        out[:, 1 : 1 + K * nq].reshape(rows, K, nq)[...] = g[:, :, 1 : 1 + nq]
+        out[:, 1 + K * nq :].reshape(rows, K, nv)[...] = g[:, :, 1 + nq :]
+        return out
+
+    def pack_controls(self, ctrl: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Single-model controls (B, n, nu + 1) (actuators, weld on/off) -> (rows, n, K (nu + 1))."""
+        batch, n = ctrl.shape[:2]
+        K, nu = self.copies, self.nu
+        g = self._grouped(ctrl, batch)  # (rows, K, n, nu + 1)
+        rows = g.shape[0]
+        out = np.empty((rows, n, K * (nu + 1))) if out is None else out
+        out[:, :, : K * nu].reshape(rows, n, K, nu)[...] = g[..., :nu].transpose(0, 2, 1, 3)
+        out[:, :, K * nu :] = g[..., nu].transpose(0, 2, 1)
+        return out
+
+    def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray, eq: np.ndarray,
+                        out: np.ndarray | None = None) -> np.ndarray:
+        """References (B, n, 2) held over ``len(eq) // n`` physics steps each, weld schedule
+        ``eq`` (physics steps,) -> packed controls (rows, len(eq), K (nu + 1)).
+
+        The same numbers as :meth:`pack_controls` of the engine's single-model controls,
+        written straight into ``out`` (no per-throw intermediate; padding repeats throw 0).
+        """
+        batch, n = q_des.shape[:2]
+        K, nu, rows = self.copies, self.nu, self.rows(batch)
+        sub = eq.shape[0] // n
+        if out is None:
+            out = np.empty((rows, n * sub, K * (nu + 1)))
+        view = out.reshape(rows, n, sub, K * (nu + 1))
+        act = view[..., : K * nu].reshape(rows, n, sub, K, nu)
+        full, last = divmod(batch, K)
+        for cols, ref in ((slice(0, 2), q_des), (slice(2, 4), qd_des)):
+            act[:full, :, :, :, cols] = ref[: full * K].reshape(full, K, n, 1, 2).transpose(0, 2, 3, 1, 4)
+            if full < rows:  # the padded row
+                act[full, :, :, :last, cols] = ref[full * K :].transpose(1, 0, 2)[:, None]
+                act[full, :, :, last:, cols] = ref[0][:, None, None]
+        view[..., K * nu :] = eq.reshape(n, sub)[None, :, :, None]
+        return out
+
+    def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int,
+               out_states: np.ndarray | None = None, out_sensors: np.ndarray | None = None):
+        """Packed outputs (rows, n, .) -> per-throw states (B, n, 1 + nq + nv) and sensors (B, n, .)."""
+        rows, n = states.shape[:2]
+        K, nq, nv, ns = self.copies, self.nq, self.nv, self.nsensor
+        if out_states is None:
+            out_states = np.empty((batch, n, 1 + nq + nv))
+        if out_sensors is None:
+            out_sensors = np.empty((batch, n, ns))
+        q = states[:, :, 1 : 1 + K * nq].reshape(rows, n, K, nq).transpose(0, 2, 1, 3)
+        v = states[:, :, 1 + K * nq :].reshape(rows, n, K, nv).transpose(0, 2, 1, 3)
+        s = sensors.reshape(rows, n, K, ns).transpose(0, 2, 1, 3)
+        full, last = divmod(batch, K)  # whole packed rows, then the throws of a padded one
+        for dst, src in ((out_states[..., 1 : 1 + nq], q), (out_states[..., 1 + nq :], v),
+                         (out_sensors, s), (out_states[..., :1], None)):
+            if src is None:  # the time column: one per packed row
+                src = np.broadcast_to(states[:, None, :, :1], (rows, K, n, 1))
+            dst[: full * K].reshape(full, K, n, dst.shape[-1])[...] = src[:full]
+            if last:
+                dst[full * K :] = src[full, :last]
+        return out_states, out_sensors
+
+    # ------------------------------------------------------- per-throw read-outs
+    def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
+        """Per throw: largest |state coordinate| (time included) and |sensor| over the steps,
+        and the final time (B,); reduced over the steps first (contiguous), then per copy.
+        Max and min are exact in any order and propagate NaN: the values of the unpacked
+        rule (:func:`robolearn.throw.scoring.diverged`) bit for bit."""
+        rows = states.shape[0]
+        K, nq, nv = self.copies, self.nq, self.nv
+        col = np.maximum(states.max(axis=1), -states.min(axis=1))  # (rows, nstate)
+        peak = np.maximum(col[:, 1 : 1 + K * nq].reshape(rows, K, nq).max(axis=2),
+                          col[:, 1 + K * nq :].reshape(rows, K, nv).max(axis=2))
+        peak = np.maximum(peak, col[:, :1])
+        ucol = np.maximum(sensors.max(axis=1), -sensors.min(axis=1))
+        upeak = ucol.reshape(rows, K, self.nsensor).max(axis=2)
+        final = np.repeat(states[:, -1, 0], K)
+        return peak.ravel()[:batch], upeak.ravel()[:batch], final[:batch]
+
+    def torque_sq(self, sensors: np.ndarray, torque: np.ndarray, batch: int) -> np.ndarray:
+        """Sum over the steps of ``||u||^2`` per throw (B,), ``torque``: the per-copy sensor
+        columns; summed over contiguous per-throw rows, like the unpacked path."""
+        rows, n = sensors.shape[:2]
+        u = sensors.reshape(rows, n, self.copies, self.nsensor)[..., torque].transpose(0, 2, 1, 3)
+        u = np.ascontiguousarray(u).reshape(rows * self.copies, -1)[:batch]
+        with np.errstate(over="ignore", invalid="ignore"):
+            return (u * u).sum(axis=1)
+
+    def last_q(self, states: np.ndarray, cols: np.ndarray, batch: int) -> np.ndarray:
+        """Per throw (B, len(cols)): the per-copy ``qpos`` entries ``cols`` after the last step."""
+        rows = states.shape[0]
+        q = states[:, -1, 1 : 1 + self.copies * self.nq].reshape(rows, self.copies, self.nq)
+        return q[:, :, cols].reshape(rows * self.copies, -1)[:batch].copy()
