@@ -138,8 +138,8 @@ def _run(args: argparse.Namespace) -> int:
         raise ParameterError("workers", f"must be >= 1, got {args.workers}")
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)
-    if not (args.worker_timeout > 0):
-        raise ParameterError("worker-timeout", f"must be > 0, got {args.worker_timeout:g}")
+    if not (0 < args.worker_timeout < float("inf")):  # an infinite wait hangs on lost workers
+        raise ParameterError("worker-timeout", f"must be a finite number > 0, got {args.worker_timeout:g}")
     if args.resume:
         base = RunDir(args.out).stored_config()
         for k, v in given.items():

@@ -24,10 +24,7 @@ _THROW = "throw strand"
 _SEARCH = "policy-search strand"
 
 #: Case id -> (reason, per-case time limit in seconds).  Each names what is wrong today.
-KNOWN_FAILURES: dict[str, tuple[str, float]] = {
-    "search run --worker-timeout inf": (f"{_SEARCH}: an infinite --worker-timeout is accepted "
-                                        "(waits forever for lost workers)", 20),
-}
+KNOWN_FAILURES: dict[str, tuple[str, float]] = {}
 
 
 def _params(cases):
