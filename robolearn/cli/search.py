@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from robolearn import validate
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
@@ -138,8 +139,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ParameterError("workers", f"must be >= 1, got {args.workers}")
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)
-    if not (0 < args.worker_timeout < float("inf")):  # an infinite wait hangs on lost workers
-        raise ParameterError("worker-timeout", f"must be a finite number > 0, got {args.worker_timeout:g}")
+    validate.positive("worker-timeout", args.worker_timeout)  # an infinite wait hangs on lost workers
     if args.resume:
         base = RunDir(args.out).stored_config()
         for k, v in given.items():

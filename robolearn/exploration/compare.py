@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.exploration.estimators import episode_gradient, step_gradient
 from robolearn.exploration.step_based import StepBasedThrow
@@ -119,23 +120,6 @@ class LearnConfig:
     def validate(self) -> LearnConfig:
         """Return self (construction validated every field)."""
         return self
-
-
-def _positive(name: str, value) -> float:
-    """A finite number > 0 (the check of the configurations, for plain arguments)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
-    return v
-
-
-def _positive_int(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ParameterError(name, f"must be an integer >= 1, got {value!r}")
-    return int(value)
 
 
 def _normalised(g: np.ndarray) -> np.ndarray:
@@ -332,7 +316,7 @@ def match_noise(
     linear, so the ball spread scales with the noise, and a pilot batch at
     ``sigma_u = 1`` fixes the ratio (the result is checked by a second batch).
     """
-    _positive("sigma_theta", sigma_theta)
+    validate.positive("sigma_theta", sigma_theta)
     env, sb = _Sims.get(profile)
     theta = np.zeros(10) if theta is None else np.asarray(theta, float)
     rng = np.random.default_rng([seed, 7])
@@ -389,11 +373,11 @@ def gradient_variance(
     """
     if kind not in ("episode", "step"):
         raise ParameterError("kind", f"must be 'episode' or 'step', got {kind!r}")
-    sigma = _positive("sigma", sigma)
-    batches = _positive_int("batches", batches)
+    sigma = validate.positive("sigma", sigma)
+    batches = validate.positive_int("batches", batches)
     if batches < 2:
         raise ParameterError("batches", "need at least 2 batches for a covariance")
-    if _positive_int("episodes", episodes) < 2:
+    if validate.positive_int("episodes", episodes) < 2:
         raise ParameterError("episodes", "the mean baseline needs at least 2 episodes")
     env, sb = _Sims.get(profile)
     theta = np.asarray(theta, float)

@@ -53,7 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robolearn import dmp
+from robolearn import dmp, validate
 from robolearn.errors import ParameterError
 from robolearn.throw import RolloutEngine, check_nthread, scoring
 from robolearn.throw.profiles import ThrowProfile, get_profile
@@ -310,11 +310,4 @@ class StepBasedThrow:
 
 
 def _sigma(sigma: float, *, allow_zero: bool = False, name: str = "sigma") -> float:
-    try:
-        s = float(sigma)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {sigma!r}") from None
-    if not np.isfinite(s) or s < 0 or (s == 0 and not allow_zero):
-        raise ParameterError(name, f"must be a finite number {'>=' if allow_zero else '>'} 0, "
-                                   f"got {sigma!r}")
-    return s
+    return validate.non_negative(name, sigma) if allow_zero else validate.positive(name, sigma)

@@ -49,6 +49,7 @@ import warnings
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError, RobolearnError
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
 from robolearn.identification.metrics import nmse
@@ -595,8 +596,7 @@ class PhysicalLS(_RigidBody):
     def fit(self, X, U) -> PhysicalLS:
         if self.solver not in SOLVERS:
             raise ParameterError("solver", f"unknown {self.solver!r} (choose from {SOLVERS})")
-        if not np.isfinite(self.regularization) or self.regularization < 0:
-            raise ParameterError("regularization", f"must be >= 0, got {self.regularization}")
+        validate.non_negative("regularization", self.regularization)
         unconstrained = (WLS if self.weighted else OLS)(
             self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
             seed=self.seed, fixed=self.fixed, check_plausibility=False,

@@ -24,10 +24,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from typing import Any
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.policy_search.estimators import BASELINES
 
@@ -61,13 +61,7 @@ def check_fields(obj: Any) -> None:
         elif kind in ("positive", "non_negative", "finite"):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ParameterError(f.name, f"must be a number, got {value!r}")
-            v = float(value)
-            bad = (not math.isfinite(v) or (kind == "positive" and v <= 0)
-                   or (kind == "non_negative" and v < 0))
-            if bad:
-                what = {"positive": "a finite number > 0", "non_negative": "a finite number >= 0",
-                        "finite": "a finite number"}[kind]
-                raise ParameterError(f.name, f"must be {what}, got {v:g}")
+            getattr(validate, kind)(f.name, value)
         elif kind in ("count", "seed"):
             low = 1 if kind == "count" else 0
             if isinstance(value, bool) or not isinstance(value, int) or value < low:

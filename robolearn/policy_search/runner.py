@@ -51,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.executor import Executor, check_scheduler_address
@@ -282,15 +283,11 @@ def run_many(
     list of dict
         One summary per configuration (:func:`summarise`).
     """
-    if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
-        raise ParameterError("workers", f"must be an integer >= 1, got {workers}")
+    validate.positive_int("workers", workers)
     if scheduler is not None:
         check_scheduler_address(scheduler)
-    if not (math.isfinite(float(checkpoint_every)) and checkpoint_every >= 0):
-        raise ParameterError("checkpoint_every", f"must be a finite number >= 0, got "
-                             f"{checkpoint_every}")
-    if not (float(worker_timeout) > 0):
-        raise ParameterError("worker_timeout", f"must be > 0, got {worker_timeout}")
+    validate.non_negative("checkpoint_every", checkpoint_every)
+    validate.positive("worker_timeout", worker_timeout)  # an infinite wait hangs on lost workers
     if not configs:
         raise ParameterError("configs", "need at least one configuration")
     out_dirs = list(out_dirs) if out_dirs is not None else [None] * len(configs)

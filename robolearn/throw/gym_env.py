@@ -42,7 +42,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from mujoco import rollout as mj_rollout
 
-from robolearn import dmp
+from robolearn import dmp, validate
 from robolearn.errors import ParameterError
 from robolearn.mjwarn import captured_warnings
 from robolearn.throw import scoring
@@ -63,13 +63,7 @@ _RENDER_MODES = (None, "rgb_array")
 
 
 def _bound(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not (np.isfinite(value) and value > 0):
-        raise ParameterError(name, f"must be positive, got {value!r}")
-    return value
+    return validate.positive(name, value)
 
 
 def _render_mode(render_mode):

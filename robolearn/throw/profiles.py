@@ -30,6 +30,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from robolearn import validate
 from robolearn.dmp import COURSE_DMP, DMPParams
 from robolearn.errors import ParameterError
 from robolearn.throw.scoring import DIVERGENCE_PENALTY, worst_finite_cost
@@ -152,10 +153,8 @@ def get_profile(profile: str | ThrowProfile = "course", **overrides) -> ThrowPro
         raise ParameterError(
             "profile", "torque_limit and ground are options of the physical profile only"
         )
-    if prof.torque_limit is not None and not (
-        math.isfinite(prof.torque_limit) and prof.torque_limit > 0
-    ):
-        raise ParameterError("torque_limit", f"must be positive, got {prof.torque_limit!r}")
+    if prof.torque_limit is not None:
+        validate.positive("torque_limit", prof.torque_limit)
     if not (isinstance(prof.n_substeps, int) and prof.n_substeps >= 1):
         raise ParameterError("n_substeps", f"must be an integer >= 1, got {prof.n_substeps!r}")
     if not 0 <= prof.release_step < prof.n_control_steps:
@@ -163,9 +162,7 @@ def get_profile(profile: str | ThrowProfile = "course", **overrides) -> ThrowPro
     if len(prof.target) != 2 or not all(math.isfinite(v) for v in prof.target):
         raise ParameterError("target", f"must be two finite numbers, got {prof.target!r}")
     for name in ("torque_weight", "distance_weight"):
-        val = getattr(prof, name)
-        if not (math.isfinite(val) and val >= 0):
-            raise ParameterError(name, f"must be a finite number >= 0, got {val!r}")
+        validate.non_negative(name, getattr(prof, name))
     if worst_finite_cost(prof) >= 1e-3 * abs(DIVERGENCE_PENALTY):
         raise ParameterError(
             "distance_weight", "the weights are so large that a finite throw could score below "
