@@ -115,21 +115,13 @@ class ThrowObjective:
 
     def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         thetas = np.atleast_2d(np.asarray(thetas, float))
-        out = self.env.evaluate(thetas)
-        rewards, diverged = _unpack_evaluation(out)
+        rewards, diverged = self.env.evaluate(thetas)  # a ThrowBatch unpacks as the pair
         rewards = np.asarray(rewards, float).reshape(-1)
         diverged = np.asarray(diverged, bool).reshape(-1) | ~np.isfinite(rewards)
         return rewards, diverged
 
     def __call__(self, thetas: np.ndarray) -> np.ndarray:
         return self.evaluate(thetas)[0]
-
-
-def _unpack_evaluation(out: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The environment's ``(rewards, diverged)``: a pair, or a batch with those attributes."""
-    if isinstance(out, tuple) and len(out) == 2:
-        return out[0], out[1]
-    return out.rewards, out.diverged
 
 
 class CallableObjective:

@@ -19,7 +19,6 @@ from robolearn.spinbot.model import (
     pinocchio_model,
     spinbot_model,
     spinbot_spec,
-    write_spinbot_xml,
 )
 from robolearn.spinbot.simulate import simulate_spinbot
 
@@ -60,5 +59,4 @@ __all__ = [
     "simulate_spinbot",
     "spinbot_model",
     "spinbot_spec",
-    "write_spinbot_xml",
 ]

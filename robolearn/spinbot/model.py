@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 
@@ -46,13 +44,6 @@ def spinbot_spec(m1: float = M1, m2: float = M2, g: float = G) -> mujoco.MjSpec:
 def spinbot_model(m1: float = M1, m2: float = M2, g: float = G) -> mujoco.MjModel:
     """Compiled MuJoCo model of a Spinbot variant."""
     return compile_spec(spinbot_spec(m1, m2, g), "spinbot")
-
-
-def write_spinbot_xml(path: str | Path, m1: float = M1, m2: float = M2, g: float = G) -> Path:
-    """Write a variant's MJCF (e.g. for Pinocchio or other tools) and return its path."""
-    path = Path(path)
-    path.write_text(spinbot_spec(m1, m2, g).to_xml())
-    return path
 
 
 def pinocchio_model(m1: float = M1, m2: float = M2, g: float = G):
