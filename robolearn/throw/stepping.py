@@ -72,18 +72,16 @@ class ThrowStepper:
         self.q_des, self.qd_des = traj.q[0], traj.qd[0]
         self.n_steps = profile.n_control_steps
         self.layout = ThrowLayout.of(model)
-        self.step_index = 0
-        self.released = False
-        self.diverged = False
-        self.torque_cost = 0.0
-        self.distance_cost = 0.0
-        self.last_u = np.zeros(2)
-        self._peak_u = 0.0
+        self._clear()
 
     # ------------------------------------------------------------------ state
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Put the arm at the DMP start and the ball on the end effector."""
         reset_data(model, data, self.profile, self.layout)
+        self._clear()
+
+    def _clear(self) -> None:
+        """The episode's counters and flags at step 0."""
         self.step_index = 0
         self.released = False
         self.diverged = False
