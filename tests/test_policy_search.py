@@ -13,7 +13,7 @@ import pytest
 from robolearn.cli import main
 from robolearn.errors import ParameterError
 from robolearn.policy_search import distribution as dist
-from robolearn.policy_search.estimators import baseline_values, likelihood_ratio_gradient
+from robolearn.policy_search.gradients import baseline_values, likelihood_ratio_gradient
 from robolearn.policy_search.objectives import Quadratic
 from robolearn.policy_search.optimizers import make_method
 from robolearn.policy_search.runner import RunConfig, confidence_interval, run_experiment

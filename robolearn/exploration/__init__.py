@@ -2,7 +2,7 @@
 
 - :mod:`~robolearn.exploration.step_based` - batched MuJoCo throws with Gaussian
   torque noise at every control step and the closed-form per-step scores;
-- :mod:`~robolearn.exploration.estimators` - REINFORCE, G(PO)MDP and the
+- :mod:`~robolearn.exploration.gradients` - REINFORCE, G(PO)MDP and the
   parameter-space likelihood ratio;
 - :mod:`~robolearn.exploration.compare` - the experiment (noise matching,
   step-size tuning, learning curves, gradient-variance study);
@@ -24,7 +24,7 @@ from robolearn.exploration.compare import (
     run_comparison,
     true_gradient,
 )
-from robolearn.exploration.estimators import (
+from robolearn.exploration.gradients import (
     episode_gradient,
     gpomdp_gradient,
     reinforce_gradient,

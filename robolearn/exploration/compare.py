@@ -43,7 +43,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.exploration.estimators import episode_gradient, step_gradient
+from robolearn.exploration.gradients import episode_gradient, step_gradient
 from robolearn.exploration.step_based import StepBasedThrow
 from robolearn.policy_search.config import PROFILES, check_fields
 from robolearn.policy_search.optimizers import SearchMethod

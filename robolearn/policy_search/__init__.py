@@ -5,7 +5,7 @@
   :class:`CMAConfig`) and the run's :class:`RunConfig`;
 - :mod:`~robolearn.policy_search.distribution` - the diagonal Gaussian search
   distribution, its log-likelihood gradients and Fisher information;
-- :mod:`~robolearn.policy_search.estimators` - likelihood-ratio gradients with
+- :mod:`~robolearn.policy_search.gradients` - likelihood-ratio gradients with
   baselines;
 - :mod:`~robolearn.policy_search.optimizers` - policy gradient, natural gradient,
   reward-weighted ML (EM) and CMA-ES behind one ask/tell interface;
@@ -27,7 +27,7 @@ from robolearn.policy_search.config import (
     RunConfig,
 )
 from robolearn.policy_search.distribution import DiagonalGaussian
-from robolearn.policy_search.estimators import likelihood_ratio_gradient
+from robolearn.policy_search.gradients import likelihood_ratio_gradient
 from robolearn.policy_search.objectives import Objective, Quadratic
 from robolearn.policy_search.optimizers import (
     CMAES,

@@ -29,7 +29,7 @@ from typing import Any
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.policy_search.estimators import BASELINES
+from robolearn.policy_search.gradients import BASELINES
 
 PROFILES: tuple[str, ...] = ("course", "physical")
 

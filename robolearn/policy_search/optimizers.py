@@ -37,7 +37,7 @@ from robolearn.policy_search.config import (
     NaturalConfig,
     PGConfig,
 )
-from robolearn.policy_search.estimators import likelihood_ratio_gradient
+from robolearn.policy_search.gradients import likelihood_ratio_gradient
 
 __all__ = ["CMAES", "METHODS", "NaturalGradient", "PolicyGradient", "RewardWeightedML",
            "SearchMethod", "make_method"]
