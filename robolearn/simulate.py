@@ -934,14 +934,3 @@ def record(
     saturated = np.any(limited & ((u <= lo + tol) | (u >= hi - tol)), axis=1)
     return Recording(q, dq, ddq, u, constrained, saturated, ddq_free)
 
-
-def track(
-    model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``q, dq, ddq, u`` of :func:`record`, every sample (constrained ones included).
-
-    Callers that build data sets should use :func:`record` and drop or flag its
-    ``constrained`` samples, as :func:`simulate` does.
-    """
-    rec = record(model, q_ref, dq_ref, start_moving=start_moving)
-    return rec.q, rec.dq, rec.ddq, rec.u

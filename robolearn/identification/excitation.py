@@ -56,10 +56,10 @@ from robolearn.simulate import (
     as_dataset,
     default_gains,
     default_workspace,
+    record,
     set_gains,
     tracking_spec,
 )
-from robolearn.simulate import track as track_reference
 
 
 @dataclass(frozen=True)
@@ -423,5 +423,5 @@ def track(
     q_ref, dq_ref, _ = trajectory.sample(n_samples, rate, t0)
     kp, kd = default_gains(m, q_ref[0])
     set_gains(m, kp, kd)
-    q, dq, ddq, u = track_reference(m, q_ref, dq_ref, start_moving=True)
-    return as_dataset(m, *noise.apply(q, dq, ddq, u, rng))
+    rec = record(m, q_ref, dq_ref, start_moving=True)  # every sample, constrained ones included
+    return as_dataset(m, *noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng))
