@@ -55,7 +55,7 @@ import numpy as np
 
 from robolearn import dmp, validate
 from robolearn.errors import ParameterError
-from robolearn.throw import RolloutEngine, check_nthread, scoring
+from robolearn.throw import EngineUser, RolloutEngine, check_nthread, scoring
 from robolearn.throw.profiles import ThrowProfile, get_profile
 
 __all__ = ["NoisyBatch", "StepBasedThrow", "log_policy", "mean_torque", "score_jacobian"]
@@ -146,7 +146,7 @@ class NoisyBatch:
     qd: np.ndarray | None = None
 
 
-class StepBasedThrow:
+class StepBasedThrow(EngineUser):
     """Batched throws with Gaussian torque noise at every control step.
 
     Parameters
@@ -175,22 +175,6 @@ class StepBasedThrow:
 
     def __repr__(self) -> str:
         return f"StepBasedThrow(profile={self.profile.name!r}, nthread={self.nthread})"
-
-    def close(self) -> None:
-        """Shut the rollout pool down."""
-        self._engine.close()
-
-    def __enter__(self) -> StepBasedThrow:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:  # pragma: no cover - best effort
-        try:
-            self.close()
-        except Exception:
-            pass
 
     # ------------------------------------------------------------- validation
     def _check(self, thetas, noise) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ The Gymnasium and dm_control modules are imported on demand (dm_control is slow 
 the Gymnasium ids are registered on ``import robolearn``.
 """
 
-from robolearn.throw._engine import RolloutEngine, Simulation, check_nthread
+from robolearn.throw._engine import EngineUser, RolloutEngine, Simulation, check_nthread
 from robolearn.throw.env import ThrowBatch, ThrowEnv, ThrowRollout
 from robolearn.throw.kinematics import ee_velocity, forward_kinematics, jacobian, release_ball
 from robolearn.throw.model import ThrowLayout, build_model, configure_model, initial_state
@@ -35,6 +35,7 @@ __all__ = [
     "DIVERGENCE_PENALTY",
     "PHYSICAL",
     "PROFILES",
+    "EngineUser",
     "RenderError",
     "RolloutEngine",
     "Simulation",

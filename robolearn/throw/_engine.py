@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import threading
+from typing import Self
 
 import mujoco
 import numpy as np
@@ -109,6 +110,32 @@ class Simulation:
             return s.copy(), e.copy()
         return (np.concatenate([s for s, _ in segs], axis=1),
                 np.concatenate([e for _, e in segs], axis=1))
+
+
+class EngineUser:
+    """Base of the objects that run on a :class:`RolloutEngine` held as ``self._engine``.
+
+    :meth:`close` shuts its pool down; the object is a context manager and closes when
+    collected.
+    """
+
+    _engine: RolloutEngine
+
+    def close(self) -> None:
+        """Shut the rollout pool down (also done when the object is collected)."""
+        self._engine.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:
+            pass
 
 
 class RolloutEngine:

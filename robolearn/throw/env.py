@@ -20,7 +20,7 @@ import numpy as np
 from robolearn import dmp
 from robolearn.errors import ParameterError
 from robolearn.throw import scoring
-from robolearn.throw._engine import RolloutEngine, check_nthread
+from robolearn.throw._engine import EngineUser, RolloutEngine, check_nthread
 from robolearn.throw.kinematics import ee_velocity, forward_kinematics, jacobian
 from robolearn.throw.model import build_model, configure_model
 from robolearn.throw.profiles import ThrowProfile, get_profile
@@ -128,7 +128,7 @@ class ThrowRollout:
         }
 
 
-class ThrowEnv:
+class ThrowEnv(EngineUser):
     """The ball-throwing task, batched through :func:`mujoco.rollout`.
 
     Parameters
@@ -169,22 +169,6 @@ class ThrowEnv:
     def initial_state(self) -> np.ndarray:
         """Full-physics state at t = 0 (read-only)."""
         return self._engine.initial
-
-    def close(self) -> None:
-        """Shut the thread pool down (also done when the object is collected)."""
-        self._engine.close()
-
-    def __enter__(self) -> ThrowEnv:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:  # pragma: no cover - best effort
-        try:
-            self.close()
-        except Exception:
-            pass
 
     def __repr__(self) -> str:
         return f"ThrowEnv(profile={self.profile.name!r}, nthread={self.nthread})"
