@@ -40,6 +40,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 
 __all__ = [
@@ -123,12 +124,8 @@ class DMPParams:
             raise ParameterError("n_basis", f"must be an integer >= 2, got {self.n_basis!r}")
         if not isinstance(self.n_steps, int | np.integer) or self.n_steps < 2:
             raise ParameterError("n_steps", f"must be an integer >= 2, got {self.n_steps!r}")
-        for name in ("dt", "alpha", "alpha_z", "tau", "duration", "overlap"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val > 0):
-                raise ParameterError(name, f"must be a positive finite number, got {val!r}")
-        if not (np.isfinite(self.beta) and self.beta > 0):
-            raise ParameterError("beta", f"must be a positive finite number, got {self.beta!r}")
+        for name in ("dt", "alpha", "alpha_z", "tau", "duration", "overlap", "beta"):
+            validate.positive(name, getattr(self, name))
 
     @property
     def n_joints(self) -> int:

@@ -48,6 +48,7 @@ import mujoco.rollout
 import numpy as np
 from scipy.signal import savgol_filter
 
+from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjcf import ModelLike, chain_joints, compile_spec, load_spec, strip_free_bodies
@@ -72,9 +73,7 @@ class Noise:
 
     def __post_init__(self) -> None:
         for name in ("q", "dq", "ddq", "u"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value < 0:
-                raise ParameterError(f"noise {name}", f"must be a finite number >= 0, got {value}")
+            validate.non_negative(f"noise {name}", getattr(self, name))
 
     @property
     def any(self) -> bool:

@@ -135,8 +135,8 @@ def _run(args: argparse.Namespace) -> int:
 
     output_dir(args.out, "--out")  # before any work: refuse a file, '.', a path under a file
     given = _given(args)
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError("workers", f"must be >= 1, got {args.workers}")
+    if args.workers is not None:
+        validate.positive_int("workers", args.workers)
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)
     validate.positive("worker-timeout", args.worker_timeout)  # an infinite wait hangs on lost workers
