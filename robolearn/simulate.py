@@ -680,8 +680,7 @@ def simulate(
         If the physics diverges (MuJoCo warnings, non-finite values, states far
         beyond the reference) or every sample is constrained.
     """
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 2:
-        raise ParameterError("samples", f"must be an integer >= 2, got {n_samples!r}")
+    n_samples = validate.integer("samples", n_samples, minimum=2)
     seed = check_seed(seed)
     if constraints not in CONSTRAINT_MODES:
         raise ParameterError("constraints", f"must be one of {CONSTRAINT_MODES}, got {constraints!r}")

@@ -275,11 +275,8 @@ class StepBasedThrow(EngineUser):
         sigma = _sigma(sigma, allow_zero=True)
         th = np.asarray(thetas, dtype=float)
         if th.ndim == 1:
-            if n is None:
-                n = 1
-            if not isinstance(n, int | np.integer) or n < 1:
-                raise ParameterError("n", f"must be an integer >= 1, got {n!r}")
-            th = np.broadcast_to(th, (int(n), th.shape[0]))
+            n = 1 if n is None else validate.positive_int("n", n)
+            th = np.broadcast_to(th, (n, th.shape[0]))
         rng = np.random.default_rng(rng)
         eps = sigma * rng.standard_normal((th.shape[0], self.n_steps, 2))
         return self.simulate(th, eps, record=record)

@@ -746,10 +746,8 @@ class HybridGP(EstimatorBase):
     def fit(self, X, U) -> HybridGP:
         if self.rbd not in _RBD:
             raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(_RBD)})")
-        if isinstance(self.n_subset, bool) or int(self.n_subset) < 2:
-            raise ParameterError("n_subset", f"must be an integer >= 2, got {self.n_subset!r}")
-        if isinstance(self.n_inducing, bool) or int(self.n_inducing) < 0:
-            raise ParameterError("n_inducing", f"must be an integer >= 0, got {self.n_inducing!r}")
+        validate.integer("n_subset", self.n_subset, minimum=2)
+        validate.integer("n_inducing", self.n_inducing, minimum=0)
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 

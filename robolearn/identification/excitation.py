@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
+from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError
 from robolearn.identification.base_parameters import BaseParameters, base_parameters
@@ -309,11 +310,12 @@ def optimize_excitation(
         that of the best random start.
     """
     reg = regressor if isinstance(regressor, TorqueRegressor) else TorqueRegressor(regressor)
-    for name, value, low in (("harmonics", harmonics, 1), ("n_grid", n_grid, 2),
-                             ("n_constraint_grid", n_constraint_grid, 2), ("n_starts", n_starts, 1),
-                             ("max_iter", max_iter, 1)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-            raise ParameterError(name, f"must be an integer >= {low}, got {value!r}")
+    harmonics, n_grid, n_constraint_grid, n_starts, max_iter = (
+        validate.integer(name, value, minimum=low)
+        for name, value, low in (("harmonics", harmonics, 1), ("n_grid", n_grid, 2),
+                                 ("n_constraint_grid", n_constraint_grid, 2), ("n_starts", n_starts, 1),
+                                 ("max_iter", max_iter, 1))
+    )
     if not np.isfinite(frequency) or frequency <= 0:
         raise ParameterError("frequency", f"must be a positive number of Hz, got {frequency}")
     base = base or base_parameters(reg)
@@ -411,8 +413,7 @@ def track(
     explicit-Euler step per state, as in :func:`robolearn.simulate.simulate`), plus
     ``noise`` on the recorded channels.
     """
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 2:
-        raise ParameterError("n_samples", f"must be an integer >= 2, got {n_samples!r}")
+    n_samples = validate.integer("n_samples", n_samples, minimum=2)
     noise = noise or Noise()
     rng = np.random.default_rng(seed)
     spec = tracking_spec(model, rate=rate, viscous=viscous, coulomb=coulomb)

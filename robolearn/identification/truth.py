@@ -15,6 +15,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ModelError, ParameterError
 from robolearn.identification.metrics import nmse, relative_error
@@ -132,8 +133,7 @@ def exact_dataset(
     damping - every sample is explained by the regressor, none is dropped.
     """
     robot = load_robot(model)
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 2:
-        raise ParameterError("n_samples", f"must be an integer >= 2, got {n_samples!r}")
+    n_samples = validate.integer("n_samples", n_samples, minimum=2)
     if not 0 <= margin < 0.5:
         raise ParameterError("margin", f"must be in [0, 0.5), got {margin}")
     rng = np.random.default_rng(seed)

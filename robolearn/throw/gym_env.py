@@ -174,8 +174,7 @@ class ThrowEpisodicVectorEnv(_Episodic, VectorEnv):
     def __init__(self, num_envs: int = 1, profile: str | ThrowProfile = "course",
                  theta_bound: float = 1000.0, normalize_actions: bool = False,
                  render_mode: str | None = None, nthread: int | None = None):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ParameterError("num_envs", f"must be an integer >= 1, got {num_envs!r}")
+        validate.positive_int("num_envs", num_envs)
         self._setup(profile, theta_bound, normalize_actions, render_mode, nthread=nthread)
         self.num_envs = int(num_envs)
         self.single_action_space = self.single_action
@@ -307,8 +306,7 @@ class ThrowStepVectorEnv(VectorEnv):
                  mode: str = "offset", base_theta=None, action_bound: float | None = None,
                  normalize_actions: bool = False, render_mode: str | None = None,
                  nthread: int | None = 0):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ParameterError("num_envs", f"must be an integer >= 1, got {num_envs!r}")
+        validate.positive_int("num_envs", num_envs)
         if mode not in MODES:
             raise ParameterError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
         if render_mode is not None:

@@ -25,6 +25,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError, RobolearnError
 from robolearn.io import atomic_write_bytes
 
@@ -359,8 +360,7 @@ def animation(
 
     env = env if env is not None else ThrowEnv(profile, nthread=0)
     theta = _check_theta(theta, env.profile.n_params)
-    if not (isinstance(stride, int) and stride >= 1):
-        raise ParameterError("stride", f"must be a positive integer, got {stride!r}")
+    stride = validate.positive_int("stride", stride)
     out = Path(out_path)
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
