@@ -45,14 +45,15 @@ class Options:
     seed : int
         Base seed (>= 0); every stochastic part derives its generators from it.
     profiles : tuple of str
-        Throwing-task profiles for policy search (``"course"``, ``"physical"``).
+        Throwing-task profiles for policy search (``"course"``, ``"physical"``); both by
+        default, and the report then sets them side by side.
     course_data : str or None
         The course Spinbot recording; ``None`` skips the course-data rows.
     """
 
     quick: bool = False
     seed: int = 0
-    profiles: tuple[str, ...] = ("course",)
+    profiles: tuple[str, ...] = ("course", "physical")
     course_data: str | None = None
 
     def __post_init__(self) -> None:

@@ -43,8 +43,13 @@ def _version() -> str:
 
 
 def cache_key(options: Options, part: str) -> dict:
-    """What a finished part must match to be reused."""
-    return {"part": part, "quick": options.quick, "profiles": list(options.profiles),
+    """What a finished part must match to be reused.
+
+    The profiles are not part of it: a policy-search part is named after its profile, and
+    no other part depends on them (``--profile course`` after a run of both reuses the
+    course part).
+    """
+    return {"part": part, "quick": options.quick,
             "course_data": options.course_data, "seed": options.seed, "version": _version()}
 
 
@@ -68,14 +73,30 @@ def parts_for(options: Options) -> list[tuple[str, PartFunction]]:
     return parts
 
 
-def _cross_part_blocks(name: str, results: dict[str, dict]) -> list[dict]:
-    """Blocks that compare two parts, placed after the second one."""
+#: The folder of the blocks that compare two parts (figures they draw).
+COMPARE_DIR = "policy_search_profiles"
+
+
+def _cross_part_blocks(name: str, results: dict[str, dict], out: Path) -> list[dict]:
+    """Blocks that compare two parts, placed after the second one (drawn from their saved runs)."""
     if name == "policy_search_physical" and "policy_search_course" in results:
         from robolearn.policy_search.report import profiles_side_by_side
 
-        return profiles_side_by_side(results["policy_search_course"]["numbers"],
-                                     results[name]["numbers"])
+        folder = out / COMPARE_DIR
+        folder.mkdir(parents=True, exist_ok=True)
+        return profiles_side_by_side(results["policy_search_course"]["numbers"], results[name]["numbers"],
+                                     folder, out / "policy_search_course", out / name)
     return []
+
+
+def _cross_part_numbers(results: dict[str, dict]) -> dict[str, dict]:
+    """The numbers of the cross-part comparisons (for ``results.json``)."""
+    if "policy_search_course" in results and "policy_search_physical" in results:
+        from robolearn.policy_search.report import profile_comparison
+
+        return {COMPARE_DIR: to_jsonable(profile_comparison(results["policy_search_course"]["numbers"],
+                                                            results["policy_search_physical"]["numbers"]))}
+    return {}
 
 
 # --- caching and orchestration ------------------------------------------------------------
@@ -195,7 +216,7 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
         blocks += res["blocks"]
         blocks.append(rp.paragraph(f"_{name}: {timing[name]:.1f} s_"
                                    + (" (reused)" if name in reused else "")))
-        blocks += _cross_part_blocks(name, results)
+        blocks += _cross_part_blocks(name, results, out)
     prov = provenance()
     blocks.append(rp.heading("Provenance", 2))
     blocks.append(rp.table(["package", "version"], [[k, v] for k, v in prov["packages"].items()]))
@@ -205,6 +226,7 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
     numbers, part_times = {}, {}
     for name, res in results.items():
         numbers[name], part_times[name] = split_timings(res["numbers"])
+    numbers |= _cross_part_numbers(results)
     options = {"quick": opt.quick, "seed": opt.seed, "profiles": list(opt.profiles),
                "course_data": opt.course_data, "parts": [name for name, _ in parts]}
     timings = {"wall_seconds": timing, "reused": reused, "parts": part_times, "argv": sys.argv,

@@ -77,22 +77,174 @@ def test_filmstrip_says_how_it_was_drawn(tmp_path, monkeypatch):
     assert (tmp_path / "strip.pdf").is_file()
 
 
-def test_profiles_side_by_side_table():
-    def conf(label, ret, div=False):
-        return {"label": label, "final_mean_return": ret, "final_ci95": [ret - 1, ret + 1],
-                "diverged": div}
+NAMES = ("fig5_no_baseline_a0.1", "fig6_mean_baseline_a0.1", "fig7_mean_baseline_a0.2",
+         "fig7_mean_baseline_a0.4", "fig8_learned_sigma_a0.4", "fig8_fixed_sigma_a0.4",
+         "natural_kl2", "em_lambda7", "cma")
 
-    course = {"trials": 4, "iterations": 60, "samples": 25,
-              "configurations": {"a": conf("alpha 0.1", -1700.0), "b": conf("none", -1e9, True)}}
-    physical = {"trials": 2, "iterations": 30, "samples": 25,
-                "configurations": {"a": conf("alpha 0.1", -400.0)}}
+
+def _profile(finals, *, diverged=(), trials=4, iterations=60, width=1.0, profile="course"):
+    """Synthetic run_figures numbers: ``finals`` maps configuration -> final mean return."""
+    from robolearn.policy_search.experiments import COMPARISON, COURSE_SET
+
+    confs = {}
+    for name in NAMES:
+        ret = finals.get(name, finals.get("fig7_mean_baseline_a0.4") if name == "fig8_fixed_sigma_a0.4"
+                         else -1000.0)
+        div = trials if name in diverged else 0
+        confs[name] = {"label": (COURSE_SET | COMPARISON)[name][0],
+                       "final_mean_return": None if div else ret,
+                       "final_ci95": [None, None] if div else [ret - width, ret + width],
+                       "diverged": bool(div), "diverged_trials": div, "trials": trials,
+                       "iterations": iterations, "best_theta_return": None if div else ret + 1.0,
+                       "best_theta": [0.0] * 10}
+    return {"profile": profile, "quick": True, "seed": 0, "trials": trials, "iterations": iterations,
+            "samples": 25, "configurations": confs}
+
+
+COURSE_LIKE = {"fig6_mean_baseline_a0.1": -1700.0, "fig7_mean_baseline_a0.2": -300.0,
+               "fig7_mean_baseline_a0.4": -60.0, "fig8_learned_sigma_a0.4": -20.0,
+               "natural_kl2": -500.0, "em_lambda7": -800.0, "cma": -40.0}
+
+
+def test_defaults_run_both_profiles(tmp_path, monkeypatch):
+    assert rep.Options().profiles == ("course", "physical")
+    assert [n for n, _ in rep.parts_for(rep.Options()) if n.startswith("policy_search")] == [
+        "policy_search_course", "policy_search_physical"]
+    seen = {}
+
+    def fake(out, opt, **kw):
+        seen["profiles"] = opt.profiles
+        return {"files": [], "timings": {"wall_seconds": {}, "reused": []}}
+
+    monkeypatch.setattr(rep, "reproduce", fake)
+    assert main(["reproduce", "--quick", "--out", str(tmp_path / "a")]) == 0
+    assert seen["profiles"] == ("course", "physical")
+    assert main(["reproduce", "--quick", "--profile", "physical", "--out", str(tmp_path / "b")]) == 0
+    assert seen["profiles"] == ("physical",)
+
+
+def test_profile_choice_does_not_invalidate_the_other_parts():
+    both, one = rep.Options(), rep.Options(profiles=("course",))
+    assert rep.cache_key(both, "policy_search_course") == rep.cache_key(one, "policy_search_course")
+    assert rep.cache_key(both, "gridworld") == rep.cache_key(one, "gridworld")
+
+
+def test_physics_paragraph_keeps_the_course_conclusions():
+    from robolearn.policy_search.report import physics_changes, profile_comparison
+
+    course = _profile(COURSE_LIKE, diverged=("fig5_no_baseline_a0.1",))
+    physical = _profile({k: 10 * v for k, v in COURSE_LIKE.items()}, diverged=("fig5_no_baseline_a0.1",),
+                        trials=2, iterations=30, profile="physical")
+    cmp = profile_comparison(course, physical)
+    assert cmp["course"]["best_alpha"] == cmp["physical"]["best_alpha"] == 0.4
+    assert cmp["course"]["learned_sigma_wins"] and cmp["physical"]["learned_sigma_wins"]
+    assert cmp["course"]["best_method"] == cmp["physical"]["best_method"] == "fig8_learned_sigma_a0.4"
+    assert cmp["physical"]["no_baseline_diverged"] == [2, 2]
+    assert cmp["physical"]["best_final_return"] == -200.0
+    text = physics_changes(cmp)
+    assert "still diverges (4/4 course trials, 2/2 physical trials)" in text
+    assert "alpha 0.4 on the course profile and alpha 0.4 on the physical one (the same conclusion)" in text
+    assert "learned variance wins (-20 against fixed -60) on the course profile" in text
+    assert "learned variance wins (-200 against fixed -600) on the physical one" in text
+    assert "the conclusion changes" not in text and "not resolved" not in text
+    assert "-20 on the course profile and -200 on the physical one" in text
+
+
+def test_physics_paragraph_reports_changed_conclusions():
+    from robolearn.policy_search.report import physics_changes, profile_comparison
+
+    course = _profile(COURSE_LIKE, diverged=("fig5_no_baseline_a0.1",))
+    physical = _profile({"fig6_mean_baseline_a0.1": -90.0, "fig7_mean_baseline_a0.2": -50.0,
+                         "fig7_mean_baseline_a0.4": -70.0, "fig8_learned_sigma_a0.4": -80.0,
+                         "natural_kl2": -95.0, "em_lambda7": -99.0, "cma": -30.0},
+                        trials=2, iterations=30, width=30.0, profile="physical")
+    cmp = profile_comparison(course, physical)
+    assert cmp["physical"]["best_alpha"] == 0.2 and not cmp["physical"]["best_alpha_resolved"]
+    assert cmp["course"]["best_alpha_resolved"]
+    assert cmp["physical"]["learned_sigma_wins"] is False
+    assert cmp["physical"]["best_method"] == "cma"
+    assert cmp["course"]["best_method"] == "fig8_learned_sigma_a0.4"
+    text = physics_changes(cmp)
+    assert "with rigid-body physics the no-baseline run no longer diverges" in text
+    assert "4/4 course trials and 0/2 physical trials diverged" in text
+    assert ("alpha 0.4 on the course profile and alpha 0.2 on the physical one "
+            "(the conclusion changes)") in text
+    assert "on the physical profile the 95% intervals of the best two overlap" in text
+    assert ("fixed variance wins (-70 against learned -80) on the physical one "
+            "(the conclusion changes)") in text
+    assert "CMA-ES (popsize 25) on the physical one (the conclusion changes)" in text
+    # and the other direction of the divergence sentence
+    flipped = physics_changes(profile_comparison(physical, course))
+    assert "makes the no-baseline run diverge where the course's did not" in flipped
+
+
+def _write_runs(folder, res):
+    import numpy as np
+
+    runs = folder / "runs" / "quick" / "seed0" / res["profile"]
+    rng = np.random.default_rng(0)
+    for name in NAMES:
+        if name == "fig8_fixed_sigma_a0.4":
+            continue  # run once, as fig7_mean_baseline_a0.4
+        (runs / name).mkdir(parents=True)
+        curve = -1000 * np.exp(-np.arange(res["iterations"]) / 10) + rng.normal(size=(res["trials"], 1))
+        np.savez(runs / name / "results.npz", mean_returns=curve)
+
+
+def test_profiles_side_by_side_blocks(tmp_path):
     from robolearn.policy_search.report import profiles_side_by_side
 
-    heading, text, table = profiles_side_by_side(course, physical)
-    assert heading["kind"] == "heading"
+    course = _profile(COURSE_LIKE, diverged=("fig5_no_baseline_a0.1",))
+    physical = _profile({k: 10 * v for k, v in COURSE_LIKE.items()}, trials=2, iterations=30,
+                        profile="physical")
+    heading, text, setting, table, *rest = profiles_side_by_side(course, physical)
+    assert heading["kind"] == "heading" and text["text"].startswith("**What rigid-body physics changes.**")
     assert table["header"] == ["configuration", "course profile", "physical profile"]
-    assert table["rows"] == [["alpha 0.1", "-1700 [-1701, -1699]", "-400 [-401, -399]"]]
-    assert "course 4 x 60, physical 2 x 30" in text["text"]
+    assert table["rows"][0] == ["no baseline, alpha=0.1", "n/a [n/a, n/a] (diverged)", "-1000 [-1001, -999]"]
+    assert table["rows"][1] == ["mean baseline, alpha=0.1", "-1700 [-1701, -1699]",
+                                "-1.7e+04 [-1.7e+04, -1.7e+04]"]
+    assert "course 4 x 60, physical 2 x 30" in setting["text"]
+    _title, throws = rest
+    ls = "learned sigma (log sigma, sigma_min=0.1), alpha=0.4"
+    assert throws["rows"] == [["course", ls, -19.0, -20.0], ["physical", ls, -199.0, -200.0]]
+    # with the parts' folders: the two-panel Figures 5-8 and comparison, and both best throws
+    for name, res in (("course", course), ("physical", physical)):
+        _write_runs(tmp_path / name, res)
+        (tmp_path / name / f"best_throw_{name}.png").write_bytes(b"png")
+    blocks = profiles_side_by_side(course, physical, tmp_path / "both", tmp_path / "course",
+                                   tmp_path / "physical")
+    figs = [b for b in blocks if b["kind"] == "figure"]
+    assert [f["path"].name for f in figs] == [
+        "policy_search_profiles_fig5_no_baseline.png", "policy_search_profiles_fig6_mean_baseline.png",
+        "policy_search_profiles_fig7_learning_rates.png", "policy_search_profiles_fig8_learned_variance.png",
+        "policy_search_profiles_comparison.png", "best_throw_course.png", "best_throw_physical.png"]
+    assert all(f["path"].is_file() for f in figs)
+    assert "Course: Without a baseline" in figs[0]["caption"] and "Physical: " in figs[0]["caption"]
+
+
+def test_report_sets_the_profiles_side_by_side(tmp_path, monkeypatch):
+    from robolearn.report import Part, check_report
+
+    def fake(res):
+        def run(out, opt):
+            _write_runs(out, res)
+            return Part(f"Policy search ({res['profile']} profile)", [], res)
+        return run
+
+    course = _profile(COURSE_LIKE, diverged=("fig5_no_baseline_a0.1",))
+    physical = _profile({k: 10 * v for k, v in COURSE_LIKE.items()}, trials=2, iterations=30,
+                        profile="physical")
+    monkeypatch.setattr(rep, "parts_for", lambda opt: [("policy_search_course", fake(course)),
+                                                       ("policy_search_physical", fake(physical))])
+    rep.reproduce(tmp_path, rep.Options(quick=True), log=lambda m: None)
+    md = (tmp_path / "report.md").read_text()
+    assert md.index("## Policy search (physical profile)") < md.index("side by side")
+    assert "still diverges" not in md and "0/2 physical trials" in md
+    assert md.count("policy_search_profiles/policy_search_profiles_") == 5
+    assert check_report(tmp_path) == []
+    numbers = json.loads((tmp_path / "results.json").read_text())["numbers"]
+    assert numbers["policy_search_profiles"]["physical"]["best_final_return"] == -200.0
+    assert numbers["policy_search_profiles"]["course"]["no_baseline_diverged"] == [4, 4]
 
 
 def test_markdown_escapes_table_pipes_and_links_resolve(tmp_path):
@@ -153,7 +305,8 @@ def test_seed_reaches_the_fast_stochastic_parts(tmp_path):
 def test_seed_reaches_every_part_and_fixes_results_json(tmp_path):
     one, two = _numbers(tmp_path / "s1", 1, None), _numbers(tmp_path / "s2", 2, None)
     assert set(one["numbers"]) == {"model_learning", "identification", "gridworld",
-                                   "policy_search_course", "exploration"}
+                                   "policy_search_course", "policy_search_physical",
+                                   "policy_search_profiles", "exploration"}
     for part in one["numbers"]:
         assert one["numbers"][part] != two["numbers"][part], part
     _numbers(tmp_path / "again", 1, None)

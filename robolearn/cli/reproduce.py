@@ -45,7 +45,7 @@ def register(subparsers) -> None:
         ),
         epilog=examples(
             "robolearn reproduce --quick --out reproduce",
-            "robolearn reproduce --profile both --out full",
+            "robolearn reproduce --profile course --out full",
             "robolearn reproduce --quick --only model_learning,gridworld --seed 1 --out r1",
             "robolearn reproduce --course-data robolearn/data/spinbotdata.txt --out r --json",
         ),
@@ -55,8 +55,9 @@ def register(subparsers) -> None:
                              "(default: ./reproduce)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced trials/iterations (about 2 minutes on 2 cores)")
-    parser.add_argument("--profile", choices=("course", "physical", "both"), default="course",
-                        help="throwing-task profile(s) for policy search (default: course)")
+    parser.add_argument("--profile", choices=("course", "physical", "both"), default="both",
+                        help="throwing-task profile(s) for policy search (default: both, "
+                             "reported side by side)")
     parser.add_argument("--course-data", metavar="FILE",
                         help="course Spinbot recording (default: the copy shipped in "
                              "robolearn/data/spinbotdata.txt)")

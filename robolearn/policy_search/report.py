@@ -182,15 +182,19 @@ def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
     blocks += rp.titled_table(f"Final returns ({profile} profile)",
                               ["configuration", "final mean return", "95% interval", "diverged",
                                "episodes"], rows)
-    best_name = max(confs, key=lambda k: -np.inf if confs[k]["diverged"]
-                    else confs[k]["best_theta_return"])
-    best = confs[best_name]
+    best = confs[best_configuration(confs)]
     figures = list(res.pop("figures"))
     figures.append(throw_filmstrip(best["best_theta"], profile, out_dir / f"best_throw_{profile}.png",
                                    f"Best throw ({best['label']}, {profile} profile): "
                                    f"return {best['best_theta_return']:.4g}"))
     blocks += rp.figures(figures, base=out_dir)
     return Part(f"Policy search ({profile} profile)", blocks, res)
+
+
+def best_configuration(confs: dict[str, dict]) -> str:
+    """The configuration whose best trial threw best (diverged configurations last)."""
+    return max(confs, key=lambda k: -np.inf if confs[k]["diverged"] or confs[k]["best_theta_return"] is None
+               else confs[k]["best_theta_return"])
 
 
 def throw_filmstrip(theta, profile: str, path: Path, caption: str) -> dict:
@@ -205,8 +209,157 @@ def throw_filmstrip(theta, profile: str, path: Path, caption: str) -> dict:
     return {"path": str(path), "caption": f"{caption}; frames at steps 1, 25, 50, 75, 100 ({how})."}
 
 
-def profiles_side_by_side(course: dict, physical: dict) -> list[dict]:
-    """Report blocks: one table of every configuration's final return on both profiles."""
+#: The learning rates of Figure 7 and the methods of the comparison, by configuration.
+ALPHAS = {"fig6_mean_baseline_a0.1": 0.1, "fig7_mean_baseline_a0.2": 0.2, "fig7_mean_baseline_a0.4": 0.4}
+METHODS = ("fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma")
+
+
+def _finite(value) -> bool:
+    return value is not None and math.isfinite(float(value))
+
+
+def _ranked(confs: dict[str, dict], names) -> dict | None:
+    """The best of ``names`` by final mean return, and whether its 95% interval clears the runner-up's.
+
+    ``None`` when fewer than two of them have a finite final return (nothing to rank).
+    """
+    ok = [n for n in names if n in confs and not confs[n]["diverged"]
+          and _finite(confs[n]["final_mean_return"])]
+    if len(ok) < 2:
+        return None
+    ok.sort(key=lambda n: confs[n]["final_mean_return"], reverse=True)
+    first, second = confs[ok[0]], confs[ok[1]]
+    lo, hi = first["final_ci95"][0], second["final_ci95"][1]
+    return {"best": ok[0], "runner_up": ok[1], "resolved": bool(_finite(lo) and _finite(hi) and lo > hi)}
+
+
+def profile_comparison(course: dict, physical: dict) -> dict[str, Any]:
+    """What the physical profile changes in the course's conclusions, from both runs' numbers.
+
+    ``course`` and ``physical`` are :func:`run_figures` results (``configurations`` with
+    ``final_mean_return``, ``final_ci95``, ``diverged``, ``diverged_trials``, ``trials``,
+    ``best_theta_return``). Returns, per profile: ``no_baseline_diverged`` [diverged, trials];
+    ``best_alpha`` (the mean-baseline learning rate with the best final return, or ``None``)
+    and ``best_alpha_resolved`` (its 95% interval above the runner-up's);
+    ``learned_sigma_wins`` (learned variance above the fixed one at alpha 0.4; ``None`` when
+    either diverged) and ``learned_sigma_resolved``; ``best_method`` / ``best_method_resolved``
+    among learned-sigma gradient, natural gradient, EM and CMA-ES; ``best_final_return``;
+    ``best_throw`` (configuration) and ``best_throw_return``.
+    """
+    out: dict[str, Any] = {}
+    for name, res in (("course", course), ("physical", physical)):
+        confs = res["configurations"]
+        nb = confs["fig5_no_baseline_a0.1"]
+        alpha = _ranked(confs, ALPHAS)
+        method = _ranked(confs, METHODS)
+        ls, fixed = confs["fig8_learned_sigma_a0.4"], confs["fig7_mean_baseline_a0.4"]
+        pair = _ranked({k: confs[k] for k in ("fig8_learned_sigma_a0.4", "fig7_mean_baseline_a0.4")},
+                       ("fig8_learned_sigma_a0.4", "fig7_mean_baseline_a0.4"))
+        finals = [c["final_mean_return"] for c in confs.values()
+                  if not c["diverged"] and _finite(c["final_mean_return"])]
+        best = best_configuration(confs)
+        out[name] = {
+            "no_baseline_diverged": [int(nb["diverged_trials"]), int(nb["trials"])],
+            "best_alpha": ALPHAS[alpha["best"]] if alpha else None,
+            "best_alpha_resolved": bool(alpha and alpha["resolved"]),
+            "learned_sigma_wins": (None if pair is None else pair["best"] == "fig8_learned_sigma_a0.4"),
+            "learned_sigma_resolved": bool(pair and pair["resolved"]),
+            "learned_sigma_final": ls["final_mean_return"], "fixed_sigma_final": fixed["final_mean_return"],
+            "best_method": method["best"] if method else None,
+            "best_method_resolved": bool(method and method["resolved"]),
+            "best_final_return": max(finals) if finals else None,
+            "best_throw": best, "best_throw_return": confs[best]["best_theta_return"],
+        }
+    return out
+
+
+def _label(key: str | None) -> str:
+    return "none" if key is None else (COURSE_SET | COMPARISON)[key][0]
+
+
+def _hedge(resolved_course: bool, resolved_physical: bool) -> str:
+    if resolved_course and resolved_physical:
+        return ""
+    which = [n for n, r in (("course", resolved_course), ("physical", resolved_physical)) if not r]
+    return (f" (on the {' and '.join(which)} profile the 95% intervals of the best two overlap, "
+            "so that ranking is not resolved by this run)")
+
+
+def physics_changes(cmp: dict[str, Any]) -> str:
+    """A paragraph, from :func:`profile_comparison`'s numbers, on what rigid-body physics changes."""
+    c, p = cmp["course"], cmp["physical"]
+    sentences = []
+    (dc, nc), (dp, np_) = c["no_baseline_diverged"], p["no_baseline_diverged"]
+    if bool(dc) == bool(dp):
+        verb = "still diverges" if dc else "does not diverge on either profile"
+        sentences.append(f"Without a baseline the gradient run {verb}"
+                         f" ({dc}/{nc} course trials, {dp}/{np_} physical trials)")
+    else:
+        sentences.append(
+            f"Without a baseline {dc}/{nc} course trials and {dp}/{np_} physical trials diverged: "
+            + ("with rigid-body physics the no-baseline run no longer diverges" if dc else
+               "rigid-body physics makes the no-baseline run diverge where the course's did not"))
+    if c["best_alpha"] is None or p["best_alpha"] is None:
+        sentences.append("the learning rates cannot be ranked on both profiles (too few finite returns)")
+    else:
+        same = c["best_alpha"] == p["best_alpha"]
+        sentences.append(
+            f"the best learning rate with the mean baseline is alpha {c['best_alpha']:g} on the course "
+            f"profile and alpha {p['best_alpha']:g} on the physical one"
+            + (" (the same conclusion)" if same else " (the conclusion changes)")
+            + _hedge(c["best_alpha_resolved"], p["best_alpha_resolved"]))
+    if c["learned_sigma_wins"] is None or p["learned_sigma_wins"] is None:
+        sentences.append("learned and fixed variance cannot be compared on both profiles (a run diverged)")
+    else:
+        def side(d):
+            return ((f"learned variance wins ({_g(d['learned_sigma_final'])} against fixed "
+                     f"{_g(d['fixed_sigma_final'])})") if d["learned_sigma_wins"] else
+                    (f"fixed variance wins ({_g(d['fixed_sigma_final'])} against learned "
+                     f"{_g(d['learned_sigma_final'])})"))
+        keeps = c["learned_sigma_wins"] == p["learned_sigma_wins"]
+        sentences.append(f"at alpha 0.4 {side(c)} on the course profile and {side(p)} on the physical one"
+                         + (" (the same conclusion)" if keeps else " (the conclusion changes)")
+                         + _hedge(c["learned_sigma_resolved"], p["learned_sigma_resolved"]))
+    if c["best_method"] is None or p["best_method"] is None:
+        sentences.append("the methods cannot be ranked on both profiles (too few finite returns)")
+    else:
+        same = c["best_method"] == p["best_method"]
+        sentences.append(
+            f"the best method at the same budget of episodes is {_label(c['best_method'])} on the course "
+            f"profile and {_label(p['best_method'])} on the physical one"
+            + (" (the same conclusion)" if same else " (the conclusion changes)")
+            + _hedge(c["best_method_resolved"], p["best_method_resolved"]))
+    sentences.append(f"the best final mean return is {_g(c['best_final_return'])} on the course profile and "
+                     f"{_g(p['best_final_return'])} on the physical one (the returns are on different "
+                     "scales: gravity, link inertia and the welded ball change the task; compare rankings)")
+    text = "; ".join(sentences) + "."
+    return "**What rigid-body physics changes.** " + text[0].upper() + text[1:]
+
+
+def _curves(part_dir: Path, res: dict) -> dict[str, np.ndarray]:
+    """The mean-return curves (trials x iterations) of a finished :func:`run_figures` run."""
+    runs = (Path(part_dir) / "runs" / ("quick" if res["quick"] else "full") / f"seed{res['seed']}"
+            / res["profile"])
+    out = {}
+    for name in res["configurations"]:
+        path = runs / name / "results.npz"
+        if not path.is_file():  # run once for both names (see experiments._DUPLICATE)
+            path = runs / "fig7_mean_baseline_a0.4" / "results.npz"
+        with np.load(path) as data:
+            out[name] = data["mean_returns"]
+    return out
+
+
+def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = None,
+                          course_dir: Path | None = None, physical_dir: Path | None = None) -> list[dict]:
+    """Report blocks setting the course and physical profiles side by side.
+
+    A table of every configuration's final return on both profiles, the best throw of
+    each, and a paragraph on what rigid-body physics changes (:func:`physics_changes`).
+    With ``out_dir`` and both parts' folders (``course_dir``, ``physical_dir``, which hold
+    the finished runs and the best-throw filmstrips) it adds Figures 5-8 and the comparison
+    as two-panel figures written under ``out_dir``, and both filmstrips.
+    """
     rows = []
     for key, c in course["configurations"].items():
         p = physical["configurations"].get(key)
@@ -221,8 +374,40 @@ def profiles_side_by_side(course: dict, physical: dict) -> list[dict]:
     setting = (f"course {course['trials']} x {course['iterations']}, physical "
                f"{physical['trials']} x {physical['iterations']} (trials x iterations, "
                f"{course['samples']} episodes each)")
-    return [rp.heading("Policy search: course and physical profiles side by side", 2),
-            rp.paragraph(f"Final mean return with its 95% interval; {setting}. The physical "
-                         "profile adds gravity, real link inertia and a welded ball, so its "
-                         "returns are not on the course's scale: compare rankings."),
-            rp.table(["configuration", "course profile", "physical profile"], rows)]
+    cmp = profile_comparison(course, physical)
+    blocks = [rp.heading("Policy search: course and physical profiles side by side", 2),
+              rp.paragraph(physics_changes(cmp)),
+              rp.paragraph(f"Final mean return with its 95% interval; {setting}. The physical "
+                           "profile adds gravity, real link inertia and a welded ball, so its "
+                           "returns are not on the course's scale: compare rankings."),
+              rp.table(["configuration", "course profile", "physical profile"], rows)]
+    throws = []
+    for name, res in (("course", course), ("physical", physical)):
+        conf = res["configurations"][cmp[name]["best_throw"]]
+        throws.append([name, conf["label"], conf["best_theta_return"], conf["final_mean_return"]])
+    blocks += rp.titled_table("Best throw of each profile",
+                              ["profile", "configuration", "best trial's return", "final mean return"],
+                              throws)
+    if out_dir is None or course_dir is None or physical_dir is None:
+        return blocks
+    from robolearn.policy_search.plots import plot_side_by_side
+
+    out_dir = Path(out_dir)
+    table = COURSE_SET | COMPARISON
+    curves = {"course": _curves(course_dir, course), "physical": _curves(physical_dir, physical)}
+    text = {n: captions(r["configurations"], None) for n, r in (("course", course), ("physical", physical))}
+    for key, title, members in FIGURES:
+        panels = [(f"{name} profile ({res['trials']} x {res['iterations']} x {res['samples']} episodes)",
+                   [(table[m][0], curves[name][m]) for m in members])
+                  for name, res in (("course", course), ("physical", physical))]
+        png, _ = plot_side_by_side(panels, out_dir / f"policy_search_profiles_{key}.png",
+                                   title=title + ": course (left) and physical (right)", symlog=True)
+        blocks.append(rp.figure(png, f"{title}. Course: {text['course'][key]} Physical: "
+                                     f"{text['physical'][key]} Shaded: 95% t-interval over trials."))
+    for name, res, folder in (("course", course, course_dir), ("physical", physical, physical_dir)):
+        png = Path(folder) / f"best_throw_{name}.png"
+        if png.is_file():
+            best = res["configurations"][cmp[name]["best_throw"]]
+            blocks.append(rp.figure(png, f"Best throw on the {name} profile ({best['label']}): return "
+                                         f"{_g(best['best_theta_return'])}."))
+    return blocks
