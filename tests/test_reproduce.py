@@ -143,7 +143,9 @@ def test_physics_paragraph_keeps_the_course_conclusions():
     assert cmp["physical"]["best_final_return"] == -200.0
     text = physics_changes(cmp)
     assert "still diverges (4/4 course trials, 2/2 physical trials)" in text
-    assert "alpha 0.4 on the course profile and alpha 0.4 on the physical one (the same conclusion)" in text
+    calm = physics_changes(profile_comparison(_profile(COURSE_LIKE), _profile(COURSE_LIKE, iterations=30)))
+    assert "does not diverge on either profile within this run's 60 (course) and 30 (physical)" in calm
+    assert "alpha 0.4 on the course profile and alpha 0.4 on the physical one (the same conclusion);" in text
     assert "learned variance wins (-20 against fixed -60) on the course profile" in text
     assert "learned variance wins (-200 against fixed -600) on the physical one" in text
     assert "the conclusion changes" not in text and "not resolved" not in text
@@ -168,11 +170,11 @@ def test_physics_paragraph_reports_changed_conclusions():
     assert "with rigid-body physics the no-baseline run no longer diverges" in text
     assert "4/4 course trials and 0/2 physical trials diverged" in text
     assert ("alpha 0.4 on the course profile and alpha 0.2 on the physical one "
-            "(the conclusion changes)") in text
-    assert "on the physical profile the 95% intervals of the best two overlap" in text
+            "(the conclusion changes, but on the physical profile the 95% intervals of the best two "
+            "overlap, so this run does not resolve that ranking)") in text
     assert ("fixed variance wins (-70 against learned -80) on the physical one "
-            "(the conclusion changes)") in text
-    assert "CMA-ES (popsize 25) on the physical one (the conclusion changes)" in text
+            "(the conclusion changes, but on the physical profile") in text
+    assert "CMA-ES (popsize 25) on the physical one (the conclusion changes, but" in text
     # and the other direction of the divergence sentence
     flipped = physics_changes(profile_comparison(physical, course))
     assert "makes the no-baseline run diverge where the course's did not" in flipped
@@ -239,7 +241,7 @@ def test_report_sets_the_profiles_side_by_side(tmp_path, monkeypatch):
     rep.reproduce(tmp_path, rep.Options(quick=True), log=lambda m: None)
     md = (tmp_path / "report.md").read_text()
     assert md.index("## Policy search (physical profile)") < md.index("side by side")
-    assert "still diverges" not in md and "0/2 physical trials" in md
+    assert "Without a baseline 4/4 course trials and 0/2 physical trials diverged" in md
     assert md.count("policy_search_profiles/policy_search_profiles_") == 5
     assert check_report(tmp_path) == []
     numbers = json.loads((tmp_path / "results.json").read_text())["numbers"]

@@ -236,9 +236,10 @@ def _ranked(confs: dict[str, dict], names) -> dict | None:
 def profile_comparison(course: dict, physical: dict) -> dict[str, Any]:
     """What the physical profile changes in the course's conclusions, from both runs' numbers.
 
-    ``course`` and ``physical`` are :func:`run_figures` results (``configurations`` with
-    ``final_mean_return``, ``final_ci95``, ``diverged``, ``diverged_trials``, ``trials``,
-    ``best_theta_return``). Returns, per profile: ``no_baseline_diverged`` [diverged, trials];
+    ``course`` and ``physical`` are :func:`run_figures` results (``iterations`` and
+    ``configurations`` with ``final_mean_return``, ``final_ci95``, ``diverged``,
+    ``diverged_trials``, ``trials``, ``best_theta_return``). Returns, per profile:
+    ``iterations``; ``no_baseline_diverged`` [diverged, trials];
     ``best_alpha`` (the mean-baseline learning rate with the best final return, or ``None``)
     and ``best_alpha_resolved`` (its 95% interval above the runner-up's);
     ``learned_sigma_wins`` (learned variance above the fixed one at alpha 0.4; ``None`` when
@@ -259,6 +260,7 @@ def profile_comparison(course: dict, physical: dict) -> dict[str, Any]:
                   if not c["diverged"] and _finite(c["final_mean_return"])]
         best = best_configuration(confs)
         out[name] = {
+            "iterations": int(res["iterations"]),
             "no_baseline_diverged": [int(nb["diverged_trials"]), int(nb["trials"])],
             "best_alpha": ALPHAS[alpha["best"]] if alpha else None,
             "best_alpha_resolved": bool(alpha and alpha["resolved"]),
@@ -278,11 +280,12 @@ def _label(key: str | None) -> str:
 
 
 def _hedge(resolved_course: bool, resolved_physical: bool) -> str:
-    if resolved_course and resolved_physical:
-        return ""
+    """The end of a ranking's parenthesis: which profile's ranking this run does not resolve."""
     which = [n for n, r in (("course", resolved_course), ("physical", resolved_physical)) if not r]
-    return (f" (on the {' and '.join(which)} profile the 95% intervals of the best two overlap, "
-            "so that ranking is not resolved by this run)")
+    if not which:
+        return ")"
+    return (f", but on the {' and '.join(which)} profile the 95% intervals of the best two overlap, "
+            "so this run does not resolve that ranking)")
 
 
 def physics_changes(cmp: dict[str, Any]) -> str:
@@ -291,7 +294,9 @@ def physics_changes(cmp: dict[str, Any]) -> str:
     sentences = []
     (dc, nc), (dp, np_) = c["no_baseline_diverged"], p["no_baseline_diverged"]
     if bool(dc) == bool(dp):
-        verb = "still diverges" if dc else "does not diverge on either profile"
+        verb = ("still diverges" if dc else
+                f"does not diverge on either profile within this run's {c['iterations']} (course) and "
+                f"{p['iterations']} (physical) iterations")
         sentences.append(f"Without a baseline the gradient run {verb}"
                          f" ({dc}/{nc} course trials, {dp}/{np_} physical trials)")
     else:
@@ -306,7 +311,7 @@ def physics_changes(cmp: dict[str, Any]) -> str:
         sentences.append(
             f"the best learning rate with the mean baseline is alpha {c['best_alpha']:g} on the course "
             f"profile and alpha {p['best_alpha']:g} on the physical one"
-            + (" (the same conclusion)" if same else " (the conclusion changes)")
+            + (" (the same conclusion" if same else " (the conclusion changes")
             + _hedge(c["best_alpha_resolved"], p["best_alpha_resolved"]))
     if c["learned_sigma_wins"] is None or p["learned_sigma_wins"] is None:
         sentences.append("learned and fixed variance cannot be compared on both profiles (a run diverged)")
@@ -318,7 +323,7 @@ def physics_changes(cmp: dict[str, Any]) -> str:
                      f"{_g(d['learned_sigma_final'])})"))
         keeps = c["learned_sigma_wins"] == p["learned_sigma_wins"]
         sentences.append(f"at alpha 0.4 {side(c)} on the course profile and {side(p)} on the physical one"
-                         + (" (the same conclusion)" if keeps else " (the conclusion changes)")
+                         + (" (the same conclusion" if keeps else " (the conclusion changes")
                          + _hedge(c["learned_sigma_resolved"], p["learned_sigma_resolved"]))
     if c["best_method"] is None or p["best_method"] is None:
         sentences.append("the methods cannot be ranked on both profiles (too few finite returns)")
@@ -327,7 +332,7 @@ def physics_changes(cmp: dict[str, Any]) -> str:
         sentences.append(
             f"the best method at the same budget of episodes is {_label(c['best_method'])} on the course "
             f"profile and {_label(p['best_method'])} on the physical one"
-            + (" (the same conclusion)" if same else " (the conclusion changes)")
+            + (" (the same conclusion" if same else " (the conclusion changes")
             + _hedge(c["best_method_resolved"], p["best_method_resolved"]))
     sentences.append(f"the best final mean return is {_g(c['best_final_return'])} on the course profile and "
                      f"{_g(p['best_final_return'])} on the physical one (the returns are on different "
