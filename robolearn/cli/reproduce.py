@@ -54,7 +54,7 @@ def register(subparsers) -> None:
                         help="output folder, relative to the current directory or absolute "
                              "(default: ./reproduce)")
     parser.add_argument("--quick", action="store_true",
-                        help="reduced trials/iterations (about 2 minutes on 2 cores)")
+                        help="reduced trials/iterations (under 2 minutes on 2 cores)")
     parser.add_argument("--profile", choices=("course", "physical", "both"), default="both",
                         help="throwing-task profile(s) for policy search (default: both, "
                              "reported side by side)")
