@@ -163,6 +163,8 @@ def test_physics_paragraph_reports_changed_conclusions():
     cmp = profile_comparison(course, physical)
     assert cmp["physical"]["best_alpha"] == 0.2 and not cmp["physical"]["best_alpha_resolved"]
     assert cmp["course"]["best_alpha_resolved"]
+    both = physics_changes(profile_comparison(_profile(COURSE_LIKE, width=1e3), physical))
+    assert "(the conclusion changes, but on both profiles the 95% intervals of the best two overlap" in both
     assert cmp["physical"]["learned_sigma_wins"] is False
     assert cmp["physical"]["best_method"] == "cma"
     assert cmp["course"]["best_method"] == "fig8_learned_sigma_a0.4"
@@ -202,7 +204,7 @@ def test_profiles_side_by_side_blocks(tmp_path):
     heading, text, setting, table, *rest = profiles_side_by_side(course, physical)
     assert heading["kind"] == "heading" and text["text"].startswith("**What rigid-body physics changes.**")
     assert table["header"] == ["configuration", "course profile", "physical profile"]
-    assert table["rows"][0] == ["no baseline, alpha=0.1", "n/a [n/a, n/a] (diverged)", "-1000 [-1001, -999]"]
+    assert table["rows"][0] == ["no baseline, alpha=0.1", "diverged (4/4 trials)", "-1000 [-1001, -999]"]
     assert table["rows"][1] == ["mean baseline, alpha=0.1", "-1700 [-1701, -1699]",
                                 "-1.7e+04 [-1.7e+04, -1.7e+04]"]
     assert "course 4 x 60, physical 2 x 30" in setting["text"]

@@ -284,7 +284,8 @@ def _hedge(resolved_course: bool, resolved_physical: bool) -> str:
     which = [n for n, r in (("course", resolved_course), ("physical", resolved_physical)) if not r]
     if not which:
         return ")"
-    return (f", but on the {' and '.join(which)} profile the 95% intervals of the best two overlap, "
+    where = "both profiles" if len(which) == 2 else f"the {which[0]} profile"
+    return (f", but on {where} the 95% intervals of the best two overlap, "
             "so this run does not resolve that ranking)")
 
 
@@ -373,8 +374,10 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
         cells = []
         for conf in (c, p):
             lo, hi = conf["final_ci95"]
-            flag = " (diverged)" if conf["diverged"] else ""
-            cells.append(f"{rp.fmt(conf['final_mean_return'])} [{rp.fmt(lo)}, {rp.fmt(hi)}]{flag}")
+            if conf["diverged"] or not _finite(conf["final_mean_return"]):
+                cells.append(f"diverged ({conf.get('diverged_trials', '?')}/{conf['trials']} trials)")
+            else:
+                cells.append(f"{rp.fmt(conf['final_mean_return'])} [{rp.fmt(lo)}, {rp.fmt(hi)}]")
         rows.append([c["label"], *cells])
     setting = (f"course {course['trials']} x {course['iterations']}, physical "
                f"{physical['trials']} x {physical['iterations']} (trials x iterations, "
