@@ -3,7 +3,7 @@
 An independent implementation of the course profile, vectorised over the batch and
 looping over the 100 time steps, as a user would write it in an afternoon: it shares
 no code with :mod:`robolearn.dmp` or the MuJoCo engine. It is the oracle of the tests
-(``tests/test_throw.py``) and the numpy baseline of ``benchmarks/bench_throw.py``; it
+(``tests/throw/test_env.py``) and the numpy baseline of ``benchmarks/bench_throw.py``; it
 is not a second simulator of the library (use :class:`robolearn.throw.ThrowEnv`).
 
 Specification (course exercise): DMPs with 5 basis functions per joint, 100 points of

@@ -25,7 +25,7 @@ from robolearn.policy_search.runner import run_experiment
 
 QUAD = Quadratic(center=[2.0, -1.0, 0.5])
 CFG = RunConfig(trials=3, iterations=6, samples=6, sigma0=1.0, alpha=0.05)
-ENV = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+ENV = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
 
 
 class Stop(Exception):
