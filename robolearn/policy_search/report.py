@@ -279,6 +279,16 @@ def _label(key: str | None) -> str:
     return "none" if key is None else (COURSE_SET | COMPARISON)[key][0]
 
 
+def _ranking(c: dict, p: dict, key: str, what: str, lead: str, show) -> str:
+    """One sentence comparing the winner ``key`` of the course (``c``) and physical (``p``) runs."""
+    if c[key] is None or p[key] is None:
+        return f"{what} cannot be ranked on both profiles (too few finite returns)"
+    same = c[key] == p[key]
+    return (f"{lead} {show(c[key])} on the course profile and {show(p[key])} on the physical one"
+            + (" (the same conclusion" if same else " (the conclusion changes")
+            + _hedge(c[f"{key}_resolved"], p[f"{key}_resolved"]))
+
+
 def _hedge(resolved_course: bool, resolved_physical: bool) -> str:
     """The end of a ranking's parenthesis: which profile's ranking this run does not resolve."""
     which = [n for n, r in (("course", resolved_course), ("physical", resolved_physical)) if not r]
@@ -305,15 +315,9 @@ def physics_changes(cmp: dict[str, Any]) -> str:
             f"Without a baseline {dc}/{nc} course trials and {dp}/{np_} physical trials diverged: "
             + ("with rigid-body physics the no-baseline run no longer diverges" if dc else
                "rigid-body physics makes the no-baseline run diverge where the course's did not"))
-    if c["best_alpha"] is None or p["best_alpha"] is None:
-        sentences.append("the learning rates cannot be ranked on both profiles (too few finite returns)")
-    else:
-        same = c["best_alpha"] == p["best_alpha"]
-        sentences.append(
-            f"the best learning rate with the mean baseline is alpha {c['best_alpha']:g} on the course "
-            f"profile and alpha {p['best_alpha']:g} on the physical one"
-            + (" (the same conclusion" if same else " (the conclusion changes")
-            + _hedge(c["best_alpha_resolved"], p["best_alpha_resolved"]))
+    sentences.append(_ranking(c, p, "best_alpha", "the learning rates",
+                              "the best learning rate with the mean baseline is",
+                              lambda a: f"alpha {a:g}"))
     if c["learned_sigma_wins"] is None or p["learned_sigma_wins"] is None:
         sentences.append("learned and fixed variance cannot be compared on both profiles (a run diverged)")
     else:
@@ -326,15 +330,8 @@ def physics_changes(cmp: dict[str, Any]) -> str:
         sentences.append(f"at alpha 0.4 {side(c)} on the course profile and {side(p)} on the physical one"
                          + (" (the same conclusion" if keeps else " (the conclusion changes")
                          + _hedge(c["learned_sigma_resolved"], p["learned_sigma_resolved"]))
-    if c["best_method"] is None or p["best_method"] is None:
-        sentences.append("the methods cannot be ranked on both profiles (too few finite returns)")
-    else:
-        same = c["best_method"] == p["best_method"]
-        sentences.append(
-            f"the best method at the same budget of episodes is {_label(c['best_method'])} on the course "
-            f"profile and {_label(p['best_method'])} on the physical one"
-            + (" (the same conclusion" if same else " (the conclusion changes")
-            + _hedge(c["best_method_resolved"], p["best_method_resolved"]))
+    sentences.append(_ranking(c, p, "best_method", "the methods",
+                              "the best method at the same budget of episodes is", _label))
     sentences.append(f"the best final mean return is {_g(c['best_final_return'])} on the course profile and "
                      f"{_g(p['best_final_return'])} on the physical one (the returns are on different "
                      "scales: gravity, link inertia and the welded ball change the task; compare rankings)")
