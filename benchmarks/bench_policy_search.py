@@ -66,7 +66,10 @@ def _interleaved(profile: str, iterations: int, reps: int) -> tuple[float, float
 
 
 def run(quick: bool) -> list[dict]:
-    iterations, reps = (10, 1) if quick else (20, 5)
+    # Two halves of the set's 100 iterations: each full run's fixed costs (run folders,
+    # results, summary) count as often as in the real set plus once, and the baselines
+    # still alternate with ours.
+    iterations, reps = (10, 1) if quick else (50, 2)
     _batched(_configs("course", 2))  # warm-up: model building, packing, imports
     batched, per_trial, per_config, episodes = _interleaved("course", iterations, reps)
     scale = 150_000 / episodes

@@ -56,18 +56,22 @@ def baseline_values(
     Row i holds the baseline used for sample i (all rows equal unless ``leave_one_out``).
     """
     scores, returns = _check(scores, returns, baseline)
-    return _baseline_values(scores, returns, baseline, leave_one_out)
+    return np.broadcast_to(_baseline_values(scores, returns, baseline, leave_one_out),
+                           scores.shape)
 
 
 def _baseline_values(scores: np.ndarray, returns: np.ndarray, baseline: str,
                      leave_one_out: bool) -> np.ndarray:
-    n, p = scores.shape
+    """The baselines, broadcastable to ``scores.shape`` ((N, 1) or (1, P) where all
+    samples or all components share one: no (N, P) array is built for them)."""
+    n = scores.shape[0]
     if baseline == "none":
-        return np.zeros((n, p))
+        return np.zeros((1, 1))
     if baseline == "mean":
         total = returns.sum()
-        b = (total - returns) / (n - 1) if leave_one_out else np.full(n, total / n)
-        return np.broadcast_to(b[:, None], (n, p))
+        if leave_one_out:
+            return ((total - returns) / (n - 1))[:, None]
+        return np.full((1, 1), total / n)
     s2 = scores * scores
     num = s2.T @ returns  # (P,)
     den = s2.sum(axis=0)
@@ -79,7 +83,7 @@ def _baseline_values(scores: np.ndarray, returns: np.ndarray, baseline: str,
         return b
     with np.errstate(invalid="ignore", divide="ignore"):
         b = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
-    return np.broadcast_to(b[None, :], (n, p))
+    return b[None, :]
 
 
 def likelihood_ratio_gradient(

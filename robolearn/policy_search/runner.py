@@ -114,7 +114,7 @@ def step_group(trials: list[Trial], objective: Any) -> tuple[list[Trial], list[d
         th = None
         if t.nonfinite_at is None:  # frozen trials are not evaluated again
             th = t.method.ask()
-            if not np.all(np.isfinite(th)):
+            if not np.isfinite(th).all():
                 t.diverged, t.nonfinite_at = True, t.iteration
                 th = None
         asked.append(th)
@@ -125,33 +125,35 @@ def step_group(trials: list[Trial], objective: Any) -> tuple[list[Trial], list[d
         bad = np.asarray(bad, bool) | ~np.isfinite(rewards)
     records = []
     pos = 0
-    for t, th in zip(trials, asked, strict=True):
-        it = t.iteration
-        t.iteration += 1
-        mu, sigma = t.method.mean.copy(), t.method.sigma.copy()
-        n = t.method.samples
-        if th is None:
-            records.append({"mean_return": math.nan, "returns": np.full(n, np.nan),
-                            "mu": mu, "sigma": sigma, "diverged": True})
-            continue
-        r, b = rewards[pos:pos + n], bad[pos:pos + n]
-        pos += n
-        with np.errstate(all="ignore"):
-            mean = float(np.mean(r))
-        if b.any():
-            t.diverged, t.nonfinite_at = True, it
-            mean = math.nan
-        else:
-            if t.first_mean is None:
-                t.first_mean = mean
-            floor = t.first_mean - t.divergence_factor * max(abs(t.first_mean), 1.0)
-            if mean < floor:
-                t.diverged = True
-            t.method.tell(th, r)
-            if not (np.all(np.isfinite(t.method.mean)) and np.all(np.isfinite(t.method.sigma))):
-                t.diverged, t.nonfinite_at = True, it + 1
-        records.append({"mean_return": mean, "returns": np.where(b, np.nan, r), "mu": mu,
-                        "sigma": sigma, "diverged": bool(t.diverged)})
+    with np.errstate(all="ignore"):  # once for all trials (a context per trial costs)
+        for t, th in zip(trials, asked, strict=True):
+            it = t.iteration
+            t.iteration += 1
+            mu, sigma = t.method.mean.copy(), t.method.sigma.copy()
+            n = t.method.samples
+            if th is None:
+                records.append({"mean_return": math.nan, "returns": np.full(n, np.nan),
+                                "mu": mu, "sigma": sigma, "diverged": True})
+                continue
+            r, b = rewards[pos:pos + n], bad[pos:pos + n]
+            pos += n
+            mean = float(r.mean())
+            if b.any():
+                t.diverged, t.nonfinite_at = True, it
+                mean = math.nan
+                returns = np.where(b, np.nan, r)
+            else:
+                if t.first_mean is None:
+                    t.first_mean = mean
+                floor = t.first_mean - t.divergence_factor * max(abs(t.first_mean), 1.0)
+                if mean < floor:
+                    t.diverged = True
+                t.method.tell(th, r)
+                if not (np.isfinite(t.method.mean).all() and np.isfinite(t.method.sigma).all()):
+                    t.diverged, t.nonfinite_at = True, it + 1
+                returns = r.copy()
+            records.append({"mean_return": mean, "returns": returns, "mu": mu,
+                            "sigma": sigma, "diverged": bool(t.diverged)})
     return trials, records
 
 

@@ -13,8 +13,10 @@ release_ball`). MuJoCo resets a whole model when one of its copies blows up, so 
 rows holding a diverged throw are run again one throw per model.
 ``physical`` profile: several throws per packed MjModel too
 (:class:`~robolearn.throw.packed.PackedPhysical`: one weld, constraint island and ball per
-copy, no contact between copies), rolled in one segment; each weld is switched off at the
-release time through ``eq_active`` in the controls. A copy's numbers are those of a
+copy, no contact between copies), rolled in two native segments: up to the release
+with the welds on, after it on the same throws compiled without welds (an inactive weld
+still costs checks every step; the state layout is the same, so the flight starts from
+the held segment's last state as it is). A copy's numbers are those of a
 single-throw model bit for bit; rows holding a diverged throw are run again one throw
 per model, as for the course.
 """
@@ -67,6 +69,23 @@ def check_nthread(nthread: int | None) -> int:
     if not isinstance(nthread, int | np.integer) or isinstance(nthread, bool) or nthread < 0:
         raise ParameterError("nthread", f"must be a non-negative integer, got {nthread!r}")
     return int(nthread)
+
+
+def _held_steps(eq: np.ndarray | None) -> int | None:
+    """Steps before the release when the weld schedule is on-then-off, else None."""
+    if eq is None:
+        return None
+    held = int(np.count_nonzero(eq))
+    return held if (eq[:held] == 1).all() and (eq[held:] == 0).all() else None
+
+
+def _diverged(outs, packs, batch: int, expected: float) -> np.ndarray:
+    """:func:`robolearn.throw.scoring.diverged` of consecutive packed segments (B,)."""
+    peak = upeak = 0.0
+    for (st, se), pk in zip(outs, packs, strict=True):
+        sp, up, final = pk.peaks(st, se, batch)
+        peak, upeak = np.maximum(peak, sp), np.maximum(upeak, up)
+    return scoring.diverged_from_peaks(final, peak, upeak, expected)
 
 
 class Simulation:
@@ -164,7 +183,8 @@ class RolloutEngine:
         self._datas: dict[tuple[int, bool], list[mujoco.MjData]] = {}
         self._models: dict[tuple[int, int], list[mujoco.MjModel]] = {}
         self._bufs: dict[str, np.ndarray] = {}
-        self._packs: dict[tuple[int, bool], PackedModel | PackedPhysical] = {}
+        self._packs: dict[tuple[int, bool, bool], PackedModel | PackedPhysical] = {}
+        self._held_steps = _held_steps(self.eq)
         self._max_copies = MAX_PACKED_COPIES if profile.exact_course else MAX_PHYSICAL_COPIES
         self._copies_step = _COPIES_STEP if profile.exact_course else 1
 
@@ -176,15 +196,17 @@ class RolloutEngine:
                 r.close()
         self._pool = self._serial = None
 
-    def pack(self, copies: int, ball: bool = True) -> PackedModel | PackedPhysical:
-        """The packed model with ``copies`` throws (cached); course ``ball=False``: arms only."""
-        pack = self._packs.get((copies, ball))
+    def pack(self, copies: int, ball: bool = True, weld: bool = True) -> PackedModel | PackedPhysical:
+        """The packed model with ``copies`` throws (cached); course ``ball=False``: arms only;
+        physical ``weld=False``: without the welds (the flight)."""
+        key = (copies, ball, weld)
+        pack = self._packs.get(key)
         if pack is None:
             if self.profile.exact_course:
                 pack = PackedModel(self.profile, self.model, copies, ball=ball)
             else:
-                pack = PackedPhysical(self.profile, copies)
-            self._packs[(copies, ball)] = pack
+                pack = PackedPhysical(self.profile, copies, weld=weld)
+            self._packs[key] = pack
         return pack
 
     def copies(self, batch: int) -> int:
@@ -267,7 +289,8 @@ class RolloutEngine:
             return self._course(q_des, qd_des)
 
     def _physical(self, q_des, qd_des, copies: int | None = None, tag: str = "") -> Simulation:
-        """Physical throws, packed (one segment).
+        """Physical throws, packed: the held segment (welded model), then the flight
+        (the same throws without welds), or one segment when nothing is released.
 
         Packed: scores and divergence are read from the packed outputs (the same bits as
         from the unpacked ones); the single-model states and sensors are unpacked only
@@ -294,28 +317,49 @@ class RolloutEngine:
             bad = scoring.diverged(segments, expected)
             ball = states[:, -1, self.layout.state.ball_q].copy()
             return Simulation(usq, ball, bad, segments)
-        pk = self.pack(copies)
-        rows, key = pk.rows(batch), f"p{tag}{copies}_{batch}"
-        x0 = pk.pack_state(init, out=self.buf("x" + key, (rows, pk.nstate)))
-        u = pk.pack_references(q_des, qd_des, self.eq,
-                               out=self.buf("u" + key, (rows, nstep, pk.model.nu + pk.model.neq)))
-        st = self.buf("s" + key, (rows, nstep, pk.nstate))
-        se = self.buf("e" + key, (rows, nstep, pk.model.nsensordata))
-        self._roll(pk.model, batch, x0, u, st, se, pk.control_spec)
-        peak, upeak, final = pk.peaks(st, se, batch)
-        bad = scoring.diverged_from_peaks(final, peak, upeak, expected)
-        usq = pk.torque_sq(se, self.layout.torque, batch)
-        ball = pk.last_q(st, self.layout.ball_q, batch)
+        segs = self._physical_segments(copies)
+        rows = segs[0][2].rows(batch)
+        outs: list[tuple[np.ndarray, np.ndarray]] = []
+        for i, (a, b, pk) in enumerate(segs):
+            key = f"p{tag}{copies}_{batch}_{i}"
+            x0 = self.buf("x" + key, (rows, pk.nstate))
+            if i == 0:
+                pk.pack_state(init, out=x0)
+            else:  # the layouts agree: the flight starts from the held segment's last state
+                x0[:] = outs[-1][0][:, -1]
+            u = pk.pack_references(q_des, qd_des, self.eq, steps=slice(a, b),
+                                   out=self.buf("u" + key, (rows, b - a, pk.ncontrol)))
+            st = self.buf("s" + key, (rows, b - a, pk.nstate))
+            se = self.buf("e" + key, (rows, b - a, pk.model.nsensordata))
+            self._roll(pk.model, batch, x0, u, st, se, pk.control_spec)
+            outs.append((st, se))
+        packs = [pk for _, _, pk in segs]
+        bad = _diverged(outs, packs, batch, expected)
+        usq = packs[0].torque_sq([se for _, se in outs], self.layout.torque, batch)
+        ball = packs[-1].last_q(outs[-1][0], self.layout.ball_q, batch)
 
         def segments():  # call before the buffers are reused (under the engine's lock)
             out = (self.buf(f"st{tag}{batch}_{nstep}", shapes[0]),
                    self.buf(f"se{tag}{batch}_{nstep}", shapes[1]))
-            return [pk.unpack(st, se, batch, *out)]
+            for (a, b, pk), (st, se) in zip(segs, outs, strict=True):
+                states, sens = pk.unpack(st, se, batch)
+                out[0][:, a:b], out[1][:, a:b] = states, sens
+            return [out]
 
         sim = Simulation(usq, ball, bad, segments)
         if bad.any():
             sim = self._redo(sim, q_des, qd_des, bad, copies)
         return sim
+
+    def _physical_segments(self, copies: int) -> list[tuple[int, int, PackedPhysical]]:
+        """(first, end, packed model) per segment of a packed physical rollout: the steps the
+        welds hold with the welded model, the flight after the release without welds."""
+        n, held = self.n_phys, self._held_steps
+        if held is None:  # not hold-then-release: one segment, the schedule in the controls
+            return [(0, n, self.pack(copies))]
+        if held == 0 or held == n:
+            return [(0, n, self.pack(copies, weld=held > 0))]
+        return [(0, held, self.pack(copies)), (held, n, self.pack(copies, weld=False))]
 
     def chunk_size(self, rows: int) -> int:
         """Rollouts per chunk handed to a pool thread for ``rows`` rollouts."""
@@ -362,14 +406,10 @@ class RolloutEngine:
             if i + 1 < len(bounds):
                 state = release_ball(pk.last_states(st, batch), self.layout.state,
                                      p.gravity * self.model.opt.timestep)
-        expected = self.n_phys * self.model.opt.timestep
-        peak = upeak = 0.0
+        bad = _diverged(outs, packs, batch, self.n_phys * self.model.opt.timestep)
         usq = 0.0
-        for (st, se), pk in zip(outs, packs, strict=True):
-            sp, up, final = pk.peaks(st, se, batch)
-            peak, upeak = np.maximum(peak, sp), np.maximum(upeak, up)
+        for (_, se), pk in zip(outs, packs, strict=True):
             usq = usq + pk.torque_sq(se, batch)
-        bad = scoring.diverged_from_peaks(final, peak, upeak, expected)
         ball = pack.ball(outs[-1][0], batch)
 
         def segments():  # call before the buffers are reused (under the engine's lock)

@@ -61,9 +61,9 @@ def configure_model(model: mujoco.MjModel, profile: ThrowProfile, prefix: str = 
     throws (one constraint island each) did not depend on the other throws, bit for bit
     (:class:`robolearn.throw.packed.PackedPhysical`; with warm start or MuJoCo's
     automatic dense/sparse switch at 60 dofs the copies drifted apart at ~1e-12). It is
-    CG rather than the MJCF's Newton: on the weld's
-    small islands it needs the same single iteration and costs ~25% less per step in a
-    packed model. Together these move the physical numbers by ~1e-14 relative from the
+    CG rather than the MJCF's Newton: on the weld's small islands it takes three cheap
+    iterations where Newton takes one expensive one, and a packed hold step costs ~1.5x
+    as much with Newton. Together these move the physical numbers by ~1e-14 relative from the
     MJCF's defaults (tested to 1e-12).
     """
     for name in ("p1", "p2"):

@@ -46,22 +46,43 @@ def _prefix(k: int) -> str:
     return "" if k == 0 else f"c{k}_"
 
 
+_AXES = ("1 0 0", "0 1 0", "0 0 1")
+
+
+def _pairs(x: np.ndarray) -> np.ndarray:
+    """A float array whose last axis pairs up (two joints) as complex items: the same bytes,
+    so that transposing copies move 16-byte items instead of 8-byte ones (bit for bit)."""
+    return x.view(np.complex128)
+
+
 def _packed_xml(copies: int, ball: bool = True) -> str:
     """MJCF of ``copies`` joint-space course throws (gains and options are set after compiling).
 
     ``ball=False``: the arms only, for the segment in which the ball sits on the end
-    effector (its body would be simulated for nothing).
+    effector (its body would be simulated for nothing). Without a ball nothing feels
+    gravity (it is switched off), so the arms' joints go three to a body, on slides along
+    x, y and z (joint-space inertia still exactly the identity): a third fewer bodies, whose
+    per-body stages cost about as much as a joint's (~14% fewer instructions per step).
+    The joints keep their copy-major order.
     """
     bodies, acts, sens = [], [], []
+    if not ball:
+        joints = [f"{_prefix(k)}{j}" for k in range(copies) for j in ("j1", "j2")]
+        for b in range(0, len(joints), 3):
+            slides = "".join(f'<joint name="{name}" type="slide" axis="{axis}"/>'
+                             for name, axis in zip(joints[b : b + 3], _AXES, strict=False))
+            bodies.append(f'<body name="arms{b // 3}">{slides}'
+                          '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>')
     for k in range(copies):
         p = _prefix(k)
-        bodies.append(
-            f'<body name="{p}arm"><joint name="{p}j1" type="slide" axis="1 0 0"/>'
-            f'<joint name="{p}j2" type="slide" axis="0 1 0"/>'
-            '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>'
-            + (f'<body name="{p}ball"><joint name="{p}bx" type="slide" axis="1 0 0"/>'
-               f'<joint name="{p}bz" type="slide" axis="0 0 1"/>'
-               '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>' if ball else ""))
+        if ball:
+            bodies.append(
+                f'<body name="{p}arm"><joint name="{p}j1" type="slide" axis="1 0 0"/>'
+                f'<joint name="{p}j2" type="slide" axis="0 1 0"/>'
+                '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>'
+                f'<body name="{p}ball"><joint name="{p}bx" type="slide" axis="1 0 0"/>'
+                f'<joint name="{p}bz" type="slide" axis="0 0 1"/>'
+                '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body>')
         acts.append(f'<general name="{p}a1" joint="{p}j1" biastype="affine"/>'
                     f'<general name="{p}a2" joint="{p}j2" biastype="affine"/>')
         sens.append(f'<jointactuatorfrc name="{p}u1" joint="{p}j1"/>'
@@ -96,6 +117,7 @@ class PackedModel:
         self.copies = int(copies)
         self.has_ball = bool(ball)
         self._joints = _JOINTS if ball else _JOINTS[:2]
+        self._scratch: dict[tuple[int, ...], np.ndarray] = {}
         model = mujoco.MjModel.from_xml_string(_packed_xml(self.copies, self.has_ball))
         self.model = model
         model.opt.gravity[:] = single.opt.gravity
@@ -142,7 +164,7 @@ class PackedModel:
             raise ValueError("unexpected layout of the packed model")
         # Stages this model has nothing for (no constraint, limit, spring, damper or
         # friction): skipping them changes no bit and saves ~15% of a step.
-        for name in _NOTHING_TO_DO:
+        for name in _NOTHING_TO_DO + (() if self.has_ball else ("mjDSBL_GRAVITY",)):
             model.opt.disableflags |= getattr(mujoco.mjtDisableBit, name).value
 
     def rows(self, batch: int) -> int:
@@ -179,16 +201,18 @@ class PackedModel:
         rows, K = self.rows(batch), self.copies
         if out is None:
             out = np.empty((rows, n, 2 * K))
-        grouped = out.reshape(rows, n, K, 2).transpose(0, 2, 1, 3)  # a view: (rows, K, n, 2)
-        if rows * K == batch:
-            np.multiply(qd_des.reshape(rows, K, n, 2), self._kd_over_kp, out=grouped)
-            grouped += q_des.reshape(rows, K, n, 2)
-            return out
-        flat = np.empty((rows * K, n, 2))
-        np.multiply(qd_des, self._kd_over_kp, out=flat[:batch])
-        flat[:batch] += q_des
-        flat[batch:] = flat[0]
-        grouped[...] = flat.reshape(rows, K, n, 2)
+        # Computed per (throw, joint) along the steps, the DMP's own memory order (its
+        # trajectories are views with the steps contiguous), then transposed once into the
+        # packed (step, throw, joint) order.
+        c = self._scratch.get(c_shape := (rows * K, 2, n))
+        if c is None:  # kept: a fresh buffer per call costs page faults (the engine's lock
+            if len(self._scratch) > 8:  # serialises the calls that share it)
+                self._scratch.clear()
+            c = self._scratch[c_shape] = np.empty(c_shape)
+        np.multiply(qd_des.transpose(0, 2, 1), self._kd_over_kp, out=c[:batch])
+        c[:batch] += q_des.transpose(0, 2, 1)
+        c[batch:] = c[0]
+        out[...] = c.reshape(rows, 2 * K, n).transpose(0, 2, 1)
         return out
 
     def pack_controls(self, ctrl: np.ndarray) -> np.ndarray:
@@ -242,8 +266,8 @@ class PackedModel:
     def torque_sq(self, sensors: np.ndarray, batch: int) -> np.ndarray:
         """Sum over the steps of ``||u||^2`` per throw (B,), in the order of the unpacked rows."""
         rows, n = sensors.shape[:2]
-        u = sensors.reshape(rows, n, self.copies, 2).transpose(0, 2, 1, 3)
-        u = np.ascontiguousarray(u).reshape(rows * self.copies, 2 * n)[:batch]
+        u = np.ascontiguousarray(_pairs(sensors).reshape(rows, n, self.copies).transpose(0, 2, 1))
+        u = u.view(np.float64).reshape(rows * self.copies, 2 * n)[:batch]
         with np.errstate(over="ignore", invalid="ignore"):
             return (u * u).sum(axis=1)
 
@@ -292,9 +316,14 @@ class PackedPhysical:
 
     MuJoCo lays the copies out one after the other, so (un)packing states, controls and
     sensors is reshaping (the layout is checked at construction).
+
+    ``weld=False`` builds the same throws without the welds, for the flight after the
+    release: an inactive weld adds no force but its checks cost ~8% of a flight step.
+    The state layout is the same, so the flight starts from the held segment's last
+    state unchanged (bitwise the one-segment rollout, tested).
     """
 
-    def __init__(self, profile: ThrowProfile, copies: int) -> None:
+    def __init__(self, profile: ThrowProfile, copies: int, weld: bool = True) -> None:
         from robolearn.assets import model_path
         from robolearn.throw.model import configure_model
 
@@ -311,6 +340,10 @@ class PackedPhysical:
             spec.attach(child, frame=spec.worldbody.add_frame(), prefix=_prefix(k))
         for k in range(K):
             spec.geom(_prefix(k) + "ball").conaffinity = 0
+        self.has_weld = bool(weld)
+        if not self.has_weld:
+            for element in list(spec.equalities):
+                spec.delete(element)
         model = spec.compile()
         for k in range(K):
             configure_model(model, profile, prefix=_prefix(k))
@@ -318,12 +351,16 @@ class PackedPhysical:
             model.opt.disableflags |= getattr(mujoco.mjtDisableBit, name).value
         self.model = model
         self.nstate = mujoco.mj_stateSize(model, _FULLPHYSICS)
-        self.control_spec = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
+        self.control_spec = mujoco.mjtState.mjSTATE_CTRL.value
+        if self.has_weld:
+            self.control_spec |= mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
+        #: Columns of one packed control vector (the actuators, then the welds' on/off).
+        self.ncontrol = mujoco.mj_stateSize(model, self.control_spec)
         # The per-copy sizes and the copy-major layout the reshapes rely on.
         self.nq, self.nv = model.nq // K, model.nv // K
         self.nu, self.nsensor = model.nu // K, model.nsensordata // K
         sizes = (model.nq, model.nv, model.nu, model.nsensordata)
-        regular = (self.nstate == 1 + model.nq + model.nv and model.neq == K
+        regular = (self.nstate == 1 + model.nq + model.nv and model.neq == K * self.has_weld
                    and all(K * s == t for s, t in zip((self.nq, self.nv, self.nu, self.nsensor),
                                                        sizes, strict=True)))
         for k in range(K):
@@ -333,7 +370,7 @@ class PackedPhysical:
                         and model.joint(p + "j1").dofadr[0] == k * self.nv
                         and model.actuator(p + "p1").id == k * self.nu
                         and model.sensor_adr[model.sensor(p + "u1").id] == k * self.nsensor
-                        and model.equality(p + "hold").id == k)
+                        and (not self.has_weld or model.equality(p + "hold").id == k))
         if not regular:
             raise ValueError("unexpected layout of the packed physical model")
 
@@ -363,30 +400,46 @@ class PackedPhysical:
         return out
 
     def pack_controls(self, ctrl: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Single-model controls (B, n, nu + 1) (actuators, weld on/off) -> (rows, n, K (nu + 1))."""
+        """Single-model controls (B, n, nu + 1) (actuators, weld on/off) -> (rows, n, ncontrol)
+        (without a weld the on/off column is dropped)."""
         batch, n = ctrl.shape[:2]
         K, nu = self.copies, self.nu
         g = self._grouped(ctrl, batch)  # (rows, K, n, nu + 1)
         rows = g.shape[0]
-        out = np.empty((rows, n, K * (nu + 1))) if out is None else out
+        out = np.empty((rows, n, self.ncontrol)) if out is None else out
         out[:, :, : K * nu].reshape(rows, n, K, nu)[...] = g[..., :nu].transpose(0, 2, 1, 3)
-        out[:, :, K * nu :] = g[..., nu].transpose(0, 2, 1)
+        if self.has_weld:
+            out[:, :, K * nu :] = g[..., nu].transpose(0, 2, 1)
         return out
 
     def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray, eq: np.ndarray,
-                        out: np.ndarray | None = None) -> np.ndarray:
+                        out: np.ndarray | None = None,
+                        steps: slice | None = None) -> np.ndarray:
         """References (B, n, 2) held over ``len(eq) // n`` physics steps each, weld schedule
-        ``eq`` (physics steps,) -> packed controls (rows, len(eq), K (nu + 1)).
+        ``eq`` (physics steps,) -> packed controls (rows, physics steps, ncontrol).
 
-        The same numbers as :meth:`pack_controls` of the engine's single-model controls,
-        written straight into ``out`` (no per-throw intermediate; padding repeats throw 0).
+        ``steps``: only the physics steps ``steps`` (a segment of the rollout); without a
+        weld (``weld=False``) ``eq`` only sets the step count. The same numbers as
+        :meth:`pack_controls` of the engine's single-model controls, written straight into
+        ``out`` (no per-throw intermediate; padding repeats throw 0).
         """
+        n = q_des.shape[1]
+        sub = eq.shape[0] // n
+        start, stop, _ = (steps or slice(None)).indices(eq.shape[0])
+        eq = eq[start:stop]
+        if start % sub == 0 and stop % sub == 0:  # whole control steps: broadcast over sub
+            q_des, qd_des = q_des[:, start // sub : stop // sub], qd_des[:, start // sub : stop // sub]
+        else:  # a segment boundary inside a control step: one reference per physics step
+            held = np.arange(start, stop) // sub
+            q_des, qd_des, sub = q_des[:, held], qd_des[:, held], 1
+        return self._pack_held(q_des, qd_des, eq, sub, out)
+
+    def _pack_held(self, q_des, qd_des, eq, sub, out):
         batch, n = q_des.shape[:2]
         K, nu, rows = self.copies, self.nu, self.rows(batch)
-        sub = eq.shape[0] // n
         if out is None:
-            out = np.empty((rows, n * sub, K * (nu + 1)))
-        view = out.reshape(rows, n, sub, K * (nu + 1))
+            out = np.empty((rows, n * sub, self.ncontrol))
+        view = out.reshape(rows, n, sub, self.ncontrol)
         act = view[..., : K * nu].reshape(rows, n, sub, K, nu)
         full, last = divmod(batch, K)
         for cols, ref in ((slice(0, 2), q_des), (slice(2, 4), qd_des)):
@@ -394,7 +447,8 @@ class PackedPhysical:
             if full < rows:  # the padded row
                 act[full, :, :, :last, cols] = ref[full * K :].transpose(1, 0, 2)[:, None]
                 act[full, :, :, last:, cols] = ref[0][:, None, None]
-        view[..., K * nu :] = eq.reshape(n, sub)[None, :, :, None]
+        if self.has_weld:
+            view[..., K * nu :] = eq.reshape(n, sub)[None, :, :, None]
         return out
 
     def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int,
@@ -436,12 +490,19 @@ class PackedPhysical:
         final = np.repeat(states[:, -1, 0], K)
         return peak.ravel()[:batch], upeak.ravel()[:batch], final[:batch]
 
-    def torque_sq(self, sensors: np.ndarray, torque: np.ndarray, batch: int) -> np.ndarray:
-        """Sum over the steps of ``||u||^2`` per throw (B,), ``torque``: the per-copy sensor
-        columns; summed over contiguous per-throw rows, like the unpacked path."""
-        rows, n = sensors.shape[:2]
-        u = sensors.reshape(rows, n, self.copies, self.nsensor)[..., torque].transpose(0, 2, 1, 3)
-        u = np.ascontiguousarray(u).reshape(rows * self.copies, -1)[:batch]
+    def torque_sq(self, sensors: list[np.ndarray], torque: np.ndarray, batch: int) -> np.ndarray:
+        """Sum over the steps of ``||u||^2`` per throw (B,) from the packed sensors (rows, n, .)
+        of consecutive segments; ``torque``: the per-copy sensor columns. Summed over one
+        contiguous row per throw, all segments joined, like the unpacked one-segment path
+        (the same bits whatever the segmentation)."""
+        rows, K = sensors[0].shape[0], self.copies
+        u = np.empty((rows, K, sum(se.shape[1] for se in sensors), len(torque)))
+        at = 0
+        for se in sensors:
+            n = se.shape[1]
+            u[:, :, at : at + n] = se.reshape(rows, n, K, self.nsensor)[..., torque].transpose(0, 2, 1, 3)
+            at += n
+        u = u.reshape(rows * K, -1)[:batch]
         with np.errstate(over="ignore", invalid="ignore"):
             return (u * u).sum(axis=1)
 

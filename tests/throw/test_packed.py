@@ -42,6 +42,9 @@ def test_packed_equals_single(engine, copies):
 def test_packed_layout_and_read_outs(engine):
     pack = engine.pack(5)
     assert pack.nstate == 1 + 8 * 5 and pack.model.nu == 10 and pack.model.nsensordata == 10
+    arms = engine.pack(5, ball=False).model  # nothing feels gravity: three joints a body
+    assert arms.nbody == 1 + 4 and arms.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY
+    assert [arms.joint(i).name for i in range(arms.njnt)][:4] == ["j1", "j2", "c1_j1", "c1_j2"]
     rng = np.random.default_rng(2)
     states = rng.normal(size=(3, 7, pack.nstate))
     sens = rng.normal(size=(3, 7, pack.model.nsensordata))
@@ -123,6 +126,51 @@ def test_packed_physical_equals_single_bitwise(options):
                     np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
     finally:
         eng.close()
+
+
+@pytest.mark.parametrize("release_time", [0.0, 0.505, 0.5, 2.0])
+def test_packed_physical_segments_equal_single_bitwise(release_time):
+    """Held segment welded, flight without welds (split anywhere, even inside a control
+    step), or one segment when nothing is held or nothing released: the single model's bits."""
+    prof = get_profile("physical", release_time=release_time)
+    eng = RolloutEngine(prof, 2)
+    try:
+        held = int(eng.eq.sum())
+        segs = eng._physical_segments(4)
+        if 0 < held < eng.n_phys:
+            assert [(a, b, pk.has_weld) for a, b, pk in segs] == [
+                (0, held, True), (held, eng.n_phys, False)]
+            assert segs[1][2].model.neq == 0 and segs[1][2].nstate == segs[0][2].nstate
+        else:
+            assert len(segs) == 1 and segs[0][2].has_weld == (held > 0)
+        thetas = np.random.default_rng(11).normal(scale=300, size=(9, 10))
+        traj = dmp.trajectories(thetas, prof.dmp)
+        with eng.lock:
+            one = eng._physical(traj.q, traj.qd, copies=1)
+            (s1, e1), = [(s.copy(), e.copy()) for s, e in one.segments()]
+            packed = eng._physical(traj.q, traj.qd, copies=4)
+            (s2, e2), = packed.segments()
+        np.testing.assert_array_equal(s1, s2)
+        np.testing.assert_array_equal(e1, e2)
+        for name in ("torque_sq", "ball", "diverged"):
+            np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
+    finally:
+        eng.close()
+
+
+def test_packed_physical_references_of_a_segment_are_a_slice_of_the_whole():
+    prof = get_profile("physical")
+    eng = RolloutEngine(prof, 0)
+    q, qd = np.random.default_rng(5).normal(size=(2, 7, prof.n_control_steps, 2))
+    welded, flying = eng.pack(3), eng.pack(3, weld=False)
+    whole = welded.pack_references(q, qd, eng.eq)
+    for cut in (250, 253):  # on and inside a control step
+        np.testing.assert_array_equal(
+            welded.pack_references(q, qd, eng.eq, steps=slice(0, cut)), whole[:, :cut])
+        tail = flying.pack_references(q, qd, eng.eq, steps=slice(cut, None))
+        assert tail.shape == (3, eng.n_phys - cut, flying.model.nu)
+        np.testing.assert_array_equal(tail, whole[:, cut:, : flying.model.nu])
+    eng.close()
 
 
 def test_packed_physical_model_layout():
