@@ -108,24 +108,28 @@ def test_hold_segment_without_ball_bodies_is_bitwise_the_same_arm(engine):
 @pytest.mark.parametrize("options", [{}, {"torque_limit": 20.0}, {"ground": True}])
 def test_packed_physical_equals_single_bitwise(options):
     """Welds, islands and balls per copy: a packed physical throw is its single-model self."""
-    prof = get_profile("physical", **options)
-    eng = RolloutEngine(prof, 2)
+    eng = RolloutEngine(get_profile("physical", **options), 2)
     try:
-        rng = np.random.default_rng(7)
-        thetas = rng.normal(scale=300, size=(19, 10))  # not a multiple of the copies: padding
-        traj = dmp.trajectories(thetas, prof.dmp)
-        with eng.lock:
-            one = eng._physical(traj.q, traj.qd, copies=1)
-            (s1, e1), = [(s.copy(), e.copy()) for s, e in one.segments()]
-            for copies in (2, 8):
-                packed = eng._physical(traj.q, traj.qd, copies=copies)
-                (s2, e2), = packed.segments()
-                np.testing.assert_array_equal(s1, s2)
-                np.testing.assert_array_equal(e1, e2)
-                for name in ("torque_sq", "ball", "diverged"):
-                    np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
+        thetas = np.random.default_rng(7).normal(scale=300, size=(19, 10))  # padding: 19
+        _assert_packed_is_single(eng, thetas, (2, 8))
     finally:
         eng.close()
+
+
+def _assert_packed_is_single(eng, thetas, copies):
+    """States, sensors, torque sums, balls and flags of packed physical throws are the
+    single-model ones, bit for bit."""
+    traj = dmp.trajectories(thetas, eng.profile.dmp)
+    with eng.lock:
+        one = eng._physical(traj.q, traj.qd, copies=1)
+        (s1, e1), = [(s.copy(), e.copy()) for s, e in one.segments()]
+        for k in copies:
+            packed = eng._physical(traj.q, traj.qd, copies=k)
+            (s2, e2), = packed.segments()
+            np.testing.assert_array_equal(s1, s2)
+            np.testing.assert_array_equal(e1, e2)
+            for name in ("torque_sq", "ball", "diverged"):
+                np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
 
 
 @pytest.mark.parametrize("release_time", [0.0, 0.505, 0.5, 2.0])
@@ -143,17 +147,8 @@ def test_packed_physical_segments_equal_single_bitwise(release_time):
             assert segs[1][2].model.neq == 0 and segs[1][2].nstate == segs[0][2].nstate
         else:
             assert len(segs) == 1 and segs[0][2].has_weld == (held > 0)
-        thetas = np.random.default_rng(11).normal(scale=300, size=(9, 10))
-        traj = dmp.trajectories(thetas, prof.dmp)
-        with eng.lock:
-            one = eng._physical(traj.q, traj.qd, copies=1)
-            (s1, e1), = [(s.copy(), e.copy()) for s, e in one.segments()]
-            packed = eng._physical(traj.q, traj.qd, copies=4)
-            (s2, e2), = packed.segments()
-        np.testing.assert_array_equal(s1, s2)
-        np.testing.assert_array_equal(e1, e2)
-        for name in ("torque_sq", "ball", "diverged"):
-            np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
+        _assert_packed_is_single(eng, np.random.default_rng(11).normal(scale=300, size=(9, 10)),
+                                 (4,))
     finally:
         eng.close()
 
