@@ -71,14 +71,6 @@ def check_nthread(nthread: int | None) -> int:
     return int(nthread)
 
 
-def _held_steps(eq: np.ndarray | None) -> int | None:
-    """Steps before the release when the weld schedule is on-then-off, else None."""
-    if eq is None:
-        return None
-    held = int(np.count_nonzero(eq))
-    return held if (eq[:held] == 1).all() and (eq[held:] == 0).all() else None
-
-
 def _diverged(outs, packs, batch: int, expected: float) -> np.ndarray:
     """:func:`robolearn.throw.scoring.diverged` of consecutive packed segments (B,)."""
     peak = upeak = 0.0
@@ -184,7 +176,8 @@ class RolloutEngine:
         self._models: dict[tuple[int, int], list[mujoco.MjModel]] = {}
         self._bufs: dict[str, np.ndarray] = {}
         self._packs: dict[tuple[int, bool, bool], PackedModel | PackedPhysical] = {}
-        self._held_steps = _held_steps(self.eq)
+        # Physical: the steps before the release (the schedule is on, then off).
+        self._held_steps = None if self.eq is None else int(np.count_nonzero(self.eq))
         self._max_copies = MAX_PACKED_COPIES if profile.exact_course else MAX_PHYSICAL_COPIES
         self._copies_step = _COPIES_STEP if profile.exact_course else 1
 
@@ -355,8 +348,6 @@ class RolloutEngine:
         """(first, end, packed model) per segment of a packed physical rollout: the steps the
         welds hold with the welded model, the flight after the release without welds."""
         n, held = self.n_phys, self._held_steps
-        if held is None:  # not hold-then-release: one segment, the schedule in the controls
-            return [(0, n, self.pack(copies))]
         if held == 0 or held == n:
             return [(0, n, self.pack(copies, weld=held > 0))]
         return [(0, held, self.pack(copies)), (held, n, self.pack(copies, weld=False))]

@@ -432,9 +432,6 @@ class PackedPhysical:
         else:  # a segment boundary inside a control step: one reference per physics step
             held = np.arange(start, stop) // sub
             q_des, qd_des, sub = q_des[:, held], qd_des[:, held], 1
-        return self._pack_held(q_des, qd_des, eq, sub, out)
-
-    def _pack_held(self, q_des, qd_des, eq, sub, out):
         batch, n = q_des.shape[:2]
         K, nu, rows = self.copies, self.nu, self.rows(batch)
         if out is None:
