@@ -18,7 +18,8 @@ from pathlib import Path
 from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.experiments import COURSE_SET
 from robolearn.policy_search.objectives import from_spec
-from robolearn.policy_search.runner import make_trials, run_experiment, run_many, step_group
+from robolearn.policy_search.runner import run_experiment, run_many
+from robolearn.policy_search.trial import make_trials, step_group
 
 
 def _configs(profile: str, iterations: int) -> list[RunConfig]:

@@ -17,7 +17,7 @@ from robolearn.io import output_dir, write_json
 from robolearn.policy_search.experiments import COMPARISON, COURSE_SET
 from robolearn.policy_search.plots import plot_side_by_side
 from robolearn.policy_search.report import FIGURES, run_figures
-from robolearn.policy_search.runner import load_run
+from robolearn.policy_search.rundir import load_run
 
 
 def main() -> None:

@@ -47,8 +47,8 @@ from robolearn.exploration.gradients import episode_gradient, step_gradient
 from robolearn.exploration.step_based import StepBasedThrow
 from robolearn.policy_search.config import PROFILES, check_fields
 from robolearn.policy_search.optimizers import SearchMethod
-from robolearn.policy_search.runner import confidence_interval
 from robolearn.progress import progress
+from robolearn.stats import mean_ci
 from robolearn.throw import ThrowEnv
 
 __all__ = [
@@ -425,8 +425,7 @@ def gradient_variance(
 
 def curve_summary(values: np.ndarray) -> dict:
     """Mean over trials with the Student-t 95% interval of the last column."""
-    mean, lo, hi = confidence_interval(np.asarray(values, float)[:, -1])
-    return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
+    return mean_ci(np.asarray(values, float)[:, -1])
 
 
 #: Settings of the full and the quick comparison.

@@ -12,9 +12,11 @@
 - :mod:`~robolearn.policy_search.objectives` - the objective protocol
   ``evaluate(thetas) -> (rewards, diverged)`` and its implementations;
 - :mod:`~robolearn.policy_search.runner` - the batched, resumable experiment runner
-  (:func:`run_experiment`, :func:`run_many`), with its run directory
-  (:mod:`~robolearn.policy_search.rundir`) and executors
-  (:mod:`~robolearn.policy_search.executor`);
+  (:func:`run_experiment`, :func:`run_many`): it steps trials
+  (:mod:`~robolearn.policy_search.trial`), summarises them
+  (:mod:`~robolearn.policy_search.summary`, intervals from :mod:`robolearn.stats`) and
+  writes the run directory (:mod:`~robolearn.policy_search.rundir`), locally or through
+  the executors (:mod:`~robolearn.policy_search.executor`);
 - :mod:`~robolearn.policy_search.experiments` - the course's Figures 5-8 plus the method
   comparison as run configurations; :mod:`~robolearn.policy_search.report` - their report part.
 """

@@ -1,7 +1,7 @@
 """Learning-curve figures: mean over trials with a shaded 95% band.
 
 Each curve is the mean over trials of the per-trial average return per iteration,
-with the Student-t 95% interval of :func:`robolearn.policy_search.runner.confidence_interval`.
+with the Student-t 95% interval of :func:`robolearn.stats.confidence_interval`.
 Divergence keeps plots readable: a curve is drawn while every trial is finite and
 ends with a cross and the count of diverged trials; the y axis can be
 symmetric-log (``symlog=True``), which shows -2e5 and -1e12 next to -6. The band is
@@ -19,7 +19,8 @@ import matplotlib
 import numpy as np
 
 from robolearn.figures import new_figure, save_figure
-from robolearn.policy_search.runner import confidence_interval, load_run
+from robolearn.policy_search.rundir import load_run
+from robolearn.stats import confidence_interval
 
 Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
 

@@ -37,6 +37,7 @@ from robolearn import __version__
 from robolearn.errors import DataFormatError, ParameterError
 from robolearn.io import atomic_write_bytes, from_json_number, to_jsonable, write_json
 from robolearn.policy_search.config import RunConfig
+from robolearn.policy_search.trial import Trial
 
 CHECKPOINT = "checkpoint.pkl"
 CONFIG = "config.json"
@@ -190,8 +191,6 @@ class RunDir:
         path = self.checkpoint_path
         if not path.exists():
             return None
-        from robolearn.policy_search.runner import Trial
-
         data = path.read_bytes()
         try:
             state = pickle.loads(data)

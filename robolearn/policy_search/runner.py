@@ -1,46 +1,30 @@
 """Experiment runner: trials x iterations x episodes, batched, resumable and distributable.
 
 A run is described by a frozen :class:`~robolearn.policy_search.config.RunConfig`.
-Each trial gets its own search method whose generator is seeded from
-``numpy.random.SeedSequence(seed).spawn(trials)``, so a trial's numbers depend only on
-the run seed and its index.
+This module orchestrates runs; one trial's state and stepping live in
+:mod:`~robolearn.policy_search.trial`, a run's statistics in
+:mod:`~robolearn.policy_search.summary` and its files in
+:mod:`~robolearn.policy_search.rundir`.
 
 Batching
 --------
 Trials advance in lockstep, one iteration at a time. :func:`run_many` steps several
 configurations together: every round, all live trials of all configurations that
 share an objective ask for their episodes, and those are evaluated in *one* batched
-call (the course figure set: 6 configurations x 10 trials x 25 episodes = 1500
-episodes per call); then each trial is told its own rows. The objective's reward of a
-row depends only on that row (:class:`~robolearn.policy_search.objectives.Objective`),
-so the numbers are bitwise those of evaluating each trial on its own. A local pool
-(``workers=N``) or a Dask cluster (``scheduler=ADDRESS``) splits the round's trials
-into one group per worker, for what does not fit one call; the client process owns the
-run directories (:mod:`~robolearn.policy_search.rundir`) and writes after every
-iteration, so workers need no shared disk.
-
-Divergence
-----------
-A trial is flagged ``diverged`` when an episode return or the distribution becomes
-non-finite, when the objective reports a diverged simulation, or when an iteration's
-mean return falls below ``R_0 - divergence_factor * max(|R_0|, 1)`` (R_0 the first
-iteration's mean return; the no-baseline course run falls from -2e5 to -1e65). A
-non-finite trial is frozen: its later iterations record NaN and it is not evaluated
-again. Nothing in here raises on overflow.
-
-Confidence interval
--------------------
-Per iteration, each trial contributes its average return over the episodes; the
-curve is the mean over trials and the 95% interval is the Student-t interval
-``mean +- t_{0.975, n-1} s / sqrt(n)`` (s the sample standard deviation over the n
-trials, n = 10 by default). The summary also gives the statistics of the finite
-trials alone, with the number of diverged ones.
+call (:func:`~robolearn.policy_search.trial.step_group`; the course figure set: 6
+configurations x 10 trials x 25 episodes = 1500 episodes per call); then each trial is
+told its own rows. The objective's reward of a row depends only on that row
+(:class:`~robolearn.policy_search.objectives.Objective`), so the numbers are bitwise
+those of evaluating each trial on its own. A local pool (``workers=N``) or a Dask
+cluster (``scheduler=ADDRESS``) splits the round's trials into one group per worker,
+for what does not fit one call; the client process owns the run directories
+(:mod:`~robolearn.policy_search.rundir`) and writes after every iteration, so workers
+need no shared disk.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import pickle
 import time
@@ -56,132 +40,12 @@ from robolearn.errors import ParameterError
 from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.executor import Executor, check_scheduler_address
 from robolearn.policy_search.objectives import as_objective, from_spec
-from robolearn.policy_search.optimizers import SearchMethod, make_method
-from robolearn.policy_search.rundir import (
-    CHECKPOINT,
-    CONFIG,
-    LOG_DIR,
-    RESULTS,
-    SUMMARY,
-    RunDir,
-    load_run,
-)
+from robolearn.policy_search.rundir import RunDir
+from robolearn.policy_search.summary import summarise
+from robolearn.policy_search.trial import Trial, make_trials, step_group, step_payload
 from robolearn.progress import bar
 
-__all__ = ["CHECKPOINT", "CONFIG", "LOG_DIR", "RESULTS", "SUMMARY", "RunConfig", "Trial",
-           "confidence_interval", "load_run", "make_trials", "run_experiment", "run_many",
-           "step_group", "summarise", "trial_seeds"]
-
-
-@dataclass
-class Trial:
-    """The state of one trial between iterations (picklable)."""
-
-    index: int
-    method: SearchMethod
-    divergence_factor: float
-    iteration: int = 0
-    diverged: bool = False
-    nonfinite_at: int | None = None
-    first_mean: float | None = None
-
-
-def trial_seeds(seed: int, trials: int) -> list[np.random.SeedSequence]:
-    """Independent per-trial seed sequences: ``SeedSequence(seed).spawn(trials)``."""
-    return np.random.SeedSequence(int(seed)).spawn(int(trials))
-
-
-def make_trials(cfg: RunConfig, dim: int) -> list[Trial]:
-    hyper = cfg.hyper.to_dict()
-    return [Trial(i, make_method(cfg.method, dim=dim, samples=cfg.samples, mu0=cfg.mu0,
-                                 sigma0=cfg.sigma0, seed=np.random.default_rng(ss), **hyper),
-                  float(cfg.divergence_factor))
-            for i, ss in enumerate(trial_seeds(cfg.seed, cfg.trials))]
-
-
-def step_group(trials: list[Trial], objective: Any) -> tuple[list[Trial], list[dict[str, Any]]]:
-    """Advance every trial by one iteration, all episodes in one batched evaluation.
-
-    The trials may belong to different configurations (each carries its own
-    iteration count and divergence factor). Returns the (mutated) trials and one
-    record per trial. ``objective`` is an objective or a spec (rebuilt and cached in
-    this process).
-    """
-    if isinstance(objective, dict):
-        objective = from_spec(objective)
-    asked: list[np.ndarray | None] = []
-    for t in trials:
-        th = None
-        if t.nonfinite_at is None:  # frozen trials are not evaluated again
-            th = t.method.ask()
-            if not np.isfinite(th).all():
-                t.diverged, t.nonfinite_at = True, t.iteration
-                th = None
-        asked.append(th)
-    live = [a for a in asked if a is not None]
-    if live:
-        rewards, bad = objective.evaluate(np.vstack(live))
-        rewards = np.asarray(rewards, float)
-        bad = np.asarray(bad, bool) | ~np.isfinite(rewards)
-    records = []
-    pos = 0
-    with np.errstate(all="ignore"):  # once for all trials (a context per trial costs)
-        for t, th in zip(trials, asked, strict=True):
-            it = t.iteration
-            t.iteration += 1
-            mu, sigma = t.method.mean.copy(), t.method.sigma.copy()
-            n = t.method.samples
-            if th is None:
-                records.append({"mean_return": math.nan, "returns": np.full(n, np.nan),
-                                "mu": mu, "sigma": sigma, "diverged": True})
-                continue
-            r, b = rewards[pos:pos + n], bad[pos:pos + n]
-            pos += n
-            mean = float(r.mean())
-            if b.any():
-                t.diverged, t.nonfinite_at = True, it
-                mean = math.nan
-                returns = np.where(b, np.nan, r)
-            else:
-                if t.first_mean is None:
-                    t.first_mean = mean
-                floor = t.first_mean - t.divergence_factor * max(abs(t.first_mean), 1.0)
-                if mean < floor:
-                    t.diverged = True
-                t.method.tell(th, r)
-                if not (np.isfinite(t.method.mean).all() and np.isfinite(t.method.sigma).all()):
-                    t.diverged, t.nonfinite_at = True, it + 1
-                returns = r.copy()
-            records.append({"mean_return": mean, "returns": returns, "mu": mu,
-                            "sigma": sigma, "diverged": bool(t.diverged)})
-    return trials, records
-
-
-def _step_task(payload: bytes) -> bytes:
-    """Worker entry point (process pool / Dask): pickled in, pickled out."""
-    trials, objective = pickle.loads(payload)
-    return pickle.dumps(step_group(trials, objective))
-
-
-def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[Any, Any, Any]:
-    """Mean over trials and the Student-t ``level`` interval (lo, hi) along axis 0.
-
-    Works on arrays (trials, ...) and returns arrays; non-finite trials make the
-    result non-finite (divergence is reported, not averaged away).
-    """
-    # scipy.special.stdtrit is what scipy.stats.t.ppf evaluates (same numbers), without
-    # the seconds that importing scipy.stats costs every process
-    from scipy.special import stdtrit
-
-    values = np.asarray(values, float)
-    n = values.shape[0]
-    with np.errstate(all="ignore"):
-        mean = np.mean(values, axis=0)
-        if n < 2:
-            half = np.full_like(mean, np.nan)
-        else:
-            half = stdtrit(n - 1, 0.5 + level / 2) * np.std(values, axis=0, ddof=1) / np.sqrt(n)
-    return mean, mean - half, mean + half
+__all__ = ["run_experiment", "run_many"]
 
 
 @dataclass
@@ -357,7 +221,7 @@ def _loop(runs: list[_Run], executor: Executor | None, callback, desc,
                 parts = [list(a) for a in np.array_split(np.arange(len(trials)), k)]
                 payloads = [pickle.dumps(([trials[i] for i in g], members[0].payload))
                             for g in parts]
-                results = [pickle.loads(b) for b in executor.map(_step_task, payloads)]
+                results = [pickle.loads(b) for b in executor.map(step_payload, payloads)]
                 trials = [t for res in results for t in res[0]]
                 records = [rec for res in results for rec in res[1]]
             pos = 0
@@ -445,66 +309,3 @@ def run_experiment(
                     scheduler=scheduler, worker_timeout=worker_timeout,
                     checkpoint_every=checkpoint_every, callback=cb,
                     desc=desc)[0]
-
-
-def _finite_stats(final: np.ndarray) -> tuple[float, list[float], int]:
-    ok = np.isfinite(final)
-    if not ok.any():
-        return math.nan, [math.nan, math.nan], 0
-    m, lo, hi = confidence_interval(final[ok])
-    return float(m), [float(lo), float(hi)], int(ok.sum())
-
-
-def summarise(
-    config: RunConfig,
-    history: list[list[dict[str, Any]]],
-    trials: list[Trial],
-    objective: Any,
-    elapsed: float,
-) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Summary dict and arrays (trials x iterations [x episodes | x D]) of a run."""
-    n_it, n_tr = len(history), config.trials
-    returns = np.array([[rec[t]["returns"] for rec in history] for t in range(n_tr)])
-    mean_returns = np.array([[rec[t]["mean_return"] for rec in history] for t in range(n_tr)])
-    mus = np.array([[rec[t]["mu"] for rec in history] for t in range(n_tr)])
-    sigmas = np.array([[rec[t]["sigma"] for rec in history] for t in range(n_tr)])
-    final_mu = np.array([t.method.mean for t in trials])
-    final_sigma = np.array([t.method.sigma for t in trials])
-    diverged = np.array([t.diverged for t in trials])
-    finite_mu = np.all(np.isfinite(final_mu), axis=1)
-    mu_return = np.full(n_tr, np.nan)
-    if finite_mu.any():
-        r, b = objective.evaluate(final_mu[finite_mu])
-        mu_return[finite_mu] = np.where(b, np.nan, r)
-    curve, lo, hi = confidence_interval(mean_returns)
-    best = int(np.nanargmax(mu_return)) if np.isfinite(mu_return).any() else 0
-    final = float(curve[-1]) if n_it else math.nan
-    last = mean_returns[:, -1] if n_it else np.full(n_tr, np.nan)
-    f_mean, f_ci, f_n = _finite_stats(last)
-    summary = {
-        "method": config.method,
-        "config": config.to_dict(),
-        "final_mean_return": final,
-        "final_ci95": [float(lo[-1]), float(hi[-1])] if n_it else [math.nan, math.nan],
-        "final_mean_return_finite": f_mean,
-        "final_ci95_finite": f_ci,
-        "finite_trials": f_n,
-        "diverged": bool(diverged.any()),
-        "diverged_trials": int(diverged.sum()),
-        "nonfinite_at": [t.nonfinite_at for t in trials],
-        "wall_seconds": float(elapsed),
-        "episodes": int(n_tr * n_it * config.samples),
-        "iterations_done": n_it,
-        "curve_mean": curve,
-        "curve_ci95_low": lo,
-        "curve_ci95_high": hi,
-        "final_mean_return_per_trial": last,
-        "final_mu_return_per_trial": mu_return,
-        "best_trial": best,
-        "best_theta": final_mu[best],
-        "best_theta_return": float(mu_return[best]),
-        "ci_method": "Student-t 95% interval over trials of the per-trial average return",
-    }
-    arrays = {"returns": returns, "mean_returns": mean_returns, "mu": mus, "sigma": sigmas,
-              "final_mu": final_mu, "final_sigma": final_sigma, "diverged": diverged}
-    return summary, arrays

@@ -33,16 +33,18 @@ from dataclasses import dataclass
 from robolearn import validate
 from robolearn.dmp import COURSE_DMP, DMPParams
 from robolearn.errors import ParameterError
-from robolearn.throw.scoring import DIVERGENCE_PENALTY, worst_finite_cost
 
 __all__ = [
     "COURSE",
+    "DIVERGENCE_BOUND",
     "DIVERGENCE_PENALTY",
     "PHYSICAL",
     "PROFILES",
     "ThrowProfile",
     "get_profile",
+    "worst_finite_cost",
 ]
+
 
 @dataclass(frozen=True)
 class ThrowProfile:
@@ -125,6 +127,27 @@ PHYSICAL = ThrowProfile(
 )
 
 PROFILES: dict[str, ThrowProfile] = {"course": COURSE, "physical": PHYSICAL}
+
+#: A state coordinate (m, rad, m/s, rad/s) or joint torque (N m) of this magnitude counts
+#: as divergence.
+DIVERGENCE_BOUND = 1.0e8
+
+#: Reward of a diverged episode. Finite, so that optimisers can rank it, and below the
+#: reward of every non-diverged episode (see :func:`worst_finite_cost`).
+DIVERGENCE_PENALTY = -1.0e30
+
+
+def worst_finite_cost(profile: ThrowProfile) -> float:
+    """Upper bound of ``torque_cost + distance_cost`` over all non-diverged episodes.
+
+    With ``|u| < B`` per joint and physics step, ``||u||^2 < 2 B^2`` on every control step
+    (the physical profile averages over its substeps), and with the ball inside the bound
+    ``||target - b||^2 < (B + |x_t|)^2 + (B + |z_t|)^2``.
+    """
+    b = DIVERGENCE_BOUND
+    tx, tz = (abs(float(v)) for v in profile.target)
+    return (abs(profile.torque_weight) * profile.n_control_steps * 2.0 * b * b
+            + abs(profile.distance_weight) * ((b + tx) ** 2 + (b + tz) ** 2))
 
 
 def get_profile(profile: str | ThrowProfile = "course", **overrides) -> ThrowProfile:

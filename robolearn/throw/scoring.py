@@ -18,12 +18,15 @@ refuses weights for which that bound is not far above the penalty). Its parts sa
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:  # pragma: no cover
-    from robolearn.throw.profiles import ThrowProfile
+# the bounds belong to the profiles (get_profile checks the weights against them)
+from robolearn.throw.profiles import (
+    DIVERGENCE_BOUND,
+    DIVERGENCE_PENALTY,
+    ThrowProfile,
+    worst_finite_cost,
+)
 
 __all__ = [
     "DIVERGENCE_BOUND",
@@ -36,28 +39,6 @@ __all__ = [
     "torque_cost",
     "worst_finite_cost",
 ]
-
-#: A state coordinate (m, rad, m/s, rad/s) or joint torque (N m) of this magnitude counts
-#: as divergence.
-DIVERGENCE_BOUND = 1.0e8
-
-#: Reward of a diverged episode. Finite, so that optimisers can rank it, and below the
-#: reward of every non-diverged episode (see :func:`worst_finite_cost`).
-DIVERGENCE_PENALTY = -1.0e30
-
-
-def worst_finite_cost(profile: ThrowProfile) -> float:
-    """Upper bound of ``torque_cost + distance_cost`` over all non-diverged episodes.
-
-    With ``|u| < B`` per joint and physics step, ``||u||^2 < 2 B^2`` on every control step
-    (the physical profile averages over its substeps), and with the ball inside the bound
-    ``||target - b||^2 < (B + |x_t|)^2 + (B + |z_t|)^2``.
-    """
-    b = DIVERGENCE_BOUND
-    tx, tz = (abs(float(v)) for v in profile.target)
-    return (abs(profile.torque_weight) * profile.n_control_steps * 2.0 * b * b
-            + abs(profile.distance_weight) * ((b + tx) ** 2 + (b + tz) ** 2))
-
 
 def diverged(segments, expected_time: float) -> np.ndarray:
     """The divergence rule: one flag per episode.

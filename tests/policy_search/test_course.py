@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.experiments import course_facts, run_set
-from robolearn.policy_search.runner import RunConfig, run_experiment
+from robolearn.policy_search.runner import run_experiment
 
 
 def test_throw_runs_are_identical_serial_and_pool():

@@ -13,10 +13,12 @@ import pytest
 from robolearn.cli import main
 from robolearn.errors import ParameterError
 from robolearn.policy_search import distribution as dist
+from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.gradients import baseline_values, likelihood_ratio_gradient
 from robolearn.policy_search.objectives import Quadratic
 from robolearn.policy_search.optimizers import make_method
-from robolearn.policy_search.runner import RunConfig, confidence_interval, run_experiment
+from robolearn.policy_search.runner import run_experiment
+from robolearn.stats import confidence_interval
 
 RNG = np.random.default_rng(12345)
 MU = RNG.normal(size=4)
