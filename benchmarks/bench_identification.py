@@ -54,15 +54,15 @@ def _measure(model: str, n: int) -> list[dict]:
 
 def _panda_study(n: int) -> list[dict]:
     from robolearn.identification import OLS
-    from robolearn.simulate import simulate
+    from robolearn.simulate import SimulationConfig, simulate
 
     model = "menagerie/panda_nohand"
     reg = TorqueRegressor(model)
-    ds = simulate(model, n, seed=0)
+    ds = simulate(model, SimulationConfig(n, seed=0))
     OLS(model).fit(ds.X[:200], ds.u[:200])  # warm-up: cvxpy import, first compile
 
     def study():
-        data = simulate(model, n, seed=0)
+        data = simulate(model, SimulationConfig(n, seed=0))
         return OLS(model).fit(data.X, data.u)
 
     def pinocchio_regressor():

@@ -15,7 +15,7 @@ import numpy as np
 
 from benchmarks._timing import best_time, row
 from robolearn.mjcf import compile_spec
-from robolearn.simulate import point_to_point_reference, set_gains, tracking_spec
+from robolearn.simulate import SimulationConfig, point_to_point_reference, set_gains, tracking_spec
 from robolearn.spinbot import simulate_spinbot, spinbot_spec
 from robolearn.spinbot.model import WORKSPACE
 
@@ -43,7 +43,7 @@ def _measure(n: int, integrator: str) -> list[dict]:
 
     t_loop = best_time(loop, 2)
     t_roll = best_time(bare_rollout, 3)
-    t_gen = best_time(lambda: simulate_spinbot(n, seed=0, integrator=integrator), 3)
+    t_gen = best_time(lambda: simulate_spinbot(SimulationConfig(n, seed=0, integrator=integrator)), 3)
     case = f"{n} samples, {integrator}"
     return [
         row("spinbot generation", case, n / t_gen, "samples/s", "mj_step loop",

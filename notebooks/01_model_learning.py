@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from robolearn.simulate import Noise
+from robolearn.simulate import Noise, SimulationConfig
 from robolearn.spinbot import (
     closed_form_torques,
     fit_sheet_model,
@@ -75,10 +75,10 @@ print("closed form", closed_form_torques(q, dq, ddq))
 # %%
 TRUTH = {"m1": 0.5, "m2": 1.5, "g": 9.81}
 datasets = {
-    "noise-free": simulate_spinbot(N, seed=1),
-    "torque noise (0.2)": simulate_spinbot(N, seed=1, noise=Noise(u=0.2)),
+    "noise-free": simulate_spinbot(SimulationConfig(N, seed=1)),
+    "torque noise (0.2)": simulate_spinbot(SimulationConfig(N, seed=1, noise=Noise(u=0.2))),
     "rig noise (q, dq, ddq 0.5, u)": simulate_spinbot(
-        N, seed=1, noise=Noise(q=1e-4, dq=1e-2, ddq=0.5, u=0.2)),
+        SimulationConfig(N, seed=1, noise=Noise(q=1e-4, dq=1e-2, ddq=0.5, u=0.2))),
 }
 fits = {name: fit_sheet_model(ds) for name, ds in datasets.items()}
 covers = {}
@@ -114,7 +114,7 @@ print("rig-noise fit: g =", round(float(fit_noisy.physical["g"]), 2), "m/s^2, co
 # ## Friction: the sheet's model no longer fits
 
 # %%
-rough = simulate_spinbot(N, seed=1, viscous=1.0, coulomb=0.5)
+rough = simulate_spinbot(SimulationConfig(N, seed=1, viscous=1.0, coulomb=0.5))
 fit_rough = fit_sheet_model(rough)
 print("nMSE with friction:", fit_rough.nmse, "warnings:", fit_rough.warnings)
 

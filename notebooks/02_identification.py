@@ -39,7 +39,7 @@ from robolearn.identification import (
 )
 from robolearn.identification.excitation import optimize_excitation, track
 from robolearn.identification.study import plot_study, sample_size_study
-from robolearn.simulate import Noise, simulate
+from robolearn.simulate import Noise, SimulationConfig, simulate
 
 QUICK = os.environ.get("ROBOLEARN_QUICK") == "1"
 OUT = Path(os.environ.get("ROBOLEARN_OUT", "notebook_output")) / "02_identification"
@@ -77,8 +77,8 @@ for model in ("spinbot", "pend2d"):
 
 # %%
 friction = {"viscous": 0.5, "coulomb": 0.3}
-train = simulate("pend2d", N, seed=1, noise=Noise(u=0.05), **friction)
-test = simulate("pend2d", 1000, seed=2, **friction)
+train = simulate("pend2d", SimulationConfig(N, seed=1, noise=Noise(u=0.05), **friction))
+test = simulate("pend2d", SimulationConfig(1000, seed=2, **friction))
 estimators = {
     "OLS": OLS("pend2d"),
     "WLS": WLS("pend2d"),

@@ -12,7 +12,7 @@ import pytest
 from robolearn.cli import main
 from robolearn.errors import ModelError, ParameterError, SimulationError
 from robolearn.mjcf import compile_spec
-from robolearn.simulate import RANGE_MARGIN, simulate, tracking_spec
+from robolearn.simulate import RANGE_MARGIN, SimulationConfig, simulate, tracking_spec
 from robolearn.spinbot import simulate_spinbot
 
 
@@ -54,7 +54,7 @@ def inverse_dynamics(xml: str, ds) -> np.ndarray:
 def test_light_long_chains_stay_stable_and_exact(n, kind):
     """Chains that used to explode (|dq| 1e7 from sample 3) track and satisfy the dynamics."""
     xml = chain_xml(n, kind=kind)
-    ds = simulate(spec_of(xml), 1000, seed=0)
+    ds = simulate(spec_of(xml), SimulationConfig(1000, seed=0))
     assert ds.n_samples == 1000 and np.abs(ds.dq).max() < 50 and np.abs(ds.ddq).max() < 1e3
     tau = inverse_dynamics(xml, ds)
     np.testing.assert_allclose(ds.u, tau, atol=1e-9 * (1 + np.abs(tau).max()))
@@ -64,20 +64,20 @@ def test_light_long_chains_stay_stable_and_exact(n, kind):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_spinbot_at_low_rates_is_stable(rate, seed):
     """--rate 5 used to give |q3| 1.8e21; the gains now adapt to the rate."""
-    ds = simulate_spinbot(300, rate=rate, seed=seed)
+    ds = simulate_spinbot(SimulationConfig(300, rate=rate, seed=seed))
     assert np.all(np.abs(ds.q) < 10) and np.abs(ds.ddq).max() < 1e3
     assert ds.rate == rate
 
 
 def test_a_rate_below_two_samples_per_movement_is_refused():
     with pytest.raises(ParameterError, match=r"^rate: 1 Hz samples the shortest movement \(0.4 s\) 0.4"):
-        simulate_spinbot(300, rate=1.0)
+        simulate_spinbot(SimulationConfig(300, rate=1.0))
 
 
 def test_unstable_gains_are_refused_with_the_reason(capfd, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(SimulationError, match="simulation diverged: .*at 500 Hz"):
-        simulate(spec_of(chain_xml(5)), 500, kp=1e7, kd=0.0)
+        simulate(spec_of(chain_xml(5)), SimulationConfig(500, kp=1e7, kd=0.0))
     assert "unstable" not in capfd.readouterr().err and not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
@@ -103,14 +103,14 @@ LIMITED = 'range="-1.5 1.5" limited="true"'
 def test_limit_samples_are_dropped_and_counted_or_kept_and_flagged():
     # A limit margin of 1 rad makes the limit act inside the target box.
     xml = chain_xml(3, length=0.3, joint=f'{LIMITED} margin="1.0"')
-    ds = simulate(spec_of(xml), 1500, seed=1)
+    ds = simulate(spec_of(xml), SimulationConfig(1500, seed=1))
     meta = ds.metadata
     assert meta["constraint_samples"] > 0 and meta["dropped_samples"] == meta["constraint_samples"]
     assert ds.n_samples == 1500 - meta["dropped_samples"] and meta["constraint_contaminated"] is False
     # What remains is exactly rigid-body dynamics.
     plain = xml.replace(' margin="1.0"', "")
     np.testing.assert_allclose(ds.u, inverse_dynamics(plain, ds), atol=1e-9)
-    kept = simulate(spec_of(xml), 1500, seed=1, constraints="keep")
+    kept = simulate(spec_of(xml), SimulationConfig(1500, seed=1, constraints="keep"))
     assert kept.n_samples == 1500 and kept.metadata["constraint_contaminated"] is True
     assert kept.metadata["constraints"] == "kept"
     # The kept samples carry their constraint force: u + force is rigid-body dynamics.
@@ -123,27 +123,28 @@ def test_limit_samples_are_dropped_and_counted_or_kept_and_flagged():
 def test_contacts_are_off_by_default_and_said_so():
     ground = '<geom type="plane" size="5 5 .1" pos="0 0 0.35"/>'
     xml = chain_xml(3, length=0.3, world=ground)
-    ds = simulate(spec_of(xml), 500, seed=1)
+    ds = simulate(spec_of(xml), SimulationConfig(500, seed=1))
     assert ds.metadata["contact"] == "disabled" and ds.metadata["constraint_samples"] == 0
     with pytest.raises(SimulationError, match="500 of 500 samples have an active"):
-        simulate(spec_of(xml), 500, seed=1, contact=True)
-    kept = simulate(spec_of(xml), 500, seed=1, contact=True, constraints="keep")
+        simulate(spec_of(xml), SimulationConfig(500, seed=1, contact=True))
+    kept = simulate(spec_of(xml), SimulationConfig(500, seed=1, contact=True, constraints="keep"))
     assert kept.metadata["contact"] == "enabled" and kept.metadata["constraint_contaminated"]
 
 
 def test_an_always_active_equality_needs_the_opt_in():
     xml = chain_xml(3, extra='<equality><joint joint1="j1" joint2="j0"/></equality>')
     with pytest.raises(SimulationError, match="keep them with constraints='keep'"):
-        simulate(spec_of(xml), 200)
-    assert simulate(spec_of(xml), 200, constraints="keep").metadata["constraint_samples"] == 200
+        simulate(spec_of(xml), SimulationConfig(200))
+    kept = simulate(spec_of(xml), SimulationConfig(200, constraints="keep"))
+    assert kept.metadata["constraint_samples"] == 200
 
 
 def test_targets_keep_a_margin_inside_the_joint_ranges():
     xml = chain_xml(2, joint=LIMITED)
-    ds = simulate(spec_of(xml), 2000, seed=3)
+    ds = simulate(spec_of(xml), SimulationConfig(2000, seed=3))
     assert np.abs(ds.q).max() < 1.5 * (1 - 2 * RANGE_MARGIN)
     with pytest.raises(ParameterError, match="joint j0: targets .* leave its range"):
-        simulate(spec_of(xml), 100, workspace=[[-1.45, 1.0], [-1, 1]])
+        simulate(spec_of(xml), SimulationConfig(100, workspace=[[-1.45, 1.0], [-1, 1]]))
 
 
 def test_friction_flags_add_to_what_the_file_declares():
@@ -151,7 +152,7 @@ def test_friction_flags_add_to_what_the_file_declares():
     model = compile_spec(tracking_spec(spec_of(xml), viscous=[0.2, 0.0], coulomb=0.05))
     np.testing.assert_allclose(model.dof_damping, [0.5, 0.3])
     np.testing.assert_allclose(model.dof_frictionloss, [0.15, 0.15])
-    ds = simulate(spec_of(xml), 100, viscous=0.2)
+    ds = simulate(spec_of(xml), SimulationConfig(100, viscous=0.2))
     assert ds.metadata["viscous_added"] == [0.2, 0.2] and ds.metadata["coulomb_added"] == [0.0, 0.0]
 
 
@@ -161,20 +162,20 @@ def test_the_files_torque_limits_bound_the_controller():
     xml = chain_xml(2, mass=0.5, length=0.3, motor=motors)
     model = compile_spec(tracking_spec(spec_of(xml)))
     np.testing.assert_allclose(model.jnt_actfrcrange, [[-0.02, 0.02], [-1.0, 1.0]])
-    ds = simulate(spec_of(xml), 500, seed=0)
+    ds = simulate(spec_of(xml), SimulationConfig(500, seed=0))
     assert np.abs(ds.u[:, 0]).max() <= 0.02 + 1e-12
     assert ds.metadata["torque_saturated_samples"] > 0
 
 
 def test_a_run_beyond_the_machines_memory_is_refused_before_allocating():
     with pytest.raises(ParameterError, match=r"^samples: 10000000000000 samples need about .* GiB"):
-        simulate("spinbot", 10**13)
+        simulate("spinbot", SimulationConfig(10**13))
 
 
 @pytest.mark.parametrize("seed", [-1, 1.5, True])
 def test_bad_seeds_are_refused(seed):
     with pytest.raises(ParameterError, match="^seed"):
-        simulate("spinbot", 10, seed=seed)
+        simulate("spinbot", SimulationConfig(10, seed=seed))
 
 
 # --- model errors: one line naming the file ------------------------------------------------------
@@ -199,7 +200,7 @@ def test_model_errors_are_one_line_naming_the_file(tmp_path, capfd, xml, needle)
     path = tmp_path / "m.xml"
     path.write_text(xml)
     with pytest.raises(ModelError) as info:
-        simulate(str(path), 10)
+        simulate(str(path), SimulationConfig(10))
     message = str(info.value)
     assert message.startswith(str(path)) and needle in message and "\n" not in message
     assert main(["simulate", "--model", str(path), "--samples", "10", "--out",
@@ -336,7 +337,7 @@ def test_servo_ranges_of_the_file_bound_targets_speeds_and_forces():
     np.testing.assert_array_equal(limits["position"][0], [-0.5, 0.5])
     np.testing.assert_array_equal(limits["velocity"][1], [-0.2, 0.2])
     np.testing.assert_array_equal(limits["torque"], [[-3, 3], [-np.inf, np.inf]])
-    ds = simulate(spec_of(xml), 3000, seed=2)
+    ds = simulate(spec_of(xml), SimulationConfig(3000, seed=2))
     assert np.abs(ds.q[:, 0]).max() < 0.5 * 0.6 + 0.05
     # The reference respects the speed limit (the tracking itself lags a little).
     from robolearn.simulate import point_to_point_reference
@@ -349,7 +350,7 @@ def test_servo_ranges_of_the_file_bound_targets_speeds_and_forces():
     assert np.abs(free[:, 1]).max() > 1.0
     assert np.abs(ds.u[:, 0]).max() <= 3 + 1e-12
     with pytest.raises(ParameterError, match="joint j0: targets"):
-        simulate(spec_of(xml), 100, workspace=[[-0.6, 0.6], [-1, 1]])
+        simulate(spec_of(xml), SimulationConfig(100, workspace=[[-0.6, 0.6], [-1, 1]]))
 
 
 def test_references_are_slowed_down_to_fit_the_force_limits():
@@ -359,15 +360,16 @@ def test_references_are_slowed_down_to_fit_the_force_limits():
               '<position joint="j1" kp="100" forcerange="-150 150"/></actuator>')
     xml = chain_xml(2, mass=2.0, length=0.4, joint='damping="200" armature="1" range="-6 6"',
                     motor=servos)
-    ds = simulate(spec_of(xml), 2000, seed=2)
+    ds = simulate(spec_of(xml), SimulationConfig(2000, seed=2))
     assert ds.metadata["torque_saturated_samples"] == 0
     assert np.abs(ds.u).max() < 150
-    from robolearn import simulate as sim
+    from robolearn.simulate import references as sim
 
     monkey = sim.TORQUE_ROUNDS
     try:
         sim.TORQUE_ROUNDS = 0  # the reference as drawn, ignoring the limit
-        assert simulate(spec_of(xml), 2000, seed=2).metadata["torque_saturated_samples"] > 500
+        drawn = simulate(spec_of(xml), SimulationConfig(2000, seed=2))
+        assert drawn.metadata["torque_saturated_samples"] > 500
     finally:
         sim.TORQUE_ROUNDS = monkey
 
@@ -375,4 +377,4 @@ def test_references_are_slowed_down_to_fit_the_force_limits():
 def test_damping_too_stiff_for_the_rate_is_refused_with_the_rate_that_works():
     xml = chain_xml(2, mass=2.0, length=0.4, joint='damping="200"')
     with pytest.raises(ParameterError, match=r"^rate: the model's joint damping .* use a rate >= \d+ Hz"):
-        simulate(spec_of(xml), 200)
+        simulate(spec_of(xml), SimulationConfig(200))

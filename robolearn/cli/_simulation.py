@@ -100,22 +100,23 @@ def check_output(args: argparse.Namespace) -> str:
     return fmt
 
 
-def simulation_kwargs(args: argparse.Namespace) -> dict:
-    """Keyword arguments of :func:`robolearn.simulate.simulate` from the parsed options."""
-    from robolearn.simulate import Noise
+def simulation_config(args: argparse.Namespace):
+    """The :class:`robolearn.simulate.SimulationConfig` of the parsed options."""
+    from robolearn.simulate import Noise, SimulationConfig
 
-    return {
-        "rate": args.rate,
-        "seed": args.seed,
-        "noise": Noise(args.noise_q, args.noise_dq, args.noise_ddq, args.noise_u),
-        "viscous": args.viscous,
-        "coulomb": args.coulomb,
-        "estimate_derivatives": args.estimate_derivatives,
-        "savgol_window": args.savgol_window,
-        "integrator": args.integrator,
-        "contact": args.contact,
-        "constraints": "keep" if args.keep_constrained else "drop",
-    }
+    return SimulationConfig(
+        args.samples,
+        rate=args.rate,
+        seed=args.seed,
+        noise=Noise(args.noise_q, args.noise_dq, args.noise_ddq, args.noise_u),
+        viscous=args.viscous,
+        coulomb=args.coulomb,
+        estimate_derivatives=args.estimate_derivatives,
+        savgol_window=args.savgol_window,
+        integrator=args.integrator,
+        contact=args.contact,
+        constraints="keep" if args.keep_constrained else "drop",
+    )
 
 
 def write_and_report(ds: TorqueDataset, args: argparse.Namespace, what: str, **extra) -> int:

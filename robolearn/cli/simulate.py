@@ -6,7 +6,7 @@ from robolearn.cli import add_common, examples, subparser
 from robolearn.cli._simulation import (
     add_simulation_options,
     check_output,
-    simulation_kwargs,
+    simulation_config,
     write_and_report,
 )
 
@@ -33,5 +33,5 @@ def run(args) -> int:
     from robolearn.simulate import simulate
 
     check_output(args)
-    ds = simulate(args.model, args.samples, **simulation_kwargs(args))
+    ds = simulate(args.model, simulation_config(args))
     return write_and_report(ds, args, args.model, model=args.model)

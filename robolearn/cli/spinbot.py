@@ -12,7 +12,7 @@ from robolearn.cli import add_common, examples, subparser
 from robolearn.cli._simulation import (
     add_simulation_options,
     check_output,
-    simulation_kwargs,
+    simulation_config,
     write_and_report,
 )
 from robolearn.errors import ParameterError
@@ -23,8 +23,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from robolearn.spinbot import simulate_spinbot
 
     check_output(args)
-    ds = simulate_spinbot(args.samples, m1=args.m1, m2=args.m2, g=args.g,
-                          **simulation_kwargs(args))
+    ds = simulate_spinbot(simulation_config(args), m1=args.m1, m2=args.m2, g=args.g)
     return write_and_report(ds, args, "the Spinbot", m1=args.m1, m2=args.m2, g=args.g)
 
 

@@ -19,7 +19,7 @@ from robolearn.identification.estimators import (
 )
 from robolearn.identification.study import STUDY_NOISE, plot_study, sample_size_study
 from robolearn.report import Options, Part
-from robolearn.simulate import Noise
+from robolearn.simulate import Noise, SimulationConfig
 
 TITLE = "Model learning: regressor identification"
 
@@ -134,9 +134,9 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
         split = int(0.7 * ds.n_samples)
         sets["course data"] = (ds.subset(slice(0, split)), ds.subset(slice(split, None)))
     for i, (name, kwargs) in enumerate(_cases(quick).items()):
-        train = simulate_spinbot(n, seed=seed + 1 + i, **kwargs)
+        train = simulate_spinbot(SimulationConfig(n, seed=seed + 1 + i, **kwargs))
         clean = {k: v for k, v in kwargs.items() if k != "noise"}
-        test = simulate_spinbot(2000, seed=seed + 101 + i, **clean)
+        test = simulate_spinbot(SimulationConfig(2000, seed=seed + 101 + i, **clean))
         sets[f"simulated, {name}"] = (train, test)
     results = {name: _fit_all(train, test, quick, seed) for name, (train, test) in sets.items()}
     course_fix = {}

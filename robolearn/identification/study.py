@@ -29,7 +29,7 @@ from robolearn.identification.estimators import ESTIMATORS, IdentifiabilityWarni
 from robolearn.identification.excitation import ExcitationResult, optimize_excitation, track
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.progress import progress
-from robolearn.simulate import Noise, simulate
+from robolearn.simulate import Noise, SimulationConfig, simulate
 
 DESIGNS = ("random", "excitation")
 #: Default measurement noise of the study (std per channel group).
@@ -133,7 +133,7 @@ def sample_size_study(
     reg = TorqueRegressor(model)
     if excitation is None:
         excitation = optimize_excitation(reg, seed=seed, **(excitation_options or {}))
-    test = simulate(model, int(n_test), rate=rate, seed=seed + 10_000)
+    test = simulate(model, SimulationConfig(int(n_test), rate=rate, seed=seed + 10_000))
     # the study reads errors, not verdicts: skip the plausibility SDP of every fit
     est0 = ESTIMATORS[estimator](model, check_plausibility=False).fit(test.X, test.u)
     truth = est0.base_.project(reg.true_parameters())
@@ -144,7 +144,7 @@ def sample_size_study(
     n_max = max(counts)
     for r in progress(range(int(repeats)), desc="excitation study repeats"):
         sets = {
-            "random": simulate(model, n_max, rate=rate, seed=seed + 1 + r, noise=noise),
+            "random": simulate(model, SimulationConfig(n_max, rate=rate, seed=seed + 1 + r, noise=noise)),
             "excitation": track(model, excitation.trajectory, n_max, rate=rate,
                                 seed=seed + 1000 + r, noise=noise),
         }

@@ -19,7 +19,7 @@ def part(out_dir: Path, options: Options) -> Part:
     ``options.seed + i``; Figure 1 (measured vs predicted, training and held-out
     last 30%) is drawn for the course data and the noisy simulation.
     """
-    from robolearn.simulate import Noise
+    from robolearn.simulate import Noise, SimulationConfig
     from robolearn.spinbot import fit_sheet_model, load_dataset, simulate_spinbot
     from robolearn.spinbot.evaluate import evaluate
 
@@ -36,7 +36,7 @@ def part(out_dir: Path, options: Options) -> Part:
     if options.course_data:
         sets["course data"] = load_dataset(options.course_data)
     for i, (name, kwargs) in enumerate(cases.items()):
-        sets[f"simulated, {name}"] = simulate_spinbot(n, seed=options.seed + i, **kwargs)
+        sets[f"simulated, {name}"] = simulate_spinbot(SimulationConfig(n, seed=options.seed + i, **kwargs))
     rows, numbers, blocks = [], {}, []
     for name, ds in sets.items():
         fit = fit_sheet_model(ds)

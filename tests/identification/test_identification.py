@@ -299,11 +299,11 @@ def test_excitation_beats_random_data_on_parameter_error(pend2d_excitation):
 
 def test_hybrid_beats_parametric_models_with_friction_on_10k_samples():
     from robolearn.identification import HybridGP, nmse
-    from robolearn.simulate import Noise, simulate
+    from robolearn.simulate import Noise, SimulationConfig, simulate
 
     friction = {"viscous": 0.5, "coulomb": 0.3}
-    train = simulate("pend2d", 10_000, seed=1, noise=Noise(u=0.05), **friction)
-    test = simulate("pend2d", 2000, seed=2, **friction)  # a different held-out trajectory
+    train = simulate("pend2d", SimulationConfig(10_000, seed=1, noise=Noise(u=0.05), **friction))
+    test = simulate("pend2d", SimulationConfig(2000, seed=2, **friction))  # another held-out trajectory
     hybrid = HybridGP("pend2d", n_subset=300, n_inducing=500).fit(train.X, train.u)
     assert hybrid.inducing_.shape == (500, 6)  # sparse predictor over all 10k samples
     score = nmse(test.u, hybrid.predict(test.X))

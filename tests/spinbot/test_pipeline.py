@@ -9,7 +9,7 @@ import pytest
 
 from robolearn.cli import main
 from robolearn.errors import ParameterError
-from robolearn.simulate import Noise, min_jerk, point_to_point_reference, simulate
+from robolearn.simulate import Noise, SimulationConfig, min_jerk, point_to_point_reference, simulate
 from robolearn.spinbot import (
     closed_form_torques,
     fit_sheet_model,
@@ -21,12 +21,12 @@ from robolearn.spinbot.model import WORKSPACE
 
 @pytest.fixture(scope="module")
 def clean():
-    return simulate_spinbot(2000, seed=11, m1=0.7, m2=1.3, g=9.5)
+    return simulate_spinbot(SimulationConfig(2000, seed=11), m1=0.7, m2=1.3, g=9.5)
 
 
 @pytest.mark.parametrize("integrator", ["RK4", "Euler"])
 def test_noise_free_data_satisfy_the_closed_form(integrator):
-    ds = simulate_spinbot(3000, seed=2, integrator=integrator)
+    ds = simulate_spinbot(SimulationConfig(3000, seed=2, integrator=integrator))
     cf = closed_form_torques(ds.q, ds.dq, ds.ddq)
     assert np.max(np.abs(cf - ds.u)) <= 1e-9 * max(1.0, np.max(np.abs(ds.u)))
     # Real movement happened on every joint, inside the generous joint ranges.
@@ -43,7 +43,7 @@ def test_u_is_pd_plus_gravity_compensation_tracking(clean):
 
 
 def test_same_seed_same_data_other_seed_other_data():
-    a, b, c = (simulate_spinbot(300, seed=s) for s in (5, 5, 6))
+    a, b, c = (simulate_spinbot(SimulationConfig(300, seed=s)) for s in (5, 5, 6))
     np.testing.assert_array_equal(a.u, b.u)
     assert not np.allclose(a.u, c.u)
 
@@ -72,7 +72,7 @@ def test_confidence_intervals_cover_the_truth_over_seeds():
     hits = {k: 0 for k in truth}
     seeds = range(20)
     for seed in seeds:
-        ds = simulate_spinbot(400, seed=seed, noise=Noise(u=0.5))
+        ds = simulate_spinbot(SimulationConfig(400, seed=seed, noise=Noise(u=0.5)))
         ci = fit_sheet_model(ds).confidence_intervals()
         for k, v in truth.items():
             hits[k] += ci[k][0] <= v <= ci[k][1]
@@ -89,15 +89,15 @@ def test_course_data_reproduces_the_known_result(course_data_path):
 
 
 def test_friction_breaks_the_sheet_model():
-    clean = fit_sheet_model(simulate_spinbot(2000, seed=3))
-    rough = fit_sheet_model(simulate_spinbot(2000, seed=3, viscous=2.0, coulomb=1.0))
+    clean = fit_sheet_model(simulate_spinbot(SimulationConfig(2000, seed=3)))
+    rough = fit_sheet_model(simulate_spinbot(SimulationConfig(2000, seed=3, viscous=2.0, coulomb=1.0)))
     assert np.all(clean.nmse < 1e-12)
     assert np.max(rough.nmse) > 1e-3
 
 
 def test_estimated_derivatives_track_the_true_ones():
-    true = simulate_spinbot(3000, seed=4)
-    est = simulate_spinbot(3000, seed=4, noise=Noise(q=1e-5), estimate_derivatives=True)
+    true = simulate_spinbot(SimulationConfig(3000, seed=4))
+    est = simulate_spinbot(SimulationConfig(3000, seed=4, noise=Noise(q=1e-5), estimate_derivatives=True))
     inner = slice(20, -20)
     scale = np.std(true.dq, axis=0)
     assert np.all(np.sqrt(np.mean((est.dq - true.dq)[inner] ** 2, axis=0)) < 0.05 * scale)
@@ -105,15 +105,15 @@ def test_estimated_derivatives_track_the_true_ones():
 
 def test_generic_simulator_validates_its_arguments():
     with pytest.raises(ParameterError, match="^samples"):
-        simulate("spinbot", 1)
+        simulate("spinbot", SimulationConfig(1))
     with pytest.raises(ParameterError, match="^workspace"):
-        simulate("spinbot", 10, workspace=[[0, 1]])
+        simulate("spinbot", SimulationConfig(10, workspace=[[0, 1]]))
     with pytest.raises(ParameterError, match="^noise u"):
         Noise(u=-1)
     with pytest.raises(ParameterError, match="^integrator"):
-        simulate("spinbot", 10, integrator="RK45")
+        simulate("spinbot", SimulationConfig(10, integrator="RK45"))
     with pytest.raises(ParameterError, match="^savgol_window"):
-        simulate("spinbot", 10, estimate_derivatives=True, savgol_window=20)
+        simulate("spinbot", SimulationConfig(10, estimate_derivatives=True, savgol_window=20))
 
 
 # --- CLI -------------------------------------------------------------------------------------
@@ -197,6 +197,6 @@ def test_generic_simulator_uses_the_models_workspace():
     from robolearn.simulate import default_workspace
 
     np.testing.assert_array_equal(default_workspace(compile_spec(load_spec("spinbot"))), WORKSPACE)
-    ds = simulate("spinbot", 1500, viscous=0.3, coulomb=0.5, seed=2)
+    ds = simulate("spinbot", SimulationConfig(1500, viscous=0.3, coulomb=0.5, seed=2))
     assert np.all(ds.q[:, 2] > 0.25) and np.all(np.isfinite(ds.ddq))
     assert np.max(np.abs(ds.ddq)) < 200

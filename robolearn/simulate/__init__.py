@@ -1,0 +1,101 @@
+"""Torque data sets from simulated tracking, for any MJCF chain of hinge/slide joints.
+
+The robot follows random point-to-point movements: minimum-jerk segments
+between random targets inside a workspace box. A PD controller with gravity
+compensation tracks them, realised natively in MuJoCo so that the whole data
+set is one :func:`mujoco.rollout` call with precomputed controls:
+
+- one ``position`` actuator (gain ``kp``) and one ``velocity`` actuator (gain
+  ``kd``) per joint, whose controls are the reference position and velocity,
+  so the applied force is ``kp (q_ref - q) + kd (dq_ref - dq)``;
+- ``gravcomp = 1`` on every body with ``actuatorgravcomp`` on every joint, so
+  the gravity-compensation force is part of the actuator force.
+
+Each sample records the state before a step, the force applied during it
+(``qfrc_actuator``, read by ``jointactuatorfrc`` sensors) and the acceleration
+it produced (``qacc`` of ``mj_forward`` at that pre-step state). Noise-free
+samples therefore satisfy the rigid-body inverse dynamics to solver precision.
+With the (explicit) Euler integrator ``qacc = (dq_next - dq) / dt`` exactly.
+RK4's final ``qacc`` belongs to an intermediate stage, so a second, batched,
+one-step explicit-Euler rollout from every pre-step state recovers it natively
+the same way.
+
+The data are honest about what the rigid-body model can explain:
+
+- the targets stay inside the joint ranges and position-servo ``ctrlrange`` (with
+  :data:`RANGE_MARGIN`), the reference speed inside velocity-servo ``ctrlrange``, and
+  movements are slowed down until their inverse dynamics fit the declared force
+  limits, which also bound the controller (:func:`declared_limits`);
+- contacts are disabled unless asked for; samples in which a joint limit, an
+  equality constraint or a contact acts are found by re-evaluating each state with
+  those constraints off (one more batched rollout, skipped when no constraint row
+  can exist) and dropped, or kept with their constraint force on request; the data
+  set's ``metadata`` counts them (:func:`record`, :func:`simulate`);
+- default gains are lowered where the closed loop would be too stiff for the
+  explicit integrator at the rate, and a run that still diverges is a
+  :class:`~robolearn.errors.SimulationError`, never a file.
+
+The package, one concept per module:
+
+- :mod:`~robolearn.simulate.config` - :class:`SimulationConfig`, the options of a run;
+- :mod:`~robolearn.simulate.noise` - :class:`Noise` on the recorded channels;
+- :mod:`~robolearn.simulate.references` - minimum-jerk point-to-point references;
+- :mod:`~robolearn.simulate.workspace` - the box the targets are drawn in;
+- :mod:`~robolearn.simulate.rig` - the PD + gravity-compensation rig and the file's limits;
+- :mod:`~robolearn.simulate.gains` - default gains, stable at the rate;
+- :mod:`~robolearn.simulate.recording` - one rollout, classified samples, the data set;
+- :mod:`~robolearn.simulate.tracking` - :func:`simulate`, all of it in one call.
+
+The names below are loaded on first use (PEP 562), so ``import robolearn.simulate``
+does not pay for MuJoCo or SciPy.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_WHERE = {
+    "CONSTRAINT_MODES": "config",
+    "MIN_SEGMENT_SAMPLES": "config",
+    "SimulationConfig": "config",
+    "check_seed": "config",
+    "per_joint": "config",
+    "Noise": "noise",
+    "TORQUE_HEADROOM": "references",
+    "TORQUE_ROUNDS": "references",
+    "inverse_dynamics": "references",
+    "min_jerk": "references",
+    "point_to_point_reference": "references",
+    "RANGE_MARGIN": "workspace",
+    "WORKSPACE_NUMERIC": "workspace",
+    "check_workspace": "workspace",
+    "default_workspace": "workspace",
+    "declared_limits": "rig",
+    "rig": "rig",
+    "set_gains": "rig",
+    "tracking_spec": "rig",
+    "DAMPING_STEP": "gains",
+    "STABLE_STEP": "gains",
+    "default_gains": "gains",
+    "CHUNK": "recording",
+    "CONSTRAINT_TOL": "recording",
+    "Recording": "recording",
+    "as_dataset": "recording",
+    "constraint_forces": "recording",
+    "record": "recording",
+    "simulate": "tracking",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,0 +1,144 @@
+"""The options of a simulation run, checked once: :class:`SimulationConfig`."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robolearn import validate
+from robolearn.errors import ParameterError
+from robolearn.simulate.noise import Noise
+
+CONSTRAINT_MODES = ("drop", "keep")
+#: Fewest samples per movement segment: below it the reference jumps between samples
+#: and no sampled controller can follow it.
+MIN_SEGMENT_SAMPLES = 2
+
+
+def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = False) -> np.ndarray:
+    """``value`` (one number, or one per joint) as an array of ``n`` finite values ``>= minimum``
+    (``> minimum`` with ``strict``)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or arr.size not in (1, n):
+        raise ParameterError(name, f"needs one value or one per joint ({n}), got {arr.tolist()}")
+    arr = np.broadcast_to(arr.reshape(-1), (n,)).copy()
+    bad = ~np.isfinite(arr) | (arr <= minimum if strict else arr < minimum)
+    if bad.any():
+        op = ">" if strict else ">="
+        raise ParameterError(name, f"must be finite and {op} {minimum}, got {arr.tolist()}")
+    return arr
+
+
+def check_seed(seed) -> int | np.random.Generator:
+    """A seed must be a non-negative integer or a :class:`numpy.random.Generator`."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ParameterError("seed", f"must be an integer >= 0 or a numpy Generator, got {seed!r}")
+    return int(seed)
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Everything :func:`robolearn.simulate.simulate` needs besides the model.
+
+    The options that do not depend on the model are checked here, once, when the
+    config is made (a :class:`~robolearn.errors.ParameterError` naming the option);
+    per-joint values and the workspace are checked against the model by ``simulate``.
+    Derive a variant with :func:`dataclasses.replace`.
+
+    Attributes
+    ----------
+    samples
+        Number of samples simulated (one per control period, an integer >= 2);
+        samples dropped for constraints (see ``constraints``) are not replaced.
+    rate
+        Control and sample rate in Hz (the physics time step is ``1 / rate``).
+    seed
+        Seed (an integer >= 0) or generator for the targets, segment durations and noise.
+    workspace
+        Per-joint ``[low, high]`` target bounds, shape (n, 2); default
+        :func:`~robolearn.simulate.default_workspace`. It must keep a
+        :data:`~robolearn.simulate.RANGE_MARGIN` from the ends of every limited
+        joint's range.
+    kp, kd
+        PD gains per joint (scalars broadcast); default
+        :func:`~robolearn.simulate.default_gains` (lowered, where needed, to stay
+        stable at ``rate``).
+    noise
+        Measurement noise added to the recorded channels (not to the physics).
+    viscous, coulomb
+        Joint friction *added* to the file's ``damping`` and ``frictionloss``
+        (viscous coefficient and Coulomb force), per joint or scalar.
+    gravity
+        Magnitude of gravity along -z; default: the model's own.
+    estimate_derivatives
+        Replace ``dq`` and ``ddq`` by Savitzky-Golay derivatives of the (noisy)
+        recorded ``q``, as one would on a real robot with only encoders.
+    savgol_window, savgol_order
+        Window length (odd, samples) and polynomial order of that filter.
+    segment_duration
+        Range of movement durations in seconds.
+    integrator
+        ``"RK4"`` (default) or ``"Euler"``.
+    contact
+        Keep the model's contacts (default: disabled, as identification data
+        should be free of them).
+    constraints
+        What to do with samples in which a joint limit, an equality constraint
+        or a contact acts, whose torques the rigid-body model cannot explain:
+        ``"drop"`` them (default) or ``"keep"`` them (opt-in; the data set is
+        then flagged ``constraint_contaminated`` in its metadata). Both count them.
+    """
+
+    samples: int
+    rate: float = 500.0
+    seed: int | np.random.Generator = 0
+    workspace: Sequence[Sequence[float]] | np.ndarray | None = None
+    kp: float | Sequence[float] | np.ndarray | None = None
+    kd: float | Sequence[float] | np.ndarray | None = None
+    noise: Noise = field(default_factory=Noise)
+    viscous: float | Sequence[float] | np.ndarray = 0.0
+    coulomb: float | Sequence[float] | np.ndarray = 0.0
+    gravity: float | None = None
+    estimate_derivatives: bool = False
+    savgol_window: int = 21
+    savgol_order: int = 3
+    segment_duration: tuple[float, float] = (0.4, 1.2)
+    integrator: str = "RK4"
+    contact: bool = False
+    constraints: str = "drop"
+
+    def __post_init__(self) -> None:
+        samples = validate.integer("samples", self.samples, minimum=2)
+        object.__setattr__(self, "samples", samples)
+        object.__setattr__(self, "seed", check_seed(self.seed))
+        if self.noise is None:
+            object.__setattr__(self, "noise", Noise())
+        if self.constraints not in CONSTRAINT_MODES:
+            raise ParameterError("constraints",
+                                 f"must be one of {CONSTRAINT_MODES}, got {self.constraints!r}")
+        window, order = self.savgol_window, self.savgol_order
+        # Checked even when no derivatives are estimated: a bad window is a mistake either way.
+        if (isinstance(window, bool) or not isinstance(window, int | np.integer)
+                or window % 2 == 0 or window <= order
+                or (self.estimate_derivatives and window > samples)):
+            raise ParameterError(
+                "savgol_window",
+                f"must be an odd integer > order {order}"
+                + (f" and <= samples ({samples})" if self.estimate_derivatives else "")
+                + f"; got {window!r}",
+            )
+        lo, hi = self.segment_duration
+        if not (0 < lo <= hi) or not np.isfinite(hi):
+            raise ParameterError("segment_duration",
+                                 f"need 0 < shortest <= longest, got {self.segment_duration}")
+        rate = self.rate
+        if np.isfinite(rate) and rate > 0 and rate * lo < MIN_SEGMENT_SAMPLES:
+            raise ParameterError(
+                "rate", f"{rate:g} Hz samples the shortest movement ({lo:g} s) {rate * lo:.2g} times; "
+                f"tracking needs at least {MIN_SEGMENT_SAMPLES} (a rate >= {MIN_SEGMENT_SAMPLES / lo:g} Hz, "
+                "or longer movements)"
+            )

@@ -1,0 +1,136 @@
+"""Torque data sets from simulated tracking: :func:`simulate`, the whole run in one call."""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+
+from robolearn.dataset import TorqueDataset
+from robolearn.errors import ParameterError, SimulationError
+from robolearn.mjcf import ModelLike, compile_spec
+from robolearn.simulate.config import SimulationConfig, per_joint
+from robolearn.simulate.gains import default_gains
+from robolearn.simulate.recording import FULL, as_dataset, constraint_forces, record
+from robolearn.simulate.references import inverse_dynamics, point_to_point_reference
+from robolearn.simulate.rig import rig, set_gains
+from robolearn.simulate.workspace import check_workspace, default_workspace
+
+
+def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
+    """Generate a torque data set by tracking random point-to-point movements.
+
+    Parameters
+    ----------
+    model
+        Shipped model name (``"spinbot"``), MJCF path, or :class:`mujoco.MjSpec`.
+    config
+        The run's options (:class:`~robolearn.simulate.SimulationConfig`: samples,
+        rate, seed, workspace, gains, noise, friction, derivative estimation,
+        integrator, contacts and constraints).
+
+    Returns
+    -------
+    TorqueDataset
+        With ``rate`` set, the model's joint names and units, and ``metadata``
+        (see :class:`robolearn.dataset.TorqueDataset`).
+
+    Raises
+    ------
+    ParameterError
+        On invalid arguments.
+    SimulationError
+        If the physics diverges (MuJoCo warnings, non-finite values, states far
+        beyond the reference) or every sample is constrained.
+    """
+    c = config
+    n_samples, seed, noise, constraints = c.samples, c.seed, c.noise, c.constraints
+    rate, integrator, viscous, coulomb, contact = c.rate, c.integrator, c.viscous, c.coulomb, c.contact
+    rng = np.random.default_rng(seed)
+    spec, declared = rig(
+        model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb, gravity=c.gravity,
+        contact=contact,
+    )
+    mj_model = compile_spec(spec, _model_label(model))
+    n = mj_model.njnt
+    _check_memory(mj_model, int(n_samples))
+    position = declared["position"]
+    ws = default_workspace(mj_model, position) if c.workspace is None else c.workspace
+    ws = check_workspace(mj_model, ws, position)
+    q_ref, dq_ref, _ = point_to_point_reference(
+        n_samples, rate, ws, rng, c.segment_duration, max_velocity=np.abs(declared["velocity"]).min(axis=1),
+        max_torque=np.abs(declared["torque"]).min(axis=1),
+        torque=lambda q, dq, ddq: inverse_dynamics(mj_model, q, dq, ddq),
+    )
+    kp, kd = c.kp, c.kd
+    if kp is None or kd is None:
+        probe = q_ref[np.linspace(0, n_samples - 1, min(n_samples, 16)).astype(int)]
+        kp0, kd0 = default_gains(mj_model, q_ref[0], configurations=probe)
+        kp = kp0 if kp is None else kp
+        kd = kd0 if kd is None else kd
+    set_gains(mj_model, per_joint("kp", kp, n, strict=True), per_joint("kd", kd, n))
+
+    rec = record(mj_model, q_ref, dq_ref)
+    q, dq, ddq, u = noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng)
+    if c.estimate_derivatives:
+        from scipy.signal import savgol_filter  # ~0.7 s to import: only when asked for
+
+        dt = 1.0 / rate
+        dq = savgol_filter(q, c.savgol_window, c.savgol_order, deriv=1, delta=dt, axis=0)
+        ddq = savgol_filter(q, c.savgol_window, c.savgol_order, deriv=2, delta=dt, axis=0)
+    meta = {
+        "source": "simulation",
+        "model": _model_label(model),
+        "integrator": integrator,
+        "seed": seed if isinstance(seed, int) else None,
+        "contact": "enabled" if contact else "disabled",
+        "constraints": "dropped" if constraints == "drop" else "kept",
+        "simulated_samples": int(n_samples),
+        "constraint_samples": int(rec.constrained.sum()),
+        "dropped_samples": int(rec.constrained.sum()) if constraints == "drop" else 0,
+        "constraint_contaminated": bool(constraints == "keep" and rec.constrained.any()),
+        "torque_saturated_samples": int(rec.saturated.sum()),
+        "viscous_added": per_joint("viscous", viscous, n).tolist(),
+        "coulomb_added": per_joint("coulomb", coulomb, n).tolist(),
+    }
+    keep = ~rec.constrained if constraints == "drop" else np.ones(n_samples, bool)
+    force = constraint_forces(mj_model, rec) if constraints == "keep" else None
+    if keep.sum() < 2:
+        raise SimulationError(
+            f"{_model_label(model)}: {int(rec.constrained.sum())} of {n_samples} samples have an active "
+            "joint-limit, equality or contact constraint, leaving fewer than 2; the torques of those "
+            "samples are not rigid-body dynamics (remove the constraint from the model, or keep them "
+            "with constraints='keep' / --keep-constrained, flagged in the metadata)"
+        )
+    ds = as_dataset(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta)
+    return ds if force is None else ds.replace(constraint_force=force)
+
+
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _check_memory(model: mujoco.MjModel, n_samples: int) -> None:
+    """Refuse, before allocating, a run whose arrays would not fit in this machine's memory."""
+    state = mujoco.mj_stateSize(model, FULL)
+    # states, pre-step states and two one-step rollouts, controls, sensors, 8 channel arrays
+    per_sample = 8 * (4 * state + 2 * model.nu + model.nsensordata + 8 * model.njnt)
+    need = per_sample * n_samples
+    total = _physical_memory()
+    if total is not None and need > 0.8 * total:
+        raise ParameterError(
+            "samples", f"{n_samples} samples need about {need / 2**30:.1f} GiB, more than 80% of this "
+            f"machine's {total / 2**30:.1f} GiB; simulate fewer (or in several runs with other seeds)"
+        )
+
+
+def _model_label(model: ModelLike) -> str:
+    if isinstance(model, mujoco.MjSpec):
+        return model.modelname or "<spec>"
+    return str(model)
+
+
