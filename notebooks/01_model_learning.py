@@ -83,9 +83,9 @@ datasets = {
 fits = {name: fit_sheet_model(ds) for name, ds in datasets.items()}
 covers = {}
 for name, fit in fits.items():
-    estimate = {k: round(float(v), 3) for k, v in fit.physical.items()}
+    estimate = {k: round(float(v), 3) for k, v in fit.physical_.items()}
     if name == "noise-free":  # zero-width intervals: compare the estimate itself
-        error = max(abs(float(fit.physical[k]) - TRUTH[k]) for k in TRUTH)
+        error = max(abs(float(fit.physical_[k]) - TRUTH[k]) for k in TRUTH)
         print(f"{name:30s}", estimate, f" largest error {error:.1e}")
         continue
     ci = fit.confidence_intervals()
@@ -107,7 +107,7 @@ fit_noisy = fits["rig noise (q, dq, ddq 0.5, u)"]
 
 # %%
 print("torque-noise fit contains the truth:", covers["torque noise (0.2)"])
-print("rig-noise fit: g =", round(float(fit_noisy.physical["g"]), 2), "m/s^2, contains the truth:",
+print("rig-noise fit: g =", round(float(fit_noisy.physical_["g"]), 2), "m/s^2, contains the truth:",
       covers["rig noise (q, dq, ddq 0.5, u)"])
 
 # %% [markdown]
@@ -116,7 +116,7 @@ print("rig-noise fit: g =", round(float(fit_noisy.physical["g"]), 2), "m/s^2, co
 # %%
 rough = simulate_spinbot(SimulationConfig(N, seed=1, viscous=1.0, coulomb=0.5))
 fit_rough = fit_sheet_model(rough)
-print("nMSE with friction:", fit_rough.nmse, "warnings:", fit_rough.warnings)
+print("nMSE with friction:", fit_rough.nmse_, "warnings:", fit_rough.violations_)
 
 # %% [markdown]
 # ## The course's own measurements
@@ -129,9 +129,9 @@ print("nMSE with friction:", fit_rough.nmse, "warnings:", fit_rough.warnings)
 from robolearn.spinbot import course_dataset
 
 fit_course = fit_sheet_model(course_dataset())
-print("theta =", np.round(fit_course.theta, 4), "->", fit_course.physical)
-print("m1 =", round(float(fit_course.physical["m1"]), 4), "kg; plausible:", fit_course.plausible)
-print("warnings:", fit_course.warnings)
+print("theta =", np.round(fit_course.coef_, 4), "->", fit_course.physical_)
+print("m1 =", round(float(fit_course.physical_["m1"]), 4), "kg; plausible:", fit_course.plausible_)
+print("warnings:", fit_course.violations_)
 
 # %% [markdown]
 # ## Figure 1: measured vs predicted torques, on training and held-out data

@@ -193,7 +193,7 @@ def test_the_layer_checks_find_violations():
 SIMULATION = ("robolearn.simulate", "robolearn.throw", "robolearn.spinbot.model",
               "robolearn.spinbot.simulate")
 ABOVE_SIMULATION = ("robolearn.identification", "robolearn.gridworld", "robolearn.policy_search",
-                    "robolearn.exploration", "robolearn.spinbot.features", "robolearn.spinbot.evaluate",
+                    "robolearn.exploration", "robolearn.spinbot.sheet", "robolearn.spinbot.evaluate",
                     "robolearn.report", "robolearn.reproduce", "robolearn.cli")
 
 

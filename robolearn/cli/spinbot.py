@@ -29,9 +29,10 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _identify(args: argparse.Namespace) -> int:
     # the same code path as ``robolearn identify --model spinbot --method sheet``
-    from robolearn.cli.identify import identify
+    from robolearn.identification.identify import identify
 
-    out, fit, _ = identify("spinbot", args.data, fmt=args.format, method="sheet")
+    found = identify("spinbot", args.data, "sheet", fmt=args.format)
+    out, fit = found.summary, found.estimator
     result = dict(out["sheet"], data=str(args.data))
     for note in out["warnings"]:
         sys.stderr.write(f"warning: {note}\n")
@@ -54,8 +55,9 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from robolearn.spinbot import fit_sheet_model, load_dataset
+    from robolearn.spinbot import load_dataset
     from robolearn.spinbot.evaluate import evaluate
+    from robolearn.spinbot.sheet import fit_sheet_model
 
     # Every input is checked before the first figure is written.
     out = output_dir(args.out, "--out")  # a file, a path under a file, '.', unwritable: refused

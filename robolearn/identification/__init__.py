@@ -4,9 +4,14 @@
 - :mod:`~robolearn.identification.regressor` - stacked joint-torque regressor with
   armature / viscous / Coulomb columns (by default those the MJCF declares);
 - :mod:`~robolearn.identification.base_parameters` - numerical base parameters;
-- :mod:`~robolearn.identification.estimators` - OLS, WLS, physically consistent SDP,
-  hybrid rigid-body + GP (scikit-learn style), and :class:`SheetLS`, the course sheet's
-  least squares on the Spinbot;
+- :mod:`~robolearn.identification.base` - data checks and the scikit-learn estimator base;
+- :mod:`~robolearn.identification.least_squares` - OLS and WLS on the base regressor;
+- :mod:`~robolearn.identification.physical` - physically consistent least squares (an SDP),
+  with the cvxpy plumbing in :mod:`~robolearn.identification.consistency`;
+- :mod:`~robolearn.identification.hybrid` - rigid-body + GP residual (scikit-learn GPs);
+- :mod:`~robolearn.identification.identify` - :func:`identify`, data on a model in one call,
+  and :data:`ESTIMATORS`, the estimator of each method (the course sheet's
+  :class:`~robolearn.spinbot.sheet.SheetLS` among them);
 - :mod:`~robolearn.identification.plausibility` - consistency verdicts with reasons;
 - :mod:`~robolearn.identification.metrics` - nMSE and relative errors;
 - :mod:`~robolearn.identification.truth` - comparison of a fit with the model's own parameters;
@@ -28,13 +33,14 @@ import types
 _WHERE = {
     "BaseParameters": "base_parameters",
     "base_parameters": "base_parameters",
-    "ESTIMATORS": "estimators",
-    "OLS": "estimators",
-    "WLS": "estimators",
-    "HybridGP": "estimators",
-    "IdentifiabilityWarning": "estimators",
-    "PhysicalLS": "estimators",
-    "SheetLS": "estimators",
+    "ESTIMATORS": "identify",
+    "IdentificationResult": "identify",
+    "identify": "identify",
+    "OLS": "least_squares",
+    "WLS": "least_squares",
+    "HybridGP": "hybrid",
+    "IdentifiabilityWarning": "base",
+    "PhysicalLS": "physical",
     "nmse": "metrics",
     "relative_error": "metrics",
     "violations": "plausibility",
@@ -52,7 +58,7 @@ __all__ = sorted(_WHERE)
 #: Functions named like the submodule that defines them: the package attribute is the function
 #: (as with an eager ``from .base_parameters import base_parameters``), even after the import
 #: system binds the loaded submodule to the package.
-_SHADOWED = frozenset({"base_parameters"})
+_SHADOWED = frozenset({"base_parameters", "identify"})
 
 
 class _Package(types.ModuleType):

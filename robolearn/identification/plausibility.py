@@ -124,7 +124,7 @@ def base_violations(
         return [f"non-finite base parameters: {listed(names)}"]
     import cvxpy as cp
 
-    from robolearn.identification.estimators import consistent_variables
+    from robolearn.identification.consistency import consistent_variables
 
     pi, _ = consistent_variables(reg)
     fixed = fixed or {}
@@ -175,3 +175,24 @@ def _sign_violations(base, theta: np.ndarray, scale: float) -> list[str]:
         out.append(f"{who}: negative {total}{_NON_NEGATIVE[kind]} {theta[k]:.4g}{unit} (base "
                    f"parameter {base.names[k]})")
     return out
+
+
+def physically_consistent(
+    reg,
+    base,
+    theta: np.ndarray,
+    *,
+    rtol: float = 1e-6,
+    solver: str = "CLARABEL",
+    fixed: dict[int, float] | None = None,
+) -> bool:
+    """Whether some physically consistent standard vector projects onto ``theta``.
+
+    Solves ``min |K pi - theta|`` over consistent ``pi`` and compares the distance with
+    ``rtol * max(1, |theta|)``; non-finite ``theta`` or a solver failure give False
+    (:func:`base_violations` says why).
+    ``fixed`` maps standard-parameter indices to held values; ``base`` then
+    describes the remaining (free) parameters in index order.
+    """
+    return not base_violations(reg, base, theta, fixed=fixed, solver=solver, rtol=rtol)
+

@@ -9,14 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from robolearn.dataset import TorqueDataset
-from robolearn.identification.estimators import (
-    OLS,
-    WLS,
-    HybridGP,
-    IdentifiabilityWarning,
-    PhysicalLS,
-    nmse,
-)
+from robolearn.identification.base import IdentifiabilityWarning
+from robolearn.identification.hybrid import HybridGP
+from robolearn.identification.least_squares import OLS, WLS
+from robolearn.identification.metrics import nmse
+from robolearn.identification.physical import PhysicalLS
 from robolearn.identification.study import STUDY_NOISE, plot_study, sample_size_study
 from robolearn.report import Options, Part
 from robolearn.simulate import Noise, SimulationConfig
@@ -51,17 +48,16 @@ def _fmt(value: float, lo: float, hi: float) -> str:
 
 def _fit_all(train: TorqueDataset, test: TorqueDataset, quick: bool, seed: int) -> dict:
     """Every method on one train/test split: masses with intervals, held-out nMSE, timing."""
-    from robolearn.spinbot import fit_sheet_model
-    from robolearn.spinbot.features import feature_matrix
+    from robolearn.spinbot.sheet import fit_sheet_model
 
     out: dict[str, dict] = {}
     t0 = time.perf_counter()
     sheet = fit_sheet_model(train)
     ci = sheet.confidence_intervals()
-    pred = feature_matrix(test.q, test.dq, test.ddq) @ sheet.theta
+    pred = sheet.predict(test.X)
     out["sheet"] = {
-        "m1": sheet.physical["m1"], "m2": sheet.physical["m2"], "g": sheet.physical["g"],
-        "ci95": {k: list(v) for k, v in ci.items()}, "plausible": sheet.plausible,
+        "m1": sheet.physical_["m1"], "m2": sheet.physical_["m2"], "g": sheet.physical_["g"],
+        "ci95": {k: list(v) for k, v in ci.items()}, "plausible": sheet.plausible_,
         "nmse_test": nmse(test.u, pred).tolist(), "seconds": time.perf_counter() - t0,
     }
     hybrid_size = {"n_subset": 150, "n_inducing": 200} if quick else {"n_subset": 300, "n_inducing": 500}

@@ -25,8 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from robolearn.errors import ParameterError
-from robolearn.identification.estimators import ESTIMATORS, IdentifiabilityWarning, nmse
+from robolearn.identification.base import IdentifiabilityWarning
 from robolearn.identification.excitation import ExcitationResult, optimize_excitation, track
+from robolearn.identification.hybrid import RBD_ESTIMATORS
+from robolearn.identification.metrics import nmse
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.progress import progress
 from robolearn.simulate import Noise, SimulationConfig, simulate
@@ -128,14 +130,14 @@ def sample_size_study(
         raise ParameterError("sample_counts", f"need sample counts >= 2, got {list(sample_counts)}")
     if isinstance(repeats, bool) or int(repeats) < 1:
         raise ParameterError("repeats", f"must be >= 1, got {repeats!r}")
-    if estimator not in ("ols", "wls", "physical"):
+    if estimator not in RBD_ESTIMATORS:
         raise ParameterError("estimator", f"unknown {estimator!r} (choose ols, wls, physical)")
     reg = TorqueRegressor(model)
     if excitation is None:
         excitation = optimize_excitation(reg, seed=seed, **(excitation_options or {}))
     test = simulate(model, SimulationConfig(int(n_test), rate=rate, seed=seed + 10_000))
     # the study reads errors, not verdicts: skip the plausibility SDP of every fit
-    est0 = ESTIMATORS[estimator](model, check_plausibility=False).fit(test.X, test.u)
+    est0 = RBD_ESTIMATORS[estimator](model, check_plausibility=False).fit(test.X, test.u)
     truth = est0.base_.project(reg.true_parameters())
     shape = (int(repeats), len(counts))
     err = {d: np.empty(shape) for d in DESIGNS}
@@ -153,7 +155,7 @@ def sample_size_study(
                 part = ds.subset(slice(0, N))
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", IdentifiabilityWarning)
-                    est = ESTIMATORS[estimator](model, check_plausibility=False).fit(part.X, part.u)
+                    est = RBD_ESTIMATORS[estimator](model, check_plausibility=False).fit(part.X, part.u)
                 theta = np.nan_to_num(est.base_parameters_, nan=0.0)
                 err[d][r, i] = np.linalg.norm(theta - truth) / np.linalg.norm(truth)
                 score[d][r, i] = float(np.mean(nmse(test.u, est.predict(test.X))))

@@ -1,26 +1,35 @@
 """The 3-DoF Spinbot of the model-learning exercise.
 
-- :mod:`~robolearn.spinbot.model` - MJCF variants, Pinocchio model, closed form;
+- :mod:`~robolearn.spinbot.model` - MJCF variants, Pinocchio model, closed form, and the
+  Spinbot's true masses and gravity (:data:`~robolearn.spinbot.model.M1`, ``M2``, ``G``);
 - :mod:`~robolearn.spinbot.simulate` - data sets from PD + gravity-compensation tracking;
-- :mod:`~robolearn.spinbot.features` - the sheet's features and their least-squares fit;
+- :mod:`~robolearn.spinbot.sheet` - the sheet's features and their least squares
+  (:class:`~robolearn.spinbot.sheet.SheetLS`);
 - :mod:`~robolearn.spinbot.evaluate` - measured-versus-predicted figures.
+
+The names from those modules are loaded on first use (PEP 562), so
+``import robolearn.spinbot`` does not pay for MuJoCo, SciPy or scikit-learn.
 """
 
 from __future__ import annotations
 
+import importlib
 from importlib import resources
 from pathlib import Path
 
 from robolearn.dataset import COURSE_RATE, TorqueDataset, save_dataset
 from robolearn.dataset import load_dataset as _load
-from robolearn.spinbot.features import SheetFit, feature_matrix, fit_sheet_model
-from robolearn.spinbot.model import (
-    closed_form_torques,
-    pinocchio_model,
-    spinbot_model,
-    spinbot_spec,
-)
-from robolearn.spinbot.simulate import simulate_spinbot
+
+_WHERE = {
+    "SheetLS": "sheet",
+    "feature_matrix": "sheet",
+    "fit_sheet_model": "sheet",
+    "closed_form_torques": "model",
+    "pinocchio_model": "model",
+    "spinbot_model": "model",
+    "spinbot_spec": "model",
+    "simulate_spinbot": "simulate",
+}
 
 
 def load_dataset(path: str | Path, fmt: str | None = None) -> TorqueDataset:
@@ -46,7 +55,7 @@ def course_dataset() -> TorqueDataset:
 
 __all__ = [
     "COURSE_RATE",
-    "SheetFit",
+    "SheetLS",
     "TorqueDataset",
     "closed_form_torques",
     "course_data_path",
@@ -60,3 +69,15 @@ __all__ = [
     "spinbot_model",
     "spinbot_spec",
 ]
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

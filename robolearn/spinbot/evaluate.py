@@ -10,8 +10,9 @@ from matplotlib.figure import Figure
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import SimulationError
 from robolearn.figures import save_figure
-from robolearn.spinbot.features import SheetFit, nmse
+from robolearn.identification.metrics import nmse
 from robolearn.spinbot.model import FORCE_UNITS
+from robolearn.spinbot.sheet import SheetLS
 
 
 def _time(ds: TorqueDataset) -> tuple[np.ndarray, str]:
@@ -66,7 +67,7 @@ def plot_residuals(
 
 
 def evaluate(
-    train: TorqueDataset, test: TorqueDataset | None, fit: SheetFit, out: Path
+    train: TorqueDataset, test: TorqueDataset | None, fit: SheetLS, out: Path
 ) -> dict:
     """Write Figure 1 and residual plots for the training data (and held-out data).
 
@@ -78,7 +79,7 @@ def evaluate(
     sets = [("train", train)] + ([("test", test)] if test is not None else [])
     predictions = {}
     for name, ds in sets:
-        pred = fit.predict(ds)
+        pred = fit.predict(ds.X)
         if not np.all(np.isfinite(pred)):
             raise SimulationError(f"{ds.source}: the fitted model predicts non-finite torques")
         predictions[name] = pred

@@ -20,8 +20,9 @@ def part(out_dir: Path, options: Options) -> Part:
     last 30%) is drawn for the course data and the noisy simulation.
     """
     from robolearn.simulate import Noise, SimulationConfig
-    from robolearn.spinbot import fit_sheet_model, load_dataset, simulate_spinbot
+    from robolearn.spinbot import load_dataset, simulate_spinbot
     from robolearn.spinbot.evaluate import evaluate
+    from robolearn.spinbot.sheet import fit_sheet_model
 
     out_dir = Path(out_dir)
     n = 1000 if options.quick else 5000
@@ -41,11 +42,11 @@ def part(out_dir: Path, options: Options) -> Part:
     for name, ds in sets.items():
         fit = fit_sheet_model(ds)
         ci = fit.confidence_intervals()
-        phys = fit.physical
+        phys = fit.physical_
         numbers[name] = fit.to_dict() | {"samples": ds.n_samples}
         rows.append([name, ds.n_samples]
                     + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" for k in ("m1", "m2", "g")]
-                    + [float(v) for v in fit.nmse] + ["yes" if fit.plausible else "**no**"])
+                    + [float(v) for v in fit.nmse_] + ["yes" if fit.plausible_ else "**no**"])
     blocks.append(rp.paragraph(
         "Least squares with the sheet's features, theta = [m1+m2, m2, g(m1+m2)]; simulated "
         f"data from the MuJoCo Spinbot (true m1 = {TRUTH['m1']}, m2 = {TRUTH['m2']}, "

@@ -160,10 +160,10 @@ def test_ols_plausibility_never_raises_solver_errors(capsys, tmp_path):
 
 
 def test_one_nmse_definition():
-    from robolearn.identification import estimators, metrics
-    from robolearn.spinbot import features
+    from robolearn.identification import base, least_squares, metrics
+    from robolearn.spinbot import evaluate, sheet
 
-    assert features.nmse is metrics.nmse is estimators.nmse
+    assert sheet.nmse is metrics.nmse is least_squares.nmse is base.nmse is evaluate.nmse
     u = np.array([[1.0, 2.0], [1.0, 3.0]])
     np.testing.assert_array_equal(metrics.nmse(u, u), [0.0, 0.0])
     assert metrics.nmse(u, u + 1)[0] == np.inf  # zero variance, wrong prediction
@@ -172,13 +172,12 @@ def test_one_nmse_definition():
 def test_sheet_is_an_estimator_and_both_commands_agree(course_data_path, capsys):
     from sklearn.base import clone
 
-    from robolearn.identification import SheetLS
-    from robolearn.spinbot import course_dataset, fit_sheet_model
+    from robolearn.spinbot import SheetLS, course_dataset, fit_sheet_model
 
     ds = course_dataset()
     est = SheetLS().fit(ds.X, ds.u)
     assert est is not None and clone(est).get_params() == est.get_params()
-    np.testing.assert_allclose(est.coef_, fit_sheet_model(ds).theta)
+    np.testing.assert_allclose(est.coef_, fit_sheet_model(ds).coef_)
     assert main(["spinbot", "identify", str(course_data_path), "--json"]) == 0
     a = json.loads(capsys.readouterr().out)
     assert main(["identify", "--model", "spinbot", "--data", str(course_data_path), "--method",
@@ -203,7 +202,7 @@ def test_import_is_light():
     code = ("import sys, robolearn.identification as i; "
             "heavy = [m for m in ('cvxpy', 'sklearn', 'mujoco', 'pinocchio', 'scipy') "
             "if m in sys.modules]; print(heavy); assert not heavy; "
-            "import robolearn.identification.estimators; "
+            "import robolearn.identification.least_squares, robolearn.identification.physical; "
             "assert 'cvxpy' not in sys.modules and 'sklearn' not in sys.modules")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -275,7 +274,7 @@ def test_plot_dir_that_is_a_file_is_refused_before_any_work(tmp_path, capsys, co
     code, captured = _run(["identify", "--model", "spinbot", "--data", str(course_data_path),
                            "--plot", str(target)], capsys)
     assert code == 2
-    _one_error_line(captured, "not a directory")
+    _one_error_line(captured, "is a file, not a folder")
     assert target.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
 
 

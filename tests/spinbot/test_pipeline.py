@@ -60,11 +60,11 @@ def test_min_jerk_boundary_conditions():
 
 def test_noise_free_identification_recovers_the_truth(clean):
     fit = fit_sheet_model(clean)
-    phys = fit.physical
+    phys = fit.physical_
     assert phys["m1"] == pytest.approx(0.7, rel=1e-6)
     assert phys["m2"] == pytest.approx(1.3, rel=1e-6)
     assert phys["g"] == pytest.approx(9.5, rel=1e-6)
-    assert fit.plausible and np.all(fit.nmse < 1e-12)
+    assert fit.plausible_ and np.all(fit.nmse_ < 1e-12)
 
 
 def test_confidence_intervals_cover_the_truth_over_seeds():
@@ -82,17 +82,17 @@ def test_confidence_intervals_cover_the_truth_over_seeds():
 
 def test_course_data_reproduces_the_known_result(course_data_path):
     fit = fit_sheet_model(load_dataset(course_data_path))
-    np.testing.assert_allclose(fit.theta, [1.5767, 1.6497, 15.0951], atol=5e-5)
-    assert fit.physical["m1"] == pytest.approx(-0.073, abs=5e-4)
-    assert fit.physical["g"] == pytest.approx(9.574, abs=5e-4)
-    assert not fit.plausible and "m1" in fit.warnings[0]
+    np.testing.assert_allclose(fit.coef_, [1.5767, 1.6497, 15.0951], atol=5e-5)
+    assert fit.physical_["m1"] == pytest.approx(-0.073, abs=5e-4)
+    assert fit.physical_["g"] == pytest.approx(9.574, abs=5e-4)
+    assert not fit.plausible_ and "m1" in fit.violations_[0]
 
 
 def test_friction_breaks_the_sheet_model():
     clean = fit_sheet_model(simulate_spinbot(SimulationConfig(2000, seed=3)))
     rough = fit_sheet_model(simulate_spinbot(SimulationConfig(2000, seed=3, viscous=2.0, coulomb=1.0)))
-    assert np.all(clean.nmse < 1e-12)
-    assert np.max(rough.nmse) > 1e-3
+    assert np.all(clean.nmse_ < 1e-12)
+    assert np.max(rough.nmse_) > 1e-3
 
 
 def test_estimated_derivatives_track_the_true_ones():

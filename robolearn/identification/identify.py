@@ -1,0 +1,231 @@
+"""Identify a data set on a model in one call: :func:`identify`, and the estimators it picks.
+
+:data:`ESTIMATORS` maps each method name of :func:`identify` (and of ``robolearn identify
+--method``) to its estimator class. :func:`identify` loads and checks the data, applies
+what a simulated data set's metadata says (recorded constraint forces, friction added on
+top of the file's), splits off a held-out part, fits, and compares with the model's own
+parameters on request; the returned :class:`IdentificationResult` holds the fitted
+estimator and a JSON-ready summary.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robolearn import validate
+from robolearn.dataset import TorqueDataset, load_dataset
+from robolearn.errors import ModelError, ParameterError
+from robolearn.identification.base import IdentifiabilityWarning
+from robolearn.identification.hybrid import RBD_ESTIMATORS, HybridGP
+from robolearn.identification.metrics import nmse
+from robolearn.identification.robot import RigidBodyModel, load_robot
+from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
+from robolearn.spinbot.sheet import SheetLS
+
+#: The estimator of each method, by name.
+ESTIMATORS = {**RBD_ESTIMATORS, "hybrid": HybridGP, "sheet": SheetLS}
+METHODS = tuple(ESTIMATORS)
+
+
+@dataclass(frozen=True)
+class IdentificationResult:
+    """What :func:`identify` found.
+
+    Attributes
+    ----------
+    summary
+        JSON-ready numbers (the ``robolearn identify --json`` object): ``parameters``,
+        ``std_errors``, ``base_parameters``, ``nmse`` (and ``heldout_nmse``), the
+        condition number, the verdict (``plausible``, ``violations``), ``truth`` on
+        request and ``warnings``.
+    estimator
+        The fitted estimator.
+    robot
+        The model as a :class:`~robolearn.identification.robot.RigidBodyModel`.
+    evaluation
+        The held-out data set, or the training set when nothing was held out.
+    predicted
+        The estimator's joint forces on ``evaluation``, shape (N, n).
+    """
+
+    summary: dict
+    estimator: object
+    robot: RigidBodyModel
+    evaluation: TorqueDataset
+    predicted: np.ndarray
+
+    @property
+    def warnings(self) -> list[str]:
+        """Notes on the data and the fit (ranges left, unidentified parameters, misfit joints)."""
+        return list(self.summary["warnings"])
+
+
+def _is_spinbot(robot: RigidBodyModel) -> bool:
+    return robot.n_joints == 3 and tuple(robot.joint_types) == ("slide", "hinge", "slide")
+
+
+def _apply_metadata(robot: RigidBodyModel, ds: TorqueDataset):
+    """What a simulated data set's metadata says the fit must account for.
+
+    Returns ``(data set to fit, added friction per kind, notes)``: a recorded constraint
+    force channel is added back to ``u`` (``u + constraint_force`` is what the rigid-body
+    model explains); friction added by the simulator on top of the file's (``viscous_added``,
+    ``coulomb_added``) switches its columns on; constraint-contaminated data are noted.
+    """
+    meta = dict(getattr(ds, "metadata", None) or {})
+    notes, added = [], {}
+    for key, flag in (("viscous_added", "viscous"), ("coulomb_added", "coulomb")):
+        vals = np.asarray(meta.get(key, []), dtype=float).ravel()
+        if vals.size == robot.n_joints and np.all(np.isfinite(vals)) and np.any(vals != 0):
+            added[flag] = vals
+    fc = getattr(ds, "constraint_force", None)
+    if fc is not None:
+        fc = np.asarray(fc, dtype=float)
+        active = int(np.any(fc != 0, axis=1).sum())
+        notes.append(f"{active} of {ds.n_samples} samples carry a recorded constraint force "
+                     "(contact, joint limit or equality); fitting u + constraint_force")
+        ds = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u + fc, ds.rate, ds.joint_names, ds.units)
+    elif meta.get("constraint_contaminated"):
+        notes.append("the data set's metadata flags constraint-contaminated samples without a "
+                     "constraint force channel: their torques are not explained by the model")
+    return ds, added, notes
+
+
+def identify(
+    model,
+    data: str | Path | TorqueDataset,
+    method: str = "ols",
+    *,
+    fmt: str | None = None,
+    armature: bool | None = None,
+    viscous: bool | None = None,
+    coulomb: bool | None = None,
+    solver: str = "CLARABEL",
+    seed: int = 0,
+    holdout: float = 0.0,
+    truth: bool = False,
+) -> IdentificationResult:
+    """Identify ``data`` on ``model`` with ``method`` (a key of :data:`ESTIMATORS`).
+
+    Parameters
+    ----------
+    model
+        Shipped name, ``menagerie/<robot>``, MJCF path or spec.
+    data
+        A data file (course ``.txt``, ``.csv`` or ``.npz``; ``fmt`` overrides the suffix)
+        or a :class:`~robolearn.dataset.TorqueDataset`.
+    method
+        ``"ols"``, ``"wls"``, ``"physical"``, ``"hybrid"`` or ``"sheet"`` (the course
+        sheet's least squares, Spinbot only).
+    armature, viscous, coulomb
+        Regressor columns; ``None``: exactly those the MJCF declares, plus the friction a
+        simulated data set's metadata says was added.
+    solver
+        cvxpy solver of ``"physical"``.
+    seed
+        Seed of the random states that define the base parameters (and of the GP subsets).
+    holdout
+        Fraction of samples (the last ones) held out to report held-out nMSE.
+    truth
+        Compare with the model's own parameters (for simulated data).
+
+    Raises
+    ------
+    ParameterError
+        On an unknown method, a bad seed or holdout, ``truth`` with ``"sheet"``.
+    ModelError, DataFormatError
+        When the data do not belong to the model, or ``"sheet"`` on another robot.
+    """
+    if method not in METHODS:
+        raise ParameterError("method", f"unknown {method!r} (choose from {', '.join(METHODS)})")
+    seed = validate.integer("seed", seed, minimum=0)
+    if not (np.isfinite(holdout) and 0 <= holdout < 1):
+        raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
+    robot = load_robot(model)
+    if method == "sheet" and not _is_spinbot(robot):
+        raise ModelError(f"method sheet: the sheet's features are the Spinbot's (slide, hinge, "
+                         f"slide); {model} has {', '.join(robot.joint_types)}")
+    if method == "sheet" and truth:
+        raise ParameterError("truth", "needs a rigid-body method (ols, wls, physical, hybrid)")
+    # the sheet's 12-channel layout is checked by the loader (it names the file and the count);
+    # any other model by check_dataset, which names the model's joints
+    if isinstance(data, TorqueDataset):
+        ds, source = data, data.source
+    else:
+        ds, source = load_dataset(data, fmt, n_joints=3 if method == "sheet" else None), str(data)
+    check_dataset(robot, ds, source=source, model=str(model))
+    notes = range_warnings(robot, ds.q)
+    meta = {str(k): v for k, v in dict(getattr(ds, "metadata", None) or {}).items()}
+    ds, added, more = _apply_metadata(robot, ds)
+    notes += more
+    if "viscous" in added and viscous is None:
+        viscous = True  # friction simulated on top of the file's: its columns are needed
+    if "coulomb" in added and coulomb is None:
+        coulomb = True
+    train, test = ds, None
+    if holdout > 0:
+        split = round(ds.n_samples * (1 - holdout))
+        if split < 2 or split >= ds.n_samples:
+            raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
+        train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
+    if method == "sheet":
+        est = SheetLS()
+    else:
+        kwargs = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed}
+        if method == "physical":
+            kwargs["solver"] = solver
+        est = ESTIMATORS[method](robot, **kwargs)
+    with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
+        warnings.simplefilter("always", IdentifiabilityWarning)
+        est.fit(train.X, train.u)
+    notes += [str(w.message) for w in caught if issubclass(w.category, IdentifiabilityWarning)]
+    rbd = getattr(est, "rbd_", est)
+    out = {
+        "model": str(model),
+        "data": source,
+        "method": method,
+        "samples": ds.n_samples,
+        "training_samples": train.n_samples,
+        "parameters": rbd.parameter_dict(),
+        "std_errors": rbd.std_error_dict(),
+        "base_parameters": rbd.base_parameter_dict(),
+        "nmse": dict(zip(robot.joint_names, np.asarray(est.nmse_).tolist(), strict=True)),
+        "condition_number": rbd.condition_number_,
+        "plausible": bool(rbd.plausible_),
+        "violations": list(rbd.violations_),
+    }
+    if method != "sheet":
+        out["regressor_columns"] = {"armature": rbd.regressor_.armature,
+                                    "viscous": rbd.regressor_.viscous,
+                                    "coulomb": rbd.regressor_.coulomb}
+        out["unidentifiable"] = list(rbd.base_.unidentifiable)
+        out["unidentified_by_data"] = list(rbd.unidentified_)
+    else:
+        out["sheet"] = est.to_dict()
+    evaluation = test if test is not None else train
+    u_hat = est.predict(evaluation.X)
+    if test is not None:
+        held = nmse(test.u, u_hat)
+        out["heldout_nmse"] = dict(zip(robot.joint_names, held.tolist(), strict=True))
+        notes += fit_warnings(robot.joint_names, held, what="held-out nMSE")
+    else:
+        notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE")
+    if truth:
+        pi = None
+        if added:  # the simulated model: the file's parameters plus the recorded friction
+            reg = rbd.regressor_
+            pi = reg.true_parameters()
+            for flag, prefix in (("viscous", "Fv"), ("coulomb", "Fc")):
+                if flag in added and f"{prefix}_{robot.joint_names[0]}" in reg.names:
+                    for j, name in enumerate(robot.joint_names):
+                        pi[reg.names.index(f"{prefix}_{name}")] += added[flag][j]
+        out["truth"] = compare_to_truth(est, None if test is None else test.X,
+                                        None if test is None else test.u, true_parameters=pi)
+    if meta:
+        out["data_metadata"] = meta
+    out["warnings"] = notes
+    return IdentificationResult(out, est, robot, evaluation, u_hat)
