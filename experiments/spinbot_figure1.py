@@ -17,8 +17,7 @@ import json
 
 from robolearn.io import output_dir, to_jsonable
 from robolearn.report import Options
-from robolearn.reproduce import find_course_data
-from robolearn.spinbot.report import part
+from robolearn.spinbot.report import find_course_data, part
 
 
 def main() -> None:

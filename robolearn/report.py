@@ -19,6 +19,11 @@ its figures under ``out_dir`` (absolute) and returns a :class:`Part`: a title,
 report blocks and the numbers for ``results.json``. :class:`Options` carries the
 run's settings (quick, seed, profiles, course data) to every part; each random
 process of a part derives its seed from ``options.seed``.
+
+The same module declares its parts: ``parts(options) -> list[PartSpec]`` gives each
+part's name, its function, its place in the report, its README gallery figures and
+the :class:`Comparison` blocks it sets up with another part. ``robolearn reproduce``
+reads these declarations and names no strand itself.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import base64
 import html
 import os
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -73,6 +79,59 @@ class Part:
     def figures(self) -> list[Path]:
         """The figure files the blocks show."""
         return [Path(b["path"]) for b in self.blocks if b["kind"] == "figure"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Blocks and numbers that set two parts side by side, drawn from their finished runs.
+
+    Placed after the later of the two parts when both ran; its figures go to
+    ``DIR/<name>/`` and its numbers to ``results.json`` under ``name``.
+
+    Attributes
+    ----------
+    name : str
+        Folder and ``results.json`` key.
+    parts : (str, str)
+        The names of the two parts compared, ``(first, second)``.
+    blocks : callable
+        ``blocks(numbers_first, numbers_second, folder, dir_first, dir_second) -> list
+        of blocks``; ``folder`` is ``DIR/<name>`` (created), the dirs are the parts'.
+    numbers : callable
+        ``numbers(numbers_first, numbers_second) -> dict`` for ``results.json``.
+    """
+
+    name: str
+    parts: tuple[str, str]
+    blocks: Callable[[dict, dict, Path, Path, Path], list[dict]]
+    numbers: Callable[[dict, dict], dict]
+
+
+@dataclass(frozen=True)
+class PartSpec:
+    """What a strand's ``report.parts(options)`` declares for each of its parts.
+
+    Attributes
+    ----------
+    name : str
+        The part's folder under ``DIR``, its key in ``results.json`` and its name for
+        ``--only``.
+    run : callable
+        ``run(out_dir, options) -> Part``.
+    order : int
+        Place in the report (smaller first; equal orders keep the declared order).
+    gallery : tuple of (str, str)
+        README gallery figures: ``(PNG path relative to the part's folder, caption)``.
+    comparisons : tuple of Comparison
+        Blocks that compare this part with another one.
+    """
+
+    name: str
+    run: Callable[[Path, Options], Part]
+    order: int
+    gallery: tuple[tuple[str, str], ...] = ()
+    comparisons: tuple[Comparison, ...] = ()
+
 
 _CSS = """
 body { font-family: -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif; max-width: 60em;

@@ -1,10 +1,12 @@
 """``robolearn reproduce``: every experiment of the exercise into one report.
 
-The run is a list of parts (model learning, identification, grid world, policy
-search per profile, exploration strategies); each strand's ``report.part(out_dir,
-options) -> Part`` (see :mod:`robolearn.report`) writes its figures into
-``DIR/<part>/`` and returns its blocks and numbers. This module keeps only the
-part list, the caching, the README gallery and the provenance.
+The run is a list of parts, declared by the strands: each
+``robolearn/<strand>/report.py`` has ``parts(options) -> list[PartSpec]`` (see
+:mod:`robolearn.report`) naming its parts, their place in the report, their README
+gallery figures and the comparisons between two parts; a part's ``run(out_dir,
+options) -> Part`` writes its figures into ``DIR/<part>/`` and returns its blocks and
+numbers. This module names no strand: it collects the declarations, runs and caches
+the parts, and writes the report, the gallery and the provenance.
 
 A part's ``part.json`` holds its cache key, blocks and numbers: a re-run with the
 same ``--out`` reuses every part whose key matches the requested options and whose
@@ -16,8 +18,10 @@ package versions): the same seed gives the same file. Wall times go to
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata
 import json
+import pkgutil
 import platform
 import sys
 import time
@@ -27,7 +31,7 @@ from pathlib import Path
 from robolearn import report as rp
 from robolearn.errors import ParameterError
 from robolearn.io import output_dir, to_jsonable, write_json
-from robolearn.report import Options, Part
+from robolearn.report import Comparison, Options, Part, PartSpec
 
 PROFILES = ("course", "physical")
 #: Keys of a part's numbers that hold wall times (kept out of results.json).
@@ -53,50 +57,34 @@ def cache_key(options: Options, part: str) -> dict:
             "course_data": options.course_data, "seed": options.seed, "version": _version()}
 
 
-def _strand(module: str, **kwargs) -> PartFunction:
-    """``robolearn.<module>.report.part``, imported when the part runs."""
-    def run(out: Path, options: Options) -> Part:
-        mod = importlib.import_module(f"robolearn.{module}.report")
-        return mod.part(out, options, **kwargs)
-
-    run.__name__ = f"{module}.report.part"
-    return run
-
-
-def parts_for(options: Options) -> list[tuple[str, PartFunction]]:
-    """The parts of a run, in report order."""
-    parts = [("model_learning", _strand("spinbot")),
-             ("identification", _strand("identification")),
-             ("gridworld", _strand("gridworld"))]
-    parts += [(f"policy_search_{p}", _strand("policy_search", profile=p)) for p in options.profiles]
-    parts.append(("exploration", _strand("exploration")))
-    return parts
+def parts_for(options: Options) -> list[PartSpec]:
+    """The parts every strand declares (``robolearn/<strand>/report.py``, ``parts``), in report order."""
+    root = Path(__file__).resolve().parent
+    specs: list[PartSpec] = []
+    for info in sorted(pkgutil.iter_modules([str(root)]), key=lambda m: m.name):
+        if info.ispkg and (root / info.name / "report.py").is_file():
+            specs += importlib.import_module(f"robolearn.{info.name}.report").parts(options)
+    return sorted(specs, key=lambda spec: spec.order)
 
 
-#: The folder of the blocks that compare two parts (figures they draw).
-COMPARE_DIR = "policy_search_profiles"
+def _comparisons(parts: list[PartSpec], results: dict[str, dict]) -> list[Comparison]:
+    """The declared comparisons whose two parts both ran."""
+    return [c for spec in parts for c in spec.comparisons if all(p in results for p in c.parts)]
 
 
-def _cross_part_blocks(name: str, results: dict[str, dict], out: Path) -> list[dict]:
-    """Blocks that compare two parts, placed after the second one (drawn from their saved runs)."""
-    if name == "policy_search_physical" and "policy_search_course" in results:
-        from robolearn.policy_search.report import profiles_side_by_side
-
-        folder = out / COMPARE_DIR
-        folder.mkdir(parents=True, exist_ok=True)
-        return profiles_side_by_side(results["policy_search_course"]["numbers"], results[name]["numbers"],
-                                     folder, out / "policy_search_course", out / name)
-    return []
-
-
-def _cross_part_numbers(results: dict[str, dict]) -> dict[str, dict]:
-    """The numbers of the cross-part comparisons (for ``results.json``)."""
-    if "policy_search_course" in results and "policy_search_physical" in results:
-        from robolearn.policy_search.report import profile_comparison
-
-        return {COMPARE_DIR: to_jsonable(profile_comparison(results["policy_search_course"]["numbers"],
-                                                            results["policy_search_physical"]["numbers"]))}
-    return {}
+def _comparison_blocks(name: str, parts: list[PartSpec], results: dict[str, dict],
+                       out: Path) -> list[dict]:
+    """Blocks of the comparisons whose later part is ``name`` (placed after it)."""
+    order = [spec.name for spec in parts]
+    blocks = []
+    for c in _comparisons(parts, results):
+        if max(c.parts, key=order.index) == name:
+            folder = out / c.name
+            folder.mkdir(parents=True, exist_ok=True)
+            first, second = c.parts
+            blocks += c.blocks(results[first]["numbers"], results[second]["numbers"], folder,
+                               out / first, out / second)
+    return blocks
 
 
 # --- caching and orchestration ------------------------------------------------------------
@@ -172,22 +160,24 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
     """
     # Every part gets an absolute directory: strands return the paths they wrote, and
     # those must not depend on the working directory (a relative ``out`` used to be
-    # joined to itself: ``reproduce/model_learning/reproduce/model_learning/...``).
+    # joined to itself: ``reproduce/<part>/reproduce/<part>/...``).
     out = output_dir(out, "out").absolute()
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     for p in opt.profiles:
         if p not in PROFILES:
             raise ParameterError("--profile", f"unknown profile {p!r} (choose {PROFILES})")
-    parts = parts_for(opt)
+    declared = parts_for(opt)
+    parts = declared
     if only:
-        names = [name for name, _ in parts]
+        names = [spec.name for spec in parts]
         unknown = [p for p in only if p not in names]
         if unknown:
             raise ParameterError("--only", f"unknown part {unknown[0]!r} (choose from {', '.join(names)})")
-        parts = [(name, fn) for name, fn in parts if name in only]
+        parts = [spec for spec in parts if spec.name in only]
     out.mkdir(parents=True, exist_ok=True)
     results, timing, reused = {}, {}, []
-    for i, (name, fn) in enumerate(parts, start=1):
+    for i, spec in enumerate(parts, start=1):
+        name = spec.name
         part_dir = out / name
         key = cache_key(opt, name)
         cached = _cached(part_dir, key)
@@ -198,7 +188,7 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
             continue
         log(f"[{i}/{len(parts)}] {name} ...")
         t0 = time.perf_counter()
-        part = fn(part_dir, opt)
+        part = spec.run(part_dir, opt)
         seconds = time.perf_counter() - t0
         res = {"title": part.title, "numbers": to_jsonable(part.numbers), "blocks": part.blocks,
                "key": key, "seconds": seconds}
@@ -210,25 +200,28 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
     blocks = [rp.heading("robolearn: the robot-learning exercise, reproduced", 1),
               rp.paragraph(f"{mode}, seed {opt.seed}, profiles: {', '.join(opt.profiles)}. "
                            f"Generated {time.strftime('%Y-%m-%d %H:%M')} by `robolearn reproduce`.")]
-    for name, _ in parts:
+    for spec in parts:
+        name = spec.name
         res = results[name]
         blocks.append(rp.heading(res["title"], 2))
         blocks += res["blocks"]
         blocks.append(rp.paragraph(f"_{name}: {timing[name]:.1f} s_"
                                    + (" (reused)" if name in reused else "")))
-        blocks += _cross_part_blocks(name, results, out)
+        blocks += _comparison_blocks(name, parts, results, out)
     prov = provenance()
     blocks.append(rp.heading("Provenance", 2))
     blocks.append(rp.table(["package", "version"], [[k, v] for k, v in prov["packages"].items()]))
     blocks.append(rp.table(["part", "wall time [s]"], [[k, float(v)] for k, v in timing.items()]))
     md, page = rp.write_report(blocks, out, "robolearn report")
-    write_gallery(out, out / "gallery")
+    write_gallery(out, out / "gallery", declared)
     numbers, part_times = {}, {}
     for name, res in results.items():
         numbers[name], part_times[name] = split_timings(res["numbers"])
-    numbers |= _cross_part_numbers(results)
+    for c in _comparisons(parts, results):
+        first, second = c.parts
+        numbers[c.name] = to_jsonable(c.numbers(results[first]["numbers"], results[second]["numbers"]))
     options = {"quick": opt.quick, "seed": opt.seed, "profiles": list(opt.profiles),
-               "course_data": opt.course_data, "parts": [name for name, _ in parts]}
+               "course_data": opt.course_data, "parts": [spec.name for spec in parts]}
     timings = {"wall_seconds": timing, "reused": reused, "parts": part_times, "argv": sys.argv,
                "date": time.strftime("%Y-%m-%d %H:%M:%S")}
     write_json(out / "results.json", {"options": options, "numbers": numbers, "provenance": prov})
@@ -238,45 +231,20 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
             "files": [str(f) for f in files]}
 
 
-#: Figures of the README gallery (relative to a reproduce directory), with their captions.
-GALLERY = (
-    ("model_learning/course/spinbot_prediction_train.png",
-     "Figure 1: measured vs predicted Spinbot torques (course data, sheet features)"),
-    ("identification/excitation_study_spinbot.png",
-     "Identification: random data vs optimised Fourier excitation"),
-    ("gridworld/gridworld_world.png", "The course grid world"),
-    ("gridworld/gridworld_fig2_finite_T15_deterministic.png", "Figure 2: T = 15, deterministic"),
-    ("gridworld/gridworld_fig3_infinite_gamma0.8.png", "Figure 3: infinite horizon, gamma = 0.8"),
-    ("gridworld/gridworld_fig4_finite_T15_stochastic.png", "Figure 4: T = 15, stochastic"),
-    ("gridworld/gridworld_mesh_gamma0.8.png", "Mesh plot of V, gamma = 0.8"),
-    ("gridworld/gridworld_horizon_sweep.png", "When the robot in (9,4) acts differently"),
-    ("gridworld/gridworld_model_free_convergence.png", "Q-learning and TD(0) converge to V*"),
-    ("policy_search_course/policy_search_course_fig5_no_baseline.png",
-     "Figure 5: no baseline, alpha 0.1"),
-    ("policy_search_course/policy_search_course_fig6_mean_baseline.png",
-     "Figure 6: mean baseline, alpha 0.1"),
-    ("policy_search_course/policy_search_course_fig7_learning_rates.png",
-     "Figure 7: learning rates with the mean baseline"),
-    ("policy_search_course/policy_search_course_fig8_learned_variance.png",
-     "Figure 8: learned against fixed variance"),
-    ("policy_search_course/policy_search_course_comparison.png",
-     "Natural gradient, EM and CMA-ES against the best gradient run"),
-    ("policy_search_course/best_throw_course.png", "The best throw"),
-    ("exploration/exploration_learning_curves.png", "Step-based vs episode-based exploration"),
-    ("exploration/exploration_gradient_variance.png",
-     "Gradient variance: step-based vs episode-based"),
-)
+def write_gallery(out: Path, dest: Path, parts: list[PartSpec],
+                  width: int = 640) -> list[tuple[Path, str]]:
+    """Downscaled copies (PNG, ``width`` px wide) of the parts' gallery figures under ``dest``.
 
-
-def write_gallery(out: Path, dest: Path, width: int = 640) -> list[tuple[Path, str]]:
-    """Downscaled copies (PNG, ``width`` px wide) of the :data:`GALLERY` figures under ``dest``."""
+    ``parts`` are the declarations (:func:`parts_for`); a figure not (yet) under ``out``
+    is skipped.
+    """
     from PIL import Image
 
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     written = []
-    for rel, caption in GALLERY:
-        src = Path(out) / rel
+    for name, rel, caption in [(spec.name, rel, cap) for spec in parts for rel, cap in spec.gallery]:
+        src = Path(out) / name / rel
         if not src.is_file():
             continue
         with Image.open(src) as img:
@@ -289,16 +257,4 @@ def write_gallery(out: Path, dest: Path, width: int = 640) -> list[tuple[Path, s
     return written
 
 
-def find_course_data(explicit: str | None) -> str | None:
-    """The course data file: ``explicit`` if given, else the recording shipped in the package."""
-    if explicit:
-        path = Path(explicit)
-        if not path.is_file():
-            raise FileNotFoundError(2, "No such file or directory", str(path))
-        return str(path.resolve())
-    from robolearn.spinbot import course_data_path
-
-    return str(course_data_path())
-
-
-__all__ = ["GALLERY", "Options", "Part", "find_course_data", "parts_for", "reproduce", "write_gallery"]
+__all__ = ["Options", "Part", "PartSpec", "parts_for", "reproduce", "write_gallery"]

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent / "robolearn"
 
 #: Modules that depend on nothing above them (errors, files, validation, figures, data, maths).
 CORE = ("errors", "io", "validate", "progress", "figures", "assets", "mjcf", "mjwarn", "dataset",
-        "dmp", "mdp", "stats")
+        "dmp", "mdp", "settings", "stats")
 
 
 def _module_name(path: Path) -> str:

@@ -13,7 +13,52 @@ from robolearn.spinbot import report as spinbot_report
 
 @pytest.fixture
 def only_model_learning(monkeypatch):
-    monkeypatch.setattr(rep, "parts_for", lambda opt: [("model_learning", spinbot_report.part)])
+    monkeypatch.setattr(rep, "parts_for", spinbot_report.parts)
+
+
+def test_parts_are_declared_by_the_strands_and_reproduce_names_none():
+    from pathlib import Path
+
+    specs = rep.parts_for(rep.Options())
+    assert [s.name for s in specs] == ["model_learning", "identification", "gridworld",
+                                       "policy_search_course", "policy_search_physical", "exploration"]
+    assert [s.name for s in rep.parts_for(rep.Options(profiles=("physical",)))][3:5] == [
+        "policy_search_physical", "exploration"]
+    gallery = [f"{s.name}/{rel}" for s in specs for rel, _ in s.gallery]
+    assert gallery[0] == "model_learning/course/spinbot_prediction_train.png"
+    assert "policy_search_course/best_throw_course.png" in gallery and len(gallery) == 17
+    (cmp,) = [c for s in specs for c in s.comparisons]
+    assert cmp.name == "policy_search_profiles"
+    assert cmp.parts == ("policy_search_course", "policy_search_physical")
+    source = Path(rep.__file__).read_text(encoding="utf-8")
+    for strand in ("spinbot", "identification", "gridworld", "policy_search", "exploration",
+                   "model_learning"):
+        assert strand not in source, strand
+
+
+def test_a_comparison_follows_the_later_of_its_parts(tmp_path, monkeypatch):
+    from robolearn.report import Comparison, Part, PartSpec, paragraph
+
+    def run(label):
+        return lambda out, opt: Part(label, [paragraph(f"{label} text")], {"value": len(label)})
+
+    def blocks(a, b, folder, dir_a, dir_b):
+        assert folder == tmp_path / "a_vs_b" and folder.is_dir() and dir_b == tmp_path / "b"
+        return [paragraph(f"compared {a['value']} with {b['value']}")]
+
+    both = Comparison("a_vs_b", ("a", "b"), blocks, lambda a, b: {"sum": a["value"] + b["value"]})
+    specs = [PartSpec("b", run("Bee"), order=2, comparisons=(both,)), PartSpec("a", run("A"), order=1),
+             PartSpec("c", run("Cee"), order=3)]
+    monkeypatch.setattr(rep, "parts_for", lambda opt: sorted(specs, key=lambda s: s.order))
+    rep.reproduce(tmp_path, rep.Options(quick=True), log=lambda m: None)
+    md = (tmp_path / "report.md").read_text()
+    assert md.index("Bee text") < md.index("compared 1 with 3") < md.index("## Cee")
+    numbers = json.loads((tmp_path / "results.json").read_text())["numbers"]
+    assert list(numbers) == ["a", "b", "c", "a_vs_b"] and numbers["a_vs_b"] == {"sum": 4}
+    # with one of its parts left out, the comparison is too
+    rep.reproduce(tmp_path / "one", rep.Options(quick=True), log=lambda m: None, only=("b", "c"))
+    assert "compared" not in (tmp_path / "one" / "report.md").read_text()
+    assert "a_vs_b" not in json.loads((tmp_path / "one" / "results.json").read_text())["numbers"]
 
 
 def test_report_and_reuse(tmp_path, only_model_learning):
@@ -108,7 +153,7 @@ COURSE_LIKE = {"fig6_mean_baseline_a0.1": -1700.0, "fig7_mean_baseline_a0.2": -3
 
 def test_defaults_run_both_profiles(tmp_path, monkeypatch):
     assert rep.Options().profiles == ("course", "physical")
-    assert [n for n, _ in rep.parts_for(rep.Options()) if n.startswith("policy_search")] == [
+    assert [s.name for s in rep.parts_for(rep.Options()) if s.name.startswith("policy_search")] == [
         "policy_search_course", "policy_search_physical"]
     seen = {}
 
@@ -238,8 +283,12 @@ def test_report_sets_the_profiles_side_by_side(tmp_path, monkeypatch):
     course = _profile(COURSE_LIKE, diverged=("fig5_no_baseline_a0.1",))
     physical = _profile({k: 10 * v for k, v in COURSE_LIKE.items()}, trials=2, iterations=30,
                         profile="physical")
-    monkeypatch.setattr(rep, "parts_for", lambda opt: [("policy_search_course", fake(course)),
-                                                       ("policy_search_physical", fake(physical))])
+    from robolearn.policy_search.report import SIDE_BY_SIDE
+    from robolearn.report import PartSpec
+
+    monkeypatch.setattr(rep, "parts_for", lambda opt: [
+        PartSpec("policy_search_course", fake(course), 40),
+        PartSpec("policy_search_physical", fake(physical), 40, comparisons=(SIDE_BY_SIDE,))])
     rep.reproduce(tmp_path, rep.Options(quick=True), log=lambda m: None)
     md = (tmp_path / "report.md").read_text()
     assert md.index("## Policy search (physical profile)") < md.index("side by side")

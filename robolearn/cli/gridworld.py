@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from robolearn.cli import add_common, examples, subparser
 from robolearn.errors import ParameterError
@@ -137,13 +138,14 @@ def _solve(args) -> int:
     values, policy, optimal = sol.at()
     plots = []
     if args.plot is not None:
+        from robolearn.figures import save_figure
         from robolearn.gridworld import plots as gp
 
         stem = f"finite_T{sol.horizon}" if sol.horizon else f"infinite_gamma{sol.discount:g}"
         stem = f"gridworld_{stem}_{'stochastic' if sol.stochastic else 'deterministic'}"
-        for p in gp.save_figure(gp.course_figure(sol), args.plot, stem):
+        for p in save_figure(gp.course_figure(sol), Path(args.plot) / stem):
             plots.append(str(p))
-        for p in gp.save_figure(gp.plot_mesh(world, sol.values), args.plot, stem + "_mesh"):
+        for p in save_figure(gp.plot_mesh(world, sol.values), Path(args.plot) / f"{stem}_mesh"):
             plots.append(str(p))
     if args.json:
         out = {

@@ -80,14 +80,15 @@ def run(args) -> int:
         raise ParameterError(_FLAGS[exc.name], exc.message) from None
     out = result.summary
     if plot is not None:
-        from robolearn.identification.plots import save_figure, torque_figure
+        from robolearn.figures import save_figure
+        from robolearn.identification.plots import torque_figure
 
         evaluation, robot = result.evaluation, result.robot
         which = "held-out" if "heldout_nmse" in out else "training"
         fig = torque_figure(evaluation.u, result.predicted, robot.joint_names, robot.joint_types,
                             rate=evaluation.rate,
                             title=f"{args.method} on {Path(str(args.model)).name}: {which} data")
-        out["figures"] = [str(p) for p in save_figure(fig, plot, "identify_torques")]
+        out["figures"] = [str(p) for p in save_figure(fig, plot / "identify_torques")]
     for note in out["warnings"]:
         sys.stderr.write(f"warning: {note}\n")
     if args.json:

@@ -9,7 +9,8 @@ from robolearn.io import dumps, output_dir
 
 
 def _run(args: argparse.Namespace) -> int:
-    from robolearn.reproduce import Options, find_course_data, reproduce
+    from robolearn.reproduce import Options, reproduce
+    from robolearn.spinbot.report import find_course_data
 
     out = output_dir(args.out, "--out")  # before the minutes of work, not after
     profiles = ("course", "physical") if args.profile == "both" else (args.profile,)

@@ -13,9 +13,8 @@
 from __future__ import annotations
 
 from robolearn.exploration.compare import (
-    FULL,
     METHODS,
-    QUICK,
+    SETTINGS,
     LearnConfig,
     curve_summary,
     gradient_variance,
@@ -34,9 +33,8 @@ from robolearn.exploration.gradients import (
 from robolearn.exploration.step_based import NoisyBatch, StepBasedThrow, score_jacobian
 
 __all__ = [
-    "FULL",
     "METHODS",
-    "QUICK",
+    "SETTINGS",
     "LearnConfig",
     "NoisyBatch",
     "StepBasedThrow",

@@ -48,13 +48,13 @@ from robolearn.exploration.step_based import StepBasedThrow
 from robolearn.policy_search.config import PROFILES, check_fields
 from robolearn.policy_search.optimizers import SearchMethod
 from robolearn.progress import progress
-from robolearn.stats import mean_ci
+from robolearn.settings import Settings
+from robolearn.stats import diverged_trials, mean_ci
 from robolearn.throw import ThrowEnv
 
 __all__ = [
-    "FULL",
     "METHODS",
-    "QUICK",
+    "SETTINGS",
     "EpisodeLearner",
     "LearnConfig",
     "StepLearner",
@@ -215,19 +215,21 @@ def _learners(kind: str, mus: np.ndarray, sigma: float, episodes: int,
 def _episodes(learners: list, env: ThrowEnv, sb: StepBasedThrow):
     """One batched rollout of every learner's asked episodes.
 
-    Returns ``(asked, returns (K, N), scores (K, N, T, P) or None, step rewards or None)``.
+    Returns ``(asked, returns (K, N), scores (K, N, T, P) or None, step rewards or None,
+    diverged (K, N))``: the last, one flag per episode from the throw's divergence rule.
     """
     k, n = len(learners), learners[0].samples
     asked = [ln.ask() for ln in learners]
     if isinstance(learners[0], EpisodeLearner):
-        returns = env.rewards(np.vstack(asked)).reshape(k, n)
-        return asked, returns, None, None
+        batch = env.evaluate(np.vstack(asked))
+        return (asked, batch.rewards.reshape(k, n), None, None, batch.diverged.reshape(k, n))
     t = sb.n_steps
     thetas = np.repeat(np.array([ln.mean for ln in learners]), n, axis=0)
     batch = sb.simulate(thetas, np.stack(asked).reshape(k * n, t, 2))
     p = thetas.shape[1]
     scores = sb.scores(batch.noise, learners[0].noise).reshape(k, n, t, p)
-    return asked, batch.rewards.reshape(k, n), scores, batch.step_rewards.reshape(k, n, t)
+    return (asked, batch.rewards.reshape(k, n), scores, batch.step_rewards.reshape(k, n, t),
+            batch.diverged.reshape(k, n))
 
 
 def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
@@ -245,8 +247,11 @@ def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
         noise-free return of the mean parameters before each update and after
         the last (evaluation only, outside the budget); ``final_theta``
         (trials, 10); ``thetas`` (trials, iterations + 1, 10): the means;
-        ``diverged`` (trials,) bool; ``episodes`` (total budget
-        used); ``wall_seconds``; ``config``.
+        ``diverged`` (trials,) bool: a throw of the trial diverged, an exploratory
+        episode or the noise-free throw of a mean (per-episode flags of the throw's
+        divergence rule; an average return would hide one diverged episode among 25);
+        ``diverged_episodes`` (trials,): how many exploratory episodes diverged;
+        ``episodes`` (total budget used); ``wall_seconds``; ``config``.
     """
     cfg = cfg.validate()
     env, sb = _Sims.get(cfg.profile)
@@ -256,12 +261,15 @@ def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
     returns = np.empty((cfg.trials, cfg.iterations))
     mean_returns = np.empty((cfg.trials, cfg.iterations + 1))
     history = np.empty((cfg.trials, cfg.iterations + 1, mus.shape[1]))
+    episode_diverged = np.zeros((cfg.trials, cfg.iterations, cfg.episodes), bool)
+    mean_diverged = np.zeros((cfg.trials, cfg.iterations + 1), bool)
     t0 = time.perf_counter()
     for it in progress(range(cfg.iterations), desc=desc or cfg.method):
         mus = np.array([ln.mean for ln in learners])
-        mean_returns[:, it] = env.rewards(mus)
+        noise_free = env.evaluate(mus)
+        mean_returns[:, it], mean_diverged[:, it] = noise_free.rewards, noise_free.diverged
         history[:, it] = mus
-        asked, ret, scores, step_r = _episodes(learners, env, sb)
+        asked, ret, scores, step_r, episode_diverged[:, it] = _episodes(learners, env, sb)
         for i, ln in enumerate(learners):
             if scores is None:
                 ln.tell(asked[i], ret[i])
@@ -269,11 +277,10 @@ def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
                 ln.tell(scores[i], step_r[i])
         returns[:, it] = ret.mean(axis=1)
     mus = np.array([ln.mean for ln in learners])
-    mean_returns[:, -1] = env.rewards(mus)
+    noise_free = env.evaluate(mus)
+    mean_returns[:, -1], mean_diverged[:, -1] = noise_free.rewards, noise_free.diverged
     history[:, -1] = mus
-    from robolearn.throw import DIVERGENCE_PENALTY
-
-    diverged = np.any(returns <= DIVERGENCE_PENALTY, axis=1)
+    diverged = diverged_trials(episode_diverged) | diverged_trials(mean_diverged)
     return {
         "config": asdict(cfg),
         "returns": returns,
@@ -281,6 +288,7 @@ def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
         "final_theta": mus,
         "thetas": history,
         "diverged": diverged,
+        "diverged_episodes": episode_diverged.sum(axis=(1, 2)),
         "episodes": cfg.trials * cfg.iterations * cfg.episodes,
         "wall_seconds": time.perf_counter() - t0,
     }
@@ -393,7 +401,7 @@ def gradient_variance(
         part = rngs[lo:lo + chunk]
         learners = _learners("episode" if kind == "episode" else "reinforce",
                              np.tile(theta, (len(part), 1)), sigma, episodes, part, 1.0, sb)
-        asked, r, scores, step_r = _episodes(learners, env, sb)
+        asked, r, scores, step_r, _ = _episodes(learners, env, sb)
         for i, ln in enumerate(learners):
             if scores is None:
                 grads["episode"].append(ln.gradient(asked[i], r[i])[None, :])
@@ -428,12 +436,13 @@ def curve_summary(values: np.ndarray) -> dict:
     return mean_ci(np.asarray(values, float)[:, -1])
 
 
-#: Settings of the full and the quick comparison.
-FULL = {"trials": 10, "iterations": 100, "episodes": 25, "tune_trials": 3,
-        "alphas": (10.0, 30.0, 100.0, 300.0), "noise_factors": (0.25, 1.0, 4.0),
-        "batches": 150}
-QUICK = {"trials": 4, "iterations": 30, "episodes": 25, "tune_trials": 2,
-         "alphas": (30.0, 100.0, 300.0), "noise_factors": (0.5, 2.0), "batches": 30}
+#: The full and the quick comparison.
+SETTINGS = Settings(
+    full={"trials": 10, "iterations": 100, "episodes": 25, "tune_trials": 3,
+          "alphas": (10.0, 30.0, 100.0, 300.0), "noise_factors": (0.25, 1.0, 4.0),
+          "batches": 150},
+    quick={"trials": 4, "iterations": 30, "episodes": 25, "tune_trials": 2,
+           "alphas": (30.0, 100.0, 300.0), "noise_factors": (0.5, 2.0), "batches": 30})
 
 
 def run_comparison(
@@ -445,12 +454,12 @@ def run_comparison(
     Parameters
     ----------
     quick : bool
-        :data:`QUICK` instead of :data:`FULL` settings.
+        the quick instead of the full setting of :data:`SETTINGS`.
     seed : int
         Evaluation trials use ``seed``, tuning trials ``seed + 1000``, the
         variance batches ``seed + 2000``.
     settings : dict or None
-        Overrides of the chosen settings (keys of :data:`FULL`).
+        Overrides of the chosen settings (keys of :data:`SETTINGS`).
 
     Returns
     -------
@@ -461,7 +470,7 @@ def run_comparison(
         with ``point`` and ``factor``), ``points`` (the thetas of the variance
         study), ``wall_seconds``.
     """
-    cfg = dict(QUICK if quick else FULL)
+    cfg = SETTINGS.pick(quick)
     if settings:
         unknown = set(settings) - set(cfg)
         if unknown:

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from robolearn.exploration.compare import curve_summary, run_comparison
-from robolearn.report import Options, Part
+from robolearn.report import Options, Part, PartSpec
 
 TITLE = "Exploration: step-based versus episode-based"
 _NAMES = {"episode": "episode-based (parameter noise)", "reinforce": "step-based REINFORCE",
@@ -176,3 +176,10 @@ def part(out_dir: Path, options: Options) -> Part:
         blocks += rp.titled_table(tab["title"], tab["header"], tab["rows"])
     blocks += rp.figures(res.pop("figures"), base=out_dir)
     return Part(TITLE, blocks, res | {"seed": options.seed})
+
+
+def parts(options: Options) -> list[PartSpec]:
+    """This strand's report part, its place and its gallery figures."""
+    return [PartSpec("exploration", part, order=50, gallery=(
+        ("exploration_learning_curves.png", "Step-based vs episode-based exploration"),
+        ("exploration_gradient_variance.png", "Gradient variance: step-based vs episode-based")))]

@@ -7,7 +7,6 @@ figure; :func:`save_figure` writes PNG (dpi 150) and PDF side by side, atomicall
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -22,11 +21,6 @@ from robolearn.gridworld.world import ACTION_DELTAS, ACTION_NAMES, STAY, GridWor
 _SYMBOL_SHADE = {"O": 0.0, "C": 0.35, "W": 0.5, "0": 0.95, "D": 0.75, "T": 0.6}
 _LABELLED = ("T", "C", "D", "W")
 _ANNOTATE_MAX_CELLS = 400
-
-
-def save_figure(fig: Figure, out_dir: str | Path, stem: str) -> list[Path]:
-    """Write ``out_dir/stem.png`` (dpi 150) and ``out_dir/stem.pdf``; close the figure."""
-    return figures.save_figure(fig, Path(out_dir) / stem)
 
 
 def _axes(ax, figsize=(6.0, 5.0)):
@@ -286,5 +280,4 @@ __all__ = [
     "plot_policy",
     "plot_values",
     "plot_world",
-    "save_figure",
 ]

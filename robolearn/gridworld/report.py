@@ -5,17 +5,22 @@ from __future__ import annotations
 from pathlib import Path
 
 from robolearn import report as rp
+from robolearn.figures import save_figure
 from robolearn.gridworld import analysis, model_free, plots
 from robolearn.gridworld.solver import solve
 from robolearn.gridworld.world import ACTION_NAMES, course_world, transition_model
 from robolearn.mdp import policy_iteration
 from robolearn.report import Options, Part
+from robolearn.settings import Settings
 
 TITLE = "Grid world: dynamic programming"
 #: The course's state "(9,4)" (1-based) in 0-based (row, column).
 COURSE_STATE = (8, 3)
 #: Start cell of the Monte Carlo check (its stochastic T=15 return has real variance).
 MC_START = (4, 7)
+#: Longest horizon of the sweep, Monte Carlo episodes, Q-learning / TD(0) episodes.
+SETTINGS = Settings(quick={"max_horizon": 25, "mc_episodes": 2_000, "episodes": 4_000},
+                    full={"max_horizon": 40, "mc_episodes": 20_000, "episodes": 20_000})
 
 
 def _actions(names: list[int]) -> str:
@@ -122,7 +127,7 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
     figures: list[dict] = []
 
     def emit(fig, stem: str, caption: str) -> None:
-        png, pdf = plots.save_figure(fig, out, stem)
+        png, pdf = save_figure(fig, out / stem)
         figures.append({"path": str(png), "pdf": str(pdf), "caption": caption})
 
     emit(plots.plot_world(world, title="Course grid world (O dangerous, dark)"),
@@ -154,7 +159,8 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
     emit(fig, "gridworld_mesh_gamma0.8", "Mesh plot of the deterministic gamma=0.8 value "
          "function, clipped at 0 (left) and unclipped (right).")
 
-    max_h = 25 if quick else 40
+    setting = SETTINGS.pick(quick)
+    max_h = setting["max_horizon"]
     sweeps = {
         "deterministic": analysis.horizon_sweep(world, COURSE_STATE, max_h),
         "stochastic": analysis.horizon_sweep(world, COURSE_STATE, max_h, stochastic=True),
@@ -166,12 +172,12 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
          f"{_horizon_answer(sweeps['stochastic'])}.")
 
     path = analysis.greedy_path(fin_det, COURSE_STATE)
-    mc_episodes = 2_000 if quick else 20_000
+    mc_episodes = setting["mc_episodes"]
     exact = analysis.expected_return(fin_sto, MC_START)
     mc_mean, mc_se = analysis.monte_carlo_return(fin_sto, MC_START, episodes=mc_episodes,
                                                  seed=seed)
 
-    episodes = 4_000 if quick else 20_000
+    episodes = setting["episodes"]
     curves, final = {}, {}
     ep_axis = None
     for label, stochastic in (("deterministic", False), ("stochastic", True)):
@@ -243,3 +249,15 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
             ],
         },
     }
+
+
+def parts(options: Options) -> list[rp.PartSpec]:
+    """This strand's report part, its place and its gallery figures."""
+    return [rp.PartSpec("gridworld", part, order=30, gallery=(
+        ("gridworld_world.png", "The course grid world"),
+        ("gridworld_fig2_finite_T15_deterministic.png", "Figure 2: T = 15, deterministic"),
+        ("gridworld_fig3_infinite_gamma0.8.png", "Figure 3: infinite horizon, gamma = 0.8"),
+        ("gridworld_fig4_finite_T15_stochastic.png", "Figure 4: T = 15, stochastic"),
+        ("gridworld_mesh_gamma0.8.png", "Mesh plot of V, gamma = 0.8"),
+        ("gridworld_horizon_sweep.png", "When the robot in (9,4) acts differently"),
+        ("gridworld_model_free_convergence.png", "Q-learning and TD(0) converge to V*")))]

@@ -1,14 +1,12 @@
 """Measured versus predicted joint forces for any chain, as a :class:`matplotlib.figure.Figure`.
 
 Library code builds the figure and never selects a backend; ``robolearn identify --plot DIR``
-saves it as PNG and PDF.
+saves it as PNG and PDF (:func:`robolearn.figures.save_figure`).
 """
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -64,22 +62,3 @@ def torque_figure(
             ax.legend(fontsize=8, loc="best")
     fig.suptitle(title)
     return fig
-
-
-def figure_bytes(fig, fmt: str, dpi: int = 150) -> bytes:
-    """The figure encoded as ``fmt`` (``"png"`` or ``"pdf"``), for an atomic write."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi)
-    return buf.getvalue()
-
-
-def save_figure(fig, out_dir: str | Path, stem: str) -> list[Path]:
-    """Write ``stem.png`` (dpi 150) and ``stem.pdf`` into ``out_dir`` atomically."""
-    from robolearn.io import atomic_write_bytes
-
-    out = []
-    for fmt in ("png", "pdf"):
-        path = Path(out_dir) / f"{stem}.{fmt}"
-        atomic_write_bytes(path, figure_bytes(fig, fmt))
-        out.append(path)
-    return out

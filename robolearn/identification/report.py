@@ -15,7 +15,8 @@ from robolearn.identification.least_squares import OLS, WLS
 from robolearn.identification.metrics import nmse
 from robolearn.identification.physical import PhysicalLS
 from robolearn.identification.study import STUDY_NOISE, plot_study, sample_size_study
-from robolearn.report import Options, Part
+from robolearn.report import Options, Part, PartSpec
+from robolearn.settings import Settings
 from robolearn.simulate import Noise, SimulationConfig
 
 TITLE = "Model learning: regressor identification"
@@ -23,6 +24,15 @@ TITLE = "Model learning: regressor identification"
 Z95 = 1.959963984540054
 M1, M2 = "m_carriage + m_turntable", "m_arm"
 METHODS = ("sheet", "ols", "wls", "physical", "hybrid")
+#: Training samples per simulated set, the hybrid GP's size, and the excitation study's
+#: sample counts, repeats and optimiser budget.
+SETTINGS = Settings(
+    quick={"samples": 1000, "hybrid": {"n_subset": 150, "n_inducing": 200},
+           "study_counts": (250, 500, 1000, 2000), "study_repeats": 2,
+           "excitation": {"n_starts": 1, "max_iter": 30}},
+    full={"samples": 5000, "hybrid": {"n_subset": 300, "n_inducing": 500},
+          "study_counts": (250, 500, 1000, 2000, 5000), "study_repeats": 4,
+          "excitation": {"n_starts": 2, "max_iter": 80}})
 
 
 def sheet_structure() -> dict[str, float]:
@@ -60,7 +70,7 @@ def _fit_all(train: TorqueDataset, test: TorqueDataset, quick: bool, seed: int) 
         "ci95": {k: list(v) for k, v in ci.items()}, "plausible": sheet.plausible_,
         "nmse_test": nmse(test.u, pred).tolist(), "seconds": time.perf_counter() - t0,
     }
-    hybrid_size = {"n_subset": 150, "n_inducing": 200} if quick else {"n_subset": 300, "n_inducing": 500}
+    hybrid_size = SETTINGS.pick(quick)["hybrid"]
     estimators = {
         "ols": OLS("spinbot", seed=seed),
         "wls": WLS("spinbot", seed=seed),
@@ -123,7 +133,8 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    n = 1000 if quick else 5000
+    setting = SETTINGS.pick(quick)
+    n = setting["samples"]
     sets: dict[str, tuple[TorqueDataset, TorqueDataset]] = {}
     if course_data is not None:
         ds = load_dataset(course_data)
@@ -161,10 +172,9 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
         nmse_rows.append([name, sets[name][0].n_samples]
                          + [float(np.mean(res[m]["nmse_test"])) for m in METHODS])
 
-    counts = (250, 500, 1000, 2000) if quick else (250, 500, 1000, 2000, 5000)
-    opts = {"n_starts": 1, "max_iter": 30} if quick else {"n_starts": 2, "max_iter": 80}
-    study = sample_size_study("spinbot", counts, repeats=2 if quick else 4, seed=seed,
-                              n_test=1000, excitation_options=opts)
+    counts = setting["study_counts"]
+    study = sample_size_study("spinbot", counts, repeats=setting["study_repeats"],
+                              seed=seed, n_test=1000, excitation_options=setting["excitation"])
     paths = plot_study(study, out_dir, "excitation_study_spinbot")
     study_table = study.table()
 
@@ -222,3 +232,9 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
         "study": study.to_dict(),
         "samples": n,
     }
+
+
+def parts(options: Options) -> list[PartSpec]:
+    """This strand's report part, its place and its gallery figure."""
+    return [PartSpec("identification", part, order=20, gallery=(
+        ("excitation_study_spinbot.png", "Identification: random data vs optimised Fourier excitation"),))]

@@ -19,6 +19,7 @@ import numpy as np
 from robolearn.errors import ParameterError
 from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.runner import run_many
+from robolearn.settings import Settings
 
 #: name -> (legend label, RunConfig keyword arguments)
 COURSE_SET: dict[str, tuple[str, dict[str, Any]]] = {
@@ -43,13 +44,21 @@ COMPARISON: dict[str, tuple[str, dict[str, Any]]] = {
 }
 _DUPLICATE = {"fig8_fixed_sigma_a0.4": "fig7_mean_baseline_a0.4"}
 
+#: Trials, iterations and episodes per iteration of the course set, per profile; the
+#: quick physical setting is smaller (~15x the cost per episode of the course profile).
+SETTINGS: dict[str, Settings] = {
+    "course": Settings(quick={"trials": 4, "iterations": 60, "samples": 25},
+                       full={"trials": 10, "iterations": 100, "samples": 25}),
+    "physical": Settings(quick={"trials": 2, "iterations": 30, "samples": 25},
+                         full={"trials": 10, "iterations": 100, "samples": 25}),
+}
+
+
 def settings(quick: bool, profile: str) -> dict[str, int]:
     """Trials, iterations and episodes per iteration of the course set (quick or full)."""
-    if not quick:
-        return {"trials": 10, "iterations": 100, "samples": 25}
-    if profile == "physical":  # ~15x the cost per episode of the course profile
-        return {"trials": 2, "iterations": 30, "samples": 25}
-    return {"trials": 4, "iterations": 60, "samples": 25}
+    if profile not in SETTINGS:
+        raise ParameterError("profile", f"unknown profile {profile!r} (choose from {', '.join(SETTINGS)})")
+    return SETTINGS[profile].pick(quick)
 
 
 def run_set(

@@ -416,3 +416,33 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
             blocks.append(rp.figure(png, f"Best throw on the {name} profile ({best['label']}): return "
                                          f"{_g(best['best_theta_return'])}."))
     return blocks
+
+
+#: README gallery figures of the course profile's part (relative to its folder).
+GALLERY = (
+    ("policy_search_course_fig5_no_baseline.png", "Figure 5: no baseline, alpha 0.1"),
+    ("policy_search_course_fig6_mean_baseline.png", "Figure 6: mean baseline, alpha 0.1"),
+    ("policy_search_course_fig7_learning_rates.png", "Figure 7: learning rates with the mean baseline"),
+    ("policy_search_course_fig8_learned_variance.png", "Figure 8: learned against fixed variance"),
+    ("policy_search_course_comparison.png", "Natural gradient, EM and CMA-ES against the best gradient run"),
+    ("best_throw_course.png", "The best throw"),
+)
+
+#: The two profiles' parts set side by side (figures in ``DIR/policy_search_profiles/``).
+SIDE_BY_SIDE = rp.Comparison(
+    "policy_search_profiles", ("policy_search_course", "policy_search_physical"),
+    blocks=profiles_side_by_side, numbers=profile_comparison)
+
+
+def parts(options: Options) -> list[rp.PartSpec]:
+    """One part per profile of ``options.profiles``; the course part holds the gallery
+    figures, the physical one the side-by-side comparison with the course part."""
+    def runner(profile: str):
+        def run(out_dir: Path, opts: Options) -> Part:
+            return part(out_dir, opts, profile=profile)
+        return run
+
+    return [rp.PartSpec(f"policy_search_{p}", runner(p), order=40,
+                        gallery=GALLERY if p == "course" else (),
+                        comparisons=(SIDE_BY_SIDE,) if p == "physical" else ())
+            for p in options.profiles]

@@ -6,10 +6,13 @@ from pathlib import Path
 
 from robolearn import report as rp
 from robolearn.report import Options, Part
+from robolearn.settings import Settings
 
 TITLE = "Model learning: the sheet's features"
 #: The simulated Spinbot's true parameters (the MJCF's masses and gravity).
 TRUTH = {"m1": 0.5, "m2": 1.5, "g": 9.81}
+#: Samples of each simulated data set.
+SETTINGS = Settings(quick={"samples": 1000}, full={"samples": 5000})
 
 
 def part(out_dir: Path, options: Options) -> Part:
@@ -25,7 +28,7 @@ def part(out_dir: Path, options: Options) -> Part:
     from robolearn.spinbot.sheet import fit_sheet_model
 
     out_dir = Path(out_dir)
-    n = 1000 if options.quick else 5000
+    n = SETTINGS.pick(options.quick)["samples"]
     cases = {
         "noise-free": {},
         "noisy": {"noise": Noise(q=1e-4, dq=1e-3, ddq=0.05, u=0.2)},
@@ -85,3 +88,22 @@ def part(out_dir: Path, options: Options) -> Part:
         ]
     blocks += rp.figures(figures, base=out_dir)
     return Part(TITLE, blocks, numbers)
+
+
+def parts(options: Options) -> list[rp.PartSpec]:
+    """This strand's report part, its place and its gallery figure."""
+    return [rp.PartSpec("model_learning", part, order=10, gallery=(
+        ("course/spinbot_prediction_train.png",
+         "Figure 1: measured vs predicted Spinbot torques (course data, sheet features)"),))]
+
+
+def find_course_data(explicit: str | None) -> str:
+    """The course data file: ``explicit`` if given, else the recording shipped in the package."""
+    if explicit:
+        path = Path(explicit)
+        if not path.is_file():
+            raise FileNotFoundError(2, "No such file or directory", str(path))
+        return str(path.resolve())
+    from robolearn.spinbot import course_data_path
+
+    return str(course_data_path())

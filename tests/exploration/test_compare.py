@@ -205,6 +205,23 @@ def test_learning_improves_and_is_jsonable():
     json.loads(dumps(res))
 
 
+@pytest.mark.parametrize("method,sigma", [("episode", 5e7), ("reinforce", 1.85e7)])
+def test_one_diverged_episode_in_25_flags_its_trial(method, sigma):
+    from robolearn.throw import DIVERGENCE_PENALTY
+
+    # noise at which, on seed 0, exactly one of the 25 throws of the first iteration
+    # exceeds the divergence bound (parameter noise on the weights; torque noise)
+    res = learn(LearnConfig(method, 1.0, sigma, trials=1, iterations=1, episodes=25, seed=0))
+    assert res["diverged_episodes"].tolist() == [1]
+    assert res["diverged"].tolist() == [True]
+    # the average return hides it: (24 finite + one penalty) / 25 = -4e28 > -1e30
+    assert res["returns"][0, 0] == pytest.approx(DIVERGENCE_PENALTY / 25, rel=1e-6)
+    assert res["returns"][0, 0] > DIVERGENCE_PENALTY
+    # below the bound nothing diverges and nothing is flagged
+    calm = learn(LearnConfig(method, 1.0, sigma / 10, trials=1, iterations=1, episodes=25, seed=0))
+    assert calm["diverged_episodes"].tolist() == [0] and calm["diverged"].tolist() == [False]
+
+
 def test_learners_are_ask_tell_methods_with_a_normalised_step(sb):
     from robolearn.exploration.compare import EpisodeLearner, StepLearner
     from robolearn.policy_search.optimizers import SearchMethod

@@ -1,0 +1,50 @@
+"""Statistics over trials: Student-t intervals, finite trials, per-episode divergence."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from robolearn.stats import confidence_interval, diverged_trials, finite_statistics, mean_ci
+
+
+def test_confidence_interval_is_the_student_t_interval():
+    x = np.array([1.0, 2.0, 4.0, 7.0])
+    mean, lo, hi = confidence_interval(x)
+    # t_{0.975, 3} = 3.1824463052837078; s = sqrt(7) for these four numbers
+    half = 3.1824463052837078 * math.sqrt(7.0) / 2.0
+    assert mean == pytest.approx(3.5, abs=1e-15)
+    assert (lo, hi) == pytest.approx((3.5 - half, 3.5 + half), rel=1e-12)
+    # along axis 0 of (trials, iterations), column by column
+    m2, lo2, hi2 = confidence_interval(np.column_stack([x, 2 * x]))
+    np.testing.assert_allclose(m2, [3.5, 7.0])
+    np.testing.assert_allclose(hi2 - lo2, [2 * half, 4 * half], rtol=1e-12)
+    _, lo99, hi99 = confidence_interval(x, level=0.99)
+    assert hi99 - lo99 > hi - lo
+
+
+def test_confidence_interval_reports_divergence_instead_of_averaging_it_away():
+    mean, lo, hi = confidence_interval(np.array([[1.0, 2.0], [math.nan, 3.0], [2.0, 4.0]]))
+    assert math.isnan(mean[0]) and math.isnan(lo[0]) and math.isnan(hi[0])
+    assert mean[1] == pytest.approx(3.0)
+    one = confidence_interval(np.array([5.0]))  # one trial: no interval
+    assert one[0] == 5.0 and math.isnan(one[1]) and math.isnan(one[2])
+
+
+def test_finite_statistics_and_mean_ci():
+    values = np.array([1.0, math.nan, 2.0, 4.0, 7.0, -math.inf])
+    m, ci, n = finite_statistics(values)
+    ref = mean_ci(np.array([1.0, 2.0, 4.0, 7.0]))
+    assert n == 4 and m == ref["mean"] and ci == ref["ci95"]
+    assert isinstance(ref["mean"], float) and all(isinstance(c, float) for c in ref["ci95"])
+    m0, ci0, n0 = finite_statistics(np.array([math.nan, math.inf]))
+    assert n0 == 0 and math.isnan(m0) and all(math.isnan(c) for c in ci0)
+
+
+def test_diverged_trials_tests_every_episode():
+    flags = np.zeros((3, 4, 25), bool)  # trials, iterations, episodes
+    flags[1, 2, 17] = True  # one episode of 25, in one iteration
+    assert diverged_trials(flags).tolist() == [False, True, False]
+    assert diverged_trials(np.array([False, True])).tolist() == [False, True]
