@@ -50,21 +50,31 @@ class Options:
         The reduced setting of every part (minutes instead of tens of minutes).
     seed : int
         Base seed (>= 0); every stochastic part derives its generators from it.
-    profiles : tuple of str
-        Throwing-task profiles for policy search (``"course"``, ``"physical"``); both by
-        default, and the report then sets them side by side.
+    profiles : tuple of str or None
+        Throwing-task profiles for policy search, names of
+        :data:`robolearn.throw.profiles.PROFILES`; None (the default) is every profile
+        (``course`` and ``physical``), and the report then sets them side by side.
     course_data : str or None
         The course Spinbot recording; ``None`` skips the course-data rows.
     """
 
     quick: bool = False
     seed: int = 0
-    profiles: tuple[str, ...] = ("course", "physical")
+    profiles: tuple[str, ...] | None = None
     course_data: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError("--seed", f"must be a non-negative integer, got {self.seed!r}")
+        from robolearn.throw.profiles import PROFILES  # the one list of profile names
+
+        names = tuple(PROFILES)
+        profiles = names if self.profiles is None else tuple(self.profiles)
+        unknown = [p for p in profiles if p not in names]
+        if unknown or not profiles:
+            what = f"unknown profile {unknown[0]!r}" if unknown else "no profile"
+            raise ParameterError("--profile", f"{what} (choose from {', '.join(names)})")
+        object.__setattr__(self, "profiles", profiles)
 
 
 @dataclass

@@ -33,7 +33,6 @@ from robolearn.errors import ParameterError
 from robolearn.io import output_dir, to_jsonable, write_json
 from robolearn.report import Comparison, Options, Part, PartSpec
 
-PROFILES = ("course", "physical")
 #: Keys of a part's numbers that hold wall times (kept out of results.json).
 TIMING_KEYS = frozenset({"seconds", "wall_seconds"})
 
@@ -163,9 +162,6 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
     # joined to itself: ``reproduce/<part>/reproduce/<part>/...``).
     out = output_dir(out, "out").absolute()
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-    for p in opt.profiles:
-        if p not in PROFILES:
-            raise ParameterError("--profile", f"unknown profile {p!r} (choose {PROFILES})")
     declared = parts_for(opt)
     parts = declared
     if only:

@@ -152,7 +152,15 @@ COURSE_LIKE = {"fig6_mean_baseline_a0.1": -1700.0, "fig7_mean_baseline_a0.2": -3
 
 
 def test_defaults_run_both_profiles(tmp_path, monkeypatch):
-    assert rep.Options().profiles == ("course", "physical")
+    from robolearn.errors import ParameterError
+    from robolearn.throw.profiles import PROFILES
+
+    assert rep.Options().profiles == tuple(PROFILES) == ("course", "physical")
+    assert rep.Options(profiles=["physical"]).profiles == ("physical",)
+    with pytest.raises(ParameterError, match=r"--profile: unknown profile 'moon' \(choose from course, ph"):
+        rep.Options(profiles=("course", "moon"))
+    with pytest.raises(ParameterError, match="no profile"):
+        rep.Options(profiles=())
     assert [s.name for s in rep.parts_for(rep.Options()) if s.name.startswith("policy_search")] == [
         "policy_search_course", "policy_search_physical"]
     seen = {}

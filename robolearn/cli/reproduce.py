@@ -13,7 +13,7 @@ def _run(args: argparse.Namespace) -> int:
     from robolearn.spinbot.report import find_course_data
 
     out = output_dir(args.out, "--out")  # before the minutes of work, not after
-    profiles = ("course", "physical") if args.profile == "both" else (args.profile,)
+    profiles = None if args.profile == "both" else (args.profile,)  # None: every profile
     opt = Options(quick=args.quick, profiles=profiles,
                   course_data=find_course_data(args.course_data), seed=args.seed)
     if args.course_data:  # a malformed file is refused before any progress line or folder
