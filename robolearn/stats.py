@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CI_METHOD", "confidence_interval", "diverged_trials", "finite_statistics", "mean_ci"]
+__all__ = ["CI_METHOD", "confidence_interval", "diverged_trials", "finite_statistics", "mean_ci",
+           "mean_se"]
 
 #: How :func:`confidence_interval` is computed, in words (for summaries).
 CI_METHOD = "Student-t 95% interval over trials of the per-trial average return"
@@ -46,6 +47,12 @@ def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[Any, A
         else:
             half = stdtrit(n - 1, 0.5 + level / 2) * np.std(values, axis=0, ddof=1) / np.sqrt(n)
     return mean, mean - half, mean + half
+
+
+def mean_se(values: np.ndarray) -> tuple[float, float]:
+    """Mean and standard error ``s / sqrt(n)`` of n independent samples (a 1-D array, n >= 2)."""
+    values = np.asarray(values, float)
+    return float(np.mean(values)), float(np.std(values, ddof=1) / np.sqrt(values.size))
 
 
 def mean_ci(values: np.ndarray) -> dict[str, Any]:

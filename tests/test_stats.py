@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from robolearn.stats import confidence_interval, diverged_trials, finite_statistics, mean_ci
+from robolearn.stats import confidence_interval, diverged_trials, finite_statistics, mean_ci, mean_se
 
 
 def test_confidence_interval_is_the_student_t_interval():
@@ -48,3 +48,9 @@ def test_diverged_trials_tests_every_episode():
     flags[1, 2, 17] = True  # one episode of 25, in one iteration
     assert diverged_trials(flags).tolist() == [False, True, False]
     assert diverged_trials(np.array([False, True])).tolist() == [False, True]
+
+
+def test_mean_se_is_the_standard_error_of_the_mean():
+    m, se = mean_se(np.array([1.0, 2.0, 4.0, 7.0]))
+    assert m == 3.5 and se == pytest.approx(math.sqrt(7.0) / 2.0, rel=1e-15)
+    assert isinstance(m, float) and isinstance(se, float)

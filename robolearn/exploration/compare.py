@@ -49,7 +49,7 @@ from robolearn.policy_search.config import PROFILES, check_fields
 from robolearn.policy_search.optimizers import SearchMethod
 from robolearn.progress import progress
 from robolearn.settings import Settings
-from robolearn.stats import diverged_trials, mean_ci
+from robolearn.stats import diverged_trials, mean_ci, mean_se
 from robolearn.throw import ThrowEnv
 
 __all__ = [
@@ -418,14 +418,13 @@ def gradient_variance(
         proj = g @ ref / ref2  # component along the reference, in units of the reference
         with np.errstate(invalid="ignore", divide="ignore"):
             cos = (g @ ref) / (np.linalg.norm(g, axis=1) * np.sqrt(ref2))
+        (p_mean, p_se), (c_mean, c_se) = mean_se(proj), mean_se(cos)
         rows.append({
             "method": m, "sigma": sigma, "episodes": episodes, "batches": batches,
             "trace_cov": trace_cov, "reference_norm2": ref2,
             "relative_variance": trace_cov / ref2 if ref2 > 0 else float("inf"),
-            "projection": float(np.mean(proj)),
-            "projection_se": float(np.std(proj, ddof=1) / np.sqrt(batches)),
-            "cosine": float(np.mean(cos)),
-            "cosine_se": float(np.std(cos, ddof=1) / np.sqrt(batches)),
+            "projection": p_mean, "projection_se": p_se,
+            "cosine": c_mean, "cosine_se": c_se,
             "return_mean": ret_mean,
         })
     return rows

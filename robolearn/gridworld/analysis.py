@@ -25,6 +25,7 @@ from robolearn.mdp import (
     evaluate_finite,
     greedy,
 )
+from robolearn.stats import mean_se
 
 #: Bytes per horizon of a :class:`HorizonSweep` (two array entries and a small Python list,
 #: plus the JSON/text the CLI makes of them): what the memory check counts.
@@ -182,7 +183,7 @@ def monte_carlo_return(
     for k in range(res.horizon, 0, -1):
         total += R[s]
         s = mdp.sample_next(s, res.policy[k, s], rng)
-    return float(total.mean()), float(total.std(ddof=1) / np.sqrt(total.size))
+    return mean_se(total)
 
 
 def action_counts(optimal: np.ndarray, policy: np.ndarray) -> dict:
