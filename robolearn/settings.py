@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
+from robolearn.errors import ParameterError
+
 __all__ = ["Settings"]
 
 
@@ -33,7 +35,7 @@ class Settings:
     def __post_init__(self) -> None:
         if set(self.quick) != set(self.full):
             only = sorted(set(self.quick) ^ set(self.full))
-            raise ValueError(f"the quick and the full setting differ in their keys: {only}")
+            raise ParameterError("settings", f"the quick and the full setting differ in their keys: {only}")
         # read-only views: a caller's change to a picked setting cannot reach the next run
         object.__setattr__(self, "quick", MappingProxyType(dict(self.quick)))
         object.__setattr__(self, "full", MappingProxyType(dict(self.full)))
