@@ -34,16 +34,8 @@ from robolearn import validate
 from robolearn.dmp import COURSE_DMP, DMPParams
 from robolearn.errors import ParameterError
 
-__all__ = [
-    "COURSE",
-    "DIVERGENCE_BOUND",
-    "DIVERGENCE_PENALTY",
-    "PHYSICAL",
-    "PROFILES",
-    "ThrowProfile",
-    "get_profile",
-    "worst_finite_cost",
-]
+__all__ = ["COURSE", "DIVERGENCE_BOUND", "DIVERGENCE_PENALTY", "PHYSICAL", "PROFILES", "ThrowProfile",
+           "get_profile", "worst_finite_cost"]
 
 
 @dataclass(frozen=True)
