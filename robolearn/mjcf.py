@@ -31,6 +31,8 @@ def resolve_model_path(model: str | Path) -> Path:
 
 #: The file each spec was read from, so that compile errors can name it.
 _SOURCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: What load_spec changed in each spec (notes for the user).
+_NOTES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _one_line(message: object) -> str:
@@ -65,16 +67,22 @@ def _parse_error(path: Path, exc: ValueError) -> ModelError:
 def load_spec(model: ModelLike) -> mujoco.MjSpec:
     """A fresh :class:`mujoco.MjSpec` from a name, a path or a spec (copied).
 
+    Mesh files the file names but that do not exist are handled as a published robot
+    needs (:func:`drop_missing_meshes`): the geoms that use them are removed, with a note
+    (:func:`spec_notes`), when no moving body takes its inertia from them.
+
     Raises
     ------
     ModelError
         One line naming the file (and line): invalid XML, a missing include,
-        a NaN anywhere in the file, other parse errors.
+        a NaN anywhere in the file, a moving body whose inertia would come from a
+        missing mesh, other parse errors.
     """
     if isinstance(model, mujoco.MjSpec):
         spec = model.copy()
-        if model in _SOURCES:
-            _SOURCES[spec] = _SOURCES[model]
+        for table in (_SOURCES, _NOTES):
+            if model in table:
+                table[spec] = table[model]
         return spec
     path = resolve_model_path(model)
     with captured_warnings() as messages:
@@ -85,7 +93,83 @@ def load_spec(model: ModelLike) -> mujoco.MjSpec:
     if any("nan" in m.lower() for m in messages):
         raise ModelError(f"{path}: the file contains a NaN value; every number must be finite")
     _SOURCES[spec] = str(path)
+    notes = drop_missing_meshes(spec, path)
+    if notes:
+        _NOTES[spec] = tuple(notes)
     return spec
+
+
+def spec_notes(spec: mujoco.MjSpec) -> tuple[str, ...]:
+    """What :func:`load_spec` changed in ``spec`` (e.g. geoms of missing meshes removed)."""
+    return _NOTES.get(spec, ())
+
+
+def _mesh_path(spec: mujoco.MjSpec, path: Path, file: str) -> Path:
+    """Where MuJoCo looks for a mesh file: ``meshdir`` (else the model's folder) + ``file``."""
+    target = Path(file)
+    if target.is_absolute():
+        return target
+    meshdir = Path(spec.meshdir or "")
+    base = meshdir if meshdir.is_absolute() else path.parent / meshdir
+    return base / target
+
+
+def _moves(body: mujoco.MjsBody) -> bool:
+    """Whether ``body`` or one of its ancestors has a joint (a welded-to-world body does not move)."""
+    while body is not None and body.name != "world":
+        if len(body.joints):
+            return True
+        body = body.parent
+    return False
+
+
+def drop_missing_meshes(spec: mujoco.MjSpec, path: Path) -> list[str]:
+    """Remove, in place, the mesh assets whose files are missing and the geoms that use them.
+
+    Published robot files (MuJoCo Menagerie) name visual and collision meshes that are
+    not always at hand; identification needs the inertias, which such files declare
+    per body with ``<inertial>``. Returns one note per change (empty when every mesh
+    file exists).
+
+    Raises
+    ------
+    ModelError
+        Naming the first moving body whose inertia would come from a missing mesh
+        (no explicit ``<inertial>`` under ``inertiafromgeom="auto"``, or any body
+        under ``inertiafromgeom="true"``).
+    """
+    missing = {}
+    for mesh in spec.meshes:
+        if mesh.file and not _mesh_path(spec, path, mesh.file).is_file():
+            missing[mesh.name] = mesh
+    if not missing:
+        return []
+    mode = spec.compiler.inertiafromgeom
+    lo, hi = (int(v) for v in spec.compiler.inertiagrouprange)
+    doomed = []
+    for body in spec.bodies:
+        for geom in body.geoms:
+            if geom.meshname not in missing:
+                continue
+            doomed.append(geom)
+            from_geom = (mode == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+                         or (mode == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO
+                             and not body.explicitinertial))
+            if from_geom and lo <= geom.group <= hi and body.name != "world" and _moves(body):
+                file = _mesh_path(spec, path, missing[geom.meshname].file)
+                raise ModelError(
+                    f"{path}: body {body.name or '<unnamed>'!r} takes its inertia from the mesh "
+                    f"{geom.meshname!r}, whose file {file} is missing; add the mesh file or give "
+                    "the body an explicit <inertial>"
+                )
+    for geom in doomed:
+        spec.delete(geom)
+    for mesh in missing.values():
+        spec.delete(mesh)
+    first = _mesh_path(spec, path, next(iter(missing.values())).file)
+    return [f"{len(missing)} mesh file(s) missing (e.g. {first}): their {len(doomed)} geom(s) are "
+            "ignored; every moving body declares its inertia, so the dynamics are the file's "
+            "(contacts of those geoms are lost)"]
 
 
 def compile_spec(spec: mujoco.MjSpec, what: str | None = None) -> mujoco.MjModel:
@@ -108,22 +192,33 @@ def compile_spec(spec: mujoco.MjSpec, what: str | None = None) -> mujoco.MjModel
 def strip_free_bodies(spec: mujoco.MjSpec) -> list[str]:
     """Delete bodies that carry a free joint (e.g. a thrown ball), in place.
 
-    Identification and tracking concern the actuated chain; a free body would
-    add six unactuated DoFs. Equality constraints that name a deleted body are
-    deleted too. Returns the names of the removed bodies.
+    Identification and tracking concern the actuated chain fixed to the world; a free
+    body would add six unactuated DoFs. Equality constraints that name a deleted body
+    are deleted too. Returns the names of the removed bodies.
+
+    Raises
+    ------
+    ModelError
+        When a hinge or slide joint sits under a free body (a floating base), naming the
+        joints: removing the body would silently drop them.
     """
     removed = []
     for body in list(spec.bodies):
         if any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in body.joints):
             removed.append(body.name)
-    if removed and not any(j.type != mujoco.mjtJoint.mjJNT_FREE for j in _outside(spec, removed)):
-        inside = [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]
+    if removed:
+        outside = {id(j) for j in _outside(spec, removed)}
+        inside = [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE and id(j) not in outside]
         if inside:
             label = _SOURCES.get(spec, spec.modelname or "the model")
             names = ", ".join(j.name or "<unnamed>" for j in inside)
+            every = not any(j.type != mujoco.mjtJoint.mjJNT_FREE for j in spec.joints if id(j) in outside)
+            what = (f"every hinge/slide joint ({names}) sits" if every
+                    else f"hinge/slide joint(s) {names} sit")
             raise ModelError(
-                f"{label}: every hinge/slide joint ({names}) sits under a body with a free joint; "
-                "robolearn needs a chain fixed to the world (free bodies and their subtrees are removed)"
+                f"{label}: {what} under a body with a free joint ({', '.join(removed)}); robolearn "
+                "needs a chain fixed to the world (a floating base is not identified): weld that "
+                "body to the world or remove those joints"
             )
     for eq in list(spec.equalities):
         if eq.name1 in removed or eq.name2 in removed:

@@ -21,8 +21,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent / "robolearn"
 
 #: Modules that depend on nothing above them (errors, files, validation, figures, data, maths).
-CORE = ("errors", "io", "validate", "progress", "figures", "assets", "mjcf", "mjwarn", "dataset",
-        "dmp", "mdp", "settings", "stats")
+CORE = ("errors", "io", "validate", "progress", "figures", "assets", "mjcf", "mjconstraints", "mjwarn",
+        "dataset", "dmp", "mdp", "settings", "stats")
 
 
 def _module_name(path: Path) -> str:

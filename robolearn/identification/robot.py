@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from robolearn.errors import ModelError
-from robolearn.mjcf import compile_spec, load_spec, strip_free_bodies
+from robolearn.mjcf import compile_spec, load_spec, spec_notes, strip_free_bodies
 
 #: Pinocchio's order of the 10 inertial parameters of one body (``Inertia.toDynamicParameters``);
 #: first moments and rotational inertia are about the joint frame's origin.
@@ -60,6 +60,9 @@ class RigidBodyModel:
         MuJoCo's ``qpos0`` per joint; Pinocchio's ``q`` is ``q_mujoco - q_offset``.
     removed_bodies : tuple of str
         Free bodies removed before building the chain.
+    notes : tuple of str
+        What loading changed in the file (:func:`robolearn.mjcf.spec_notes`, e.g. the
+        geoms of missing mesh files ignored).
     """
 
     name: str
@@ -70,6 +73,7 @@ class RigidBodyModel:
     joint_types: tuple[str, ...]
     q_offset: np.ndarray
     removed_bodies: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
 
     @property
     def n_joints(self) -> int:
@@ -119,7 +123,7 @@ def _se3(quat: np.ndarray, pos: np.ndarray) -> pin.SE3:
     return pin.SE3(rot.reshape(3, 3), np.asarray(pos, dtype=float))
 
 
-def _compile(model) -> tuple[mujoco.MjModel, tuple[str, ...]]:
+def _compile(model) -> tuple[mujoco.MjModel, tuple[str, ...], tuple[str, ...]]:
     if isinstance(model, mujoco.MjModel):
         free = [
             mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.jnt_bodyid[j]))
@@ -131,7 +135,7 @@ def _compile(model) -> tuple[mujoco.MjModel, tuple[str, ...]]:
                 f"the MjModel has free bodies ({', '.join(map(str, free))}); pass the MJCF path "
                 "or an MjSpec so that they can be removed"
             )
-        return model, ()
+        return model, (), ()
     if not isinstance(model, str | Path | mujoco.MjSpec):
         raise ModelError(
             f"model: expected a shipped name, an MJCF path, an MjSpec or an MjModel, "
@@ -140,7 +144,7 @@ def _compile(model) -> tuple[mujoco.MjModel, tuple[str, ...]]:
     spec = load_spec(model)
     removed = tuple(strip_free_bodies(spec))
     what = "spec" if isinstance(model, mujoco.MjSpec) else str(model)
-    return compile_spec(spec, what=what), removed
+    return compile_spec(spec, what=what), removed, spec_notes(spec)
 
 
 def load_robot(model) -> RigidBodyModel:
@@ -159,7 +163,7 @@ def load_robot(model) -> RigidBodyModel:
     """
     if isinstance(model, RigidBodyModel):
         return model
-    m, removed = _compile(model)
+    m, removed, notes = _compile(model)
     if m.njnt == 0:
         raise ModelError(f"{model}: the model has no joints")
     bad = [
@@ -212,4 +216,5 @@ def load_robot(model) -> RigidBodyModel:
         joint_types=tuple(types),
         q_offset=q_offset,
         removed_bodies=removed,
+        notes=notes,
     )
