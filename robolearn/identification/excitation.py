@@ -11,18 +11,23 @@ Positions, velocities and accelerations are *linear* in the coefficients
 ``x = [q0, a, b]``, so joint, velocity and acceleration limits on a time grid
 are linear inequality constraints with an exact Jacobian. The objective is the
 (log) condition number of the base regressor stacked over one period, which
-scipy's SLSQP minimises from a few random feasible starts (finite-difference
-gradient; the best local optimum is kept).
+scipy's SLSQP minimises from a few random feasible starts with its *exact* gradient
+(:class:`LogCondition`: the singular vectors' derivative through Pinocchio's RNEA
+derivatives, a few RNEA-derivative calls per grid point instead of one regressor
+evaluation per coefficient); the best local optimum is kept. A 6- or 7-DoF arm takes
+tens of seconds (``benchmarks/bench_identification.py``).
 
 Limits (:func:`default_limits`): positions in the model's workspace box
 (:func:`robolearn.simulate.default_workspace`) clipped to each limited joint's range
 shrunk by 5 % of its width, speeds up to ``2 / s`` times the box width and
 accelerations up to ``20 / s^2`` times it; and the joint forces the MJCF allows
 (:func:`torque_limits`: ``actuatorfrcrange`` of the joint, ``forcerange`` x gear of its
-actuators). The optimiser enforces the kinematic limits as linear constraints; the
-force limit is checked on the constraint grid with the model's own parameters, and
+actuators). The optimiser enforces the kinematic limits as linear constraints and
+:data:`FORCE_SHARE` of the force limits as nonlinear ones (:class:`JointForces`, the
+model's own parameters, exact Jacobian) on its grid; each design is then shrunk until
+every limit holds on a grid :data:`FINE` times finer. Where the forces still do not fit,
 the velocity and acceleration limits are tightened and the design repeated (up to
-four times) until the forces fit, else :class:`~robolearn.errors.ParameterError`.
+four times), else :class:`~robolearn.errors.ParameterError`.
 For the shipped models:
 
 - Spinbot: ``q1 in [0, 0.25] m``, ``q2 in [-1, 1] rad``, ``q3 in [0.3, 0.8] m``;
@@ -45,6 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.optimize
+from threadpoolctl import threadpool_limits
 
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
@@ -252,6 +258,77 @@ class ExcitationResult:
                 "success": self.success, "max_force_ratio": self.max_force_ratio}
 
 
+#: The limits of a design are enforced on a grid this many times finer than the optimiser's.
+FINE = 20
+#: Share of each joint's force limit the optimiser may use on its grid (the rest covers the
+#: instants between grid points; the fine-grid check decides).
+FORCE_SHARE = 0.95
+
+
+class JointForces:
+    """The joint forces ``u(x)`` of the model's own parameters along a linear trajectory map,
+    with their exact Jacobian (Pinocchio's RNEA derivatives plus armature and damping;
+    the Coulomb term is piecewise constant)."""
+
+    def __init__(self, reg: TorqueRegressor, maps, n_grid: int) -> None:
+        import pinocchio as pin
+
+        self._pin = pin
+        self.reg, self.maps, self.n_grid = reg, maps, int(n_grid)
+        self.model = pin.Model(reg.robot.pin_model)
+        self.data = self.model.createData()
+        self.pi = reg.true_parameters()
+        m = reg.robot.mj_model
+        self.armature = np.asarray(m.dof_armature, float) if reg.armature else np.zeros(reg.n_joints)
+        self.damping = np.asarray(m.dof_damping, float) if reg.viscous else np.zeros(reg.n_joints)
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        n = self.reg.n_joints
+        q, dq, ddq = ((A @ x).reshape(self.n_grid, n) for A in self.maps)
+        return (self.reg(q, dq, ddq) @ self.pi).ravel()
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        n, N = self.reg.n_joints, self.n_grid
+        q, dq, ddq = ((A @ x).reshape(N, n) for A in self.maps)
+        qp = q - self.reg.robot.q_offset
+        Aq, Av, Aa = (A.reshape(N, n, -1) for A in self.maps)
+        out = np.empty((N, n, x.size))
+        for t in range(N):
+            d_q, d_v, M = self._pin.computeRNEADerivatives(self.model, self.data, qp[t], dq[t], ddq[t])
+            M = np.triu(M) + np.triu(M, 1).T
+            out[t] = (d_q @ Aq[t] + (d_v + np.diag(self.damping)) @ Av[t]
+                      + (M + np.diag(self.armature)) @ Aa[t])
+        return out.reshape(N * n, x.size)
+
+
+def _scaled(x: np.ndarray, n: int, scale: float) -> np.ndarray:
+    """``x`` with the oscillation (all but the offsets) scaled by ``scale``."""
+    out = x.copy()
+    out[n:] *= scale
+    return out
+
+
+def _shrink_into(x: np.ndarray, n: int, limits: Limits, maps) -> np.ndarray:
+    """``x`` with each joint's oscillation scaled towards its offset until the limits hold on
+    ``maps`` (``x = [q0, a (n, K), b (n, K)]``)."""
+    Aq, Av, Aa = maps
+    coef = x.copy()
+    coef[:n] = 0.0
+    osc = (Aq @ coef).reshape(-1, n)
+    q0 = x[:n]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.minimum(np.where(osc.max(0) > 0, (limits.q[:, 1] - q0) / osc.max(0), np.inf),
+                          np.where(osc.min(0) < 0, (limits.q[:, 0] - q0) / osc.min(0), np.inf))
+        room = np.minimum(room, limits.dq / np.abs((Av @ coef).reshape(-1, n)).max(0))
+        room = np.minimum(room, limits.ddq / np.abs((Aa @ coef).reshape(-1, n)).max(0))
+    # joint j's trajectory depends only on its own coefficients: scale each joint alone
+    scale = np.clip(np.nan_to_num(room, nan=1.0), 0.0, 1.0)
+    K = (x.size - n) // (2 * n)
+    out = x.copy()
+    out[n:] *= np.tile(np.repeat(scale, K), 2)
+    return out
+
+
 def _random_feasible(rng, n, K, frequency, limits: Limits, maps, grid_n: int) -> np.ndarray:
     """Random coefficients scaled (with the offset at the box centre) to satisfy the limits."""
     Aq, Av, Aa = maps
@@ -276,7 +353,7 @@ def optimize_excitation(
     harmonics: int = 5,
     frequency: float = 0.5,
     n_grid: int = 100,
-    n_constraint_grid: int = 200,
+    n_constraint_grid: int = 50,
     n_starts: int = 3,
     max_iter: int = 100,
     seed: int | np.random.Generator = 0,
@@ -295,7 +372,11 @@ def optimize_excitation(
     harmonics, frequency
         Number of harmonics ``K`` and base frequency (Hz); the period is ``1 / frequency``.
     n_grid, n_constraint_grid
-        Instants per period at which the condition number and the limits are evaluated.
+        Instants per period at which the condition number and (by the optimiser) the
+        limits are evaluated. Each optimised design is then shrunk towards its offsets
+        ``q0`` until the limits hold on a grid :data:`FINE` times finer (a convex
+        combination of ``q0`` and a feasible trajectory stays feasible), and the force
+        limits are checked there.
     n_starts, max_iter
         Random feasible starts and SLSQP iterations per start.
     seed
@@ -326,13 +407,31 @@ def optimize_excitation(
     rng = np.random.default_rng(seed)
     force_max = torque_limits(reg.robot)
     pi = reg.true_parameters()
-    t_con = np.arange(n_constraint_grid) / (frequency * n_constraint_grid)
+    t_con = np.arange(FINE * n_constraint_grid) / (frequency * FINE * n_constraint_grid)
     for _attempt in range(5):
-        result = _design(reg, base, limits, int(harmonics), frequency, n_grid, n_constraint_grid,
-                         n_starts, max_iter, rng)
-        q, dq, ddq = result.trajectory(t_con)
-        u = reg(q, dq, ddq) @ pi
-        ratio = float(np.max(np.abs(u).max(axis=0) / force_max))
+        # small dense products: one BLAS thread is several times faster than contended ones
+        with threadpool_limits(1, user_api="blas"):
+            result = _design(reg, base, limits, int(harmonics), frequency, n_grid, n_constraint_grid,
+                             n_starts, max_iter, rng, force_max)
+        traj = result.trajectory
+
+        def force_ratio(scale: float, traj=traj) -> float:
+            shrunk = FourierTrajectory(traj.q0, traj.a * scale, traj.b * scale, traj.frequency)
+            u = reg(*shrunk(t_con)) @ pi
+            return float(np.max(np.abs(u).max(axis=0) / force_max))
+
+        ratio = force_ratio(1.0)
+        if ratio > 1.0 and force_ratio(0.0) <= 1.0:
+            # between the optimiser's grid points: shrink the oscillation until the forces fit
+            lo, hi = 0.0, 1.0
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if force_ratio(mid) <= 1.0 else (lo, mid)
+            traj = FourierTrajectory(traj.q0, traj.a * lo, traj.b * lo, traj.frequency)
+            with threadpool_limits(1, user_api="blas"):
+                cond = condition_number(reg, base, *traj(np.arange(n_grid) / (frequency * n_grid)))
+            result = ExcitationResult(**{**vars(result), "trajectory": traj, "condition_number": cond})
+            ratio = force_ratio(lo)
         result = ExcitationResult(**{**vars(result), "max_force_ratio": ratio})
         if ratio <= 1.0:
             return result
@@ -345,15 +444,121 @@ def optimize_excitation(
     )
 
 
+class LogCondition:
+    """``log cond`` of the stacked base regressor along a linear trajectory map, with its gradient.
+
+    The states on the grid are ``q = Aq x``, ``dq = Av x``, ``ddq = Aa x`` (sample-major
+    rows, see :func:`_linear_maps`). With ``W = U S V^T``, ``d log(s_max / s_min) =
+    u_max^T dW v_max / s_max - u_min^T dW v_min / s_min``, and ``W v`` is the inverse
+    dynamics of the chain with the parameter vector ``phi`` that holds ``v`` on the base
+    columns: the derivative with respect to each sample's state is Pinocchio's
+    :func:`pinocchio.computeRNEADerivatives` (plus the armature and viscous columns),
+    exact and about 3 RNEA-derivative calls per sample instead of one regressor
+    evaluation per coefficient of a finite-difference gradient. Pinocchio needs a
+    positive mass per body, so each ``phi`` is shifted by ``alpha`` unit bodies, whose
+    derivatives are subtracted again (the inverse dynamics are linear in ``phi``).
+    """
+
+    def __init__(self, reg: TorqueRegressor, base: BaseParameters, maps, n_grid: int) -> None:
+        import pinocchio as pin
+
+        self._pin = pin
+        self.reg, self.base = reg, base
+        self.maps = maps
+        self.n_grid = int(n_grid)
+        self.model = pin.Model(reg.robot.pin_model)
+        self.data = self.model.createData()
+        self.unit = self.model.copy() if hasattr(self.model, "copy") else pin.Model(self.model)
+        self.unit_data = self.unit.createData()
+        for j in range(1, self.unit.njoints):
+            self.unit.inertias[j] = pin.Inertia.FromDynamicParameters(_UNIT_BODY)
+        ones = np.ones(self.unit.nv)
+        probe = pin.computeRNEADerivatives(self.unit, self.unit_data, 0.3 * ones, ones, ones)[2]
+        self._upper_only = not np.allclose(probe, probe.T, rtol=0, atol=1e-12 * np.abs(probe).max())
+        self.evaluations = 0
+
+    def states(self, x: np.ndarray):
+        n = self.reg.n_joints
+        return tuple((A @ x).reshape(self.n_grid, n) for A in self.maps)
+
+    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        self.evaluations += 1
+        n, N = self.reg.n_joints, self.n_grid
+        q, dq, ddq = self.states(x)
+        W = self.base.columns(self.reg(q, dq, ddq)).reshape(N * n, self.base.n_base)
+        # the Gram matrix's eigenvalues: a fraction of the SVD's cost on this tall matrix,
+        # accurate while cond < ~1e7 (beyond it the SVD decides)
+        lam, V = np.linalg.eigh(W.T @ W)
+        if not lam[0] > 1e-14 * lam[-1]:
+            _, sv, Vt = np.linalg.svd(W, full_matrices=False)
+            if not sv[-1] > 0:
+                return 1e3, np.zeros_like(x)
+            lam, V = sv[::-1] ** 2, Vt[::-1].T
+        s_min, s_max = np.sqrt(lam[0]), np.sqrt(lam[-1])
+        qp = q - self.reg.robot.q_offset
+        unit = [self._derivatives(self.unit, self.unit_data, qp[t], dq[t], ddq[t]) for t in range(N)]
+        gq, gv, ga = np.zeros((N, n)), np.zeros((N, n)), np.zeros((N, n))
+        for k, sk, sign in ((-1, s_max, 1.0), (0, s_min, -1.0)):
+            v = V[:, k]
+            u = (W @ v / sk).reshape(N, n)
+            phi = np.zeros(self.reg.n_parameters)
+            phi[self.base.independent] = v
+            dq_t, dv_t, da_t = self._state_gradient(phi, u, qp, dq, ddq, unit)
+            gq += sign / sk * dq_t
+            gv += sign / sk * dv_t
+            ga += sign / sk * da_t
+        Aq, Av, Aa = self.maps
+        grad = Aq.T @ gq.ravel() + Av.T @ gv.ravel() + Aa.T @ ga.ravel()
+        return float(np.log(s_max / s_min)), grad
+
+    def _derivatives(self, model, data, q, v, a):
+        dq, dv, M = self._pin.computeRNEADerivatives(model, data, q, v, a)
+        if self._upper_only:  # some Pinocchio versions fill only the upper triangle of M
+            M = np.triu(M) + np.triu(M, 1).T
+        return dq.copy(), dv.copy(), M.copy()  # Pinocchio returns views of its data buffers
+
+    def _state_gradient(self, phi, u, qp, dq, ddq, unit):
+        """``d/d(q_t, dq_t, ddq_t)`` of ``u_t . tau(q_t, dq_t, ddq_t; phi)`` for every sample t."""
+        pin, reg = self._pin, self.reg
+        n, N = reg.n_joints, qp.shape[0]
+        body = phi[: 10 * n].reshape(n, 10)
+        alpha = 1.0 + float(np.abs(body[:, 0]).max())
+        for j in range(n):
+            self.model.inertias[j + 1] = pin.Inertia.FromDynamicParameters(body[j] + alpha * _UNIT_BODY)
+        extra = phi[10 * n:]
+        armature = viscous = np.zeros(n)
+        at = 0
+        if reg.armature:
+            armature, at = extra[at:at + n], at + n
+        if reg.viscous:
+            viscous = extra[at:at + n]
+        gq, gv, ga = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        for t in range(N):
+            d_q, d_v, M = self._derivatives(self.model, self.data, qp[t], dq[t], ddq[t])
+            u_q, u_v, u_m = unit[t]
+            gq[t] = u[t] @ (d_q - alpha * u_q)
+            gv[t] = u[t] @ (d_v - alpha * u_v) + u[t] * viscous
+            ga[t] = u[t] @ (M - alpha * u_m) + u[t] * armature
+        return gq, gv, ga
+
+
+#: Dynamic parameters of a unit body at the joint origin (m = 1, I = identity).
+_UNIT_BODY = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0])
+
+
 def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
-            n_constraint_grid: int, n_starts: int, max_iter: int, rng) -> ExcitationResult:
-    """One SLSQP design within the kinematic ``limits`` (see :func:`optimize_excitation`)."""
+            n_constraint_grid: int, n_starts: int, max_iter: int, rng,
+            force_max: np.ndarray | None = None) -> ExcitationResult:
+    """One SLSQP design within the kinematic ``limits`` and ``FORCE_SHARE`` of ``force_max``
+    (see :func:`optimize_excitation`)."""
     n = reg.n_joints
     period = 1.0 / frequency
     t_obj = np.arange(n_grid) * period / n_grid
     t_con = np.arange(n_constraint_grid) * period / n_constraint_grid
-    obj_maps = _linear_maps(n, K, frequency, t_obj)
+    objective = LogCondition(reg, base, _linear_maps(n, K, frequency, t_obj), n_grid)
     con_maps = _linear_maps(n, K, frequency, t_con)
+    fine = _linear_maps(n, K, frequency, np.arange(FINE * n_constraint_grid) * period
+                        / (FINE * n_constraint_grid))
     Aq, Av, Aa = con_maps
     lo = np.tile(limits.q[:, 0], n_constraint_grid)
     hi = np.tile(limits.q[:, 1], n_constraint_grid)
@@ -362,34 +567,53 @@ def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
     # g(x) >= 0 for SLSQP; all rows linear in x
     G = np.vstack([Aq, -Aq, -Av, Av, -Aa, Aa])
     h = np.concatenate([-lo, hi, vmax, vmax, amax, amax])
-    evaluations = 0
 
-    def objective(x: np.ndarray) -> float:
-        nonlocal evaluations
-        evaluations += 1
-        q, dq, ddq = (A @ x for A in obj_maps)
-        c = condition_number(reg, base, q.reshape(n_grid, n), dq.reshape(n_grid, n),
-                             ddq.reshape(n_grid, n))
-        return float(np.log(c)) if np.isfinite(c) else 1e3
+    constraints = [{"type": "ineq", "fun": lambda x: G @ x + h, "jac": lambda x: G}]
+    if force_max is not None and np.any(np.isfinite(force_max)):
+        forces = JointForces(reg, con_maps, n_constraint_grid)
+        bound = np.tile(np.where(np.isfinite(force_max), FORCE_SHARE * force_max, 0.0), n_constraint_grid)
+        rows = np.tile(np.isfinite(force_max), n_constraint_grid)
 
-    constraint = {"type": "ineq", "fun": lambda x: G @ x + h, "jac": lambda x: G}
+        def fits(x: np.ndarray, slack: float = 1.0) -> bool:
+            return bool(np.all(np.abs(forces.value(x))[rows] <= slack * bound[rows]))
+
+        constraints.append({
+            "type": "ineq",
+            "fun": lambda x: np.concatenate([(bound - forces.value(x))[rows],
+                                             (bound + forces.value(x))[rows]]),
+            "jac": lambda x: np.vstack([-forces.jacobian(x)[rows], forces.jacobian(x)[rows]]),
+        })
+    else:
+        def fits(x: np.ndarray, slack: float = 1.0) -> bool:
+            return True
     best_x, best_f, first_f, success = None, np.inf, np.inf, False
     for _ in range(int(n_starts)):
-        x0 = _random_feasible(rng, n, K, frequency, limits, con_maps, n_constraint_grid)
-        f0 = objective(x0)
+        x0 = _shrink_into(_random_feasible(rng, n, K, frequency, limits, con_maps, n_constraint_grid),
+                          n, limits, fine)
+        if not fits(x0) and fits(_scaled(x0, n, 0.0)):  # start inside the force limits too
+            low, high = 0.0, 1.0
+            for _ in range(20):
+                mid = 0.5 * (low + high)
+                low, high = (mid, high) if fits(_scaled(x0, n, mid)) else (low, mid)
+            x0 = _scaled(x0, n, low)
+        f0 = objective(x0)[0] if fits(x0) else np.inf
         first_f = min(first_f, f0)
-        res = scipy.optimize.minimize(objective, x0, method="SLSQP", constraints=[constraint],
+        res = scipy.optimize.minimize(objective, x0, jac=True, method="SLSQP", constraints=constraints,
                                       options={"maxiter": int(max_iter), "ftol": 1e-6})
         x = res.x
         feasible = np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h)))
-        f = objective(x) if feasible else np.inf
+        x = _shrink_into(x, n, limits, fine)
+        feasible = feasible and fits(x, slack=1.02)  # the final check is on the fine grid
+        f = objective(x)[0] if feasible else np.inf
         if f < best_f:
             best_x, best_f, success = x, f, bool(res.success)
         if f0 < best_f:  # a start can beat a failed run
             best_x, best_f, success = x0, f0, False
+    if best_x is None:  # no start fits the force limits: the caller tightens or gives up
+        best_x = x0
     traj = FourierTrajectory.from_vector(best_x, n, K, frequency)
     return ExcitationResult(traj, float(np.exp(best_f)), float(np.exp(first_f)), limits,
-                            evaluations, success)
+                            objective.evaluations, success)
 
 
 def track(
