@@ -1,0 +1,76 @@
+"""The text report of an identification, readable in a 100-column terminal.
+
+A 7-DoF arm has base parameters such as ``Iyy_link1 + 0.25 m_link2 + 1.77778 Izz_link2
++ Ia_joint1`` and longer. The table lists each base parameter under a short name - its
+leading standard parameter, with ``+`` when others join it - with its value and standard
+error; each combination is then written out once below the table, wrapped to the width.
+Per-joint nMSE lines wrap the same way.
+"""
+
+from __future__ import annotations
+
+import re
+import textwrap
+from collections.abc import Mapping
+
+#: Terminal width the report is laid out for.
+WIDTH = 100
+_NBSP = "\u00a0"
+
+
+def short_name(combination: str) -> str:
+    """The leading standard parameter of a base combination, ``+`` marking that more follow."""
+    lead = combination.split(" + ")[0].split(" - ")[0].strip()
+    return lead if lead == combination.strip() else f"{lead}+"
+
+
+def _number(value: float | None, fmt: str) -> str:
+    return format(float("nan") if value is None else float(value), fmt)
+
+
+def _wrapped(label: str, items: list[str], width: int, indent: int = 4) -> list[str]:
+    return textwrap.wrap(", ".join(items), width=width, initial_indent=f"  {label}: ",
+                         subsequent_indent=" " * indent, break_on_hyphens=False)
+
+
+def parameter_table(base: Mapping[str, float], std: Mapping[str, float], width: int = WIDTH) -> list[str]:
+    """The table of base parameters (short names) and the combinations below it."""
+    shorts = {name: short_name(name) for name in base}
+    col = max([len("base parameter")] + [len(s) for s in shorts.values()])
+    lines = [f"  {'base parameter':<{col}}  {'value':>14}  {'std error':>10}"]
+    for name, value in base.items():
+        lines.append(f"  {shorts[name]:<{col}}  {_number(value, '14.6g')}  "
+                     f"{_number(std.get(name, float('nan')), '10.3g')}")
+    combos = [(shorts[n], n) for n in base if shorts[n] != n]
+    if combos:
+        lines.append("  where (each base parameter that combines several standard ones):")
+        for short, name in combos:
+            # break between terms, never inside one ("+ 0.42 m_link4" stays together)
+            terms = [t.replace(" ", _NBSP) for t in re.split(r" (?=[+-] )", name)]
+            lines += [ln.replace(_NBSP, " ") for ln in textwrap.wrap(
+                " ".join(terms), width=width, initial_indent=f"    {short} = ",
+                subsequent_indent=" " * 8, break_on_hyphens=False)]
+    return lines
+
+
+def format_fit(out: Mapping, width: int = WIDTH) -> str:
+    """The text report of ``robolearn identify`` from its result dictionary."""
+    lines = [f"{out['method']} identification of {out['model']} from {out['training_samples']} samples"]
+    lines += parameter_table(out["base_parameters"], out.get("std_errors", {}), width)
+    lines += _wrapped("nMSE", [f"{k} {v:.3g}" for k, v in out["nmse"].items()], width)
+    if "heldout_nmse" in out:
+        lines += _wrapped("held-out nMSE", [f"{k} {v:.3g}" for k, v in out["heldout_nmse"].items()], width)
+    if "truth" in out:
+        t = out["truth"]
+        line = f"  relative base-parameter error vs the MJCF: {t['relative_base_error']:.3g}"
+        if "heldout_relative_error" in t:
+            line += f", held-out torque error {t['heldout_relative_error']:.3g}"
+        lines.append(line)
+    lines.append(f"  condition number {out['condition_number']:.4g}, plausible: {out['plausible']}")
+    for reason in out.get("violations", []):
+        lines += textwrap.wrap(reason, width=width, initial_indent="    - ", subsequent_indent=" " * 6)
+    for note in out.get("accounted", []):
+        lines += textwrap.wrap(note, width=width, initial_indent="  note: ", subsequent_indent=" " * 8)
+    for path in out.get("figures", []):
+        lines.append(f"  wrote {path}")
+    return "\n".join(lines)
