@@ -9,8 +9,9 @@ velocity, it is not (state ``QUADRATIC``, a force below ``frictionloss``, or a
 saturated force along the motion). Only a DoF whose row is saturated *against* its
 velocity obeys the Coulomb model ``-Fc sign(dq)`` of the identification regressor
 exactly. :func:`constraint_forces` evaluates each state with ``mj_forward`` and splits
-``qfrc_constraint`` into that dry friction and everything else (joint and tendon
-limits, equality constraints, contacts, tendon friction), and says which DoFs slide.
+``qfrc_constraint`` into that dry friction, the equality constraints (couplings such as
+a gripper's finger equality) and everything else (joint and tendon limits, contacts,
+tendon friction), and says which DoFs slide.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import mujoco
 import numpy as np
 
 _FRICTION_DOF = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
+_EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 _SATURATED = (int(mujoco.mjtConstraintState.mjCNSTRSTATE_LINEARNEG),
               int(mujoco.mjtConstraintState.mjCNSTRSTATE_LINEARPOS))
 #: A saturated friction row's force is ``frictionloss`` to this relative precision.
@@ -34,12 +36,16 @@ class ConstraintForces:
     Attributes
     ----------
     qacc : ndarray
-        ``qacc`` of ``mj_forward`` (the acceleration the state's forces produce; it does
-        not depend on the integrator).
+        The acceleration the state's forces produce, ``qacc_smooth + M^-1
+        qfrc_constraint`` of ``mj_forward``: MuJoCo's ``qacc`` (which does not depend on
+        the integrator) to within the constraint solver's tolerance, and consistent
+        with the reported constraint forces to round-off.
     friction : ndarray
         Force of the DoF friction rows (zero where a DoF has no ``frictionloss``).
+    equality : ndarray
+        Force of the equality rows (``J^T f`` over rows of type ``mjCNSTR_EQUALITY``).
     other : ndarray
-        ``qfrc_constraint - friction``: limits, equalities, contacts, tendon friction.
+        ``qfrc_constraint - friction - equality``: limits, contacts, tendon friction.
     sliding : ndarray of bool
         ``friction == -frictionloss * sign(qvel)`` exactly (the row saturated against
         the velocity); True for DoFs without a friction row.
@@ -47,6 +53,7 @@ class ConstraintForces:
 
     qacc: np.ndarray
     friction: np.ndarray
+    equality: np.ndarray
     other: np.ndarray
     sliding: np.ndarray
 
@@ -90,14 +97,32 @@ def constraint_forces(model: mujoco.MjModel, states: np.ndarray, ctrl: np.ndarra
     data = mujoco.MjData(model)
     qacc = np.empty((N, nv))
     friction = np.zeros((N, nv))
+    equality = np.zeros((N, nv))
     other = np.empty((N, nv))
     sliding = np.ones((N, nv), bool)
+    step = np.empty((1, nv))
     for k in range(N):
         mujoco.mj_setState(model, data, states[k], spec)
         if ctrl is not None:
             data.ctrl[:] = ctrl[k]
         mujoco.mj_forward(model, data)
-        qacc[k] = data.qacc
+        mujoco.mj_solveM(model, data, step, data.qfrc_constraint.reshape(1, -1))
+        qacc[k] = data.qacc_smooth + step[0]
         friction[k], sliding[k] = friction_rows(model, data)
-        other[k] = data.qfrc_constraint - friction[k]
-    return ConstraintForces(qacc, friction, other, sliding)
+        equality[k] = _equality_force(model, data)
+        other[k] = data.qfrc_constraint - friction[k] - equality[k]
+    return ConstraintForces(qacc, friction, equality, other, sliding)
+
+
+def _equality_force(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """``J^T f`` of the equality rows of ``data`` (zero without any)."""
+    n = data.nefc
+    rows = np.flatnonzero(np.asarray(data.efc_type[:n]) == _EQUALITY) if n else []
+    if not len(rows):
+        return np.zeros(model.nv)
+    J = np.zeros((n, model.nv))
+    if mujoco.mj_isSparse(model):
+        mujoco.mju_sparse2dense(J, data.efc_J, data.efc_J_rownnz, data.efc_J_rowadr, data.efc_J_colind)
+    else:
+        J[:] = np.asarray(data.efc_J).reshape(-1, model.nv)[:n]
+    return J[rows].T @ np.asarray(data.efc_force[:n])[rows]

@@ -59,7 +59,8 @@ def add_simulation_options(p: argparse.ArgumentParser, *, default_samples: int |
     else:
         p.add_argument("--samples", type=int, default=default_samples,
                        help=f"number of samples simulated (default {default_samples})")
-    p.add_argument("--rate", type=float, default=500.0, help="control/sample rate in Hz (500)")
+    p.add_argument("--rate", type=float, default=500.0,
+                   help="control/sample rate in Hz (500), independent of the physics time step")
     p.add_argument("--seed", type=seed_type, default=0, help="random seed, an integer >= 0 (default 0)")
     for group, unit in (("q", "m|rad"), ("dq", "per s"), ("ddq", "per s^2"), ("u", "N|Nm")):
         p.add_argument(f"--noise-{group}", type=float, default=0.0, metavar="STD",
@@ -74,14 +75,22 @@ def add_simulation_options(p: argparse.ArgumentParser, *, default_samples: int |
                    help="replace dq, ddq by Savitzky-Golay derivatives of the recorded q")
     p.add_argument("--savgol-window", type=odd_window, default=21,
                    help="Savitzky-Golay window in samples, odd (21)")
-    p.add_argument("--integrator", choices=("RK4", "Euler"), default="RK4",
-                   help="MuJoCo integrator of the simulation (RK4)")
+    p.add_argument("--integrator", choices=("model", "Euler", "RK4", "implicit", "implicitfast"),
+                   default="model",
+                   help="MuJoCo integrator of the simulation: the file's own (model, default, with "
+                   "its time step) or another in its place")
     p.add_argument("--contact", action="store_true",
                    help="keep the model's contacts (default: disabled for identification data)")
     p.add_argument("--keep-constrained", action="store_true",
                    help="keep samples in which a joint limit, equality constraint or contact acts "
                    "(default: drop them), with their constraint force as channel uc; the data set is "
                    "then flagged constraint_contaminated (.npz or .csv only)")
+    p.add_argument("--sticking", choices=("auto", "drop", "keep"), default="auto",
+                   help="samples in which a joint's dry friction (frictionloss) is not saturated "
+                   "against its velocity (sticking or reversing): drop them (counted in the "
+                   "metadata), keep them with the friction's departure from Fc sign(dq) in channel "
+                   "uc (.npz or .csv only), or auto (default): drop them while they are at most "
+                   "25%% of the samples, else keep them")
     p.add_argument("--format", choices=FORMATS,
                    help="file format (default: from the suffix; .txt is course)")
 
@@ -116,6 +125,7 @@ def simulation_config(args: argparse.Namespace):
         integrator=args.integrator,
         contact=args.contact,
         constraints="keep" if args.keep_constrained else "drop",
+        friction=getattr(args, "sticking", "auto"),
     )
 
 

@@ -12,6 +12,9 @@ from robolearn.errors import ParameterError
 from robolearn.simulate.noise import Noise
 
 CONSTRAINT_MODES = ("drop", "keep")
+FRICTION_MODES = ("auto", "drop", "keep")
+#: Largest share of samples ``friction="auto"`` drops for dry friction below its Coulomb level.
+FRICTION_DROP_MAX = 0.25
 #: Fewest samples per movement segment: below it the reference jumps between samples
 #: and no sampled controller can follow it.
 MIN_SEGMENT_SAMPLES = 2
@@ -55,7 +58,8 @@ class SimulationConfig:
         Number of samples simulated (one per control period, an integer >= 2);
         samples dropped for constraints (see ``constraints``) are not replaced.
     rate
-        Control and sample rate in Hz (the physics time step is ``1 / rate``).
+        Control and sample rate in Hz, independent of the physics time step (the
+        file's, or the largest step below it that divides ``1 / rate``).
     seed
         Seed (an integer >= 0) or generator for the targets, segment durations and noise.
     workspace
@@ -82,7 +86,9 @@ class SimulationConfig:
     segment_duration
         Range of movement durations in seconds.
     integrator
-        ``"RK4"`` (default) or ``"Euler"``.
+        ``"model"`` (default: the file's own integrator and time step, see
+        :func:`~robolearn.simulate.rig`), or ``"Euler"``, ``"RK4"``, ``"implicit"``,
+        ``"implicitfast"`` in its place.
     contact
         Keep the model's contacts (default: disabled, as identification data
         should be free of them).
@@ -91,6 +97,18 @@ class SimulationConfig:
         or a contact acts, whose torques the rigid-body model cannot explain:
         ``"drop"`` them (default) or ``"keep"`` them (opt-in; the data set is
         then flagged ``constraint_contaminated`` in its metadata). Both count them.
+        An equality coupling that acts in *every* sample (a gripper's finger
+        equality) is part of the mechanism: its force is recorded as the
+        ``constraint_force`` channel and no sample is dropped for it.
+    friction
+        What to do with samples in which some joint's dry friction (``frictionloss``)
+        is not saturated against its velocity (sticking or reversing: not
+        ``Fc sign(dq)``): ``"drop"`` them (counted in the metadata), ``"keep"`` them
+        with the friction's departure from ``-Fc sign(dq)`` added to the
+        ``constraint_force`` channel, or ``"auto"`` (default): drop them while they are
+        at most :data:`FRICTION_DROP_MAX` of the samples, else keep them so (a light
+        joint with much friction - the xArm7's wrist - never slides cleanly in
+        MuJoCo's soft friction model: there the friction is part of every sample).
     """
 
     samples: int
@@ -107,9 +125,10 @@ class SimulationConfig:
     savgol_window: int = 21
     savgol_order: int = 3
     segment_duration: tuple[float, float] = (0.4, 1.2)
-    integrator: str = "RK4"
+    integrator: str = "model"
     contact: bool = False
     constraints: str = "drop"
+    friction: str = "auto"
 
     def __post_init__(self) -> None:
         samples = validate.integer("samples", self.samples, minimum=2)
@@ -117,6 +136,8 @@ class SimulationConfig:
         object.__setattr__(self, "seed", check_seed(self.seed))
         if self.noise is None:
             object.__setattr__(self, "noise", Noise())
+        if self.friction not in FRICTION_MODES:
+            raise ParameterError("friction", f"must be one of {FRICTION_MODES}, got {self.friction!r}")
         if self.constraints not in CONSTRAINT_MODES:
             raise ParameterError("constraints",
                                  f"must be one of {CONSTRAINT_MODES}, got {self.constraints!r}")

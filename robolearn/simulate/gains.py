@@ -1,4 +1,4 @@
-"""Default PD gains: critically damped at a bandwidth, lowered until explicit integration is stable."""
+"""Default PD gains: critically damped at a bandwidth, lowered until the integration is stable."""
 
 from __future__ import annotations
 
@@ -21,19 +21,39 @@ def _mass_matrix(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> n
     return full
 
 
+def implicit_terms(model: mujoco.MjModel) -> tuple[bool, bool]:
+    """Whether the model's integrator takes (joint damping, actuator velocity gains) implicitly.
+
+    MuJoCo's ``Euler`` integrates joint damping implicitly (unless ``eulerdamp`` is
+    disabled); ``implicit`` and ``implicitfast`` also the actuators' velocity terms.
+    RK4 takes neither.
+    """
+    integ = int(model.opt.integrator)
+    implicit = integ in (int(mujoco.mjtIntegrator.mjINT_IMPLICIT),
+                         int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST))
+    euler_damp = (integ == int(mujoco.mjtIntegrator.mjINT_EULER)
+                  and not model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP))
+    return implicit or euler_damp, implicit
+
+
 def _stiffest_step(model, kp, kd, masses, *, damping: bool = False) -> float:
-    """Largest ``dt * lambda`` of the closed loop's modes over the mass matrices ``masses``.
+    """Largest ``dt * lambda`` of the closed loop's explicitly integrated modes over ``masses``.
 
     With ``damping`` the joints' own damping is added to ``kd`` and only the damping
-    modes count.
+    modes count. Terms the integrator takes implicitly (:func:`implicit_terms`) are
+    left out: they cannot make it unstable.
     """
     from scipy.linalg import eigh
 
     dt = model.opt.timestep
-    extra = np.asarray(model.dof_damping, float) if damping else 0.0
+    joint_implicit, actuator_implicit = implicit_terms(model)
+    kd = np.zeros_like(np.asarray(kd, float)) if actuator_implicit else np.asarray(kd, float)
+    extra = np.asarray(model.dof_damping, float) if damping and not joint_implicit else 0.0
     worst = 0.0
     for m in masses:
-        worst = max(worst, dt * eigh(np.diag(kd + extra), m, eigvals_only=True)[-1])
+        c = kd + extra
+        if np.any(c):
+            worst = max(worst, dt * eigh(np.diag(c), m, eigvals_only=True)[-1])
         if not damping:
             lam_p = eigh(np.diag(kp), m, eigvals_only=True)[-1]
             worst = max(worst, dt * np.sqrt(max(lam_p, 0.0)))
@@ -64,7 +84,8 @@ def default_gains(
     ------
     ParameterError
         ``rate``: when the file's joint damping alone is too stiff for explicit
-        integration at this rate (the message gives the rate that works).
+        integration (RK4) at this time step (the message gives the rate that works);
+        never under an integrator that takes damping implicitly.
     """
     data = mujoco.MjData(model)
     qs = [np.asarray(q0, float)] + ([] if configurations is None else list(np.asarray(configurations)))
@@ -76,7 +97,8 @@ def default_gains(
     if own > DAMPING_STEP:
         raise ParameterError(
             "rate", f"the model's joint damping is too stiff for explicit integration at {rate:g} Hz "
-            f"(dt * damping / inertia = {own:.3g}); use a rate >= {rate * own / DAMPING_STEP:.0f} Hz"
+            f"(dt * damping / inertia = {own:.3g}); use a rate >= {rate * own / DAMPING_STEP:.0f} Hz, "
+            "or an integrator that takes damping implicitly (Euler, implicitfast)"
         )
     def stable(kp, kd) -> bool:
         return (_stiffest_step(model, kp, kd, masses) <= STABLE_STEP

@@ -50,13 +50,8 @@ def _rollout_in_chunks(model, data, x0: np.ndarray, ctrl: np.ndarray):
     return states, sensors
 
 
-#: Constraints whose forces the rigid-body model does not explain: joint limits,
-#: equality constraints and contacts (frictionloss, also a MuJoCo constraint, is the
-#: joint's declared Coulomb friction and stays).
-_CONSTRAINT_BITS = (int(mujoco.mjtDisableBit.mjDSBL_LIMIT) | int(mujoco.mjtDisableBit.mjDSBL_EQUALITY)
-                    | int(mujoco.mjtDisableBit.mjDSBL_CONTACT))
-#: A sample counts as constrained when the constraints change its acceleration by more
-#: than this, relative to 1 + |ddq| (bit-identical without any active constraint).
+#: A constraint acts in a sample when its generalised force exceeds this, relative to
+#: 1 + the largest actuator force of the run (an inactive row's force is exactly zero).
 CONSTRAINT_TOL = 1e-10
 
 
@@ -67,11 +62,24 @@ class Recording:
     Attributes
     ----------
     q, dq, ddq, u : ndarray, shape (N, n)
-        Pre-step states, the accelerations the applied forces produced, the forces.
+        Pre-step states, the accelerations the applied forces produced (``qacc`` of
+        ``mj_forward`` there, whatever the integrator), the forces.
     constrained : ndarray of bool, shape (N,)
-        Samples in which a joint limit, an equality constraint or a contact acts.
+        Samples in which a joint limit, a contact, or an equality constraint that does
+        not act in every sample acts.
     saturated : ndarray of bool, shape (N,)
         Samples in which a joint's actuator force sits at the file's force limit.
+    sticking : ndarray of bool, shape (N,)
+        Samples in which some joint's dry friction is not ``-frictionloss sign(dq)``
+        (sticking, or in transition; :mod:`robolearn.mjconstraints`).
+    coupling : ndarray, shape (N, n)
+        Generalised force of the equality constraints when they act in every sample (a
+        coupling such as a gripper's finger equality, part of the mechanism); zero else.
+    constraint : ndarray, shape (N, n)
+        Generalised force of the other constraints (limits, contacts, intermittent
+        equalities); zero where none acts.
+    friction : ndarray, shape (N, n)
+        The joints' dry-friction force.
     """
 
     q: np.ndarray
@@ -80,35 +88,35 @@ class Recording:
     u: np.ndarray
     constrained: np.ndarray
     saturated: np.ndarray
-    ddq_free: np.ndarray
+    sticking: np.ndarray
+    coupling: np.ndarray
+    constraint: np.ndarray
+    friction: np.ndarray
+
+    @property
+    def coupled(self) -> bool:
+        """Whether an equality coupling acts in every sample."""
+        return bool(np.any(self.coupling != 0))
 
 
 def constraint_forces(model: mujoco.MjModel, rec: Recording) -> np.ndarray:
-    """Generalised constraint force ``M (ddq - ddq_free)`` per sample (zero where none acts).
+    """The recorded constraint force of ``rec`` (limits, contacts, intermittent equalities).
 
-    ``u + force`` is what the rigid-body model explains: the joint-limit, equality
-    and contact forces of the constrained samples, frictionloss excluded.
+    ``u + force`` (with the coupling, see :class:`Recording`) is what the rigid-body
+    model explains in the constrained samples; dry friction is not part of it.
     """
-    force = np.zeros_like(rec.u)
-    data = mujoco.MjData(model)
-    out = np.empty(model.nv)
-    for i in np.flatnonzero(rec.constrained):  # only constrained samples, an opt-in path
-        data.qpos[:] = rec.q[i]
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        mujoco.mj_crb(model, data)
-        mujoco.mj_mulM(model, data, out, rec.ddq[i] - rec.ddq_free[i])
-        force[i] = out
-    return force
+    return rec.constraint.copy()
 
 
-def as_dataset(model: mujoco.MjModel, q, dq, ddq, u, metadata=None) -> TorqueDataset:
-    """A :class:`TorqueDataset` with the model's joint names, units and sample rate."""
+def as_dataset(model: mujoco.MjModel, q, dq, ddq, u, metadata=None,
+               rate: float | None = None) -> TorqueDataset:
+    """A :class:`TorqueDataset` with the model's joint names, units and the sample ``rate``
+    (default: one sample per physics step)."""
     n = model.njnt
     names = tuple(model.joint(j).name or f"q{j + 1}" for j in range(n))
     units = tuple("m" if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
                   for j in range(n))
-    rate = 1.0 / model.opt.timestep
+    rate = 1.0 / model.opt.timestep if rate is None else rate
     return TorqueDataset(q, dq, ddq, u, rate=float(rate), joint_names=names, units=units,
                          metadata=metadata or {}, source="<simulation>")
 
@@ -134,9 +142,9 @@ def _one_step_qacc(model: mujoco.MjModel, pre: np.ndarray, ctrl: np.ndarray, dis
 
 def _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages) -> None:
     """Refuse a run that exploded: MuJoCo warnings, non-finite values, states far off the reference."""
-    rate = 1.0 / model.opt.timestep
-    hint = (f"the PD tracking is unstable for this model at {rate:g} Hz (try a higher rate, or "
-            "lower gains)")
+    step = model.opt.timestep
+    hint = (f"the PD tracking is unstable for this model with a {step:g} s physics step (try "
+            "lower gains, or an implicit integrator)")
     if messages:
         raise SimulationError(f"simulation diverged: MuJoCo warns: {messages[0].strip()}; {hint}")
     for name, arr in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u)):
@@ -169,22 +177,29 @@ def _near_joint_limits(model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
 
 
 def _other_constraints_possible(model: mujoco.MjModel) -> bool:
-    """Whether an equality, a tendon limit or a contact could act in this rig."""
+    """Whether an equality, a tendon limit, a contact or dry friction could act in this rig."""
     contact = not (model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) and model.ngeom > 1
     tendon = model.ntendon > 0 and bool(np.any(model.tendon_limited))
-    return bool(contact or model.neq > 0 or tendon)
+    friction = bool(np.any(model.dof_frictionloss > 0)) or bool(np.any(model.tendon_frictionloss > 0))
+    return bool(contact or model.neq > 0 or tendon or friction)
 
 
 def record(
-    model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False
+    model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False,
+    rate: float | None = None,
 ) -> Recording:
     """Track a reference with a rig of :func:`tracking_spec` (gains already set); all samples.
 
     The robot starts at ``q_ref[0]``, at rest or (``start_moving``) with velocity
-    ``dq_ref[0]``; one sample per physics step. Each sample is classified:
-    ``constrained`` when joint limits, equality constraints or contacts change
-    its acceleration (compared with the same state with those constraints off),
-    ``saturated`` when an actuator force sits at the joint's force limit.
+    ``dq_ref[0]``. One sample per ``1 / rate`` (default: per physics step): the
+    reference is held over the physics steps in between (:func:`steps_per_sample`),
+    and a sample is the state at its start, the actuator force there and the
+    acceleration ``qacc`` of ``mj_forward`` there - what inverse dynamics at that state
+    explains, whatever the integrator does with it afterwards. Where a constraint row
+    can exist, each sample is evaluated row by row
+    (:func:`robolearn.mjconstraints.constraint_forces`) and classified (see
+    :class:`Recording`); ``saturated`` when an actuator force sits at the joint's
+    force limit.
 
     Raises
     ------
@@ -192,8 +207,11 @@ def record(
         When the physics diverges (MuJoCo warnings, non-finite values, or states
         ten spans or a hundred peak velocities away from the reference).
     """
+    from robolearn.mjconstraints import constraint_forces as rows
+    from robolearn.simulate.rig import rig_controls, steps_per_sample
+
     n = model.njnt
-    rate = 1.0 / model.opt.timestep
+    steps = steps_per_sample(model, rate)
     data = mujoco.MjData(model)
     data.qpos[:] = q_ref[0]
     if start_moving:
@@ -201,29 +219,34 @@ def record(
     mujoco.mj_forward(model, data)
     x0 = np.empty(mujoco.mj_stateSize(model, FULL))
     mujoco.mj_getState(model, data, x0, FULL)
-    ctrl = np.ascontiguousarray(np.concatenate([q_ref, dq_ref], axis=1))
+    ctrl = rig_controls(model, q_ref, dq_ref)
+    held = np.repeat(ctrl, steps, axis=0) if steps > 1 else ctrl
     with captured_warnings() as messages:
-        states, u = _rollout_in_chunks(model, data, x0, ctrl)
-        pre = np.vstack([x0[None], states[:-1]])  # the state each sample's force acted on
+        states, sensors = _rollout_in_chunks(model, data, x0, held)
+        pre = np.vstack([x0[None], states[steps - 1:-1:steps]])  # the state each sample starts at
+        u = sensors[::steps].copy()  # force-stage sensors belong to the step's initial state
         qpos_at = state_offset(model, mujoco.mjtState.mjSTATE_QPOS)
         qvel_at = state_offset(model, mujoco.mjtState.mjSTATE_QVEL)
         q = pre[:, qpos_at:qpos_at + n].copy()
         dq = pre[:, qvel_at:qvel_at + n].copy()
-        if model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER:
-            # Explicit Euler (implicit damping off, see tracking_spec): dq_next = dq + dt qacc.
-            ddq = (states[:, qvel_at:qvel_at + n] - dq) * rate
-        else:
-            ddq = _one_step_qacc(model, pre, ctrl)
+        possible = _other_constraints_possible(model) or _near_joint_limits(model, q).any()
+        forces = rows(model, pre, ctrl, spec=int(FULL)) if possible else None
+        ddq = forces.qacc.copy() if possible else _one_step_qacc(model, pre, ctrl)
     _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages)
-    if _other_constraints_possible(model) or _near_joint_limits(model, q).any():
-        with captured_warnings():
-            ddq_free = _one_step_qacc(model, pre, ctrl, _CONSTRAINT_BITS)
-        constrained = np.any(np.abs(ddq - ddq_free) > CONSTRAINT_TOL * (1.0 + np.abs(ddq)), axis=1)
-    else:  # no constraint row can exist in any sample: nothing to compare
-        ddq_free, constrained = ddq, np.zeros(len(q), bool)
+    zero = np.zeros_like(u)
+    if forces is None:  # no constraint row can exist in any sample
+        none = np.zeros(len(q), bool)
+        constrained, sticking, coupling, constraint, friction = none, none, zero, zero, zero
+    else:
+        tol = CONSTRAINT_TOL * (1.0 + np.abs(u).max())
+        acts = np.any(np.abs(forces.equality) > tol, axis=1)
+        coupled = model.neq > 0 and bool(acts.all())
+        constrained = np.any(np.abs(forces.other) > tol, axis=1) | (acts & (not coupled))
+        coupling = forces.equality if coupled else zero
+        constraint = forces.other + (zero if coupled else forces.equality)
+        sticking, friction = forces.sticking, forces.friction
     limited = model.jnt_actfrclimited.astype(bool)
     lo, hi = model.jnt_actfrcrange[:, 0], model.jnt_actfrcrange[:, 1]
     tol = 1e-9 * (1.0 + np.abs(model.jnt_actfrcrange).max(axis=1))
     saturated = np.any(limited & ((u <= lo + tol) | (u >= hi - tol)), axis=1)
-    return Recording(q, dq, ddq, u, constrained, saturated, ddq_free)
-
+    return Recording(q, dq, ddq, u, constrained, saturated, sticking, coupling, constraint, friction)

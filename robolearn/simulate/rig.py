@@ -9,10 +9,39 @@ from robolearn.errors import ParameterError
 from robolearn.mjcf import ModelLike, chain_joints, load_spec, strip_free_bodies
 from robolearn.simulate.config import per_joint
 
-_INTEGRATORS = {
-    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+#: The integrators a run may use; ``"model"`` (the default) keeps the file's own.
+INTEGRATORS = {
+    "model": None,
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
+INTEGRATOR_NAMES = {int(v): k for k, v in INTEGRATORS.items() if v is not None}
+
+
+def physics_step(timestep: float, rate: float) -> tuple[float, int]:
+    """The physics time step and steps per sample for a file's ``timestep`` and a sample ``rate``.
+
+    The file's step is kept when it divides the sample period ``1 / rate`` (to 1e-9);
+    otherwise the largest step below it that does (``period / ceil(period / timestep)``),
+    so that the sample rate is free of the physics step and the physics never coarser
+    than the file's.
+    """
+    period = 1.0 / rate
+    steps = max(1, int(np.ceil(period / timestep - 1e-9)))
+    return period / steps, steps
+
+
+def steps_per_sample(model: mujoco.MjModel, rate: float | None) -> int:
+    """Physics steps per sample of a rigged model at ``rate`` (1 without a rate)."""
+    if rate is None:
+        return 1
+    steps = round(1.0 / (rate * model.opt.timestep))
+    if steps < 1 or abs(steps * model.opt.timestep * rate - 1.0) > 1e-9:
+        raise ParameterError("rate", f"{rate:g} Hz is not a whole number of physics steps of "
+                             f"{model.opt.timestep:g} s")
+    return steps
 
 
 def _limited(spec: mujoco.MjSpec, flag, rng) -> bool:
@@ -76,7 +105,7 @@ def rig(
     model: ModelLike,
     *,
     rate: float = 500.0,
-    integrator: str = "RK4",
+    integrator: str = "model",
     viscous=0.0,
     coulomb=0.0,
     gravity: float | None = None,
@@ -85,19 +114,26 @@ def rig(
     """A copy of ``model`` rigged for PD tracking with gravity compensation.
 
     Existing actuators and sensors are replaced, free bodies are removed (see
-    :func:`robolearn.mjcf.strip_free_bodies`), the time step becomes
-    ``1 / rate``. ``viscous`` and ``coulomb`` are *added* to the joint
+    :func:`robolearn.mjcf.strip_free_bodies`). The physics is the file's: its
+    integrator (unless ``integrator`` names another of :data:`INTEGRATORS`) and its
+    time step where that divides the sample period ``1 / rate``, else the largest
+    step below it that does (:func:`physics_step`); damping and armature as declared
+    (MuJoCo integrates damping implicitly under ``Euler``, ``implicit`` and
+    ``implicitfast``). ``viscous`` and ``coulomb`` are *added* to the joint
     ``damping`` and ``frictionloss`` the file declares (so the simulated
     friction is the file's plus these). The force limits of the file's
     actuators become each joint's ``actuatorfrcrange``, so the tracking
-    controller (gravity compensation included) never exceeds them. Contacts
+    controller (gravity compensation included) never exceeds them. Where a joint
+    has dry friction (``frictionloss``), a third actuator per joint feeds
+    ``frictionloss sign(dq_ref)`` forward (:func:`rig_controls`), so that light
+    distal joints follow the reference instead of sticking. Contacts
     are disabled unless ``contact`` (identification data should not contain
     forces the rigid-body model cannot explain). Actuator gains are set later
     (:func:`simulate`), per model. Returns the spec and the file's
     :func:`declared_limits`.
     """
-    if integrator not in _INTEGRATORS:
-        raise ParameterError("integrator", f"unknown {integrator!r} (choose {sorted(_INTEGRATORS)})")
+    if integrator not in INTEGRATORS:
+        raise ParameterError("integrator", f"unknown {integrator!r} (choose {', '.join(INTEGRATORS)})")
     if not np.isfinite(rate) or rate <= 0:
         raise ParameterError("rate", f"must be a positive number of Hz, got {rate}")
     spec = load_spec(model)
@@ -118,11 +154,9 @@ def rig(
     limits = declared["torque"]
     for item in list(spec.actuators) + list(spec.sensors):
         spec.delete(item)
-    spec.option.timestep = 1.0 / rate
-    spec.option.integrator = _INTEGRATORS[integrator]
-    if integrator == "Euler":
-        # Damping is integrated explicitly, so that (dq_next - dq) / dt is exactly qacc.
-        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
+    spec.option.timestep = physics_step(float(spec.option.timestep), rate)[0]
+    if INTEGRATORS[integrator] is not None:
+        spec.option.integrator = INTEGRATORS[integrator]
     if not contact:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     if gravity is not None:
@@ -140,15 +174,18 @@ def rig(
         elif np.any(np.isfinite(limits[j])):
             joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
             joint.actfrcrange = np.clip(limits[j], -1e10, 1e10)
-    for kind in ("pos", "vel"):
+    kinds = ("pos", "vel") + (("ff",) if any(float(j.frictionloss) > 0 for j in joints) else ())
+    for kind in kinds:
         for joint in joints:
             act = spec.add_actuator(
                 name=f"{kind}_{joint.name}", target=joint.name, trntype=mujoco.mjtTrn.mjTRN_JOINT
             )
             if kind == "pos":
                 act.set_to_position(kp=1.0)
-            else:
+            elif kind == "vel":
                 act.set_to_velocity(kv=1.0)
+            else:  # dry-friction feedforward Fc sign(dq_ref), as a real joint controller has
+                act.set_to_motor()
     for joint in joints:
         spec.add_sensor(
             name=f"u_{joint.name}",
@@ -159,11 +196,21 @@ def rig(
     return spec, declared
 
 
+def rig_controls(model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray) -> np.ndarray:
+    """The controls of a rigged model per sample: the reference position and velocity, and
+    the dry-friction feedforward ``frictionloss sign(dq_ref)`` where the rig has it."""
+    parts = [q_ref, dq_ref]
+    n = model.njnt
+    if model.nu == 3 * n:
+        parts.append(np.asarray(model.dof_frictionloss[:n], float) * np.sign(dq_ref))
+    return np.ascontiguousarray(np.concatenate(parts, axis=1))
+
+
 def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
     """Write PD gains into the position/velocity actuators made by :func:`tracking_spec`."""
     n = model.njnt
     model.actuator_gainprm[:n, 0] = kp
     model.actuator_biasprm[:n, 1] = -kp
-    model.actuator_gainprm[n:, 0] = kd
-    model.actuator_biasprm[n:, 2] = -kd
+    model.actuator_gainprm[n:2 * n, 0] = kd
+    model.actuator_biasprm[n:2 * n, 2] = -kd
 

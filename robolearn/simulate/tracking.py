@@ -10,11 +10,11 @@ import numpy as np
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjcf import ModelLike, compile_spec
-from robolearn.simulate.config import SimulationConfig, per_joint
+from robolearn.simulate.config import FRICTION_DROP_MAX, SimulationConfig, per_joint
 from robolearn.simulate.gains import default_gains
-from robolearn.simulate.recording import FULL, as_dataset, constraint_forces, record
+from robolearn.simulate.recording import FULL, as_dataset, record
 from robolearn.simulate.references import inverse_dynamics, point_to_point_reference
-from robolearn.simulate.rig import rig, set_gains
+from robolearn.simulate.rig import INTEGRATOR_NAMES, rig, set_gains, steps_per_sample
 from robolearn.simulate.workspace import check_workspace, default_workspace
 
 
@@ -71,7 +71,7 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
         kd = kd0 if kd is None else kd
     set_gains(mj_model, per_joint("kp", kp, n, strict=True), per_joint("kd", kd, n))
 
-    rec = record(mj_model, q_ref, dq_ref)
+    rec = record(mj_model, q_ref, dq_ref, rate=rate)
     q, dq, ddq, u = noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng)
     if c.estimate_derivatives:
         from scipy.signal import savgol_filter  # ~0.7 s to import: only when asked for
@@ -79,32 +79,62 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
         dt = 1.0 / rate
         dq = savgol_filter(q, c.savgol_window, c.savgol_order, deriv=1, delta=dt, axis=0)
         ddq = savgol_filter(q, c.savgol_window, c.savgol_order, deriv=2, delta=dt, axis=0)
+    share = float(rec.sticking.mean())
+    drop_friction = c.friction == "drop" or (c.friction == "auto" and share <= FRICTION_DROP_MAX)
+    keep = np.ones(n_samples, bool)
+    if constraints == "drop":
+        keep &= ~rec.constrained
+    if drop_friction:
+        keep &= ~rec.sticking
+    # what the rigid-body model explains is u + constraint_force: the coupling always,
+    # the kept constraints and the kept friction's departure from -Fc sign(dq) on request
+    force = rec.coupling.copy()
+    if constraints == "keep":
+        force += rec.constraint
+    fc = mj_model.dof_frictionloss[:n]
+    if not drop_friction:  # zero, bit for bit, wherever the friction is -Fc sign(dq) exactly
+        force += np.where(fc > 0, rec.friction + fc * np.sign(rec.dq), 0.0)
+    channel = bool(np.any(force[keep] != 0))
     meta = {
         "source": "simulation",
         "model": _model_label(model),
-        "integrator": integrator,
+        "integrator": INTEGRATOR_NAMES.get(int(mj_model.opt.integrator), str(mj_model.opt.integrator)),
+        "timestep": float(mj_model.opt.timestep),
+        "physics_steps_per_sample": steps_per_sample(mj_model, rate),
         "seed": seed if isinstance(seed, int) else None,
         "contact": "enabled" if contact else "disabled",
         "constraints": "dropped" if constraints == "drop" else "kept",
         "simulated_samples": int(n_samples),
         "constraint_samples": int(rec.constrained.sum()),
-        "dropped_samples": int(rec.constrained.sum()) if constraints == "drop" else 0,
+        "dropped_samples": int((~keep).sum()),
         "constraint_contaminated": bool(constraints == "keep" and rec.constrained.any()),
+        "coupling": ("equality constraints act in every sample: their force is the constraint_force "
+                     "channel" if rec.coupled else None),
+        "friction": ("dropped" if drop_friction else
+                     "kept" if c.friction == "keep" else
+                     f"kept: {share:.0%} of the samples have a joint whose dry friction is below its "
+                     f"Coulomb level (more than {FRICTION_DROP_MAX:.0%} would be dropped)"),
+        "friction_samples": int(rec.sticking.sum()),
+        "friction_samples_kept": 0 if drop_friction else int(rec.sticking.sum()),
+        "friction_channel": (not drop_friction) and bool(rec.sticking.any()),
+        "constraint_channel": channel,
         "torque_saturated_samples": int(rec.saturated.sum()),
         "viscous_added": per_joint("viscous", viscous, n).tolist(),
         "coulomb_added": per_joint("coulomb", coulomb, n).tolist(),
+        "noise": {"q": noise.q, "dq": noise.dq, "ddq": noise.ddq, "u": noise.u},
+        "derivatives": ({"estimated": True, "window": int(c.savgol_window), "order": int(c.savgol_order),
+                         "rate": float(rate)} if c.estimate_derivatives else {"estimated": False}),
     }
-    keep = ~rec.constrained if constraints == "drop" else np.ones(n_samples, bool)
-    force = constraint_forces(mj_model, rec) if constraints == "keep" else None
     if keep.sum() < 2:
         raise SimulationError(
-            f"{_model_label(model)}: {int(rec.constrained.sum())} of {n_samples} samples have an active "
-            "joint-limit, equality or contact constraint, leaving fewer than 2; the torques of those "
-            "samples are not rigid-body dynamics (remove the constraint from the model, or keep them "
-            "with constraints='keep' / --keep-constrained, flagged in the metadata)"
+            f"{_model_label(model)}: {int((~keep).sum())} of {n_samples} samples have an active "
+            "joint-limit, equality or contact constraint, or dry friction below its Coulomb level, "
+            "leaving fewer than 2; the torques of those samples are not rigid-body dynamics (remove "
+            "the constraint from the model, or keep them with constraints='keep' / "
+            "--keep-constrained, friction='keep' / --sticking keep)"
         )
-    ds = as_dataset(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta)
-    return ds if force is None else ds.replace(constraint_force=force)
+    ds = as_dataset(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta, rate=rate)
+    return ds.replace(constraint_force=force[keep]) if channel else ds
 
 
 def _physical_memory() -> int | None:
