@@ -76,7 +76,7 @@ def test_a_rate_below_two_samples_per_movement_is_refused():
 
 def test_unstable_gains_are_refused_with_the_reason(capfd, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SimulationError, match="simulation diverged: .*at 500 Hz"):
+    with pytest.raises(SimulationError, match="simulation diverged: .*0.002 s physics step"):
         simulate(spec_of(chain_xml(5)), SimulationConfig(500, kp=1e7, kd=0.0))
     assert "unstable" not in capfd.readouterr().err and not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
@@ -131,12 +131,21 @@ def test_contacts_are_off_by_default_and_said_so():
     assert kept.metadata["contact"] == "enabled" and kept.metadata["constraint_contaminated"]
 
 
-def test_an_always_active_equality_needs_the_opt_in():
+def test_an_always_active_equality_is_a_coupling_recorded_as_a_channel():
+    """A coupling that acts in every sample is part of the mechanism (issue 18): no sample is
+    dropped, its force is the constraint-force channel, and u + channel is rigid-body dynamics."""
     xml = chain_xml(3, extra='<equality><joint joint1="j1" joint2="j0"/></equality>')
-    with pytest.raises(SimulationError, match="keep them with constraints='keep'"):
-        simulate(spec_of(xml), SimulationConfig(200))
-    kept = simulate(spec_of(xml), SimulationConfig(200, constraints="keep"))
-    assert kept.metadata["constraint_samples"] == 200
+    ds = simulate(spec_of(xml), SimulationConfig(200))
+    assert ds.n_samples == 200 and ds.metadata["dropped_samples"] == 0
+    assert ds.metadata["coupling"] and ds.metadata["constraint_channel"]
+    assert not ds.metadata["constraint_contaminated"]
+    from robolearn.identification import TorqueRegressor
+
+    reg = TorqueRegressor(spec_of(xml))
+    u = reg(ds.q, ds.dq, ds.ddq) @ reg.true_parameters()
+    np.testing.assert_allclose(ds.u + ds.constraint_force, u, atol=1e-9 * np.abs(u).max())
+    # the equality acts on j0 and j1 in every sample, never on j2
+    assert np.all(ds.constraint_force[:, :2] != 0) and np.all(ds.constraint_force[:, 2] == 0)
 
 
 def test_targets_keep_a_margin_inside_the_joint_ranges():
@@ -251,21 +260,24 @@ def test_cli_out_under_a_file_or_a_directory_is_refused(tmp_path, capsys):
 
 
 def test_cli_keep_constrained_writes_the_force_channel(tmp_path, capsys):
-    xml = tmp_path / "eq.xml"
-    xml.write_text(chain_xml(3, extra='<equality><joint joint1="j1" joint2="j0"/></equality>'))
-    base = ["simulate", "--model", str(xml), "--samples", "100"]
+    # a joint limit that the targets reach now and then: intermittent, dropped by default
+    xml = tmp_path / "limit.xml"
+    xml.write_text(chain_xml(3, joint='range="-0.5 0.5" margin="0.4"'))
+    base = ["simulate", "--model", str(xml), "--samples", "300"]
     code, cap = _run([*base, "--out", str(tmp_path / "d.npz")], capsys)
-    assert code == 2 and "100 of 100 samples" in cap.err and not (tmp_path / "d.npz").exists()
-    code, cap = _run([*base, "--keep-constrained", "--out", str(tmp_path / "d.txt")], capsys)
-    assert code == 2 and "--keep-constrained" in cap.err and not (tmp_path / "d.txt").exists()
+    assert code == 0
     from robolearn.dataset import load_dataset
 
+    dropped = load_dataset(tmp_path / "d.npz")
+    assert 0 < dropped.metadata["dropped_samples"] < 300 and dropped.constraint_force is None
+    code, cap = _run([*base, "--keep-constrained", "--out", str(tmp_path / "d.txt")], capsys)
+    assert code == 2 and "--keep-constrained" in cap.err and not (tmp_path / "d.txt").exists()
     for suffix in ("npz", "csv"):
         out = tmp_path / f"d.{suffix}"
         code, cap = _run([*base, "--keep-constrained", "--out", str(out)], capsys)
-        assert code == 0 and "100 samples had an active" in cap.out
+        assert code == 0 and "samples had an active" in cap.out
         ds = load_dataset(out)
-        assert ds.metadata["constraint_contaminated"] and ds.constraint_force.shape == (100, 3)
+        assert ds.metadata["constraint_contaminated"] and ds.constraint_force.shape == (300, 3)
         assert np.abs(ds.constraint_force).max() > 0
 
 
@@ -377,4 +389,8 @@ def test_references_are_slowed_down_to_fit_the_force_limits():
 def test_damping_too_stiff_for_the_rate_is_refused_with_the_rate_that_works():
     xml = chain_xml(2, mass=2.0, length=0.4, joint='damping="200"')
     with pytest.raises(ParameterError, match=r"^rate: the model's joint damping .* use a rate >= \d+ Hz"):
-        simulate(spec_of(xml), SimulationConfig(200))
+        simulate(spec_of(xml), SimulationConfig(200, integrator="RK4"))
+    # the file's own integrator (Euler) takes damping implicitly: no refusal, and exact data
+    ds = simulate(spec_of(xml), SimulationConfig(200))
+    assert ds.metadata["integrator"] == "Euler"
+    np.testing.assert_allclose(inverse_dynamics(xml, ds), ds.u, atol=1e-9 * np.abs(ds.u).max())

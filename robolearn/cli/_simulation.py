@@ -13,6 +13,15 @@ from robolearn.errors import ParameterError
 from robolearn.io import atomic_write_bytes, dumps
 
 
+def model_help() -> str:
+    """``--model`` help: the shipped models by name, or a path to an MJCF file."""
+    from robolearn.assets import available_models
+
+    return (f"a shipped model ({', '.join(available_models())}) or a path to an MJCF file (a "
+            "published robot file loads as it ships: missing mesh files are ignored with a note "
+            "when every moving body declares its <inertial>)")
+
+
 def floats(name: str):
     """argparse type: a number or a comma-separated list of numbers (one per joint)."""
 

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from robolearn.cli import add_common, examples, subparser
+from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
 
@@ -27,9 +28,7 @@ def register(subparsers) -> None:
             "robolearn identify --model pend2d --data d.npz --no-viscous --method hybrid",
         ),
     )
-    p.add_argument("--model", required=True,
-                   help="spinbot, pend2d, menagerie/<robot> (panda, panda_nohand, ur5e, iiwa14) "
-                        "or a path to an MJCF file")
+    p.add_argument("--model", required=True, help=model_help())
     p.add_argument("--data", required=True, help="torque data set (course .txt, .csv or .npz)")
     p.add_argument("--format", choices=("course", "csv", "npz"), default=None,
                    help="data format, overriding the file suffix")
@@ -94,22 +93,7 @@ def run(args) -> int:
     if args.json:
         print(dumps(out))
         return 0
-    print(f"{args.method} identification of {args.model} from {out['training_samples']} samples")
-    width = max(len(k) for k in out["base_parameters"])
-    for name, value in out["base_parameters"].items():
-        print(f"  {name:<{width}}  {value: .6g}  +- {out['std_errors'].get(name, float('nan')):.3g}")
-    print("  nMSE: " + ", ".join(f"{k} {v:.3g}" for k, v in out["nmse"].items()))
-    if "heldout_nmse" in out:
-        print("  held-out nMSE: " + ", ".join(f"{k} {v:.3g}" for k, v in out["heldout_nmse"].items()))
-    if "truth" in out:
-        t = out["truth"]
-        line = f"  relative base-parameter error vs the MJCF: {t['relative_base_error']:.3g}"
-        if "heldout_relative_error" in t:
-            line += f", held-out torque error {t['heldout_relative_error']:.3g}"
-        print(line)
-    print(f"  condition number {out['condition_number']:.4g}, plausible: {out['plausible']}")
-    for reason in out["violations"]:
-        print(f"    - {reason}")
-    for path in out.get("figures", []):
-        print(f"  wrote {path}")
+    from robolearn.identification.text import format_fit
+
+    print(format_fit(out))
     return 0

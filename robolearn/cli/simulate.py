@@ -6,6 +6,7 @@ from robolearn.cli import add_common, examples, subparser
 from robolearn.cli._simulation import (
     add_simulation_options,
     check_output,
+    model_help,
     simulation_config,
     write_and_report,
 )
@@ -23,7 +24,7 @@ def register(subparsers) -> None:
             "robolearn simulate --model arm.xml --samples 5000 --keep-constrained --out d.npz",
         ),
     )
-    p.add_argument("--model", required=True, help="spinbot, pend2d or a path to an MJCF file")
+    p.add_argument("--model", required=True, help=model_help())
     add_simulation_options(p, default_samples=None)
     add_common(p)
     p.set_defaults(func=run)

@@ -65,6 +65,7 @@ from robolearn.simulate import (
     default_workspace,
     record,
     set_gains,
+    steps_per_sample,
     tracking_spec,
 )
 
@@ -645,8 +646,10 @@ def track(
     n = m.njnt
     if trajectory.n_joints != n:
         raise ParameterError("trajectory", f"{trajectory.n_joints} joints, the model has {n}")
-    q_ref, dq_ref, _ = trajectory.sample(n_samples, rate, t0)
+    steps = steps_per_sample(m, rate)
+    q_ref, dq_ref, _ = trajectory.sample(n_samples * steps, rate * steps, t0)
     kp, kd = default_gains(m, q_ref[0])
     set_gains(m, kp, kd)
-    rec = record(m, q_ref, dq_ref, start_moving=True)  # every sample, constrained ones included
-    return as_dataset(m, *noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng))
+    # every sample, constrained ones included
+    rec = record(m, q_ref, dq_ref, start_moving=True, rate=rate)
+    return as_dataset(m, *noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng), rate=rate)

@@ -20,6 +20,12 @@ from robolearn import validate
 from robolearn.dataset import TorqueDataset, load_dataset
 from robolearn.errors import ModelError, ParameterError
 from robolearn.identification.base import IdentifiabilityWarning
+from robolearn.identification.diagnosis import (
+    diagnose,
+    metadata_noise_floor,
+    residual_noise_floor,
+    warnings_from,
+)
 from robolearn.identification.hybrid import RBD_ESTIMATORS, HybridGP
 from robolearn.identification.metrics import nmse
 from robolearn.identification.robot import RigidBodyModel, load_robot
@@ -86,13 +92,38 @@ def _apply_metadata(robot: RigidBodyModel, ds: TorqueDataset):
     if fc is not None:
         fc = np.asarray(fc, dtype=float)
         active = int(np.any(fc != 0, axis=1).sum())
+        what = [w for w, on in (
+            ("an equality coupling acting in every sample", meta.get("coupling")),
+            ("dry friction's departure from Fc sign(dq)", meta.get("friction_channel")),
+            ("kept joint-limit, equality or contact forces", meta.get("constraint_contaminated")),
+        ) if on] or ["contact, joint limit or equality"]
         notes.append(f"{active} of {ds.n_samples} samples carry a recorded constraint force "
-                     "(contact, joint limit or equality); fitting u + constraint_force")
-        ds = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u + fc, ds.rate, ds.joint_names, ds.units)
+                     f"({'; '.join(what)}); fitting u + constraint_force")
+        ds = TorqueDataset(ds.q, ds.dq, ds.ddq, ds.u + fc, ds.rate, ds.joint_names, ds.units,
+                           metadata=meta)
     elif meta.get("constraint_contaminated"):
         notes.append("the data set's metadata flags constraint-contaminated samples without a "
                      "constraint force channel: their torques are not explained by the model")
     return ds, added, notes
+
+
+def _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed, values, rate):
+    """Noise floor and cause per joint (:mod:`robolearn.identification.diagnosis`)."""
+    floor = metadata_noise_floor(est.predict, evaluation.q, evaluation.dq, evaluation.ddq,
+                                 evaluation.u, meta, seed=seed)
+    source = "metadata"
+    residual = evaluation.u - u_hat
+    if floor is None and rate and evaluation.n_samples > 20 and meta.get("source") != "simulation":
+        floor, source = residual_noise_floor(residual, evaluation.u), "residuals"
+    elif floor is None:
+        source = ""
+    theta = np.asarray(rbd.base_parameters_, dtype=float)
+    std = np.asarray(rbd.std_errors_, dtype=float)
+    scale = np.maximum(np.abs(theta), 1e-12 * max(float(np.nanmax(np.abs(theta))), 1e-300))
+    relative = dict(zip(rbd.base_.names, (std / scale).tolist(), strict=True))
+    return diagnose(robot.joint_names, values, floor=floor, floor_source=source, metadata=meta,
+                    residual=residual, dq=evaluation.dq, condition_number=rbd.condition_number_,
+                    relative_std_errors=relative)
 
 
 def identify(
@@ -146,6 +177,7 @@ def identify(
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
     robot = load_robot(model)
+    notes = list(robot.notes)  # e.g. the geoms of missing mesh files ignored
     if method == "sheet" and not _is_spinbot(robot):
         raise ModelError(f"method sheet: the sheet's features are the Spinbot's (slide, hinge, "
                          f"slide); {model} has {', '.join(robot.joint_types)}")
@@ -158,7 +190,7 @@ def identify(
     else:
         ds, source = load_dataset(data, fmt, n_joints=3 if method == "sheet" else None), str(data)
     check_dataset(robot, ds, source=source, model=str(model))
-    notes = range_warnings(robot, ds.q)
+    notes += range_warnings(robot, ds.q)
     meta = {str(k): v for k, v in dict(getattr(ds, "metadata", None) or {}).items()}
     ds, added, more = _apply_metadata(robot, ds)
     notes += more
@@ -211,6 +243,12 @@ def identify(
     if test is not None:
         held = nmse(test.u, u_hat)
         out["heldout_nmse"] = dict(zip(robot.joint_names, held.tolist(), strict=True))
+    if method != "sheet":
+        findings = _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed,
+                             held if test is not None else np.asarray(est.nmse_), ds.rate)
+        out["diagnosis"] = [f.to_dict() for f in findings]
+        notes += warnings_from(findings, "held-out nMSE" if test is not None else "training nMSE")
+    elif test is not None:
         notes += fit_warnings(robot.joint_names, held, what="held-out nMSE")
     else:
         notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE")

@@ -191,9 +191,9 @@ def record(
     """Track a reference with a rig of :func:`tracking_spec` (gains already set); all samples.
 
     The robot starts at ``q_ref[0]``, at rest or (``start_moving``) with velocity
-    ``dq_ref[0]``. One sample per ``1 / rate`` (default: per physics step): the
-    reference is held over the physics steps in between (:func:`steps_per_sample`),
-    and a sample is the state at its start, the actuator force there and the
+    ``dq_ref[0]``. The reference has one entry per physics step; one sample is taken
+    every ``1 / rate`` (default: every physics step; :func:`steps_per_sample`): the
+    state at its start, the actuator force there and the
     acceleration ``qacc`` of ``mj_forward`` there - what inverse dynamics at that state
     explains, whatever the integrator does with it afterwards. Where a constraint row
     can exist, each sample is evaluated row by row
@@ -212,6 +212,8 @@ def record(
 
     n = model.njnt
     steps = steps_per_sample(model, rate)
+    if len(q_ref) % steps:
+        raise ValueError(f"the reference has {len(q_ref)} steps, not a multiple of {steps} per sample")
     data = mujoco.MjData(model)
     data.qpos[:] = q_ref[0]
     if start_moving:
@@ -219,8 +221,8 @@ def record(
     mujoco.mj_forward(model, data)
     x0 = np.empty(mujoco.mj_stateSize(model, FULL))
     mujoco.mj_getState(model, data, x0, FULL)
-    ctrl = rig_controls(model, q_ref, dq_ref)
-    held = np.repeat(ctrl, steps, axis=0) if steps > 1 else ctrl
+    held = rig_controls(model, q_ref, dq_ref)  # one control per physics step
+    ctrl = held[::steps]
     with captured_warnings() as messages:
         states, sensors = _rollout_in_chunks(model, data, x0, held)
         pre = np.vstack([x0[None], states[steps - 1:-1:steps]])  # the state each sample starts at
@@ -232,6 +234,7 @@ def record(
         possible = _other_constraints_possible(model) or _near_joint_limits(model, q).any()
         forces = rows(model, pre, ctrl, spec=int(FULL)) if possible else None
         ddq = forces.qacc.copy() if possible else _one_step_qacc(model, pre, ctrl)
+    q_ref, dq_ref = q_ref[::steps], dq_ref[::steps]
     _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages)
     zero = np.zeros_like(u)
     if forces is None:  # no constraint row can exist in any sample

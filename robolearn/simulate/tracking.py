@@ -58,14 +58,16 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
     position = declared["position"]
     ws = default_workspace(mj_model, position) if c.workspace is None else c.workspace
     ws = check_workspace(mj_model, ws, position)
+    steps = steps_per_sample(mj_model, rate)  # the controller acts on every physics step
     q_ref, dq_ref, _ = point_to_point_reference(
-        n_samples, rate, ws, rng, c.segment_duration, max_velocity=np.abs(declared["velocity"]).min(axis=1),
+        n_samples * steps, rate * steps, ws, rng, c.segment_duration,
+        max_velocity=np.abs(declared["velocity"]).min(axis=1),
         max_torque=np.abs(declared["torque"]).min(axis=1),
         torque=lambda q, dq, ddq: inverse_dynamics(mj_model, q, dq, ddq),
     )
     kp, kd = c.kp, c.kd
     if kp is None or kd is None:
-        probe = q_ref[np.linspace(0, n_samples - 1, min(n_samples, 16)).astype(int)]
+        probe = q_ref[np.linspace(0, len(q_ref) - 1, min(n_samples, 16)).astype(int)]
         kp0, kd0 = default_gains(mj_model, q_ref[0], configurations=probe)
         kp = kp0 if kp is None else kp
         kd = kd0 if kd is None else kd
