@@ -195,7 +195,7 @@ def test_regressor_flags_turn_model_columns_off(capsys, tmp_path):
     captured = capsys.readouterr()
     out = json.loads(captured.out)
     assert out["regressor_columns"] == {"armature": True, "viscous": False, "coulomb": False}
-    assert "far above the noise level" in captured.err  # the file's damping is unexplained
+    assert "does not explain these torques" in captured.err  # the file's damping is unexplained
 
 
 def test_import_is_light():

@@ -90,3 +90,69 @@ def test_poor_excitation_needs_both_conditioning_and_weak_parameters(cond):
     (line,) = warnings_from(found)
     assert f"{cond:.3g}" in line and "m_link2 (0.8)" in line and "Izz_link1 + m_link2 (0.3)" in line
     assert "mx_link2" not in line and "noise floor from the metadata" in line
+
+
+# --- the same causes, end to end: simulate, then identify ----------------------------------------
+
+
+def _identify(model, ds):
+    from robolearn.identification.identify import identify
+
+    return identify(model, ds, holdout=0.3).summary
+
+
+def test_torque_noise_alone_raises_no_warning():
+    from robolearn.simulate import Noise, SimulationConfig, simulate
+
+    ds = simulate("menagerie/iiwa14", SimulationConfig(3000, noise=Noise(u=0.1)))
+    out = _identify("menagerie/iiwa14", ds)
+    assert {f["cause"] for f in out["diagnosis"]} == {"noise_floor"} and out["warnings"] == []
+    # joint 7 is light: its nMSE is large, and it is its floor
+    assert out["diagnosis"][6]["nmse"] > 0.1
+
+
+def test_poorly_excited_noisy_data_name_the_excitation():
+    from robolearn.simulate import Noise, SimulationConfig, simulate
+
+    ds = simulate("menagerie/ur5e", SimulationConfig(3000, noise=Noise(0.001, 0.01, 0.1, 0.1)))
+    out = _identify("menagerie/ur5e", ds)
+    causes = {f["cause"] for f in out["diagnosis"]}
+    assert "excitation" in causes and "model" not in causes
+    assert any("condition number" in w and "poorly determined" in w for w in out["warnings"])
+
+
+def _chain(joint: str) -> str:
+    body, close = "", ""
+    for i in range(2):
+        body += (f'<body name="l{i}" pos="0 0 {0.3 if i else 0}"><joint name="j{i}" axis="0 1 0" '
+                 f'{joint}/><inertial pos="0 0 0.15" mass="1" diaginertia="1e-2 1e-2 1e-3"/>')
+        close += "</body>"
+    return f'<mujoco><compiler angle="radian"/><worldbody>{body}{close}</worldbody></mujoco>'
+
+
+def test_kept_constraints_without_their_channel_are_named():
+    import mujoco
+
+    from robolearn.simulate import SimulationConfig, simulate
+
+    xml = _chain('range="-0.5 0.5" margin="0.4"')
+    ds = simulate(mujoco.MjSpec.from_string(xml), SimulationConfig(1500, constraints="keep"))
+    stripped = ds.replace(constraint_force=None, metadata={**ds.metadata, "constraint_channel": False})
+    out = _identify(mujoco.MjSpec.from_string(xml), stripped)
+    assert "constraints" in {f["cause"] for f in out["diagnosis"]}
+    with_channel = _identify(mujoco.MjSpec.from_string(xml), ds)
+    assert {f["cause"] for f in with_channel["diagnosis"]} == {"noise_floor"}
+
+
+def test_kept_sticking_without_the_friction_channel_is_named():
+    import mujoco
+
+    from robolearn.simulate import SimulationConfig, simulate
+
+    xml = _chain('frictionloss="0.4"')
+    ds = simulate(mujoco.MjSpec.from_string(xml), SimulationConfig(1500, friction="keep"))
+    stripped = ds.replace(constraint_force=None, metadata={**ds.metadata, "friction_channel": False})
+    out = _identify(mujoco.MjSpec.from_string(xml), stripped)
+    assert {f["cause"] for f in out["diagnosis"]} <= {"friction", "noise_floor"}
+    assert "friction" in {f["cause"] for f in out["diagnosis"]}
+    assert {f["cause"] for f in _identify(mujoco.MjSpec.from_string(xml), ds)["diagnosis"]} == {"noise_floor"}

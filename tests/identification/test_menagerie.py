@@ -137,7 +137,7 @@ def test_panda_finger_coupling_is_off_in_the_data_and_would_bias_it(capsys, tmp_
     path = save_dataset(bad, tmp_path / "coupled.npz")
     assert main(["identify", "--model", name, "--data", str(path), "--json"]) == 0
     captured = capsys.readouterr()
-    assert "finger_joint" in captured.err and "far above the noise level" in captured.err
+    assert "finger_joint" in captured.err and "does not explain these torques" in captured.err
 
 
 _FIELDS = getattr(__import__("robolearn.dataset", fromlist=["TorqueDataset"]).TorqueDataset,

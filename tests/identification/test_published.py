@@ -9,7 +9,7 @@ from robolearn.errors import ModelError
 from robolearn.identification import load_robot
 from robolearn.mjcf import compile_spec, load_spec, spec_notes
 
-from .published_files import ALL, PANDA, XARM7, with_stand_in_meshes
+from .published_files import ALL, IIWA14, PANDA, UR5E, XARM7, with_stand_in_meshes
 
 
 @pytest.mark.parametrize("xml", ALL, ids=lambda p: p.stem)
@@ -66,3 +66,43 @@ def test_hinge_under_a_free_body_is_an_error_naming_the_joints(tmp_path):
     message = str(info.value)
     assert message.startswith(str(path)) and "flap, slider" in message and "'float'" not in message
     assert "float" in message and "shoulder" not in message and "\n" not in message
+
+
+# --- published files through simulate and identify, with no flag (issue 18's done-when) --------
+
+
+def _simulate_and_identify(xml, tmp_path, capsys):
+    import json
+
+    from robolearn.cli import main
+
+    data = tmp_path / "d.npz"
+    assert main(["simulate", "--model", str(xml), "--samples", "4000", "--out", str(data), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["identify", "--model", str(xml), "--data", str(data), "--truth", "--holdout", "0.3",
+                 "--json"]) == 0
+    captured = capsys.readouterr()
+    return json.loads(captured.out), captured.err
+
+
+@pytest.mark.parametrize("xml", [XARM7, PANDA], ids=lambda p: p.stem)
+def test_published_arm_is_identified_exactly_with_no_flag(xml, tmp_path, capsys):
+    out, err = _simulate_and_identify(xml, tmp_path, capsys)
+    assert out["truth"]["relative_base_error"] < 1e-6
+    assert max(out["heldout_nmse"].values()) < 1e-8
+    meta = out["data_metadata"]
+    assert meta["integrator"] in ("implicit", "implicitfast") and meta["timestep"] == 0.002
+    assert {f["cause"] for f in out["diagnosis"]} == {"noise_floor"}
+    assert "mesh file(s) missing" in err and "does not explain" not in err
+    if xml == PANDA:  # the finger equality acts in every sample: a coupling, recorded and said so
+        assert meta["coupling"] and "an equality coupling acting in every sample" in err
+    else:  # the xArm7's wrist never slides cleanly: friction kept as channel, said so
+        assert meta["friction_samples"] > 0 and "departure from Fc sign(dq)" in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("xml", [UR5E, IIWA14], ids=lambda p: p.stem)
+def test_more_published_arms_are_identified_exactly(xml, tmp_path, capsys):
+    out, err = _simulate_and_identify(xml, tmp_path, capsys)
+    assert out["truth"]["relative_base_error"] < 1e-6 and max(out["heldout_nmse"].values()) < 1e-8
+    assert "does not explain" not in err
