@@ -19,6 +19,8 @@ Pinocchio's Python API.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pinocchio as pin
 
@@ -81,6 +83,56 @@ def _panda_study(n: int) -> list[dict]:
     ]
 
 
+#: The arms of the excitation rows: (model, label).
+EXCITATION_ARMS = (
+    ("menagerie/ur5e", "UR5e (6 DoF)"),
+    ("menagerie/iiwa14", "iiwa 14 (7 DoF)"),
+    ("menagerie/panda_nohand", "Panda arm (7 DoF)"),
+)
+
+
+def default_references(model: str, n: int, rate: float = 500.0, seed: int = 0):
+    """The point-to-point references ``robolearn simulate`` tracks by default (q, dq, ddq)."""
+    from robolearn.mjcf import compile_spec
+    from robolearn.simulate import default_workspace, inverse_dynamics, point_to_point_reference
+    from robolearn.simulate.rig import rig, steps_per_sample
+
+    spec, declared = rig(model, rate=rate)
+    m = compile_spec(spec)
+    steps = steps_per_sample(m, rate)
+    ws = default_workspace(m, declared["position"])
+    q, dq, ddq = point_to_point_reference(
+        n * steps, rate * steps, ws, np.random.default_rng(seed),
+        max_velocity=np.abs(declared["velocity"]).min(axis=1),
+        max_torque=np.abs(declared["torque"]).min(axis=1),
+        torque=lambda q, dq, ddq: inverse_dynamics(m, q, dq, ddq))
+    return q[::steps], dq[::steps], ddq[::steps]
+
+
+def _excitation(model: str, label: str, quick: bool) -> list[dict]:
+    from robolearn.identification import base_parameters
+    from robolearn.identification.excitation import condition_number, optimize_excitation
+
+    reg = TorqueRegressor(model)
+    c_ref = condition_number(reg, base_parameters(reg), *default_references(model, 5000))
+    options = {"n_starts": 1, "max_iter": 5} if quick else {}
+    # CPU time of this (single-threaded) process: what the wall time is on an idle machine,
+    # and not inflated when the shared machine is loaded
+    t0 = time.process_time()
+    res = optimize_excitation(model, seed=0, **options)
+    elapsed = time.process_time() - t0
+    case = f"{label}, seed 0" + (", 1 start x 5 iterations" if quick else ", default settings")
+    return [
+        row("optimize_excitation (CPU time)", case, elapsed, "s", "", None, "< 60 s"),
+        row("excitation condition number", case, res.condition_number, "",
+            f"default point-to-point references, 5000 samples (cond {c_ref:.3g})",
+            res.condition_number / c_ref, "<= 0.2x"),
+    ]
+
+
 def run(quick: bool = False) -> list[dict]:
     n = 20_000 if quick else 100_000
-    return _measure("spinbot", n) + _measure("pend2d", n) + _panda_study(2_000 if quick else 10_000)
+    arms = EXCITATION_ARMS[:1] if quick else EXCITATION_ARMS
+    excitation = [r for model, label in arms for r in _excitation(model, label, quick)]
+    return (_measure("spinbot", n) + _measure("pend2d", n) + _panda_study(2_000 if quick else 10_000)
+            + excitation)

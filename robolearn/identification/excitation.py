@@ -469,7 +469,7 @@ class LogCondition:
         self.n_grid = int(n_grid)
         self.model = pin.Model(reg.robot.pin_model)
         self.data = self.model.createData()
-        self.unit = self.model.copy() if hasattr(self.model, "copy") else pin.Model(self.model)
+        self.unit = pin.Model(self.model)
         self.unit_data = self.unit.createData()
         for j in range(1, self.unit.njoints):
             self.unit.inertias[j] = pin.Inertia.FromDynamicParameters(_UNIT_BODY)

@@ -11,14 +11,14 @@ set is one :func:`mujoco.rollout` call with precomputed controls:
 - ``gravcomp = 1`` on every body with ``actuatorgravcomp`` on every joint, so
   the gravity-compensation force is part of the actuator force.
 
-Each sample records the state before a step, the force applied during it
-(``qfrc_actuator``, read by ``jointactuatorfrc`` sensors) and the acceleration
-it produced (``qacc`` of ``mj_forward`` at that pre-step state). Noise-free
-samples therefore satisfy the rigid-body inverse dynamics to solver precision.
-With the (explicit) Euler integrator ``qacc = (dq_next - dq) / dt`` exactly.
-RK4's final ``qacc`` belongs to an intermediate stage, so a second, batched,
-one-step explicit-Euler rollout from every pre-step state recovers it natively
-the same way.
+The physics is the file's: its integrator (``--integrator`` replaces it) and its time
+step where that divides the sample period ``1 / rate`` (else the largest step below it
+that does); the controller acts on every physics step and a sample is taken every
+``1 / rate``. Each sample records the state at its start, the force applied there
+(``qfrc_actuator``, read by ``jointactuatorfrc`` sensors) and the acceleration it produced
+(``qacc`` of ``mj_forward`` at that state: what inverse dynamics explains, whatever the
+integrator then does with it, e.g. damping integrated implicitly). Noise-free samples
+therefore satisfy the rigid-body inverse dynamics to solver precision.
 
 The data are honest about what the rigid-body model can explain:
 
@@ -26,13 +26,16 @@ The data are honest about what the rigid-body model can explain:
   :data:`RANGE_MARGIN`), the reference speed inside velocity-servo ``ctrlrange``, and
   movements are slowed down until their inverse dynamics fit the declared force
   limits, which also bound the controller (:func:`declared_limits`);
-- contacts are disabled unless asked for; samples in which a joint limit, an
-  equality constraint or a contact acts are found by re-evaluating each state with
-  those constraints off (one more batched rollout, skipped when no constraint row
-  can exist) and dropped, or kept with their constraint force on request; the data
-  set's ``metadata`` counts them (:func:`record`, :func:`simulate`);
+- contacts are disabled unless asked for; each state's constraint rows are read
+  (:mod:`robolearn.mjconstraints`, skipped where no row can exist): samples in which a
+  joint limit, a contact or an intermittent equality acts are dropped, or kept with
+  their constraint force on request; an equality coupling acting in every sample is
+  recorded as the constraint-force channel; samples in which a joint's dry friction is
+  below its Coulomb level are dropped (while few) or kept with the friction's departure
+  from ``Fc sign(dq)`` in that channel; the data set's ``metadata`` counts them, and
+  records the noise levels (:func:`record`, :func:`simulate`);
 - default gains are lowered where the closed loop would be too stiff for the
-  explicit integrator at the rate, and a run that still diverges is a
+  integrator's explicit terms, and a run that still diverges is a
   :class:`~robolearn.errors.SimulationError`, never a file.
 
 The package, one concept per module:

@@ -184,6 +184,22 @@ def _other_constraints_possible(model: mujoco.MjModel) -> bool:
     return bool(contact or model.neq > 0 or tendon or friction)
 
 
+def _on_subset(forces, index: np.ndarray, n_samples: int, qacc: np.ndarray):
+    """``forces`` of the samples ``index`` spread over all ``n_samples`` (no constraint elsewhere,
+    the accelerations ``qacc`` there)."""
+    from robolearn.mjconstraints import ConstraintForces
+
+    def spread(x, fill):
+        out = np.full((n_samples, x.shape[1]), fill, dtype=x.dtype)
+        out[index] = x
+        return out
+
+    full_qacc = qacc.copy()
+    full_qacc[index] = forces.qacc
+    return ConstraintForces(full_qacc, spread(forces.friction, 0.0), spread(forces.equality, 0.0),
+                            spread(forces.other, 0.0), spread(forces.sliding, True))
+
+
 def record(
     model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False,
     rate: float | None = None,
@@ -231,9 +247,16 @@ def record(
         qvel_at = state_offset(model, mujoco.mjtState.mjSTATE_QVEL)
         q = pre[:, qpos_at:qpos_at + n].copy()
         dq = pre[:, qvel_at:qvel_at + n].copy()
-        possible = _other_constraints_possible(model) or _near_joint_limits(model, q).any()
-        forces = rows(model, pre, ctrl, spec=int(FULL)) if possible else None
-        ddq = forces.qacc.copy() if possible else _one_step_qacc(model, pre, ctrl)
+        if _other_constraints_possible(model):  # a row may exist in any sample
+            forces = rows(model, pre, ctrl, spec=int(FULL))
+            ddq = forces.qacc.copy()
+        else:  # only joint limits: rows exist only near a range end; evaluate those samples alone
+            ddq = _one_step_qacc(model, pre, ctrl)
+            near = np.flatnonzero(_near_joint_limits(model, q))
+            forces = _on_subset(rows(model, pre[near], ctrl[near], spec=int(FULL)), near, len(q),
+                                ddq) if near.size else None
+            if forces is not None:
+                ddq = forces.qacc.copy()
     q_ref, dq_ref = q_ref[::steps], dq_ref[::steps]
     _check_divergence(model, q_ref, dq_ref, q, dq, ddq, u, messages)
     zero = np.zeros_like(u)
