@@ -16,19 +16,48 @@ discount of 0. Observations: ``position`` (q), ``velocity`` (qd), ``ball_positio
 from __future__ import annotations
 
 import collections
+import contextlib
+import os
+import sys
 
 import mujoco
 import numpy as np
-from dm_control import mujoco as dm_mujoco
-from dm_control.rl import control
-from dm_control.suite import base
-from dm_control.utils import containers
-from dm_env import specs
 
 from robolearn.assets import model_path
 from robolearn.throw.model import configure_model, set_torque_mode
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import MODES, ThrowStepper
+from robolearn.throw.stepping import ThrowStepper, action_bound_for, check_mode
+
+
+@contextlib.contextmanager
+def _quiet_gl_choice():
+    """Import dm_control without its GLFW probe on a Linux machine with no display.
+
+    dm_control picks its OpenGL backend when it is imported: ``MUJOCO_GL`` if set, else
+    GLFW first, whose import prints ``GLFWError: ... DISPLAY environment variable is
+    missing`` without a display (and then fails to render anyway). There, and only while
+    importing, ``MUJOCO_GL=disable`` tells it to pick none; the throw renders through
+    :mod:`robolearn.throw.render`'s headless EGL/OSMesa path, and a set ``MUJOCO_GL``
+    is left alone.
+    """
+    headless = (sys.platform.startswith("linux") and "MUJOCO_GL" not in os.environ
+                and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"))
+    if not headless:
+        yield
+        return
+    os.environ["MUJOCO_GL"] = "disable"
+    try:
+        yield
+    finally:
+        del os.environ["MUJOCO_GL"]
+
+
+with _quiet_gl_choice():
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.rl import control
+    from dm_control.suite import base
+    from dm_control.utils import containers
+    from dm_env import specs
 
 __all__ = ["SUITE", "Physics", "ThrowTask", "load", "throw_offset", "throw_torque"]
 
@@ -60,7 +89,8 @@ class ThrowTask(base.Task):
     base_theta : ndarray (10,) or None
         DMP parameters of the reference (``"offset"`` mode).
     action_bound : float or None
-        Half-width of the action box (default 1 rad / 2000 N m).
+        Half-width of the action box (default
+        :data:`~robolearn.throw.stepping.ACTION_BOUNDS`: 1 rad / 2000 N m).
     random : int, numpy RandomState or None
         Unused by the deterministic task; kept for the dm_control interface.
     """
@@ -71,8 +101,7 @@ class ThrowTask(base.Task):
         self.profile = profile
         self.mode = mode
         self.base_theta = base_theta
-        self.action_bound = (1.0 if mode == "offset" else 2000.0) if action_bound is None else (
-            float(action_bound))
+        self.action_bound = action_bound_for(mode, action_bound)
         self.stepper: ThrowStepper | None = None
         self._reward = 0.0
         self._done = False
@@ -140,7 +169,7 @@ def load(task_name: str = "throw_offset", profile: str | ThrowProfile = "course"
 
 
 def _make(mode: str, profile, base_theta, action_bound, environment_kwargs):
-    assert mode in MODES
+    check_mode(mode)
     prof = get_profile(profile)
     physics = _physics(prof, mode)
     task = ThrowTask(prof, mode=mode, base_theta=base_theta, action_bound=action_bound)

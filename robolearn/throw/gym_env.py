@@ -27,7 +27,14 @@ Vector forms (``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_en
 The ids ``robolearn/ThrowEpisodic-v0`` and ``robolearn/ThrowStep-v0`` are registered on
 ``import robolearn`` (string entry points, nothing imported until ``make``). Every env
 takes ``normalize_actions=True`` to act in [-1, 1] (scaled by the bound), and
-``render_mode="rgb_array"``. The single envs pass :func:`gymnasium.utils.env_checker.check_env`.
+``render_mode="rgb_array"`` (the vector envs render one frame per environment). The single
+envs pass :func:`gymnasium.utils.env_checker.check_env`.
+
+Actions are never clipped: an action outside the action space (or NaN) raises
+:class:`~robolearn.errors.ParameterError` naming the entry and the bound. The episodic
+box is ``[-THETA_BOUND, THETA_BOUND]`` (1e4) by default, wide enough for every throw the
+project's searches find (CMA-ES reaches ``|theta|`` ~ 1300-4400); the step envs' defaults
+are :data:`robolearn.throw.stepping.ACTION_BOUNDS`.
 """
 
 from __future__ import annotations
@@ -55,15 +62,31 @@ from robolearn.throw.model import (
     set_torque_mode,
 )
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import MODES, ThrowStepper
+from robolearn.throw.stepping import ThrowStepper, action_bound_for, check_mode
 
-__all__ = ["ThrowEpisodicEnv", "ThrowEpisodicVectorEnv", "ThrowStepEnv", "ThrowStepVectorEnv"]
+__all__ = ["THETA_BOUND", "ThrowEpisodicEnv", "ThrowEpisodicVectorEnv", "ThrowStepEnv",
+           "ThrowStepVectorEnv"]
+
+#: Default half-width of the episodic envs' theta box. The searches are unbounded; their
+#: best throws reach |theta| ~ 1300 (course) to ~ 4400 (physical, CMA-ES, 200 iterations),
+#: and an action outside the box raises instead of being clipped.
+THETA_BOUND = 1e4
 
 _RENDER_MODES = (None, "rgb_array")
 
 
-def _bound(name: str, value: float) -> float:
-    return validate.positive(name, value)
+def _check_action(space: spaces.Box, action: np.ndarray, scale: float) -> None:
+    """Refuse a NaN or an action outside ``space`` (never clip it silently)."""
+    if not np.all(np.isfinite(action)):
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(action))[0])
+        raise ParameterError("action", f"contains NaN or inf (first at index {bad})")
+    out = (action < space.low) | (action > space.high)
+    if out.any():
+        i = tuple(int(k) for k in np.argwhere(out)[0])
+        raise ParameterError(
+            "action", f"entry {i} = {action[i]:g} lies outside the action space "
+            f"[{space.low[i[-1]]:g}, {space.high[i[-1]]:g}] (the bound is {scale:g}; "
+            "pass a larger one to the env rather than clipping)")
 
 
 def _render_mode(render_mode):
@@ -81,7 +104,7 @@ class _Episodic:
     """What the single and the vector episodic env share: spaces, scaling, the batched call."""
 
     def _setup(self, profile, theta_bound, normalize_actions, render_mode, nthread) -> None:
-        self.theta_bound = _bound("theta_bound", theta_bound)
+        self.theta_bound = validate.positive("theta_bound", theta_bound)
         self.normalize_actions = bool(normalize_actions)
         self.render_mode = _render_mode(render_mode)
         self.sim = ThrowEnv(profile, nthread=nthread)
@@ -90,33 +113,36 @@ class _Episodic:
         self.single_action = _action_box(self.theta_bound, n, self.normalize_actions)
         self.single_observation = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64)
         self._start = forward_kinematics(np.array(self.sim.profile.dmp.start))
-        self._last_theta = None
-        self._renderer = None
+        self._last_thetas: np.ndarray | None = None
 
     def _thetas(self, actions) -> np.ndarray:
         a = np.asarray(actions, dtype=float).reshape(-1, self._n)
-        a = np.clip(a, self.single_action.low, self.single_action.high)
+        _check_action(self.single_action, a, self.theta_bound)
         return a * self.theta_bound if self.normalize_actions else a
 
     def _run(self, thetas: np.ndarray):
         out = self.sim.evaluate(thetas)
-        self._last_theta = thetas[-1].copy()
+        self._last_thetas = thetas.copy()
         obs = np.nan_to_num(out.ball_final, nan=0.0, posinf=0.0, neginf=0.0)
         info = {"torque_cost": out.torque_cost, "distance_cost": out.distance_cost,
                 "diverged": out.diverged}
         return obs, out.rewards, info
 
-    def _frame(self):
+    def _frames(self, n: int) -> tuple[np.ndarray, ...] | None:
+        """Per environment: its last throw's final state (the start before any step)."""
         if self.render_mode != "rgb_array":
             return None
         from robolearn.throw.render import render_rollout
 
-        theta = np.zeros(self._n) if self._last_theta is None else self._last_theta
-        result = self.sim.rollout(theta)
-        last = len(result.time) - 1 if result.diverged_index is None else max(
-            result.diverged_index - 1, 0)
-        return render_rollout(result, self.sim.model, [last if self._last_theta is not None
-                                                       else 0])[0]
+        frames = []
+        for i in range(n):
+            theta = np.zeros(self._n) if self._last_thetas is None else self._last_thetas[i]
+            result = self.sim.rollout(theta)
+            last = len(result.time) - 1 if result.diverged_index is None else max(
+                result.diverged_index - 1, 0)
+            frames.append(render_rollout(result, self.sim.model,
+                                         [0 if self._last_thetas is None else last])[0])
+        return tuple(frames)
 
 
 class ThrowEpisodicEnv(_Episodic, gym.Env):
@@ -127,7 +153,8 @@ class ThrowEpisodicEnv(_Episodic, gym.Env):
     profile : str or ThrowProfile
         ``"course"`` or ``"physical"``.
     theta_bound : float
-        Half-width of the theta box (theta components lie in [-bound, bound]).
+        Half-width of the theta box (theta components lie in [-bound, bound]; default
+        :data:`THETA_BOUND`). A theta outside it raises, it is never clipped.
     normalize_actions : bool
         Act in [-1, 1]^10; theta = action * theta_bound.
     render_mode : {"rgb_array", None}
@@ -136,7 +163,7 @@ class ThrowEpisodicEnv(_Episodic, gym.Env):
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 1}  # noqa: RUF012
 
-    def __init__(self, profile: str | ThrowProfile = "course", theta_bound: float = 1000.0,
+    def __init__(self, profile: str | ThrowProfile = "course", theta_bound: float = THETA_BOUND,
                  normalize_actions: bool = False, render_mode: str | None = None):
         self._setup(profile, theta_bound, normalize_actions, render_mode, nthread=0)
         self.action_space = self.single_action
@@ -152,7 +179,8 @@ class ThrowEpisodicEnv(_Episodic, gym.Env):
         return obs[0], float(rewards[0]), True, False, info
 
     def render(self):
-        return self._frame()
+        frames = self._frames(1)
+        return None if frames is None else frames[0]
 
     def close(self) -> None:
         self.sim.close()
@@ -172,7 +200,7 @@ class ThrowEpisodicVectorEnv(_Episodic, VectorEnv):
                                 "autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, num_envs: int = 1, profile: str | ThrowProfile = "course",
-                 theta_bound: float = 1000.0, normalize_actions: bool = False,
+                 theta_bound: float = THETA_BOUND, normalize_actions: bool = False,
                  render_mode: str | None = None, nthread: int | None = None):
         validate.positive_int("num_envs", num_envs)
         self._setup(profile, theta_bound, normalize_actions, render_mode, nthread=nthread)
@@ -197,8 +225,9 @@ class ThrowEpisodicVectorEnv(_Episodic, VectorEnv):
         return (np.tile(self._start, (self.num_envs, 1)), rewards.copy(), done,
                 np.zeros(self.num_envs, dtype=bool), info)
 
-    def render(self):
-        return self._frame()
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One frame per environment: its last throw's final state (the start before any step)."""
+        return self._frames(self.num_envs)
 
     def close_extras(self, **kwargs) -> None:
         self.sim.close()
@@ -215,7 +244,9 @@ class ThrowStepEnv(gym.Env):
     base_theta : array_like (10,) or None
         DMP parameters of the reference trajectory (``"offset"``); None = zeros.
     action_bound : float or None
-        Half-width of the action box; default 1 rad (offset) or 2000 N m (torque).
+        Half-width of the action box; default
+        :data:`~robolearn.throw.stepping.ACTION_BOUNDS` (1 rad offset, 2000 N m torque).
+        An action outside the box raises, it is never clipped.
     render_mode : {"rgb_array", None}
     normalize_actions : bool
         Act in [-1, 1]^2; the action is scaled by ``action_bound``.
@@ -238,9 +269,7 @@ class ThrowStepEnv(gym.Env):
             set_torque_mode(self.model)
         self.data = mujoco.MjData(self.model)
         self.stepper = ThrowStepper(self.profile, self.model, mode=mode, base_theta=base_theta)
-        if action_bound is None:
-            action_bound = 1.0 if mode == "offset" else 2000.0
-        self.action_bound = _bound("action_bound", action_bound)
+        self.action_bound = action_bound_for(mode, action_bound)
         self.normalize_actions = bool(normalize_actions)
         self.render_mode = _render_mode(render_mode)
         self.action_space = _action_box(self.action_bound, 2, self.normalize_actions)
@@ -258,8 +287,9 @@ class ThrowStepEnv(gym.Env):
         if self._done:
             raise ParameterError("step", "episode is over; call reset() first")
         action = np.asarray(action, dtype=float).reshape(2)
+        _check_action(self.action_space, action, self.action_bound)
         if self.normalize_actions:
-            action = np.clip(action, -1.0, 1.0) * self.action_bound
+            action = action * self.action_bound
         action = np.clip(action, -1e9, 1e9)  # beyond MuJoCo's control range; |u| > 1e8 diverges
         with captured_warnings():
             reward, done = self.stepper.control_step(self.model, self.data, action)
@@ -300,17 +330,17 @@ class ThrowStepVectorEnv(VectorEnv):
     Parameters as :class:`ThrowStepEnv`, plus ``num_envs`` and ``nthread``.
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 100,  # noqa: RUF012
+                                "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, profile: str | ThrowProfile = "course",
                  mode: str = "offset", base_theta=None, action_bound: float | None = None,
                  normalize_actions: bool = False, render_mode: str | None = None,
                  nthread: int | None = 0):
         validate.positive_int("num_envs", num_envs)
-        if mode not in MODES:
-            raise ParameterError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
-        if render_mode is not None:
-            raise ParameterError("render_mode", "the step vector env does not render")
+        check_mode(mode)
+        self.render_mode = _render_mode(render_mode)
+        self._renderer = None
         from robolearn.throw._engine import check_nthread
 
         self.num_envs = int(num_envs)
@@ -323,9 +353,7 @@ class ThrowStepVectorEnv(VectorEnv):
         ref = ThrowStepper(p, self.model, mode=mode, base_theta=base_theta)  # validates theta
         traj = dmp.trajectories(ref.base_theta, p.dmp)
         self._q_des, self._qd_des = traj.q[0], traj.qd[0]
-        if action_bound is None:
-            action_bound = 1.0 if mode == "offset" else 2000.0
-        self.action_bound = _bound("action_bound", action_bound)
+        self.action_bound = action_bound_for(mode, action_bound)
         self.normalize_actions = bool(normalize_actions)
         self.single_action_space = _action_box(self.action_bound, 2, self.normalize_actions)
         self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float64)
@@ -374,8 +402,9 @@ class ThrowStepVectorEnv(VectorEnv):
     def step(self, actions):
         p, lay = self.profile, self.layout
         a = np.asarray(actions, dtype=float).reshape(self.num_envs, 2)
+        _check_action(self.single_action_space, a, self.action_bound)
         if self.normalize_actions:
-            a = np.clip(a, -1.0, 1.0) * self.action_bound
+            a = a * self.action_bound
         a = np.clip(a, -1e9, 1e9)
         restart = self._reset_next.copy()
         if restart.any():
@@ -430,8 +459,28 @@ class ThrowStepVectorEnv(VectorEnv):
                 "u": u.mean(axis=1)}
         return self._obs(), rewards, done, np.zeros(self.num_envs, dtype=bool), info
 
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One frame per environment: its current state, the ball where the task says it is."""
+        if self.render_mode != "rgb_array":
+            return None
+        from robolearn.throw.model import FULLPHYSICS
+        from robolearn.throw.render import make_renderer, render_frame
+
+        if self._renderer is None:
+            self._renderer = make_renderer(self.model, 240, 320)
+        data, obs = self._datas[0], self._obs()
+        frames = []
+        for state, ob in zip(self._state, obs, strict=True):
+            mujoco.mj_setState(self.model, data, state, FULLPHYSICS)
+            mujoco.mj_forward(self.model, data)
+            frames.append(render_frame(self._renderer, self.model, data, ball=ob[4:6]))
+        return tuple(frames)
+
     def close_extras(self, **kwargs) -> None:
         self._runner.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
 
 def _register() -> None:

@@ -24,16 +24,35 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from robolearn import dmp
+from robolearn import dmp, validate
 from robolearn.errors import ParameterError
 from robolearn.throw import scoring
 from robolearn.throw.kinematics import ee_velocity, forward_kinematics
 from robolearn.throw.model import ThrowLayout, reset_data, set_torque_mode, weld_on
 from robolearn.throw.profiles import ThrowProfile
 
-__all__ = ["MODES", "ThrowStepper", "set_torque_mode"]
+__all__ = ["ACTION_BOUNDS", "MODES", "ThrowStepper", "action_bound_for", "check_mode",
+           "set_torque_mode"]
 
 MODES = ("offset", "torque")
+
+#: Default half-width of a step-based env's action box, per mode: joint-angle offsets of
+#: 1 rad, joint torques of 2000 N m (the one definition; Gymnasium and dm_control use it).
+ACTION_BOUNDS = {"offset": 1.0, "torque": 2000.0}
+
+
+def check_mode(mode: str) -> str:
+    """``mode`` if it is one of :data:`MODES`; else :class:`ParameterError`."""
+    if mode not in MODES:
+        raise ParameterError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
+    return mode
+
+
+def action_bound_for(mode: str, value: float | None = None) -> float:
+    """Half-width of the action box: ``value`` (a finite number > 0) or the mode's default."""
+    if value is None:
+        return ACTION_BOUNDS[check_mode(mode)]
+    return validate.positive("action_bound", value)
 
 
 class ThrowStepper:
@@ -58,10 +77,8 @@ class ThrowStepper:
         mode: str = "offset",
         base_theta: np.ndarray | None = None,
     ) -> None:
-        if mode not in MODES:
-            raise ParameterError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
         self.profile = profile
-        self.mode = mode
+        self.mode = check_mode(mode)
         if base_theta is None:
             base_theta = np.zeros(profile.n_params)
         base_theta = np.asarray(base_theta, dtype=float)

@@ -225,3 +225,126 @@ def test_step_vector_env_equals_single_envs(profile, mode):
         np.testing.assert_allclose(vr, [r for _, r, _ in outs], rtol=1e-9, atol=1e-9)
         assert vterm.tolist() == [d for _, _, d in outs]
     venv.close()
+
+
+def _cma_best_throw(iterations: int = 60) -> np.ndarray:
+    """The best throw of a short seeded CMA-ES search on the course profile."""
+    from robolearn.policy_search import CMAES
+
+    env = ThrowEnv("course", nthread=0)
+    es = CMAES([0.0] * 10, 10.0, samples=25, seed=0)
+    best, best_r = None, -np.inf
+    for _ in range(iterations):
+        thetas = es.ask()
+        r = env.rewards(thetas)
+        es.tell(thetas, r)
+        if r.max() > best_r:
+            best, best_r = thetas[np.argmax(r)].copy(), r.max()
+    return best
+
+
+def test_best_cma_throw_scores_the_same_through_gym_make():
+    best = _cma_best_throw()
+    assert np.abs(best).max() > 1000.0  # outside the old +-1000 box, which clipped it
+    ref = ThrowEnv("course").reward(best)
+    assert ref > -20.0
+    env = gym.make("robolearn/ThrowEpisodic-v0")
+    assert env.action_space.contains(best)
+    env.reset(seed=0)
+    assert env.step(best)[1] == ref
+    venv = gym.make_vec("robolearn/ThrowEpisodic-v0", num_envs=2,
+                        vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    assert venv.step(np.stack([best, -best]))[1][0] == ref
+    venv.close()
+
+
+def test_actions_outside_the_space_raise_never_clip():
+    from robolearn.throw.gym_env import ThrowEpisodicVectorEnv, ThrowStepVectorEnv
+
+    env = ThrowEpisodicEnv("course", theta_bound=500.0)
+    env.reset(seed=0)
+    with pytest.raises(ParameterError, match=r"entry \(0, 3\) = 501 lies outside .*500"):
+        env.step(np.r_[0.0, 0.0, 0.0, 501.0, np.zeros(6)])
+    with pytest.raises(ParameterError, match="NaN"):
+        env.step(np.full(10, np.nan))
+    env = ThrowEpisodicEnv("course", normalize_actions=True)
+    env.reset(seed=0)
+    with pytest.raises(ParameterError, match="outside"):
+        env.step(np.full(10, 1.001))
+    venv = ThrowEpisodicVectorEnv(2, theta_bound=10.0)
+    venv.reset(seed=0)
+    with pytest.raises(ParameterError, match=r"entry \(1, 0\)"):
+        venv.step(np.array([np.zeros(10), np.r_[-11.0, np.zeros(9)]]))
+    step = ThrowStepEnv("course", mode="torque")
+    step.reset(seed=0)
+    with pytest.raises(ParameterError, match="2000"):
+        step.step(np.array([0.0, 2000.5]))
+    sv = ThrowStepVectorEnv(2, normalize_actions=True)
+    sv.reset(seed=0)
+    with pytest.raises(ParameterError, match="outside"):
+        sv.step(np.array([[0.0, 0.0], [1.5, 0.0]]))
+
+
+def test_action_bound_defaults_have_one_home():
+    from robolearn.throw import dmc
+    from robolearn.throw.gym_env import ThrowStepVectorEnv
+    from robolearn.throw.stepping import ACTION_BOUNDS
+
+    for mode, bound in ACTION_BOUNDS.items():
+        assert ThrowStepEnv("course", mode=mode).action_space.high.tolist() == [bound, bound]
+        assert ThrowStepVectorEnv(1, mode=mode).single_action_space.high[0] == bound
+        assert dmc.load(f"throw_{mode}").action_spec().maximum.tolist() == [bound, bound]
+    with pytest.raises(ParameterError, match="action_bound"):
+        ThrowStepVectorEnv(1, action_bound=0.0)
+
+
+def test_dm_control_import_prints_nothing_without_a_display():
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY",
+                                                            "MUJOCO_GL")}
+    code = ("import os; from robolearn.throw import dmc; "
+            "assert 'MUJOCO_GL' not in os.environ; dmc.load('throw_offset').reset()")
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout == "" and res.stderr == ""
+
+
+@pytest.fixture
+def gl() -> str:
+    from robolearn.throw.render import gl_backend
+
+    backend = gl_backend()
+    if backend is None:
+        pytest.skip("no headless OpenGL backend (EGL: libegl1 + a driver; OSMesa: libosmesa6)")
+    return backend
+
+
+def test_vector_envs_render_one_frame_per_env(gl):
+    venv = gym.make_vec("robolearn/ThrowEpisodic-v0", num_envs=3, render_mode="rgb_array",
+                        vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    start = venv.render()
+    assert len(start) == 3 and all(np.array_equal(f, start[0]) for f in start)
+    venv.step(np.stack([np.zeros(10), THETA, -THETA]))
+    frames = venv.render()
+    assert len(frames) == 3 and frames[0].shape == (240, 320, 3)
+    assert not np.array_equal(frames[1], frames[2]) and not np.array_equal(frames[0], start[0])
+    single = gym.make("robolearn/ThrowEpisodic-v0", render_mode="rgb_array")
+    single.reset(seed=0)
+    single.step(THETA)
+    np.testing.assert_array_equal(single.render(), frames[1])
+    venv.close()
+
+    svenv = gym.make_vec("robolearn/ThrowStep-v0", num_envs=2, mode="torque",
+                         render_mode="rgb_array", vectorization_mode="vector_entry_point")
+    svenv.reset(seed=0)
+    for _ in range(10):
+        svenv.step(np.array([[0.0, 0.0], [1000.0, -1000.0]]))
+    frames = svenv.render()
+    assert len(frames) == 2 and frames[0].shape == (240, 320, 3)
+    assert not np.array_equal(frames[0], frames[1])
+    svenv.close()
