@@ -41,6 +41,7 @@ from robolearn.spinbot import (
     spinbot_model,
 )
 from robolearn.spinbot.evaluate import evaluate
+from robolearn.spinbot.model import TRUTH
 
 try:  # figures inline under Jupyter; plain `python` just saves them
     from IPython.display import Image, display
@@ -55,7 +56,7 @@ N = 500 if QUICK else 5000
 # ## The model: MuJoCo, Pinocchio and the closed form agree
 
 # %%
-model = spinbot_model(m1=0.5, m2=1.5, g=9.81)
+model = spinbot_model()  # the true masses and gravity, robolearn.spinbot.model.TRUTH
 data = mujoco.MjData(model)
 rng = np.random.default_rng(0)
 q, dq, ddq = np.array([0.1, 0.4, 0.6]), rng.normal(size=3), rng.normal(size=3)
@@ -73,7 +74,6 @@ print("closed form", closed_form_torques(q, dq, ddq))
 # accelerations. The truth is m1 = 0.5 kg, m2 = 1.5 kg, g = 9.81 m/s^2.
 
 # %%
-TRUTH = {"m1": 0.5, "m2": 1.5, "g": 9.81}
 datasets = {
     "noise-free": simulate_spinbot(SimulationConfig(N, seed=1)),
     "torque noise (0.2)": simulate_spinbot(SimulationConfig(N, seed=1, noise=Noise(u=0.2))),

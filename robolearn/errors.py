@@ -49,3 +49,10 @@ class ModelError(RobolearnError):
 
 class SimulationError(RobolearnError):
     """The physics diverged or produced non-finite values."""
+
+
+class NotFittedError(RobolearnError, AttributeError):
+    """An estimator was asked to predict (or score) before ``fit``.
+
+    The estimators raise a subclass that is also scikit-learn's ``NotFittedError``.
+    """

@@ -8,7 +8,9 @@ Rules (docs/CONVENTIONS.md, "Layering"):
 - core -> models/simulation -> algorithms -> report -> CLI: the core modules import none of
   the later layers, nothing outside ``robolearn/cli`` imports ``robolearn.cli``, and only
   report modules (``<strand>/report.py``, ``robolearn/report.py``, ``robolearn/reproduce.py``)
-  import a report module.
+  import a report module;
+- no import circle: the graph of every ``robolearn`` import (function-level ones included, and
+  the package ``__init__`` an import runs) has no cycle.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent / "robolearn"
 
 #: Modules that depend on nothing above them (errors, files, validation, figures, data, maths).
 CORE = ("errors", "io", "validate", "progress", "figures", "assets", "mjcf", "mjconstraints", "mjwarn",
-        "dataset", "dmp", "mdp", "settings", "stats")
+        "dataset", "dmp", "mdp", "settings", "stats", "lazy")
 
 
 def _module_name(path: Path) -> str:
@@ -219,3 +221,97 @@ def test_only_report_modules_import_report_modules():
             continue
         bad += _layer_violations(module, lambda t: t in MODULES and _is_report(t))
     assert not bad, "\n".join(bad)
+
+
+def import_graph(sources: dict[str, str] | None = None) -> dict[str, set[str]]:
+    """Module -> the ``robolearn`` modules it imports, anywhere in its source.
+
+    Importing ``robolearn.a.b`` also runs the package ``robolearn.a`` (its ``__init__``),
+    unless the importer is inside that package already (then it is being imported). A
+    name import ``from robolearn.a.b import f`` is an edge to ``robolearn.a.b``.
+    ``sources`` replaces the source of some modules (to show the check at work).
+    """
+    sources = sources or {}
+    graph: dict[str, set[str]] = {m: set() for m in MODULES}
+    for module in MODULES:
+        for _, target, _ in _imports(module, sources.get(module) or _source(module)):
+            while target and target not in MODULES:
+                target = target.rpartition(".")[0]
+            if not target or target == module:
+                continue
+            graph[module].add(target)
+            parts = target.split(".")
+            graph[module] |= {p for p in (".".join(parts[:i]) for i in range(1, len(parts)))
+                              if p in MODULES and not _inside(module, p)}
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """The strongly connected components of more than one module (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[set[str]] = []
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    comp = set()
+                    while True:
+                        w = stack.pop()
+                        on_stack.discard(w)
+                        comp.add(w)
+                        if w == node:
+                            break
+                    if len(comp) > 1:
+                        out.append(comp)
+            elif child not in index:
+                index[child] = low[child] = len(index)
+                stack.append(child)
+                on_stack.add(child)
+                work.append((child, iter(sorted(graph[child]))))
+            elif child in on_stack:
+                low[node] = min(low[node], index[child])
+    return out
+
+
+#: Circles that other parts of issue 22 still have to open (the throw strand's profiles and
+#: scoring, the policy-search runner and run folder); none may grow, and no other may appear.
+KNOWN_CYCLES = ({"robolearn.throw.profiles", "robolearn.throw.scoring"},
+                {"robolearn.policy_search.rundir", "robolearn.policy_search.runner"})
+
+
+def test_no_import_cycle():
+    cycles = import_cycles(import_graph())
+    new = [sorted(c) for c in cycles if not any(c <= known for known in KNOWN_CYCLES)]
+    assert not new, new
+    assert not any(_inside(m, p) for c in cycles for m in c
+                   for p in ("robolearn.spinbot", "robolearn.identification", "robolearn.simulate"))
+
+
+def test_the_cycle_check_finds_cycles():
+    direct = {"robolearn.identification.base": "from robolearn.spinbot.sheet import SheetLS\n"}
+    assert {"robolearn.identification.base", "robolearn.spinbot.sheet"} in import_cycles(
+        import_graph(direct))
+    # an eager package __init__ closes a circle: identify imports spinbot.sheet, which runs
+    # robolearn/spinbot/__init__.py first
+    eager = {"robolearn.spinbot": "from robolearn.identification.pipeline import identify\n"}
+    assert {"robolearn.spinbot", "robolearn.identification.pipeline"} in import_cycles(import_graph(eager))
+    # a function-level import counts as much as a top-level one
+    lazy = {"robolearn.identification.metrics": "def f():\n    from robolearn.identification import base\n"}
+    assert {"robolearn.identification.metrics", "robolearn.identification.base"} in import_cycles(
+        import_graph(lazy))
+    g = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert import_cycles(g) == [{"a", "b", "c"}] and import_cycles({"a": {"b"}, "b": set()}) == []

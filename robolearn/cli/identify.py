@@ -11,7 +11,7 @@ from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
 
-#: ``--method`` choices: the keys of :data:`robolearn.identification.identify.ESTIMATORS`.
+#: ``--method`` choices: the keys of :data:`robolearn.identification.pipeline.ESTIMATORS`.
 METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
 
 
@@ -64,7 +64,7 @@ _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth
 
 
 def run(args) -> int:
-    from robolearn.identification.identify import identify
+    from robolearn.identification.pipeline import identify
 
     plot = None if args.plot is None else output_dir(args.plot, "--plot", allow_cwd=True)
     try:

@@ -17,6 +17,7 @@ from robolearn.cli._simulation import (
 )
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
+from robolearn.spinbot.model import M1, M2, G
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -29,7 +30,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _identify(args: argparse.Namespace) -> int:
     # the same code path as ``robolearn identify --model spinbot --method sheet``
-    from robolearn.identification.identify import identify
+    from robolearn.identification.pipeline import identify
 
     found = identify("spinbot", args.data, "sheet", fmt=args.format)
     out, fit = found.summary, found.estimator
@@ -122,9 +123,9 @@ def register(subparsers) -> None:
         ),
     )
     add_simulation_options(sim, default_samples=1000)
-    sim.add_argument("--m1", type=float, default=0.5, help="mass at joint 2 in kg (0.5)")
-    sim.add_argument("--m2", type=float, default=1.5, help="end-effector mass in kg (1.5)")
-    sim.add_argument("--g", type=float, default=9.81, help="gravity in m/s^2 (9.81)")
+    sim.add_argument("--m1", type=float, default=M1, help=f"mass at joint 2 in kg ({M1})")
+    sim.add_argument("--m2", type=float, default=M2, help=f"end-effector mass in kg ({M2})")
+    sim.add_argument("--g", type=float, default=G, help=f"gravity in m/s^2 ({G})")
     add_common(sim)
     sim.set_defaults(func=_simulate)
 

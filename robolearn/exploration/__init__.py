@@ -8,46 +8,18 @@
   step-size tuning, learning curves, gradient-variance study);
 - :mod:`~robolearn.exploration.plots` - its figures;
 - :mod:`~robolearn.exploration.report` - its part of ``robolearn reproduce``.
+
+The names below are loaded on first use (:mod:`robolearn.lazy`).
 """
 
 from __future__ import annotations
 
-from robolearn.exploration.compare import (
-    METHODS,
-    SETTINGS,
-    LearnConfig,
-    curve_summary,
-    gradient_variance,
-    learn,
-    match_noise,
-    run_comparison,
-    true_gradient,
-)
-from robolearn.exploration.gradients import (
-    episode_gradient,
-    gpomdp_gradient,
-    reinforce_gradient,
-    reward_to_go,
-    step_gradient,
-)
-from robolearn.exploration.step_based import NoisyBatch, StepBasedThrow, score_jacobian
+from robolearn import lazy
 
-__all__ = [
-    "METHODS",
-    "SETTINGS",
-    "LearnConfig",
-    "NoisyBatch",
-    "StepBasedThrow",
-    "curve_summary",
-    "episode_gradient",
-    "gpomdp_gradient",
-    "gradient_variance",
-    "learn",
-    "match_noise",
-    "reinforce_gradient",
-    "reward_to_go",
-    "run_comparison",
-    "score_jacobian",
-    "step_gradient",
-    "true_gradient",
-]
+__getattr__, __dir__, __all__ = lazy.exports(__name__, {
+    "compare": ("METHODS", "SETTINGS", "LearnConfig", "curve_summary", "gradient_variance", "learn",
+                "match_noise", "run_comparison", "true_gradient"),
+    "gradients": ("episode_gradient", "gpomdp_gradient", "reinforce_gradient", "reward_to_go",
+                  "step_gradient"),
+    "step_based": ("NoisyBatch", "StepBasedThrow", "score_jacobian"),
+})

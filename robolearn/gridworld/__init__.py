@@ -10,52 +10,16 @@ Quick start::
     gw.solve(world, discount=0.8, stochastic=True)    # infinite horizon, course slip model
 
 See :mod:`robolearn.mdp` for the general solvers and their conventions.
+
+The names below are loaded on first use (:mod:`robolearn.lazy`).
 """
 
-from robolearn.gridworld.solver import GridSolution, policy_text, solve
-from robolearn.gridworld.structured import grid_q_values, solve_discounted
-from robolearn.gridworld.world import (
-    ACTION_ARROWS,
-    ACTION_DELTAS,
-    ACTION_NAMES,
-    COURSE_REWARDS,
-    COURSE_SLIP,
-    DETERMINISTIC,
-    DOWN,
-    LEFT,
-    RIGHT,
-    STAY,
-    UP,
-    GridWorld,
-    StochasticModel,
-    course_grid_path,
-    course_world,
-    neighbours,
-    transition_model,
-)
+from robolearn import lazy
 
-__all__ = [
-    "ACTION_ARROWS",
-    "ACTION_DELTAS",
-    "ACTION_NAMES",
-    "COURSE_REWARDS",
-    "COURSE_SLIP",
-    "DETERMINISTIC",
-    "DOWN",
-    "LEFT",
-    "RIGHT",
-    "STAY",
-    "UP",
-    "GridSolution",
-    "GridWorld",
-    "StochasticModel",
-    "course_grid_path",
-    "course_world",
-    "grid_q_values",
-    "neighbours",
-    "policy_text",
-    "solve",
-    "solve_discounted",
-    "transition_model",
-]
-
+__getattr__, __dir__, __all__ = lazy.exports(__name__, {
+    "solver": ("GridSolution", "policy_text", "solve"),
+    "structured": ("grid_q_values", "solve_discounted"),
+    "world": ("ACTION_ARROWS", "ACTION_DELTAS", "ACTION_NAMES", "COURSE_REWARDS", "COURSE_SLIP",
+        "DETERMINISTIC", "DOWN", "LEFT", "RIGHT", "STAY", "UP", "GridWorld", "StochasticModel",
+        "course_grid_path", "course_world", "neighbours", "transition_model"),
+})

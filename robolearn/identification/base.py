@@ -1,4 +1,4 @@
-"""What every estimator shares: the data checks and the scikit-learn estimator protocol.
+"""What every estimator shares: the data checks and the scikit-learn estimator base.
 
 All estimators take ``X = [q, dq, ddq]`` (shape (N, 3n), :attr:`robolearn.dataset.TorqueDataset.X`)
 and ``U`` (shape (N, n)); hyper-parameters go to ``__init__``, ``fit`` returns
@@ -8,11 +8,11 @@ and ``U`` (shape (N, n)); hyper-parameters go to ``__init__``, ``fit`` returns
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
+import sklearn.exceptions
+from sklearn.base import BaseEstimator, RegressorMixin
 
-from robolearn.errors import ParameterError
+from robolearn.errors import NotFittedError, ParameterError
 from robolearn.identification.metrics import nmse
 
 #: Largest magnitude accepted in q, dq, ddq and u: beyond it the data are badly scaled (wrong
@@ -64,36 +64,54 @@ def check_U(U: np.ndarray, N: int, n: int) -> np.ndarray:
     _check_scale("U", U)
     return U
 
-class EstimatorBase:
-    """scikit-learn's estimator protocol without importing scikit-learn: ``get_params``,
-    ``set_params`` (so :func:`sklearn.base.clone` works), a readable ``repr`` and ``score``
-    (R^2 averaged over joints, as ``RegressorMixin.score`` with uniform averaging)."""
 
-    @classmethod
-    def _param_names(cls) -> list[str]:
-        sig = inspect.signature(cls.__init__)
-        return [p for p in sig.parameters if p != "self"]
+class EstimatorNotFittedError(NotFittedError, sklearn.exceptions.NotFittedError):
+    """``predict`` or ``score`` before ``fit``: both :class:`robolearn.errors.NotFittedError`
+    and scikit-learn's :class:`~sklearn.exceptions.NotFittedError`."""
 
-    def get_params(self, deep: bool = True) -> dict:
-        return {name: getattr(self, name) for name in self._param_names()}
+
+class EstimatorBase(RegressorMixin, BaseEstimator):
+    """The scikit-learn estimator protocol, from scikit-learn's base classes.
+
+    ``get_params`` / ``set_params`` (nested ``rbd__...`` parameters included, so
+    :func:`sklearn.base.clone` and :func:`~sklearn.model_selection.cross_val_score`
+    work), ``__sklearn_tags__`` (a regressor of one output per joint), ``predict``
+    before ``fit`` raising :class:`EstimatorNotFittedError`, and ``score``: R^2
+    averaged over joints (``1 - nMSE``, as ``RegressorMixin.score`` with uniform
+    averaging, with this package's nMSE for a joint whose torque never varies).
+    """
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.required = True
+        tags.target_tags.multi_output = True  # U holds one column per joint
+        tags.input_tags.allow_nan = False
+        return tags
+
+    def __sklearn_is_fitted__(self) -> bool:
+        """scikit-learn's rule: fitted once ``fit`` has set an attribute ending in ``_``."""
+        return any(k.endswith("_") and not k.startswith("__") for k in vars(self))
+
+    def check_fitted(self) -> None:
+        """Raise :class:`EstimatorNotFittedError` unless ``fit`` has run."""
+        if not self.__sklearn_is_fitted__():
+            raise EstimatorNotFittedError(
+                f"this {type(self).__name__} is not fitted yet; call fit(X, U) before predict or score"
+            )
 
     def set_params(self, **params):
-        valid = self._param_names()
-        for key, value in params.items():
-            if key not in valid:
-                raise ParameterError(key, f"unknown parameter of {type(self).__name__} (known: {valid})")
-            setattr(self, key, value)
-        return self
+        """Set parameters (``name=value``, nested ``rbd__name=value``); an unknown name is a
+        :class:`~robolearn.errors.ParameterError` naming it."""
+        valid = self.get_params(deep=False)
+        for key in params:
+            if key.split("__", 1)[0] not in valid:
+                raise ParameterError(key, f"unknown parameter of {type(self).__name__} "
+                                          f"(known: {sorted(valid)})")
+        return super().set_params(**params)
 
-    def __repr__(self) -> str:
-        defaults = {k: v.default for k, v in inspect.signature(type(self).__init__).parameters.items()}
-        shown = [f"{k}={v!r}" for k, v in self.get_params().items()
-                 if not (isinstance(defaults.get(k), str | int | float | bool | type(None))
-                         and defaults.get(k) == v)]
-        return f"{type(self).__name__}({', '.join(shown)})"
-
-    def score(self, X, U) -> float:
+    def score(self, X, U, sample_weight=None) -> float:
         """Mean over joints of ``1 - nMSE`` (the coefficient of determination R^2)."""
+        if sample_weight is not None:
+            raise ParameterError("sample_weight", "is not supported (the fit weighs every sample alike)")
         U = np.asarray(U, dtype=float)
         return float(np.mean(1.0 - nmse(U, self.predict(X))))
-

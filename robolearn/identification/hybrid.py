@@ -12,11 +12,12 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+from sklearn.base import clone
 
 from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.base import EstimatorBase, check_U
-from robolearn.identification.least_squares import OLS, WLS
+from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.metrics import nmse
 from robolearn.identification.physical import PhysicalLS
 from robolearn.progress import progress
@@ -60,8 +61,11 @@ class HybridGP(EstimatorBase):
     ----------
     model, armature, viscous, coulomb, seed
         As for :class:`OLS` (``seed`` also draws the GP subsets).
-    rbd : {"ols", "wls", "physical"}
-        The parametric part, fitted on all training data.
+    rbd : {"ols", "wls", "physical"} or an unfitted OLS, WLS or PhysicalLS
+        The parametric part, fitted on all training data: by name, built with this
+        estimator's ``model``, ``armature``, ``viscous``, ``coulomb`` and ``seed``; as an
+        estimator, a clone of it (its own model and columns), whose parameters
+        ``get_params(deep=True)`` shows and ``set_params(rbd__name=...)`` sets.
     n_subset : int
         Samples for the hyper-parameter fit of each joint's GP.
     n_inducing : int
@@ -78,42 +82,32 @@ class HybridGP(EstimatorBase):
     x_mean_, x_scale_ : input standardisation
     """
 
-    def __init__(
-        self,
-        model="spinbot",
-        *,
-        armature: bool | None = None,
-        viscous: bool | None = None,
-        coulomb: bool | None = None,
-        seed: int = 0,
-        rbd: str = "ols",
-        n_subset: int = 300,
-        n_inducing: int = 500,
-        n_restarts: int = 0,
-    ) -> None:
-        self.model = model
-        self.armature = armature
-        self.viscous = viscous
-        self.coulomb = coulomb
-        self.seed = seed
-        self.rbd = rbd
-        self.n_subset = n_subset
-        self.n_inducing = n_inducing
-        self.n_restarts = n_restarts
+    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+                 coulomb: bool | None = None, seed: int = 0, rbd: str | RigidBodyEstimator = "ols",
+                 n_subset: int = 300, n_inducing: int = 500, n_restarts: int = 0) -> None:
+        self.model, self.armature, self.viscous, self.coulomb = model, armature, viscous, coulomb
+        self.seed, self.rbd = seed, rbd
+        self.n_subset, self.n_inducing, self.n_restarts = n_subset, n_inducing, n_restarts
 
     def fit(self, X, U) -> HybridGP:
-        if self.rbd not in RBD_ESTIMATORS:
-            raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(RBD_ESTIMATORS)})")
+        if isinstance(self.rbd, str):
+            if self.rbd not in RBD_ESTIMATORS:
+                raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(RBD_ESTIMATORS)})")
+            rbd = RBD_ESTIMATORS[self.rbd](
+                self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
+                seed=self.seed,
+            )
+        elif isinstance(self.rbd, RigidBodyEstimator):
+            rbd = clone(self.rbd)
+        else:
+            raise ParameterError("rbd", f"must be one of {sorted(RBD_ESTIMATORS)} or a rigid-body "
+                                        f"estimator (OLS, WLS, PhysicalLS), got {self.rbd!r}")
         validate.integer("n_subset", self.n_subset, minimum=2)
         validate.integer("n_inducing", self.n_inducing, minimum=0)
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-        rbd = RBD_ESTIMATORS[self.rbd](
-            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-            seed=self.seed,
-        ).fit(X, U)
-        self.rbd_ = rbd
+        self.rbd_ = rbd = rbd.fit(X, U)
         X = np.asarray(X, dtype=float)
         U = check_U(U, X.shape[0], rbd.regressor_.n_joints)
         resid = U - rbd.predict(X)
@@ -169,6 +163,8 @@ class HybridGP(EstimatorBase):
         return V[:, keep] @ ((V[:, keep].T @ b) / w[keep])
 
     def predict(self, X) -> np.ndarray:
+        """Joint forces (N, n): the rigid-body prediction plus each joint's GP residual."""
+        self.check_fitted()
         X = np.asarray(X, dtype=float)
         out = self.rbd_.predict(X)
         Z = (X - self.x_mean_) / self.x_scale_

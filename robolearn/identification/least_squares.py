@@ -73,24 +73,11 @@ class RigidBodyEstimator(EstimatorBase):
     :class:`~robolearn.identification.physical.PhysicalLS`): regressor, base parameters,
     data checks, prediction."""
 
-    def __init__(
-        self,
-        model="spinbot",
-        *,
-        armature: bool | None = None,
-        viscous: bool | None = None,
-        coulomb: bool | None = None,
-        seed: int = 0,
-        fixed: dict[str, float] | None = None,
-        check_plausibility: bool = True,
-    ) -> None:
-        self.model = model
-        self.armature = armature
-        self.viscous = viscous
-        self.coulomb = coulomb
-        self.seed = seed
-        self.fixed = fixed
-        self.check_plausibility = check_plausibility
+    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+                 coulomb: bool | None = None, seed: int = 0, fixed: dict[str, float] | None = None,
+                 check_plausibility: bool = True) -> None:
+        self.model, self.armature, self.viscous, self.coulomb = model, armature, viscous, coulomb
+        self.seed, self.fixed, self.check_plausibility = seed, fixed, check_plausibility
 
     # -- set-up ---------------------------------------------------------------------------
     def _setup(self, X, U):
@@ -214,6 +201,7 @@ class RigidBodyEstimator(EstimatorBase):
 
     def predict(self, X) -> np.ndarray:
         """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
+        self.check_fitted()
         n = self.regressor_.n_joints
         q, dq, ddq = split_X(X, n)
         return self._predict_Y(self.regressor_(q, dq, ddq))
@@ -294,25 +282,12 @@ class WLS(RigidBodyEstimator):
     As :class:`OLS`, plus ``weights_`` (1 / sigma per joint) and ``n_iter_``.
     """
 
-    def __init__(
-        self,
-        model="spinbot",
-        *,
-        armature: bool | None = None,
-        viscous: bool | None = None,
-        coulomb: bool | None = None,
-        seed: int = 0,
-        fixed: dict[str, float] | None = None,
-        check_plausibility: bool = True,
-        max_iter: int = 20,
-        tol: float = 1e-6,
-    ) -> None:
-        super().__init__(
-            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed,
-            check_plausibility=check_plausibility,
-        )
-        self.max_iter = max_iter
-        self.tol = tol
+    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+                 coulomb: bool | None = None, seed: int = 0, fixed: dict[str, float] | None = None,
+                 check_plausibility: bool = True, max_iter: int = 20, tol: float = 1e-6) -> None:
+        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed,
+                         fixed=fixed, check_plausibility=check_plausibility)
+        self.max_iter, self.tol = max_iter, tol
 
     def fit(self, X, U) -> WLS:
         Y, Yb, U_free, U = self._setup(X, U)

@@ -49,29 +49,13 @@ class PhysicalLS(RigidBodyEstimator):
     an approximation that ignores active constraints.
     """
 
-    def __init__(
-        self,
-        model="spinbot",
-        *,
-        armature: bool | None = None,
-        viscous: bool | None = None,
-        coulomb: bool | None = None,
-        seed: int = 0,
-        fixed: dict[str, float] | None = None,
-        check_plausibility: bool = True,
-        prior=None,
-        regularization: float = 1e-6,
-        solver: str = "CLARABEL",
-        weighted: bool = False,
-    ) -> None:
-        super().__init__(
-            model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed, fixed=fixed,
-            check_plausibility=check_plausibility,
-        )
-        self.prior = prior
-        self.regularization = regularization
-        self.solver = solver
-        self.weighted = weighted
+    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+                 coulomb: bool | None = None, seed: int = 0, fixed: dict[str, float] | None = None,
+                 check_plausibility: bool = True, prior=None, regularization: float = 1e-6,
+                 solver: str = "CLARABEL", weighted: bool = False) -> None:
+        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed,
+                         fixed=fixed, check_plausibility=check_plausibility)
+        self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
 
     def fit(self, X, U) -> PhysicalLS:
         if self.solver not in SOLVERS:

@@ -18,6 +18,7 @@ from robolearn.identification.study import STUDY_NOISE, plot_study, sample_size_
 from robolearn.report import Options, Part, PartSpec
 from robolearn.settings import Settings
 from robolearn.simulate import Noise, SimulationConfig
+from robolearn.spinbot import model as spinbot
 
 TITLE = "Model learning: regressor identification"
 
@@ -166,7 +167,7 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
     for name, res in results.items():
         for method in METHODS:
             r = res[method]
-            g = (_fmt(r["g"], *r["ci95"]["g"]) if method == "sheet" else "9.81 (from the MJCF)")
+            g = (_fmt(r["g"], *r["ci95"]["g"]) if method == "sheet" else f"{spinbot.G} (from the MJCF)")
             mass_rows.append([name, method, _fmt(r["m1"], *r["ci95"]["m1"]),
                               _fmt(r["m2"], *r["ci95"]["m2"]), g, "yes" if r["plausible"] else "no"])
         nmse_rows.append([name, sets[name][0].n_samples]
@@ -191,7 +192,7 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
             f"hybrid {np.mean(c['hybrid']['nmse_test']):.3g}.")
         o, p = course_fix["ols"], course_fix["physical"]
         summary.append(
-            f"Course data, the sheet's point-mass structure (g = 9.81 fixed, all {full.n_samples} "
+            f"Course data, the sheet's point-mass structure (g = {spinbot.G} fixed, all {full.n_samples} "
             f"samples): OLS m1 = {o['m1']:.3f}, m2 = {o['m2']:.3f} kg (implausible); the physically "
             f"consistent SDP (CLARABEL) m1 = {p['m1']:.3f}, m2 = {p['m2']:.3f} kg, at the cost of "
             f"a {100 * (p['rss'] / o['rss'] - 1):.1f}% larger residual sum of squares "
@@ -206,7 +207,7 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
     nz = results["simulated, noisy"]
     summary.append(
         f"Noisy simulated data ({n} samples): OLS m1 = {nz['ols']['m1']:.4f}, m2 = {nz['ols']['m2']:.4f} kg "
-        f"(truth 0.5, 1.5); WLS m1 = {nz['wls']['m1']:.4f}, m2 = {nz['wls']['m2']:.4f} kg.")
+        f"(truth {spinbot.M1}, {spinbot.M2}); WLS m1 = {nz['wls']['m1']:.4f}, m2 = {nz['wls']['m2']:.4f} kg.")
     med = study.to_dict()["param_error_median"]
     summary.append(
         f"Optimised Fourier excitation (condition number {study.excitation.condition_number:.3g} vs "

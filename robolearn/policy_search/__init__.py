@@ -19,44 +19,18 @@
   the executors (:mod:`~robolearn.policy_search.executor`);
 - :mod:`~robolearn.policy_search.experiments` - the course's Figures 5-8 plus the method
   comparison as run configurations; :mod:`~robolearn.policy_search.report` - their report part.
+
+The names below are loaded on first use (:mod:`robolearn.lazy`).
 """
 
-from robolearn.policy_search.config import (
-    CMAConfig,
-    EMConfig,
-    NaturalConfig,
-    PGConfig,
-    RunConfig,
-)
-from robolearn.policy_search.distribution import DiagonalGaussian
-from robolearn.policy_search.gradients import likelihood_ratio_gradient
-from robolearn.policy_search.objectives import Objective, Quadratic
-from robolearn.policy_search.optimizers import (
-    CMAES,
-    NaturalGradient,
-    PolicyGradient,
-    RewardWeightedML,
-    make_method,
-)
-from robolearn.policy_search.rundir import load_run
-from robolearn.policy_search.runner import run_experiment, run_many
+from robolearn import lazy
 
-__all__ = [
-    "CMAES",
-    "CMAConfig",
-    "DiagonalGaussian",
-    "EMConfig",
-    "NaturalConfig",
-    "NaturalGradient",
-    "Objective",
-    "PGConfig",
-    "PolicyGradient",
-    "Quadratic",
-    "RewardWeightedML",
-    "RunConfig",
-    "likelihood_ratio_gradient",
-    "load_run",
-    "make_method",
-    "run_experiment",
-    "run_many",
-]
+__getattr__, __dir__, __all__ = lazy.exports(__name__, {
+    "config": ("CMAConfig", "EMConfig", "NaturalConfig", "PGConfig", "RunConfig"),
+    "distribution": ("DiagonalGaussian",),
+    "gradients": ("likelihood_ratio_gradient",),
+    "objectives": ("Objective", "Quadratic"),
+    "optimizers": ("CMAES", "NaturalGradient", "PolicyGradient", "RewardWeightedML", "make_method"),
+    "rundir": ("load_run",),
+    "runner": ("run_experiment", "run_many"),
+})

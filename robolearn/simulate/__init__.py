@@ -44,7 +44,7 @@ The package, one concept per module:
 - :mod:`~robolearn.simulate.noise` - :class:`Noise` on the recorded channels;
 - :mod:`~robolearn.simulate.references` - minimum-jerk point-to-point references;
 - :mod:`~robolearn.simulate.workspace` - the box the targets are drawn in;
-- :mod:`~robolearn.simulate.rig` - the PD + gravity-compensation rig and the file's limits;
+- :mod:`~robolearn.simulate.rigging` - the PD + gravity-compensation rig and the file's limits;
 - :mod:`~robolearn.simulate.gains` - default gains, stable at the rate;
 - :mod:`~robolearn.simulate.recording` - one rollout, classified samples, the data set;
 - :mod:`~robolearn.simulate.tracking` - :func:`simulate`, all of it in one call.
@@ -55,54 +55,17 @@ does not pay for MuJoCo or SciPy.
 
 from __future__ import annotations
 
-import importlib
+from robolearn import lazy
 
-_WHERE = {
-    "CONSTRAINT_MODES": "config",
-    "MIN_SEGMENT_SAMPLES": "config",
-    "SimulationConfig": "config",
-    "check_seed": "config",
-    "per_joint": "config",
-    "Noise": "noise",
-    "TORQUE_HEADROOM": "references",
-    "TORQUE_ROUNDS": "references",
-    "inverse_dynamics": "references",
-    "min_jerk": "references",
-    "point_to_point_reference": "references",
-    "RANGE_MARGIN": "workspace",
-    "WORKSPACE_NUMERIC": "workspace",
-    "check_workspace": "workspace",
-    "default_workspace": "workspace",
-    "INTEGRATORS": "rig",
-    "declared_limits": "rig",
-    "physics_step": "rig",
-    "steps_per_sample": "rig",
-    "rig": "rig",
-    "rig_controls": "rig",
-    "set_gains": "rig",
-    "tracking_spec": "rig",
-    "DAMPING_STEP": "gains",
-    "STABLE_STEP": "gains",
-    "default_gains": "gains",
-    "CHUNK": "recording",
-    "CONSTRAINT_TOL": "recording",
-    "Recording": "recording",
-    "as_dataset": "recording",
-    "constraint_forces": "recording",
-    "record": "recording",
-    "simulate": "tracking",
-}
-
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str):
-    if name in _WHERE:
-        value = getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy.exports(__name__, {
+    "config": ("CONSTRAINT_MODES", "MIN_SEGMENT_SAMPLES", "SimulationConfig", "check_seed", "per_joint"),
+    "noise": ("Noise",),
+    "references": ("TORQUE_HEADROOM", "TORQUE_ROUNDS", "inverse_dynamics", "min_jerk",
+                   "point_to_point_reference"),
+    "workspace": ("RANGE_MARGIN", "WORKSPACE_NUMERIC", "check_workspace", "default_workspace"),
+    "rig": ("INTEGRATORS", "declared_limits", "physics_step", "steps_per_sample", "rig", "rig_controls",
+            "set_gains", "tracking_spec"),
+    "gains": ("DAMPING_STEP", "STABLE_STEP", "default_gains"),
+    "recording": ("CHUNK", "CONSTRAINT_TOL", "Recording", "as_dataset", "constraint_forces", "record"),
+    "tracking": ("simulate",),
+})

@@ -13,23 +13,14 @@ The names from those modules are loaded on first use (PEP 562), so
 
 from __future__ import annotations
 
-import importlib
 from importlib import resources
 from pathlib import Path
 
-from robolearn.dataset import COURSE_RATE, TorqueDataset, save_dataset
+from robolearn import lazy
+from robolearn.dataset import COURSE_RATE as COURSE_RATE
+from robolearn.dataset import TorqueDataset
 from robolearn.dataset import load_dataset as _load
-
-_WHERE = {
-    "SheetLS": "sheet",
-    "feature_matrix": "sheet",
-    "fit_sheet_model": "sheet",
-    "closed_form_torques": "model",
-    "pinocchio_model": "model",
-    "spinbot_model": "model",
-    "spinbot_spec": "model",
-    "simulate_spinbot": "simulate",
-}
+from robolearn.dataset import save_dataset as save_dataset
 
 
 def load_dataset(path: str | Path, fmt: str | None = None) -> TorqueDataset:
@@ -53,31 +44,10 @@ def course_dataset() -> TorqueDataset:
     return load_dataset(course_data_path())
 
 
-__all__ = [
-    "COURSE_RATE",
-    "SheetLS",
-    "TorqueDataset",
-    "closed_form_torques",
-    "course_data_path",
-    "course_dataset",
-    "feature_matrix",
-    "fit_sheet_model",
-    "load_dataset",
-    "pinocchio_model",
-    "save_dataset",
-    "simulate_spinbot",
-    "spinbot_model",
-    "spinbot_spec",
-]
-
-
-def __getattr__(name: str):
-    if name in _WHERE:
-        value = getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, _LAZY = lazy.exports(__name__, {
+    "sheet": ("SheetLS", "feature_matrix", "fit_sheet_model"),
+    "model": ("closed_form_torques", "pinocchio_model", "spinbot_model", "spinbot_spec"),
+    "simulate": ("simulate_spinbot",),
+})
+__all__ = sorted([*_LAZY, "COURSE_RATE", "TorqueDataset", "course_data_path", "course_dataset",
+                  "load_dataset", "save_dataset"])

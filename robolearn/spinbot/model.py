@@ -1,18 +1,29 @@
-"""The Spinbot model: MJCF variants, the matching Pinocchio model, and the closed form."""
+"""The Spinbot model: MJCF variants, the matching Pinocchio model, and the closed form.
+
+This module is the one home of the Spinbot's true parameters (:data:`M1`, :data:`M2`,
+:data:`G`, together :data:`TRUTH`); MuJoCo and Pinocchio are imported where used, so the
+constants cost nothing to import.
+"""
 
 from __future__ import annotations
 
-import mujoco
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from robolearn.assets import model_path
 from robolearn.errors import ParameterError
-from robolearn.mjcf import compile_spec, load_spec
 
-#: Defaults written in ``models/spinbot.xml``.
+if TYPE_CHECKING:
+    import mujoco
+
+#: The true masses (kg) and gravity (m/s^2), as written in ``models/spinbot.xml``: the defaults
+#: of every Spinbot variant, simulation and CLI option.
 M1 = 0.5
 M2 = 1.5
 G = 9.81
+#: The same values by name, as the sheet's fit reports them (``physical_``).
+TRUTH = {"m1": M1, "m2": M2, "g": G}
 
 #: Per-joint target box of the generated movements: q1 [m], q2 [rad], q3 [m].
 #: The course recording stayed in q1 0..0.2 m, q2 0.2..0.35 rad, q3 0.5..0.7 m.
@@ -33,6 +44,8 @@ def check_parameters(m1: float, m2: float, g: float) -> None:
 
 def spinbot_spec(m1: float = M1, m2: float = M2, g: float = G) -> mujoco.MjSpec:
     """``models/spinbot.xml`` as an editable spec with the given masses and gravity."""
+    from robolearn.mjcf import load_spec
+
     check_parameters(m1, m2, g)
     spec = load_spec("spinbot")
     spec.body("carriage").mass = float(m1)
@@ -43,6 +56,8 @@ def spinbot_spec(m1: float = M1, m2: float = M2, g: float = G) -> mujoco.MjSpec:
 
 def spinbot_model(m1: float = M1, m2: float = M2, g: float = G) -> mujoco.MjModel:
     """Compiled MuJoCo model of a Spinbot variant."""
+    from robolearn.mjcf import compile_spec
+
     return compile_spec(spinbot_spec(m1, m2, g), "spinbot")
 
 

@@ -7,10 +7,9 @@ from pathlib import Path
 from robolearn import report as rp
 from robolearn.report import Options, Part
 from robolearn.settings import Settings
+from robolearn.spinbot.model import TRUTH
 
 TITLE = "Model learning: the sheet's features"
-#: The simulated Spinbot's true parameters (the MJCF's masses and gravity).
-TRUTH = {"m1": 0.5, "m2": 1.5, "g": 9.81}
 #: Samples of each simulated data set.
 SETTINGS = Settings(quick={"samples": 1000}, full={"samples": 5000})
 

@@ -108,6 +108,7 @@ class SheetLS(EstimatorBase):
         self.rank_ = int(rank)
         self.condition_number_ = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
         self.n_samples_ = n
+        self.n_features_in_ = 9
         residual = (u - phi @ theta).reshape(n, 3)
         dof = max(3 * n - 3, 1)
         joint_var = np.sum(residual**2, axis=0) / dof * 3  # per-joint residual variance
@@ -149,6 +150,7 @@ class SheetLS(EstimatorBase):
 
     def predict(self, X) -> np.ndarray:
         """Predicted joint forces (N, 3) for ``X = [q, dq, ddq]``."""
+        self.check_fitted()
         q, dq, ddq = split_X(X, 3)
         return feature_matrix(q, dq, ddq) @ self.coef_
 

@@ -19,42 +19,18 @@ One engine, thin users:
 
 The Gymnasium and dm_control modules are imported on demand (dm_control is slow to import);
 the Gymnasium ids are registered on ``import robolearn``.
+
+The names below are loaded on first use (:mod:`robolearn.lazy`).
 """
 
-from robolearn.throw._engine import EngineUser, RolloutEngine, Simulation, check_nthread
-from robolearn.throw.env import ThrowBatch, ThrowEnv, ThrowRollout
-from robolearn.throw.kinematics import ee_velocity, forward_kinematics, jacobian, release_ball
-from robolearn.throw.model import ThrowLayout, build_model, configure_model, initial_state
-from robolearn.throw.profiles import COURSE, PHYSICAL, PROFILES, ThrowProfile, get_profile
-from robolearn.throw.render import RenderError, animation, filmstrip
-from robolearn.throw.scoring import DIVERGENCE_BOUND, DIVERGENCE_PENALTY, diverged, score
+from robolearn import lazy
 
-__all__ = [
-    "COURSE",
-    "DIVERGENCE_BOUND",
-    "DIVERGENCE_PENALTY",
-    "PHYSICAL",
-    "PROFILES",
-    "EngineUser",
-    "RenderError",
-    "RolloutEngine",
-    "Simulation",
-    "ThrowBatch",
-    "ThrowEnv",
-    "ThrowLayout",
-    "ThrowProfile",
-    "ThrowRollout",
-    "animation",
-    "build_model",
-    "check_nthread",
-    "configure_model",
-    "diverged",
-    "ee_velocity",
-    "filmstrip",
-    "forward_kinematics",
-    "get_profile",
-    "initial_state",
-    "jacobian",
-    "release_ball",
-    "score",
-]
+__getattr__, __dir__, __all__ = lazy.exports(__name__, {
+    "_engine": ("EngineUser", "RolloutEngine", "Simulation", "check_nthread"),
+    "env": ("ThrowBatch", "ThrowEnv", "ThrowRollout"),
+    "kinematics": ("ee_velocity", "forward_kinematics", "jacobian", "release_ball"),
+    "model": ("ThrowLayout", "build_model", "configure_model", "initial_state"),
+    "profiles": ("COURSE", "PHYSICAL", "PROFILES", "ThrowProfile", "get_profile"),
+    "render": ("RenderError", "animation", "filmstrip"),
+    "scoring": ("DIVERGENCE_BOUND", "DIVERGENCE_PENALTY", "diverged", "score"),
+})

@@ -198,12 +198,9 @@ def test_regressor_flags_turn_model_columns_off(capsys, tmp_path):
     assert "does not explain these torques" in captured.err  # the file's damping is unexplained
 
 
-def test_import_is_light():
-    code = ("import sys, robolearn.identification as i; "
-            "heavy = [m for m in ('cvxpy', 'sklearn', 'mujoco', 'pinocchio', 'scipy') "
-            "if m in sys.modules]; print(heavy); assert not heavy; "
-            "import robolearn.identification.least_squares, robolearn.identification.physical; "
-            "assert 'cvxpy' not in sys.modules and 'sklearn' not in sys.modules")
+def test_the_estimators_import_cvxpy_and_the_gps_where_used():
+    code = ("import sys, robolearn.identification.hybrid, robolearn.identification.physical; "
+            "assert 'cvxpy' not in sys.modules and 'sklearn.gaussian_process' not in sys.modules")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
