@@ -350,3 +350,25 @@ def test_violations_accept_physical_and_name_broken_bodies():
         assert violations(reg, bad) == [f"body {name}: negative mass {bad[10 * k]:.6g} kg"]
 
     check()
+
+
+def test_identify_is_one_library_call_and_the_cli_prints_it(course_data_path, capsys):
+    from robolearn.cli.identify import METHODS as CLI_METHODS
+    from robolearn.errors import ParameterError
+    from robolearn.identification import ESTIMATORS, IdentificationResult, identify
+    from robolearn.spinbot import course_dataset
+
+    assert CLI_METHODS == tuple(ESTIMATORS)  # the CLI's choices are the registry's
+    found = identify("spinbot", course_dataset(), "wls", holdout=0.25)
+    assert isinstance(found, IdentificationResult) and found.estimator.n_iter_ >= 1
+    assert found.evaluation.n_samples == 25 and found.predicted.shape == (25, 3)
+    assert found.summary["data"] == str(course_data_path)  # a data set names its own source
+    assert main(["identify", "--model", "spinbot", "--data", str(course_data_path), "--method", "wls",
+                 "--holdout", "0.25", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["heldout_nmse"] == found.summary["heldout_nmse"]
+    assert printed["base_parameters"] == found.summary["base_parameters"]
+    with pytest.raises(ParameterError, match=r"^holdout: must be a fraction in \[0, 1\)"):
+        identify("spinbot", course_dataset(), holdout=1.0)  # the library names its argument
+    with pytest.raises(ParameterError, match="^method: unknown 'lasso'"):
+        identify("spinbot", course_dataset(), "lasso")
