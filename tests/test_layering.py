@@ -287,18 +287,8 @@ def import_cycles(graph: dict[str, set[str]]) -> list[set[str]]:
     return out
 
 
-#: Circles that other parts of issue 22 still have to open (the throw strand's profiles and
-#: scoring, the policy-search runner and run folder); none may grow, and no other may appear.
-KNOWN_CYCLES = ({"robolearn.throw.profiles", "robolearn.throw.scoring"},
-                {"robolearn.policy_search.rundir", "robolearn.policy_search.runner"})
-
-
 def test_no_import_cycle():
-    cycles = import_cycles(import_graph())
-    new = [sorted(c) for c in cycles if not any(c <= known for known in KNOWN_CYCLES)]
-    assert not new, new
-    assert not any(_inside(m, p) for c in cycles for m in c
-                   for p in ("robolearn.spinbot", "robolearn.identification", "robolearn.simulate"))
+    assert import_cycles(import_graph()) == []
 
 
 def test_the_cycle_check_finds_cycles():
