@@ -44,7 +44,7 @@ The package, one concept per module:
 - :mod:`~robolearn.simulate.noise` - :class:`Noise` on the recorded channels;
 - :mod:`~robolearn.simulate.references` - minimum-jerk point-to-point references;
 - :mod:`~robolearn.simulate.workspace` - the box the targets are drawn in;
-- :mod:`~robolearn.simulate.rigging` - the PD + gravity-compensation rig and the file's limits;
+- :mod:`~robolearn.simulate.rig` - the PD + gravity-compensation rig and the file's limits;
 - :mod:`~robolearn.simulate.gains` - default gains, stable at the rate;
 - :mod:`~robolearn.simulate.recording` - one rollout, classified samples, the data set;
 - :mod:`~robolearn.simulate.tracking` - :func:`simulate`, all of it in one call.
