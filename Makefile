@@ -48,11 +48,7 @@ $(VENV)/.notebooks: $(STAMP)
 	touch $@
 
 notebooks: $(VENV)/.notebooks  ## execute every notebook into notebook_output/*.ipynb (figures inline; open with: jupyter lab)
-	mkdir -p notebook_output
-	for nb in notebooks/[0-9][0-9]_*.py; do \
-	  ROBOLEARN_OUT="$(CURDIR)/notebook_output" $(BIN)/jupytext --to ipynb --execute \
-	    --output "notebook_output/$$(basename $$nb .py).ipynb" "$$nb" || exit 1; \
-	done
+	$(BIN)/python -m tools.run_notebooks --out "$(CURDIR)/notebook_output"
 
 clean:  ## remove build outputs (keeps .venv)
 	rm -rf build dist .pytest_cache .ruff_cache

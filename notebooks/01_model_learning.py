@@ -66,6 +66,8 @@ pm = pinocchio_model()
 print("MuJoCo     ", data.qfrc_inverse)
 print("Pinocchio  ", pin.rnea(pm, pm.createData(), q, dq, ddq))
 print("closed form", closed_form_torques(q, dq, ddq))
+assert np.allclose(data.qfrc_inverse, closed_form_torques(q, dq, ddq), atol=1e-8)
+assert np.allclose(pin.rnea(pm, pm.createData(), q, dq, ddq), closed_form_torques(q, dq, ddq), atol=1e-8)
 
 # %% [markdown]
 # ## A simulated data set: PD control with gravity compensation at 500 Hz
@@ -87,6 +89,7 @@ for name, fit in fits.items():
     if name == "noise-free":  # zero-width intervals: compare the estimate itself
         error = max(abs(float(fit.physical_[k]) - TRUTH[k]) for k in TRUTH)
         print(f"{name:30s}", estimate, f" largest error {error:.1e}")
+        assert error < 1e-6, error
         continue
     ci = fit.confidence_intervals()
     covers[name] = all(ci[k][0] <= TRUTH[k] <= ci[k][1] for k in TRUTH)
@@ -109,6 +112,8 @@ fit_noisy = fits["rig noise (q, dq, ddq 0.5, u)"]
 print("torque-noise fit contains the truth:", covers["torque noise (0.2)"])
 print("rig-noise fit: g =", round(float(fit_noisy.physical_["g"]), 2), "m/s^2, contains the truth:",
       covers["rig noise (q, dq, ddq 0.5, u)"])
+assert covers["torque noise (0.2)"] and not covers["rig noise (q, dq, ddq 0.5, u)"]
+assert fit_noisy.physical_["g"] > 9.81
 
 # %% [markdown]
 # ## Friction: the sheet's model no longer fits
@@ -132,6 +137,7 @@ fit_course = fit_sheet_model(course_dataset())
 print("theta =", np.round(fit_course.coef_, 4), "->", fit_course.physical_)
 print("m1 =", round(float(fit_course.physical_["m1"]), 4), "kg; plausible:", fit_course.plausible_)
 print("warnings:", fit_course.violations_)
+assert fit_course.physical_["m1"] < 0 and not fit_course.plausible_
 
 # %% [markdown]
 # ## Figure 1: measured vs predicted torques, on training and held-out data

@@ -56,6 +56,7 @@ for model in ("spinbot", "pend2d"):
     q, dq, ddq = random_states(reg.robot, 200, 0)
     err = np.abs(reg(q, dq, ddq) @ reg.true_parameters() - reg.robot.mj_inverse(q, dq, ddq)).max()
     print(f"{model}: {reg.n_parameters} standard parameters, max |Y pi - mj_inverse| = {err:.1e}")
+    assert err < 1e-8, err
 
 # %% [markdown]
 # ## Base parameters: what the joint torques can tell apart
@@ -118,6 +119,8 @@ print("friction columns best held-out on every joint:",
 print("hybrid / OLS training nMSE per joint:", np.round(hyb["train"] / ols["train"], 3))
 print("hybrid / OLS held-out nMSE per joint:", np.round(hyb["held-out"] / ols["held-out"], 3),
       "-> better on every joint:", bool(np.all(hyb["held-out"] < ols["held-out"])))
+assert all(bool(np.all(fric["held-out"] <= s["held-out"])) for s in scores.values())
+assert np.all(hyb["train"] < ols["train"]) and not np.all(hyb["held-out"] < ols["held-out"])
 
 # %% [markdown]
 # ## Excitation design
@@ -128,6 +131,7 @@ print("hybrid / OLS held-out nMSE per joint:", np.round(hyb["held-out"] / ols["h
 exc = optimize_excitation("pend2d", n_starts=1, max_iter=20 if QUICK else 100)
 print(f"condition number: best random start {exc.initial_condition_number:.3g}, "
       f"optimised {exc.condition_number:.3g}")
+assert exc.condition_number <= exc.initial_condition_number
 print("limits:", exc.limits.to_dict())
 ds = track("pend2d", exc.trajectory, 1000)
 print("tracked: |q| max", np.abs(ds.q).max(0).round(3), " |dq| max", np.abs(ds.dq).max(0).round(2))

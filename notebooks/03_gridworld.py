@@ -65,6 +65,7 @@ inf = gw.solve(world, discount=0.8)
 exact = gw.solve(world, discount=0.8, method="pi")
 print("VI sweeps:", inf.iterations, " max |V_VI - V_PI| =",
       np.max(np.abs(inf.values - exact.values)))
+assert np.max(np.abs(inf.values - exact.values)) <= 1e-6  # the stopping rule's guarantee (eps = 1e-6)
 show(plots.course_figure(inf), "fig3_infinite_gamma0.8")
 show(plots.plot_mesh(world, inf.values, clip=True), "mesh_gamma0.8")
 
@@ -95,6 +96,7 @@ print("greedy path:", path.cells, "return", path.total)
 exact_ret = analysis.expected_return(sto, (4, 7))
 mc = analysis.monte_carlo_return(sto, (4, 7), episodes=2000 if QUICK else 20000, seed=0)
 print(f"stochastic T=15 from (4,7): exact {exact_ret:.1f}, Monte Carlo {mc[0]:.1f} +- {mc[1]:.1f}")
+assert abs(mc[0] - exact_ret) < 5 * mc[1]  # Monte Carlo agrees within five standard errors
 
 # %% [markdown]
 # ## Model-free: Q-learning and TD(0) against value iteration
@@ -107,4 +109,5 @@ q = model_free.q_learning(mdp, 0.8, ref.values, episodes=episodes, seed=0)
 td = model_free.td0_linear(mdp, ref.policy, 0.8, model_free.one_hot_features(90),
                            ref.values, episodes=episodes, seed=0)
 print("final relative errors:", q.errors[-1], td.errors[-1])
+assert q.errors[-1] < q.errors[0] and td.errors[-1] < td.errors[0]
 show(plots.plot_convergence(q.episodes, {"Q-learning": q.errors, "TD(0)": td.errors}), "model_free")

@@ -52,6 +52,7 @@ thetas = rng.normal(scale=300.0, size=(4, 10))
 traj = dmp.trajectories(thetas)
 print("q shape", traj.q.shape, " max |fast - literal recursion|:",
       float(np.abs(traj.q - dmp.integrate(thetas).q).max()))
+assert np.allclose(traj.q, dmp.integrate(thetas).q, atol=1e-9)
 t = dmp.COURSE_DMP.time
 fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), sharex=True)
 for k in range(len(thetas)):
@@ -73,6 +74,7 @@ display(Image(filename=f"{OUT}/dmp.png"))
 # %%
 course = ThrowEnv("course")
 print("theta = 0:", round(course.reward(np.zeros(10)), 2), "(course: -210403.84)")
+assert round(course.reward(np.zeros(10)), 2) == -210403.84
 batch = course.evaluate(rng.normal(scale=300.0, size=(25, 10)))
 print(f"batch of 25: best reward {batch.rewards.max():.1f}, diverged {batch.diverged.sum()}")
 
@@ -128,6 +130,7 @@ for _ in range(5 if QUICK else 40):
         best, best_r = cands[rew.argmax()], float(rew.max())
     history.append(best_r)
 print(f"random search: {history[0]:.1f} -> {history[-1]:.1f}")
+assert np.all(np.diff(history) >= 0)  # keeps the best so far
 
 # %% [markdown]
 # ## Step-based environments
@@ -153,6 +156,7 @@ while not ts.last():
     ts = denv.step(np.zeros(2))
     ret += ts.reward
 print(f"dm_control return: {ret:.1f}")
+assert np.isclose(total, best_r, rtol=1e-6) and np.isclose(ret, best_r, rtol=1e-6)
 
 # %% [markdown]
 # ## Filmstrip (needs a headless GL backend: EGL or OSMesa)

@@ -4,6 +4,10 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
 # ---
 
 # %% [markdown]
@@ -27,7 +31,7 @@ from robolearn.policy_search import Quadratic, RunConfig, make_method, run_exper
 from robolearn.policy_search.plots import draw_curves
 
 QUICK = os.environ.get("ROBOLEARN_QUICK") == "1"
-TRIALS, ITERATIONS = (3, 25) if QUICK else (10, 100)
+TRIALS, ITERATIONS = (4, 60) if QUICK else (10, 100)
 OUT = Path(os.environ.get("ROBOLEARN_OUT", "notebook_output"))
 OUT.mkdir(parents=True, exist_ok=True)
 
@@ -45,6 +49,7 @@ for name in ["pg", "natural", "em", "cma"]:
         m.tell(th, q(th))
     print(f"{name:8s} mean {np.round(m.mean, 2)}  distance to optimum "
           f"{np.linalg.norm(m.mean - 3):.3f}")
+    assert np.linalg.norm(m.mean - 3) < np.linalg.norm(np.zeros(4) - 3)  # every method moved closer
 
 # %% [markdown]
 # ## The course's experiments
@@ -62,8 +67,11 @@ results = {}
 for label, cfg in configs.items():
     results[label] = run_experiment(cfg)
     s = results[label]
-    print(f"{label:26s} final {s['final_mean_return']:10.4g}  CI {np.round(s['final_ci95'], 1)}"
-          f"  diverged {s['diverged']}  ({s['wall_seconds']:.1f} s)")
+    # A diverged trial has no final return: the statistics are over the finite trials,
+    # with the count of diverged ones beside them.
+    print(f"{label:26s} final {s['final_mean_return_finite']:10.4g}  CI "
+          f"{np.round(s['final_ci95_finite'], 1)} over {s['finite_trials']} finite trials, "
+          f"{s['diverged_trials']} of {TRIALS} diverged  ({s['wall_seconds']:.1f} s)")
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 4.4))
@@ -77,22 +85,25 @@ display(Image(filename=str(OUT / "05_policy_search_curves.png")))
 # Reading the curves: each line printed above gives a configuration's final mean return
 # and its 95% interval over the trials. In the course's setting (10 trials x 100
 # iterations, as `robolearn reproduce` runs it) the report shows: without a baseline
-# the return diverges (Figure 5); with the mean baseline alpha 0.1 learns steadily and
+# some trials diverge (Figure 5 gives the rate over 30 trials and three seeds, beside
+# the mean baseline's); with the mean baseline alpha 0.1 learns steadily and
 # alpha 0.4 faster, up to a plateau near -60 that the fixed sigma = 10 sets; learning
-# sigma goes past that plateau (Figure 8). A reduced run (`ROBOLEARN_QUICK=1`: 3 trials
-# x 25 iterations) is too short for all of this; the next cell prints which of these
-# comparisons hold in this run.
+# sigma goes past that plateau (Figure 8). A reduced run (`ROBOLEARN_QUICK=1`: 4 trials
+# x 60 iterations) is too short for the divergence (it needs more trials: the report runs
+# 30 over three seeds); the next cell prints the divergence counts and checks that the
+# larger step and the learned sigma win in this run too.
 
 # %%
-final = {k: v["final_mean_return"] for k, v in results.items()}
-nb = results["no baseline, alpha 0.1"]
-print(f"no baseline: diverged in {nb['diverged_trials']} of {TRIALS} trials")
-print("mean baseline beats no baseline at alpha 0.1:",
-      final["mean baseline, alpha 0.1"] > final["no baseline, alpha 0.1"])
-print("alpha 0.4 beats alpha 0.1 (mean baseline):",
-      final["mean baseline, alpha 0.4"] > final["mean baseline, alpha 0.1"])
-print("learned sigma beats fixed sigma at alpha 0.4:",
-      final["learned sigma, alpha 0.4"] > final["mean baseline, alpha 0.4"])
+final = {k: v["final_mean_return_finite"] for k, v in results.items()}
+diverged = {k: v["diverged_trials"] for k, v in results.items()}
+print(f"no baseline: diverged in {diverged['no baseline, alpha 0.1']} of {TRIALS} trials, "
+      f"mean baseline: {diverged['mean baseline, alpha 0.1']} of {TRIALS}")
+alpha = final["mean baseline, alpha 0.4"] > final["mean baseline, alpha 0.1"]
+sigma = final["learned sigma, alpha 0.4"] > final["mean baseline, alpha 0.4"]
+print("alpha 0.4 beats alpha 0.1 (mean baseline, finite trials):", alpha)
+print("learned sigma beats fixed sigma at alpha 0.4 (finite trials):", sigma)
+assert all(np.isfinite(v) for k, v in final.items() if k != "no baseline, alpha 0.1")
+assert diverged["mean baseline, alpha 0.1"] == 0 and alpha and sigma
 
 # %% [markdown]
 # The best throw found:

@@ -59,6 +59,7 @@ env, sb = ThrowEnv("course"), StepBasedThrow("course")
 theta = np.random.default_rng(0).normal(0, 80, 10)
 noisefree = sb.simulate(theta, np.zeros((1, sb.n_steps, 2))).rewards[0]
 print("noise-free:", noisefree, " ThrowEnv:", env.reward(theta))
+assert np.isclose(noisefree, env.reward(theta), rtol=1e-9)
 batch = sb.sample(theta, 5.0, rng=1, n=200)
 print(f"sigma_u = 5 N m: mean return {batch.rewards.mean():.1f}, std {batch.rewards.std():.1f}")
 
@@ -93,6 +94,9 @@ rows += gradient_variance("step", np.zeros(10), noise["sigma_u"], batches=batche
 for r in rows:
     print(f"{r['method']:9s} tr Cov / ||grad||^2 = {r['relative_variance']:8.3g}   "
           f"E cos = {r['cosine']:.3f} ± {1.96 * r['cosine_se']:.3f}")
+episode_rv = min(r["relative_variance"] for r in rows if r["method"] == "episode")
+step_rv = min(r["relative_variance"] for r in rows if r["method"] != "episode")
+assert episode_rv < step_rv  # the episode-based estimate is the less noisy one here
 
 # %% [markdown]
 # ## The whole comparison: learning curves and the variance sweep

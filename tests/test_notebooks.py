@@ -1,19 +1,23 @@
 """Every notebook runs top to bottom (reduced setting, ROBOLEARN_QUICK=1) and shows a figure.
 
-The notebooks are jupytext percent scripts; they are executed with nbclient in a fresh
-kernel, as Jupyter would, with the inline backend (no ``MPLBACKEND`` forced), and their
-outputs are checked: at least one ``image/png`` output, no error, and none of the
-warnings a user should not see (tqdm without ipywidgets, GLFW/DISPLAY from a GL probe).
+The notebooks are jupytext percent scripts. They are executed exactly as ``make notebooks``
+executes them (``tools.run_notebooks``: nbclient in a fresh kernel named by the notebook's
+own kernelspec header, the inline backend, no ``MPLBACKEND`` forced),
+and the ``.ipynb`` it writes is checked: at least one ``image/png`` output, no error, and
+none of the warnings a user should not see (tqdm without ipywidgets, GLFW/DISPLAY from a
+GL probe).
 """
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
-import jupytext
+import nbformat
 import pytest
-from nbclient import NotebookClient
+
+from tools import run_notebooks
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9][0-9]_*.py"))
 UNWANTED = re.compile(r"TqdmWarning|IProgress not found|GLFW|DISPLAY|FigureCanvasAgg is non-interactive")
@@ -29,14 +33,10 @@ def _texts(output: dict) -> list[str]:
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_executes_and_shows_figures(path, tmp_path, monkeypatch):
-    monkeypatch.setenv("ROBOLEARN_QUICK", "1")
-    monkeypatch.setenv("ROBOLEARN_OUT", str(tmp_path))
-    monkeypatch.delenv("MPLBACKEND", raising=False)
-    nb = jupytext.read(path)
-    client = NotebookClient(nb, timeout=300, kernel_name="python3",
-                            resources={"metadata": {"path": str(path.parent)}})
-    client.execute()
+def test_notebook_executes_and_shows_figures(path, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"} | {"ROBOLEARN_QUICK": "1"}
+    nb = nbformat.read(run_notebooks.run(path, tmp_path, env=env, timeout=300), as_version=4)
+    assert nb.metadata["kernelspec"]["name"] == "python3"
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     errors = [o for o in outputs if o.get("output_type") == "error"]
     assert not errors, errors[0]
@@ -46,7 +46,20 @@ def test_notebook_executes_and_shows_figures(path, tmp_path, monkeypatch):
     assert not unwanted, unwanted
     saved = sorted(p.name for p in tmp_path.rglob("*.png"))
     assert saved, f"{path.name} saved no figure under ROBOLEARN_OUT"
-    assert not any(tmp_path.glob("*.ipynb"))
+
+
+def test_the_makefile_runs_the_same_path():
+    makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text(encoding="utf-8")
+    recipe = makefile.split("\nnotebooks:", 1)[1].split("\n\n", 1)[0]
+    assert "-m tools.run_notebooks" in recipe and "jupytext" not in recipe
+
+
+def test_a_notebook_without_kernelspec_is_refused(tmp_path):
+    bare = tmp_path / "99_bare.py"
+    bare.write_text("# ---\n# jupyter:\n#   jupytext:\n#     text_representation:\n"
+                    "#       extension: .py\n#       format_name: percent\n# ---\n\n# %%\nprint(1)\n")
+    with pytest.raises(run_notebooks.NotebookError, match="no kernelspec"):
+        run_notebooks.run(bare, tmp_path / "out")
 
 
 def test_notebooks_are_stored_without_outputs():
@@ -55,5 +68,10 @@ def test_notebooks_are_stored_without_outputs():
         text = path.read_text(encoding="utf-8")
         assert text.startswith("# ---\n# jupyter:"), f"{path.name} is not a jupytext percent script"
         assert "format_name: percent" in text
+        # tools.run_notebooks (make notebooks) starts the kernel the header names.
+        header = text.split("\n# ---\n", 1)[0]
+        assert "#   kernelspec:\n" in header and "#     name: python3" in header, path.name
+        # What a notebook prints about its results, it also checks.
+        assert "\nassert " in text, f"{path.name} asserts nothing it prints"
         # Notebooks choose the inline backend; forcing Agg would hide every figure.
         assert "matplotlib.use(" not in text, path.name
