@@ -148,7 +148,7 @@ assert fit_course.physical_["m1"] < 0 and not fit_course.plausible_
 data1 = datasets["torque noise (0.2)"]
 split = int(0.7 * data1.n_samples)
 train1, test1 = data1.subset(slice(0, split)), data1.subset(slice(split, None))
-result = evaluate(train1, test1, fit_sheet_model(train1), OUT)
+result = evaluate(train1, test1, fit_sheet_model(train1), OUT, test_start=split)
 print("held-out nMSE per joint:", np.round(result["nmse_test"], 4))
 for png in (p for p in result["figures"] if p.suffix == ".png"):
     print("saved", png)

@@ -3,12 +3,15 @@
 A report is a list of blocks; each block is a dict with a ``kind``:
 
 - ``{"kind": "heading", "text": str, "level": int}``
-- ``{"kind": "paragraph", "text": str}`` (inline Markdown: ``**bold**``, ``code``)
+- ``{"kind": "paragraph", "text": str}`` (inline Markdown: ``**bold**``, ``_italic_`` or
+  ``*italic*``, ```code```; the HTML renders them, and :func:`check_report` fails a report
+  whose HTML still shows a marker)
 - ``{"kind": "table", "header": [str, ...], "rows": [[cell, ...], ...]}``
 - ``{"kind": "figure", "path": Path, "caption": str}`` (a PNG; the HTML embeds it)
 - ``{"kind": "list", "items": [str, ...]}``
 
-:func:`check_report` checks a written report folder (every link resolves).
+:func:`check_report` checks a written report folder (every link resolves, the HTML shows
+no literal Markdown marker, no table cell is ``nan``, no sentence is repeated).
 
 Markdown links figures by relative path; HTML inlines them as base64, so
 ``report.html`` can be mailed or opened anywhere.
@@ -278,14 +281,70 @@ def check_report(out_dir: str | os.PathLike) -> list[str]:
         if not links(md.read_text(encoding="utf-8")):
             problems.append(f"{md}: links no figure")
         problems += [f"{md}: link {t!r} does not resolve" for t in broken_links(md)]
+    if (out_dir / "report.html").is_file():
+        page = out_dir / "report.html"
+        problems += [f"{page}: {why}" for why in text_problems(page.read_text(encoding="utf-8"))]
+    return problems
+
+
+#: Markdown markers that a rendered page must not show (the renderer turns them into tags).
+_MARKERS = (re.compile(r"\*\*"), re.compile(r"(?<![\w\\])_(?=\S)[^<>]+?(?<=\S)_(?!\w)"),
+            re.compile(r"(?<![\w*])\*(?=[^\s*])[^*<>]+?(?<=[^\s*])\*(?![\w*])"))
+
+
+def _sentences(text: str) -> list[str]:
+    """The sentences of a paragraph (split after a full stop followed by a capital)."""
+    return [t.strip() for t in re.split(r"(?<=[.!?])\s+(?=[A-Z])", text) if len(t.strip()) > 30]
+
+
+def text_problems(page: str) -> list[str]:
+    """What a rendered ``report.html`` gets wrong as text.
+
+    A literal Markdown marker (``**``, ``_x_``, ``*x*``) outside code, a table cell that
+    is ``nan`` (a table gives the statistics of the finite trials and counts the others),
+    a sentence that a paragraph or caption repeats, and a paragraph or caption that does
+    not end with a full stop (a title, all bold or italic, is not a sentence).
+    """
+    body = re.sub(r"src='data:[^']*'", "", page)
+    body = re.sub(r"<code>.*?</code>", "", body, flags=re.DOTALL)
+    problems = []
+    for kind, pattern in (("a Markdown marker", r"<(p|li|figcaption|h\d)>(.*?)</\1>"),):
+        for _tag, inner in re.findall(pattern, body, flags=re.DOTALL):
+            text = html.unescape(re.sub(r"<[^>]+>", "", inner))
+            for marker in _MARKERS:
+                if m := marker.search(text):
+                    problems.append(f"shows {kind} {m.group()!r} in {text[:80]!r}")
+                    break
+            whole = re.fullmatch(r"\s*<(strong|em)>.*</\1>\s*", inner, flags=re.DOTALL)
+            if _tag in ("p", "figcaption") and not whole and not re.search(r"[.!?:]\s*$", text):
+                problems.append(f"has a sentence without a full stop: {text[-80:]!r}")
+            seen = set()
+            for sentence in _sentences(text):
+                if sentence in seen:
+                    problems.append(f"repeats the sentence {sentence[:80]!r}")
+                seen.add(sentence)
+    for cell in re.findall(r"<td>(.*?)</td>", body, flags=re.DOTALL):
+        if re.search(r"(?<![\w.])[-+]?nan(?![\w])", cell, flags=re.IGNORECASE):
+            problems.append(f"has a table cell {cell!r}")
     return problems
 
 
 def _inline(text: str) -> str:
-    text = html.escape(text)
-    text = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", text)
-    text = re.sub(r"`(.+?)`", r"<code>\1</code>", text)
-    return text
+    """Inline Markdown to HTML: code spans first (their content stays literal), then
+    ``**bold**``, then ``_italic_`` and ``*italic*`` where CommonMark would see emphasis
+    (an underscore inside a word, ``mu_0``, or a star after one, ``V*``, stays text)."""
+    parts = re.split(r"(`[^`]+`)", text)
+    out = []
+    for k, part in enumerate(parts):
+        if k % 2:
+            out.append(f"<code>{html.escape(part[1:-1])}</code>")
+            continue
+        part = html.escape(part)
+        part = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", part)
+        part = re.sub(r"(?<![\w\\])_(?=\S)(.+?)(?<=\S)_(?!\w)", r"<em>\1</em>", part)
+        part = re.sub(r"(?<![\w*])\*(?=[^\s*])([^*]+?)(?<=[^\s*])\*(?![\w*])", r"<em>\1</em>", part)
+        out.append(part)
+    return "".join(out)
 
 
 def to_html(blocks: list[dict], title: str) -> str:

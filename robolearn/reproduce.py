@@ -201,8 +201,8 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
         res = results[name]
         blocks.append(rp.heading(res["title"], 2))
         blocks += res["blocks"]
-        blocks.append(rp.paragraph(f"_{name}: {timing[name]:.1f} s_"
-                                   + (" (reused)" if name in reused else "")))
+        blocks.append(rp.paragraph(f"_Wall time of {name}: {timing[name]:.1f} s"
+                                   + (" (reused from an earlier run)" if name in reused else "") + "._"))
         blocks += _comparison_blocks(name, parts, results, out)
     prov = provenance()
     blocks.append(rp.heading("Provenance", 2))

@@ -65,6 +65,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.rate is not None and (not np.isfinite(args.rate) or args.rate <= 0):
         raise ParameterError("--rate", f"must be a positive number of Hz, got {args.rate}")
     ds = load_dataset(args.data, args.format)
+    start = None  # a separate test file has its own time axis
     if args.test is not None:
         train, test = ds, load_dataset(args.test, args.format)
     else:
@@ -76,11 +77,12 @@ def _evaluate(args: argparse.Namespace) -> int:
                                  f"leaves {cut} for training and {ds.n_samples - cut} for testing; each "
                                  "part needs at least 2")
         train, test = ds.split(cut / ds.n_samples)
+        start = train.n_samples
     if args.rate is not None:
         train, test = train.replace(rate=args.rate), test.replace(rate=args.rate)
     fit = fit_sheet_model(train)
     try:
-        result = evaluate(train, test, fit, out)
+        result = evaluate(train, test, fit, out, test_start=start)
     except OSError as exc:  # name the user's path, not a temporary file
         raise ParameterError("--out", f"cannot write figures into {out} ({exc.strerror or exc})") from None
     result["fit"] = fit.to_dict()

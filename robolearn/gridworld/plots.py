@@ -9,8 +9,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from matplotlib.colors import SymLogNorm
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter
+from matplotlib.ticker import FixedLocator, FuncFormatter
 
 from robolearn import figures
 from robolearn.gridworld.solver import GridSolution
@@ -21,6 +22,9 @@ from robolearn.gridworld.world import ACTION_DELTAS, ACTION_NAMES, STAY, GridWor
 _SYMBOL_SHADE = {"O": 0.0, "C": 0.35, "W": 0.5, "0": 0.95, "D": 0.75, "T": 0.6}
 _LABELLED = ("T", "C", "D", "W")
 _ANNOTATE_MAX_CELLS = 400
+#: Where the symmetric-log scales of the value plots turn from linear to logarithmic:
+#: the course's values run from -1e5 (dangerous cells) through 35 (dirt) to 1e4 (the toy).
+LINTHRESH = 100.0
 
 
 def _axes(ax, figsize=(6.0, 5.0)):
@@ -72,7 +76,8 @@ def plot_world(
     return fig
 
 
-def _fmt(v: float) -> str:
+def value_label(v: float) -> str:
+    """A value as the plots label it: ``-125k``, ``3.8k``, ``525``."""
     a = abs(v)
     if a >= 9950:
         return f"{v / 1e3:.0f}k"
@@ -90,22 +95,32 @@ def plot_values(
     title: str | None = None,
     annotate: bool | None = None,
 ) -> Figure:
-    """Heat map of a value grid; ``clip=True`` shows negative values as 0 (as the course)."""
+    """Heat map of a value grid, each cell labelled with its value.
+
+    ``clip=True`` colours negative values as 0 on a linear scale (the course's picture);
+    ``clip=False`` colours the values themselves on a symmetric-log scale (linear within
+    +-:data:`LINTHRESH`), so that -1e5, 35 and 1e4 all get colours of their own. The
+    labels are always the unclipped values.
+    """
     fig, ax = _axes(ax)
     V = np.asarray(values, dtype=float).reshape(world.shape)
     shown = np.maximum(V, 0.0) if clip else V
-    im = ax.imshow(shown, cmap="viridis", interpolation="nearest")
+    norm = None if clip else SymLogNorm(LINTHRESH, vmin=min(float(V.min()), -LINTHRESH),
+                                        vmax=max(float(V.max()), LINTHRESH), base=10)
+    im = ax.imshow(shown, cmap="viridis", interpolation="nearest", norm=norm)
     _grid_axes(ax, world)
     cb = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
-    cb.set_label("value (reward units)" + (", clipped at 0" if clip else ""))
+    cb.set_label("value (reward units), " + ("colour clipped at 0" if clip else
+                                             f"symlog colour scale (linear within +-{LINTHRESH:g})"))
+    if not clip:
+        cb.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: value_label(v)))
     if annotate is None:
         annotate = world.n_states <= _ANNOTATE_MAX_CELLS
     if annotate:
-        lo, hi = float(shown.min()), float(shown.max())
-        mid = lo + 0.6 * (hi - lo)
+        level = im.norm(shown)  # 0..1 position on the colour scale
         for (r, c), v in np.ndenumerate(V):
-            ax.text(c, r, _fmt(v), ha="center", va="center", fontsize=6.5,
-                    color="black" if shown[r, c] > mid else "white")
+            ax.text(c, r, value_label(v), ha="center", va="center", fontsize=6.5,
+                    color="black" if level[r, c] > 0.6 else "white")
     ax.set_title(title or "Value function")
     return fig
 
@@ -165,25 +180,60 @@ def plot_mesh(
     clip: bool = False,
     title: str | None = None,
 ) -> Figure:
-    """3-D mesh (surface with grid lines) of a value grid; the sheet asks for a mesh plot."""
+    """3-D mesh (surface with grid lines) of a value grid; the sheet asks for a mesh plot.
+
+    ``clip=True`` draws max(V, 0) on a linear axis (the course's picture). ``clip=False``
+    draws V on a symmetric-log height axis (a 3-D axis has no symlog scale, so the heights
+    are transformed and the ticks name the values): on a linear axis the -1e5 cells
+    would flatten every other cell into one plane.
+    """
     if ax is None:
         fig = figures.new_figure((7.0, 5.5))
         ax = fig.add_subplot(projection="3d")
     fig = ax.figure
     V = np.asarray(values, dtype=float).reshape(world.shape)
-    Z = np.maximum(V, 0.0) if clip else V
+    Z = np.maximum(V, 0.0) if clip else _symlog(V)
     n, m = world.shape
     C, R = np.meshgrid(np.arange(m), np.arange(n))
     ax.plot_surface(C, R, Z, cmap="viridis", edgecolor="k", linewidth=0.3, alpha=0.9)
     ax.set_xlabel("column")
     ax.set_ylabel("row")
     # compact tick labels ("-100k", not "-100000") and padding keep the z label clear of them
-    ax.zaxis.set_major_formatter(FuncFormatter(lambda v, _pos: _fmt(v)))
-    ax.set_zlabel("value (reward units)", labelpad=10)
+    if clip:
+        ax.zaxis.set_major_formatter(FuncFormatter(lambda v, _pos: value_label(v)))
+        ax.set_zlabel("value (reward units)", labelpad=10)
+    else:
+        ticks = _symlog_ticks(float(V.min()), float(V.max()))
+        ax.zaxis.set_major_locator(FixedLocator(_symlog(np.asarray(ticks))))
+        z0, z1 = float(_symlog(min(ticks[0], float(V.min())))), float(_symlog(max(ticks[-1], float(V.max()))))
+        ax.set_zlim(z0 - 0.02 * (z1 - z0), z1 + 0.02 * (z1 - z0))  # end ticks inside the axis
+        ax.zaxis.set_major_formatter(FuncFormatter(lambda z, _pos: value_label(float(_symlog_inverse(z)))))
+        ax.set_zlabel("value (reward units, symlog)", labelpad=10)
     ax.set_ylim(n - 1, 0)  # row 0 at the back, as in the top-down pictures
     ax.view_init(elev=35, azim=-60)
     ax.set_title(title or "Value function (mesh)")
     return fig
+
+
+def _symlog(v: np.ndarray) -> np.ndarray:
+    """sign(v) log10(1 + |v| / LINTHRESH): linear near 0, logarithmic beyond +-LINTHRESH."""
+    return np.sign(v) * np.log10(1.0 + np.abs(v) / LINTHRESH)
+
+
+def _symlog_inverse(z):
+    return np.sign(z) * LINTHRESH * (10.0 ** np.abs(z) - 1.0)
+
+
+def _symlog_ticks(lo: float, hi: float) -> list[float]:
+    """0 and the powers of ten from 10 LINTHRESH up to the data's range, both signs (the
+    ones nearer 0 would crowd the linear part)."""
+    ticks = [0.0]
+    for sign, end in ((-1.0, -lo), (1.0, hi)):
+        p = 10.0 * LINTHRESH
+        while p <= end * 1.5:  # -99999 still gets its -100k tick
+            ticks.append(sign * p)
+            p *= 10.0
+    return sorted(ticks)
 
 
 def course_figure(
@@ -280,4 +330,5 @@ __all__ = [
     "plot_policy",
     "plot_values",
     "plot_world",
+    "value_label",
 ]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from robolearn import report as rp
 from robolearn.figures import save_figure
 from robolearn.gridworld import analysis, model_free, plots
@@ -21,6 +23,11 @@ MC_START = (4, 7)
 #: Longest horizon of the sweep, Monte Carlo episodes, Q-learning / TD(0) episodes.
 SETTINGS = Settings(quick={"max_horizon": 25, "mc_episodes": 2_000, "episodes": 4_000},
                     full={"max_horizon": 40, "mc_episodes": 20_000, "episodes": 20_000})
+
+
+def _k(value: float) -> str:
+    """A value for a caption, as the cells label it (``-125k``, ``3.8k``, ``525``)."""
+    return plots.value_label(float(value))
 
 
 def _actions(names: list[int]) -> str:
@@ -144,9 +151,12 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
         (fin_sto, "gridworld_fig4_finite_T15_stochastic", "Figure 4"),
     ]
     for sol, stem, name in cases:
-        emit(plots.course_figure(sol, title=f"{name}: {sol.describe()}"), stem,
-             f"{name} of the course: values (clipped at 0) and optimal policy, "
-             f"{sol.describe()}.")
+        V = np.asarray(sol.at(None)[0], dtype=float)
+        emit(plots.course_figure(sol, clip=False, title=f"{name}: {sol.describe()}"), stem,
+             f"{name} of the course: values and optimal policy, {sol.describe()}. Each cell is "
+             f"labelled with its value (from {_k(V.min())} to {_k(V.max())}); the colour scale is "
+             f"symmetric-log, linear within +-{plots.LINTHRESH:g}, so that the dangerous cells, "
+             "the dirt and the toy each read on it (the course clipped negative values at 0).")
 
     from robolearn.figures import new_figure
 
@@ -154,10 +164,13 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
     plots.plot_mesh(world, inf_det.values, fig.add_subplot(1, 2, 1, projection="3d"),
                     clip=True, title="V*, gamma=0.8, clipped at 0")
     plots.plot_mesh(world, inf_det.values, fig.add_subplot(1, 2, 2, projection="3d"),
-                    clip=False, title="V*, gamma=0.8, unclipped")
+                    clip=False, title="V*, gamma=0.8, unclipped (symlog height)")
     fig.tight_layout()
+    V = np.asarray(inf_det.values, dtype=float)
     emit(fig, "gridworld_mesh_gamma0.8", "Mesh plot of the deterministic gamma=0.8 value "
-         "function, clipped at 0 (left) and unclipped (right).")
+         f"function: clipped at 0 on a linear axis (left, the course's picture) and unclipped on "
+         f"a symmetric-log height axis (right; values from {_k(V.min())} to {_k(V.max())}, linear "
+         f"within +-{plots.LINTHRESH:g}).")
 
     setting = SETTINGS.pick(quick)
     max_h = setting["max_horizon"]

@@ -15,17 +15,20 @@ from robolearn.spinbot.model import FORCE_UNITS
 from robolearn.spinbot.sheet import SheetLS
 
 
-def _time(ds: TorqueDataset) -> tuple[np.ndarray, str]:
+def _time(ds: TorqueDataset, start: int = 0) -> tuple[np.ndarray, str]:
+    """The time axis of ``ds`` whose first sample is sample ``start`` of the recording."""
+    index = np.arange(start, start + ds.n_samples)
     if ds.rate:
-        return np.arange(ds.n_samples) / ds.rate, "time [s]"
-    return np.arange(ds.n_samples, dtype=float), "sample"
+        return index / ds.rate, "time in the recording [s]"
+    return index.astype(float), "sample of the recording"
 
 
 def plot_prediction(
-    ds: TorqueDataset, predicted: np.ndarray, out: Path, stem: str, title: str
+    ds: TorqueDataset, predicted: np.ndarray, out: Path, stem: str, title: str, start: int = 0
 ) -> list[Path]:
-    """Three stacked panels: measured and predicted u1, u2, u3 over time."""
-    t, xlabel = _time(ds)
+    """Three stacked panels: measured and predicted u1, u2, u3 over time (``ds`` starts at
+    sample ``start`` of its recording)."""
+    t, xlabel = _time(ds, start)
     errors = nmse(ds.u, predicted)
     fig = Figure(figsize=(8, 7))
     axes = fig.subplots(3, 1, sharex=True)
@@ -44,10 +47,10 @@ def plot_prediction(
 
 
 def plot_residuals(
-    ds: TorqueDataset, predicted: np.ndarray, out: Path, stem: str, title: str
+    ds: TorqueDataset, predicted: np.ndarray, out: Path, stem: str, title: str, start: int = 0
 ) -> list[Path]:
     """Residuals u - u_hat per joint over time, with a histogram beside each."""
-    t, xlabel = _time(ds)
+    t, xlabel = _time(ds, start)
     res = ds.u - predicted
     fig = Figure(figsize=(9, 7))
     axes = fig.subplots(3, 2, sharex="col", gridspec_kw={"width_ratios": [4, 1]})
@@ -67,12 +70,16 @@ def plot_residuals(
 
 
 def evaluate(
-    train: TorqueDataset, test: TorqueDataset | None, fit: SheetLS, out: Path
+    train: TorqueDataset, test: TorqueDataset | None, fit: SheetLS, out: Path,
+    test_start: int | None = None,
 ) -> dict:
     """Write Figure 1 and residual plots for the training data (and held-out data).
 
-    Every prediction is computed and checked before the first file is written,
-    so a failure leaves no partial set of figures.
+    ``test_start`` is the sample of the recording where ``test`` begins when both parts
+    come from one recording (a split in time: ``train.n_samples``); the held-out plots
+    then continue the training part's time axis instead of restarting at 0. Every
+    prediction is computed and checked before the first file is written, so a failure
+    leaves no partial set of figures.
     """
     out = Path(out)
     result: dict = {"figures": []}
@@ -85,13 +92,14 @@ def evaluate(
         predictions[name] = pred
     for name, ds in sets:
         pred = predictions[name]
-        label = "training data" if name == "train" else "held-out data"
+        start = test_start if name == "test" and test_start is not None else 0
+        span = f"samples {start + 1}-{start + ds.n_samples}"
+        label = f"{'training' if name == 'train' else 'held-out'} data, {span}"
         result["figures"] += plot_prediction(
-            ds, pred, out, f"spinbot_prediction_{name}", f"Spinbot: measured vs predicted ({label})"
-        )
+            ds, pred, out, f"spinbot_prediction_{name}", f"Spinbot: measured vs predicted ({label})",
+            start)
         result["figures"] += plot_residuals(
-            ds, pred, out, f"spinbot_residuals_{name}", f"Spinbot: residuals ({label})"
-        )
+            ds, pred, out, f"spinbot_residuals_{name}", f"Spinbot: residuals ({label})", start)
         result[f"nmse_{name}"] = nmse(ds.u, pred)
         result[f"rmse_{name}"] = np.sqrt(np.mean((ds.u - pred) ** 2, axis=0))
     return result

@@ -14,6 +14,11 @@ TITLE = "Model learning: the sheet's features"
 SETTINGS = Settings(quick={"samples": 1000}, full={"samples": 5000})
 
 
+def _nmse(values) -> str:
+    """nMSE per joint for prose: ``u1 / u2 / u3``."""
+    return " / ".join(f"{float(v):.3g}" for v in values)
+
+
 def part(out_dir: Path, options: Options) -> Part:
     """Fit theta = [m1+m2, m2, g(m1+m2)] on the course recording and on simulated data.
 
@@ -60,11 +65,15 @@ def part(out_dir: Path, options: Options) -> Part:
                             "nMSE u3", "plausible"], rows))
     if "course data" in numbers:
         c = numbers["course data"]
-        verdict = "negative: implausible" if c["m1"] < 0 else "plausible" if c["plausible"] else "implausible"
-        blocks.append(rp.paragraph(
-            f"On the course recording theta = [{c['theta'][0]:.4f}, {c['theta'][1]:.4f}, "
-            f"{c['theta'][2]:.4f}], i.e. m1 = {c['m1']:.3f} kg ({verdict}), "
-            f"g = {c['g']:.3f} m/s^2. " + "; ".join(c["warnings"])))
+        # The fit's warnings say what is wrong (a negative m1, ...); the verdict is only
+        # written out where no warning gives it.
+        verdict = "" if c["warnings"] else (" (plausible)" if c["plausible"] else " (implausible)")
+        text = (f"On the course recording theta = [{c['theta'][0]:.4f}, {c['theta'][1]:.4f}, "
+                f"{c['theta'][2]:.4f}], i.e. m1 = {c['m1']:.3f} kg, m2 = {c['m2']:.3f} kg and "
+                f"g = {c['g']:.3f} m/s^2{verdict}.")
+        if c["warnings"]:
+            text += " The fit warns: " + "; ".join(w.rstrip(".") for w in c["warnings"]) + "."
+        blocks.append(rp.paragraph(text))
     figures = []
     for name, ds in sets.items():
         if name not in ("course data", "simulated, noisy"):
@@ -77,13 +86,21 @@ def part(out_dir: Path, options: Options) -> Part:
             train, test = (TorqueDataset(d.q, d.dq, d.ddq, d.u, 500.0, d.joint_names, d.units)
                            for d in (train, test))
         sub = out_dir / ("course" if name == "course data" else "simulated")
-        res = evaluate(train, test, fit_sheet_model(train), sub)
+        res = evaluate(train, test, fit_sheet_model(train), sub, test_start=split)
         numbers[name]["nmse_heldout"] = res["nmse_test"]
+        numbers[name]["nmse_train_split"] = res["nmse_train"]
         png = [p for p in res["figures"] if p.suffix == ".png"]
+        n_all = ds.n_samples
+        fit_on = (f"fitted on the first {split} of the {n_all} samples (the table above fits all "
+                  f"{n_all}: nMSE {_nmse(numbers[name]['nmse'])} there)")
         figures += [
-            (png[0], f"Figure 1 ({name}): measured vs predicted u1, u2, u3 on the training part"),
-            (png[2], f"Figure 1 ({name}): measured vs predicted on the held-out last 30%"),
-            (png[3], f"Residuals on the held-out part ({name})"),
+            (png[0], f"Figure 1 ({name}): measured vs predicted u1, u2, u3 on the {split} training "
+                     f"samples, {fit_on}; nMSE {_nmse(res['nmse_train'])}."),
+            (png[2], f"Figure 1 ({name}): measured vs predicted on the held-out samples "
+                     f"{split + 1}-{n_all} (the last 30%, time continuing the training part's) by the "
+                     f"same fit; nMSE {_nmse(res['nmse_test'])}."),
+            (png[3], f"Residuals u - û on the held-out samples {split + 1}-{n_all} ({name}), "
+                     "same fit."),
         ]
     blocks += rp.figures(figures, base=out_dir)
     return Part(TITLE, blocks, numbers)
