@@ -25,8 +25,9 @@ from robolearn.stats import confidence_interval
 Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
 
 
-def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False) -> None:
-    """Draw mean curves with shaded 95% bands onto ``ax``."""
+def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False, legend: dict | None = None) -> None:
+    """Draw mean curves with shaded 95% bands onto ``ax``; ``legend`` holds the keyword
+    arguments of its legend (default: best place, font size 8)."""
     colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, (label, values) in enumerate(series):
         values = np.asarray(values, float)
@@ -62,7 +63,7 @@ def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False) -> None:
     ax.set_xlabel("iteration")
     ax.set_ylabel("average return (mean over trials)" + (" [symlog]" if symlog else ""))
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(**({"loc": "best", "fontsize": 8} if legend is None else legend))
 
 
 def plot_curves(
@@ -95,12 +96,61 @@ def plot_side_by_side(
     title: str = "",
     symlog: bool = False,
 ) -> list[Path]:
-    """Several panels (e.g. course and physical profile) in one row."""
-    fig = new_figure((6.2 * len(panels), 4.4))
+    """Several panels (e.g. course and physical profile) in one row.
+
+    The report shows this figure at about half its pixel width, so the fonts are larger
+    than a single panel's and each legend sits below its panel, where it covers nothing.
+    """
+    rows = max(len(series) for _, series in panels)
+    fig = new_figure((6.2 * len(panels), 4.6 + 0.32 * rows))
     axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, (sub, series) in zip(axes[0], panels, strict=True):
-        draw_curves(ax, series, symlog=symlog)
-        ax.set_title(sub)
+        draw_curves(ax, series, symlog=symlog,
+                    legend={"loc": "upper center", "bbox_to_anchor": (0.5, -0.14), "fontsize": 11,
+                            "frameon": False})
+        ax.set_title(sub, fontsize=12)
+        ax.xaxis.label.set_size(12)
+        ax.yaxis.label.set_size(11)
+        ax.tick_params(labelsize=11)
+    if title:
+        fig.suptitle(title, fontsize=13)
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def plot_divergence_study(
+    series: Sequence[Series],
+    rates: Sequence[tuple[str, dict]],
+    out: str | os.PathLike,
+    *,
+    title: str = "",
+) -> list[Path]:
+    """Learning curves of all the study's trials (left) and the divergence rates (right).
+
+    ``rates`` pairs a label with ``{"diverged", "trials", "rate", "ci95", "per_seed"}``
+    (:func:`robolearn.policy_search.report.divergence_study`); the bars carry their 95%
+    Wilson intervals and the per-seed counts.
+    """
+    fig = new_figure((12.4, 5.6))
+    ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.7, 1]})
+    draw_curves(ax, series, symlog=True,
+                legend={"loc": "upper center", "bbox_to_anchor": (0.5, -0.14), "fontsize": 10,
+                        "frameon": False})
+    ax.set_title("learning curves (all trials)")
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (_label, r) in enumerate(rates):
+        lo, hi = r["ci95"]
+        bx.bar(k, 100 * r["rate"], color=colors[k % len(colors)], alpha=0.8, width=0.6)
+        below, above = max(0.0, 100 * (r["rate"] - lo)), max(0.0, 100 * (hi - r["rate"]))
+        bx.errorbar(k, 100 * r["rate"], yerr=[[below], [above]], color="k", capsize=6, lw=1.4)
+        seeds = ", ".join(str(v) for v in r["per_seed"].values())
+        bx.annotate(f"{r['diverged']}/{r['trials']}\nper seed: {seeds}", (k, 100 * hi),
+                    xytext=(0, 6), textcoords="offset points", ha="center", va="bottom", fontsize=10)
+    bx.set_xticks(range(len(rates)), [label.replace(", ", "\n") for label, _ in rates], fontsize=10)
+    bx.set_ylim(0, 115)
+    bx.set_ylabel("diverged trials [%] (95% Wilson interval)")
+    bx.set_title("divergence rate")
+    bx.grid(True, axis="y", alpha=0.3)
     if title:
         fig.suptitle(title)
     fig.tight_layout()

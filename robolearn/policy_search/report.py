@@ -1,13 +1,24 @@
 """The policy-search part of the report: Figures 5-8 and the method comparison on one profile.
 
 Captions and sentences are written from the run's own numbers (a quick run whose
-no-baseline trials do not diverge says so).
+no-baseline trials do not diverge says so). On the course profile two of the course's
+findings get the evidence they need:
+
+- Figure 5's "without a baseline the learning diverges" is a rate: the no-baseline and
+  mean-baseline runs are repeated for :data:`STUDY_SEEDS` run seeds (30 trials in the
+  full run), and the divergence rates are reported with 95% Wilson intervals;
+- Figure 8's "learning the variance makes almost no difference" is the course's update,
+  whose sigma gradient is overwritten by sigma itself, so sigma stays at sigma_0 = 10 and
+  the "learned" run is the fixed-sigma run with another random stream (run seed + 1);
+  the figure shows it beside the fixed sigma and this project's corrected update (log
+  sigma on standardised returns).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +26,18 @@ import numpy as np
 
 from robolearn import report as rp
 from robolearn.policy_search.experiments import COMPARISON, COURSE_SET, course_facts, run_set, settings
+from robolearn.policy_search.runner import confidence_interval
 from robolearn.report import Options, Part
+
+#: Run seeds of the divergence study (Figure 5, course profile): the run seed and the next ones.
+STUDY_SEEDS = 3
+#: The two configurations whose divergence rates Figure 5 compares.
+STUDY = ("fig5_no_baseline_a0.1", "fig6_mean_baseline_a0.1")
+#: The course's learned-sigma update: sigma stays at sigma_0, so it is the fixed-sigma
+#: configuration, run with the next run seed (another random stream, as the course's
+#: separate run had).
+COURSE_SIGMA = "fig7_mean_baseline_a0.4"
+COURSE_SIGMA_LABEL = "course's sigma update (sigma stays 10), alpha=0.4"
 
 #: (file key, title, members) of each figure.
 FIGURES: list[tuple[str, str, list[str]]] = [
@@ -26,7 +48,7 @@ FIGURES: list[tuple[str, str, list[str]]] = [
     ("fig7_learning_rates", "Figure 7: learning rates with the mean baseline",
      ["fig6_mean_baseline_a0.1", "fig7_mean_baseline_a0.2", "fig7_mean_baseline_a0.4"]),
     ("fig8_learned_variance", "Figure 8: learned against fixed variance (alpha 0.4)",
-     ["fig8_learned_sigma_a0.4", "fig7_mean_baseline_a0.4"]),
+     ["fig8_learned_sigma_a0.4", "fig8_fixed_sigma_a0.4"]),
     ("comparison", "Natural gradient, EM and CMA-ES against the best gradient run",
      ["fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma"]),
 ]
@@ -43,18 +65,90 @@ def _diverged(conf: dict) -> str:
     return f"{conf['diverged_trials']}/{conf['trials']} trials diverged"
 
 
-def captions(confs: dict[str, dict], facts: dict | None) -> dict[str, str]:
+def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The 95% Wilson score interval of a proportion ``k / n`` (sound at 0 and n, unlike
+    the normal approximation)."""
+    if n <= 0:
+        return math.nan, math.nan
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def finite_final(final_returns: Sequence[float]) -> dict[str, Any]:
+    """Mean and Student-t 95% interval of the finite final returns, and how many there are."""
+    x = np.asarray(final_returns, float)
+    ok = x[np.isfinite(x)]
+    if ok.size == 0:
+        return {"mean": None, "ci95": [None, None], "finite": 0}
+    m, lo, hi = confidence_interval(ok)
+    ci = [float(lo), float(hi)] if ok.size > 1 else [None, None]
+    return {"mean": float(m), "ci95": ci, "finite": int(ok.size)}
+
+
+def _rate(d: dict) -> str:
+    lo, hi = d["ci95"]
+    return (f"{d['diverged']}/{d['trials']} trials ({100 * d['rate']:.0f}%, 95% Wilson interval "
+            f"{100 * lo:.0f}-{100 * hi:.0f}%)")
+
+
+def fig5_caption(nb: dict, study: dict | None) -> str:
+    """Figure 5's caption: the divergence rates of the study (or of this run's trials)."""
+    if study is None:
+        if nb["diverged_trials"]:
+            return (f"Without a baseline the gradient estimate is dominated by the return scale and "
+                    f"the mean can jump away: {_diverged(nb)} (each ends with a cross) in this "
+                    f"profile's {nb['trials']} trials of one run seed, too few for a rate.")
+        return (f"Without a baseline the gradient estimate is dominated by the return scale; in "
+                f"this run no trial diverged within {nb['iterations']} iterations (final mean "
+                f"return {_g(nb['final_mean_return'])}), in {nb['trials']} trials of one run seed.")
+    a, b = study["configurations"][STUDY[0]], study["configurations"][STUDY[1]]
+    text = (f"Divergence over {a['trials']} trials ({study['seeds']} run seeds x {study['trials_per_seed']}, "
+            f"{study['iterations']} iterations): without a baseline {_rate(a)}, with the mean "
+            f"baseline {_rate(b)}. ")
+    if study["finding_holds"]:
+        text += ("As in the course, the run without a baseline is unstable: its divergence rate's "
+                 "interval lies above the mean baseline's. ")
+    elif a["diverged"] > b["diverged"]:
+        text += ("More no-baseline trials diverge, but the two intervals overlap: these trials do "
+                 "not resolve the course's finding that no baseline is unstable. ")
+    else:
+        text += "The course's finding, that no baseline is unstable, does not show in these trials. "
+    fa, fb = a["final"], b["final"]
+    if fa["mean"] is not None and fb["mean"] is not None:
+        text += (f"The trials that stay finite end at {_g(fa['mean'])} without a baseline "
+                 f"({fa['finite']} trials) and {_g(fb['mean'])} with it ({fb['finite']}).")
+    return text
+
+
+def fig8_caption(ls: dict, fixed: dict, course: dict | None) -> str:
+    """Figure 8's caption: this project's update against the fixed sigma (and the course's)."""
+    better = (_finite(ls["final_mean_return"]) and _finite(fixed["final_mean_return"])
+              and ls["final_mean_return"] > fixed["final_mean_return"])
+    text = ("Learning log sigma (this project's update: standardised returns, own step size 0.1, "
+            "floor 0.1) "
+            + ("lifts the noise plateau of the fixed sigma = 10" if better else
+               "does not beat the fixed sigma = 10 in this run")
+            + f": final mean return {_g(ls['final_mean_return'])} against {_g(fixed['final_mean_return'])}.")
+    if course is not None:
+        gap = abs(course["final_mean_return"] - fixed["final_mean_return"]) if (
+            _finite(course["final_mean_return"]) and _finite(fixed["final_mean_return"])) else None
+        text += (f" The course's update (sigma stays 10; another random stream) ends at "
+                 f"{_g(course['final_mean_return'])}"
+                 + (f", {gap:.3g} from the fixed sigma: the course's \"almost no difference\"."
+                    if gap is not None and gap < abs(fixed["final_mean_return"] - ls["final_mean_return"])
+                    else "."))
+    return text
+
+
+def captions(confs: dict[str, dict], facts: dict | None, study: dict | None = None,
+             course_sigma: dict | None = None) -> dict[str, str]:
     """The figure captions, from the measured numbers of this run."""
     nb, m01 = confs["fig5_no_baseline_a0.1"], confs["fig6_mean_baseline_a0.1"]
     m02, m04 = confs["fig7_mean_baseline_a0.2"], confs["fig7_mean_baseline_a0.4"]
     ls = confs["fig8_learned_sigma_a0.4"]
-    if nb["diverged_trials"]:
-        fig5 = (f"Without a baseline the gradient estimate is dominated by the return scale and "
-                f"the mean jumps away: {_diverged(nb)} (each ends with a cross), as in the course.")
-    else:
-        fig5 = (f"Without a baseline the gradient estimate is dominated by the return scale; in "
-                f"this run no trial diverged within {nb['iterations']} iterations (final mean "
-                f"return {_g(nb['final_mean_return'])}), unlike the course's 100-iteration run.")
+    fig5 = fig5_caption(nb, study)
     fig6 = (f"Subtracting the mean return: final mean return {_g(m01['final_mean_return'])} after "
             f"{m01['iterations']} iterations (the course reached about -1.7e3 after 100).")
     finals = [m01["final_mean_return"], m02["final_mean_return"], m04["final_mean_return"]]
@@ -66,12 +160,7 @@ def captions(confs: dict[str, dict], facts: dict | None) -> dict[str, str]:
             + f": final mean return alpha 0.1 {_g(finals[0])}, 0.2 {_g(finals[1])}, 0.4 "
             f"{_g(finals[2])}{at50} (the course: alpha 0.4 plateaus near -60 within about 50 "
             "iterations, the exploration noise of sigma = 10 limiting the average return).")
-    better = (ls["final_mean_return"] is not None and m04["final_mean_return"] is not None
-              and ls["final_mean_return"] > m04["final_mean_return"])
-    fig8 = ("Learning log sigma (standardised returns, own step size 0.1, floor 0.1) "
-            + ("lifts the noise plateau of the fixed sigma = 10" if better else
-               "does not beat the fixed sigma = 10 in this run")
-            + f": final mean return {_g(ls['final_mean_return'])} against {_g(m04['final_mean_return'])}.")
+    fig8 = fig8_caption(ls, m04, course_sigma)
     comp = ("Beyond the course, at the same budget of episodes: "
             + "; ".join(f"{confs[k]['label']} {_g(confs[k]['final_mean_return'])}"
                         for k in ("fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma"))
@@ -111,45 +200,104 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
     setting = settings(quick, profile)
     t0 = time.perf_counter()
     names = list(COURSE_SET) + list(COMPARISON)
-    runs = run_set(names, out_dir / "runs" / ("quick" if quick else "full") / f"seed{seed}" / profile,
-                   profile=profile, seed=seed, **setting)
+    root = out_dir / "runs" / ("quick" if quick else "full")
+    runs = run_set(names, root / f"seed{seed}" / profile, profile=profile, seed=seed, **setting)
     table = COURSE_SET | COMPARISON
-    configurations = {}
-    for name in names:
-        s = runs[name]
-        configurations[name] = {
-            "label": table[name][0],
-            "final_mean_return": s["final_mean_return"],
-            "final_ci95": s["final_ci95"],
-            "diverged": s["diverged"],
-            "diverged_trials": s["diverged_trials"],
-            "trials": setting["trials"],
-            "iterations": setting["iterations"],
-            "best_theta": np.asarray(s["best_theta"]).tolist(),
-            "best_theta_return": s["best_theta_return"],
-            "episodes": s["episodes"],
-            "wall_seconds": s["wall_seconds"],
-            "config": s["config"],
-        }
+    configurations = {name: _configuration(table[name][0], runs[name], setting) for name in names}
+    study = course_sigma = None
+    if profile == "course":
+        # The seeds' findings need more than one seed's trials: Figure 5's rates come from
+        # STUDY_SEEDS seeds, Figure 8's course update from the next seed's fixed-sigma run.
+        extra = {s: run_set(list(STUDY) + ([COURSE_SIGMA] if s == seed + 1 else []),
+                            root / f"seed{s}" / profile, profile=profile, seed=s, **setting)
+                 for s in range(seed + 1, seed + STUDY_SEEDS)}
+        study = divergence_study({seed: runs} | extra, setting)
+        course_sigma = _configuration(COURSE_SIGMA_LABEL, extra[seed + 1][COURSE_SIGMA], setting)
+        course_sigma["seed"] = seed + 1
     facts = course_facts(runs) if profile == "course" else None
-    text = captions(configurations, facts)
+    text = captions(configurations, facts, study, course_sigma)
     figures = []
     per = f"{setting['trials']} trials x {setting['iterations']} iterations x {setting['samples']}"
     for key, title, members in FIGURES:
         series = [(table[m][0], runs[m]["arrays"]["mean_returns"]) for m in members]
-        png, pdf = plot_curves(series, out_dir / f"policy_search_{profile}_{key}.png",
-                               title=f"{title} [{profile}]", symlog=True,
-                               note=f"{per} episodes; shaded: 95% t-interval over trials")
-        figures.append({"path": str(png), "pdf": str(pdf),
-                        "caption": f"{text[key]} Profile {profile}, {per} episodes."})
+        png_path = out_dir / f"policy_search_{profile}_{key}.png"
+        caption = f"{text[key]} Profile {profile}, {per} episodes."
+        if key == "fig5_no_baseline" and study is not None:
+            from robolearn.policy_search.plots import plot_divergence_study
+
+            png, pdf = plot_divergence_study(
+                [(table[m][0], study["curves"][m]) for m in STUDY],
+                [(table[m][0], study["configurations"][m]) for m in STUDY], png_path,
+                title=f"{title} [{profile}]: {study['seeds']} run seeds")
+            caption = (f"{text[key]} Left: the learning curves of all these trials; right: the "
+                       f"divergence rates. Profile {profile}, {study['seeds']} run seeds x {per} "
+                       "episodes; shaded: 95% t-interval over trials.")
+        else:
+            if key == "fig8_learned_variance" and course_sigma is not None:
+                series.append((COURSE_SIGMA_LABEL + f" (run seed {seed + 1})",
+                               extra[seed + 1][COURSE_SIGMA]["arrays"]["mean_returns"]))
+            png, pdf = plot_curves(series, png_path, title=f"{title} [{profile}]", symlog=True,
+                                   note=f"{per} episodes; shaded: 95% t-interval over trials")
+        figures.append({"path": str(png), "pdf": str(pdf), "caption": caption})
     result = {
         "profile": profile, "quick": bool(quick), **setting, "seed": seed,
         "configurations": configurations, "figures": figures,
         "wall_seconds": time.perf_counter() - t0,
     }
+    if study is not None:
+        result["divergence_study"] = {k: v for k, v in study.items() if k != "curves"}
+        result["course_sigma_update"] = course_sigma
     if facts is not None:
         result["course_facts"] = facts
     return result
+
+
+def _configuration(label: str, s: dict, setting: dict) -> dict[str, Any]:
+    """One configuration's numbers for the report, from its run summary (with arrays)."""
+    final = finite_final(np.asarray(s["arrays"]["mean_returns"], float)[:, -1])
+    return {
+        "label": label,
+        "final_mean_return": s["final_mean_return"],
+        "final_ci95": s["final_ci95"],
+        "final_mean_return_finite": final["mean"],
+        "final_ci95_finite": final["ci95"],
+        "finite_trials": final["finite"],
+        "diverged": s["diverged"],
+        "diverged_trials": s["diverged_trials"],
+        "trials": setting["trials"],
+        "iterations": setting["iterations"],
+        "best_theta": np.asarray(s["best_theta"]).tolist(),
+        "best_theta_return": s["best_theta_return"],
+        "episodes": s["episodes"],
+        "wall_seconds": s["wall_seconds"],
+        "config": s["config"],
+    }
+
+
+def divergence_study(runs: dict[int, dict[str, dict]], setting: dict) -> dict[str, Any]:
+    """Divergence rates of :data:`STUDY` over the trials of several run seeds.
+
+    ``runs`` maps a run seed to its :func:`run_set` summaries. Returns ``seeds``,
+    ``trials_per_seed``, ``iterations``; ``configurations``: name -> {``diverged``,
+    ``trials``, ``rate``, ``ci95`` (Wilson), ``per_seed`` (seed -> diverged trials),
+    ``final`` (:func:`finite_final` of the final returns)}; ``finding_holds`` (the
+    no-baseline rate's interval lies above the mean baseline's); ``curves``: name ->
+    mean returns (all trials x iterations).
+    """
+    out: dict[str, Any] = {"seeds": len(runs), "trials_per_seed": setting["trials"],
+                           "iterations": setting["iterations"], "configurations": {}, "curves": {}}
+    for name in STUDY:
+        per_seed = {int(s): int(r[name]["diverged_trials"]) for s, r in runs.items()}
+        k, n = sum(per_seed.values()), setting["trials"] * len(runs)
+        curves = np.concatenate([np.asarray(r[name]["arrays"]["mean_returns"], float)
+                                 for r in runs.values()])
+        out["configurations"][name] = {"diverged": k, "trials": n, "rate": k / n,
+                                       "ci95": list(wilson_interval(k, n)), "per_seed": per_seed,
+                                       "final": finite_final(curves[:, -1])}
+        out["curves"][name] = curves
+    a, b = (out["configurations"][n] for n in STUDY)
+    out["finding_holds"] = bool(a["ci95"][0] > b["ci95"][1])
+    return out
 
 
 def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
@@ -157,31 +305,38 @@ def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
     out_dir = Path(out_dir)
     res = run_figures(out_dir, quick=options.quick, profile=profile, seed=options.seed)
     confs = res["configurations"]
-    rows = []
-    for c in confs.values():
-        lo, hi = c["final_ci95"]
-        rows.append([c["label"], c["final_mean_return"], f"[{rp.fmt(lo)}, {rp.fmt(hi)}]",
-                     f"**{c['diverged_trials']}/{c['trials']}**" if c["diverged"] else "no",
-                     int(c["episodes"])])
+    rows = [[c["label"], *final_cells(c), int(c["episodes"])] for c in confs.values()]
     blocks = [rp.paragraph(
         f"{res['trials']} trials x {res['iterations']} iterations x {res['samples']} "
         f"episodes per configuration{' (quick setting)' if options.quick else ''}, run seed "
         f"{res['seed']}; search distribution N(mu, sigma^2 I) with mu_0 = 0, sigma_0 = 10; 95% "
-        "intervals are Student-t over the trials' average returns at the final iteration.")]
+        "intervals are Student-t over the trials' average returns at the final iteration. A "
+        "trial that diverges has no final return: the table gives the statistics of the "
+        "finite trials and counts the diverged ones.")]
     facts = res.get("course_facts")
+    study = res.get("divergence_study")
     if facts:
-        nb = facts["no_baseline_diverges"]["measured"]
+        if study:
+            a = study["configurations"][STUDY[0]]
+            nb_text = (f"{'holds' if study['finding_holds'] else 'is not resolved'} over "
+                       f"{a['trials']} trials of {study['seeds']} run seeds ({a['diverged']} diverged)")
+        else:
+            nb_text = ("diverged" if facts["no_baseline_diverges"]["measured"]
+                       else "did not diverge in this run")
         blocks.append(rp.paragraph(
-            "Course expectations: no baseline at alpha 0.1 diverges -> "
-            f"{'diverged' if nb else 'did not diverge in this run'}; "
+            f"Course expectations: no baseline at alpha 0.1 diverges -> {nb_text}; "
             f"mean baseline alpha 0.1 about -1.7e3 after 100 iterations -> "
             f"{_g(facts['mean_baseline_a0.1_final']['measured'])} after "
             f"{facts['mean_baseline_a0.1_final']['iterations']}; alpha 0.4 plateaus near "
             f"-60 within about 50 iterations -> {_g(facts['mean_baseline_a0.4_at_50']['measured'])}"
             f" at 50, {_g(facts['mean_baseline_a0.4_final']['measured'])} at the end."))
+    if study:
+        blocks.append(rp.paragraph(study_paragraph(study, options.quick)))
+    if res.get("course_sigma_update"):
+        blocks.append(rp.paragraph(variance_paragraph(confs, res["course_sigma_update"])))
     blocks += rp.titled_table(f"Final returns ({profile} profile)",
-                              ["configuration", "final mean return", "95% interval", "diverged",
-                               "episodes"], rows)
+                              ["configuration", "final mean return (finite trials)", "95% interval",
+                               "diverged trials", "episodes"], rows)
     best = confs[best_configuration(confs)]
     figures = list(res.pop("figures"))
     figures.append(throw_filmstrip(best["best_theta"], profile, out_dir / f"best_throw_{profile}.png",
@@ -189,6 +344,56 @@ def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
                                    f"return {best['best_theta_return']:.4g}"))
     blocks += rp.figures(figures, base=out_dir)
     return Part(f"Policy search ({profile} profile)", blocks, res)
+
+
+def final_cells(c: dict) -> list[str]:
+    """``[mean, interval, diverged]`` table cells: the finite trials' statistics, never nan."""
+    n, k = c["trials"], c["diverged_trials"]
+    if "finite_trials" not in c:  # numbers saved before the finite-trial statistics
+        c = c | {"final_mean_return_finite": None if c["diverged"] else c["final_mean_return"],
+                 "final_ci95_finite": [None, None] if c["diverged"] else c["final_ci95"],
+                 "finite_trials": 0 if c["diverged"] else n}
+    m, (lo, hi), finite = c["final_mean_return_finite"], c["final_ci95_finite"], c["finite_trials"]
+    if not finite:
+        return ["none finite", "n/a", f"**{k}/{n}**"]
+    mean = rp.fmt(m) + (f" ({finite} of {n} trials)" if finite < n else "")
+    interval = f"[{rp.fmt(lo)}, {rp.fmt(hi)}]" if lo is not None else "n/a (one finite trial)"
+    return [mean, interval, f"**{k}/{n}**" if k else "0"]
+
+
+def study_paragraph(study: dict, quick: bool) -> str:
+    """What the divergence study shows (Figure 5), from its numbers."""
+    a, b = (study["configurations"][n] for n in STUDY)
+    seeds = ", ".join(f"seed {s}: {a['per_seed'][s]}/{study['trials_per_seed']}" for s in a["per_seed"])
+    text = (f"**Is the run without a baseline unstable?** One seed's {study['trials_per_seed']} "
+            "trials cannot tell: the count varies from seed to seed "
+            f"({seeds}, no baseline). Over all {a['trials']} trials {_rate(a)} diverge without a "
+            f"baseline and {_rate(b)} with the mean baseline")
+    if study["finding_holds"]:
+        text += ": the intervals do not overlap, so the course's finding is reproduced."
+    else:
+        text += (": the intervals overlap, so these trials do not resolve the course's finding"
+                 + (" (the quick setting runs fewer trials and iterations: "
+                    f"{study['seeds']} x {study['trials_per_seed']} x {study['iterations']})."
+                    if quick else "."))
+    return text
+
+
+def variance_paragraph(confs: dict, course: dict) -> str:
+    """Why the course saw "almost no difference" from learning sigma, and what changes it."""
+    ls, fixed = confs["fig8_learned_sigma_a0.4"], confs["fig7_mean_baseline_a0.4"]
+    return ("**Learning the variance (Figure 8).** The course's update overwrites the sigma "
+            "gradient with sigma itself, so sigma never leaves sigma_0 = 10 and its \"learned\" run "
+            "is the fixed-sigma run with another random stream: here it ends at "
+            f"{_g(course['final_mean_return'])} against the fixed sigma's {_g(fixed['final_mean_return'])} "
+            "(run seeds "
+            f"{course['seed']} and {course['seed'] - 1}), the course's \"almost no difference\". A "
+            "working update has a second obstacle: the returns shrink from about -2e5 to -10 "
+            "while learning, so a raw gradient step on sigma that is safe at the start does "
+            "nothing later, and one large enough to matter later blows sigma up at the start. "
+            "This project steps log sigma (relative steps, sigma stays positive) on returns "
+            "divided by their batch standard deviation (the same step at every return scale), "
+            f"with a floor of 0.1: it ends at {_g(ls['final_mean_return'])}.")
 
 
 def best_configuration(confs: dict[str, dict]) -> str:
@@ -370,11 +575,8 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
             continue
         cells = []
         for conf in (c, p):
-            lo, hi = conf["final_ci95"]
-            if conf["diverged"] or not _finite(conf["final_mean_return"]):
-                cells.append(f"diverged ({conf.get('diverged_trials', '?')}/{conf['trials']} trials)")
-            else:
-                cells.append(f"{rp.fmt(conf['final_mean_return'])} [{rp.fmt(lo)}, {rp.fmt(hi)}]")
+            mean, interval, diverged = final_cells(conf)
+            cells.append(f"{mean} {interval}" + (f", {diverged} diverged" if conf["diverged_trials"] else ""))
         rows.append([c["label"], *cells])
     setting = (f"course {course['trials']} x {course['iterations']}, physical "
                f"{physical['trials']} x {physical['iterations']} (trials x iterations, "
@@ -382,7 +584,8 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
     cmp = profile_comparison(course, physical)
     blocks = [rp.heading("Policy search: course and physical profiles side by side", 2),
               rp.paragraph(physics_changes(cmp)),
-              rp.paragraph(f"Final mean return with its 95% interval; {setting}. The physical "
+              rp.paragraph(f"Final mean return of the finite trials with its 95% interval (and the "
+                           f"count of diverged trials); {setting}. The physical "
                            "profile adds gravity, real link inertia and a welded ball, so its "
                            "returns are not on the course's scale: compare rankings."),
               rp.table(["configuration", "course profile", "physical profile"], rows)]
@@ -400,7 +603,8 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
     out_dir = Path(out_dir)
     table = COURSE_SET | COMPARISON
     curves = {"course": _curves(course_dir, course), "physical": _curves(physical_dir, physical)}
-    text = {n: captions(r["configurations"], None) for n, r in (("course", course), ("physical", physical))}
+    text = {n: captions(r["configurations"], None, r.get("divergence_study"), r.get("course_sigma_update"))
+            for n, r in (("course", course), ("physical", physical))}
     for key, title, members in FIGURES:
         panels = [(f"{name} profile ({res['trials']} x {res['iterations']} x {res['samples']} episodes)",
                    [(table[m][0], curves[name][m]) for m in members])

@@ -1,0 +1,52 @@
+"""robolearn.report: inline Markdown renders in the HTML, and check_report's text checks."""
+
+from __future__ import annotations
+
+import pytest
+
+from robolearn import report as rp
+
+
+@pytest.mark.parametrize(("text", "html"), [
+    ("_model_learning: 6.4 s_", "<em>model_learning: 6.4 s</em>"),
+    ("a *b* c", "a <em>b</em> c"),
+    ("**x** and `a_b_c`", "<strong>x</strong> and <code>a_b_c</code>"),
+    ("mu_0 = 0, sigma_0 = 10", "mu_0 = 0, sigma_0 = 10"),  # underscores inside words stay
+    ("against V* from value iteration", "against V* from value iteration"),
+    ("tr Cov / ||grad R||^2 < 1", "tr Cov / ||grad R||^2 &lt; 1"),
+])
+def test_inline_markdown(text, html):
+    assert rp._inline(text) == html
+
+
+def _problems(*blocks):
+    return rp.text_problems(rp.to_html(list(blocks), "t"))
+
+
+def test_a_clean_page_has_no_problems():
+    assert _problems(rp.paragraph("_Wall time of x: 1.0 s._"), rp.paragraph("**A title**"),
+                     rp.paragraph("One sentence. Another one, with `code_here`."),
+                     rp.table(["a", "b"], [["-3 (9 of 10 trials)", 1.5]])) == []
+
+
+@pytest.mark.parametrize(("block", "why"), [
+    (rp.paragraph("Literal **bold that never closes."), "Markdown marker"),
+    (rp.paragraph("m1 = -0.07297 kg is negative (physically implausible)"), "full stop"),
+    (rp.paragraph("The fit is long enough to count as one. The fit is long enough to count as one."),
+     "repeats the sentence"),
+    (rp.table(["a"], [[float("nan")]]), "table cell"),
+    (rp.table(["a"], [["-1 [nan, nan]"]]), "table cell"),
+])
+def test_text_problems_are_found(block, why):
+    problems = _problems(block)
+    assert len(problems) == 1 and why in problems[0], problems
+
+
+def test_check_report_reads_the_html(tmp_path):
+    (tmp_path / "fig.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    blocks = [rp.paragraph("Fine."), rp.figure(tmp_path / "fig.png", "A caption without a stop"),
+              rp.table(["x"], [[float("nan")]])]
+    rp.write_report(blocks, tmp_path, "t")
+    (tmp_path / "results.json").write_text("{}")
+    problems = rp.check_report(tmp_path)
+    assert any("full stop" in p for p in problems) and any("table cell" in p for p in problems)
