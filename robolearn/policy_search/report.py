@@ -575,8 +575,10 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
             continue
         cells = []
         for conf in (c, p):
-            mean, interval, diverged = final_cells(conf)
-            cells.append(f"{mean} {interval}" + (f", {diverged} diverged" if conf["diverged_trials"] else ""))
+            mean, interval, _ = final_cells(conf)
+            k, n = conf["diverged_trials"], conf["trials"]
+            cells.append(f"diverged ({k}/{n} trials)" if mean == "none finite" else
+                         f"{mean} {interval}" + (f"; {k}/{n} diverged" if k else ""))
         rows.append([c["label"], *cells])
     setting = (f"course {course['trials']} x {course['iterations']}, physical "
                f"{physical['trials']} x {physical['iterations']} (trials x iterations, "
