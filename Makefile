@@ -22,7 +22,7 @@ reproduce: $(STAMP)  ## run every experiment of the exercise into $(OUT)/report.
 	$(BIN)/robolearn reproduce --out "$(OUT)"
 	$(BIN)/python tools/check_report.py "$(OUT)"
 
-reproduce-quick: $(STAMP)  ## the reduced (~2 min) version of reproduce
+reproduce-quick: $(STAMP)  ## the reduced version of reproduce (times: docs/reproduce.md)
 	$(BIN)/robolearn reproduce --quick --out "$(OUT)"
 	$(BIN)/python tools/check_report.py "$(OUT)"
 

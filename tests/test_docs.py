@@ -21,6 +21,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 LINKED = ("robolearn", "models", "experiments", "notebooks", "tools")
+#: Where a documented command may write (git-ignored output folders): run from a clone, it
+#: leaves nothing else behind.
+OUTPUT_DIRS = ("out", "runs", "reproduce", "notebook_output")
 LANGUAGES = {"bash", "console", "python", "text"}
 TIMEOUT = 600
 # Words that belong to the project's bookkeeping, not to a reader.
@@ -291,6 +294,10 @@ def test_block_runs(block: Block, tmp_path_factory):
         assert commands, f"{block.id}: console block without a '$ ' command"
         for cmd, expected in commands:
             check(block, run(["bash", "-euo", "pipefail", "-c", cmd], cwd, env), f"$ {cmd}", expected)
+    stray = sorted(p.name for p in cwd.iterdir() if p.name not in (*LINKED, *OUTPUT_DIRS, ".bin")
+                   and not p.name.startswith(".block_") and p.name != "MUJOCO_LOG.TXT")
+    assert not stray, (f"{block.id}: the page's commands wrote {stray} into the working directory; "
+                       f"write under one of {OUTPUT_DIRS} (git-ignored) instead")
 
 
 # ---------------------------------------------------------------------- page structure
@@ -395,3 +402,47 @@ def test_parser_reads_directives_and_outputs(tmp_path):
     assert [(b.lang, b.output) for b in blocks] == [("bash", "b\n"), ("python", None)]
     assert blocks[0].directives == [("replace", '"a" "b"'), ("slow", "")]
     assert apply_directives(blocks[0])[0] == "echo b\n"
+
+
+# ------------------------------------------------------------- numbers from their sources
+
+
+def _sources():
+    return {"bench": {"rows": [{"benchmark": "b", "case": "c, --json", "ratio": 2.069}]},
+            "reference": {"numbers": {"x": {"rates": [0.25, 0.5]}}},
+            "timings": {"quick": {"wall_seconds": {"a": 10.2, "b": 20.4}}}}
+
+
+def test_values_are_filled_from_their_sources():
+    from tools import gendocs
+
+    text = ('ratio <!-- value: bench b "c, --json" ratio .3g -->1.01<!-- /value -->x, '
+            "rate <!-- value: reference numbers/x/rates/-1 .0% -->?<!-- /value -->, "
+            "<!-- value: timing quick total .0f --><!-- /value --> s")
+    assert gendocs.fill_values(text, _sources()) == (
+        'ratio <!-- value: bench b "c, --json" ratio .3g -->2.07<!-- /value -->x, '
+        "rate <!-- value: reference numbers/x/rates/-1 .0% -->50%<!-- /value -->, "
+        "<!-- value: timing quick total .0f -->31<!-- /value --> s")
+
+
+@pytest.mark.parametrize("spec", ['bench b "no such case" ratio .3g', "reference numbers/y .3g",
+                                  "timing full a .0f", "guess x .3g", "reference numbers/x d"])
+def test_a_marker_without_a_source_is_an_error(spec):
+    from tools import gendocs
+
+    with pytest.raises(gendocs.SourceError):
+        gendocs.fill_values(f"<!-- value: {spec} -->1<!-- /value -->", _sources())
+
+
+def test_every_stated_measurement_has_a_marker():
+    """The numbers the project measures (durations of reproduce, benchmark ratios) sit in
+    markers on the pages that state them, so `make docs` keeps them true."""
+    from tools import gendocs
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "<!-- value: timing full total" in readme and "<!-- value: timing quick total" in readme
+    for page in ("reproduce.md", "exploration.md", "gridworld.md", "identification.md"):
+        text = (ROOT / "docs" / page).read_text(encoding="utf-8")
+        assert gendocs._VALUE.search(text) or gendocs._TABLE.search(text), page
+    makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
+    assert not re.search(r"~\s*\d+\s*(s|min)\b", makefile), "durations belong in docs/reproduce.md"

@@ -209,12 +209,15 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
         f"Noisy simulated data ({n} samples): OLS m1 = {nz['ols']['m1']:.4f}, m2 = {nz['ols']['m2']:.4f} kg "
         f"(truth {spinbot.M1}, {spinbot.M2}); WLS m1 = {nz['wls']['m1']:.4f}, m2 = {nz['wls']['m2']:.4f} kg.")
     med = study.to_dict()["param_error_median"]
+    repeats = int(np.asarray(study.param_error["random"]).shape[0])
     summary.append(
-        f"Optimised Fourier excitation (condition number {study.excitation.condition_number:.3g} vs "
-        f"{float(np.median(study.condition['random'][:, -1])):.3g} for {counts[-1]} random "
-        f"point-to-point samples): relative parameter error {med['excitation'][0]:.2g} vs "
-        f"{med['random'][0]:.2g} at N = {counts[0]}, {med['excitation'][-1]:.2g} vs "
-        f"{med['random'][-1]:.2g} at N = {counts[-1]}.")
+        f"Optimised Fourier excitation: its design condition number (of the base regressor on "
+        f"the reference trajectory) is {study.excitation.condition_number:.3g}; on the tracked, "
+        f"noisy samples the study fits it is {float(np.median(study.condition['excitation'][:, -1])):.3g} "
+        f"at N = {counts[-1]} (the table's last row, median of {repeats} repeats), against "
+        f"{float(np.median(study.condition['random'][:, -1])):.3g} for random point-to-point data. "
+        f"Relative parameter error {med['excitation'][0]:.2g} vs {med['random'][0]:.2g} at "
+        f"N = {counts[0]}, {med['excitation'][-1]:.2g} vs {med['random'][-1]:.2g} at N = {counts[-1]}.")
     return {
         "figures": [{"path": str(paths[0]),
                      "caption": "Spinbot: relative base-parameter error and held-out nMSE against "
@@ -230,7 +233,7 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
         "summary": summary,
         "results": results,
         "course_sheet_structure": course_fix,
-        "study": study.to_dict(),
+        "study": study.to_dict() | {"repeats": repeats},
         "samples": n,
     }
 

@@ -234,6 +234,39 @@ def _check_theta(theta, n: int) -> np.ndarray:
     return arr
 
 
+def _pixels(camera: mujoco.MjvCamera, height: int, width: int):
+    """``(x, z) [m] -> (column, row) [px]`` for a frame of :func:`_camera`'s side view.
+
+    The camera looks along +y at the arm's plane y = 0 with MuJoCo's default 45 degree
+    vertical field of view, so that plane shows ``2 d tan(22.5 deg)`` metres over the
+    frame's height (``d``: the camera distance), +x to the right and +z up.
+    """
+    per_metre = height / (2.0 * camera.distance * np.tan(np.radians(22.5)))
+    cx, cz = float(camera.lookat[0]), float(camera.lookat[2])
+
+    def to_pixel(x: float, z: float) -> tuple[float, float]:
+        return width / 2 + (x - cx) * per_metre, height / 2 - (z - cz) * per_metre
+
+    to_pixel.per_metre = per_metre
+    return to_pixel
+
+
+def _mark_frame(ax, to_pixel, target, height: int, width: int, *, label: bool) -> None:
+    """A ring and label on the target and a scale bar (a round number of metres)."""
+    u, v = to_pixel(*target)
+    ax.plot(u, v, "o", ms=11, mfc="none", mec="red", mew=1.5)
+    if label:
+        ax.annotate(f"target ({target[0]:g}, {target[1]:g}) m", (u, v), xytext=(-8, -4),
+                    textcoords="offset points", ha="right", va="top", fontsize=7, color="red")
+    metres = next(m for m in (5.0, 2.0, 1.0, 0.5, 0.2, 0.1) if m * to_pixel.per_metre <= 0.4 * width)
+    length = metres * to_pixel.per_metre
+    x0, y0 = 0.95 * width - length, 0.93 * height  # bottom right: clear of the arm and ball
+    ax.plot([x0, x0 + length], [y0, y0], color="black", lw=2.5, solid_capstyle="butt")
+    ax.text(x0 + length / 2, y0 - 0.03 * height, f"{metres:g} m", ha="center", va="bottom", fontsize=7)
+    ax.set_xlim(-0.5, width - 0.5)
+    ax.set_ylim(height - 0.5, -0.5)
+
+
 def _schematic_panel(ax, result, i: int) -> None:
     """Draw the arm, ball, trace and target of control point ``i`` with matplotlib."""
     q = result.q[i]
@@ -243,6 +276,8 @@ def _schematic_panel(ax, result, i: int) -> None:
     ax.plot(*result.ball_pos[: i + 1].T, ".", color="tab:orange", ms=2)
     ax.plot(*result.ball_pos[i], "o", color="tab:orange", ms=8)
     ax.plot(*result.target, "o", color="red", ms=7)
+    ax.annotate("target", result.target, xytext=(-5, 5), textcoords="offset points", ha="right",
+                fontsize=6, color="red")
     pts = np.concatenate([result.ball_pos, result.ee_pos, result.target[None], [[0.0, 0.0]]])
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     lo, hi = np.clip(pts.min(axis=0), -50, 50) - 0.3, np.clip(pts.max(axis=0), -50, 50) + 0.3
@@ -311,10 +346,13 @@ def filmstrip(
     axes = fig.subplots(1, len(steps))
     if renderer == "mujoco":
         frames = render_rollout(result, env.model, index, height=height, width=width)
-        for ax, frame in zip(axes, frames, strict=True):
+        points = np.concatenate([result.ball_pos, result.ee_pos, result.target[None], [[0.0, 0.0]]])
+        to_pixel = _pixels(_camera(points, aspect=width / height), height, width)
+        for k, (ax, frame) in enumerate(zip(axes, frames, strict=True)):
             ax.imshow(frame)
             ax.set_xticks([])
             ax.set_yticks([])
+            _mark_frame(ax, to_pixel, result.target, height, width, label=k == 0)
     else:
         for ax, i in zip(axes, index, strict=True):
             _schematic_panel(ax, result, i)
@@ -327,8 +365,8 @@ def filmstrip(
     else:
         title = (f"{env.profile.name} throw: reward {result.reward:.1f}, ball at "
                  f"({result.ball_final[0]:.2f}, {result.ball_final[1]:.2f}) m, target "
-                 f"({result.target[0]:.0f}, {result.target[1]:.0f}) m (red); orange dots: "
-                 "ball trace")
+                 f"({result.target[0]:.0f}, {result.target[1]:.0f}) m (red ring); orange dots: "
+                 "ball trace" + ("; bar: scale in the arm's plane" if renderer == "mujoco" else ""))
     fig.suptitle(title, fontsize=9, color="red" if result.diverged else "black")
     fig.tight_layout()
     blobs = []
