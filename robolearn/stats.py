@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["CI_METHOD", "confidence_interval", "diverged_trials", "finite_statistics", "mean_ci",
-           "mean_se"]
+           "mean_se", "proportion_interval"]
 
 #: How :func:`confidence_interval` is computed, in words (for summaries).
 CI_METHOD = "Student-t 95% interval over trials of the per-trial average return"
@@ -72,6 +72,20 @@ def finite_statistics(values: np.ndarray) -> tuple[float, list[float], int]:
         return math.nan, [math.nan, math.nan], 0
     m, lo, hi = confidence_interval(values[ok])
     return float(m), [float(lo), float(hi)], int(ok.sum())
+
+
+def proportion_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The 95% Wilson score interval of a proportion ``k / n`` (a divergence rate).
+
+    Sound at k = 0 and k = n, where the normal approximation collapses to a point;
+    ``(nan, nan)`` for n = 0.
+    """
+    if n <= 0:
+        return math.nan, math.nan
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def diverged_trials(flags: np.ndarray) -> np.ndarray:

@@ -26,8 +26,8 @@ import numpy as np
 
 from robolearn import report as rp
 from robolearn.policy_search.experiments import COMPARISON, COURSE_SET, course_facts, run_set, settings
-from robolearn.policy_search.runner import confidence_interval
 from robolearn.report import Options, Part
+from robolearn.stats import finite_statistics, proportion_interval
 
 #: Run seeds of the divergence study (Figure 5, course profile): the run seed and the next ones.
 STUDY_SEEDS = 3
@@ -65,26 +65,12 @@ def _diverged(conf: dict) -> str:
     return f"{conf['diverged_trials']}/{conf['trials']} trials diverged"
 
 
-def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """The 95% Wilson score interval of a proportion ``k / n`` (sound at 0 and n, unlike
-    the normal approximation)."""
-    if n <= 0:
-        return math.nan, math.nan
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
 def finite_final(final_returns: Sequence[float]) -> dict[str, Any]:
     """Mean and Student-t 95% interval of the finite final returns, and how many there are."""
-    x = np.asarray(final_returns, float)
-    ok = x[np.isfinite(x)]
-    if ok.size == 0:
+    m, (lo, hi), n = finite_statistics(np.asarray(final_returns, float))
+    if n == 0:
         return {"mean": None, "ci95": [None, None], "finite": 0}
-    m, lo, hi = confidence_interval(ok)
-    ci = [float(lo), float(hi)] if ok.size > 1 else [None, None]
-    return {"mean": float(m), "ci95": ci, "finite": int(ok.size)}
+    return {"mean": m, "ci95": [lo, hi] if n > 1 else [None, None], "finite": n}
 
 
 def _rate(d: dict) -> str:
@@ -292,7 +278,7 @@ def divergence_study(runs: dict[int, dict[str, dict]], setting: dict) -> dict[st
         curves = np.concatenate([np.asarray(r[name]["arrays"]["mean_returns"], float)
                                  for r in runs.values()])
         out["configurations"][name] = {"diverged": k, "trials": n, "rate": k / n,
-                                       "ci95": list(wilson_interval(k, n)), "per_seed": per_seed,
+                                       "ci95": list(proportion_interval(k, n)), "per_seed": per_seed,
                                        "final": finite_final(curves[:, -1])}
         out["curves"][name] = curves
     a, b = (out["configurations"][n] for n in STUDY)

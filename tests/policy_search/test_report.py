@@ -18,7 +18,9 @@ from robolearn.policy_search import report as ps
     (3, 30, 0.0346, 0.2562),
 ])
 def test_wilson_interval(k, n, lo, hi):
-    got = ps.wilson_interval(k, n)
+    from robolearn.stats import proportion_interval
+
+    got = proportion_interval(k, n)
     assert got == pytest.approx((lo, hi), abs=1e-4)
     z2 = 1.959963984540054 ** 2
     if k == 0:
