@@ -71,7 +71,7 @@ def plot_residuals(
 
 def evaluate(
     train: TorqueDataset, test: TorqueDataset | None, fit: SheetLS, out: Path,
-    test_start: int | None = None,
+    test_start: int | None = None, residuals: tuple[str, ...] = ("train", "test"),
 ) -> dict:
     """Write Figure 1 and residual plots for the training data (and held-out data).
 
@@ -79,7 +79,8 @@ def evaluate(
     come from one recording (a split in time: ``train.n_samples``); the held-out plots
     then continue the training part's time axis instead of restarting at 0. Every
     prediction is computed and checked before the first file is written, so a failure
-    leaves no partial set of figures.
+    leaves no partial set of figures. ``residuals`` names the parts whose residual plots
+    are drawn (a caller that shows only the held-out residuals writes no other).
     """
     out = Path(out)
     result: dict = {"figures": []}
@@ -98,8 +99,9 @@ def evaluate(
         result["figures"] += plot_prediction(
             ds, pred, out, f"spinbot_prediction_{name}", f"Spinbot: measured vs predicted ({label})",
             start)
-        result["figures"] += plot_residuals(
-            ds, pred, out, f"spinbot_residuals_{name}", f"Spinbot: residuals ({label})", start)
+        if name in residuals:
+            result["figures"] += plot_residuals(
+                ds, pred, out, f"spinbot_residuals_{name}", f"Spinbot: residuals ({label})", start)
         result[f"nmse_{name}"] = nmse(ds.u, pred)
         result[f"rmse_{name}"] = np.sqrt(np.mean((ds.u - pred) ** 2, axis=0))
     return result

@@ -86,20 +86,20 @@ def part(out_dir: Path, options: Options) -> Part:
             train, test = (TorqueDataset(d.q, d.dq, d.ddq, d.u, 500.0, d.joint_names, d.units)
                            for d in (train, test))
         sub = out_dir / ("course" if name == "course data" else "simulated")
-        res = evaluate(train, test, fit_sheet_model(train), sub, test_start=split)
+        res = evaluate(train, test, fit_sheet_model(train), sub, test_start=split, residuals=("test",))
         numbers[name]["nmse_heldout"] = res["nmse_test"]
         numbers[name]["nmse_train_split"] = res["nmse_train"]
-        png = [p for p in res["figures"] if p.suffix == ".png"]
+        png = [p for p in res["figures"] if p.suffix == ".png"]  # train, test, test residuals
         n_all = ds.n_samples
         fit_on = (f"fitted on the first {split} of the {n_all} samples (the table above fits all "
                   f"{n_all}: nMSE {_nmse(numbers[name]['nmse'])} there)")
         figures += [
             (png[0], f"Figure 1 ({name}): measured vs predicted u1, u2, u3 on the {split} training "
                      f"samples, {fit_on}; nMSE {_nmse(res['nmse_train'])}."),
-            (png[2], f"Figure 1 ({name}): measured vs predicted on the held-out samples "
+            (png[1], f"Figure 1 ({name}): measured vs predicted on the held-out samples "
                      f"{split + 1}-{n_all} (the last 30%, time continuing the training part's) by the "
                      f"same fit; nMSE {_nmse(res['nmse_test'])}."),
-            (png[3], f"Residuals u - û on the held-out samples {split + 1}-{n_all} ({name}), "
+            (png[2], f"Residuals u - û on the held-out samples {split + 1}-{n_all} ({name}), "
                      "same fit."),
         ]
     blocks += rp.figures(figures, base=out_dir)
