@@ -116,12 +116,6 @@ _NUM = re.compile(r"(?<![\w.])[-+]?(?:\d+\.\d+|\d+)(?:[eE][-+]?\d+)?(?![\w.])")
 _ANY_NUM = r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?nan|[-+]?inf)"
 
 
-def _tolerance(shown: str) -> float:
-    mantissa, _, exponent = shown.lower().partition("e")
-    decimals = len(mantissa.partition(".")[2])
-    return 0.5 * 10.0 ** (int(exponent or 0) - decimals)
-
-
 def _strip_comments(expected: str) -> str:
     return "\n".join(re.sub(r"\s{2,}#\s.*$", "", line) for line in expected.splitlines())
 
@@ -172,8 +166,10 @@ def _match_numbers(regex: re.Pattern, actual: str, numbers: list[str]) -> str | 
             value = float(got)
         except ValueError:
             return f"{got!r} is not a number (shown: {shown})"
-        if not abs(value - float(shown)) <= _tolerance(shown) * (1 + 1e-9) + 1e-300:
-            return f"number {got} does not round to the shown {shown}"
+        # The page shows what the command prints: the same number (1.50 is 1.5), not a
+        # rounding of it; a command whose output reads better rounded rounds it itself.
+        if value != float(shown):
+            return f"the command prints {got}, the page shows {shown}"
     return None
 
 
@@ -371,9 +367,9 @@ def test_generated_pages_are_current():
 
 
 @pytest.mark.parametrize(("shown", "actual"), [
-    ("reward -210403.84", "reward -210403.83999999947"),
+    ("reward -210403.84", "reward -210403.840000"),
     ("m1 = -0.0730 kg", "m1 =    -0.0730 kg"),
-    ("a\n...\nz 2.6e-03", "a\nb\nc\nz 2.648e-03"),
+    ("a\n...\nz 2.6e-03", "a\nb\nc\nz 2.60e-03"),
     ('{"x": [8, 3], ... "y": 11, ...}', '{"x": [8, 3], "q": 1, "y": 11, "w": 2}'),
     ("throw.png   # the filmstrip", "throw.png"),
     ("", "anything"),
@@ -384,6 +380,8 @@ def test_matcher_accepts(shown, actual):
 
 @pytest.mark.parametrize(("shown", "actual"), [
     ("reward -210403.84", "reward -210403.85"),
+    ("reward -210403.84", "reward -210403.83999999953"),  # a rounding is not what it prints
+    ("z 2.6e-03", "z 2.648e-03"),
     ("m1 = -0.0730 kg", "m1 = -0.0731 kg"),
     ("count 11", "count 12"),
     ("g = 9.57", "g = 9.57\nextra line"),
