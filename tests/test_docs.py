@@ -433,14 +433,16 @@ def test_a_marker_without_a_source_is_an_error(spec):
 
 
 def test_every_stated_measurement_has_a_marker():
-    """The numbers the project measures (durations of reproduce, benchmark ratios) sit in
-    markers on the pages that state them, so `make docs` keeps them true."""
+    """A duration the prose states comes from a recorded run (a value marker) or is not
+    stated; the grid-world CLI ratios come from benchmarks/results.json."""
     from tools import gendocs
 
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert "<!-- value: timing full total" in readme and "<!-- value: timing quick total" in readme
-    for page in ("reproduce.md", "exploration.md", "gridworld.md", "identification.md"):
-        text = (ROOT / "docs" / page).read_text(encoding="utf-8")
-        assert gendocs._VALUE.search(text) or gendocs._TABLE.search(text), page
+    for page in (ROOT / "README.md", ROOT / "docs" / "reproduce.md", ROOT / "docs" / "exploration.md"):
+        text = gendocs._VALUE.sub("", page.read_text(encoding="utf-8"))
+        text = re.sub(r"```.*?```", "", text, flags=re.DOTALL)
+        durations = re.findall(r"\b\d+(?:\.\d+)? ?(?:s|min|minutes)\b(?! of the)", text)
+        assert not durations, f"{page.name}: {durations} stated without a source"
+    gridworld = (ROOT / "docs" / "gridworld.md").read_text(encoding="utf-8")
+    assert len(re.findall(r'<!-- value: bench "gridworld CLI"', gridworld)) == 4
     makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
-    assert not re.search(r"~\s*\d+\s*(s|min)\b", makefile), "durations belong in docs/reproduce.md"
+    assert not re.search(r"~\s*\d+\s*(s|min)\b", makefile), "durations belong in the recorded runs"

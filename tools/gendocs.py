@@ -195,7 +195,9 @@ class SourceError(ValueError):
     """A ``value`` or ``table`` marker names a source, path or format that does not exist."""
 
 
-_VALUE = re.compile(r"(<!--\s*value:\s*(.*?)\s*-->)(.*?)(<!--\s*/value\s*-->)", re.DOTALL)
+#: A value marker; the value between the comments is a few characters on one line (no
+#: backtick, so a page that quotes the syntax in code spans holds no marker).
+_VALUE = re.compile(r"(<!--\s*value:\s*([^`\n]*?)\s*-->)([^`\n<]*)(<!--\s*/value\s*-->)")
 _TABLE = re.compile(r"(<!--\s*table:\s*(\S+)\s*-->\n)(.*?)(<!--\s*/table\s*-->)", re.DOTALL)
 
 
@@ -218,6 +220,10 @@ def source_value(spec: str, sources: dict[str, dict]):
 
     words = shlex.split(spec)
     kind, args = words[0], words[1:-1]
+    source = {"bench": RESULTS, "reference": REFERENCE, "timing": TIMINGS}.get(kind)
+    if source is not None and {"timing": "timings"}.get(kind, kind) not in sources:
+        raise SourceError(f"{spec}: {source.relative_to(ROOT)} does not exist (record a reference run: "
+                          "python -m tools.gendocs --record full|quick DIR)")
     if kind == "bench" and len(args) == 3:
         rows = [r for r in sources["bench"]["rows"] if r["benchmark"] == args[0] and r["case"] == args[1]]
         if not rows:
@@ -274,7 +280,8 @@ def fill_values(text: str, sources: dict[str, dict]) -> str:
 
 def sources() -> dict[str, dict]:
     """The files the stated numbers come from."""
-    return {"bench": _load(RESULTS), "reference": _load(REFERENCE), "timings": _load(TIMINGS)}
+    files = {"bench": RESULTS, "reference": REFERENCE, "timings": TIMINGS}
+    return {kind: _load(path) for kind, path in files.items() if path.exists()}
 
 
 def pages() -> dict[Path, str]:
