@@ -17,20 +17,28 @@
                    actuator forces (qfrc_actuator), so it counts as torque and
                    obeys the joints' actuator force range (torque limits, off
                    by default; robolearn.throw sets jnt_actfrcrange when asked).
+                   The ball is not compensated: the arm carries its weight.
     actuators      PD per joint as a position actuator (kp = 1400 N m/rad,
                    ctrl = desired angle) plus a velocity actuator
                    (kv = 2 sqrt(1400) N m s/rad, ctrl = desired velocity).
-  Ball: a free body (sphere, radius 0.05 m, 0.1 kg), a separate child of
-    worldbody after the arm. The weld equality "hold" glues it to link2's tip:
-    anchor at the tip (0 0 1 in link2's frame, the ball centre, so the position
-    residual is measured there and not at the elbow), relative pose taken at
-    qpos0 (where the ball sits at the tip (0, 0, 2)), solref 0.004 s = 2
-    timesteps (the stiffest MuJoCo allows; the ball stays within ~2 mm of the
-    tip during fast throws);
-    robolearn.throw switches the weld off at the release time (0.5 s) through
-    eq_active in the rollout controls, and MuJoCo simulates the flight.
+  Ball: a sphere of radius 0.05 m and 0.1 kg (default class "ball", the one
+    definition of its geometry and mass), centre at link2's tip (0 0 1 in
+    link2's frame, the site "ee").
+    Held (t < release time, 0.5 s): the ball is rigidly part of link 2, the
+      exact rigid-body model of a rigid grasp. robolearn.throw.hold builds that
+      model from this file: the free ball body below is replaced by a body of
+      the same class fixed in link2 at the tip (a body without a joint: its mass
+      and inertia join link 2 in the kinematic tree; no equality constraint).
+    Released: from the release time on, the ball is the free body below
+      (freejoint), started from link2's tip pose and its linear and angular
+      velocity at that instant (robolearn.throw.hold.flight_states), and MuJoCo
+      integrates the flight. Until 2026-12 a soft weld equality held the ball
+      (solref 0.004 s), which let it lag behind the tip in fast throws;
+      robolearn.throw.reference.weld_model rebuilds that model for comparisons
+      (docs/throw.md gives the measured difference).
   Ground: plane at z = -2.5 (below the hanging ball), contacts off by default
     (conaffinity 0); ThrowEnv(..., ground=True) enables ball-ground contact.
+    The held ball cannot reach it (the tip is at most 2 m from the shoulder).
   Integration: implicitfast, timestep 0.002 s, 5 physics steps per 0.01 s
     control step (controls held).
   Target (2, 1): a site for rendering.
@@ -45,6 +53,9 @@
 
   <default>
     <geom contype="0" conaffinity="0"/>
+    <default class="ball">
+      <geom type="sphere" size="0.05" mass="0.1" rgba="0.95 0.6 0.1 1" contype="1" conaffinity="1"/>
+    </default>
   </default>
 
   <asset>
@@ -74,14 +85,9 @@
     </body>
     <body name="ball" pos="0 0 2">
       <freejoint name="ball"/>
-      <geom name="ball" type="sphere" size="0.05" mass="0.1" rgba="0.95 0.6 0.1 1"
-            contype="1" conaffinity="1"/>
+      <geom name="ball" class="ball"/>
     </body>
   </worldbody>
-
-  <equality>
-    <weld name="hold" body1="ball" body2="link2" anchor="0 0 1" solref="0.004 1"/>
-  </equality>
 
   <actuator>
     <position name="p1" joint="j1" kp="1400"/>

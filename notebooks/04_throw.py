@@ -21,8 +21,8 @@
 #
 # * `course` - exactly the course's numpy simulation (unit-inertia joints, no gravity
 #   on the arm, explicit-Euler ball flight under g = 10); theta = 0 scores -210403.84;
-# * `physical` - 1 m / 1 kg rods, gravity 9.81, a 0.1 kg ball welded to the tip until
-#   the release, native gravity compensation.
+# * `physical` - 1 m / 1 kg rods, gravity 9.81, a 0.1 kg ball rigidly part of link 2
+#   until the release, native gravity compensation.
 #
 # `ROBOLEARN_QUICK=1` shrinks the sweeps so the notebook runs in seconds.
 

@@ -125,7 +125,7 @@ def register(subparsers) -> None:
         help="ball-throwing 2-link pendulum: rewards and renders",
         description="The policy-search task: a 2-link arm driven by two 5-basis DMPs throws a "
                     "ball at the target (2, 1). Profiles: course (exact course dynamics in "
-                    "MuJoCo) and physical (1 m / 1 kg rods, gravity, welded ball).",
+                    "MuJoCo) and physical (1 m / 1 kg rods, gravity, a ball held rigidly until the release).",
         epilog=examples(
             "robolearn throw reward --theta 0,0,0,0,0,0,0,0,0,0",
             "robolearn throw reward --profile physical --theta 300,100,-200,500,200,"

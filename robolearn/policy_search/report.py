@@ -525,7 +525,7 @@ def physics_changes(cmp: dict[str, Any]) -> str:
                               "the best method at the same budget of episodes is", _label))
     sentences.append(f"the best final mean return is {_g(c['best_final_return'])} on the course profile and "
                      f"{_g(p['best_final_return'])} on the physical one (the returns are on different "
-                     "scales: gravity, link inertia and the welded ball change the task; compare rankings)")
+                     "scales: gravity, link inertia and the held ball change the task; compare rankings)")
     text = "; ".join(sentences) + "."
     return "**What rigid-body physics changes.** " + text[0].upper() + text[1:]
 
@@ -574,7 +574,7 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
               rp.paragraph(physics_changes(cmp)),
               rp.paragraph(f"Final mean return of the finite trials with its 95% interval (and the "
                            f"count of diverged trials); {setting}. The physical "
-                           "profile adds gravity, real link inertia and a welded ball, so its "
+                           "profile adds gravity, real link inertia and a ball held rigidly, so its "
                            "returns are not on the course's scale: compare rankings."),
               rp.table(["configuration", "course profile", "physical profile"], rows)]
     throws = []

@@ -6,7 +6,8 @@ One engine, thin users:
 - :mod:`~robolearn.throw.kinematics` - forward kinematics, Jacobian, end-effector velocity,
   the ball hand-over at the release;
 - :mod:`~robolearn.throw.model` - build/configure the MJCF, :class:`ThrowLayout` (named
-  addresses), the initial state, the weld schedule;
+  addresses), the initial state;
+- :mod:`~robolearn.throw.hold` - the physical profile's rigid hold and release;
 - :mod:`~robolearn.throw.scoring` - :func:`score` ``-> (reward, parts)`` and the one
   divergence rule;
 - :class:`RolloutEngine` (private module ``_engine``) - runners, buffers, packing

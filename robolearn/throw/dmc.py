@@ -74,9 +74,10 @@ class Physics(dm_mujoco.Physics):
         """Advance ``nstep`` physics steps one by one, summing ``||u||^2`` of each."""
         model, data = self.model.ptr, self.data.ptr
         for _ in range(nstep):
-            mujoco.mj_step(model, data)
-            if self.throw_stepper is not None:
-                self.throw_usq += self.throw_stepper.record_substep(data)
+            if self.throw_stepper is not None:  # held or free (the physical profile's hold)
+                self.throw_usq += self.throw_stepper.physics_step(model, data)
+            else:
+                mujoco.mj_step(model, data)
 
 
 class ThrowTask(base.Task):

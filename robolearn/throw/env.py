@@ -21,7 +21,7 @@ from robolearn import dmp
 from robolearn.errors import ParameterError
 from robolearn.throw import scoring
 from robolearn.throw._engine import EngineUser, RolloutEngine, check_nthread
-from robolearn.throw.kinematics import ee_velocity, forward_kinematics, jacobian
+from robolearn.throw.kinematics import forward_kinematics, jacobian
 from robolearn.throw.model import build_model, configure_model
 from robolearn.throw.profiles import ThrowProfile, get_profile
 
@@ -266,15 +266,9 @@ class ThrowEnv(EngineUser):
             u[first // k :] = np.nan
         q, qd = pts[:, cols.arm_q], pts[:, cols.arm_v]
         ee = forward_kinematics(q)
-        ball, ball_vel = pts[:, cols.ball_q].copy(), pts[:, cols.ball_v].copy()
-        if p.exact_course:
-            r = p.release_step + 1  # b_i = p(q_i) for i <= r, flight afterwards
-            ball[: r + 1] = ee[: r + 1]
-            ball_vel[: r + 1] = ee_velocity(q[: r + 1], qd[: r + 1])
-            ball_vel[r + 1 :, 1] -= p.gravity * self.model.opt.timestep
-            release = r
-        else:
-            release = int(np.ceil(p.release_time / p.control_dt - 1e-9))
+        ball, ball_vel, release = self._engine.strategy.rollout_ball(
+            p, q, qd, pts[:, cols.ball_q].copy(), pts[:, cols.ball_v].copy(),
+            self.model.opt.timestep)
         return ThrowRollout(
             time=p.dmp.time.copy(),
             q=q,

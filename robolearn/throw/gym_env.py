@@ -47,7 +47,6 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from mujoco import rollout as mj_rollout
 
 from robolearn import dmp, validate
 from robolearn.errors import ParameterError
@@ -62,7 +61,7 @@ from robolearn.throw.model import (
     set_torque_mode,
 )
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import ThrowStepper, action_bound_for, check_mode
+from robolearn.throw.stepping import StepRollout, ThrowStepper, action_bound_for, check_mode
 
 __all__ = ["THETA_BOUND", "ThrowEpisodicEnv", "ThrowEpisodicVectorEnv", "ThrowStepEnv",
            "ThrowStepVectorEnv"]
@@ -360,9 +359,7 @@ class ThrowStepVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         nthread = check_nthread(nthread)
-        self._runner = mj_rollout.Rollout(nthread=nthread)
-        self._datas = [mujoco.MjData(self.model) for _ in range(max(nthread, 1))]
-        self._models = [self.model] * self.num_envs
+        self._runner = StepRollout(p, self.model, nthread)  # holds and releases included
         self._initial = initial_state(self.model, p, self.layout)
         n, k, lay = self.num_envs, p.n_substeps, self.layout
         self._state = np.tile(self._initial, (n, 1))
@@ -417,14 +414,8 @@ class ThrowStepVectorEnv(VectorEnv):
         else:
             self._ctrl[:, :, 0:2] = a[:, None]
             self._ctrl[:, :, 2:4] = 0.0
-        if lay.weld is not None:
-            h = self.model.opt.timestep
-            times = self._state[:, 0][:, None] + h * np.arange(p.n_substeps)
-            self._ctrl[:, :, 4] = times < p.release_time - 1e-9
         with captured_warnings():
-            self._runner.rollout(self._models, self._datas, self._state, self._ctrl,
-                                 control_spec=lay.control_spec, skip_checks=True,
-                                 nstep=p.n_substeps, state=self._out, sensordata=self._sens)
+            self._runner.step(self._state, self._ctrl, self._out, self._sens)
         u = self._sens[:, :, lay.torque]
         with np.errstate(over="ignore", invalid="ignore"):
             usq = (u * u).reshape(self.num_envs, -1).sum(axis=1)
@@ -468,7 +459,8 @@ class ThrowStepVectorEnv(VectorEnv):
 
         if self._renderer is None:
             self._renderer = make_renderer(self.model, 240, 320)
-        data, obs = self._datas[0], self._obs()
+            self._render_data = mujoco.MjData(self.model)
+        data, obs = self._render_data, self._obs()
         frames = []
         for state, ob in zip(self._state, obs, strict=True):
             mujoco.mj_setState(self.model, data, state, FULLPHYSICS)

@@ -1,16 +1,25 @@
 """Kinematics of the unit-length 2-link arm and the course's ball hand-over.
 
 Pure functions on batches (leading axes are free): :func:`forward_kinematics`,
-:func:`jacobian`, :func:`ee_velocity` (``J(q) qd`` without forming ``J``) and
-:func:`release_ball`, which puts the ball on the end effector in a batch of
-MuJoCo full-physics states at the course's release.
+:func:`jacobian`, :func:`ee_velocity` (``J(q) qd`` without forming ``J``),
+:func:`tip_pose` / :func:`tip_twist` (link 2's tip frame in 3-D, where the physical
+profile's ball leaves the hand), and the course's ball hand-over with its velocity
+convention, written once: :func:`hand_over` (the ball's state when it leaves the end
+effector), :func:`release_ball` (the same on a batch of MuJoCo full-physics states) and
+:func:`course_ball` (the ball as the course reports it, held or flying).
+
+The convention: the course's ball flight is explicit Euler, MuJoCo's semi-implicit; the
+two position sequences coincide when MuJoCo's ball velocity runs one gravity increment
+``(0, g dt)`` ahead, so :func:`hand_over` adds it and :func:`course_ball` removes it
+from the reported velocity (see ``models/pend2d_course.xml``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ee_velocity", "forward_kinematics", "jacobian", "release_ball"]
+__all__ = ["course_ball", "ee_velocity", "forward_kinematics", "hand_over", "jacobian",
+           "release_ball", "tip_pose", "tip_twist"]
 
 
 def forward_kinematics(q: np.ndarray) -> np.ndarray:
@@ -45,13 +54,66 @@ def ee_velocity(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return np.stack([vx, vz], axis=-1)
 
 
+def tip_pose(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pose of link 2's tip frame in the world, ``q`` of shape (..., 2).
+
+    The arm turns about +y in the x-z plane, so the tip frame is link 2's frame turned
+    by ``q1 + q2`` about y, at :func:`forward_kinematics`. Returns the position
+    ``(x, 0, z)`` (..., 3) and MuJoCo's quaternion ``(w, x, y, z)`` (..., 4),
+    ``(cos(a/2), 0, sin(a/2), 0)`` with ``a = q1 + q2``.
+    """
+    q = np.asarray(q, dtype=float)
+    xz = forward_kinematics(q)
+    half = 0.5 * (q[..., 0] + q[..., 1])
+    zero = np.zeros_like(half)
+    pos = np.stack([xz[..., 0], zero, xz[..., 1]], axis=-1)
+    return pos, np.stack([np.cos(half), zero, np.sin(half), zero], axis=-1)
+
+
+def tip_twist(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear velocity of link 2's tip (world, (..., 3)) and link 2's angular velocity
+    (..., 3), ``(0, qd1 + qd2, 0)``: the same in the world and in the tip's frame (the
+    rotation is about y)."""
+    qd = np.asarray(qd, dtype=float)
+    v = ee_velocity(q, qd)
+    zero = np.zeros_like(v[..., 0])
+    return (np.stack([v[..., 0], zero, v[..., 1]], axis=-1),
+            np.stack([zero, qd[..., 0] + qd[..., 1], zero], axis=-1))
+
+
+def hand_over(q: np.ndarray, qd: np.ndarray, gravity_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """The course's hand-over: the simulated ball's position and velocity (..., 2) when it
+    leaves the end effector: ``p(q)`` and ``J(q) qd + (0, gravity_step)`` (the gravity
+    increment ``g dt`` of the convention in the module docstring)."""
+    vel = ee_velocity(q, qd)
+    vel[..., 1] += gravity_step
+    return forward_kinematics(q), vel
+
+
+def course_ball(q: np.ndarray, qd: np.ndarray, ball_q: np.ndarray, ball_v: np.ndarray,
+                released, gravity_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """The course's ball as reported (..., 2): on the end effector while held (``p(q)``,
+    ``J(q) qd``), else the simulated ball with the gravity increment taken off its
+    velocity. ``released``: bool, or bool array over the leading axes. New arrays."""
+    released = np.asarray(released, dtype=bool)
+    pos = np.array(ball_q, dtype=float, copy=True)
+    vel = np.array(ball_v, dtype=float, copy=True)
+    vel[..., 1] = np.where(released, vel[..., 1] - gravity_step, vel[..., 1])
+    held = ~released
+    if held.any():
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        if held.ndim == 0:
+            return forward_kinematics(q), ee_velocity(q, qd)
+        pos[held] = forward_kinematics(q[held])
+        vel[held] = ee_velocity(q[held], qd[held])
+    return pos, vel
+
+
 def release_ball(state: np.ndarray, columns, gravity_step: float) -> np.ndarray:
     """The course's hand-over: states (B, nstate) with the ball put on the end effector.
 
-    The ball takes the end effector's position and velocity. MuJoCo's semi-implicit
-    Euler flight then equals the course's explicit-Euler flight when the ball's
-    velocity runs one gravity increment ``gravity_step = g dt`` ahead (see
-    ``models/pend2d_course.xml``), so that increment is added to the vertical velocity.
+    The ball takes :func:`hand_over`'s position and velocity (the end effector's, plus
+    the gravity increment on the vertical velocity).
 
     Parameters
     ----------
@@ -68,9 +130,6 @@ def release_ball(state: np.ndarray, columns, gravity_step: float) -> np.ndarray:
         A new array.
     """
     mid = np.array(state, dtype=float, copy=True)
-    q, qd = mid[:, columns.arm_q], mid[:, columns.arm_v]
-    mid[:, columns.ball_q] = forward_kinematics(q)
-    bd = ee_velocity(q, qd)
-    bd[:, 1] += gravity_step
-    mid[:, columns.ball_v] = bd
+    mid[:, columns.ball_q], mid[:, columns.ball_v] = hand_over(
+        mid[:, columns.arm_q], mid[:, columns.arm_v], gravity_step)
     return mid

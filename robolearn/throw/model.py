@@ -4,8 +4,7 @@
 - :class:`ThrowLayout` holds every address the task needs, looked up by name once
   (in the spirit of dm_control's ``Physics.named``): nobody computes ``1 + qposadr``;
 - :func:`reset_data` and :func:`initial_state` put the arm at the DMP start and the ball
-  on the end effector (held by the weld in the physical profile);
-- :func:`eq_schedule` is the physical profile's weld on/off sequence per physics step.
+  on the end effector (held rigidly in the physical profile: :mod:`robolearn.throw.hold`).
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ import mujoco
 import numpy as np
 
 from robolearn.assets import model_path
-from robolearn.throw.kinematics import forward_kinematics
+from robolearn.throw.kinematics import forward_kinematics, tip_pose
 from robolearn.throw.profiles import ThrowProfile
 
 __all__ = [
@@ -25,7 +24,6 @@ __all__ = [
     "ThrowLayout",
     "build_model",
     "configure_model",
-    "eq_schedule",
     "initial_state",
     "reset_data",
     "set_torque_mode",
@@ -34,7 +32,6 @@ __all__ = [
 #: The state spec of every rollout (``[time, qpos, qvel, act, ...]``).
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL = mujoco.mjtState.mjSTATE_CTRL.value
-_EQ_ACTIVE = mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
 
 
 def build_model(profile: ThrowProfile) -> mujoco.MjModel:
@@ -56,15 +53,14 @@ def configure_model(model: mujoco.MjModel, profile: ThrowProfile, prefix: str = 
     copies of a packed model, :mod:`robolearn.throw.packed`); the target site and the
     ground belong to the unprefixed throw only.
 
-    The physical profile's constraint solver runs without warm start and with sparse
-    Jacobians: the two settings under which the weld's solve in a model of several
-    throws (one constraint island each) did not depend on the other throws, bit for bit
+    The physical profile's constraint solver (only the ball-ground contact of
+    ``ground=True`` uses it) runs without warm start and with sparse Jacobians, CG: the
+    settings under which a constraint's solve in a model of several throws (one
+    constraint island each) does not depend on the other throws, bit for bit
     (:class:`robolearn.throw.packed.PackedPhysical`; with warm start or MuJoCo's
-    automatic dense/sparse switch at 60 dofs the copies drifted apart at ~1e-12). It is
-    CG rather than the MJCF's Newton: on the weld's small islands it takes three cheap
-    iterations where Newton takes one expensive one, and a packed hold step costs ~1.5x
-    as much with Newton. Together these move the physical numbers by ~1e-14 relative from the
-    MJCF's defaults (tested to 1e-12).
+    automatic dense/sparse switch at 60 dofs the copies of the former weld drifted apart
+    at ~1e-12). Sparse Jacobians also change the unconstrained dynamics' rounding, so
+    these settings are fixed for every physical model, packed or not.
     """
     for name in ("p1", "p2"):
         a = model.actuator(prefix + name).id
@@ -124,6 +120,9 @@ class StateColumns:
         Joint angles and velocities of j1, j2.
     ball_q, ball_v : ndarray (2,)
         Ball position and velocity (x, z).
+    ball_pose, ball_twist : slice or None
+        Physical profile: the ball free joint's 7 ``qpos`` (position, quaternion) and 6
+        ``qvel`` (linear, angular) entries.
     """
 
     time: int
@@ -131,6 +130,8 @@ class StateColumns:
     arm_v: np.ndarray
     ball_q: np.ndarray
     ball_v: np.ndarray
+    ball_pose: slice | None = None
+    ball_twist: slice | None = None
 
 
 @dataclass(frozen=True)
@@ -150,14 +151,12 @@ class ThrowLayout:
         ``sensordata`` addresses of the joint torques u1, u2.
     act_pos, act_vel : ndarray (2,)
         Position (desired angle) and velocity (desired rate) actuators.
-    weld : int or None
-        Id of the weld equality holding the ball (physical profile), else None.
     exact_course : bool
         The model is the course's (slide-joint ball, hand-over at the release).
     nstate : int
         Size of a full-physics state.
     control_spec : int
-        ``mjtState`` bits of the rollout controls (``CTRL``, plus ``EQ_ACTIVE`` with a weld).
+        ``mjtState`` bits of the rollout controls (``CTRL``: the four actuators).
     ncontrol : int
         Size of one control vector under ``control_spec``.
     state : StateColumns
@@ -172,7 +171,6 @@ class ThrowLayout:
     torque: np.ndarray
     act_pos: np.ndarray
     act_vel: np.ndarray
-    weld: int | None
     exact_course: bool
     nstate: int
     control_spec: int
@@ -181,7 +179,8 @@ class ThrowLayout:
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> ThrowLayout:
-        """The layout of a throw model (course or physical MJCF)."""
+        """The layout of a throw model (course or physical MJCF; the physical one's flight
+        model, with the free ball)."""
         arm = [model.joint(n) for n in ("j1", "j2")]
         arm_q = np.array([j.qposadr[0] for j in arm])
         arm_v = np.array([j.dofadr[0] for j in arm])
@@ -191,30 +190,32 @@ class ThrowLayout:
             bx, bz = model.joint("bx"), model.joint("bz")
             ball_q = np.array([bx.qposadr[0], bz.qposadr[0]])
             ball_v = np.array([bx.dofadr[0], bz.dofadr[0]])
-            ball_free, weld, spec = None, None, _CTRL
+            ball_free = pose = twist = None
         else:
             free = model.joint("ball")
             adr, dadr = free.qposadr[0], free.dofadr[0]
             ball_q = np.array([adr, adr + 2])  # x and z of the free joint's position
             ball_v = np.array([dadr, dadr + 2])
             ball_free = slice(adr, adr + 7)
-            weld, spec = model.equality("hold").id, _CTRL | _EQ_ACTIVE
         q0, v0 = 1, 1 + model.nq  # [time, qpos, qvel, ...]
+        if not exact:
+            pose, twist = slice(q0 + adr, q0 + adr + 7), slice(v0 + dadr, v0 + dadr + 6)
         return cls(
             arm_q=arm_q, arm_v=arm_v, ball_q=ball_q, ball_v=ball_v, ball_free=ball_free,
             torque=np.array([model.sensor_adr[model.sensor(n).id] for n in ("u1", "u2")]),
             act_pos=np.array([model.actuator(n).id for n in ("p1", "p2")]),
             act_vel=np.array([model.actuator(n).id for n in ("v1", "v2")]),
-            weld=weld, exact_course=exact,
+            exact_course=exact,
             nstate=mujoco.mj_stateSize(model, FULLPHYSICS),
-            control_spec=spec, ncontrol=mujoco.mj_stateSize(model, spec),
-            state=StateColumns(0, q0 + arm_q, v0 + arm_v, q0 + ball_q, v0 + ball_v),
+            control_spec=_CTRL, ncontrol=mujoco.mj_stateSize(model, _CTRL),
+            state=StateColumns(0, q0 + arm_q, v0 + arm_v, q0 + ball_q, v0 + ball_v, pose, twist),
         )
 
 
 def reset_data(model: mujoco.MjModel, data: mujoco.MjData, profile: ThrowProfile,
                layout: ThrowLayout | None = None) -> None:
-    """Reset ``data``: arm at the DMP start at rest, ball on the end effector (weld on)."""
+    """Reset ``data``: arm at the DMP start at rest, ball on the end effector (physical:
+    with link 2's tip pose, :func:`~robolearn.throw.kinematics.tip_pose`)."""
     layout = ThrowLayout.of(model) if layout is None else layout
     mujoco.mj_resetData(model, data)
     start = np.array(profile.dmp.start)
@@ -222,12 +223,10 @@ def reset_data(model: mujoco.MjModel, data: mujoco.MjData, profile: ThrowProfile
     if layout.exact_course:
         data.qpos[layout.ball_q] = forward_kinematics(start)
     else:
-        mujoco.mj_kinematics(model, data)
-        # Place the ball where the weld (relative pose taken at qpos0) wants it.
+        pos, quat = tip_pose(start)  # as robolearn.throw.hold.flight_states places it
         free = layout.ball_free
-        data.qpos[free.start : free.start + 3] = data.site("ee").xpos
-        data.qpos[free.start + 3 : free.stop] = data.xquat[model.body("link2").id]
-        data.eq_active[layout.weld] = 1
+        data.qpos[free.start : free.start + 3] = pos
+        data.qpos[free.start + 3 : free.stop] = quat
     mujoco.mj_forward(model, data)
 
 
@@ -239,17 +238,3 @@ def initial_state(model: mujoco.MjModel, profile: ThrowProfile,
     state = np.empty(mujoco.mj_stateSize(model, FULLPHYSICS))
     mujoco.mj_getState(model, data, state, FULLPHYSICS)
     return state
-
-
-def eq_schedule(profile: ThrowProfile, model: mujoco.MjModel) -> np.ndarray | None:
-    """Weld on (1) / off (0) per physics step for the physical profile; None for the course."""
-    if profile.exact_course:
-        return None
-    n = profile.n_control_steps * profile.n_substeps
-    t = np.arange(n) * model.opt.timestep
-    return (t < profile.release_time - 1e-9).astype(float)
-
-
-def weld_on(profile: ThrowProfile, time: float) -> bool:
-    """Whether the weld holds the ball at ``time`` (the rule :func:`eq_schedule` tabulates)."""
-    return time < profile.release_time - 1e-9

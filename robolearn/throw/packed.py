@@ -287,90 +287,98 @@ class PackedModel:
 
 
 # ------------------------------------------------------------------------ physical profile
-# (Not springs and dampers: with both off MuJoCo skips its passive stage, gravity
-# compensation included.)
-_PHYSICAL_IDLE = ("mjDSBL_FRICTIONLOSS", "mjDSBL_LIMIT")
+# Per copy: nq, nv, nu, nsensordata.
+_PART_SIZES = {"held": (2, 2, 4, 2), "arm": (2, 2, 4, 2), "ball": (7, 6, 0, 0)}
 
 
 class PackedPhysical:
     """``copies`` physical-profile throws in one compiled model, each exactly as if alone.
 
-    Copy 0 is the shipped MJCF itself (names unprefixed, the world's planes, sites and
-    lights); copies ``k >= 1`` are its arm, ball, weld, actuators and sensors attached
-    with the prefix ``c{k}_`` (:class:`mujoco.MjSpec`), configured per copy by
-    :func:`robolearn.throw.model.configure_model`. What keeps a copy's numbers those of
-    a single-throw model, bit for bit (tested for any neighbours, torque limit, ground):
+    ``part`` (:mod:`robolearn.throw.hold`): ``"held"``, the arm with the ball rigidly part
+    of link 2 (2 dofs per throw; no constraint, contact or limit stage); after the
+    release ``"arm"``, the arm alone, and ``"ball"``, the free ball alone (6 dofs, no
+    actuator or sensor; it collides with the ground when that is on). Copy 0 is the part's
+    model itself (names unprefixed, the world's planes, sites and lights); copies ``k >= 1``
+    are its bodies, actuators and sensors attached with the prefix ``c{k}_``
+    (:class:`mujoco.MjSpec`), each configured like a single model. The copies share no
+    joint, so the dynamics are block-diagonal; what keeps a copy's numbers those of a
+    single-throw model, bit for bit (tested for any neighbours, torque limit, ground):
 
     - no contact between copies: the balls keep ``contype`` but get ``conaffinity`` 0, so
-      they collide with the ground (when it is on) and never with each other;
-    - each weld is its own constraint island (MuJoCo's island solver, the default:
-      separate solver iterations, line searches and termination per island);
-    - the two solver settings that still coupled the copies (measured) are fixed for
-      single and packed models alike by the profile
-      (:func:`~robolearn.throw.model.configure_model`): no warm start (with it, a copy's
-      weld force drifted from its single-model value at ~1e-12 after a few steps) and
-      sparse Jacobians (MuJoCo's automatic choice turns sparse above 60 dofs, ~1e-12
-      from the dense single model; a dense packed model is exact but costs O(K^2));
-    - stages with nothing to do (joint limits, friction loss; contact without ground) are
-      disabled: a bitwise no-op that saves time.
+      they collide with the ground (when it is on) and never with each other; each
+      ball-ground contact is its own constraint island (MuJoCo's island solver);
+    - the solver settings that couple copies are fixed for single and packed models alike
+      by the profile (:func:`~robolearn.throw.model.configure_model`: no warm start,
+      sparse Jacobians; MuJoCo's automatic choice turns sparse above 60 dofs);
+    - stages with nothing to do (joint limits, friction loss; contact and constraints
+      where nothing can touch) are disabled: a bitwise no-op that saves time.
 
     MuJoCo lays the copies out one after the other, so (un)packing states, controls and
     sensors is reshaping (the layout is checked at construction).
-
-    ``weld=False`` builds the same throws without the welds, for the flight after the
-    release: an inactive weld adds no force but its checks cost ~8% of a flight step.
-    The state layout is the same, so the flight starts from the held segment's last
-    state unchanged (bitwise the one-segment rollout, tested).
     """
 
-    def __init__(self, profile: ThrowProfile, copies: int, weld: bool = True) -> None:
-        from robolearn.assets import model_path
+    PARTS = ("held", "arm", "ball")
+
+    def __init__(self, profile: ThrowProfile, copies: int, part: str = "held") -> None:
+        from robolearn.throw import hold
         from robolearn.throw.model import configure_model
 
         if profile.exact_course:
             raise ValueError("PackedPhysical packs the physical profile")
+        if part not in self.PARTS:
+            raise ValueError(f"part must be one of {self.PARTS}, got {part!r}")
         self.copies = K = int(copies)
-        path = str(model_path(profile.model_file))
-        spec = mujoco.MjSpec.from_file(path)
+        self.part = part
+        self.held = part == "held"
+        build = {"held": hold.held_spec, "arm": hold.arm_spec, "ball": hold.ball_spec}[part]
+
+        def make():
+            child = build(profile)
+            if part != "ball":  # the links' geoms are drawings only (mass 0, no contact),
+                for name in ("link1", "link2"):  # the tip site a marker: not simulated
+                    for geom in child.body(name).geoms:
+                        child.delete(geom)
+                child.delete(child.site("ee"))
+            return child
+
+        spec = make()
         for k in range(1, K):
-            child = mujoco.MjSpec.from_file(path)
+            child = make()
             world = child.worldbody
             for element in [*world.geoms, *world.sites, *world.lights]:
                 child.delete(element)
             spec.attach(child, frame=spec.worldbody.add_frame(), prefix=_prefix(k))
-        for k in range(K):
-            spec.geom(_prefix(k) + "ball").conaffinity = 0
-        self.has_weld = bool(weld)
-        if not self.has_weld:
-            for element in list(spec.equalities):
-                spec.delete(element)
+        if part == "ball":
+            for k in range(K):
+                spec.geom(_prefix(k) + "ball").conaffinity = 0
         model = spec.compile()
-        for k in range(K):
-            configure_model(model, profile, prefix=_prefix(k))
-        for name in _PHYSICAL_IDLE + (() if profile.ground else ("mjDSBL_CONTACT",)):
-            model.opt.disableflags |= getattr(mujoco.mjtDisableBit, name).value
+        if part == "ball":
+            hold.configure_ball(model, profile)
+        else:
+            for k in range(K):
+                configure_model(model, profile, prefix=_prefix(k))
+            hold.configure_held(model)
         self.model = model
         self.nstate = mujoco.mj_stateSize(model, _FULLPHYSICS)
         self.control_spec = mujoco.mjtState.mjSTATE_CTRL.value
-        if self.has_weld:
-            self.control_spec |= mujoco.mjtState.mjSTATE_EQ_ACTIVE.value
-        #: Columns of one packed control vector (the actuators, then the welds' on/off).
+        #: Columns of one packed control vector (the actuators, copy-major).
         self.ncontrol = mujoco.mj_stateSize(model, self.control_spec)
         # The per-copy sizes and the copy-major layout the reshapes rely on.
         self.nq, self.nv = model.nq // K, model.nv // K
         self.nu, self.nsensor = model.nu // K, model.nsensordata // K
         sizes = (model.nq, model.nv, model.nu, model.nsensordata)
-        regular = (self.nstate == 1 + model.nq + model.nv and model.neq == K * self.has_weld
-                   and all(K * s == t for s, t in zip((self.nq, self.nv, self.nu, self.nsensor),
-                                                       sizes, strict=True)))
+        per_copy = (self.nq, self.nv, self.nu, self.nsensor)
+        regular = (self.nstate == 1 + model.nq + model.nv and model.neq == 0
+                   and self.ncontrol == model.nu and per_copy == _PART_SIZES[part]
+                   and all(K * s == t for s, t in zip(per_copy, sizes, strict=True)))
+        first = "ball" if part == "ball" else "j1"
         for k in range(K):
             p = _prefix(k)
-            regular &= (model.joint(p + "j1").qposadr[0] == k * self.nq
-                        and model.joint(p + "ball").qposadr[0] == k * self.nq + 2
-                        and model.joint(p + "j1").dofadr[0] == k * self.nv
-                        and model.actuator(p + "p1").id == k * self.nu
-                        and model.sensor_adr[model.sensor(p + "u1").id] == k * self.nsensor
-                        and (not self.has_weld or model.equality(p + "hold").id == k))
+            regular &= (model.joint(p + first).qposadr[0] == k * self.nq
+                        and model.joint(p + first).dofadr[0] == k * self.nv
+                        and (part == "ball" or (
+                            model.actuator(p + "p1").id == k * self.nu
+                            and model.sensor_adr[model.sensor(p + "u1").id] == k * self.nsensor)))
         if not regular:
             raise ValueError("unexpected layout of the packed physical model")
 
@@ -400,33 +408,31 @@ class PackedPhysical:
         return out
 
     def pack_controls(self, ctrl: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Single-model controls (B, n, nu + 1) (actuators, weld on/off) -> (rows, n, ncontrol)
-        (without a weld the on/off column is dropped)."""
+        """Single-model controls (B, n, nu) -> packed (rows, n, ncontrol)."""
         batch, n = ctrl.shape[:2]
         K, nu = self.copies, self.nu
-        g = self._grouped(ctrl, batch)  # (rows, K, n, nu + 1)
+        g = self._grouped(ctrl, batch)  # (rows, K, n, nu)
         rows = g.shape[0]
         out = np.empty((rows, n, self.ncontrol)) if out is None else out
-        out[:, :, : K * nu].reshape(rows, n, K, nu)[...] = g[..., :nu].transpose(0, 2, 1, 3)
-        if self.has_weld:
-            out[:, :, K * nu :] = g[..., nu].transpose(0, 2, 1)
+        out.reshape(rows, n, K, nu)[...] = g.transpose(0, 2, 1, 3)
         return out
 
-    def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray, eq: np.ndarray,
+    def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray, sub: int,
                         out: np.ndarray | None = None,
                         steps: slice | None = None) -> np.ndarray:
-        """References (B, n, 2) held over ``len(eq) // n`` physics steps each, weld schedule
-        ``eq`` (physics steps,) -> packed controls (rows, physics steps, ncontrol).
+        """References (B, n, 2) held over ``sub`` physics steps each -> packed controls
+        (rows, physics steps, ncontrol).
 
-        ``steps``: only the physics steps ``steps`` (a segment of the rollout); without a
-        weld (``weld=False``) ``eq`` only sets the step count. The same numbers as
-        :meth:`pack_controls` of the engine's single-model controls, written straight into
-        ``out`` (no per-throw intermediate; padding repeats throw 0).
+        ``steps``: only the physics steps ``steps`` of the ``n * sub`` (a segment of the
+        rollout). The same numbers as :meth:`pack_controls` of the engine's single-model
+        controls, written straight into ``out`` (no per-throw intermediate; padding
+        repeats throw 0).
         """
-        n = q_des.shape[1]
-        sub = eq.shape[0] // n
-        start, stop, _ = (steps or slice(None)).indices(eq.shape[0])
-        eq = eq[start:stop]
+        total = q_des.shape[1] * sub
+        start, stop, _ = (steps or slice(None)).indices(total)
+        if self.nu == 0:  # the balls: nothing to control
+            out = np.empty((self.rows(q_des.shape[0]), stop - start, 0)) if out is None else out
+            return out
         if start % sub == 0 and stop % sub == 0:  # whole control steps: broadcast over sub
             q_des, qd_des = q_des[:, start // sub : stop // sub], qd_des[:, start // sub : stop // sub]
         else:  # a segment boundary inside a control step: one reference per physics step
@@ -436,16 +442,13 @@ class PackedPhysical:
         K, nu, rows = self.copies, self.nu, self.rows(batch)
         if out is None:
             out = np.empty((rows, n * sub, self.ncontrol))
-        view = out.reshape(rows, n, sub, self.ncontrol)
-        act = view[..., : K * nu].reshape(rows, n, sub, K, nu)
+        act = out.reshape(rows, n, sub, K, nu)
         full, last = divmod(batch, K)
         for cols, ref in ((slice(0, 2), q_des), (slice(2, 4), qd_des)):
             act[:full, :, :, :, cols] = ref[: full * K].reshape(full, K, n, 1, 2).transpose(0, 2, 3, 1, 4)
             if full < rows:  # the padded row
                 act[full, :, :, :last, cols] = ref[full * K :].transpose(1, 0, 2)[:, None]
                 act[full, :, :, last:, cols] = ref[0][:, None, None]
-        if self.has_weld:
-            view[..., K * nu :] = eq.reshape(n, sub)[None, :, :, None]
         return out
 
     def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int,
@@ -482,10 +485,13 @@ class PackedPhysical:
         peak = np.maximum(col[:, 1 : 1 + K * nq].reshape(rows, K, nq).max(axis=2),
                           col[:, 1 + K * nq :].reshape(rows, K, nv).max(axis=2))
         peak = np.maximum(peak, col[:, :1])
-        ucol = np.maximum(sensors.max(axis=1), -sensors.min(axis=1))
-        upeak = ucol.reshape(rows, K, self.nsensor).max(axis=2)
+        if self.nsensor:
+            ucol = np.maximum(sensors.max(axis=1), -sensors.min(axis=1))
+            upeak = ucol.reshape(rows, K, self.nsensor).max(axis=2).ravel()[:batch]
+        else:
+            upeak = np.zeros(batch)
         final = np.repeat(states[:, -1, 0], K)
-        return peak.ravel()[:batch], upeak.ravel()[:batch], final[:batch]
+        return peak.ravel()[:batch], upeak, final[:batch]
 
     def torque_sq(self, sensors: list[np.ndarray], torque: np.ndarray, batch: int) -> np.ndarray:
         """Sum over the steps of ``||u||^2`` per throw (B,) from the packed sensors (rows, n, .)
@@ -502,6 +508,16 @@ class PackedPhysical:
         u = u.reshape(rows * K, -1)[:batch]
         with np.errstate(over="ignore", invalid="ignore"):
             return (u * u).sum(axis=1)
+
+    def last_states(self, states: np.ndarray, batch: int) -> np.ndarray:
+        """Per-throw states (B, 1 + nq + nv) after the last step of packed ``states``."""
+        rows, K, nq = states.shape[0], self.copies, self.nq
+        last = states[:, -1]
+        out = np.empty((rows, K, 1 + nq + self.nv))
+        out[:, :, 0] = last[:, None, 0]
+        out[:, :, 1 : 1 + nq] = last[:, 1 : 1 + K * nq].reshape(rows, K, nq)
+        out[:, :, 1 + nq :] = last[:, 1 + K * nq :].reshape(rows, K, self.nv)
+        return out.reshape(rows * K, -1)[:batch]
 
     def last_q(self, states: np.ndarray, cols: np.ndarray, batch: int) -> np.ndarray:
         """Per throw (B, len(cols)): the per-copy ``qpos`` entries ``cols`` after the last step."""

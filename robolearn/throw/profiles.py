@@ -12,8 +12,9 @@ and the reward form
     50 then explicit-Euler flight under g = 10), computed by MuJoCo with
     ``models/pend2d_course.xml``. ``theta = 0`` gives -210403.84.
 ``physical``
-    1 m / 1 kg rods, gravity 9.81 on arm and ball, a 0.1 kg free ball welded to
-    the end effector until 0.5 s, native gravity compensation, 5 physics
+    1 m / 1 kg rods, gravity 9.81 on arm and ball, a 0.1 kg ball rigidly part of
+    link 2 until 0.5 s and then free (:mod:`robolearn.throw.hold`), native gravity
+    compensation, 5 physics
     steps of 2 ms per 10 ms control step (``models/pend2d.xml``; constraint
     solver CG, sparse Jacobians, no warm start: see
     :func:`robolearn.throw.model.configure_model`). The torque
@@ -55,9 +56,10 @@ class ThrowProfile:
     release_step : int
         Course: the ball sits on the end effector for control steps
         ``i <= release_step`` and flies from step ``release_step + 1`` on.
-        Physical: the weld is switched off at ``release_time``.
+        Physical: the ball is released at ``release_time``.
     release_time : float
-        Physical profile: time (s) at which the weld is switched off.
+        Physical profile: time (s) of the release (the first physics step starting at
+        or after it is a flight step).
     target : tuple of float
         Target (x, z) of the ball at the final step (m).
     torque_weight, distance_weight : float

@@ -6,7 +6,10 @@ works on any ``(MjModel, MjData)`` pair built from the profile's MJCF (the
 Gymnasium environment owns its own; the dm_control task uses its
 ``Physics``'s), so the Gymnasium and dm_control versions of the task are the
 same code. With ``mode="offset"`` and zero actions the step rewards sum to
-:meth:`robolearn.throw.ThrowEnv.reward` of ``base_theta`` (tested).
+:meth:`robolearn.throw.ThrowEnv.reward` of ``base_theta`` (tested). Physics steps go
+through :meth:`ThrowStepper.physics_step`: in the physical profile the held steps run on
+the held model, the ball rigidly part of link 2, and ``data`` shows the ball on the tip
+(:class:`robolearn.throw.hold.HeldPhysics`); after the release ``data`` steps as it is.
 
 Action modes
 ------------
@@ -26,10 +29,10 @@ import numpy as np
 
 from robolearn import dmp, validate
 from robolearn.errors import ParameterError
-from robolearn.throw import scoring
-from robolearn.throw.kinematics import ee_velocity, forward_kinematics
-from robolearn.throw.model import ThrowLayout, reset_data, set_torque_mode, weld_on
+from robolearn.throw import hold, scoring
+from robolearn.throw.model import ThrowLayout, reset_data, set_torque_mode
 from robolearn.throw.profiles import ThrowProfile
+from robolearn.throw.strategy import strategy_of
 
 __all__ = ["ACTION_BOUNDS", "MODES", "ThrowStepper", "action_bound_for", "check_mode",
            "set_torque_mode"]
@@ -89,6 +92,8 @@ class ThrowStepper:
         self.q_des, self.qd_des = traj.q[0], traj.qd[0]
         self.n_steps = profile.n_control_steps
         self.layout = ThrowLayout.of(model)
+        self.strategy = strategy_of(profile)
+        self._hold = self.strategy.step_physics(profile, model, self.layout)
         self._clear()
 
     # ------------------------------------------------------------------ state
@@ -109,15 +114,7 @@ class ThrowStepper:
 
     def ball(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """Ball position and velocity (x, z) in the course's convention."""
-        lay = self.layout
-        if self.profile.exact_course and not self.released:
-            q, qd = data.qpos[lay.arm_q], data.qvel[lay.arm_v]
-            return forward_kinematics(q), ee_velocity(q, qd)
-        pos = data.qpos[lay.ball_q].copy()
-        vel = data.qvel[lay.ball_v].copy()
-        if self.profile.exact_course:
-            vel[1] -= self.profile.gravity * self.profile.control_dt
-        return pos, vel
+        return self.strategy.ball(self.profile, data, self.layout, self.released)
 
     def observation(self, data: mujoco.MjData) -> np.ndarray:
         """``[q1, q2, qd1, qd2, ball_x, ball_z, ball_vx, ball_vz, t]`` (float64, 9)."""
@@ -136,8 +133,15 @@ class ThrowStepper:
         else:
             data.ctrl[lay.act_pos] = action
             data.ctrl[lay.act_vel] = 0.0
-        if lay.weld is not None:
-            data.eq_active[lay.weld] = int(weld_on(self.profile, data.time))
+
+    def physics_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> float:
+        """Advance ``data`` one physics step (held or free) and record its torque
+        (:meth:`record_substep`); returns the step's ``||u||^2``."""
+        if self._hold is None:
+            mujoco.mj_step(model, data)
+        else:
+            self._hold.step(model, data)
+        return self.record_substep(data)
 
     def record_substep(self, data: mujoco.MjData) -> float:
         """Squared joint torque of the physics step just taken (sensors of its start)."""
@@ -152,14 +156,8 @@ class ThrowStepper:
         i = self.step_index
         step_torque = float(scoring.torque_cost(p, usq))
         self.torque_cost += step_torque
-        if p.exact_course and i == p.release_step:
-            q, qd = data.qpos[lay.arm_q], data.qvel[lay.arm_v]
-            data.qpos[lay.ball_q] = forward_kinematics(q)
-            vel = ee_velocity(q, qd)
-            vel[1] += p.gravity * model.opt.timestep
-            data.qvel[lay.ball_v] = vel
-            self.released = True
-        elif not p.exact_course and not weld_on(p, data.time):
+        if not self.released and self.strategy.released(p, i, data.time):
+            self.strategy.release(p, model, data, lay)
             self.released = True
         self.step_index = i + 1
         # The divergence rule of every throw, on this step's state and peak torque.
@@ -184,6 +182,74 @@ class ThrowStepper:
         self.before(data, action)
         usq = 0.0
         for _ in range(self.profile.n_substeps):
-            mujoco.mj_step(model, data)
-            usq += self.record_substep(data)
+            usq += self.physics_step(model, data)
         return self.after(model, data, usq)
+
+
+class StepRollout:
+    """Physics steps of N step-based throws from their current states in native code.
+
+    The engine of the vector step env: :meth:`step` rolls every throw ``nstep`` physics
+    steps with :func:`mujoco.rollout` (no Python loop over the throws). In the physical
+    profile the held steps run on the held model (the ball rigidly part of link 2) and
+    the states come back in the flight model's layout with the ball on the tip, exactly
+    as :meth:`ThrowStepper.physics_step` does one at a time (tested); a release inside
+    the steps switches models there.
+
+    Parameters
+    ----------
+    profile : ThrowProfile
+    model : MjModel
+        The configured flight model (torque mode included).
+    nthread : int
+        Threads of the rollout pool (0: the calling thread).
+    """
+
+    def __init__(self, profile: ThrowProfile, model: mujoco.MjModel, nthread: int) -> None:
+        from mujoco import rollout as mj_rollout
+
+        self.profile = profile
+        self.model = model
+        self.layout = ThrowLayout.of(model)
+        self._runner = mj_rollout.Rollout(nthread=nthread)
+        nd = max(nthread, 1)
+        self._datas = [mujoco.MjData(model) for _ in range(nd)]
+        self._held = strategy_of(profile).held_model(profile, model)
+        if self._held is not None:
+            self._held_datas = [mujoco.MjData(self._held) for _ in range(nd)]
+
+    def close(self) -> None:
+        """Shut the rollout pool down."""
+        self._runner.close()
+
+    def _roll(self, model, datas, x0, ctrl, states, sens) -> None:
+        self._runner.rollout([model] * x0.shape[0], datas, x0, ctrl,
+                             control_spec=self.layout.control_spec, skip_checks=True,
+                             nstep=ctrl.shape[1], state=states, sensordata=sens)
+
+    def step(self, states: np.ndarray, ctrl: np.ndarray, out_states: np.ndarray,
+             out_sensors: np.ndarray) -> None:
+        """Roll ``states`` (N, nstate) under ``ctrl`` (N, nstep, ncontrol) into
+        ``out_states`` (N, nstep, nstate) and ``out_sensors`` (N, nstep, nsensor)."""
+        nstep = ctrl.shape[1]
+        if self._held is None:
+            self._roll(self.model, self._datas, states, ctrl, out_states, out_sensors)
+            return
+        lay, dt = self.layout, self.model.opt.timestep
+        times = states[:, 0][:, None] + dt * np.arange(nstep)
+        held = np.count_nonzero(hold.holds(self.profile, times), axis=1)  # held steps first
+        for h in np.unique(held):
+            rows = np.flatnonzero(held == h)
+            x0 = states[rows]
+            st = np.empty((len(rows), nstep, lay.nstate))
+            se = np.empty((len(rows), nstep, self.model.nsensordata))
+            if h > 0:
+                hst = np.empty((len(rows), h, hold.HELD_NSTATE))
+                self._roll(self._held, self._held_datas, hold.held_states(x0, lay.state),
+                           np.ascontiguousarray(ctrl[rows, :h]), hst, se[:, :h])
+                st[:, :h] = hold.flight_states(hst, lay.state, lay.nstate)
+                x0 = st[:, h - 1]
+            if h < nstep:
+                self._roll(self.model, self._datas, np.ascontiguousarray(x0),
+                           np.ascontiguousarray(ctrl[rows, h:]), st[:, h:], se[:, h:])
+            out_states[rows], out_sensors[rows] = st, se

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from robolearn import dmp
-from robolearn.throw import DIVERGENCE_PENALTY, RolloutEngine, ThrowEnv, get_profile
+from robolearn.throw import DIVERGENCE_PENALTY, RolloutEngine, ThrowEnv, get_profile, hold
 
 
 @pytest.fixture(scope="module")
@@ -29,9 +29,9 @@ def test_packed_equals_single(engine, copies):
     thetas = rng.normal(scale=300, size=(31, 10))  # not a multiple of the copies: padding
     traj = dmp.trajectories(thetas, engine.profile.dmp)
     with engine.lock:
-        one = engine._course(traj.q, traj.qd, copies=1)
+        one = engine.simulate(traj.q, traj.qd, copies=1)
         single = [(s.copy(), e.copy()) for s, e in one.segments()]
-        packed = engine._course(traj.q, traj.qd, copies=copies)
+        packed = engine.simulate(traj.q, traj.qd, copies=copies)
         for (s1, e1), (s2, e2) in zip(single, packed.segments(), strict=True):
             np.testing.assert_array_equal(s1, s2)
             np.testing.assert_array_equal(e1, e2)
@@ -96,7 +96,7 @@ def test_hold_segment_without_ball_bodies_is_bitwise_the_same_arm(engine):
         u = pk.pack_references(traj.q[:, :51], traj.qd[:, :51])
         st = np.empty((pk.rows(16), 51, pk.nstate))
         se = np.empty((pk.rows(16), 51, pk.model.nsensordata))
-        engine._roll(pk.model, 16, x0, u, st, se, mujoco.mjtState.mjSTATE_CTRL.value)
+        engine.roll(pk.model, 16, x0, u, st, se, mujoco.mjtState.mjSTATE_CTRL.value)
         outs.append(pk.unpack(st, se, 16))
     (s_ball, e_ball), (s_arm, e_arm) = outs
     arm = [0, 1, 2, 5, 6]
@@ -107,7 +107,7 @@ def test_hold_segment_without_ball_bodies_is_bitwise_the_same_arm(engine):
 # ------------------------------------------------------------------ physical profile
 @pytest.mark.parametrize("options", [{}, {"torque_limit": 20.0}, {"ground": True}])
 def test_packed_physical_equals_single_bitwise(options):
-    """Welds, islands and balls per copy: a packed physical throw is its single-model self."""
+    """Held, arm and ball models packed: a packed physical throw is its single-model self."""
     eng = RolloutEngine(get_profile("physical", **options), 2)
     try:
         thetas = np.random.default_rng(7).normal(scale=300, size=(19, 10))  # padding: 19
@@ -121,34 +121,37 @@ def _assert_packed_is_single(eng, thetas, copies):
     single-model ones, bit for bit."""
     traj = dmp.trajectories(thetas, eng.profile.dmp)
     with eng.lock:
-        one = eng._physical(traj.q, traj.qd, copies=1)
+        one = eng.simulate(traj.q, traj.qd, copies=1)
         (s1, e1), = [(s.copy(), e.copy()) for s, e in one.segments()]
         for k in copies:
-            packed = eng._physical(traj.q, traj.qd, copies=k)
+            packed = eng.simulate(traj.q, traj.qd, copies=k)
             (s2, e2), = packed.segments()
             np.testing.assert_array_equal(s1, s2)
             np.testing.assert_array_equal(e1, e2)
             for name in ("torque_sq", "ball", "diverged"):
                 np.testing.assert_array_equal(getattr(one, name), getattr(packed, name))
+    return s1
 
 
 @pytest.mark.parametrize("release_time", [0.0, 0.505, 0.5, 2.0])
 def test_packed_physical_segments_equal_single_bitwise(release_time):
-    """Held segment welded, flight without welds (split anywhere, even inside a control
-    step), or one segment when nothing is held or nothing released: the single model's bits."""
+    """Held steps on the held model, the flight on the arm and ball models (split anywhere,
+    even inside a control step), or only one of the two: the single models' bits."""
     prof = get_profile("physical", release_time=release_time)
     eng = RolloutEngine(prof, 2)
     try:
-        held = int(eng.eq.sum())
-        segs = eng._physical_segments(4)
-        if 0 < held < eng.n_phys:
-            assert [(a, b, pk.has_weld) for a, b, pk in segs] == [
-                (0, held, True), (held, eng.n_phys, False)]
-            assert segs[1][2].model.neq == 0 and segs[1][2].nstate == segs[0][2].nstate
-        else:
-            assert len(segs) == 1 and segs[0][2].has_weld == (held > 0)
-        _assert_packed_is_single(eng, np.random.default_rng(11).normal(scale=300, size=(9, 10)),
-                                 (4,))
+        held, n = hold.held_steps(prof), eng.n_phys
+        assert held == min(n, int(np.ceil(release_time / 0.002 - 1e-6)))
+        expect = ([(0, held, "held")] if held else []) + (
+            [(held, n, "arm"), (held, n, "ball")] if held < n else [])
+        assert eng.strategy.segments(eng) == expect
+        states = _assert_packed_is_single(
+            eng, np.random.default_rng(11).normal(scale=300, size=(9, 10)), (4,))
+        cols = eng.layout.state
+        tip = hold.flight_states(hold.held_states(states, cols), cols, eng.layout.nstate)
+        np.testing.assert_array_equal(states[:, :held], tip[:, :held])  # held: on the tip
+        if 0 < held < n:  # released: the flight starts at the tip, then leaves it
+            assert np.abs(states[:, held:, cols.ball_q] - tip[:, held:, cols.ball_q]).max() > 0.1
     finally:
         eng.close()
 
@@ -157,14 +160,16 @@ def test_packed_physical_references_of_a_segment_are_a_slice_of_the_whole():
     prof = get_profile("physical")
     eng = RolloutEngine(prof, 0)
     q, qd = np.random.default_rng(5).normal(size=(2, 7, prof.n_control_steps, 2))
-    welded, flying = eng.pack(3), eng.pack(3, weld=False)
-    whole = welded.pack_references(q, qd, eng.eq)
+    held, arm, ball = (eng.pack(3, part=p) for p in ("held", "arm", "ball"))
+    sub = prof.n_substeps
+    whole = held.pack_references(q, qd, sub)
     for cut in (250, 253):  # on and inside a control step
-        np.testing.assert_array_equal(
-            welded.pack_references(q, qd, eng.eq, steps=slice(0, cut)), whole[:, :cut])
-        tail = flying.pack_references(q, qd, eng.eq, steps=slice(cut, None))
-        assert tail.shape == (3, eng.n_phys - cut, flying.model.nu)
-        np.testing.assert_array_equal(tail, whole[:, cut:, : flying.model.nu])
+        np.testing.assert_array_equal(held.pack_references(q, qd, sub, steps=slice(0, cut)),
+                                      whole[:, :cut])
+        np.testing.assert_array_equal(arm.pack_references(q, qd, sub, steps=slice(cut, None)),
+                                      whole[:, cut:])
+        assert ball.pack_references(q, qd, sub, steps=slice(cut, None)).shape == (
+            3, eng.n_phys - cut, 0)
     eng.close()
 
 
@@ -173,25 +178,32 @@ def test_packed_physical_model_layout():
     eng = RolloutEngine(prof, 2)
     assert eng.copies(7) == 7 and eng.copies(25) == 13  # two rows, one per thread, no padding
     assert eng.copies(250) == 32 and eng.copies(1000) == 32
-    pack = eng.pack(3)
-    m = pack.model
-    assert (m.nq, m.nv, m.nu, m.neq, m.nsensordata) == (27, 24, 12, 3, 6)
-    assert [m.geom(i).name for i in range(m.ngeom)].count("ground") == 1  # one world
-    balls = [m.geom(p + "ball").id for p in ("", "c1_", "c2_")]
-    assert (m.geom_conaffinity[balls] == 0).all()  # balls never collide with each other
-    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART
-    assert m.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
+    held, arm, ball = (eng.pack(3, part=p) for p in ("held", "arm", "ball"))
+    for pk, sizes in ((held, (6, 6, 12, 0, 6, 1 + 3 * 3)), (arm, (6, 6, 12, 0, 6, 1 + 3 * 2)),
+                      (ball, (21, 18, 0, 0, 0, 1 + 3))):
+        m = pk.model
+        assert (m.nq, m.nv, m.nu, m.neq, m.nsensordata, m.nbody) == sizes
+        assert [m.geom(i).name for i in range(m.ngeom)].count("ground") == 1  # one world
+        assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART
+        assert m.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
+    assert held.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    assert held.model.body_parentid[held.model.body("c1_ball").id] == held.model.body("c1_link2").id
+    balls = [ball.model.geom(p + "ball").id for p in ("", "c1_", "c2_")]
+    assert (ball.model.geom_conaffinity[balls] == 0).all()  # balls never collide with each other
+    assert ball.model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER  # no contact: see hold
     rng = np.random.default_rng(3)
-    states = rng.normal(size=(7, 1 + 9 + 8))
+    states = rng.normal(size=(7, 1 + 2 + 2))
     states[:, 0] = 0.25
-    packed = pack.pack_state(states)
-    sens = rng.normal(size=(3, 1, m.nsensordata))
-    st, se = pack.unpack(packed[:, None], sens, 7)
+    packed = held.pack_state(states)
+    sens = rng.normal(size=(3, 1, held.model.nsensordata))
+    st, se = held.unpack(packed[:, None], sens, 7)
     np.testing.assert_array_equal(st[:, 0], states)
+    np.testing.assert_array_equal(held.last_states(packed[:, None], 7), states)
     np.testing.assert_array_equal(se[:, 0], sens.reshape(9, 2)[:7])
     q, qd = rng.normal(size=(2, 7, prof.n_control_steps, 2))
-    np.testing.assert_array_equal(pack.pack_references(q, qd, eng.eq),
-                                  pack.pack_controls(eng.controls(q, qd)))
+    np.testing.assert_array_equal(held.pack_references(q, qd, prof.n_substeps),
+                                  held.pack_controls(eng.controls(q, qd)))
+    eng.close()
 
 
 def test_a_diverging_physical_throw_leaves_its_row_neighbours_alone():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from robolearn.assets import model_path
-from robolearn.throw import ThrowEnv, get_profile
+from robolearn.throw import ThrowEnv, ee_velocity, get_profile
 
 THETA = np.array([300.0, 100.0, -200.0, 500.0, 200.0, -300.0, 400.0, 100.0, 0.0, -100.0])
 
@@ -17,11 +17,11 @@ def physical() -> ThrowEnv:
     return ThrowEnv("physical")
 
 
-def test_weld_holds_then_releases(physical):
+def test_ball_held_rigidly_then_released(physical):
     r = physical.rollout(THETA)
     assert r.release_index == 50 and not r.diverged
-    held = np.abs(r.ball_pos[:50] - r.ee_pos[:50]).max()
-    assert held < 5e-3  # stiff weld: the ball stays on the tip
+    np.testing.assert_array_equal(r.ball_pos[:51], r.ee_pos[:51])  # part of link 2 until 0.5 s
+    np.testing.assert_allclose(r.ball_vel[:51], ee_velocity(r.q[:51], r.qd[:51]), rtol=0, atol=0)
     assert np.abs(r.ball_pos[-1] - r.ee_pos[-1]).max() > 0.5  # and flies off after 0.5 s
     # Free flight without ground: vertical velocity drops by g per second.
     dvz = np.diff(r.ball_vel[52:, 1]) / 0.01

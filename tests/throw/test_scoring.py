@@ -103,7 +103,11 @@ def test_layout_names_every_address():
         assert lay.arm_q.tolist() == [m.joint("j1").qposadr[0], m.joint("j2").qposadr[0]]
         assert lay.state.arm_q.tolist() == (1 + lay.arm_q).tolist()
         assert lay.state.ball_v.tolist() == (1 + m.nq + lay.ball_v).tolist()
-        assert (lay.weld is None) == (name == "course")
+        assert (lay.ball_free is None) == (name == "course") == (lay.state.ball_pose is None)
+        if name == "physical":
+            free = m.joint("ball")
+            assert lay.state.ball_pose == slice(1 + free.qposadr[0], 8 + free.qposadr[0])
+            assert lay.state.ball_twist == slice(1 + m.nq + free.dofadr[0], 7 + m.nq + free.dofadr[0])
 
 
 THETA0 = "0,0,0,0,0,0,0,0,0,0"
