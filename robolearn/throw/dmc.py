@@ -6,10 +6,12 @@
 >>> ts = env.step([0.0, 0.0])   # one 0.01 s control step
 
 Tasks (``SUITE``): ``throw_offset`` (action: joint-angle offsets on the DMP
-reference, rad) and ``throw_torque`` (action: joint torques, N m). The task
-logic is :class:`robolearn.throw.stepping.ThrowStepper`, shared with the
-Gymnasium ``ThrowStepEnv``; an episode is 99 control steps and ends with a
-discount of 0. Observations: ``position`` (q), ``velocity`` (qd), ``ball_position``,
+reference, rad) and ``throw_torque`` (action: joint torques, N m). As in the suite,
+:class:`Physics` holds named read-outs and no task state, and :class:`ThrowTask`
+computes the observation, reward and termination from the physics. Both run on the
+step engine of the Gymnasium ``ThrowStepEnv`` (:mod:`robolearn.throw.stepping`), so the
+numbers are the same, bit for bit (tested); an episode is 99 control steps and ends with
+a discount of 0. Observations: ``position`` (q), ``velocity`` (qd), ``ball_position``,
 ``ball_velocity`` and ``time``.
 """
 
@@ -24,9 +26,16 @@ import mujoco
 import numpy as np
 
 from robolearn.assets import model_path
-from robolearn.throw.model import configure_model, set_torque_mode
+from robolearn.errors import ParameterError
+from robolearn.throw.model import (
+    FULLPHYSICS,
+    ThrowLayout,
+    configure_model,
+    reset_data,
+    set_torque_mode,
+)
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import ThrowStepper, action_bound_for, check_mode
+from robolearn.throw.stepping import StepEngine, ThrowStepper, action_bound_for, check_mode
 
 
 @contextlib.contextmanager
@@ -65,23 +74,82 @@ SUITE = containers.TaggedTasks()
 
 
 class Physics(dm_mujoco.Physics):
-    """dm_control Physics of the throw: records the joint torque of every physics step."""
+    """dm_control Physics of the throw: named read-outs, stepped by the step engine.
 
-    throw_stepper: ThrowStepper | None = None
-    throw_usq: float = 0.0
+    It holds no task state. :meth:`step` advances the data through
+    :meth:`robolearn.throw.stepping.StepEngine.advance` (the integration of every
+    step-based throw, the profile's hold included) and keeps what those physics steps
+    recorded (:meth:`step_states`, :meth:`step_torques`), as MuJoCo keeps ``sensordata``.
+    Addresses come from :class:`~robolearn.throw.model.ThrowLayout`, looked up by name.
+    """
+
+    engine: StepEngine | None = None
+
+    def attach(self, profile: ThrowProfile) -> Physics:
+        """Set up the step engine of ``profile`` on this (configured) model."""
+        self.engine = StepEngine(profile, self.model.ptr)
+        self._throw_state = np.empty(self.engine.layout.nstate)
+        self._throw_substates = np.empty((0, self.engine.layout.nstate))
+        self._throw_torques = np.empty((0, 2))
+        return self
+
+    @property
+    def layout(self) -> ThrowLayout:
+        """Named addresses of the throw model."""
+        return self.engine.layout
 
     def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps one by one, summing ``||u||^2`` of each."""
-        model, data = self.model.ptr, self.data.ptr
-        for _ in range(nstep):
-            if self.throw_stepper is not None:  # held or free (the physical profile's hold)
-                self.throw_usq += self.throw_stepper.physics_step(model, data)
-            else:
-                mujoco.mj_step(model, data)
+        """Advance ``nstep`` physics steps under the current controls (one native call)."""
+        if self.engine is None:
+            raise ParameterError("physics", "no step engine: build it with Physics.attach")
+        sub, torques = self.engine.advance(self.full_state()[None], self.data.ctrl[None], nstep)
+        self._throw_substates, self._throw_torques = sub[0].copy(), torques[0].copy()
+        self.set_full_state(sub[0, -1])
+
+    def full_state(self) -> np.ndarray:
+        """The full-physics state ``[time, qpos, qvel, ...]`` (a copy)."""
+        mujoco.mj_getState(self.model.ptr, self.data.ptr, self._throw_state, FULLPHYSICS)
+        return self._throw_state.copy()
+
+    def set_full_state(self, state: np.ndarray) -> None:
+        """Load a full-physics state (body poses updated for rendering)."""
+        mujoco.mj_setState(self.model.ptr, self.data.ptr, np.asarray(state, dtype=float),
+                           FULLPHYSICS)
+        mujoco.mj_kinematics(self.model.ptr, self.data.ptr)
+
+    def arm_angles(self) -> np.ndarray:
+        """Joint angles q1, q2 (rad)."""
+        return self.data.qpos[self.layout.arm_q].copy()
+
+    def arm_velocities(self) -> np.ndarray:
+        """Joint rates qd1, qd2 (rad/s)."""
+        return self.data.qvel[self.layout.arm_v].copy()
+
+    def ball_position(self) -> np.ndarray:
+        """The ball body's (x, z) in MuJoCo (m)."""
+        return self.data.qpos[self.layout.ball_q].copy()
+
+    def ball_velocity(self) -> np.ndarray:
+        """The ball body's (vx, vz) in MuJoCo (m/s)."""
+        return self.data.qvel[self.layout.ball_v].copy()
+
+    def step_states(self) -> np.ndarray:
+        """Full-physics states after each physics step of the last :meth:`step`, (n, nstate)."""
+        return self._throw_substates.copy()
+
+    def step_torques(self) -> np.ndarray:
+        """Joint torques u1, u2 of each physics step of the last :meth:`step`, (n, 2) N m."""
+        return self._throw_torques.copy()
 
 
 class ThrowTask(base.Task):
     """Suite-style task: throw the ball at the target in 99 control steps.
+
+    The task's rules are :class:`robolearn.throw.stepping.ThrowStepper`'s, applied to the
+    physics: the controls of an action, the course's hand-over, the reward and the
+    termination of a step (from the physics' states and torques of that step), and the
+    observation. The control step reached is the physics time over the control period;
+    the task keeps no episode state.
 
     Parameters
     ----------
@@ -100,52 +168,61 @@ class ThrowTask(base.Task):
                  action_bound: float | None = None, random=None) -> None:
         super().__init__(random=random)
         self.profile = profile
-        self.mode = mode
+        self.mode = check_mode(mode)
         self.base_theta = base_theta
         self.action_bound = action_bound_for(mode, action_bound)
-        self.stepper: ThrowStepper | None = None
-        self._reward = 0.0
-        self._done = False
+        self._rules: ThrowStepper | None = None
+
+    def rules(self, physics: Physics) -> ThrowStepper:
+        """The stepper whose rules this task applies (on ``physics``'s engine)."""
+        if self._rules is None:
+            self._rules = ThrowStepper(self.profile, physics.model.ptr, mode=self.mode,
+                                       base_theta=self.base_theta, engine=physics.engine)
+        return self._rules
+
+    def steps_done(self, physics: Physics) -> np.ndarray:
+        """Control steps completed, from the physics time, shape (1,)."""
+        return np.array([round(physics.data.time / self.profile.control_dt)])
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         b = self.action_bound
         return specs.BoundedArray((2,), np.float64, np.full(2, -b), np.full(2, b), name="action")
 
     def initialize_episode(self, physics: Physics) -> None:
-        if self.stepper is None:
-            self.stepper = ThrowStepper(
-                self.profile, physics.model.ptr, mode=self.mode, base_theta=self.base_theta
-            )
-        self.stepper.reset(physics.model.ptr, physics.data.ptr)
-        physics.throw_stepper = self.stepper
-        physics.throw_usq = 0.0
-        self._reward = 0.0
-        self._done = False
+        reset_data(physics.model.ptr, physics.data.ptr, self.profile, physics.layout)
 
     def before_step(self, action, physics: Physics) -> None:
-        physics.throw_usq = 0.0
-        self.stepper.before(physics.data.ptr, np.asarray(action, dtype=float))
+        action = np.asarray(action, dtype=float).reshape(1, 2)
+        physics.data.ctrl[:] = self.rules(physics).controls(self.steps_done(physics), action)[0]
 
     def after_step(self, physics: Physics) -> None:
-        self._reward, self._done = self.stepper.after(
-            physics.model.ptr, physics.data.ptr, physics.throw_usq
-        )
+        i = self.steps_done(physics) - 1
+        state = physics.full_state()[None]
+        final = self.rules(physics).finish(i, state)
+        if final is not state:
+            physics.set_full_state(final[0])
+
+    def _outcome(self, physics: Physics):
+        return self.rules(physics).reward(self.steps_done(physics), physics.step_states()[None],
+                                          physics.step_torques()[None],
+                                          physics.full_state()[None])
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        obs = self.stepper.observation(physics.data.ptr)
+        steps = self.steps_done(physics)
+        pos, vel = self.rules(physics).ball(physics.full_state()[None], steps)
         return collections.OrderedDict(
-            position=obs[0:2].copy(),
-            velocity=obs[2:4].copy(),
-            ball_position=obs[4:6].copy(),
-            ball_velocity=obs[6:8].copy(),
-            time=obs[8:9].copy(),
+            position=physics.arm_angles(),
+            velocity=physics.arm_velocities(),
+            ball_position=pos[0],
+            ball_velocity=vel[0],
+            time=steps * self.profile.control_dt,
         )
 
     def get_reward(self, physics: Physics) -> float:
-        return float(self._reward)
+        return float(self._outcome(physics).reward[0])
 
     def get_termination(self, physics: Physics) -> float | None:
-        return 0.0 if self._done else None
+        return 0.0 if self._outcome(physics).done[0] else None
 
 
 def _physics(profile: ThrowProfile, mode: str) -> Physics:
@@ -153,15 +230,13 @@ def _physics(profile: ThrowProfile, mode: str) -> Physics:
     configure_model(physics.model.ptr, profile)
     if mode == "torque":
         set_torque_mode(physics.model.ptr)
-    return physics
+    return physics.attach(profile)
 
 
 def load(task_name: str = "throw_offset", profile: str | ThrowProfile = "course",
          base_theta=None, action_bound: float | None = None,
          environment_kwargs: dict | None = None) -> control.Environment:
     """Build a task of :data:`SUITE` (``"throw_offset"`` or ``"throw_torque"``)."""
-    from robolearn.errors import ParameterError
-
     if task_name not in SUITE:
         raise ParameterError("task_name", f"unknown task {task_name!r} (choose from "
                              f"{', '.join(SUITE)})")

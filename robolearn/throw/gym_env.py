@@ -20,9 +20,10 @@ Vector forms (``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_en
     N one-step episodes per ``step`` in ONE batched rollout (the engine of
     :class:`robolearn.throw.ThrowEnv`); same-step autoreset (every step is a whole episode).
 ``ThrowStepVectorEnv``
-    N step-based episodes whose ``N`` ``MjData`` advance together in native code
-    (:func:`mujoco.rollout` of one control step from the current states; no Python loop
-    over the environments); next-step autoreset, like Gymnasium's own vector envs.
+    N step-based episodes advanced together in native code by the same
+    :class:`~robolearn.throw.stepping.ThrowStepper` as ``ThrowStepEnv`` (one
+    :func:`mujoco.rollout` call per control step; no Python loop over the environments);
+    next-step autoreset, like Gymnasium's own vector envs.
 
 The ids ``robolearn/ThrowEpisodic-v0`` and ``robolearn/ThrowStep-v0`` are registered on
 ``import robolearn`` (string entry points, nothing imported until ``make``). Every env
@@ -48,20 +49,13 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from robolearn import dmp, validate
+from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.mjwarn import captured_warnings
-from robolearn.throw import scoring
 from robolearn.throw.env import ThrowEnv
-from robolearn.throw.kinematics import ee_velocity, forward_kinematics, release_ball
-from robolearn.throw.model import (
-    ThrowLayout,
-    build_model,
-    initial_state,
-    set_torque_mode,
-)
+from robolearn.throw.kinematics import forward_kinematics
+from robolearn.throw.model import FULLPHYSICS, build_model, set_torque_mode
 from robolearn.throw.profiles import ThrowProfile, get_profile
-from robolearn.throw.stepping import StepRollout, ThrowStepper, action_bound_for, check_mode
+from robolearn.throw.stepping import ThrowStepper, action_bound_for, check_mode
 
 __all__ = ["THETA_BOUND", "ThrowEpisodicEnv", "ThrowEpisodicVectorEnv", "ThrowStepEnv",
            "ThrowStepVectorEnv"]
@@ -232,7 +226,65 @@ class ThrowEpisodicVectorEnv(_Episodic, VectorEnv):
         self.sim.close()
 
 
-class ThrowStepEnv(gym.Env):
+def _render_states(renderer, model: mujoco.MjModel, data: mujoco.MjData, states: np.ndarray,
+                   balls: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Frames of full-physics ``states``, the ball drawn at ``balls`` (x, z)."""
+    from robolearn.throw.render import render_frame
+
+    frames = []
+    for state, ball in zip(states, balls, strict=True):
+        mujoco.mj_setState(model, data, state, FULLPHYSICS)
+        mujoco.mj_forward(model, data)
+        frames.append(render_frame(renderer, model, data, ball=ball))
+    return tuple(frames)
+
+
+class _Stepped:
+    """What the single and the vector step env share: model, stepper, spaces, rendering."""
+
+    def _setup(self, num_envs, profile, mode, base_theta, action_bound, normalize_actions,
+               render_mode, nthread) -> None:
+        check_mode(mode)
+        self.render_mode = _render_mode(render_mode)
+        self.profile = get_profile(profile)
+        self.mode = mode
+        self.model = build_model(self.profile)
+        if mode == "torque":
+            set_torque_mode(self.model)
+        self.stepper = ThrowStepper(self.profile, self.model, mode=mode, base_theta=base_theta,
+                                    num_envs=num_envs, nthread=nthread)
+        self.action_bound = action_bound_for(mode, action_bound)
+        self.normalize_actions = bool(normalize_actions)
+        self.single_action = _action_box(self.action_bound, 2, self.normalize_actions)
+        self.single_observation = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float64)
+        self._renderer = None
+        self._render_data = None
+
+    def _actions(self, actions) -> np.ndarray:
+        a = np.asarray(actions, dtype=float).reshape(self.stepper.num_envs, 2)
+        _check_action(self.single_action, a, self.action_bound)
+        return a * self.action_bound if self.normalize_actions else a
+
+    def _frames(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from robolearn.throw.render import make_renderer
+
+        if self._renderer is None:
+            self._renderer = make_renderer(self.model, 240, 320)
+            self._render_data = mujoco.MjData(self.model)
+        balls = self.stepper.own_observation()[:, 4:6]
+        return _render_states(self._renderer, self.model, self._render_data,
+                              self.stepper.states, balls)
+
+    def _close(self) -> None:
+        self.stepper.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class ThrowStepEnv(_Stepped, gym.Env):
     """The throw as 99 control steps (step-based exploration).
 
     Parameters
@@ -262,71 +314,49 @@ class ThrowStepEnv(gym.Env):
         render_mode: str | None = None,
         normalize_actions: bool = False,
     ) -> None:
-        self.profile = get_profile(profile)
-        self.model = build_model(self.profile)
-        if mode == "torque":
-            set_torque_mode(self.model)
-        self.data = mujoco.MjData(self.model)
-        self.stepper = ThrowStepper(self.profile, self.model, mode=mode, base_theta=base_theta)
-        self.action_bound = action_bound_for(mode, action_bound)
-        self.normalize_actions = bool(normalize_actions)
-        self.render_mode = _render_mode(render_mode)
-        self.action_space = _action_box(self.action_bound, 2, self.normalize_actions)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float64)
-        self._renderer = None
+        self._setup(1, profile, mode, base_theta, action_bound, normalize_actions,
+                    render_mode, nthread=0)
+        self.action_space = self.single_action
+        self.observation_space = self.single_observation
         self._done = True
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self.stepper.reset(self.model, self.data)
+        self.stepper.reset()
         self._done = False
-        return self.stepper.observation(self.data), {}
+        return self.stepper.own_observation()[0], {}
 
     def step(self, action):
         if self._done:
             raise ParameterError("step", "episode is over; call reset() first")
-        action = np.asarray(action, dtype=float).reshape(2)
-        _check_action(self.action_space, action, self.action_bound)
-        if self.normalize_actions:
-            action = action * self.action_bound
-        action = np.clip(action, -1e9, 1e9)  # beyond MuJoCo's control range; |u| > 1e8 diverges
-        with captured_warnings():
-            reward, done = self.stepper.control_step(self.model, self.data, action)
-        self._done = done
-        obs = np.nan_to_num(self.stepper.observation(self.data), nan=0.0, posinf=0, neginf=0)
+        out = self.stepper.step(self._actions(action))
+        self._done = bool(out.done[0])
         info = {
-            "u": self.stepper.last_u.copy(),
-            "torque_cost": self.stepper.torque_cost,
-            "distance_cost": self.stepper.distance_cost,
-            "diverged": self.stepper.diverged,
+            "u": out.u[0].copy(),
+            "torque_cost": float(self.stepper.torque_cost[0]),
+            "distance_cost": float(self.stepper.distance_cost[0]),
+            "diverged": bool(self.stepper.diverged[0]),
         }
-        return obs, float(reward), bool(done), False, info
+        return self.stepper.own_observation()[0], float(out.reward[0]), self._done, False, info
 
     def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        from robolearn.throw.render import make_renderer, render_frame
-
-        if self._renderer is None:
-            self._renderer = make_renderer(self.model, 240, 320)
-        pos, _ = self.stepper.ball(self.data)
-        return render_frame(self._renderer, self.model, self.data, ball=pos)
+        frames = self._frames()
+        return None if frames is None else frames[0]
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._close()
 
 
-class ThrowStepVectorEnv(VectorEnv):
+class ThrowStepVectorEnv(_Stepped, VectorEnv):
     """``num_envs`` step-based throws advanced together in native code.
 
-    Each ``step`` rolls every environment's ``MjData`` one control step (``n_substeps``
-    physics steps) with :func:`mujoco.rollout` from the current full-physics states: one
-    native call, no Python loop over the environments. Rewards, observations, release
-    and divergence follow :class:`ThrowStepEnv` exactly (tested). Next-step autoreset:
-    the step after an environment's last one resets it (reward 0, not terminated).
-    Parameters as :class:`ThrowStepEnv`, plus ``num_envs`` and ``nthread``.
+    The :class:`~robolearn.throw.stepping.ThrowStepper` of :class:`ThrowStepEnv` with
+    ``num_envs`` throws: each ``step`` rolls every environment one control step in one
+    :func:`mujoco.rollout` call (no Python loop over the environments), so rewards,
+    observations, release and divergence are :class:`ThrowStepEnv`'s, bit for bit
+    (tested). Next-step autoreset: the step after an environment's last one resets it
+    (reward 0, not terminated). Parameters as :class:`ThrowStepEnv`, plus ``num_envs``
+    and ``nthread``.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 100,  # noqa: RUF012
@@ -336,143 +366,44 @@ class ThrowStepVectorEnv(VectorEnv):
                  mode: str = "offset", base_theta=None, action_bound: float | None = None,
                  normalize_actions: bool = False, render_mode: str | None = None,
                  nthread: int | None = 0):
-        validate.positive_int("num_envs", num_envs)
-        check_mode(mode)
-        self.render_mode = _render_mode(render_mode)
-        self._renderer = None
         from robolearn.throw._engine import check_nthread
 
-        self.num_envs = int(num_envs)
-        self.profile = p = get_profile(profile)
-        self.mode = mode
-        self.model = build_model(p)
-        if mode == "torque":
-            set_torque_mode(self.model)
-        self.layout = ThrowLayout.of(self.model)
-        ref = ThrowStepper(p, self.model, mode=mode, base_theta=base_theta)  # validates theta
-        traj = dmp.trajectories(ref.base_theta, p.dmp)
-        self._q_des, self._qd_des = traj.q[0], traj.qd[0]
-        self.action_bound = action_bound_for(mode, action_bound)
-        self.normalize_actions = bool(normalize_actions)
-        self.single_action_space = _action_box(self.action_bound, 2, self.normalize_actions)
-        self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float64)
+        self.num_envs = validate.positive_int("num_envs", num_envs)
+        self._setup(self.num_envs, profile, mode, base_theta, action_bound, normalize_actions,
+                    render_mode, nthread=check_nthread(nthread))
+        self.single_action_space = self.single_action
+        self.single_observation_space = self.single_observation
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        nthread = check_nthread(nthread)
-        self._runner = StepRollout(p, self.model, nthread)  # holds and releases included
-        self._initial = initial_state(self.model, p, self.layout)
-        n, k, lay = self.num_envs, p.n_substeps, self.layout
-        self._state = np.tile(self._initial, (n, 1))
-        self._ctrl = np.zeros((n, k, lay.ncontrol))
-        self._out = np.empty((n, k, lay.nstate))
-        self._sens = np.empty((n, k, self.model.nsensordata))
-        self._t = np.zeros(n, dtype=int)
-        self._released = np.zeros(n, dtype=bool)
-        self._reset_next = np.zeros(n, dtype=bool)
-        self._torque = np.zeros(n)
-
-    def _obs(self) -> np.ndarray:
-        p, cols, st = self.profile, self.layout.state, self._state
-        q, qd = st[:, cols.arm_q], st[:, cols.arm_v]
-        pos, vel = st[:, cols.ball_q].copy(), st[:, cols.ball_v].copy()
-        if p.exact_course:
-            held = ~self._released
-            pos[held] = forward_kinematics(q[held])
-            vel[held] = ee_velocity(q[held], qd[held])
-            vel[~held, 1] -= p.gravity * p.control_dt
-        obs = np.concatenate([q, qd, pos, vel, (self._t * p.control_dt)[:, None]], axis=1)
-        return np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-
-    def _reset_rows(self, rows) -> None:
-        self._state[rows] = self._initial
-        self._t[rows] = 0
-        self._released[rows] = False
-        self._torque[rows] = 0.0
+        self._reset_next = np.zeros(self.num_envs, dtype=bool)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         self.action_space.seed(seed)
-        self._reset_rows(slice(None))
+        self.stepper.reset()
         self._reset_next[:] = False
-        return self._obs(), {}
+        return self.stepper.own_observation(), {}
 
     def step(self, actions):
-        p, lay = self.profile, self.layout
-        a = np.asarray(actions, dtype=float).reshape(self.num_envs, 2)
-        _check_action(self.single_action_space, a, self.action_bound)
-        if self.normalize_actions:
-            a = a * self.action_bound
-        a = np.clip(a, -1e9, 1e9)
+        a = self._actions(actions)
         restart = self._reset_next.copy()
         if restart.any():
-            self._reset_rows(restart)
+            self.stepper.reset(restart)
         live = ~restart
-        i = np.minimum(self._t, p.n_control_steps - 1)
-        if self.mode == "offset":
-            self._ctrl[:, :, 0:2] = (self._q_des[i] + a)[:, None]
-            self._ctrl[:, :, 2:4] = self._qd_des[i][:, None]
-        else:
-            self._ctrl[:, :, 0:2] = a[:, None]
-            self._ctrl[:, :, 2:4] = 0.0
-        with captured_warnings():
-            self._runner.step(self._state, self._ctrl, self._out, self._sens)
-        u = self._sens[:, :, lay.torque]
-        with np.errstate(over="ignore", invalid="ignore"):
-            usq = (u * u).reshape(self.num_envs, -1).sum(axis=1)
-        step_torque = scoring.torque_cost(p, usq)
-        new = self._out[:, -1].copy()
-        t_next = self._t + 1
-        if p.exact_course:
-            hand = live & (self._t == p.release_step)
-            if hand.any():
-                new[hand] = release_ball(new[hand], lay.state, p.gravity * self.model.opt.timestep)
-                self._released |= hand
-        else:
-            self._released |= new[:, 0] >= p.release_time - 1e-9
-        # The divergence rule of every throw, on this control step's states and torques.
-        shifted = self._out.copy()
-        shifted[:, :, 0] -= (self._t * p.control_dt)[:, None]
-        bad = scoring.diverged([(shifted, u)], p.control_dt) & live
-        done = live & ((t_next >= p.n_control_steps) | bad)
-        rewards = np.where(live, -step_torque, 0.0)
-        self._torque += np.where(live, step_torque, 0.0)
-        last = done & ~bad
-        dist = np.zeros(self.num_envs)
-        if last.any():
-            dist[last] = scoring.distance_cost(p, new[last][:, lay.state.ball_q])
-            rewards[last] -= dist[last]
-        rewards[bad] = scoring.DIVERGENCE_PENALTY
-        self._state[live] = new[live]
-        self._t[live] = t_next[live]
-        self._reset_next = done
-        info = {"torque_cost": np.where(bad, np.inf, self._torque),
-                "distance_cost": np.where(bad, np.inf, dist), "diverged": bad,
-                "u": u.mean(axis=1)}
-        return self._obs(), rewards, done, np.zeros(self.num_envs, dtype=bool), info
+        out = self.stepper.step(a, live)
+        self._reset_next = out.done
+        info = {"torque_cost": self.stepper.torque_cost.copy(),
+                "distance_cost": np.where(live, out.distance_cost, 0.0),
+                "diverged": out.diverged, "u": out.u}
+        return (self.stepper.own_observation(), out.reward, out.done,
+                np.zeros(self.num_envs, dtype=bool), info)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One frame per environment: its current state, the ball where the task says it is."""
-        if self.render_mode != "rgb_array":
-            return None
-        from robolearn.throw.model import FULLPHYSICS
-        from robolearn.throw.render import make_renderer, render_frame
-
-        if self._renderer is None:
-            self._renderer = make_renderer(self.model, 240, 320)
-            self._render_data = mujoco.MjData(self.model)
-        data, obs = self._render_data, self._obs()
-        frames = []
-        for state, ob in zip(self._state, obs, strict=True):
-            mujoco.mj_setState(self.model, data, state, FULLPHYSICS)
-            mujoco.mj_forward(self.model, data)
-            frames.append(render_frame(self._renderer, self.model, data, ball=ob[4:6]))
-        return tuple(frames)
+        return self._frames()
 
     def close_extras(self, **kwargs) -> None:
-        self._runner.close()
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._close()
 
 
 def _register() -> None:

@@ -1,8 +1,8 @@
 """The physical profile's grasp: the ball is rigidly part of link 2 until the release.
 
 This module is the one implementation of the hold and the release; the batched engine
-(:mod:`robolearn.throw._engine`), the step-based :class:`~robolearn.throw.stepping.
-ThrowStepper` and the vector step env use it.
+(:mod:`robolearn.throw._engine`) and the step engine of the step-based envs
+(:class:`robolearn.throw.stepping.StepEngine`) use it.
 
 - **Held** (physics steps that start before ``release_time``): the ball is a body fixed in
   link 2 at the tip, without a joint (:func:`held_spec`): its mass and inertia are part of
@@ -39,7 +39,6 @@ __all__ = [
     "BALL_NSTATE",
     "HELD_IDLE",
     "HELD_NSTATE",
-    "HeldPhysics",
     "arm_spec",
     "ball_spec",
     "ball_states",
@@ -214,49 +213,3 @@ def flight_states(arm: np.ndarray, columns, nstate: int, ball: np.ndarray | None
     out[..., columns.ball_pose] = ball[..., 1:8]
     out[..., columns.ball_twist] = ball[..., 8:14]
     return out
-
-
-class HeldPhysics:
-    """Held physics steps for one step-based throw on a flight ``(model, data)`` pair.
-
-    :meth:`step` advances ``data`` one physics step: a held step on the held model (its
-    own ``MjData``, loaded from ``data``'s arm state and controls) written back into
-    ``data`` with the ball on the tip (:func:`flight_states`), or a plain ``mj_step`` of
-    ``data`` once released. ``data`` stays the one state of the throw (observations,
-    rendering, the dm_control physics read it) and the flight continues from it.
-
-    Parameters
-    ----------
-    profile : ThrowProfile
-    model : MjModel
-        The configured flight model (its actuator settings carry over, torque mode too).
-    layout : ThrowLayout
-        The layout of ``model``.
-    """
-
-    def __init__(self, profile: ThrowProfile, model: mujoco.MjModel, layout) -> None:
-        self.profile = profile
-        self.model = build_held_model(profile, like=model)
-        self.data = mujoco.MjData(self.model)
-        self._layout = layout
-        self._held = np.empty(HELD_NSTATE)
-        self._flight = np.empty(layout.nstate)
-
-    def step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """One physics step of ``data`` (held or free, by ``data.time``)."""
-        if not holds(self.profile, data.time):
-            mujoco.mj_step(model, data)
-            return
-        lay, h = self._layout, self.data
-        h.time = data.time
-        h.qpos[:] = data.qpos[lay.arm_q]
-        h.qvel[:] = data.qvel[lay.arm_v]
-        h.ctrl[:] = data.ctrl
-        mujoco.mj_step(self.model, h)
-        mujoco.mj_getState(self.model, h, self._held, _FULLPHYSICS)
-        x = flight_states(self._held, lay.state, lay.nstate, out=self._flight)
-        data.time = x[0]
-        data.qpos[:] = x[1 : 1 + model.nq]
-        data.qvel[:] = x[1 + model.nq : 1 + model.nq + model.nv]
-        data.sensordata[:] = h.sensordata  # the sensors of the step taken (rollout's convention)
-        mujoco.mj_kinematics(model, data)  # body poses for rendering

@@ -12,12 +12,12 @@ A strategy owns
   hand-over (:func:`robolearn.throw.kinematics.release_ball`), the flight; the physical
   held steps on the held model, the release (:func:`robolearn.throw.hold.ball_states`), the
   flight on the arm and ball models;
-- **hold and release of a step-based throw** (:class:`robolearn.throw.stepping.
-  ThrowStepper`, :class:`~robolearn.throw.stepping.StepRollout`): which model a physics
-  step runs on, when the ball counts as released and what happens then, how the ball is
-  reported (:meth:`~ProfileStrategy.step_physics`, :meth:`~ProfileStrategy.held_model`,
-  :meth:`~ProfileStrategy.released`, :meth:`~ProfileStrategy.release`,
-  :meth:`~ProfileStrategy.ball`);
+- **hold and release of step-based throws** (:class:`robolearn.throw.stepping.
+  ThrowStepper` and its :class:`~robolearn.throw.stepping.StepEngine`, on batches of
+  states): which model a physics step runs on, when the ball counts as released and what
+  happens to the states then, how the ball is reported
+  (:meth:`~ProfileStrategy.held_model`, :meth:`~ProfileStrategy.released`,
+  :meth:`~ProfileStrategy.release`, :meth:`~ProfileStrategy.ball`);
 - the ball of a recorded rollout (:meth:`~ProfileStrategy.rollout_ball`).
 
 The engine (:class:`robolearn.throw.RolloutEngine`) keeps the resources: thread pools,
@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 from robolearn.throw import hold, scoring
-from robolearn.throw.kinematics import course_ball, forward_kinematics, hand_over, release_ball
+from robolearn.throw.kinematics import course_ball, forward_kinematics, release_ball
 from robolearn.throw.packed import PackedModel, PackedPhysical
 from robolearn.throw.profiles import ThrowProfile
 from robolearn.throw.simulation import Simulation, packed_diverged
@@ -72,29 +72,26 @@ class ProfileStrategy:
         raise NotImplementedError
 
     # ----------------------------------------------------------- step-based throws
-    def step_physics(self, profile: ThrowProfile, model: mujoco.MjModel, layout):
-        """What advances a step-based throw one physics step: None (``mj_step``) or a
-        :class:`robolearn.throw.hold.HeldPhysics`."""
-        return None
-
     def held_model(self, profile: ThrowProfile, model: mujoco.MjModel) -> mujoco.MjModel | None:
-        """The model the held physics steps of a vector step env run on (None: ``model``)."""
+        """The model the held physics steps of a step-based throw run on (None: ``model``)."""
         return None
 
-    def released(self, profile: ThrowProfile, step_index: int, time: float) -> bool:
+    def released(self, profile: ThrowProfile, step_index, time):
         """Whether the ball counts as released after control step ``step_index`` (time
-        ``time`` at its end)."""
+        ``time`` at its end); scalars or arrays."""
         raise NotImplementedError
 
-    def release(self, profile: ThrowProfile, model: mujoco.MjModel, data: mujoco.MjData,
-                layout) -> None:
-        """What happens to ``data`` when the ball is released (once, after :meth:`released`
-        first holds)."""
+    def release(self, profile: ThrowProfile, states: np.ndarray, columns,
+                timestep: float) -> np.ndarray:
+        """What the release does to the full-physics states (B, nstate) of step-based
+        throws (once, when :meth:`released` first holds); returns the states."""
+        return states
 
-    def ball(self, profile: ThrowProfile, data: mujoco.MjData, layout,
-             released: bool) -> tuple[np.ndarray, np.ndarray]:
-        """The step-based throw's ball position and velocity (x, z), as reported."""
-        return data.qpos[layout.ball_q].copy(), data.qvel[layout.ball_v].copy()
+    def ball(self, profile: ThrowProfile, states: np.ndarray, columns,
+             released) -> tuple[np.ndarray, np.ndarray]:
+        """The step-based throws' ball position and velocity (B, 2), as reported, from
+        full-physics states (B, nstate) and their ``released`` flags (B,)."""
+        return states[:, columns.ball_q].copy(), states[:, columns.ball_v].copy()
 
     def rollout_ball(self, profile: ThrowProfile, q, qd, ball, ball_vel, timestep: float):
         """A recorded rollout's ball (100 control points) as reported and the index of its
@@ -162,15 +159,14 @@ class CourseStrategy(ProfileStrategy):
 
 
     def released(self, profile, step_index, time):
-        return step_index >= profile.release_step
+        return np.asarray(step_index) >= profile.release_step
 
-    def release(self, profile, model, data, layout):
-        data.qpos[layout.ball_q], data.qvel[layout.ball_v] = hand_over(
-            data.qpos[layout.arm_q], data.qvel[layout.arm_v], profile.gravity * model.opt.timestep)
+    def release(self, profile, states, columns, timestep):
+        return release_ball(states, columns, profile.gravity * timestep)
 
-    def ball(self, profile, data, layout, released):
-        return course_ball(data.qpos[layout.arm_q], data.qvel[layout.arm_v],
-                           data.qpos[layout.ball_q], data.qvel[layout.ball_v], released,
+    def ball(self, profile, states, columns, released):
+        return course_ball(states[:, columns.arm_q], states[:, columns.arm_v],
+                           states[:, columns.ball_q], states[:, columns.ball_v], released,
                            profile.gravity * profile.control_dt)
 
     def rollout_ball(self, profile, q, qd, ball, ball_vel, timestep):
@@ -277,14 +273,11 @@ class PhysicalStrategy(ProfileStrategy):
         return segs
 
 
-    def step_physics(self, profile, model, layout):
-        return hold.HeldPhysics(profile, model, layout)
-
     def held_model(self, profile, model):
         return hold.build_held_model(profile, like=model)
 
     def released(self, profile, step_index, time):
-        return not hold.holds(profile, time)
+        return ~hold.holds(profile, time)
 
     def rollout_ball(self, profile, q, qd, ball, ball_vel, timestep):
         return ball, ball_vel, int(np.ceil(profile.release_time / profile.control_dt - 1e-9))

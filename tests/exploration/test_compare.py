@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -76,15 +75,14 @@ def test_noisy_batch_matches_per_step_stepper(sb):
     p = sb.profile
     model = build_model(p)
     for i in range(2):
-        data = mujoco.MjData(model)
         stepper = ThrowStepper(p, model, "offset", theta)
-        stepper.reset(model, data)
         total = 0.0
         for t in range(sb.n_steps):
-            r, done = stepper.control_step(model, data, batch.noise[i, t] / p.kp)
+            out = stepper.step(batch.noise[i, t][None] / p.kp)
+            r = out.reward[0]
             assert r == pytest.approx(batch.step_rewards[i, t], rel=1e-9, abs=1e-9)
             total += r
-        assert done
+        assert out.done[0]
         assert total == pytest.approx(batch.rewards[i], rel=1e-10)
 
 

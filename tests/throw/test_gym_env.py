@@ -1,4 +1,4 @@
-"""Gymnasium and dm_control versions of the throw; the step engine against the batched one."""
+"""Gymnasium versions of the throw; the step engine against the batched one."""
 
 from __future__ import annotations
 
@@ -92,45 +92,6 @@ def test_bad_arguments():
         ThrowEpisodicEnv("course", theta_bound=-1.0)
 
 
-def test_dm_control_timesteps():
-    import dm_env
-
-    from robolearn.throw import dmc
-
-    ref = ThrowEnv("course").reward(THETA)
-    env = dmc.load("throw_offset", profile="course", base_theta=THETA)
-    spec = env.action_spec()
-    assert spec.shape == (2,) and spec.maximum[0] == 1.0
-    ts = env.reset()
-    assert isinstance(ts, dm_env.TimeStep) and ts.first()
-    assert set(ts.observation) == {"position", "velocity", "ball_position", "ball_velocity",
-                                   "time"}
-    np.testing.assert_allclose(ts.observation["ball_position"], [0.0, -2.0], atol=1e-12)
-    total, n = 0.0, 0
-    while not ts.last():
-        ts = env.step(np.zeros(2))
-        assert ts.step_type in (dm_env.StepType.MID, dm_env.StepType.LAST)
-        total += ts.reward
-        n += 1
-    assert n == 99 and ts.discount == 0.0
-    assert total == pytest.approx(ref, rel=1e-9)
-    assert env.reset().first()  # a second episode starts cleanly
-
-
-def test_dm_control_physical_torque_task():
-    from robolearn.throw import dmc
-
-    env = dmc.load("throw_torque", profile="physical")
-    ts = env.reset()
-    for _ in range(5):
-        ts = env.step(np.zeros(2))
-    # Gravity compensation holds the arm (the ball's weight sags it only a little).
-    assert np.abs(ts.observation["position"] - [-np.pi, 0.0]).max() < 0.05
-    assert ts.reward < 0.0
-    with pytest.raises(ParameterError, match="task_name"):
-        dmc.load("juggle")
-
-
 def test_registered_on_import_robolearn_without_importing_the_env():
     import subprocess
     import sys
@@ -202,28 +163,38 @@ def test_seeded_make_vec_run_reproduces_itself():
 @pytest.mark.parametrize("profile, mode", [("course", "offset"), ("course", "torque"),
                                            ("physical", "offset"), ("physical", "torque")])
 def test_step_vector_env_equals_single_envs(profile, mode):
-    n = 3
+    n, bound = 3, 1e12  # a wide box: row 1 diverges at step 20 and restarts early
     venv = gym.make_vec("robolearn/ThrowStep-v0", num_envs=n, profile=profile, mode=mode,
-                        base_theta=THETA, vectorization_mode="vector_entry_point")
-    singles = [ThrowStepEnv(profile, mode=mode, base_theta=THETA) for _ in range(n)]
+                        base_theta=THETA, action_bound=bound,
+                        vectorization_mode="vector_entry_point")
+    singles = [ThrowStepEnv(profile, mode=mode, base_theta=THETA, action_bound=bound)
+               for _ in range(n)]
     vobs, _ = venv.reset(seed=0)
     sobs = np.array([e.reset(seed=0)[0] for e in singles])
-    np.testing.assert_allclose(vobs, sobs, atol=1e-12)
+    np.testing.assert_array_equal(vobs, sobs)
     rng = np.random.default_rng(1)
     scale = 0.05 if mode == "offset" else 50.0
-    for _ in range(100):  # 99 steps and the autoreset step
+    diverged = 0
+    for t in range(130):  # 99 steps, the autoreset step and row 1's second episode
         actions = scale * rng.standard_normal((n, 2))
-        vobs, vr, vterm, _, _ = venv.step(actions)
+        if t == 20:
+            actions[1] = 1e9
+        vobs, vr, vterm, _, vinfo = venv.step(actions)
         outs = []
         for e, a in zip(singles, actions, strict=True):
             if e._done:
-                outs.append((e.reset()[0], 0.0, False))
+                outs.append((e.reset()[0], 0.0, False, False, 0.0))
             else:
-                o, r, d, _, _ = e.step(a)
-                outs.append((o, r, d))
-        np.testing.assert_allclose(vobs, np.array([o for o, _, _ in outs]), rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(vr, [r for _, r, _ in outs], rtol=1e-9, atol=1e-9)
-        assert vterm.tolist() == [d for _, _, d in outs]
+                o, r, d, _, info = e.step(a)
+                outs.append((o, r, d, info["diverged"], info["torque_cost"]))
+        # One engine: the vector env is the single env's stepper, bit for bit.
+        np.testing.assert_array_equal(vobs, np.array([o[0] for o in outs]))
+        np.testing.assert_array_equal(vr, [o[1] for o in outs])
+        assert vterm.tolist() == [o[2] for o in outs]
+        assert vinfo["diverged"].tolist() == [o[3] for o in outs]
+        np.testing.assert_array_equal(vinfo["torque_cost"], [o[4] for o in outs])
+        diverged += int(vinfo["diverged"].sum())
+    assert diverged == 1
     venv.close()
 
 

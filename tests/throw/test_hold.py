@@ -11,7 +11,7 @@ from robolearn import dmp
 from robolearn.throw import ThrowEnv, get_profile, hold, reference
 from robolearn.throw.kinematics import jacobian
 from robolearn.throw.model import ThrowLayout, build_model, set_torque_mode
-from robolearn.throw.stepping import StepRollout, ThrowStepper
+from robolearn.throw.stepping import StepEngine, ThrowStepper
 
 THETA = np.array([300.0, 100.0, -200.0, 500.0, 200.0, -300.0, 400.0, 100.0, 0.0, -100.0])
 PHYSICAL = get_profile("physical")
@@ -94,8 +94,9 @@ def test_ball_without_contact_steps_the_same_with_euler_as_with_implicitfast():
 
 @pytest.mark.parametrize("options", [{}, {"ground": True}, {"release_time": 0.505}])
 def test_stepper_and_vector_steps_equal_the_batched_rollout(options):
-    """ThrowStepper (one physics step at a time, the flight on the whole MJCF) and
-    StepRollout (the vector step env's) give ThrowEnv's packed split-model states."""
+    """ThrowStepper (one control step at a time, the flight on the whole MJCF) and its
+    StepEngine (every physics step of a control step in one call) give ThrowEnv's packed
+    split-model states."""
     prof = get_profile("physical", **options)
     env = ThrowEnv(prof, nthread=0)
     theta = 0.5 * THETA
@@ -104,31 +105,29 @@ def test_stepper_and_vector_steps_equal_the_batched_rollout(options):
         traj = dmp.trajectories(theta[None], prof.dmp)
         states, _ = env.engine.simulate(traj.q, traj.qd).concatenated()
     model = build_model(prof)
-    data = mujoco.MjData(model)
     stepper = ThrowStepper(prof, model, base_theta=theta)
-    stepper.reset(model, data)
     total, done = 0.0, False
     rows = []
     while not done:
-        reward, done = stepper.control_step(model, data, np.zeros(2))
-        total += reward
-        rows.append(np.r_[data.time, data.qpos, data.qvel])
+        out = stepper.step(np.zeros((1, 2)))
+        total += out.reward[0]
+        done = out.done[0]
+        rows.append(stepper.states[0].copy())
     k = prof.n_substeps
     np.testing.assert_allclose(np.array(rows), states[0, k - 1 :: k], rtol=1e-12, atol=1e-12)
     assert total == pytest.approx(ref.reward, rel=1e-12)
-    # the vector env's engine, all substeps of a throw in one call per control step
+    # the engine alone, all substeps of a throw in one call per control step
     lay = ThrowLayout.of(model)
-    roll = StepRollout(prof, model, 0)
+    eng = StepEngine(prof, model)
     x = env.initial_state[None].copy()
-    ctrl = np.empty((1, k, lay.ncontrol))
-    out, sens = np.empty((1, k, lay.nstate)), np.empty((1, k, model.nsensordata))
+    ctrl = np.empty((1, model.nu))
     got = []
     for i in range(prof.n_control_steps):
-        ctrl[:, :, 0:2], ctrl[:, :, 2:4] = traj.q[0, i], traj.qd[0, i]
-        roll.step(x, ctrl, out, sens)
-        got.append(out[0].copy())
-        x = out[:, -1].copy()
-    roll.close()
+        ctrl[:, lay.act_pos], ctrl[:, lay.act_vel] = traj.q[0, i], traj.qd[0, i]
+        sub, _ = eng.advance(x, ctrl)
+        got.append(sub[0].copy())
+        x = sub[:, -1].copy()
+    eng.close()
     np.testing.assert_allclose(np.concatenate(got), states[0], rtol=1e-12, atol=1e-12)
     env.close()
 

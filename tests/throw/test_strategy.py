@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 import robolearn.throw as throw_pkg
 from robolearn.throw import RolloutEngine, get_profile
-from robolearn.throw.model import ThrowLayout, build_model, reset_data
+from robolearn.throw.model import ThrowLayout, build_model, initial_state
 from robolearn.throw.packed import PackedModel, PackedPhysical
 from robolearn.throw.strategy import CourseStrategy, PhysicalStrategy, strategy_of
 
@@ -39,15 +38,15 @@ def test_release_rules_and_reported_balls():
     assert p.rollout_ball(physical, q, q, ball, ball, 0.002)[2] == 50
     # the course's hand-over puts the ball on the end effector, one gravity step ahead
     m = build_model(course)
-    d = mujoco.MjData(m)
-    reset_data(m, d, course)
     lay = ThrowLayout.of(m)
-    d.qpos[lay.arm_q], d.qvel[lay.arm_v] = (0.3, -0.2), (1.0, 2.0)
-    c.release(course, m, d, lay)
-    pos, vel = c.ball(course, d, lay, released=True)
-    held_pos, held_vel = c.ball(course, d, lay, released=False)
+    x = initial_state(m, course, lay)[None].copy()
+    x[:, lay.state.arm_q], x[:, lay.state.arm_v] = (0.3, -0.2), (1.0, 2.0)
+    after = c.release(course, x, lay.state, m.opt.timestep)
+    pos, vel = c.ball(course, after, lay.state, np.array([True]))
+    held_pos, held_vel = c.ball(course, x, lay.state, np.array([False]))
     np.testing.assert_allclose(pos, held_pos, atol=1e-15)
     np.testing.assert_allclose(vel, held_vel, atol=1e-15)
+    assert p.release(physical, x, lay.state, 0.002) is x  # the engine's model switch did it
 
 
 def test_profile_branches_live_in_the_strategies():
