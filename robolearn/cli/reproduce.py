@@ -32,6 +32,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def register(subparsers) -> None:
+    from robolearn.throw.profiles import PROFILES
+
     parser = subparser(
         subparsers,
         "reproduce",
@@ -56,7 +58,7 @@ def register(subparsers) -> None:
                              "(default: ./reproduce)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced trials/iterations (under 2 minutes on 2 cores)")
-    parser.add_argument("--profile", choices=("course", "physical", "both"), default="both",
+    parser.add_argument("--profile", choices=(*PROFILES, "both"), default="both",
                         help="throwing-task profile(s) for policy search (default: both, "
                              "reported side by side)")
     parser.add_argument("--course-data", metavar="FILE",

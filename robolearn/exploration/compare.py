@@ -45,12 +45,13 @@ from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.exploration.gradients import episode_gradient, step_gradient
 from robolearn.exploration.step_based import StepBasedThrow
-from robolearn.policy_search.config import PROFILES, check_fields
+from robolearn.policy_search.config import check_fields
 from robolearn.policy_search.optimizers import SearchMethod
 from robolearn.progress import progress
 from robolearn.settings import Settings
 from robolearn.stats import diverged_trials, mean_ci, mean_se
 from robolearn.throw import ThrowEnv
+from robolearn.throw.profiles import PROFILES
 
 __all__ = [
     "METHODS",
@@ -106,7 +107,7 @@ class LearnConfig:
     iterations: int = field(default=100, metadata={"check": "count", "help": "iterations"})
     episodes: int = field(default=25, metadata={"check": "count", "help": "episodes per iteration"})
     seed: int = field(default=0, metadata={"check": "seed", "help": "seed"})
-    profile: str = field(default="course", metadata={"check": "choice", "choices": PROFILES,
+    profile: str = field(default="course", metadata={"check": "choice", "choices": tuple(PROFILES),
                                                      "help": "throw profile"})
     mu0: tuple[float, ...] = field(default=(0.0,) * 10)
 

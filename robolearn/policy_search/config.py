@@ -30,8 +30,7 @@ from typing import Any
 from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.policy_search.gradients import BASELINES
-
-PROFILES: tuple[str, ...] = ("course", "physical")
+from robolearn.throw.profiles import PROFILES
 
 
 def _f(default: Any, help: str, **meta: Any) -> Any:
@@ -200,7 +199,7 @@ class RunConfig:
                     check="finite", cli=True)
     sigma0: float = _f(10.0, "initial sigma of the search distribution", check="positive",
                        cli=True)
-    profile: str = _f("course", "throw profile", check="choice", choices=PROFILES, cli=True)
+    profile: str = _f("course", "throw profile", check="choice", choices=tuple(PROFILES), cli=True)
     seed: int = _f(0, "run seed (trial i uses SeedSequence(seed).spawn(trials)[i])",
                    check="seed", cli=True)
     divergence_factor: float = _f(

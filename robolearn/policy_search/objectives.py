@@ -24,9 +24,9 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from robolearn.errors import ParameterError
-from robolearn.policy_search.config import PROFILES
+from robolearn.throw.profiles import PROFILES
 
-__all__ = ["PROFILES", "CallableObjective", "Objective", "Quadratic", "ThrowObjective",
+__all__ = ["CallableObjective", "Objective", "Quadratic", "ThrowObjective",
            "as_objective", "from_spec"]
 
 
@@ -103,7 +103,8 @@ class ThrowObjective:
 
     def __init__(self, profile: str) -> None:
         if profile not in PROFILES:
-            raise ParameterError("profile", f"unknown profile {profile!r}; choose one of {PROFILES}")
+            raise ParameterError("profile", f"unknown profile {profile!r}; choose one of "
+                                 f"{', '.join(PROFILES)}")
         from robolearn.throw import ThrowEnv
 
         self.profile = profile

@@ -69,7 +69,8 @@ def test_documented_values():
     assert set(C.hyper_names()) == set(C.method_fields())
     from robolearn.throw.profiles import PROFILES
 
-    assert tuple(PROFILES) == C.PROFILES
+    profile = next(f for f in C.run_fields() if f.name == "profile")
+    assert profile.metadata["choices"] == tuple(PROFILES) == ("course", "physical")
 
 
 def test_every_search_option_has_help():
