@@ -67,7 +67,7 @@ def test_sticking_samples_are_dropped_and_coulomb_is_exact_on_the_rest():
 
 
 def test_noise_free_recovery_with_the_files_frictionloss():
-    from robolearn.identification.identify import identify
+    from robolearn.identification import identify
 
     xml = chain_xml(3, mass=1.0, length=0.3, joint=FRICTION.format(fc=0.3))
     ds = simulate(spec_of(xml), SimulationConfig(3000, seed=0))

@@ -96,7 +96,7 @@ def test_poor_excitation_needs_both_conditioning_and_weak_parameters(cond):
 
 
 def _identify(model, ds):
-    from robolearn.identification.identify import identify
+    from robolearn.identification import identify
 
     return identify(model, ds, holdout=0.3).summary
 
