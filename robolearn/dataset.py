@@ -45,8 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robolearn.errors import DataFormatError, ParameterError
-from robolearn.io import atomic_write_bytes, to_jsonable
+from robolearn.errors import DataFormatError, MissingFileError, ParameterError
+from robolearn.io import atomic_write_bytes, input_path, to_jsonable
 
 FORMATS = ("course", "csv", "npz")
 GROUPS = ("q", "dq", "ddq", "u")
@@ -60,6 +60,9 @@ COURSE_UNITS = ("m", "rad", "m")
 #: Largest magnitude accepted in a data file. Joint signals of real robots in SI units
 #: stay far below it; beyond it, products in a regressor overflow float64.
 MAX_ABS = 1e12
+#: Highest sample rate accepted (Hz): a MuJoCo step of a microsecond; data recorded
+#: faster has no robot behind it.
+MAX_RATE = 1e6
 #: Largest data file read (bytes); beyond it a file is refused before reading.
 MAX_FILE_BYTES = 2**30
 #: Default fraction of samples in the training part of :meth:`TorqueDataset.split`.
@@ -171,8 +174,9 @@ class TorqueDataset:
             raise DataFormatError(src, f"unknown joint units {bad} (use m, rad or '')")
         if self.rate is not None:
             rate = float(self.rate)
-            if not math.isfinite(rate) or rate <= 0:
-                raise DataFormatError(src, f"rate must be a positive finite number of Hz, got {rate}")
+            if not math.isfinite(rate) or rate <= 0 or rate > MAX_RATE:
+                raise DataFormatError(src, f"rate must be a positive finite number of Hz, at most "
+                                      f"{MAX_RATE:g}, got {rate}")
             object.__setattr__(self, "rate", rate)
         object.__setattr__(self, "joint_names", names)
         object.__setattr__(self, "units", units)
@@ -308,7 +312,7 @@ def _check_file(path: Path, max_bytes: int) -> None:
     try:
         st = path.stat()
     except FileNotFoundError:
-        raise FileNotFoundError(2, "No such file or directory", str(path)) from None
+        raise MissingFileError(path) from None
     except OSError as exc:
         raise DataFormatError(path, f"cannot read it ({exc.strerror or exc})") from None
     if stat.S_ISDIR(st.st_mode):
@@ -703,7 +707,7 @@ def load_dataset(
     FileNotFoundError
         When ``path`` does not exist.
     """
-    path = Path(path)
+    path = input_path(path, "path", must_exist=False)  # a wrong type is also a TypeError
     fmt = _resolve_format(path, fmt)
     if n_joints is not None and n_joints < 1:
         raise DataFormatError(path, f"n_joints must be >= 1, got {n_joints}")
@@ -723,6 +727,20 @@ def _header_line(ds: TorqueDataset, *, names: bool) -> str:
     meta["rate"] = ds.rate
     meta["metadata"] = to_jsonable(dict(ds.metadata))
     return _META_TAG + json.dumps(meta, sort_keys=True) + "\n"
+
+
+def check_readable(ds: TorqueDataset, path: str | Path) -> None:
+    """Refuse to write what :func:`load_dataset` would refuse: non-finite or absurd values.
+
+    Raises :class:`DataFormatError` naming ``path`` and the first bad channel and sample.
+    """
+    names = ds.channel_names()
+    rows = ds.rows() if ds.constraint_force is None else np.vstack([ds.rows(), ds.constraint_force.T])
+    try:
+        _check_values(Path(path), rows, lambda i, j: (f" in {names[i]}, sample {j + 1}", {}))
+    except DataFormatError as exc:
+        raise DataFormatError(path, f"not written: {str(exc).split(': ', 1)[1]}; the data readers "
+                              f"refuse it (values are bounded by {MAX_ABS:g})") from None
 
 
 def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
@@ -768,5 +786,6 @@ def save_dataset(ds: TorqueDataset, path: str | Path, fmt: str | None = None) ->
     """Write ``ds`` to ``path`` (atomically) in ``fmt`` or the suffix's format."""
     path = Path(path)
     fmt = output_format(path, fmt)
+    check_readable(ds, path)
     atomic_write_bytes(path, dataset_bytes(ds, fmt))
     return path

@@ -2,7 +2,9 @@
 
 Every error raised on bad user input derives from :class:`RobolearnError`
 (itself a ``ValueError``), so the CLI can turn it into one ``error: ...`` line
-and exit status 2, while library users can catch one type.
+and exit status 2, while library users can catch one type. Each class also
+subclasses the built-in a Python user would catch: :class:`MissingFileError` is a
+``FileNotFoundError``, :class:`ArgumentTypeError` a ``TypeError``.
 """
 
 from __future__ import annotations
@@ -56,3 +58,20 @@ class NotFittedError(RobolearnError, AttributeError):
 
     The estimators raise a subclass that is also scikit-learn's ``NotFittedError``.
     """
+
+
+class MissingFileError(DataFormatError, FileNotFoundError):
+    """An input file that does not exist (also a ``FileNotFoundError``)."""
+
+    def __init__(self, path: object, message: str = "file not found") -> None:
+        DataFormatError.__init__(self, path, message)
+        self.filename = str(path)
+        self.errno = 2  # ENOENT
+        self.strerror = message
+
+    def __str__(self) -> str:  # ValueError's message, not OSError's "[Errno 2] ..."
+        return str(self.args[0])
+
+
+class ArgumentTypeError(ParameterError, TypeError):
+    """An argument of the wrong type (also a ``TypeError``); the message names it."""

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from robolearn.errors import ParameterError, RobolearnError
+from robolearn.errors import ArgumentTypeError, MissingFileError, ParameterError, RobolearnError
 
 
 def _user_path(path: str | os.PathLike, arg: str) -> Path:
@@ -37,6 +37,44 @@ def _check_ancestors(path: Path, arg: str, shown: str) -> None:
             return
 
 
+def input_path(path: object, arg: str = "path", *, must_exist: bool = True) -> Path:
+    """``path`` as a :class:`~pathlib.Path` to an existing file or folder, checked first.
+
+    Raises :class:`~robolearn.errors.ArgumentTypeError` (a ``TypeError``) for what is not
+    a path, :class:`~robolearn.errors.ParameterError` for an empty one or a symbolic-link
+    loop, and :class:`~robolearn.errors.MissingFileError` (a ``FileNotFoundError``) when
+    nothing is there (unless ``must_exist`` is false: the type and emptiness checks only).
+    """
+    if isinstance(path, bytes):
+        path = os.fsdecode(path)
+    if not isinstance(path, str | os.PathLike):
+        raise ArgumentTypeError(arg, f"must be a path (str or os.PathLike), got "
+                                     f"{type(path).__name__}")
+    p = Path(path)
+    if not str(path).strip():
+        raise ParameterError(arg, "empty path")
+    if not must_exist:
+        return p
+    try:
+        p.stat()
+    except FileNotFoundError:
+        if p.is_symlink():
+            raise MissingFileError(p, "a symbolic link to nothing") from None
+        raise MissingFileError(p) from None
+    except OSError as exc:  # ELOOP, ENAMETOOLONG, EACCES on a parent
+        raise ParameterError(arg, f"{os.fspath(path)}: {exc.strerror or exc}") from None
+    return p
+
+
+def _resolved(path: Path, arg: str, shown: str) -> Path:
+    """``path`` with its links resolved; a symbolic-link loop is one error naming the path."""
+    try:
+        return path.absolute().resolve(strict=False)
+    except (RuntimeError, OSError) as exc:  # Python < 3.13: RuntimeError on a loop
+        why = getattr(exc, "strerror", None) or "symbolic link loop"
+        raise ParameterError(arg, f"{shown}: {why}") from None
+
+
 def output_dir(path: str | os.PathLike, arg: str = "--out", *, allow_cwd: bool = False) -> Path:
     """Check ``path`` as an output folder (it need not exist yet) and return it.
 
@@ -47,9 +85,10 @@ def output_dir(path: str | os.PathLike, arg: str = "--out", *, allow_cwd: bool =
     """
     p = _user_path(path, arg)
     shown = os.fspath(path)
+    real = _resolved(p, arg, shown)
     if p.exists() and not p.is_dir():
         raise ParameterError(arg, f"{shown}: is a file, not a folder")
-    if not allow_cwd and p.absolute().resolve() == Path.cwd().resolve():
+    if not allow_cwd and real == Path.cwd().resolve():
         raise ParameterError(arg, f"{shown}: is the current directory; name a folder for the output")
     if p.is_dir():
         if not os.access(p, os.W_OK | os.X_OK):
@@ -70,7 +109,7 @@ def output_file(path: str | os.PathLike, arg: str = "--out",
     p = _user_path(path, arg)
     shown = os.fspath(path)
     if (p.is_dir() or str(shown).endswith(("/", os.sep)) or p.name in ("", ".", "..")
-            or p.absolute().resolve().is_dir()):
+            or _resolved(p, arg, shown).is_dir()):
         raise ParameterError(arg, f"{shown}: is a folder; name a file")
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise ParameterError(arg, f"{shown}: unsupported suffix {p.suffix or '(none)'!r} "

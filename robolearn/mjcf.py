@@ -92,6 +92,10 @@ def load_spec(model: ModelLike) -> mujoco.MjSpec:
             raise _parse_error(path, exc) from None
     if any("nan" in m.lower() for m in messages):
         raise ModelError(f"{path}: the file contains a NaN value; every number must be finite")
+    step = float(spec.option.timestep)
+    if not (step > 0 and step < float("inf")):  # even where a simulator sets its own
+        raise ModelError(f"{path}: option timestep must be a positive finite number of seconds, "
+                         f"got {step:g}")
     _SOURCES[spec] = str(path)
     notes = drop_missing_meshes(spec, path)
     if notes:
@@ -186,6 +190,7 @@ def compile_spec(spec: mujoco.MjSpec, what: str | None = None) -> mujoco.MjModel
             raise ModelError(f"{label}: MuJoCo cannot compile it: {_one_line(exc)}") from None
     if any("nan" in m.lower() for m in messages):
         raise ModelError(f"{label}: the model contains a NaN value; every number must be finite")
+    check_model_values(model, label)
     return model
 
 
@@ -257,3 +262,55 @@ def _outside(spec: mujoco.MjSpec, removed: list[str]) -> list[mujoco.MjsJoint]:
 
     walk(spec.worldbody, False)
     return out
+
+
+#: Compiled fields that carry the model's physics, checked by :func:`check_model_values`
+#: (object type for the name in the message, or None for a global option).
+_CHECKED_FIELDS = (
+    ("body_mass", mujoco.mjtObj.mjOBJ_BODY), ("body_inertia", mujoco.mjtObj.mjOBJ_BODY),
+    ("body_pos", mujoco.mjtObj.mjOBJ_BODY), ("body_ipos", mujoco.mjtObj.mjOBJ_BODY),
+    ("body_quat", mujoco.mjtObj.mjOBJ_BODY), ("body_iquat", mujoco.mjtObj.mjOBJ_BODY),
+    ("jnt_pos", mujoco.mjtObj.mjOBJ_JOINT), ("jnt_axis", mujoco.mjtObj.mjOBJ_JOINT),
+    ("jnt_range", mujoco.mjtObj.mjOBJ_JOINT), ("jnt_stiffness", mujoco.mjtObj.mjOBJ_JOINT),
+    ("dof_damping", None), ("dof_frictionloss", None), ("dof_armature", None),
+    ("geom_size", mujoco.mjtObj.mjOBJ_GEOM), ("geom_pos", mujoco.mjtObj.mjOBJ_GEOM),
+    ("actuator_gear", mujoco.mjtObj.mjOBJ_ACTUATOR),
+    ("actuator_ctrlrange", mujoco.mjtObj.mjOBJ_ACTUATOR),
+    ("actuator_forcerange", mujoco.mjtObj.mjOBJ_ACTUATOR),
+)
+
+
+def check_model_values(model: mujoco.MjModel, label: str = "model") -> None:
+    """Refuse a compiled model with a non-finite or absurd number, or a non-positive timestep.
+
+    The magnitude bound is the data readers' (:data:`robolearn.dataset.MAX_ABS`): a mass of
+    1e300 or ``inf`` would simulate to torques no reader accepts. Raises
+    :class:`ModelError` naming the field and the element.
+    """
+    import numpy as np
+
+    from robolearn.dataset import MAX_ABS
+
+    step = float(model.opt.timestep)
+    if not (np.isfinite(step) and step > 0):
+        raise ModelError(f"{label}: option timestep must be a positive finite number of seconds, "
+                         f"got {step:g}")
+    gravity = np.asarray(model.opt.gravity, float)
+    if not np.all(np.isfinite(gravity) & (np.abs(gravity) <= MAX_ABS)):
+        raise ModelError(f"{label}: option gravity {gravity.tolist()} is non-finite or beyond "
+                         f"{MAX_ABS:g}")
+    for field, objtype in _CHECKED_FIELDS:
+        values = np.asarray(getattr(model, field), float)
+        if values.size == 0:
+            continue
+        rows = values.reshape(values.shape[0], -1)
+        bad = ~np.isfinite(rows) | (np.abs(np.nan_to_num(rows, nan=0.0)) > MAX_ABS)
+        if field in ("jnt_range", "actuator_ctrlrange", "actuator_forcerange"):
+            bad &= ~np.isinf(rows)  # an unbounded range is written as inf by some exporters
+        if bad.any():
+            i, j = (int(k) for k in np.argwhere(bad)[0])
+            name = mujoco.mj_id2name(model, objtype, i) if objtype is not None else None
+            what = f"'{name}'" if name else f"#{i}"
+            value = float(rows[i, j])
+            why = "non-finite" if not np.isfinite(value) else f"beyond {MAX_ABS:g} (absurd magnitude)"
+            raise ModelError(f"{label}: {field} of {what} is {value:g}: {why}")

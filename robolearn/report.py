@@ -39,6 +39,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.io import atomic_write_text
 
@@ -67,8 +68,9 @@ class Options:
     course_data: str | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+        if not isinstance(self.seed, int):  # 1.0 is a typo here, not a seed
             raise ParameterError("--seed", f"must be a non-negative integer, got {self.seed!r}")
+        validate.seed("--seed", self.seed)
         from robolearn.throw.profiles import PROFILES  # the one list of profile names
 
         names = tuple(PROFILES)

@@ -19,6 +19,9 @@ from robolearn.errors import ParameterError
 #: Environment variable that overrides the memory budget of :func:`memory_budget`
 #: (bytes, or a number with a K/M/G/T suffix, e.g. ``"4G"``).
 MEMORY_BUDGET_ENV = "ROBOLEARN_MEMORY_BUDGET"
+#: Largest seed: every generator the project seeds (numpy, MuJoCo, pycma, scikit-learn)
+#: takes at least a signed 64-bit integer.
+SEED_MAX = 2**63 - 1
 _SUFFIX = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
 
 
@@ -31,28 +34,37 @@ def _number(name: str, value: object) -> float:
         raise ParameterError(name, f"must be a number, got {value!r}") from None
 
 
-def finite(name: str, value: object) -> float:
-    """A finite real number."""
+def _at_most(name: str, v: float, value: object, maximum: float | None,
+             magnitude: bool = False) -> float:
+    if maximum is not None and abs(v) > maximum:
+        bound = f"{maximum:g}" if isinstance(maximum, float) else str(maximum)
+        what = " in magnitude" if magnitude else ""
+        raise ParameterError(name, f"must be at most {bound}{what}, got {value!r}")
+    return v
+
+
+def finite(name: str, value: object, *, maximum: float | None = None) -> float:
+    """A finite real number (of magnitude at most ``maximum``)."""
     v = _number(name, value)
     if not math.isfinite(v):
         raise ParameterError(name, f"must be a finite number, got {value!r}")
-    return v
+    return _at_most(name, v, value, maximum, magnitude=True)
 
 
-def positive(name: str, value: object) -> float:
-    """A finite number ``> 0``."""
+def positive(name: str, value: object, *, maximum: float | None = None) -> float:
+    """A finite number ``> 0`` (and at most ``maximum``)."""
     v = _number(name, value)
     if not (math.isfinite(v) and v > 0):
         raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
-    return v
+    return _at_most(name, v, value, maximum)
 
 
-def non_negative(name: str, value: object) -> float:
-    """A finite number ``>= 0``."""
+def non_negative(name: str, value: object, *, maximum: float | None = None) -> float:
+    """A finite number ``>= 0`` (and at most ``maximum``); ``-0.0`` is 0."""
     v = _number(name, value)
     if not (math.isfinite(v) and v >= 0):
         raise ParameterError(name, f"must be a finite number >= 0, got {value!r}")
-    return v
+    return _at_most(name, v + 0.0, value, maximum)
 
 
 def probability(name: str, value: object) -> float:
@@ -71,9 +83,13 @@ def discount(name: str, value: object) -> float:
     return v
 
 
-def integer(name: str, value: object, *, minimum: int | None = None) -> int:
-    """An integer (an ``int``, a numpy integer or an integral float), optionally ``>= minimum``."""
+def integer(name: str, value: object, *, minimum: int | None = None,
+            maximum: int | None = None) -> int:
+    """An integer (an ``int``, a numpy integer or an integral float) in ``[minimum, maximum]``."""
     what = "an integer" if minimum is None else f"an integer >= {minimum}"
+    if maximum is not None:
+        what = (f"an integer <= {maximum}" if minimum is None
+                else f"an integer in [{minimum}, {maximum}]")
     if isinstance(value, bool):
         raise ParameterError(name, f"must be {what}, got {value!r}")
     if isinstance(value, numbers.Integral):
@@ -82,14 +98,19 @@ def integer(name: str, value: object, *, minimum: int | None = None) -> int:
         v = int(value)
     else:
         raise ParameterError(name, f"must be {what}, got {value!r}")
-    if minimum is not None and v < minimum:
+    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
         raise ParameterError(name, f"must be {what}, got {value!r}")
     return v
 
 
-def positive_int(name: str, value: object) -> int:
-    """An integer ``>= 1``."""
-    return integer(name, value, minimum=1)
+def positive_int(name: str, value: object, *, maximum: int | None = None) -> int:
+    """An integer ``>= 1`` (and at most ``maximum``)."""
+    return integer(name, value, minimum=1, maximum=maximum)
+
+
+def seed(name: str, value: object) -> int:
+    """A seed: an integer in ``[0, SEED_MAX]``."""
+    return integer(name, value, minimum=0, maximum=SEED_MAX)
 
 
 def parse_bytes(text: str) -> int:
@@ -155,6 +176,7 @@ def check_memory(name: str, nbytes: float, what: str) -> None:
 
 __all__ = [
     "MEMORY_BUDGET_ENV",
+    "SEED_MAX",
     "available_memory",
     "check_memory",
     "discount",
@@ -167,4 +189,5 @@ __all__ = [
     "positive",
     "positive_int",
     "probability",
+    "seed",
 ]

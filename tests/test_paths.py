@@ -52,8 +52,8 @@ CASES: dict[str, tuple[list[list[str]], list[str]]] = {
         [rl("gridworld", "solve", "--horizon", "3", "--plot", f"{OUT}/gw")],
         ["gw/gridworld_finite_T3_deterministic.png", "gw/gridworld_finite_T3_deterministic_mesh.pdf"]),
     "throw render": (
-        [rl("throw", "render", "--theta", THETA, "--renderer", "schematic", "--width", "160",
-            "--height", "120", "--out", f"{OUT}/t.png")],
+        [rl("throw", "render", "--theta", THETA, "--renderer", "schematic",
+            "--out", f"{OUT}/t.png")],
         ["t.png", "t.pdf"]),
     "search run + plot": (
         [rl("search", "run", "--trials", "1", "--iterations", "2", "--samples", "3",

@@ -232,8 +232,9 @@ def _run(argv, capsys):
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["spinbot", "simulate", "--seed", "-1"], "--seed: must be >= 0"),
-        (["simulate", "--model", "spinbot", "--samples", "10", "--seed", "-1"], "--seed: must be >= 0"),
+        (["spinbot", "simulate", "--seed", "-1"], "--seed: must be an integer in [0, "),
+        (["simulate", "--model", "spinbot", "--samples", "10", "--seed", "-1"],
+         "--seed: must be an integer in [0, "),
         (["simulate", "--model", "spinbot", "--samples", "10", "--out", "d.json"], "d.json: cannot tell"),
         (["spinbot", "simulate", "--out", "."], "not a file name"),
         (["spinbot", "simulate", "--out", "sub"], "cannot tell the format"),

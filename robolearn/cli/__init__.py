@@ -29,6 +29,7 @@ Every non-zero status except 141 comes with exactly one ``error: ...`` line on s
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import pkgutil
@@ -36,7 +37,7 @@ import sys
 from collections.abc import Sequence
 
 from robolearn import __version__
-from robolearn.errors import RobolearnError
+from robolearn.errors import ParameterError, RobolearnError
 from robolearn.progress import set_quiet
 
 EXIT_INTERNAL = 1
@@ -94,6 +95,120 @@ def subparser(subparsers, name: str, *, help: str, description: str | None = Non
     )
 
 
+class Rule:
+    """When an option of a command has an effect; given anywhere else it is an error.
+
+    ``needs``: ``{flag: None}`` (the other option must be given) or ``{flag: values}``
+    (its value must be one of ``values``); ``excludes``: options that, given, take its
+    effect away. :func:`option_rules` writes the rule into the option's ``--help`` and
+    :func:`main` refuses a violation before the command runs. ``text`` replaces the
+    generated wording (a rule the command checks itself, such as a search method's
+    hyper-parameters).
+    """
+
+    def __init__(self, needs: dict[str, tuple | None] | None = None,
+                 excludes: tuple[str, ...] = (), text: str | None = None) -> None:
+        self.needs = dict(needs or {})
+        self.excludes = tuple(excludes)
+        self.text = text
+
+    def describe(self) -> str:
+        if self.text is not None:
+            return self.text
+        parts = [f"{f} {'/'.join(map(str, v))}" if v else f
+                 for f, v in self.needs.items()]
+        out = ("only with " + " and ".join(parts)) if parts else ""
+        if self.excludes:
+            out += ("; " if out else "") + "not with " + " or ".join(self.excludes)
+        return out
+
+
+#: An option that has an effect in every combination (the table still names it).
+ALWAYS = Rule(text="")
+
+
+def option_rules(parser: argparse.ArgumentParser, rules: dict[str, Rule]) -> None:
+    """Attach a command's option table: every option of ``parser`` must be in it.
+
+    The rule goes into the option's help text; :func:`main` checks it after parsing.
+    ``--help``, ``--json`` and ``--quiet`` need no entry.
+    """
+    flags = {option_name(a): a for a in parser._actions
+             if a.dest not in ("help",) and "--json" not in a.option_strings
+             and "--quiet" not in a.option_strings}
+    missing = sorted(set(flags) - set(rules))
+    unknown = sorted(set(rules) - set(flags))
+    if missing or unknown:  # pragma: no cover - a programming error, caught by the tests
+        raise RuntimeError(f"{parser.prog}: option table misses {missing}, names unknown {unknown}")
+    for flag, rule in rules.items():
+        text = rule.describe()
+        if text and flags[flag].help and rule.text is None:
+            flags[flag].help = f"{flags[flag].help} [{text}]"
+    parser.set_defaults(_rules=rules, _parser=parser)
+
+
+#: ``--format`` of a data file read: it overrides the suffix, so it must differ from it.
+FORMAT_RULE = Rule(text="only where the file's suffix does not select the format")
+
+
+def format_override(path: object, fmt: str | None) -> str | None:
+    """``fmt``, refused when the suffix of ``path`` already selects that format."""
+    from pathlib import Path
+
+    from robolearn.dataset import SUFFIXES
+
+    if fmt is not None and SUFFIXES.get(Path(str(path)).suffix.lower()) == fmt:
+        raise ParameterError("--format", f"has no effect here: the suffix of {path} already "
+                             f"selects {fmt}")
+    return fmt
+
+
+_UNSET = object()
+
+
+def option_name(action: argparse.Action) -> str:
+    """An action's name in the option tables: its first ``--`` flag, or a positional's dest."""
+    return next((o for o in action.option_strings if o.startswith("--")), action.dest)
+
+
+def given_options(args: argparse.Namespace, argv: Sequence[str]) -> set[str]:
+    """The options of the command that the user typed (abbreviations and ``=`` included)."""
+    leaf = getattr(args, "_parser", None)
+    if leaf is None:
+        return set()
+    depth = len(leaf.prog.split()) - 1  # the command words after "robolearn"
+    saved = [(a, a.default) for a in leaf._actions]
+    try:
+        for a, _ in saved:  # appending actions build on their default: None starts a list
+            a.default = None if isinstance(a, argparse._AppendAction | argparse._CountAction) else _UNSET
+        ns, _ = leaf.parse_known_args(list(argv)[depth:])
+    finally:
+        for a, d in saved:
+            a.default = d
+    return {option_name(a) for a in leaf._actions
+            if a.option_strings and getattr(ns, a.dest, _UNSET) not in (_UNSET, None)}
+
+
+def check_rules(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Refuse a given option whose :class:`Rule` does not hold (one error naming both)."""
+    rules: dict[str, Rule] = getattr(args, "_rules", {})
+    if not rules:
+        return
+    given = given_options(args, argv)
+    dest = {option_name(a): a.dest for a in args._parser._actions if a.option_strings}
+    for flag in sorted(given):
+        rule = rules.get(flag)
+        if rule is None or rule.text is not None:
+            continue
+        for other, values in rule.needs.items():
+            ok = other in given if values is None else getattr(args, dest[other]) in values
+            if not ok:
+                raise ParameterError(flag, f"has no effect here: it applies {rule.describe()}")
+        for other in rule.excludes:
+            if other in given:
+                raise ParameterError(flag, f"has no effect with {other}")
+
+
 def _command_modules() -> list[str]:
     package = importlib.import_module(__name__)
     return sorted(m.name for m in pkgutil.iter_modules(package.__path__) if not m.name.startswith("_"))
@@ -131,6 +246,27 @@ def build_parser(only: str | None = None) -> ArgumentParser:
     return parser
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM ends a command like Ctrl-C: its ``finally`` blocks run (pools shut down,
+    locks released, no leaked semaphores) and it prints one ``error: interrupted``."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def _silence_stdout() -> None:
     """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
     try:
@@ -163,8 +299,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.flush()
             return 0
         args = parser.parse_args(argv)
+        check_rules(args, argv)
         set_quiet(getattr(args, "quiet", False))
-        result = args.func(args)
+        with _sigterm_as_interrupt():
+            result = args.func(args)
         sys.stdout.flush()
     except BrokenPipeError:
         _silence_stdout()

@@ -8,9 +8,37 @@ from pathlib import Path
 
 import numpy as np
 
-from robolearn.dataset import FORMATS, TorqueDataset, dataset_bytes, output_format
+from robolearn import validate
+from robolearn.cli import ALWAYS, Rule
+from robolearn.dataset import (
+    FORMATS,
+    MAX_ABS,
+    MAX_RATE,
+    SUFFIXES,
+    TorqueDataset,
+    check_readable,
+    dataset_bytes,
+    output_format,
+)
 from robolearn.errors import ParameterError
-from robolearn.io import atomic_write_bytes, dumps
+from robolearn.io import atomic_write_bytes, dumps, output_file
+
+#: Largest noise std, friction, mass or gravity an option takes: a thousandth of the
+#: readers' bound on any value (:data:`robolearn.dataset.MAX_ABS`), so that what is
+#: simulated stays readable; the writer refuses anything beyond that bound itself.
+MAX_PHYSICAL = MAX_ABS / 1e3
+#: Most samples one simulation writes.
+MAX_SAMPLES = 10**8
+
+#: When each simulation option has an effect (see robolearn.cli.Rule).
+SIMULATION_RULES = {
+    "--out": ALWAYS, "--samples": ALWAYS, "--rate": ALWAYS, "--seed": ALWAYS,
+    "--noise-q": ALWAYS, "--noise-dq": ALWAYS, "--noise-ddq": ALWAYS, "--noise-u": ALWAYS,
+    "--viscous": ALWAYS, "--coulomb": ALWAYS, "--estimate-derivatives": ALWAYS,
+    "--savgol-window": Rule({"--estimate-derivatives": None}),
+    "--integrator": ALWAYS, "--contact": ALWAYS, "--keep-constrained": ALWAYS, "--sticking": ALWAYS,
+    "--format": Rule(text="only where the suffix of --out does not select the format"),
+}
 
 
 def model_help() -> str:
@@ -30,22 +58,25 @@ def floats(name: str):
             values = [float(v) for v in text.split(",")]
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: not a number list: {text!r}") from None
-        if not all(np.isfinite(values)):
-            raise argparse.ArgumentTypeError(f"{name}: values must be finite: {text!r}")
+        if not all(np.isfinite(values)) or max(abs(v) for v in values) > MAX_PHYSICAL:
+            raise argparse.ArgumentTypeError(f"{name}: values must be finite and at most "
+                                             f"{MAX_PHYSICAL:g} in magnitude: {text!r}")
+        values = [v + 0.0 for v in values]  # -0.0 is 0
         return values[0] if len(values) == 1 else values
 
     return parse
 
 
 def seed_type(text: str) -> int:
-    """argparse type: a seed, an integer >= 0."""
+    """argparse type: a seed, an integer in ``[0, robolearn.validate.SEED_MAX]``."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
+    try:
+        return validate.seed("--seed", value)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(exc.message) from None
 
 
 def odd_window(text: str) -> int:
@@ -54,8 +85,9 @@ def odd_window(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value <= 3 or value % 2 == 0:
-        raise argparse.ArgumentTypeError(f"must be an odd integer > 3, got {value}")
+    if value <= 3 or value % 2 == 0 or value > MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(f"must be an odd integer > 3 and at most --samples, "
+                                         f"got {value}")
     return value
 
 
@@ -64,22 +96,28 @@ def add_simulation_options(p: argparse.ArgumentParser, *, default_samples: int |
     p.add_argument("--out", required=True, type=Path,
                    help="output file; its suffix picks the format (.txt/.dat course, .csv, .npz)")
     if default_samples is None:
-        p.add_argument("--samples", type=int, required=True, help="number of samples simulated")
+        p.add_argument("--samples", type=int, required=True,
+                       help=f"number of samples simulated (at most {MAX_SAMPLES:.0e}, and the "
+                       "memory budget)")
     else:
         p.add_argument("--samples", type=int, default=default_samples,
-                       help=f"number of samples simulated (default {default_samples})")
+                       help=f"number of samples simulated (default {default_samples}, at most "
+                       f"{MAX_SAMPLES:.0e}, and the memory budget)")
     p.add_argument("--rate", type=float, default=500.0,
-                   help="control/sample rate in Hz (500), independent of the physics time step")
-    p.add_argument("--seed", type=seed_type, default=0, help="random seed, an integer >= 0 (default 0)")
+                   help=f"control/sample rate in Hz (500; at most {MAX_RATE:g}), independent of the "
+                   "physics time step")
+    p.add_argument("--seed", type=seed_type, default=0,
+                   help=f"random seed, an integer 0 .. {validate.SEED_MAX} (default 0)")
     for group, unit in (("q", "m|rad"), ("dq", "per s"), ("ddq", "per s^2"), ("u", "N|Nm")):
         p.add_argument(f"--noise-{group}", type=float, default=0.0, metavar="STD",
-                       help=f"measurement noise std on {group} [{unit}] (0)")
+                       help=f"measurement noise std on {group} [{unit}] (0; at most "
+                       f"{MAX_PHYSICAL:g})")
     p.add_argument("--viscous", type=floats("--viscous"), default=0.0, metavar="B",
                    help="viscous joint friction ADDED to the file's damping, one value or one per "
-                   "joint (0)")
+                   f"joint (0; at most {MAX_PHYSICAL:g} in magnitude)")
     p.add_argument("--coulomb", type=floats("--coulomb"), default=0.0, metavar="F",
                    help="Coulomb joint friction ADDED to the file's frictionloss, one value or one per "
-                   "joint (0)")
+                   f"joint (0; at most {MAX_PHYSICAL:g} in magnitude)")
     p.add_argument("--estimate-derivatives", action="store_true",
                    help="replace dq, ddq by Savitzky-Golay derivatives of the recorded q")
     p.add_argument("--savgol-window", type=odd_window, default=21,
@@ -108,13 +146,21 @@ def check_output(args: argparse.Namespace) -> str:
     """The output format; refuses, before anything runs, an output no reader would accept."""
     out = Path(args.out)
     fmt = output_format(out, args.format)
-    if out.is_dir():
-        raise ParameterError("--out", f"{out} is a directory; give a file name")
-    if out.parent.exists() and not out.parent.is_dir():
-        raise ParameterError("--out", f"{out}: {out.parent} is not a directory")
+    output_file(out, "--out")  # a folder, under a file, unwritable, a symbolic-link loop
     if getattr(args, "keep_constrained", False) and fmt == "course":
         raise ParameterError("--keep-constrained", "records the constraint force, which the course "
                              "layout cannot hold; write .npz or .csv")
+    if args.format is not None and SUFFIXES.get(out.suffix.lower()) == args.format:
+        raise ParameterError("--format", f"has no effect here: the suffix {out.suffix!r} already "
+                             f"selects {args.format}")
+    validate.positive_int("--samples", args.samples, maximum=MAX_SAMPLES)
+    validate.positive("--rate", args.rate, maximum=MAX_RATE)
+    for group in ("q", "dq", "ddq", "u"):
+        validate.non_negative(f"--noise-{group}", getattr(args, f"noise_{group}"),
+                              maximum=MAX_PHYSICAL)
+    if args.estimate_derivatives and args.savgol_window > args.samples:
+        raise ParameterError("--savgol-window", f"{args.savgol_window} is longer than the "
+                             f"{args.samples} samples")
     return fmt
 
 
@@ -141,6 +187,7 @@ def simulation_config(args: argparse.Namespace):
 def write_and_report(ds: TorqueDataset, args: argparse.Namespace, what: str, **extra) -> int:
     """Write the data set atomically, print a line or the ``--json`` summary."""
     fmt = check_output(args)
+    check_readable(ds, args.out)  # never write what the readers refuse (issue 20)
     data = dataset_bytes(ds, fmt)
     try:
         atomic_write_bytes(args.out, data)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from robolearn.cli import add_common, examples, subparser
+from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subparser
 from robolearn.errors import ParameterError
 from robolearn.io import output_dir
 
@@ -44,30 +44,25 @@ def _load(args):
     return world
 
 
-def _check_output_dir(path: str, flag: str) -> None:
-    """Refuse an output folder that cannot be one, before any work or write."""
-    import os
-    from pathlib import Path
-
-    if not str(path).strip():
-        raise ParameterError(flag, "empty path")
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise ParameterError(flag, f"{path}: exists and is not a directory")
-    parent = p
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ParameterError(flag, f"{path}: {parent} is a file, not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ParameterError(flag, f"{path}: {parent} is not writable")
-
-
 #: Library argument name -> the flag a user typed, for errors raised by the solvers.
 _FLAGS = {"horizon": "--horizon", "max_horizon": "--max-horizon", "reward": "--reward",
           "max_iter": "--max-iter", "world": "--grid"}
 #: Largest grid ``--plot`` draws (one arrow and one mesh vertex per cell).
 PLOT_MAX_CELLS = 40_000
+#: Most value-iteration sweeps ``--max-iter`` allows (a discount of 0.9999 reaches 1e-6 in
+#: about 2e5 sweeps; beyond this a solve would run for hours).
+MAX_ITER = 10_000_000
+
+#: When each option has an effect (the rest is refused; see robolearn.cli.Rule).
+SOLVE_RULES = {
+    "--horizon": ALWAYS, "--discount": ALWAYS, "--stochastic": ALWAYS, "--grid": ALWAYS,
+    "--reward": ALWAYS, "--plot": ALWAYS,
+    "--eps": Rule({"--discount": None, "--method": ("structured", "vi")}),
+    "--method": Rule({"--discount": None}),
+    "--max-iter": Rule({"--discount": None}),
+}
+SWEEP_RULES = {"--state": ALWAYS, "--max-horizon": ALWAYS, "--stochastic": ALWAYS,
+               "--grid": ALWAYS, "--reward": ALWAYS}
 
 
 def _as_flag(exc: ParameterError) -> ParameterError:
@@ -114,7 +109,7 @@ def _solve(args) -> int:
     if args.discount is not None:
         validate.discount("--discount", args.discount)
     validate.positive("--eps", args.eps)
-    validate.positive_int("--max-iter", args.max_iter)
+    validate.positive_int("--max-iter", args.max_iter, maximum=MAX_ITER)
     if args.plot is not None:
         output_dir(args.plot, "--plot", allow_cwd=True)  # before the solve: a file, under a file
     world = _load(args)
@@ -122,7 +117,6 @@ def _solve(args) -> int:
     if args.discount is None and horizon is None:
         horizon = 15  # the course's finite horizon
     if args.plot is not None:
-        _check_output_dir(args.plot, "--plot")
         if world.n_states > PLOT_MAX_CELLS:
             n, m = world.shape
             raise ParameterError("--plot", f"the {n} x {m} grid has more than {PLOT_MAX_CELLS} "
@@ -244,7 +238,7 @@ def register(subparsers) -> None:
         "horizons), ties, iterations (infinite horizon).",
         epilog=examples(
             "robolearn gridworld solve --horizon 15 --stochastic --json",
-            "robolearn gridworld solve --discount 0.8 --eps 1e-8 --method pi",
+            "robolearn gridworld solve --discount 0.8 --eps 1e-8 --method vi",
         ),
     )
     g = s.add_mutually_exclusive_group()
@@ -261,10 +255,12 @@ def register(subparsers) -> None:
     s.add_argument("--method", choices=("structured", "vi", "pi"), default="structured",
                    help="infinite-horizon solver (default structured)")
     s.add_argument("--max-iter", type=int, default=100_000,
-                   help="value-iteration sweeps before giving up (default 100000); a solve "
-                   "that stops there is reported as not converged (exit status 3)")
+                   help=f"value-iteration sweeps before giving up (default 100000, at most "
+                   f"{MAX_ITER:.0e}); a solve that stops there is reported as not converged "
+                   "(exit status 3)")
     s.add_argument("--plot", metavar="DIR", help="write value/policy and mesh figures (PNG+PDF)")
     add_common(s)
+    option_rules(s, SOLVE_RULES)
     s.set_defaults(func=_solve)
 
     w = subparser(
@@ -281,6 +277,7 @@ def register(subparsers) -> None:
     w.add_argument("--reward", type=_reward, action="append", metavar="SYMBOL=VALUE",
                    help="reward of a grid symbol (repeatable), as for solve")
     add_common(w)
+    option_rules(w, SWEEP_RULES)
     w.set_defaults(func=_sweep)
 
 

@@ -6,7 +6,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from robolearn.cli import add_common, examples, subparser
+from robolearn import validate
+from robolearn.cli import (
+    ALWAYS,
+    FORMAT_RULE,
+    Rule,
+    add_common,
+    examples,
+    format_override,
+    option_rules,
+    subparser,
+)
 from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
@@ -46,7 +56,7 @@ def register(subparsers) -> None:
                    help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the random states that define the base parameters (and of the "
-                        "GP subsets of --method hybrid); an integer >= 0")
+                        f"GP subsets of --method hybrid); an integer 0 .. {validate.SEED_MAX}")
     p.add_argument("--holdout", type=float, default=0.0,
                    help="fraction of samples (the last ones) held out to report held-out nMSE; "
                         "0 (default) fits on all")
@@ -56,6 +66,11 @@ def register(subparsers) -> None:
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
                    help="write measured vs predicted forces (identify_torques.png/.pdf) to DIR")
     add_common(p)
+    rigid = Rule({"--method": ("ols", "wls", "physical", "hybrid")})
+    option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
+                     "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
+                     "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
+                     "--truth": rigid, "--plot": ALWAYS})
     p.set_defaults(func=run)
 
 
@@ -69,7 +84,8 @@ def run(args) -> int:
     plot = None if args.plot is None else output_dir(args.plot, "--plot", allow_cwd=True)
     try:
         result = identify(
-            args.model, args.data, args.method, fmt=args.format, armature=args.armature,
+            args.model, args.data, args.method, fmt=format_override(args.data, args.format),
+            armature=args.armature,
             viscous=args.viscous, coulomb=args.coulomb, solver=args.solver, seed=args.seed,
             holdout=args.holdout, truth=args.truth,
         )

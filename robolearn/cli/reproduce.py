@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from robolearn.cli import add_common, examples, subparser
+from robolearn import validate
+from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subparser
+from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
 
 
@@ -13,7 +15,20 @@ def _run(args: argparse.Namespace) -> int:
     from robolearn.spinbot.report import find_course_data
 
     out = output_dir(args.out, "--out")  # before the minutes of work, not after
-    profiles = None if args.profile == "both" else (args.profile,)  # None: every profile
+    validate.seed("--seed", args.seed)
+    only = None
+    if args.only is not None:
+        only = tuple(p.strip() for p in args.only.split(",") if p.strip())
+        if not only:
+            raise ParameterError("--only", f"{args.only!r} names no part (omit --only to run all)")
+        if args.profile is not None and not any(p.startswith("policy_search") for p in only):
+            raise ParameterError("--profile", "has no effect here: --only runs no "
+                                 "policy_search part")
+        if args.course_data and not {"model_learning", "identification"} & set(only):
+            raise ParameterError("--course-data", "has no effect here: --only runs neither "
+                                 "model_learning nor identification")
+    profile = args.profile or "both"
+    profiles = None if profile == "both" else (profile,)  # None: every profile
     opt = Options(quick=args.quick, profiles=profiles,
                   course_data=find_course_data(args.course_data), seed=args.seed)
     if args.course_data:  # a malformed file is refused before any progress line or folder
@@ -21,7 +36,6 @@ def _run(args: argparse.Namespace) -> int:
 
         load_dataset(opt.course_data)
     log = (lambda msg: None) if args.quiet else None
-    only = tuple(p.strip() for p in args.only.split(",") if p.strip()) if args.only else None
     summary = reproduce(out, opt, log=log, only=only)
     if args.json:
         print(dumps({"files": summary["files"], "wall_seconds": summary["timings"]["wall_seconds"],
@@ -58,17 +72,22 @@ def register(subparsers) -> None:
                              "(default: ./reproduce)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced trials/iterations (under 2 minutes on 2 cores)")
-    parser.add_argument("--profile", choices=(*PROFILES, "both"), default="both",
+    parser.add_argument("--profile", choices=(*PROFILES, "both"), default=None,
                         help="throwing-task profile(s) for policy search (default: both, "
-                             "reported side by side)")
+                             "reported side by side); an error when --only runs no "
+                             "policy_search part")
     parser.add_argument("--course-data", metavar="FILE",
                         help="course Spinbot recording (default: the copy shipped in "
-                             "robolearn/data/spinbotdata.txt)")
+                             "robolearn/data/spinbotdata.txt); an error when --only runs "
+                             "neither model_learning nor identification")
     parser.add_argument("--seed", type=int, default=0,
-                        help="base seed (>= 0, default 0); every random process of every part "
-                             "derives its seed from it")
+                        help=f"base seed (0 .. {validate.SEED_MAX}, default 0); every random "
+                             "process of every part derives its seed from it")
     parser.add_argument("--only", metavar="PART[,PART]",
                         help="run only these parts (model_learning, identification, gridworld, "
                              "policy_search_<profile>, exploration); default: all")
     add_common(parser)
+    checked = Rule(text="checked against --only")
+    option_rules(parser, {"--out": ALWAYS, "--quick": ALWAYS, "--profile": checked,
+                          "--course-data": checked, "--seed": ALWAYS, "--only": ALWAYS})
     parser.set_defaults(func=_run)

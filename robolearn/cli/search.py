@@ -11,9 +11,9 @@ import sys
 from pathlib import Path
 
 from robolearn import validate
-from robolearn.cli import add_common, examples, subparser
+from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subparser
 from robolearn.errors import ParameterError
-from robolearn.io import dumps, output_dir
+from robolearn.io import dumps, output_dir, output_file
 
 
 def _hyper_help() -> dict[str, tuple[str, str, type, tuple | None]]:
@@ -55,8 +55,8 @@ def register(subparsers) -> None:
 
     r = subparser(sub, "run", help="run or resume a policy-search experiment",
                   description="Trials x iterations x episodes of a search method on the throwing "
-                  "task; writes config.json, log/iter_*.json, checkpoint.pkl, results.npz and "
-                  "summary.json into --out (locked while it runs). An option that does not "
+                  "task; writes config.json, log/iter_*.json, manifest.json (the verified checkpoint), "
+                  "results.npz and summary.json into --out (locked while it runs). An option that does not "
                   "apply to the chosen method is an error.",
                   epilog=examples(
                       "robolearn search run --method pg --baseline none --alpha 0.1 --out runs/nb",
@@ -74,24 +74,37 @@ def register(subparsers) -> None:
         else:
             r.add_argument(_flag(name), type=typ, default=None, choices=choices,
                            metavar=None if choices else name.upper(), help=text)
+    from robolearn.policy_search.config import MAX_EPISODES
+    from robolearn.policy_search.executor import MAX_WORKER_TIMEOUT, MAX_WORKERS
+    from robolearn.validate import SEED_MAX
+
     for f in run_fields():
+        bound = {"count": f"; trials x iterations x samples at most {MAX_EPISODES:.0e} episodes",
+                 "seed": f"; 0 .. {SEED_MAX}"}.get(f.metadata.get("check"), "")
         r.add_argument(_flag(f.name), type=type(f.default), default=None,
                        choices=f.metadata.get("choices"),
                        metavar=None if f.metadata.get("choices") else f.name.upper(),
-                       help=f"{f.metadata['help']} (default {_fmt(f.default)})")
+                       help=f"{f.metadata['help']}{bound} (default {_fmt(f.default)})")
     r.add_argument("--out", required=True, type=Path, help="run directory")
     r.add_argument("--resume", action="store_true",
                    help="continue the run in --out (omitted options come from it)")
     par = r.add_mutually_exclusive_group()
     par.add_argument("--workers", type=int, default=None,
-                     help="local worker processes (default 1: one batched, multi-threaded call "
-                     "per iteration; more pay only for very large batches)")
+                     help=f"local worker processes, 1 .. {MAX_WORKERS} (default 1: one batched, "
+                     "multi-threaded call per iteration; more pay only for very large batches)")
     par.add_argument("--scheduler", default=None, metavar="ADDRESS",
                      help="Dask scheduler address, tcp://HOST:PORT")
-    r.add_argument("--worker-timeout", type=float, default=60.0, metavar="SECONDS",
-                   help="with --scheduler: fail (resumably) after this long without any Dask "
-                   "worker (default 60)")
+    r.add_argument("--worker-timeout", type=float, default=None, metavar="SECONDS",
+                   help="fail (resumably) after this long without any Dask worker (default 60, "
+                   f"at most {MAX_WORKER_TIMEOUT:g})")
     add_common(r)
+    method_rule = Rule(text="applies to the methods named above; refused for the others")
+    option_rules(r, {
+        **{_flag(n): method_rule for n in _hyper_help()}, "--method": ALWAYS,
+        **{_flag(f.name): ALWAYS for f in run_fields()}, "--out": ALWAYS, "--resume": ALWAYS,
+        "--workers": ALWAYS, "--scheduler": ALWAYS,
+        "--worker-timeout": Rule({"--scheduler": None}),
+    })
     r.set_defaults(func=_run)
 
     pl = subparser(sub, "plot", help="learning curves of run directories",
@@ -104,6 +117,7 @@ def register(subparsers) -> None:
     pl.add_argument("--symlog", action="store_true", help="symmetric-log y axis")
     pl.add_argument("--title", default=None, help="figure title (default: none)")
     add_common(pl)
+    option_rules(pl, {"runs": ALWAYS, "--out": ALWAYS, "--symlog": ALWAYS, "--title": ALWAYS})
     pl.set_defaults(func=_plot)
 
 
@@ -129,17 +143,19 @@ def _check_applicable(given: dict[str, object], method: str, learn_sigma: object
 
 def _run(args: argparse.Namespace) -> int:
     from robolearn.policy_search.config import RunConfig
-    from robolearn.policy_search.executor import check_scheduler_address
+    from robolearn.policy_search.executor import MAX_WORKER_TIMEOUT, MAX_WORKERS, check_scheduler_address
     from robolearn.policy_search.rundir import RunDir
     from robolearn.policy_search.runner import run_experiment
 
     output_dir(args.out, "--out")  # before any work: refuse a file, '.', a path under a file
     given = _given(args)
     if args.workers is not None:
-        validate.positive_int("workers", args.workers)
+        validate.positive_int("--workers", args.workers, maximum=MAX_WORKERS)
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)
-    validate.positive("worker-timeout", args.worker_timeout)  # an infinite wait hangs on lost workers
+    timeout = 60.0 if args.worker_timeout is None else args.worker_timeout
+    # an infinite wait hangs on lost workers
+    validate.positive("--worker-timeout", timeout, maximum=MAX_WORKER_TIMEOUT)
     if args.resume:
         base = RunDir(args.out).stored_config()
         for k, v in given.items():
@@ -154,7 +170,7 @@ def _run(args: argparse.Namespace) -> int:
         cfg = RunConfig(**given)
     RunDir(args.out).check_writable()
     summary = run_experiment(cfg, args.out, resume=args.resume, workers=args.workers or 1,
-                             scheduler=args.scheduler, worker_timeout=args.worker_timeout)
+                             scheduler=args.scheduler, worker_timeout=timeout)
     keys = ("final_mean_return", "final_ci95", "final_mean_return_finite", "final_ci95_finite",
             "finite_trials", "diverged", "wall_seconds", "episodes")
     if args.json:
@@ -190,11 +206,7 @@ def _check_figure_out(out: Path) -> None:
     for p in (out.with_suffix(".png"), out.with_suffix(".pdf")):
         if p.is_dir():
             raise ParameterError("out", f"{p} is a directory")
-    for parent in out.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise ParameterError("out", f"{out}: {parent} is not a directory")
-            break
+        output_file(p, "--out")  # under a file, unwritable, a symbolic-link loop
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from robolearn.cli import add_common, examples, subparser
+from robolearn.cli import ALWAYS, add_common, examples, option_rules, subparser
 from robolearn.cli._simulation import (
+    SIMULATION_RULES,
     add_simulation_options,
     check_output,
     model_help,
@@ -27,6 +28,7 @@ def register(subparsers) -> None:
     p.add_argument("--model", required=True, help=model_help())
     add_simulation_options(p, default_samples=None)
     add_common(p)
+    option_rules(p, {"--model": ALWAYS, **SIMULATION_RULES})
     p.set_defaults(func=run)
 
 

@@ -6,10 +6,20 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from robolearn.cli import add_common, examples, subparser
+from robolearn import validate
+from robolearn.cli import (
+    ALWAYS,
+    FORMAT_RULE,
+    Rule,
+    add_common,
+    examples,
+    format_override,
+    option_rules,
+    subparser,
+)
 from robolearn.cli._simulation import (
+    MAX_PHYSICAL,
+    SIMULATION_RULES,
     add_simulation_options,
     check_output,
     simulation_config,
@@ -23,6 +33,8 @@ from robolearn.spinbot.model import M1, M2, G
 def _simulate(args: argparse.Namespace) -> int:
     from robolearn.spinbot import simulate_spinbot
 
+    for name in ("m1", "m2", "g"):
+        validate.finite(f"--{name}", getattr(args, name), maximum=MAX_PHYSICAL)
     check_output(args)
     ds = simulate_spinbot(simulation_config(args), m1=args.m1, m2=args.m2, g=args.g)
     return write_and_report(ds, args, "the Spinbot", m1=args.m1, m2=args.m2, g=args.g)
@@ -32,7 +44,7 @@ def _identify(args: argparse.Namespace) -> int:
     # the same code path as ``robolearn identify --model spinbot --method sheet``
     from robolearn.identification.pipeline import identify
 
-    found = identify("spinbot", args.data, "sheet", fmt=args.format)
+    found = identify("spinbot", args.data, "sheet", fmt=format_override(args.data, args.format))
     out, fit = found.summary, found.estimator
     result = dict(out["sheet"], data=str(args.data))
     for note in out["warnings"]:
@@ -56,14 +68,18 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from robolearn.dataset import MAX_RATE
     from robolearn.spinbot import load_dataset
     from robolearn.spinbot.evaluate import evaluate
     from robolearn.spinbot.sheet import fit_sheet_model
 
     # Every input is checked before the first figure is written.
     out = output_dir(args.out, "--out")  # a file, a path under a file, '.', unwritable: refused
-    if args.rate is not None and (not np.isfinite(args.rate) or args.rate <= 0):
-        raise ParameterError("--rate", f"must be a positive number of Hz, got {args.rate}")
+    if args.rate is not None:
+        validate.positive("--rate", args.rate, maximum=MAX_RATE)
+    format_override(args.data, args.format)
+    if args.test is not None:
+        format_override(args.test, args.format)
     ds = load_dataset(args.data, args.format)
     start = None  # a separate test file has its own time axis
     if args.test is not None:
@@ -125,10 +141,14 @@ def register(subparsers) -> None:
         ),
     )
     add_simulation_options(sim, default_samples=1000)
-    sim.add_argument("--m1", type=float, default=M1, help=f"mass at joint 2 in kg ({M1})")
-    sim.add_argument("--m2", type=float, default=M2, help=f"end-effector mass in kg ({M2})")
-    sim.add_argument("--g", type=float, default=G, help=f"gravity in m/s^2 ({G})")
+    sim.add_argument("--m1", type=float, default=M1,
+                     help=f"mass at joint 2 in kg ({M1}; at most {MAX_PHYSICAL:g})")
+    sim.add_argument("--m2", type=float, default=M2,
+                     help=f"end-effector mass in kg ({M2}; at most {MAX_PHYSICAL:g})")
+    sim.add_argument("--g", type=float, default=G,
+                     help=f"gravity in m/s^2 ({G}; at most {MAX_PHYSICAL:g} in magnitude)")
     add_common(sim)
+    option_rules(sim, {**SIMULATION_RULES, "--m1": ALWAYS, "--m2": ALWAYS, "--g": ALWAYS})
     sim.set_defaults(func=_simulate)
 
     ident = subparser(
@@ -143,6 +163,7 @@ def register(subparsers) -> None:
     ident.add_argument("data", type=Path, help="data set (course .txt, .csv or .npz)")
     ident.add_argument("--format", choices=("course", "csv", "npz"), help="override the suffix")
     add_common(ident)
+    option_rules(ident, {"data": ALWAYS, "--format": FORMAT_RULE})
     ident.set_defaults(func=_identify)
 
     ev = subparser(
@@ -158,11 +179,15 @@ def register(subparsers) -> None:
     ev.add_argument("--out", required=True, help="directory for the figures")
     ev.add_argument("--test", type=Path, help="held-out data set (default: split off the end)")
     ev.add_argument("--holdout", type=float, default=0.3,
-                    help="fraction held out at the end when --test is not given (0.3)")
+                    help="fraction held out at the end (0.3)")
     ev.add_argument("--rate", type=float, help="sample rate in Hz for the time axis "
-                    "(default: the file's; course files without a header are 500 Hz)")
+                    "(default: the file's; course files without a header are 500 Hz; at most "
+                    "1e6)")
     ev.add_argument("--format", choices=("course", "csv", "npz"), help="override the suffix")
     add_common(ev)
+    option_rules(ev, {"data": ALWAYS, "--out": ALWAYS, "--test": ALWAYS,
+                      "--holdout": Rule(excludes=("--test",)), "--rate": ALWAYS,
+                      "--format": FORMAT_RULE})
     ev.set_defaults(func=_evaluate)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robolearn.cli import add_common, examples, subparser
+from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subparser
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_file
 
@@ -63,19 +63,6 @@ def _reward(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_output(path: Path, option: str) -> None:
-    """Refuse an output path that cannot be written, before anything is written."""
-    if path.is_dir():
-        raise ParameterError(option, f"{str(path)!r} is a directory")
-    parent = path.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ParameterError(option, f"{str(path)!r} lies under {str(parent)!r}, which is a file")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ParameterError(option, f"cannot write under {str(parent)!r} (permission denied)")
-
-
 def _render(args: argparse.Namespace) -> int:
     from robolearn.throw import ThrowEnv
     from robolearn.throw.render import animation, check_frame_size, filmstrip
@@ -85,8 +72,7 @@ def _render(args: argparse.Namespace) -> int:
     out = output_file(args.out, "--out")
     if out.suffix.lower() != ".png":
         raise ParameterError("--out", f"the filmstrip must be a .png file, got {out.name!r}")
-    _check_output(out, "--out")
-    _check_output(out.with_suffix(".pdf"), "--out")
+    output_file(out.with_suffix(".pdf"), "--out")
     try:
         check_frame_size(args.height, args.width)
     except ParameterError as exc:
@@ -96,18 +82,27 @@ def _render(args: argparse.Namespace) -> int:
         anim = Path(args.animation) if args.animation else out.with_suffix(".gif")
         if anim.suffix.lower() not in (".gif", ".mp4"):
             raise ParameterError("--animation", f"must be a .gif or .mp4 file, got {anim.name!r}")
-        _check_output(anim, "--animation")
+        output_file(anim, "--animation")
     elif args.animation:
         raise ParameterError("--animation", "no animation is written with --no-animation or "
                                             "--renderer schematic")
     env = ThrowEnv(args.profile, nthread=0)
     summary = env.rollout(theta).summary()
-    written = [filmstrip(theta, out_path=out, env=env, height=args.height, width=args.width,
-                         renderer=args.renderer)]
-    written.append(out.with_suffix(".pdf"))
-    if anim is not None:
-        written.append(animation(theta, out_path=anim, env=env, height=args.height,
-                                 width=args.width))
+    written = [out, out.with_suffix(".pdf")] + ([anim] if anim is not None else [])
+    # All or nothing: every file is rendered under a temporary name next to its target and
+    # renamed only when all of them exist (a failed animation leaves no PNG or PDF).
+    tag = f".{os.getpid()}.{os.urandom(4).hex()}.partial"
+    staged = [p.with_name(f".{p.stem}{tag}{p.suffix}") for p in written]
+    try:
+        filmstrip(theta, out_path=staged[0], env=env, height=args.height, width=args.width,
+                  renderer=args.renderer)
+        if anim is not None:
+            animation(theta, out_path=staged[2], env=env, height=args.height, width=args.width)
+        for tmp, final in zip(staged, written, strict=True):
+            os.replace(tmp, final)
+    finally:
+        for tmp in staged:
+            tmp.unlink(missing_ok=True)
     if args.json:
         print(dumps({"files": [str(p) for p in written], **summary}))
     else:
@@ -146,6 +141,9 @@ def register(subparsers) -> None:
     rew.add_argument("--ground", action="store_true",
                      help="physical profile: ball-ground contact (plane at z = -2.5 m)")
     add_common(rew)
+    physical = Rule({"--profile": ("physical",)})
+    option_rules(rew, {"--theta": ALWAYS, "--profile": ALWAYS, "--torque-limit": physical,
+                       "--ground": physical})
     rew.set_defaults(func=_reward)
 
     ren = subparser(sub, "render", help="headless filmstrip PNG/PDF and GIF/MP4 of a throw",
@@ -165,6 +163,11 @@ def register(subparsers) -> None:
     ren.add_argument("--height", type=int, default=240, metavar="PX",
                      help="frame height in pixels, 16..4096 (default 240)")
     add_common(ren)
+    mujoco = Rule({"--renderer": ("mujoco",)})
+    option_rules(ren, {"--theta": ALWAYS, "--profile": ALWAYS, "--out": ALWAYS,
+                       "--renderer": ALWAYS, "--width": mujoco, "--height": mujoco,
+                       "--no-animation": mujoco,
+                       "--animation": Rule({"--renderer": ("mujoco",)}, excludes=("--no-animation",))})
     ren.set_defaults(func=_render)
 
 

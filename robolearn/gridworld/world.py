@@ -193,8 +193,15 @@ class GridWorld:
 
     @classmethod
     def load(cls, path: str | Path, rewards: Mapping[str, float] | None = None) -> GridWorld:
-        """Read a grid file (see :meth:`from_text`)."""
-        path = Path(path)
+        """Read a grid file (see :meth:`from_text`).
+
+        A missing file is a :class:`~robolearn.errors.MissingFileError` (also a
+        ``FileNotFoundError``), a path of the wrong type an
+        :class:`~robolearn.errors.ArgumentTypeError` (also a ``TypeError``).
+        """
+        from robolearn.io import input_path
+
+        path = input_path(path, "path")
         if path.is_dir():
             raise DataFormatError(path, "is a directory, not a grid file")
         if path.exists():

@@ -173,7 +173,7 @@ def identify(
     """
     if method not in METHODS:
         raise ParameterError("method", f"unknown {method!r} (choose from {', '.join(METHODS)})")
-    seed = validate.integer("seed", seed, minimum=0)
+    seed = validate.seed("seed", seed)
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
     robot = load_robot(model)

@@ -32,6 +32,10 @@ from robolearn.errors import ParameterError
 from robolearn.policy_search.gradients import BASELINES
 from robolearn.throw.profiles import PROFILES
 
+#: Most episodes (trials x iterations x samples) one run may ask for: about a day of the
+#: throwing task on one machine; the course figure set runs 1.5e5.
+MAX_EPISODES = 10**8
+
 
 def _f(default: Any, help: str, **meta: Any) -> Any:
     return field(default=default, metadata={"help": help, **meta})
@@ -62,9 +66,12 @@ def check_fields(obj: Any) -> None:
                 raise ParameterError(f.name, f"must be a number, got {value!r}")
             getattr(validate, kind)(f.name, value)
         elif kind in ("count", "seed"):
-            low = 1 if kind == "count" else 0
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ParameterError(f.name, f"must be an integer >= {low}, got {value!r}")
+            if not isinstance(value, int):  # 2.0 in a config file is a typo, not a count
+                raise ParameterError(f.name, f"must be an integer, got {value!r}")
+            if kind == "seed":
+                validate.seed(f.name, value)
+            else:
+                validate.positive_int(f.name, value, maximum=MAX_EPISODES)
 
 
 @dataclass(frozen=True)
@@ -209,6 +216,11 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.episodes > MAX_EPISODES:
+            raise ParameterError(
+                "trials", f"{self.trials} trials x {self.iterations} iterations x {self.samples} "
+                f"episodes = {self.episodes:.3g} episodes, more than the budget of "
+                f"{MAX_EPISODES:.0e} (the course set runs 1.5e5)")
         hyper = {n: getattr(self, n) for n in hyper_names()}
         cfg = method_config(self.method, **hyper)
         for name in hyper:

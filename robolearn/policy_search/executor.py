@@ -8,7 +8,9 @@ profile's sweeps. Each executor maps a picklable task over byte payloads.
 Faults
 ------
 - Local workers watch their parent (a daemon thread polling ``os.getppid``) and exit
-  when it dies, so a SIGKILLed ``search run`` leaves no orphans.
+  when it dies, so a SIGKILLed ``search run`` leaves no orphans. They ignore Ctrl-C;
+  the CLI turns Ctrl-C and SIGTERM into one ``error: interrupted`` line after the
+  pool has shut down (no worker traceback, no leaked semaphores).
 - Dask: the scheduler address is checked before anything is written; losing the
   scheduler, or every worker for ``worker_timeout`` seconds, raises
   :class:`~robolearn.errors.SimulationError` with a one-line message. The run folder
@@ -26,14 +28,54 @@ from typing import Any
 
 from robolearn.errors import ParameterError, SimulationError
 
-_ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/]+(:\d+)?/?$")
+_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+_HOST = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,62})?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,62})?)*\.?$")
+#: Most local worker processes (``--workers``): more than any machine has cores.
+MAX_WORKERS = 256
+#: Longest wait without any Dask worker (``--worker-timeout``), in seconds: one day.
+MAX_WORKER_TIMEOUT = 86_400.0
 
 
 def check_scheduler_address(address: str) -> str:
-    """Refuse what cannot be a Dask scheduler address (``tcp://host:port``)."""
-    if not isinstance(address, str) or not _ADDRESS.match(address):
-        raise ParameterError("scheduler", f"{address!r} is not a Dask scheduler address; "
-                             "expected tcp://HOST:PORT")
+    """Parse and check a Dask scheduler address, ``SCHEME://HOST:PORT``.
+
+    The scheme is one of tcp, tls, ws, wss, ucx; the host a name, an IPv4 address or a
+    bracketed IPv6 one; the port an integer in 1..65535. Anything else is a
+    :class:`ParameterError` naming the address, before any connection or file.
+    """
+    import ipaddress
+
+    def bad(why: str) -> ParameterError:
+        shown = address if len(address) <= 80 else address[:77] + "..."
+        return ParameterError("scheduler", f"{shown!r} is not a Dask scheduler address ({why}); "
+                              "expected tcp://HOST:PORT")
+
+    if not isinstance(address, str):
+        raise ParameterError("scheduler", f"must be a string, got {type(address).__name__}")
+    scheme, sep, rest = address.partition("://")
+    if not sep or scheme not in _SCHEMES:
+        raise bad(f"scheme must be one of {', '.join(_SCHEMES)}")
+    rest = rest.removesuffix("/")
+    if rest.startswith("["):
+        host, close, port = rest[1:].partition("]")
+        if not close:
+            raise bad("unclosed [")
+        try:
+            ipaddress.IPv6Address(host)
+        except ValueError:
+            raise bad(f"{host!r} is not an IPv6 address") from None
+        port = port.removeprefix(":") if port.startswith(":") else (None if not port else "x")
+    else:
+        host, colon, port = rest.rpartition(":")
+        if not colon:
+            host, port = rest, None
+        if not _HOST.match(host or "-"):
+            raise bad(f"{host[:40]!r} is not a host name or address")
+    if port is not None:
+        if not (port.isascii() and port.isdigit()) or not 1 <= int(port) <= 65535:
+            raise bad(f"port {port!r} is not an integer in 1..65535")
+    elif scheme == "tcp":
+        raise bad("no port")
     return address
 
 
@@ -45,7 +87,14 @@ def _watch_parent(parent: int, period: float = 0.5) -> None:
 
 
 def _worker_init(parent: int) -> None:
-    """Pool initializer: die with the parent (a killed parent would otherwise orphan us)."""
+    """Pool initializer: die with the parent (a killed parent would otherwise orphan us).
+
+    Ctrl-C reaches every process of the terminal's group: a worker ignores it (no
+    worker traceback), and the parent, which owns the run folder, stops the pool.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
                      name="robolearn-parent-watch").start()
 
@@ -88,8 +137,10 @@ class Executor:
 
     def __init__(self, workers: int = 1, scheduler: str | None = None, *,
                  worker_timeout: float = 60.0) -> None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ParameterError("workers", f"must be an integer >= 1, got {workers!r}")
+        from robolearn import validate
+
+        workers = validate.positive_int("workers", workers, maximum=MAX_WORKERS)
+        validate.positive("worker_timeout", worker_timeout, maximum=MAX_WORKER_TIMEOUT)
         self.kind = "serial"
         self.pool = None
         self.client = None

@@ -16,8 +16,9 @@ Methods
   exponential transformation of the returns (temperature lambda, 7 in the course).
 - :class:`CMAES` - CMA-ES from the ``cma`` package, sampling from our generator.
 
-The methods are plain picklable objects: the experiment runner checkpoints a run
-by pickling them, generator state included.
+The methods are plain objects whose state follows from their seed and the returns they
+were told: the experiment runner resumes a run by replaying the logged iterations
+(:mod:`~robolearn.policy_search.rundir`), never by unpickling them.
 """
 
 from __future__ import annotations
@@ -324,7 +325,7 @@ class CMAES(SearchMethod):
     """CMA-ES (``cma.CMAEvolutionStrategy``) with population N, *maximising* the return.
 
     Samples come from this object's generator (cma's ``randn`` option), so the global
-    numpy RNG is never used and a pickled checkpoint resumes exactly. The interface
+    numpy RNG is never used and a replayed checkpoint resumes exactly. The interface
     follows pycma's ``OOOptimizer``: :meth:`ask`, :meth:`tell`, :meth:`stop` (pycma's
     own termination criteria, which the runner does not consult: it runs a fixed number
     of iterations), :attr:`result` and :meth:`optimize`. The only sign flip is here:

@@ -539,7 +539,7 @@ def _curves(part_dir: Path, res: dict) -> dict[str, np.ndarray]:
         path = runs / name / "results.npz"
         if not path.is_file():  # run once for both names (see experiments._DUPLICATE)
             path = runs / "fig7_mean_baseline_a0.4" / "results.npz"
-        with np.load(path) as data:
+        with np.load(path, allow_pickle=False) as data:
             out[name] = data["mean_returns"]
     return out
 

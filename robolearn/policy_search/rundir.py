@@ -7,12 +7,28 @@ Files
 ``log/iter_0001.json`` ...
     per iteration and trial: mean return, per-episode returns, mu and sigma of the
     distribution that generated the episodes, divergence flag.
-``checkpoint.pkl``
-    pickled state of every trial after the last finished iteration, with the SHA-256
-    of the configuration (:meth:`RunConfig.digest`): a checkpoint from another run or
-    a hand-edited ``config.json`` is refused on resume.
+``manifest.json``
+    the checkpoint and the folder's manifest in one file, so that one atomic rename
+    commits both: the format version, the SHA-256 of the configuration
+    (:meth:`RunConfig.digest`), the number of finished iterations, the elapsed time,
+    the state of every trial (mean, spread, generator state, divergence flags), and
+    the SHA-256 of every file a reader trusts (``config.json``, each committed log,
+    and ``results.npz`` and ``summary.json`` once the run has finished).
 ``results.npz``, ``summary.json``
     the arrays and the summary when the run finishes.
+
+Nothing in the folder is a pickle. A resume first verifies the manifest (a flipped
+byte, an edited number, a missing, extra or foreign file is one
+:class:`~robolearn.errors.DataFormatError` naming the file), then rebuilds every
+trial from the configuration's seeds and *replays* the logged iterations: each
+method asks for its samples again (same generator, same numbers) and is told the
+logged returns, which JSON stores exactly. The replayed means, spreads and
+divergence flags must equal the logged ones, and the final state the manifest's, so a
+resumed run continues bitwise from where it stopped, for every method (pycma's
+state included) without serialising any optimiser. A folder of the previous
+format (``checkpoint.pkl``) is refused with its version and never unpickled; one
+killed before its first commit (``config.json`` without ``manifest.json``) resumes
+from the start.
 ``.lock``
     held (``fcntl.flock``, exclusive) by the process running the experiment, so two
     runs into one folder cannot interleave: the second fails at once.
@@ -26,8 +42,10 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
-import pickle
+import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -35,17 +53,23 @@ import numpy as np
 
 from robolearn import __version__
 from robolearn.errors import DataFormatError, ParameterError
-from robolearn.io import atomic_write_bytes, from_json_number, to_jsonable, write_json
+from robolearn.io import atomic_write_bytes, from_json_number, to_jsonable
+from robolearn.manifest import digest, file_digest, verify
 from robolearn.policy_search.config import RunConfig
-from robolearn.policy_search.trial import Trial
 
-CHECKPOINT = "checkpoint.pkl"
+#: The commit record of a run folder: checkpoint state plus the hash of every file.
+CHECKPOINT = "manifest.json"
+MANIFEST = CHECKPOINT
+#: The pickled checkpoint of format 2 (robolearn <= 0.x): refused, never read.
+LEGACY_CHECKPOINT = "checkpoint.pkl"
 CONFIG = "config.json"
 SUMMARY = "summary.json"
 RESULTS = "results.npz"
 LOG_DIR = "log"
 LOCK = ".lock"
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
+_FORMAT = "robolearn run folder"
+_LOG_NAME = re.compile(r"^iter_(\d{4,})\.json$")
 
 
 def read_config(path: Path) -> RunConfig:
@@ -75,6 +99,9 @@ class RunDir:
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
         self._lock_fd: int | None = None
+        self._hashes: dict[str, str] = {}
+        self._history: list[list[dict[str, Any]]] | None = None
+        self._last: tuple[Any, ...] | None = None
 
     # ------------------------------------------------------------ paths
     @property
@@ -156,12 +183,27 @@ class RunDir:
 
     # ------------------------------------------------------------ state
     def holds_run(self) -> bool:
-        return self.config_path.exists()
+        return any((self.path / n).exists() for n in (CONFIG, MANIFEST, LEGACY_CHECKPOINT))
+
+    def refuse_legacy(self) -> None:
+        """Refuse a folder of the pickled format (its checkpoint is never opened)."""
+        legacy = self.path / LEGACY_CHECKPOINT
+        if legacy.exists() or legacy.is_symlink():
+            raise DataFormatError(legacy, f"a run folder of robolearn {_written_by(self.path)} "
+                                  "(format 2, a pickled checkpoint, which this version never "
+                                  "opens: a crafted one could run code); start the run afresh "
+                                  "in another folder")
 
     def write_config(self, config: RunConfig) -> None:
-        write_json(self.config_path, config.to_dict() | {"robolearn_version": __version__})
+        """Write ``config.json`` and commit the empty run (iteration 0)."""
+        data = json.dumps(to_jsonable(config.to_dict() | {"robolearn_version": __version__}),
+                          indent=2, allow_nan=False) + "\n"
+        atomic_write_bytes(self.config_path, data.encode())
+        self._hashes = {CONFIG: digest(data.encode())}
+        self._commit(config, 0, None, 0.0)
 
     def stored_config(self) -> RunConfig:
+        self.refuse_legacy()
         if not self.config_path.is_file():
             raise ParameterError("resume", f"{self.path}: no {CONFIG} to resume")
         return read_config(self.config_path)
@@ -180,46 +222,134 @@ class RunDir:
             row = {k: (columns[k][i] if k in columns else _fast_json(v)) for k, v in r.items()}
             trials.append(row | {"trial": i})
         text = json.dumps({"iteration": it + 1, "trials": trials}, separators=(",", ":"))
-        _replace_quickly(self.iteration_path(it), (text + "\n").encode())
+        data = (text + "\n").encode()
+        _replace_quickly(self.iteration_path(it), data)
+        self._hashes[self._rel(self.iteration_path(it))] = digest(data)
 
     def save_checkpoint(self, config: RunConfig, state: dict[str, Any]) -> None:
-        payload = {"version": CHECKPOINT_VERSION, "config_sha256": config.digest()} | state
-        atomic_write_bytes(self.checkpoint_path, pickle.dumps(payload))
+        """Commit the run after ``state["iteration"]`` iterations (logs already written)."""
+        self._commit(config, int(state["iteration"]), [trial_state(t) for t in state["trials"]],
+                     float(state["elapsed"]))
 
-    def load_checkpoint(self, config: RunConfig) -> dict[str, Any] | None:
-        """The stored state, or None without a checkpoint; corrupt or foreign ones are refused."""
+    def _rel(self, path: Path) -> str:
+        return path.relative_to(self.path).as_posix()
+
+    def _commit(self, config: RunConfig, iteration: int, trials: list[dict] | None,
+                elapsed: float, finished: tuple[str, ...] = ()) -> None:
+        """Atomically write the manifest: the state and the hash of every trusted file."""
+        names = [CONFIG, *(self._rel(self.iteration_path(i)) for i in range(iteration)), *finished]
+        files = {}
+        for name in names:
+            if name not in self._hashes:  # e.g. config.json of a run resumed before its first commit
+                self._hashes[name] = file_digest(self.path / name)
+            files[name] = self._hashes[name]
+        payload = {"format": _FORMAT, "version": CHECKPOINT_VERSION,
+                   "robolearn_version": __version__, "config_sha256": config.digest(),
+                   "iteration": iteration, "elapsed": elapsed, "trials": trials, "files": files}
+        self._last = (config, iteration, trials, elapsed)
+        text = json.dumps(to_jsonable(payload), indent=1, allow_nan=False) + "\n"
+        atomic_write_bytes(self.checkpoint_path, text.encode())
+
+    def load_checkpoint(self, config: RunConfig, fresh: list[Any],
+                        step: Callable[[list[Any], Any], tuple[list[Any], list[dict[str, Any]]]],
+                        ) -> dict[str, Any] | None:
+        """The verified, replayed state (``iteration``, ``trials``, ``elapsed``), or None.
+
+        ``fresh`` are the run's trials before its first iteration and ``step`` the
+        runner's ``step_group(trials, objective)``; the logged iterations are replayed
+        on them (:meth:`replay`). None: the run was killed before its first commit and
+        starts from the beginning. Every mismatch is a :class:`DataFormatError` naming
+        the file (see the module doc).
+        """
+        self.refuse_legacy()
         path = self.checkpoint_path
+        self._hashes = {}
         if not path.exists():
             return None
-        data = path.read_bytes()
-        try:
-            state = pickle.loads(data)
-        except Exception as exc:
-            why = "empty file" if not data else f"{type(exc).__name__}"
-            raise DataFormatError(path, f"corrupt checkpoint ({why}); delete the run folder "
-                                  "or start a fresh run elsewhere") from None
-        if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
-            raise DataFormatError(path, "not a checkpoint of this robolearn version")
-        if state.get("config_sha256") != config.digest():
-            raise DataFormatError(path, f"belongs to another configuration than {CONFIG} "
-                                  "(copied from another run, or config.json was edited)")
-        trials = state.get("trials")
-        it = state.get("iteration")
-        ok = (isinstance(trials, list) and len(trials) == config.trials
-              and all(isinstance(t, Trial) for t in trials)
-              and isinstance(it, int) and 0 <= it <= config.iterations)
-        if not ok:
-            raise DataFormatError(path, "inconsistent checkpoint (trials or iteration)")
-        return state
+        state = _read_manifest(path, self.path)
+        it = state["iteration"]
+        files = state["files"]
+        if state["config_sha256"] != config.digest() or (
+                self.config_path.is_file() and file_digest(self.config_path) != files.get(CONFIG)):
+            raise DataFormatError(self.config_path, f"belongs to another configuration than "
+                                  f"{MANIFEST} ({CONFIG} was edited, or {MANIFEST} copied from "
+                                  "another run)")
+        done = it == config.iterations
+        logs = {self._rel(self.iteration_path(i)) for i in range(it)}
+        want = {CONFIG} | logs
+        if not (want <= set(files) <= want | ({RESULTS, SUMMARY} if done else set())):
+            raise DataFormatError(path, f"inconsistent manifest (the files of {it} iterations of "
+                                  f"{config.iterations} expected)")
+        if (state["trials"] is None) != (it == 0) or (
+                it and len(state["trials"]) != config.trials):
+            raise DataFormatError(path, "inconsistent manifest (trial states)")
+        verify(self.path, files, path)
+        self._check_extra(files, it, config.iterations)
+        self._hashes = dict(files)
+        self._history = self._read_logs(it, config.trials)
+        trials = self.replay(fresh, step, self._history)
+        if it and json.dumps([trial_state(t) for t in trials]) != json.dumps(state["trials"]):
+            raise DataFormatError(path, "the trial states differ from the replayed logs (edited)")
+        self._last = (config, it, state["trials"], state["elapsed"])
+        return {"iteration": it, "trials": trials, "elapsed": state["elapsed"]}
+
+    def _check_extra(self, files: dict[str, str], it: int, iterations: int) -> None:
+        """Refuse a file a reader might take for the run's own; drop uncommitted logs.
+
+        A log after the committed iteration (up to the run's last) is what a run killed
+        between writing its logs and committing them leaves: it is removed and rewritten.
+        """
+        log_dir = self.path / LOG_DIR
+        entries = sorted(log_dir.iterdir()) if log_dir.is_dir() else []
+        for entry in entries:
+            if self._rel(entry) in files or entry.name.startswith("."):
+                continue
+            m = _LOG_NAME.match(entry.name)
+            if (m and entry.is_file() and not entry.is_symlink()
+                    and it < int(m.group(1)) <= iterations):
+                entry.unlink()
+                continue
+            raise DataFormatError(entry, f"not listed in {MANIFEST} (an extra file in the run's log)")
+        for name in (RESULTS, SUMMARY):
+            extra = self.path / name
+            if name not in files and (extra.exists() or extra.is_symlink()):
+                if it == iterations and extra.is_file():  # a finish interrupted before its commit
+                    extra.unlink()
+                    continue
+                raise DataFormatError(extra, f"not listed in {MANIFEST} (the run has not finished)")
+
+    def replay(self, trials: list[Any], step: Callable[[list[Any], Any], tuple[list[Any], list]],
+               history: list[list[dict[str, Any]]]) -> list[Any]:
+        """The trials after re-running the logged iterations without the objective.
+
+        Each trial asks again (its own generator: the same samples) and is told the
+        logged returns; a logged mean, spread or flag that the replay does not reproduce
+        is a :class:`DataFormatError` naming the log.
+        """
+        for it, recs in enumerate(history):
+            for t, rec in zip(trials, recs, strict=True):
+                _, (got,) = step([t], _Logged(rec["returns"]))
+                if _canon(got) != _canon(rec):
+                    raise DataFormatError(self.iteration_path(it), f"trial {t.index} does not "
+                                          "replay to its logged numbers (edited log)")
+        return trials
 
     def load_iterations(self, upto: int, trials: int) -> list[list[dict[str, Any]]]:
+        cached = getattr(self, "_history", None)
+        if cached is not None and len(cached) == upto:
+            return cached
+        return self._read_logs(upto, trials)
+
+    def _read_logs(self, upto: int, trials: int) -> list[list[dict[str, Any]]]:
         out = []
         for it in range(upto):
             path = self.iteration_path(it)
             try:
                 data = json.loads(path.read_text(encoding="utf-8"))
+                if data["iteration"] != it + 1:
+                    raise ValueError(f"iteration {data['iteration']} in the log of {it + 1}")
                 recs = []
-                for r in data["trials"][:trials]:
+                for r in data["trials"]:
                     recs.append({
                         "mean_return": from_json_number(r["mean_return"]),
                         "returns": np.array([from_json_number(v) for v in r["returns"]]),
@@ -238,8 +368,77 @@ class RunDir:
         return out
 
     def write_results(self, summary: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-        atomic_write_bytes(self.path / RESULTS, npz_bytes(arrays))
-        write_json(self.path / SUMMARY, summary)
+        """Write ``results.npz`` and ``summary.json``, then commit them with the final state."""
+        npz = npz_bytes(arrays)
+        atomic_write_bytes(self.path / RESULTS, npz)
+        text = json.dumps(to_jsonable(summary), indent=2, allow_nan=False) + "\n"
+        atomic_write_bytes(self.path / SUMMARY, text.encode())
+        self._hashes[RESULTS], self._hashes[SUMMARY] = digest(npz), digest(text.encode())
+        config, it, trials, elapsed = self._last
+        self._commit(config, it, trials, elapsed, finished=(RESULTS, SUMMARY))
+
+
+class _Logged:
+    """An objective that returns one logged iteration's returns (for :meth:`RunDir.replay`)."""
+
+    def __init__(self, returns: np.ndarray) -> None:
+        self.returns = np.asarray(returns, float)
+
+    def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if len(thetas) != len(self.returns):
+            raise ValueError(f"{len(self.returns)} logged returns for {len(thetas)} samples")
+        return self.returns.copy(), np.isnan(self.returns)
+
+
+def _canon(rec: dict[str, Any]) -> str:
+    return json.dumps(to_jsonable({k: rec[k] for k in ("mean_return", "returns", "mu", "sigma",
+                                                       "diverged")}))
+
+
+def trial_state(trial: Any) -> dict[str, Any]:
+    """What the manifest records of a trial: enough to check a replay bit for bit."""
+    m = trial.method
+    return to_jsonable({"index": trial.index, "iteration": trial.iteration,
+                        "diverged": bool(trial.diverged), "nonfinite_at": trial.nonfinite_at,
+                        "first_mean": trial.first_mean, "mean": m.mean, "sigma": m.sigma,
+                        "rng": m.rng.bit_generator.state})
+
+
+def _written_by(folder: Path) -> str:
+    """The robolearn version named in a folder's ``config.json`` (read as JSON only)."""
+    try:
+        v = json.loads((folder / CONFIG).read_text(encoding="utf-8")).get("robolearn_version")
+    except (OSError, ValueError, AttributeError):
+        v = None
+    return str(v)[:40] if isinstance(v, str) else "of an unknown version"
+
+
+def _read_manifest(path: Path, folder: Path) -> dict[str, Any]:
+    """The parsed, type-checked manifest; anything else is one :class:`DataFormatError`."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise DataFormatError(path, "corrupt manifest (not UTF-8)") from None
+    except json.JSONDecodeError as exc:
+        raise DataFormatError(path, f"corrupt manifest (invalid JSON: {exc.msg})", line=exc.lineno,
+                              column=exc.colno) from None
+    if not isinstance(data, dict) or data.get("format") != _FORMAT:
+        raise DataFormatError(path, "not a robolearn run-folder manifest")
+    if data.get("version") != CHECKPOINT_VERSION:
+        raise DataFormatError(path, f"a run folder of robolearn {_written_by(folder)} (format "
+                              f"{str(data.get('version'))[:20]}); this version reads format "
+                              f"{CHECKPOINT_VERSION}: start the run afresh in another folder")
+    it, el, files = data.get("iteration"), data.get("elapsed"), data.get("files")
+    ok = (isinstance(it, int) and not isinstance(it, bool) and it >= 0
+          and isinstance(el, int | float) and not isinstance(el, bool) and math.isfinite(el)
+          and el >= 0 and isinstance(files, dict)
+          and all(isinstance(k, str) and isinstance(v, str) for k, v in files.items())
+          and isinstance(data.get("config_sha256"), str)
+          and (data.get("trials") is None or isinstance(data.get("trials"), list)))
+    if not ok:
+        raise DataFormatError(path, "inconsistent manifest (iteration, elapsed time or files)")
+    data["elapsed"] = float(el)
+    return data
 
 
 def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
@@ -288,11 +487,22 @@ def _fast_json(value: Any) -> Any:
 
 
 def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
-    """Load a finished run: ``{"config", "summary", "arrays"}`` (corrupt files refused)."""
+    """Load a finished run: ``{"config", "summary", "arrays"}``.
+
+    ``summary.json`` and ``results.npz`` are verified against the manifest first (a
+    corrupt, edited or foreign file is refused naming it); no array may hold objects.
+    """
     run_dir = Path(run_dir)
     summary_path = run_dir / SUMMARY
-    if not summary_path.is_file():
-        raise ParameterError("run_dir", f"{run_dir}: no {SUMMARY} (not a finished run directory)")
+    RunDir(run_dir).refuse_legacy()
+    manifest = run_dir / MANIFEST
+    if not summary_path.is_file() or not manifest.is_file():
+        raise ParameterError("run_dir", f"{run_dir}: no {SUMMARY} and {MANIFEST} (not a finished "
+                             "run directory)")
+    files = _read_manifest(manifest, run_dir)["files"]
+    if RESULTS not in files or SUMMARY not in files:
+        raise DataFormatError(manifest, "the run did not finish (no results committed)")
+    verify(run_dir, {SUMMARY: files[SUMMARY], RESULTS: files[RESULTS]}, manifest)
     try:
         summary = json.loads(summary_path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:

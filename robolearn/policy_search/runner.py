@@ -93,7 +93,7 @@ def _open(run: _Run, resume: bool) -> None:
                 diff = [k for k, v in cfg.to_dict().items() if stored.to_dict().get(k) != v]
                 raise ParameterError("resume", f"{folder.path}: configuration differs from the "
                                      f"stored run in {', '.join(diff)}")
-            state = folder.load_checkpoint(cfg)
+            state = folder.load_checkpoint(cfg, make_trials(cfg, dim), step_group)
             if state is not None:
                 run.start, run.trials, run.elapsed = (state["iteration"], state["trials"],
                                                       state["elapsed"])
@@ -136,8 +136,8 @@ def run_many(
     worker_timeout : float
         Dask: seconds without any worker before the run fails (resumable).
     checkpoint_every : float
-        Seconds between checkpoints (iteration logs and ``checkpoint.pkl``, written
-        together); also at the last iteration, and after every iteration when a
+        Seconds between checkpoints (iteration logs, then ``manifest.json``, which
+        commits them); also at the last iteration, and after every iteration when a
         ``callback`` is given. A killed run resumes from its last checkpoint to the
         same numbers; 0 checkpoints every iteration.
     callback : callable, optional

@@ -25,7 +25,7 @@ BASE: dict[str, list[str]] = {
     "spinbot identify": ["{COURSE}"],
     "spinbot evaluate": ["{COURSE}", "--out", "ev"],
     "throw reward": ["--profile", "physical"],
-    "throw render": ["--out", "r.png", "--no-animation", "--renderer", "schematic"],
+    "throw render": ["--out", "r.png", "--renderer", "schematic"],
 }
 
 #: Float options for which a negative value is meaningless (the rest, e.g. ``--mu0``,

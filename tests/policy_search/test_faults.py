@@ -105,20 +105,20 @@ def test_edited_config_or_foreign_checkpoint_is_refused(tmp_path, capsys):
     with pytest.raises(DataFormatError, match="another configuration"):
         run_experiment(edited, tmp_path / "a", objective=QUAD, resume=True)
     assert _cli(["search", "run", "--out", str(tmp_path / "a"), "--resume", "-q"]) == 2
-    _one_error(capsys, "checkpoint.pkl", "another configuration")
+    _one_error(capsys, "config.json", "manifest.json", "another configuration")
     # a checkpoint copied from another run
     cfg_path.write_text(json.dumps(data))
-    shutil.copy(tmp_path / "b" / "checkpoint.pkl", tmp_path / "a" / "checkpoint.pkl")
+    shutil.copy(tmp_path / "b" / "manifest.json", tmp_path / "a" / "manifest.json")
     with pytest.raises(DataFormatError, match="another configuration"):
         run_experiment(CFG, tmp_path / "a", objective=QUAD, resume=True)
 
 
 @pytest.mark.parametrize("content", [b"", b"\x80\x04\x95", os.urandom(64), pickle.dumps([1, 2]),
-                                     "truncate"])
+                                     b"[1, 2]", b'{"format": "robolearn run folder"}', "truncate"])
 def test_corrupt_checkpoint_is_one_error_line(tmp_path, capsys, content):
     out = tmp_path / "r"
     _interrupted(out)
-    ck = out / "checkpoint.pkl"
+    ck = out / "manifest.json"
     ck.write_bytes(ck.read_bytes()[: len(ck.read_bytes()) // 2] if content == "truncate"
                    else content)
     assert _cli(["search", "run", "--out", str(out), "--resume", "-q"]) == 2
@@ -171,7 +171,7 @@ def test_leftover_temporary_files_are_cleaned_on_resume(tmp_path):
     out = tmp_path / "r"
     _interrupted(out)
     # what a SIGKILL during an atomic write leaves behind
-    junk = [out / ".checkpoint.pkl.0123abcd.tmp", out / "log" / ".iter_0004.json.89ef.tmp"]
+    junk = [out / ".manifest.json.0123abcd.tmp", out / "log" / ".iter_0004.json.89ef.tmp"]
     for j in junk:
         j.write_bytes(b"partial")
     mine = out / ".notes.tmp"  # not ours: left alone
