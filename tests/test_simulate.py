@@ -254,8 +254,8 @@ def test_cli_refuses_before_simulating(tmp_path, monkeypatch, capsys, argv, need
 def test_cli_out_under_a_file_or_a_directory_is_refused(tmp_path, capsys):
     (tmp_path / "f.txt").write_text("x")
     (tmp_path / "dir.txt").mkdir()
-    for out, needle in ((tmp_path / "f.txt" / "d.txt", "is not a directory"),
-                        (tmp_path / "dir.txt", "is a directory")):
+    for out, needle in ((tmp_path / "f.txt" / "d.txt", "is a file, not a folder"),
+                        (tmp_path / "dir.txt", "is a folder")):
         code, cap = _run(["spinbot", "simulate", "--samples", "10", "--out", str(out)], capsys)
         assert code == 2 and needle in cap.err and cap.err.count("\n") == 1
 
@@ -286,7 +286,8 @@ def test_cli_keep_constrained_writes_the_force_channel(tmp_path, capsys):
 def test_cli_unwritable_output_names_the_users_path(capsys):
     out = "/proc/self/robolearn-d.txt"  # no file can be created there, even by root
     code, cap = _run(["spinbot", "simulate", "--samples", "10", "--out", out], capsys)
-    assert code == 2 and str(out) in cap.err and "cannot write" in cap.err and ".tmp" not in cap.err
+    assert code == 2 and str(out) in cap.err and ".tmp" not in cap.err
+    assert "cannot write" in cap.err or "not writable" in cap.err  # refused before simulating
     assert cap.err.count("\n") == 1
 
 

@@ -160,7 +160,7 @@ def test_plot_refuses_bad_figure_paths(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
     (tmp_path / "d.png").mkdir()
-    for target, needle in ((tmp_path / "x.avi", "suffix"), (f / "sub.png", "not a directory"),
+    for target, needle in ((tmp_path / "x.avi", "suffix"), (f / "sub.png", "not a folder"),
                            ("", "not a figure"), (tmp_path / "d.png", "is a directory")):
         assert _cli(["search", "plot", str(out), "--out", str(target), "-q"]) == 2
         _one_error(capsys, needle)
