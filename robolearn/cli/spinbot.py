@@ -57,8 +57,10 @@ def _identify(args: argparse.Namespace) -> int:
     for name, value, se in zip(result["theta_names"], fit.coef_, fit.std_errors_, strict=True):
         print(f"  {name:>10} = {value:10.4f}  (std error {se:.4f})")
     for name, unit in (("m1", "kg"), ("m2", "kg"), ("g", "m/s^2")):
-        lo, hi = ci[name]
-        print(f"  {name:>10} = {phys[name]:10.4f} {unit}  (95% CI {lo:.4f} .. {hi:.4f})")
+        interval = "no 95% CI" if ci[name] is None else "95% CI {:.4f} .. {:.4f}".format(*ci[name])
+        print(f"  {name:>10} = {phys[name]:10.4f} {unit}  ({interval})")
+    if fit.ci_unavailable_:
+        print(f"  no confidence interval: {fit.ci_unavailable_}")
     print("  nMSE per joint: " + ", ".join(f"{v:.3e}" for v in fit.nmse_))
     print(f"  condition number {fit.condition_number_:.3g}")
     for warning in fit.violations_:

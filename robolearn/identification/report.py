@@ -53,7 +53,9 @@ def _cases(quick: bool) -> dict[str, dict]:
     }
 
 
-def _fmt(value: float, lo: float, hi: float) -> str:
+def _fmt(value: float, lo: float | None = None, hi: float | None = None) -> str:
+    if lo is None or hi is None:  # a rank-deficient fit reports no interval
+        return f"{value:.4f} [no interval]"
     return f"{value:.4f} [{lo:.3f}, {hi:.3f}]"
 
 
@@ -68,7 +70,8 @@ def _fit_all(train: TorqueDataset, test: TorqueDataset, quick: bool, seed: int) 
     pred = sheet.predict(test.X)
     out["sheet"] = {
         "m1": sheet.physical_["m1"], "m2": sheet.physical_["m2"], "g": sheet.physical_["g"],
-        "ci95": {k: list(v) for k, v in ci.items()}, "plausible": sheet.plausible_,
+        "ci95": {k: None if v is None else list(v) for k, v in ci.items()},
+        "plausible": sheet.plausible_,
         "nmse_test": nmse(test.u, pred).tolist(), "seconds": time.perf_counter() - t0,
     }
     hybrid_size = SETTINGS.pick(quick)["hybrid"]
@@ -167,9 +170,10 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
     for name, res in results.items():
         for method in METHODS:
             r = res[method]
-            g = (_fmt(r["g"], *r["ci95"]["g"]) if method == "sheet" else f"{spinbot.G} (from the MJCF)")
-            mass_rows.append([name, method, _fmt(r["m1"], *r["ci95"]["m1"]),
-                              _fmt(r["m2"], *r["ci95"]["m2"]), g, "yes" if r["plausible"] else "no"])
+            g = (_fmt(r["g"], *(r["ci95"]["g"] or ())) if method == "sheet"
+                 else f"{spinbot.G} (from the MJCF)")
+            mass_rows.append([name, method, _fmt(r["m1"], *(r["ci95"]["m1"] or ())),
+                              _fmt(r["m2"], *(r["ci95"]["m2"] or ())), g, "yes" if r["plausible"] else "no"])
         nmse_rows.append([name, sets[name][0].n_samples]
                          + [float(np.mean(res[m]["nmse_test"])) for m in METHODS])
 

@@ -52,7 +52,8 @@ def part(out_dir: Path, options: Options) -> Part:
         phys = fit.physical_
         numbers[name] = fit.to_dict() | {"samples": ds.n_samples}
         rows.append([name, ds.n_samples]
-                    + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" for k in ("m1", "m2", "g")]
+                    + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" if ci[k] is not None
+                       else f"{phys[k]:.4f} [no interval]" for k in ("m1", "m2", "g")]
                     + [float(v) for v in fit.nmse_] + ["yes" if fit.plausible_ else "**no**"])
     blocks.append(rp.paragraph(
         "Least squares with the sheet's features, theta = [m1+m2, m2, g(m1+m2)]; simulated "

@@ -154,10 +154,29 @@ class SheetLS(EstimatorBase):
         q, dq, ddq = split_X(X, 3)
         return feature_matrix(q, dq, ddq) @ self.coef_
 
-    def confidence_intervals(self, z: float = Z95) -> dict[str, tuple[float, float]]:
-        """Normal-approximation intervals (default 95%) for m1, m2, g."""
+    def confidence_intervals(self, z: float = Z95) -> dict[str, tuple[float, float] | None]:
+        """Normal-approximation intervals (default 95%) for m1, m2, g.
+
+        ``None`` for every parameter of a rank-deficient fit (its pseudo-inverse covariance
+        is no sampling covariance: all-zero or constant data would get zero-width
+        intervals), and for a parameter whose standard error is not finite;
+        :attr:`ci_unavailable_` says why.
+        """
         se = self.physical_std_errors_
-        return {k: (v - z * se[k], v + z * se[k]) for k, v in self.physical_.items()}
+        if self.rank_ < 3:
+            return dict.fromkeys(self.physical_)
+        return {k: (v - z * se[k], v + z * se[k]) if np.isfinite(se[k]) and np.isfinite(v) else None
+                for k, v in self.physical_.items()}
+
+    @property
+    def ci_unavailable_(self) -> str | None:
+        """Why :meth:`confidence_intervals` reports no interval (None when it does)."""
+        if self.rank_ < 3:
+            return (f"the features are rank deficient (rank {self.rank_} < 3): the parameters are "
+                    "not identified by these data, so no interval is reported")
+        if not all(v is not None for v in self.confidence_intervals().values()):
+            return "a standard error is not finite"
+        return None
 
     # the same reporting interface as the rigid-body estimators
     def parameter_dict(self) -> dict[str, float]:
@@ -180,7 +199,9 @@ class SheetLS(EstimatorBase):
             "g": phys["g"],
             "std_errors": self.std_error_dict(),
             "physical_std_errors": self.physical_std_errors_,
-            "ci95": {k: list(v) for k, v in self.confidence_intervals().items()},
+            "ci95": {k: None if v is None else list(v)
+                     for k, v in self.confidence_intervals().items()},
+            "ci95_unavailable": self.ci_unavailable_,
             "rmse": self.rmse_,
             "nmse": self.nmse_,
             "condition_number": self.condition_number_,

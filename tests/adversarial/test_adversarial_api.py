@@ -140,3 +140,35 @@ def test_a_failed_animation_leaves_no_filmstrip(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.gif", "keep.pdf", "keep.png"]
     assert not [p for p in tmp_path.iterdir() if ".partial" in p.name]
     assert os.path.getsize(tmp_path / "keep.png") > 100
+
+
+@pytest.mark.parametrize("kind", ["zero", "constant"])
+def test_a_rank_deficient_fit_reports_no_interval(tmp_path, kind):
+    import json
+
+    from robolearn.dataset import TorqueDataset, save_dataset
+    from robolearn.spinbot.sheet import fit_sheet_model
+
+    z = np.zeros((50, 3))
+    q = z if kind == "zero" else np.ones((50, 3))
+    ds = TorqueDataset(q=q, dq=z, ddq=z, u=q)
+    fit = fit_sheet_model(ds)
+    assert fit.rank_ < 3
+    assert all(v is None for v in fit.confidence_intervals().values())
+    assert "rank deficient" in fit.ci_unavailable_
+    save_dataset(ds, tmp_path / "d.txt")
+    o = run_cli(["spinbot", "identify", "d.txt", "--json"], tmp_path)
+    assert o.code == 0, o.describe()
+    out = json.loads(o.out)
+    assert out["ci95"] == {"m1": None, "m2": None, "g": None} and "rank deficient" in out["ci95_unavailable"]
+    o = run_cli(["spinbot", "identify", "d.txt"], tmp_path)
+    assert "(95% CI" not in o.out and "no confidence interval" in o.out
+
+
+def test_a_full_rank_fit_keeps_its_intervals(course_data_path):
+    from robolearn.spinbot import load_dataset
+    from robolearn.spinbot.sheet import fit_sheet_model
+
+    fit = fit_sheet_model(load_dataset(course_data_path))
+    assert fit.rank_ == 3 and fit.ci_unavailable_ is None
+    assert all(hi > lo for lo, hi in fit.confidence_intervals().values())
