@@ -1,4 +1,4 @@
-"""Loading MJCF models as editable specs, and the edits robolearn makes to them."""
+"""Loading MJCF (and URDF) models as editable specs, and the edits robolearn makes to them."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import mujoco
 from robolearn.assets import model_path
 from robolearn.errors import ModelError
 from robolearn.mjwarn import captured_warnings
+from robolearn.urdf import ERD_PREFIX, erd_path, is_urdf, prepare_urdf
 
 ModelLike = str | Path | mujoco.MjSpec
 
@@ -18,14 +19,17 @@ _ONE_DOF = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
 
 
 def resolve_model_path(model: str | Path) -> Path:
-    """A shipped model name (``"spinbot"``) or a path to an MJCF file."""
+    """A shipped model name (``"spinbot"``), ``erd:<robot>`` (a URDF of the optional
+    example-robot-data package, :mod:`robolearn.urdf`) or a path to an MJCF or URDF file."""
+    if isinstance(model, str) and model.startswith(ERD_PREFIX):
+        return erd_path(model)
     path = Path(model)
-    if path.suffix.lower() == ".xml" or path.exists() or len(path.parts) > 1:
+    if path.suffix.lower() == ".xml" or is_urdf(path) or path.exists() or len(path.parts) > 1:
         if path.is_file():
             return path
         if not path.exists() and path.parts[0] == "menagerie":  # a shipped third-party robot
             return model_path(str(model))
-        raise ModelError(f"{path}: MJCF file not found")
+        raise ModelError(f"{path}: {'URDF' if is_urdf(path) else 'MJCF'} file not found")
     return model_path(str(model))
 
 
@@ -96,8 +100,10 @@ def load_spec(model: ModelLike) -> mujoco.MjSpec:
     if not (step > 0 and step < float("inf")):  # even where a simulator sets its own
         raise ModelError(f"{path}: option timestep must be a positive finite number of seconds, "
                          f"got {step:g}")
+    # package:// meshes and the URDF mass convention (unreadable meshes dropped, with notes)
+    notes = list(prepare_urdf(spec, path)) if is_urdf(path) else []
     _SOURCES[spec] = str(path)
-    notes = drop_missing_meshes(spec, path)
+    notes += drop_missing_meshes(spec, path)
     if notes:
         _NOTES[spec] = tuple(notes)
     return spec

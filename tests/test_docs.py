@@ -7,6 +7,7 @@ temporary directory and run in document order.
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import os
 import re
@@ -219,7 +220,7 @@ def apply_directives(block: Block) -> tuple[str, dict[str, str]]:
         elif word == "env":
             name, _, value = arg.partition("=")
             env[name] = value
-        elif word not in ("slow", "skip"):
+        elif word not in ("slow", "skip", "requires"):
             raise AssertionError(f"{block.id}: unknown docs-test directive {word!r}")
     return text, env
 
@@ -268,6 +269,11 @@ def _marks(block: Block):
     if "skip" in words:
         reason = dict(block.directives)["skip"]
         marks.append(pytest.mark.skip(reason=f"docs-test skip: {reason}"))
+    for dist in (arg for w, arg in block.directives if w == "requires"):
+        try:
+            importlib.metadata.distribution(dist)
+        except importlib.metadata.PackageNotFoundError:
+            marks.append(pytest.mark.skip(reason=f"docs-test requires the optional package {dist}"))
     return marks
 
 

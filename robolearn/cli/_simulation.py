@@ -45,8 +45,9 @@ def model_help() -> str:
     """``--model`` help: the shipped models by name, or a path to an MJCF file."""
     from robolearn.assets import available_models
 
-    return (f"a shipped model ({', '.join(available_models())}) or a path to an MJCF file (a "
-            "published robot file loads as it ships: missing mesh files are ignored with a note "
+    return (f"a shipped model ({', '.join(available_models())}), erd:<robot> (a URDF of the "
+            "optional example-robot-data package, e.g. erd:ur5) or a path to an MJCF or URDF file "
+            "(a published robot file loads as it ships: missing mesh files are ignored with a note "
             "when every moving body declares its <inertial>)")
 
 

@@ -1,4 +1,5 @@
-"""``robolearn identify``: rigid-body identification of any MJCF chain from torque data."""
+"""``robolearn identify``: rigid-body identification of any MJCF or URDF chain from torque data
+(or of a payload on one of its bodies)."""
 
 from __future__ import annotations
 
@@ -36,12 +37,21 @@ def register(subparsers) -> None:
             "robolearn identify --model menagerie/panda_nohand --data d.npz --truth --holdout 0.3",
             "robolearn identify --model arm.xml --data d.csv --method physical --plot figures/",
             "robolearn identify --model pend2d --data d.npz --no-viscous --method hybrid",
+            "robolearn identify --model erd:ur5 --data d.npz --truth --cv 5",
+            "robolearn identify --model arm.urdf --data joint_states.csv --format log --cutoff 10",
+            "robolearn identify --model menagerie/ur5e --data with_load.npz --payload wrist_3_link",
         ),
     )
     p.add_argument("--model", required=True, help=model_help())
-    p.add_argument("--data", required=True, help="torque data set (course .txt, .csv or .npz)")
-    p.add_argument("--format", choices=("course", "csv", "npz"), default=None,
-                   help="data format, overriding the file suffix")
+    p.add_argument("--data", required=True,
+                   help="torque data set (course .txt, .csv or .npz) or a CSV robot log (--format log)")
+    p.add_argument("--format", choices=("course", "csv", "npz", "log"), default=None,
+                   help="data format, overriding the file suffix; log: a CSV robot log with a time "
+                        "column and per-joint position/velocity/effort columns (a joint_states "
+                        "export, or t, q_1.., u_1..), mapped to the model's joints by name, "
+                        "resampled when uneven, filtered and differentiated (see --cutoff)")
+    p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
+                   help="cutoff of the zero-phase Butterworth filter of a robot log (default 20 Hz)")
     p.add_argument("--method", choices=METHODS, default="ols",
                    help="ols (default), wls (per-joint noise weights), physical (physically "
                         "consistent SDP), hybrid (rigid body + GP residual), sheet (the course "
@@ -52,6 +62,9 @@ def register(subparsers) -> None:
         p.add_argument(f"--{flag}", action=argparse.BooleanOptionalAction, default=None,
                        help=f"identify {what} per joint; default: exactly when the MJCF declares "
                             f"a non-zero {key}")
+    p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
+                   help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
+                        "only when the data's metadata states one (offset_added)")
     p.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL",
                    help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
@@ -63,6 +76,16 @@ def register(subparsers) -> None:
     p.add_argument("--truth", action="store_true",
                    help="compare with the MJCF's own parameters: relative base-parameter error "
                         "and per-joint held-out nMSE (for simulated data)")
+    p.add_argument("--cv", type=int, default=0, metavar="K",
+                   help="K-fold cross-validation over K contiguous folds: per-joint held-out nMSE "
+                        "per fold, their mean and spread (K >= 2)")
+    p.add_argument("--payload", default=None, metavar="BODY",
+                   help="identify the 10 inertial parameters of a payload fixed to BODY from "
+                        "--data taken with it; the arm is the --model file's, or identified from "
+                        "--arm-data")
+    p.add_argument("--arm-data", default=None, metavar="FILE",
+                   help="data of the arm without the payload, to identify the arm "
+                        "first (with --method ols, wls or physical)")
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
                    help="write measured vs predicted forces (identify_torques.png/.pdf) to DIR")
     add_common(p)
@@ -70,24 +93,63 @@ def register(subparsers) -> None:
     option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
                      "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
-                     "--truth": rigid, "--plot": ALWAYS})
+                     "--truth": rigid, "--plot": ALWAYS,
+                     "--cutoff": Rule({"--format": ("log",)}),
+                     "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                                       excludes=("--payload",)),
+                     "--cv": Rule(excludes=("--holdout", "--payload")),
+                     "--payload": Rule({"--method": ("ols", "wls", "physical")}),
+                     "--arm-data": Rule({"--payload": None})})
     p.set_defaults(func=run)
 
 
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
-_FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth"}
+_FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets"}
+
+
+def _run_payload(args) -> int:
+    from robolearn.identification.pipeline import identify_payload_data
+
+    given = [flag for flag, on in (("--cv", args.cv), ("--holdout", args.holdout), ("--truth", args.truth),
+                                   ("--plot", args.plot is not None), ("--offsets", args.offsets))
+             if on]
+    if given:
+        raise ParameterError("--payload", f"takes none of {', '.join(given)}")
+    try:
+        out = identify_payload_data(args.model, args.data, args.payload, arm_data=args.arm_data,
+                                    method=args.method, fmt=format_override(args.data, args.format),
+                                    solver=args.solver,
+                                    seed=args.seed, cutoff=args.cutoff)
+    except ParameterError as exc:
+        if exc.name not in _FLAGS:
+            raise
+        raise ParameterError(_FLAGS[exc.name], exc.message) from None
+    for note in out["warnings"]:
+        sys.stderr.write(f"warning: {note}\n")
+    if args.json:
+        print(dumps(out))
+        return 0
+    from robolearn.identification.text import format_payload
+
+    print(format_payload(out))
+    return 0
 
 
 def run(args) -> int:
     from robolearn.identification.pipeline import identify
 
+    if args.payload is not None:
+        return _run_payload(args)
+    if args.arm_data is not None:
+        raise ParameterError("--arm-data", "only with --payload")
     plot = None if args.plot is None else output_dir(args.plot, "--plot", allow_cwd=True)
     try:
         result = identify(
             args.model, args.data, args.method, fmt=format_override(args.data, args.format),
-            armature=args.armature,
-            viscous=args.viscous, coulomb=args.coulomb, solver=args.solver, seed=args.seed,
-            holdout=args.holdout, truth=args.truth,
+            armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
+            solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
+            cutoff=args.cutoff,
         )
     except ParameterError as exc:  # name the option, not the library's argument
         if exc.name not in _FLAGS:

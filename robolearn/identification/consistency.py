@@ -41,9 +41,11 @@ def consistent_variables(reg: TorqueRegressor):
     parts = []
     for J in Js:
         parts += pseudo_inertia_parameters(J)
-    n_extra = reg.n_parameters - 10 * n
+    n_extra = reg.n_parameters - 10 * n - reg.n_offsets
     extra = cp.Variable(n_extra, nonneg=True, name="friction") if n_extra else None
-    pi = cp.hstack(parts + ([extra] if extra is not None else []))
+    # torque offsets (the last columns) may have either sign
+    offsets = cp.Variable(reg.n_offsets, name="offsets") if reg.n_offsets else None
+    pi = cp.hstack(parts + [v for v in (extra, offsets) if v is not None])
     return pi, Js
 
 

@@ -74,15 +74,17 @@ class RigidBodyEstimator(EstimatorBase):
     data checks, prediction."""
 
     def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
-                 coulomb: bool | None = None, seed: int = 0, fixed: dict[str, float] | None = None,
-                 check_plausibility: bool = True) -> None:
+                 coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
+                 fixed: dict[str, float] | None = None, check_plausibility: bool = True) -> None:
         self.model, self.armature, self.viscous, self.coulomb = model, armature, viscous, coulomb
-        self.seed, self.fixed, self.check_plausibility = seed, fixed, check_plausibility
+        self.offsets, self.seed = offsets, seed
+        self.fixed, self.check_plausibility = fixed, check_plausibility
 
     # -- set-up ---------------------------------------------------------------------------
     def _setup(self, X, U):
         reg = TorqueRegressor(
-            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb
+            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
+            offsets=self.offsets,
         )
         self.regressor_ = reg
         fixed = dict(self.fixed or {})
@@ -233,6 +235,8 @@ class OLS(RigidBodyEstimator):
     armature, viscous, coulomb
         Per-joint rotor inertia / viscous / Coulomb friction parameters; ``None`` (default):
         exactly those the MJCF declares (see :class:`TorqueRegressor`).
+    offsets
+        A constant joint-torque offset per joint (``u0_<joint>``; default False).
     seed
         Seed of the random states used to find the base parameters.
     fixed
@@ -283,10 +287,11 @@ class WLS(RigidBodyEstimator):
     """
 
     def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
-                 coulomb: bool | None = None, seed: int = 0, fixed: dict[str, float] | None = None,
-                 check_plausibility: bool = True, max_iter: int = 20, tol: float = 1e-6) -> None:
-        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed,
-                         fixed=fixed, check_plausibility=check_plausibility)
+                 coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
+                 fixed: dict[str, float] | None = None, check_plausibility: bool = True,
+                 max_iter: int = 20, tol: float = 1e-6) -> None:
+        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, offsets=offsets,
+                         seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
     def fit(self, X, U) -> WLS:

@@ -50,11 +50,11 @@ class PhysicalLS(RigidBodyEstimator):
     """
 
     def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
-                 coulomb: bool | None = None, seed: int = 0, fixed: dict[str, float] | None = None,
-                 check_plausibility: bool = True, prior=None, regularization: float = 1e-6,
-                 solver: str = "CLARABEL", weighted: bool = False) -> None:
-        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, seed=seed,
-                         fixed=fixed, check_plausibility=check_plausibility)
+                 coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
+                 fixed: dict[str, float] | None = None, check_plausibility: bool = True, prior=None,
+                 regularization: float = 1e-6, solver: str = "CLARABEL", weighted: bool = False) -> None:
+        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, offsets=offsets,
+                         seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
 
     def fit(self, X, U) -> PhysicalLS:
@@ -63,7 +63,7 @@ class PhysicalLS(RigidBodyEstimator):
         validate.non_negative("regularization", self.regularization)
         unconstrained = (WLS if self.weighted else OLS)(
             self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-            seed=self.seed, fixed=self.fixed, check_plausibility=False,
+            offsets=self.offsets, seed=self.seed, fixed=self.fixed, check_plausibility=False,
         )
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)

@@ -2,10 +2,11 @@
 
 :data:`ESTIMATORS` maps each method name of :func:`identify` (and of ``robolearn identify
 --method``) to its estimator class. :func:`identify` loads and checks the data, applies
-what a simulated data set's metadata says (recorded constraint forces, friction added on
-top of the file's), splits off a held-out part, fits, and compares with the model's own
-parameters on request; the returned :class:`IdentificationResult` holds the fitted
-estimator and a JSON-ready summary.
+what a simulated data set's metadata says (recorded constraint forces, friction or torque
+offsets added on top of the file's), splits off a held-out part, fits, cross-validates and
+compares with the model's own parameters on request; the returned
+:class:`IdentificationResult` holds the fitted estimator and a JSON-ready summary.
+:func:`identify_payload_data` estimates a payload on a named body from data taken with it.
 """
 
 from __future__ import annotations
@@ -74,17 +75,36 @@ def _is_spinbot(robot: RigidBodyModel) -> bool:
     return robot.n_joints == 3 and tuple(robot.joint_types) == ("slide", "hinge", "slide")
 
 
+def load_data(robot: RigidBodyModel, data, fmt: str | None = None, *, n_joints: int | None = None,
+              cutoff: float | None = None) -> TorqueDataset:
+    """A data file as a data set: a robot log (``fmt="log"``, :func:`robolearn.logs.load_log`,
+    columns mapped to ``robot``'s joints, ``cutoff`` its Butterworth cutoff) or one of
+    :data:`robolearn.dataset.FORMATS`."""
+    if fmt == "log":
+        from robolearn.identification.truth import joint_units
+        from robolearn.logs import DEFAULT_CUTOFF, load_log
+
+        return load_log(data, robot.joint_names, cutoff=DEFAULT_CUTOFF if cutoff is None else cutoff,
+                        units=joint_units(robot))
+    if cutoff is not None:
+        raise ParameterError("cutoff", "only for a robot log (format log), which is filtered")
+    return load_dataset(data, fmt, n_joints=n_joints)
+
+
 def _apply_metadata(robot: RigidBodyModel, ds: TorqueDataset):
     """What a simulated data set's metadata says the fit must account for.
 
     Returns ``(data set to fit, added friction per kind, notes)``: a recorded constraint
     force channel is added back to ``u`` (``u + constraint_force`` is what the rigid-body
     model explains); friction added by the simulator on top of the file's (``viscous_added``,
-    ``coulomb_added``) switches its columns on; constraint-contaminated data are noted.
+    ``coulomb_added``) switches its columns on, and so does a torque offset the data's maker
+    added (``offset_added``, the truth of the offset columns); constraint-contaminated data
+    are noted.
     """
     meta = dict(getattr(ds, "metadata", None) or {})
     notes, added = [], {}
-    for key, flag in (("viscous_added", "viscous"), ("coulomb_added", "coulomb")):
+    for key, flag in (("viscous_added", "viscous"), ("coulomb_added", "coulomb"),
+                      ("offset_added", "offsets")):
         vals = np.asarray(meta.get(key, []), dtype=float).ravel()
         if vals.size == robot.n_joints and np.all(np.isfinite(vals)) and np.any(vals != 0):
             added[flag] = vals
@@ -135,10 +155,13 @@ def identify(
     armature: bool | None = None,
     viscous: bool | None = None,
     coulomb: bool | None = None,
+    offsets: bool | None = None,
     solver: str = "CLARABEL",
     seed: int = 0,
     holdout: float = 0.0,
     truth: bool = False,
+    cv: int = 0,
+    cutoff: float | None = None,
 ) -> IdentificationResult:
     """Identify ``data`` on ``model`` with ``method`` (a key of :data:`ESTIMATORS`).
 
@@ -147,14 +170,18 @@ def identify(
     model
         Shipped name, ``menagerie/<robot>``, MJCF path or spec.
     data
-        A data file (course ``.txt``, ``.csv`` or ``.npz``; ``fmt`` overrides the suffix)
-        or a :class:`~robolearn.dataset.TorqueDataset`.
+        A data file (course ``.txt``, ``.csv`` or ``.npz``; ``fmt`` overrides the suffix;
+        ``fmt="log"``: a CSV robot log, see :mod:`robolearn.logs`) or a
+        :class:`~robolearn.dataset.TorqueDataset`.
     method
         ``"ols"``, ``"wls"``, ``"physical"``, ``"hybrid"`` or ``"sheet"`` (the course
         sheet's least squares, Spinbot only).
     armature, viscous, coulomb
         Regressor columns; ``None``: exactly those the MJCF declares, plus the friction a
         simulated data set's metadata says was added.
+    offsets
+        A constant torque offset per joint; ``None``: only when the data's metadata states
+        one (``offset_added``).
     solver
         cvxpy solver of ``"physical"``.
     seed
@@ -163,6 +190,12 @@ def identify(
         Fraction of samples (the last ones) held out to report held-out nMSE.
     truth
         Compare with the model's own parameters (for simulated data).
+    cv
+        ``K >= 2``: also ``K``-fold cross-validation over contiguous folds
+        (:func:`~robolearn.identification.cross_validation.cross_validate`), in
+        ``summary["cv"]``; 0: none. Not together with ``holdout``.
+    cutoff
+        Butterworth cutoff (Hz) of a robot log (``fmt="log"``).
 
     Raises
     ------
@@ -176,6 +209,12 @@ def identify(
     seed = validate.seed("seed", seed)
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
+    if cv:
+        cv = validate.integer("cv", cv, minimum=2)
+        if holdout:
+            raise ParameterError("cv", "K folds replace the hold-out; give one of cv and holdout")
+    if offsets is not None and not isinstance(offsets, bool):
+        raise ParameterError("offsets", f"must be True, False or None, got {offsets!r}")
     robot = load_robot(model)
     notes = list(robot.notes)  # e.g. the geoms of missing mesh files ignored
     if method == "sheet" and not _is_spinbot(robot):
@@ -188,7 +227,8 @@ def identify(
     if isinstance(data, TorqueDataset):
         ds, source = data, data.source
     else:
-        ds, source = load_dataset(data, fmt, n_joints=3 if method == "sheet" else None), str(data)
+        ds = load_data(robot, data, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff)
+        source = str(data)
     check_dataset(robot, ds, source=source, model=str(model))
     notes += range_warnings(robot, ds.q)
     meta = {str(k): v for k, v in dict(getattr(ds, "metadata", None) or {}).items()}
@@ -198,6 +238,10 @@ def identify(
         viscous = True  # friction simulated on top of the file's: its columns are needed
     if "coulomb" in added and coulomb is None:
         coulomb = True
+    if "offsets" in added and offsets is None:
+        offsets = True
+    if offsets and method == "sheet":
+        raise ParameterError("offsets", "the sheet's features have no offset column")
     train, test = ds, None
     if holdout > 0:
         split = round(ds.n_samples * (1 - holdout))
@@ -207,7 +251,8 @@ def identify(
     if method == "sheet":
         est = SheetLS()
     else:
-        kwargs = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed}
+        kwargs = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
+                  "offsets": bool(offsets)}
         if method == "physical":
             kwargs["solver"] = solver
         est = ESTIMATORS[method](robot, **kwargs)
@@ -233,7 +278,8 @@ def identify(
     if method != "sheet":
         out["regressor_columns"] = {"armature": rbd.regressor_.armature,
                                     "viscous": rbd.regressor_.viscous,
-                                    "coulomb": rbd.regressor_.coulomb}
+                                    "coulomb": rbd.regressor_.coulomb,
+                                    "offsets": rbd.regressor_.offsets}
         out["unidentifiable"] = list(rbd.base_.unidentifiable)
         out["unidentified_by_data"] = list(rbd.unidentified_)
     else:
@@ -254,16 +300,74 @@ def identify(
         notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE")
     if truth:
         pi = None
-        if added:  # the simulated model: the file's parameters plus the recorded friction
+        if added:  # the simulated model: the file's parameters plus the recorded friction / offsets
             reg = rbd.regressor_
             pi = reg.true_parameters()
-            for flag, prefix in (("viscous", "Fv"), ("coulomb", "Fc")):
+            for flag, prefix in (("viscous", "Fv"), ("coulomb", "Fc"), ("offsets", "u0")):
                 if flag in added and f"{prefix}_{robot.joint_names[0]}" in reg.names:
                     for j, name in enumerate(robot.joint_names):
                         pi[reg.names.index(f"{prefix}_{name}")] += added[flag][j]
         out["truth"] = compare_to_truth(est, None if test is None else test.X,
                                         None if test is None else test.u, true_parameters=pi)
+    if cv:
+        from robolearn.identification.cross_validation import cross_validate
+
+        out["cv"] = cross_validate(est, ds.X, ds.u, cv, joint_names=robot.joint_names)
+        notes += out["cv"].pop("warnings")
     if meta:
         out["data_metadata"] = meta
     out["warnings"] = notes
     return IdentificationResult(out, est, robot, evaluation, u_hat)
+
+
+def identify_payload_data(
+    model,
+    data: str | Path | TorqueDataset,
+    body: str,
+    *,
+    arm_data: str | Path | TorqueDataset | None = None,
+    method: str = "ols",
+    fmt: str | None = None,
+    solver: str = "CLARABEL",
+    seed: int = 0,
+    cutoff: float | None = None,
+) -> dict:
+    """The payload on ``body`` from ``data`` taken with it (``robolearn identify --payload``).
+
+    The arm is ``model``'s own parameters or, with ``arm_data`` (data without the payload),
+    fitted on those first with ``method`` (``"ols"``, ``"wls"`` or ``"physical"``); the payload
+    is :func:`~robolearn.identification.payload.identify_payload` of the difference, physically
+    consistent with ``method="physical"``. Returns a JSON-ready summary (``payload``: the
+    :meth:`~robolearn.identification.payload.PayloadFit.to_dict`).
+    """
+    from robolearn.identification.payload import identify_payload
+
+    if method not in ("ols", "wls", "physical"):
+        raise ParameterError("method", f"a payload takes ols, wls or physical, got {method!r}")
+    seed = validate.integer("seed", seed, minimum=0)
+    robot = load_robot(model)
+
+    def read(source):
+        if isinstance(source, TorqueDataset):
+            ds, name = source, source.source
+        else:
+            ds, name = load_data(robot, source, fmt, cutoff=cutoff), str(source)
+        check_dataset(robot, ds, source=name, model=str(model))
+        return ds, name
+
+    ds, source = read(data)
+    arm, arm_source = robot, None
+    if arm_data is not None:
+        base, arm_source = read(arm_data)
+        kwargs = {"solver": solver} if method == "physical" else {}
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", IdentifiabilityWarning)
+            arm = ESTIMATORS[method](robot, seed=seed, **kwargs).fit(base.X, base.u)
+    fit = identify_payload(arm, body, ds.X, ds.u, model=robot,
+                           method="physical" if method == "physical" else "ols", solver=solver)
+    out = {"model": str(model), "data": source, "arm_data": arm_source, "method": method,
+           "samples": ds.n_samples, "payload": fit.to_dict()}
+    missing = out["payload"]["unidentified"]
+    out["warnings"] = ([f"the data do not excite the payload parameters {', '.join(missing)} (nan)"]
+                       if missing else [])
+    return out

@@ -8,7 +8,10 @@ lacks:
 
 - armature ``Ia``: rotor inertia on the diagonal of the mass matrix, column ``ddq_j``;
 - viscous damping ``Fv`` (MuJoCo ``damping``), column ``dq_j``;
-- Coulomb friction ``Fc`` (MuJoCo ``frictionloss``), column ``sign(dq_j)``.
+- Coulomb friction ``Fc`` (MuJoCo ``frictionloss``), column ``sign(dq_j)``;
+- a joint-torque offset ``u0`` (optional, off by default), column ``1``: a constant bias of
+  the torque sensor or the motor-current reading, which no MuJoCo parameter has (its truth
+  is 0 for a model file, or what a simulation added).
 
 The Coulomb column is exact for MuJoCo's inverse dynamics whenever the joint
 moves (the soft friction constraint is saturated); near zero velocity MuJoCo's
@@ -206,6 +209,9 @@ class TorqueRegressor:
         the model - a column set is included exactly when the MJCF declares a non-zero value
         for some joint, so that :meth:`true_parameters` is the simulated model's complete
         parameter vector. ``True`` / ``False`` force the columns on or off.
+    offsets
+        One constant column per joint for a torque offset ``u0_<joint>`` (default False: MuJoCo
+        models have none).
     backend
         ``"numpy"`` (vectorised, default) or ``"pinocchio"`` (one call per sample);
         see the module docstring.
@@ -215,7 +221,7 @@ class TorqueRegressor:
     robot : RigidBodyModel
     names : list of str
         Parameter names, ``10 * n`` inertial ones then ``Ia_<joint>``, ``Fv_<joint>``,
-        ``Fc_<joint>`` as enabled.
+        ``Fc_<joint>``, ``u0_<joint>`` as enabled.
     """
 
     def __init__(
@@ -225,6 +231,7 @@ class TorqueRegressor:
         armature: bool | None = None,
         viscous: bool | None = None,
         coulomb: bool | None = None,
+        offsets: bool = False,
         backend: str = "numpy",
     ) -> None:
         self.robot: RigidBodyModel = load_robot(model)
@@ -232,6 +239,9 @@ class TorqueRegressor:
         self.armature = declared(armature, m.dof_armature, "armature")
         self.viscous = declared(viscous, m.dof_damping, "viscous")
         self.coulomb = declared(coulomb, m.dof_frictionloss, "coulomb")
+        if not isinstance(offsets, bool | np.bool_):
+            raise ParameterError("offsets", f"must be True or False, got {offsets!r}")
+        self.offsets = bool(offsets)
         if backend not in BACKENDS:
             raise ParameterError("backend", f"unknown {backend!r} (choose from {BACKENDS})")
         self.backend = backend
@@ -253,7 +263,8 @@ class TorqueRegressor:
             self._coordinate.append((k, float(np.sign(s[k]))) if along else None)
         self._hinge = [t == "hinge" for t in self.robot.joint_types]
         names = self.robot.inertial_parameter_names()
-        for flag, prefix in ((self.armature, "Ia"), (self.viscous, "Fv"), (self.coulomb, "Fc")):
+        for flag, prefix in ((self.armature, "Ia"), (self.viscous, "Fv"), (self.coulomb, "Fc"),
+                             (self.offsets, "u0")):
             if flag:
                 names += [f"{prefix}_{j}" for j in self.robot.joint_names]
         self.names: list[str] = names
@@ -269,6 +280,12 @@ class TorqueRegressor:
     @property
     def n_parameters(self) -> int:
         return len(self.names)
+
+    @property
+    def n_offsets(self) -> int:
+        """Number of torque-offset columns (the last ones): ``n_joints`` or 0. Unlike friction
+        and armature, an offset may have either sign."""
+        return self.n_joints if self.offsets else 0
 
     def true_parameters(self) -> np.ndarray:
         """The MuJoCo model's own parameter vector in :attr:`names` order.
@@ -286,6 +303,8 @@ class TorqueRegressor:
             parts.append(np.asarray(m.dof_damping, float))
         if self.coulomb:
             parts.append(np.asarray(m.dof_frictionloss, float))
+        if self.offsets:
+            parts.append(np.zeros(self.n_joints))  # a model file has no torque offset
         return np.concatenate(parts)
 
     def inertial(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
@@ -402,6 +421,8 @@ class TorqueRegressor:
             extra.append(dq[:, :, None] * eye)
         if self.coulomb:
             extra.append(np.sign(dq)[:, :, None] * eye)
+        if self.offsets:
+            extra.append(np.broadcast_to(eye, (dq.shape[0], *eye.shape)))
         if extra:
             Y = np.concatenate([Y, *extra], axis=2)
         return Y

@@ -53,6 +53,17 @@ def parameter_table(base: Mapping[str, float], std: Mapping[str, float], width: 
     return lines
 
 
+def cv_lines(cv: Mapping, width: int = WIDTH) -> list[str]:
+    """The cross-validation part of the report: per-fold held-out nMSE, their mean and spread."""
+    lines = [f"  {cv['k']}-fold cross-validation (contiguous folds), held-out nMSE per joint:"]
+    for fold in cv["folds"]:
+        lines += _wrapped(f"  fold {fold['fold']} (samples {fold['start']}-{fold['stop'] - 1})",
+                          [f"{k} {v:.3g}" for k, v in fold["nmse"].items()], width, indent=6)
+    lines += _wrapped("  mean +- std", [f"{k} {cv['mean'][k]:.3g} +- {cv['std'][k]:.2g}" for k in cv["mean"]],
+                      width, indent=6)
+    return lines
+
+
 def format_fit(out: Mapping, width: int = WIDTH) -> str:
     """The text report of ``robolearn identify`` from its result dictionary."""
     lines = [f"{out['method']} identification of {out['model']} from {out['training_samples']} samples"]
@@ -62,10 +73,12 @@ def format_fit(out: Mapping, width: int = WIDTH) -> str:
         lines += _wrapped("held-out nMSE", [f"{k} {v:.3g}" for k, v in out["heldout_nmse"].items()], width)
     if "truth" in out:
         t = out["truth"]
-        line = f"  relative base-parameter error vs the MJCF: {t['relative_base_error']:.3g}"
+        line = f"  relative base-parameter error vs the model file: {t['relative_base_error']:.3g}"
         if "heldout_relative_error" in t:
             line += f", held-out torque error {t['heldout_relative_error']:.3g}"
         lines.append(line)
+    if "cv" in out:
+        lines += cv_lines(out["cv"], width)
     lines.append(f"  condition number {out['condition_number']:.4g}, plausible: {out['plausible']}")
     for reason in out.get("violations", []):
         lines += textwrap.wrap(reason, width=width, initial_indent="    - ", subsequent_indent=" " * 6)
@@ -73,4 +86,17 @@ def format_fit(out: Mapping, width: int = WIDTH) -> str:
         lines += textwrap.wrap(note, width=width, initial_indent="  note: ", subsequent_indent=" " * 8)
     for path in out.get("figures", []):
         lines.append(f"  wrote {path}")
+    return "\n".join(lines)
+
+
+def format_payload(out: Mapping, width: int = WIDTH) -> str:
+    """The text report of ``robolearn identify --payload`` from its result dictionary."""
+    p = out["payload"]
+    arm = "the model file's" if p["arm"] == "model" else f"{p['arm']} on {out['arm_data']}"
+    lines = [f"payload on {p['body']} from {out['samples']} samples (arm: {arm} parameters)",
+             f"  mass {p['mass']:.6g} kg, centre of mass [{', '.join(f'{c:.6g}' for c in p['com'])}] m "
+             "(body frame)"]
+    lines += [f"  {name:<4} {value: .6g}  +- {p['std_errors'][name]:.3g}"
+              for name, value in p["parameters"].items()]
+    lines += _wrapped("nMSE of the payload torques", [f"{k} {v:.3g}" for k, v in p["nmse"].items()], width)
     return "\n".join(lines)

@@ -194,7 +194,8 @@ def test_regressor_flags_turn_model_columns_off(capsys, tmp_path):
                  "--json"]) == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)
-    assert out["regressor_columns"] == {"armature": True, "viscous": False, "coulomb": False}
+    assert out["regressor_columns"] == {"armature": True, "viscous": False, "coulomb": False,
+                                        "offsets": False}
     assert "does not explain these torques" in captured.err  # the file's damping is unexplained
 
 

@@ -1,0 +1,81 @@
+"""K-fold cross-validation in time: does a fit generalise beyond the samples it saw?
+
+The samples are cut into ``K`` contiguous folds (:func:`numpy.array_split` of the sample
+index, so fold sizes differ by at most one). Each fold in turn is held out: a fresh copy of
+the estimator (:func:`sklearn.base.clone`, the same hyper-parameters) is fitted on the other
+``K - 1`` folds and predicts the held-out one. Contiguous folds, not shuffled samples: a
+recording's neighbouring samples are nearly equal, so a shuffled hold-out would test on data
+the fit has practically seen. The last-fraction hold-out (``identify --holdout``) is one such
+fold; ``K`` of them give the spread as well as the level.
+"""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+
+import numpy as np
+
+from robolearn import validate
+from robolearn.errors import ParameterError
+from robolearn.identification.metrics import nmse
+
+
+def contiguous_folds(n_samples: int, k: int) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` of ``k`` contiguous folds covering ``range(n_samples)``."""
+    k = validate.integer("k", k, minimum=2)
+    if n_samples < 2 * k:
+        raise ParameterError("k", f"{k} folds of {n_samples} samples leave fewer than 2 samples per fold")
+    bounds = [int(b[0]) for b in np.array_split(np.arange(n_samples), k)] + [n_samples]
+    return list(itertools.pairwise(bounds))
+
+
+def cross_validate(estimator, X, U, k: int = 5, *, joint_names=None) -> dict:
+    """Per-joint held-out nMSE of ``estimator`` over ``k`` contiguous folds.
+
+    Parameters
+    ----------
+    estimator
+        An unfitted or fitted estimator; each fold fits a clone, ``estimator`` is untouched.
+    X, U
+        ``[q, dq, ddq]`` (N, 3n) and the forces (N, n), in time order.
+    k
+        Number of folds (>= 2).
+    joint_names
+        Labels of the ``n`` joints (default ``q1 .. qn``).
+
+    Returns
+    -------
+    dict
+        ``folds``: per fold its ``start``/``stop`` sample index, ``training_samples`` and
+        per-joint ``nmse``; ``mean`` and ``std`` (population, over the folds) per joint;
+        ``k``; ``warnings``: identifiability warnings raised by the fold fits.
+    """
+    from sklearn.base import clone
+
+    X, U = np.asarray(X, dtype=float), np.asarray(U, dtype=float)
+    if U.ndim == 1:
+        U = U[:, None]
+    if X.ndim != 2 or U.ndim != 2 or X.shape[0] != U.shape[0]:
+        raise ParameterError("X", f"X {X.shape} and U {U.shape} must be (N, 3n) and (N, n)")
+    n = U.shape[1]
+    names = list(joint_names) if joint_names is not None else [f"q{j + 1}" for j in range(n)]
+    if len(names) != n:
+        raise ParameterError("joint_names", f"{len(names)} names for {n} joints")
+    folds, scores, notes = [], [], []
+    for i, (start, stop) in enumerate(contiguous_folds(X.shape[0], k)):
+        train = np.r_[0:start, stop:X.shape[0]]
+        est = clone(estimator)
+        with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
+            warnings.simplefilter("always")
+            est.fit(X[train], U[train])
+            held = nmse(U[start:stop], est.predict(X[start:stop]))
+        notes += [f"fold {i + 1}: {w.message}" for w in caught if issubclass(w.category, UserWarning)]
+        scores.append(held)
+        folds.append({"fold": i + 1, "start": start, "stop": stop, "training_samples": int(train.size),
+                      "nmse": dict(zip(names, held.tolist(), strict=True))})
+    S = np.array(scores)
+    return {"k": len(folds), "folds": folds,
+            "mean": dict(zip(names, S.mean(axis=0).tolist(), strict=True)),
+            "std": dict(zip(names, S.std(axis=0).tolist(), strict=True)),
+            "warnings": notes}
