@@ -59,8 +59,9 @@ def cv_lines(cv: Mapping, width: int = WIDTH) -> list[str]:
     for fold in cv["folds"]:
         lines += _wrapped(f"  fold {fold['fold']} (samples {fold['start']}-{fold['stop'] - 1})",
                           [f"{k} {v:.3g}" for k, v in fold["nmse"].items()], width, indent=6)
-    lines += _wrapped("  mean +- std", [f"{k} {cv['mean'][k]:.3g} +- {cv['std'][k]:.2g}" for k in cv["mean"]],
-                      width, indent=6)
+    # "+- spread" stays with its mean when the line wraps
+    items = [f"{k} {cv['mean'][k]:.3g} +- {cv['std'][k]:.2g}".replace(" ", _NBSP) for k in cv["mean"]]
+    lines += [ln.replace(_NBSP, " ") for ln in _wrapped("  mean +- std", items, width, indent=6)]
     return lines
 
 
