@@ -230,6 +230,9 @@ def identify(
         ds = load_data(robot, data, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff)
         source = str(data)
     check_dataset(robot, ds, source=source, model=str(model))
+    if cv and ds.n_samples < 2 * cv:  # before any fit
+        raise ParameterError("cv", f"{cv} folds of {ds.n_samples} samples leave fewer than 2 samples "
+                                   "per fold")
     notes += range_warnings(robot, ds.q)
     meta = {str(k): v for k, v in dict(getattr(ds, "metadata", None) or {}).items()}
     ds, added, more = _apply_metadata(robot, ds)
