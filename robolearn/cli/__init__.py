@@ -301,8 +301,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
         check_rules(args, argv)
         set_quiet(getattr(args, "quiet", False))
-        with _sigterm_as_interrupt():
-            result = args.func(args)
+        try:
+            with _sigterm_as_interrupt():
+                result = args.func(args)
+        finally:  # --quiet is this call's: an in-process caller's next call starts loud
+            set_quiet(False)
         sys.stdout.flush()
     except BrokenPipeError:
         _silence_stdout()
