@@ -56,12 +56,16 @@ def register(subparsers) -> None:
                    help="ols (default), wls (per-joint noise weights), physical (physically "
                         "consistent SDP), hybrid (rigid body + GP residual), sheet (the course "
                         "sheet's Spinbot least squares)")
-    for flag, what, key in (("armature", "rotor inertia (MuJoCo armature)", "armature"),
-                            ("viscous", "viscous friction (MuJoCo damping)", "damping"),
-                            ("coulomb", "Coulomb friction (MuJoCo frictionloss)", "frictionloss")):
+    # What MuJoCo's URDF parser maps onto each column (URDF has no rotor inertia).
+    for flag, what, key, urdf in (
+            ("armature", "rotor inertia (MuJoCo armature)", "armature", "a URDF declares none"),
+            ("viscous", "viscous friction (MuJoCo damping)", "damping",
+             "in a URDF, the joint's dynamics damping"),
+            ("coulomb", "Coulomb friction (MuJoCo frictionloss)", "frictionloss",
+             "in a URDF, the joint's dynamics friction")):
         p.add_argument(f"--{flag}", action=argparse.BooleanOptionalAction, default=None,
-                       help=f"identify {what} per joint; default: exactly when the MJCF declares "
-                            f"a non-zero {key}")
+                       help=f"identify {what} per joint; default: exactly when the --model file "
+                            f"(MJCF or URDF) declares a non-zero {key} ({urdf})")
     p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
                    help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
                         "only when the data's metadata states one (offset_added)")
@@ -74,8 +78,8 @@ def register(subparsers) -> None:
                    help="fraction of samples (the last ones) held out to report held-out nMSE; "
                         "0 (default) fits on all")
     p.add_argument("--truth", action="store_true",
-                   help="compare with the MJCF's own parameters: relative base-parameter error "
-                        "and per-joint held-out nMSE (for simulated data)")
+                   help="compare with the --model file's own parameters (MJCF or URDF): relative "
+                        "base-parameter error and per-joint held-out nMSE (for simulated data)")
     p.add_argument("--cv", type=int, default=0, metavar="K",
                    help="K-fold cross-validation over K contiguous folds: per-joint held-out nMSE "
                         "per fold, their mean and spread (K >= 2)")
