@@ -71,16 +71,49 @@ def _as_flag(exc: ParameterError) -> ParameterError:
     return exc if flag is None else ParameterError(flag, exc.message)
 
 
-def _ties(optimal) -> list[dict]:
-    """Cells with more than one optimal action, vectorised (millions of cells)."""
+def _ties_json(optimal) -> str:
+    """``json.dumps`` of the cells with more than one optimal action (``[{"cell": [r, c],
+    "actions": [a, ...]}, ...]``), vectorised over millions of cells: the action sets are
+    encoded once each (a bit mask), the cells with one ``%`` per tie."""
+    import json
+
     import numpy as np
 
     n_act = optimal.shape[2]
     code = optimal.astype(np.int64) @ (1 << np.arange(n_act))  # action set as a bit mask
     rows, cols = np.nonzero(optimal.sum(axis=2) > 1)
-    sets = [[a for a in range(n_act) if m >> a & 1] for m in range(1 << n_act)]
-    return [{"cell": [r, c], "actions": sets[m]}
-            for r, c, m in zip(rows.tolist(), cols.tolist(), code[rows, cols].tolist(), strict=True)]
+    sets = [json.dumps([a for a in range(n_act) if m >> a & 1]) for m in range(1 << n_act)]
+    item = '{"cell": [%d, %d], "actions": %s}'
+    return "[" + ", ".join(item % (r, c, sets[m]) for r, c, m in
+                           zip(rows.tolist(), cols.tolist(), code[rows, cols].tolist(), strict=True)) + "]"
+
+
+def _json_matrix(a) -> str:
+    """``json.dumps(a.tolist())`` of a 2-D float or integer array, byte for byte, with each
+    distinct value encoded once: a solved world repeats few values (a tiled 1000 x 1000
+    course world has a few hundred in 1e6 cells), and encoding a float is the cost."""
+    import json
+
+    import numpy as np
+
+    a = np.asarray(a)
+    if a.ndim != 2 or a.size == 0 or a.dtype.kind not in "fiu":
+        return json.dumps(a.tolist())
+    if a.dtype.kind == "f":
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        keys = a.view(np.int64)  # the bit pattern: -0.0 and 0.0 encode differently
+    else:
+        keys = a
+    uniq, inverse = np.unique(keys.ravel(), return_inverse=True)
+    if uniq.size * 2 > a.size:  # mostly distinct: nothing to share
+        return json.dumps(a.tolist())
+    if a.dtype.kind == "f":
+        uniq = uniq.view(np.float64)
+    # One C-encoder call for the distinct values; no number's JSON text holds ", ".
+    words = json.dumps(uniq.tolist())[1:-1].split(", ")
+    flat = list(map(words.__getitem__, inverse.tolist()))
+    m = a.shape[1]
+    return "[" + ", ".join("[" + ", ".join(flat[i:i + m]) + "]" for i in range(0, len(flat), m)) + "]"
 
 
 def _text_table(values) -> str:
@@ -142,15 +175,18 @@ def _solve(args) -> int:
         for p in save_figure(gp.plot_mesh(world, sol.values), Path(args.plot) / f"{stem}_mesh"):
             plots.append(str(p))
     if args.json:
+        # The grids (1e6 cells at 1000 x 1000) are encoded by the vectorised helpers above and
+        # spliced in; the rest is plain json (every number a finite Python float/int: the
+        # solvers refuse overflow). The bytes are json.dumps' of the same object (tested).
         out = {
             "shape": list(world.shape),
             "horizon": sol.horizon,
             "discount": sol.discount,
             "stochastic": bool(sol.stochastic),
             "converged": converged,
-            "values": values.tolist(),  # plain lists: json's C encoder, no numpy walk
-            "policy": policy.tolist(),
-            "ties": _ties(optimal),
+            "values": _json_matrix(values),
+            "policy": _json_matrix(policy),
+            "ties": _ties_json(optimal),
             "actions": list(gw.ACTION_NAMES),
         }
         if sol.horizon is None:
@@ -159,9 +195,9 @@ def _solve(args) -> int:
             out["method"] = sol.result.method
         if plots:
             out["files"] = plots
-        # Plain json: every number here is a finite Python float/int (the solvers refuse
-        # overflow), so the generic numpy-aware walk of robolearn.io.dumps is not needed.
-        sys.stdout.write(json.dumps(out) + "\n")
+        encoded = ("values", "policy", "ties")
+        sys.stdout.write("{" + ", ".join(f"{json.dumps(k)}: {v if k in encoded else json.dumps(v)}"
+                                         for k, v in out.items()) + "}\n")
     else:
         head = sol.describe()
         if sol.horizon is None:

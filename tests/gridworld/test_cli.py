@@ -37,6 +37,46 @@ def test_solve_discounted_stochastic_json(capsys):
     np.testing.assert_array_equal(out["policy"], ref.policy)
 
 
+def _plain_json(world, sol) -> str:
+    """The --json line as ``json.dumps`` writes the object (the encoder the CLI replaced)."""
+    values, policy, _ = sol.at()
+    out = {"shape": list(world.shape), "horizon": sol.horizon, "discount": sol.discount,
+           "stochastic": bool(sol.stochastic), "converged": True, "values": values.tolist(),
+           "policy": policy.tolist(), "ties": sol.ties(), "actions": list(gw.ACTION_NAMES)}
+    if sol.horizon is None:
+        out.update(iterations=int(sol.iterations), error_bound=float(sol.result.error_bound),
+                   method=sol.result.method)
+    return json.dumps(out) + "\n"
+
+
+@pytest.mark.parametrize("argv", [["--horizon", "15"], ["--discount", "0.8", "--stochastic"],
+                                  ["--grid", "TILED", "--discount", "0.8", "--stochastic"]])
+def test_solve_json_bytes_are_json_dumps(argv, tmp_path, capsys):
+    """The vectorised encoding of values, policy and ties writes json.dumps' bytes."""
+    world = gw.course_world()
+    if "TILED" in argv:  # repeated values: the shared-encoding path
+        world = world.tile(30, 30)
+        (tmp_path / "g.txt").write_text(world.to_text())
+        argv = [str(tmp_path / "g.txt") if a == "TILED" else a for a in argv]
+    assert main(["gridworld", "solve", *argv, "--json"]) == 0
+    horizon = 15 if "--horizon" in argv else None
+    sol = gw.solve(world, horizon=horizon, discount=None if horizon else 0.8,
+                   stochastic="--stochastic" in argv)
+    assert capsys.readouterr().out == _plain_json(world, sol)
+
+
+@pytest.mark.parametrize("a", [
+    np.array([[0.0, -0.0, 1e16, 1e-5], [0.1 + 0.2, -0.0, 0.0, 1e16]]),  # -0.0 is not 0.0
+    np.array([[1, 1, 2], [2, 1, 1]], dtype=np.int64),
+    np.random.default_rng(0).normal(size=(7, 5)),  # all distinct: plain json
+    np.full((1, 6), 5e-324), np.zeros((4, 1)), np.array([[3.0, 3.0, float("nan")]] * 2),
+])
+def test_json_matrix_is_json_dumps(a):
+    from robolearn.cli.gridworld import _json_matrix
+
+    assert _json_matrix(a) == json.dumps(a.tolist())
+
+
 def test_solve_plot_writes_png_and_pdf(tmp_path, capsys):
     out = run_json(capsys, ["gridworld", "solve", "--horizon", "5", "--plot", str(tmp_path),
                             "--json"])
