@@ -412,9 +412,11 @@ def test_parser_reads_directives_and_outputs(tmp_path):
 
 
 def _sources():
-    return {"bench": {"rows": [{"benchmark": "b", "case": "c, --json", "ratio": 2.069}]},
+    return {"bench": {"rows": [{"benchmark": "b", "case": "c, --json", "ratio": 2.069},
+                               {"benchmark": "b", "case": "c, --json", "baseline": "other", "ratio": 0.5}]},
             "reference": {"numbers": {"x": {"rates": [0.25, 0.5]}}},
-            "timings": {"quick": {"wall_seconds": {"a": 10.2, "b": 20.4}}}}
+            "timings": {"quick": {"wall_seconds": {"a": 10.2, "b": 20.4}}},
+            "data": {"study": {"script": "tools/x.py", "error": [0.0069]}}}
 
 
 def test_values_are_filled_from_their_sources():
@@ -429,8 +431,28 @@ def test_values_are_filled_from_their_sources():
         "<!-- value: timing quick total .0f -->31<!-- /value --> s")
 
 
+def test_a_baseline_or_a_data_file_picks_the_value():
+    from tools import gendocs
+
+    text = ('<!-- value: bench b "c, --json" oth ratio .2f -->?<!-- /value --> '
+            "<!-- value: data study error/0 .2% -->?<!-- /value -->")
+    assert gendocs.fill_values(text, _sources()) == (
+        '<!-- value: bench b "c, --json" oth ratio .2f -->0.50<!-- /value --> '
+        "<!-- value: data study error/0 .2% -->0.69%<!-- /value -->")
+
+
+def test_data_files_name_their_script():
+    """Each docs/data file besides the reference run's says which script writes it."""
+    from tools import gendocs
+
+    for name, data in gendocs.sources()["data"].items():
+        assert (ROOT / data["script"]).is_file(), f"docs/data/{name}.json: no script {data.get('script')}"
+
+
 @pytest.mark.parametrize("spec", ['bench b "no such case" ratio .3g', "reference numbers/y .3g",
-                                  "timing full a .0f", "guess x .3g", "reference numbers/x d"])
+                                  "timing full a .0f", "guess x .3g", "reference numbers/x d",
+                                  'bench b "c, --json" nobody ratio .3g', "data nofile x .3g",
+                                  "data study nokey .3g"])
 def test_a_marker_without_a_source_is_an_error(spec):
     from tools import gendocs
 
@@ -450,5 +472,27 @@ def test_every_stated_measurement_has_a_marker():
         assert not durations, f"{page.name}: {durations} stated without a source"
     gridworld = (ROOT / "docs" / "gridworld.md").read_text(encoding="utf-8")
     assert len(re.findall(r'<!-- value: bench "gridworld CLI"', gridworld)) == 4
+
+
+#: Pages whose measured speed ratios all come from benchmarks/results.json.
+RATIO_PAGES = ("throw.md", "gridworld.md", "policy_search.md")
+_RATIO = re.compile(r"(?<![\w.<=])(?<![<=] )\d+(?:\.\d+)?(?:-\d+(?:\.\d+)?)?x\b")
+
+
+@pytest.mark.parametrize("name", RATIO_PAGES)
+def test_measured_ratios_have_a_marker(name):
+    """A speed ratio (``0.94x``, ``1.3-1.6x``) in prose or a table comes from a value marker;
+    targets (``<= 1x``, ``< 1.25x``) and code spans are not measurements."""
+    from tools import gendocs
+
+    text = gendocs._VALUE.sub("", (ROOT / "docs" / name).read_text(encoding="utf-8"))
+    text = re.sub(r"`[^`\n]*`", "", re.sub(r"```.*?```", "", text, flags=re.DOTALL))
+    bare = [m.group() for m in _RATIO.finditer(text)]
+    assert not bare, f"{name}: ratios {bare} stated without a source"
+
+
+def test_ratio_check_finds_bare_ratios():
+    assert [m.group() for m in _RATIO.finditer("0.94x and 1.3-1.6x, target <= 1x, < 1.25x, 0.15x")] == \
+        ["0.94x", "1.3-1.6x", "0.15x"]
     makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
     assert not re.search(r"~\s*\d+\s*(s|min)\b", makefile), "durations belong in the recorded runs"

@@ -9,11 +9,14 @@ rendered page) that name its source::
     <!-- value: reference numbers/identification/study/repeats d -->4<!-- /value -->
     <!-- value: timing quick total .0f -->38<!-- /value -->
 
-``bench BENCHMARK CASE FIELD`` reads a row of ``benchmarks/results.json``; ``reference
+``bench BENCHMARK CASE [BASELINE] FIELD`` reads a row of ``benchmarks/results.json`` (the
+first of that case, or the first whose baseline starts with ``BASELINE``); ``reference
 PATH`` a ``/``-separated path into ``docs/data/reference_results.json`` (the
 ``results.json`` of a full ``robolearn reproduce`` run; list items by index);
 ``timing full|quick PART`` a part's wall time (``total``: their sum) in
-``docs/data/reference_timings.json``. The last word is the format (Python format spec).
+``docs/data/reference_timings.json``; ``data NAME PATH`` a path into ``docs/data/NAME.json``,
+a file the script named in its ``"script"`` key writes (a measurement no reproduce run or
+benchmark makes). The last word is the format (Python format spec).
 A ``<!-- table: NAME -->`` ... ``<!-- /table -->`` pair holds a table that
 :data:`TABLES` builds from the same files. So no stated number can go stale:
 ``tests/test_docs.py`` fails when a committed page differs from what this module
@@ -39,6 +42,8 @@ BENCH_PAGE = ROOT / "docs" / "benchmarks.md"
 RESULTS = ROOT / "benchmarks" / "results.json"
 REFERENCE = ROOT / "docs" / "data" / "reference_results.json"
 TIMINGS = ROOT / "docs" / "data" / "reference_timings.json"
+#: ``docs/data/NAME.json`` files besides the reference run's, each written by a script.
+DATA = ROOT / "docs" / "data"
 #: The pages whose numbers come from the files above (the generated pages aside).
 VALUE_PAGES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").glob("*.md")
                                            if p.name not in ("cli.md", "benchmarks.md"))]
@@ -224,18 +229,24 @@ def source_value(spec: str, sources: dict[str, dict]):
     if source is not None and {"timing": "timings"}.get(kind, kind) not in sources:
         raise SourceError(f"{spec}: {source.relative_to(ROOT)} does not exist (record a reference run: "
                           "python -m tools.gendocs --record full|quick DIR)")
-    if kind == "bench" and len(args) == 3:
-        rows = [r for r in sources["bench"]["rows"] if r["benchmark"] == args[0] and r["case"] == args[1]]
+    if kind == "bench" and len(args) in (3, 4):
+        rows = [r for r in sources["bench"]["rows"] if r["benchmark"] == args[0] and r["case"] == args[1]
+                and (len(args) == 3 or (r.get("baseline") or "").startswith(args[2]))]
         if not rows:
-            raise SourceError(f"{spec}: no benchmark row {args[0]!r} / {args[1]!r}")
-        return _walk(rows[0], args[2], spec)
+            raise SourceError(f"{spec}: no benchmark row {' / '.join(map(repr, args[:-1]))}")
+        return _walk(rows[0], args[-1], spec)
     if kind == "reference" and len(args) == 1:
         return _walk(sources["reference"], args[0], spec)
     if kind == "timing" and len(args) == 2:
         times = _walk(sources["timings"], f"{args[0]}/wall_seconds", spec)
         return sum(times.values()) if args[1] == "total" else _walk(times, args[1], spec)
-    raise SourceError(f"{spec}: expected 'bench BENCHMARK CASE FIELD FMT', 'reference PATH FMT' "
-                      "or 'timing full|quick PART FMT'")
+    if kind == "data" and len(args) == 2:
+        files = sources.get("data", {})
+        if args[0] not in files:
+            raise SourceError(f"{spec}: no docs/data/{args[0]}.json")
+        return _walk(files[args[0]], args[1], spec)
+    raise SourceError(f"{spec}: expected 'bench BENCHMARK CASE [BASELINE] FIELD FMT', 'reference PATH FMT', "
+                      "'timing full|quick PART FMT' or 'data NAME PATH FMT'")
 
 
 def _format(spec: str, sources: dict[str, dict]) -> str:
@@ -281,7 +292,9 @@ def fill_values(text: str, sources: dict[str, dict]) -> str:
 def sources() -> dict[str, dict]:
     """The files the stated numbers come from."""
     files = {"bench": RESULTS, "reference": REFERENCE, "timings": TIMINGS}
-    return {kind: _load(path) for kind, path in files.items() if path.exists()}
+    out = {kind: _load(path) for kind, path in files.items() if path.exists()}
+    out["data"] = {p.stem: _load(p) for p in sorted(DATA.glob("*.json")) if p not in (REFERENCE, TIMINGS)}
+    return out
 
 
 def pages() -> dict[Path, str]:
