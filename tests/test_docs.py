@@ -449,6 +449,26 @@ def test_data_files_name_their_script():
         assert (ROOT / data["script"]).is_file(), f"docs/data/{name}.json: no script {data.get('script')}"
 
 
+def _leaves(data, path=""):
+    if isinstance(data, dict):
+        return {k: v for key, sub in data.items() for k, v in _leaves(sub, f"{path}/{key}").items()}
+    if isinstance(data, list):
+        return {k: v for i, sub in enumerate(data) for k, v in _leaves(sub, f"{path}/{i}").items()}
+    return {path: data}
+
+
+def test_identification_studies_data_is_what_its_script_measures():
+    """docs/data/identification_studies.json holds what `python -m tools.doc_studies` measures
+    now (to 1e-3: the pages state two digits), so a change of the code shows up here."""
+    from tools import doc_studies
+
+    stored = _leaves(json.loads(doc_studies.OUT.read_text(encoding="utf-8")))
+    measured = _leaves(doc_studies.measure())
+    assert stored.keys() == measured.keys()
+    for key, value in measured.items():
+        assert stored[key] == (pytest.approx(value, rel=1e-3) if isinstance(value, float) else value), key
+
+
 @pytest.mark.parametrize("spec", ['bench b "no such case" ratio .3g', "reference numbers/y .3g",
                                   "timing full a .0f", "guess x .3g", "reference numbers/x d",
                                   'bench b "c, --json" nobody ratio .3g', "data nofile x .3g",
