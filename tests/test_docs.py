@@ -495,7 +495,7 @@ def test_every_stated_measurement_has_a_marker():
 
 
 #: Pages whose measured speed ratios all come from benchmarks/results.json.
-RATIO_PAGES = ("throw.md", "gridworld.md", "policy_search.md")
+RATIO_PAGES = ("throw.md", "gridworld.md", "policy_search.md", "identification.md")
 _RATIO = re.compile(r"(?<![\w.<=])(?<![<=] )\d+(?:\.\d+)?(?:-\d+(?:\.\d+)?)?x\b")
 
 
