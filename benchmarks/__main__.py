@@ -2,8 +2,11 @@
 
 ``--only NAME`` re-runs some benchmarks and merges their rows into the existing
 table (the other benchmarks' rows are kept), so a partial run never replaces the
-committed full table. ``--quick`` results go to ``benchmarks/results-quick.json``
-unless ``--out`` says otherwise: smoke-run sizes are not the reference numbers.
+committed full table. ``--only NAME:PART`` runs one part of a module that lists its
+``PARTS`` (``identification:excitation``); its rows replace the module's rows of the
+same benchmark names, and the module's recorded wall time stays that of its full run.
+``--quick`` results go to ``benchmarks/results-quick.json`` unless ``--out`` says
+otherwise: smoke-run sizes are not the reference numbers.
 """
 
 from __future__ import annotations
@@ -61,25 +64,31 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def merge(previous: dict | None, rows: list[dict], timings: dict) -> tuple[list[dict], dict]:
+def merge(previous: dict | None, rows: list[dict], timings: dict,
+          partial: frozenset[str] = frozenset()) -> tuple[list[dict], dict]:
     """Rows and timings of ``previous`` with those of the re-run benchmark modules replaced.
 
     A row carries the module that produced it (``"module"``); a row of an older file
     without one belongs to a re-run module when that module produced its benchmark name.
+    Of a module in ``partial`` (some of its parts re-run, no entry in ``timings``) only
+    the rows whose benchmark names the new rows carry are replaced.
     """
     if not previous:
         return rows, timings
     rerun = set(timings)
     names = {r["benchmark"] for r in rows}
+    part_names = {(r.get("module"), r["benchmark"]) for r in rows if r.get("module") in partial}
 
     def replaced(r: dict) -> bool:
         module = r.get("module")
+        if module in partial:
+            return (module, r["benchmark"]) in part_names
         return module in rerun if module else r["benchmark"] in names
 
     kept = [r for r in previous.get("rows", []) if not replaced(r)]
     order = list(previous.get("wall_seconds", {}))
     merged = kept + rows
-    rank = {m: i for i, m in enumerate(order + sorted(rerun - set(order)))}
+    rank = {m: i for i, m in enumerate(order + sorted((rerun | set(partial)) - set(order)))}
     merged.sort(key=lambda r: rank.get(r.get("module", ""), -1))  # stable: keeps each module's order
     return merged, {**previous.get("wall_seconds", {}), **timings}
 
@@ -87,8 +96,8 @@ def merge(previous: dict | None, rows: list[dict], timings: dict) -> tuple[list[
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke run")
-    parser.add_argument("--only", action="append", default=[], metavar="NAME",
-                        help="run only bench_NAME (repeatable)")
+    parser.add_argument("--only", action="append", default=[], metavar="NAME[:PART]",
+                        help="run only bench_NAME, or only its part PART (repeatable)")
     parser.add_argument("--out", type=Path, default=None,
                         help="result file (default: benchmarks/results.json, or "
                              "benchmarks/results-quick.json with --quick)")
@@ -96,19 +105,39 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is None:
         args.out = HERE / ("results-quick.json" if args.quick else "results.json")
     names = sorted(p.stem for p in HERE.glob("bench_*.py"))
+    parts: dict[str, list[str] | None] = {}  # module -> the parts asked for (None: all of it)
     if args.only:
         known = {n.removeprefix("bench_") for n in names}
-        unknown = [o for o in args.only if o.removeprefix("bench_") not in known]
-        if unknown:
-            parser.error(f"--only: unknown benchmark {unknown[0]!r} (choose from {', '.join(sorted(known))})")
-        names = [n for n in names if n.removeprefix("bench_") in args.only or n in args.only]
-    rows, timings = [], {}
+        for item in args.only:
+            short, _, part = item.partition(":")
+            short = short.removeprefix("bench_")
+            if short not in known:
+                parser.error(f"--only: unknown benchmark {short!r} (choose from {', '.join(sorted(known))})")
+            name = f"bench_{short}"
+            if not part or parts.get(name, []) is None:
+                parts[name] = None
+                continue
+            listed = getattr(importlib.import_module(f"benchmarks.{name}"), "PARTS", ())
+            if part not in listed:
+                parser.error(f"--only {item}: {name} has no part {part!r}"
+                             + (f" (choose from {', '.join(listed)})" if listed else " (it has no parts)"))
+            parts[name] = [*parts.get(name, []), part]
+        names = [n for n in names if n in parts]
+    rows, timings, updated = [], {}, []
     for name in names:
         module = importlib.import_module(f"benchmarks.{name}")
-        print(f"running {name} ...", file=sys.stderr, flush=True)
+        chosen = parts.get(name)
+        print(f"running {name}{'' if chosen is None else ' (' + ', '.join(chosen) + ')'} ...",
+              file=sys.stderr, flush=True)
         t0 = time.perf_counter()
-        rows += [r | {"module": name} for r in module.run(quick=args.quick)]
-        timings[name] = time.perf_counter() - t0
+        kwargs = {} if chosen is None else {"parts": chosen}
+        rows += [r | {"module": name} for r in module.run(quick=args.quick, **kwargs)]
+        if chosen is None:
+            timings[name] = time.perf_counter() - t0
+            updated.append(name)
+        else:
+            updated += [f"{name}:{p}" for p in chosen]
+    partial = frozenset(n for n in names if parts.get(n) is not None)
     print(format_table(rows))
     result = {"machine": machine(), "quick": args.quick, "rows": rows, "wall_seconds": timings,
               "date": time.strftime("%Y-%m-%d")}
@@ -123,13 +152,15 @@ def main(argv: list[str] | None = None) -> int:
                          f"table; a {'quick' if args.quick else 'full'} partial run cannot be merged "
                          "into it (give another --out)")
     if previous is not None:
-        merged, all_timings = merge(previous, rows, timings)
+        merged, all_timings = merge(previous, rows, timings, partial)
+        # the table's machine stays that of the rows kept; the re-run's is recorded beside it
         result |= {"rows": merged, "wall_seconds": all_timings,
-                   "updated": sorted(timings), "date": previous.get("date", result["date"]),
-                   "updated_date": result["date"]}
+                   "machine": previous.get("machine", result["machine"]),
+                   "updated": sorted(updated), "date": previous.get("date", result["date"]),
+                   "updated_date": result["date"], "updated_machine": result["machine"]}
     result["table"] = format_table(result["rows"])
     write_json(args.out, result)
-    how = f"merged {', '.join(sorted(timings))} into" if previous is not None else "wrote"
+    how = f"merged {', '.join(sorted(updated))} into" if previous is not None else "wrote"
     print(f"\n{how} {args.out}", file=sys.stderr)
     return 0
 

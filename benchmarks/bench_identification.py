@@ -15,6 +15,15 @@ model's default columns (regressor, base parameters, least squares, plausibility
 against the per-sample Pinocchio regressor cost (one ``computeJointTorqueRegressor`` call
 per sample on the same states) - what stacking the regressor alone costs through
 Pinocchio's Python API.
+
+Excitation (issue 18; ``--only identification:excitation`` runs this part alone): the
+CPU time of :func:`~robolearn.identification.excitation.optimize_excitation` with its
+default settings on the UR5e, the iiwa 14 and the Panda arm (target < 60 s), and its
+condition number against that of the default point-to-point references of
+``robolearn simulate`` (target <= 0.2x); then, on the UR5e, OLS from 5000 samples
+tracking the optimised trajectory with noise on q, dq, ddq and u
+(:data:`UR5E_STUDY_NOISE`): the relative base-parameter error that ``identify --truth``
+prints (target < 0.05), next to the same study on the default references.
 """
 
 from __future__ import annotations
@@ -109,7 +118,13 @@ def default_references(model: str, n: int, rate: float = 500.0, seed: int = 0):
     return q[::steps], dq[::steps], ddq[::steps]
 
 
-def _excitation(model: str, label: str, quick: bool) -> list[dict]:
+#: Measurement noise of the UR5e study on the optimised trajectory (issue 18): the
+#: identification study's q, dq and ddq noise (:data:`robolearn.identification.study.STUDY_NOISE`)
+#: with 0.1 N m on the torques.
+UR5E_STUDY_NOISE = {"q": 1e-4, "dq": 1e-3, "ddq": 0.05, "u": 0.1}
+
+
+def _excitation(model: str, label: str, quick: bool) -> tuple[list[dict], object]:
     from robolearn.identification import base_parameters
     from robolearn.identification.excitation import condition_number, optimize_excitation
 
@@ -127,12 +142,46 @@ def _excitation(model: str, label: str, quick: bool) -> list[dict]:
         row("excitation condition number", case, res.condition_number, "",
             f"default point-to-point references, 5000 samples (cond {c_ref:.3g})",
             res.condition_number / c_ref, "<= 0.2x"),
-    ]
+    ], res
 
 
-def run(quick: bool = False) -> list[dict]:
+def _noisy_study(model: str, label: str, excitation, n: int) -> list[dict]:
+    """OLS on ``n`` samples tracking the optimised trajectory, with noise on every channel:
+    the relative base-parameter error against the model's own parameters (what
+    ``identify --truth`` prints), next to the same study on the default references."""
+    from robolearn.identification import OLS
+    from robolearn.identification.excitation import track
+    from robolearn.identification.truth import compare_to_truth
+    from robolearn.simulate import Noise, SimulationConfig, simulate
+
+    noise = Noise(**UR5E_STUDY_NOISE)
+    ds = track(model, excitation.trajectory, n, seed=0, noise=noise)
+    error = compare_to_truth(OLS(model).fit(ds.X, ds.u))["relative_base_error"]
+    ref = simulate(model, SimulationConfig(n, seed=0, noise=noise))
+    ref_error = compare_to_truth(OLS(model).fit(ref.X, ref.u))["relative_base_error"]
+    levels = ", ".join(f"{k} {v:g}" for k, v in UR5E_STUDY_NOISE.items())
+    return [row("noisy identification on the optimised excitation (base error)",
+                f"{label}, {n} samples, noise std {levels}, OLS", error, "",
+                f"the default point-to-point references, same noise (base error {ref_error:.3g})",
+                error / ref_error, "< 0.05")]
+
+
+#: Parts of :func:`run`, for ``python -m benchmarks --only identification:PART``.
+PARTS = ("regressor", "panda_study", "excitation")
+
+
+def run(quick: bool = False, parts=PARTS) -> list[dict]:
     n = 20_000 if quick else 100_000
-    arms = EXCITATION_ARMS[:1] if quick else EXCITATION_ARMS
-    excitation = [r for model, label in arms for r in _excitation(model, label, quick)]
-    return (_measure("spinbot", n) + _measure("pend2d", n) + _panda_study(2_000 if quick else 10_000)
-            + excitation)
+    rows = []
+    if "regressor" in parts:
+        rows += _measure("spinbot", n) + _measure("pend2d", n)
+    if "panda_study" in parts:
+        rows += _panda_study(2_000 if quick else 10_000)
+    if "excitation" in parts:
+        arms = EXCITATION_ARMS[:1] if quick else EXCITATION_ARMS
+        for model, label in arms:
+            got, res = _excitation(model, label, quick)
+            rows += got
+            if model == "menagerie/ur5e" and not quick:
+                rows += _noisy_study(model, label.split(" (")[0], res, 5000)
+    return rows

@@ -25,6 +25,26 @@ def test_merge_replaces_only_the_rerun_modules():
     assert timings == {"bench_throw": 1.0, "bench_spinbot": 5.0, "bench_gridworld": 3.0}
 
 
+def test_merge_of_a_part_replaces_only_its_benchmarks():
+    previous = {"rows": [_row("stacking", "s", "bench_identification"),
+                         _row("excitation condition number", "old", "bench_identification"),
+                         _row("grid", "g", "bench_gridworld")],
+                "wall_seconds": {"bench_gridworld": 3.0, "bench_identification": 480.0}}
+    rows, timings = merge(previous, [_row("excitation condition number", "new", "bench_identification")],
+                          {}, frozenset({"bench_identification"}))
+    assert [r["case"] for r in rows] == ["g", "s", "new"]
+    assert timings == previous["wall_seconds"]  # the full run's time stays
+
+
+def test_unknown_part_is_refused(capsys):
+    with pytest.raises(SystemExit):
+        main(["--only", "identification:nope"])
+    assert "bench_identification has no part 'nope' (choose from regressor" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--only", "gridworld:x"])
+    assert "(it has no parts)" in capsys.readouterr().err
+
+
 def test_only_keeps_the_other_rows_of_the_file(tmp_path):
     out = tmp_path / "results.json"
     other = _row("throw", "kept", "bench_throw")

@@ -157,11 +157,17 @@ def _number(value: float | None, fmt: str = ".4g") -> str:
 
 def render_benchmarks(results: dict) -> str:
     """The text of ``docs/benchmarks.md`` for the parsed ``benchmarks/results.json``."""
-    m = results.get("machine", {})
-    machine = ", ".join(str(x) for x in (
-        m.get("cpu"), f"{m.get('cores')} cores", f"Python {m.get('python')}",
-        f"MuJoCo {m.get('mujoco')}", f"numpy {m.get('numpy')}") if x)
+    def described(m: dict) -> str:
+        return ", ".join(str(x) for x in (
+            m.get("cpu"), f"{m.get('cores')} cores", f"Python {m.get('python')}",
+            f"MuJoCo {m.get('mujoco')}", f"numpy {m.get('numpy')}") if x)
+
+    machine = described(results.get("machine", {}))
     wall = results.get("wall_seconds") or {}
+    rerun = ""
+    if results.get("updated") and results.get("updated_machine"):
+        rerun = (f" Re-run {results.get('updated_date', '?')} ({', '.join(results['updated'])}) "
+                 f"on {described(results['updated_machine'])}.")
     lines = [
         GENERATED.format(source="benchmarks/results.json"),
         "",
@@ -176,7 +182,7 @@ def render_benchmarks(results: dict) -> str:
         f"Recorded {results.get('date', '?')}"
         + (" (quick sizes)" if results.get("quick") else "")
         + f" on {machine}"
-        + (f"; {sum(wall.values()):.0f} s in all." if wall else "."),
+        + (f"; {sum(wall.values()):.0f} s in all." if wall else ".") + rerun,
         "",
     ]
     groups: dict[str, list[dict]] = {}

@@ -14,8 +14,10 @@ are linear inequality constraints with an exact Jacobian. The objective is the
 scipy's SLSQP minimises from a few random feasible starts with its *exact* gradient
 (:class:`LogCondition`: the singular vectors' derivative through Pinocchio's RNEA
 derivatives, a few RNEA-derivative calls per grid point instead of one regressor
-evaluation per coefficient); the best local optimum is kept. A 6- or 7-DoF arm takes
-tens of seconds (``benchmarks/bench_identification.py``).
+evaluation per coefficient); the best local optimum is kept. The default, 10 harmonics of
+0.25 Hz (a 4 s period), contains every trajectory of 5 harmonics of 0.5 Hz and reaches
+a clearly lower condition number on the 7-DoF arms; a 6- or 7-DoF arm takes well under a
+minute of CPU time (``benchmarks/bench_identification.py`` records both).
 
 Limits (:func:`default_limits`): positions in the model's workspace box
 (:func:`robolearn.simulate.default_workspace`) clipped to each limited joint's range
@@ -25,7 +27,9 @@ accelerations up to ``20 / s^2`` times it; and the joint forces the MJCF allows
 actuators). The optimiser enforces the kinematic limits as linear constraints and
 :data:`FORCE_SHARE` of the force limits as nonlinear ones (:class:`JointForces`, the
 model's own parameters, exact Jacobian) on its grid; each design is then shrunk until
-every limit holds on a grid :data:`FINE` times finer. Where the forces still do not fit,
+the kinematic limits hold over the whole period (:func:`extrema`: the exact extremes of
+the trigonometric polynomial, not a sample of it) and the force limits on a grid
+:data:`FINE` times finer. Where the forces still do not fit,
 the velocity and acceleration limits are tightened and the design repeated (up to
 four times), else :class:`~robolearn.errors.ParameterError`.
 For the shipped models:
@@ -268,8 +272,9 @@ FORCE_SHARE = 0.95
 
 class JointForces:
     """The joint forces ``u(x)`` of the model's own parameters along a linear trajectory map,
-    with their exact Jacobian (Pinocchio's RNEA derivatives plus armature and damping;
-    the Coulomb term is piecewise constant)."""
+    with their exact Jacobian (Pinocchio's RNEA and RNEA derivatives plus armature, damping
+    and the Coulomb term, which is piecewise constant). The last value and Jacobian are
+    cached: SLSQP asks for both bounds of the same ``x`` one after the other."""
 
     def __init__(self, reg: TorqueRegressor, maps, n_grid: int) -> None:
         import pinocchio as pin
@@ -278,20 +283,38 @@ class JointForces:
         self.reg, self.maps, self.n_grid = reg, maps, int(n_grid)
         self.model = pin.Model(reg.robot.pin_model)
         self.data = self.model.createData()
-        self.pi = reg.true_parameters()
         m = reg.robot.mj_model
-        self.armature = np.asarray(m.dof_armature, float) if reg.armature else np.zeros(reg.n_joints)
-        self.damping = np.asarray(m.dof_damping, float) if reg.viscous else np.zeros(reg.n_joints)
+        zero = np.zeros(reg.n_joints)
+        self.armature = np.asarray(m.dof_armature, float) if reg.armature else zero
+        self.damping = np.asarray(m.dof_damping, float) if reg.viscous else zero
+        self.coulomb = np.asarray(m.dof_frictionloss, float) if reg.coulomb else zero
+        self._value = self._jacobian = (None, None)
 
-    def value(self, x: np.ndarray) -> np.ndarray:
+    def _states(self, x: np.ndarray):
         n = self.reg.n_joints
         q, dq, ddq = ((A @ x).reshape(self.n_grid, n) for A in self.maps)
-        return (self.reg(q, dq, ddq) @ self.pi).ravel()
+        return q - self.reg.robot.q_offset, dq, ddq
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        if self._value[0] is not None and np.array_equal(self._value[0], x):
+            return self._value[1]
+        n = self.reg.n_joints
+        u = self.at(*((A @ x).reshape(self.n_grid, n) for A in self.maps)).ravel()
+        self._value = (x.copy(), u)
+        return u
+
+    def at(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """The joint forces (N, n) at the states ``q, dq, ddq`` (N, n), MuJoCo convention."""
+        qp = q - self.reg.robot.q_offset
+        rnea, model, data = self._pin.rnea, self.model, self.data
+        tau = np.array([rnea(model, data, qp[t], dq[t], ddq[t]) for t in range(q.shape[0])])
+        return tau + self.armature * ddq + self.damping * dq + self.coulomb * np.sign(dq)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
+        if self._jacobian[0] is not None and np.array_equal(self._jacobian[0], x):
+            return self._jacobian[1]
         n, N = self.reg.n_joints, self.n_grid
-        q, dq, ddq = ((A @ x).reshape(N, n) for A in self.maps)
-        qp = q - self.reg.robot.q_offset
+        qp, dq, ddq = self._states(x)
         Aq, Av, Aa = (A.reshape(N, n, -1) for A in self.maps)
         out = np.empty((N, n, x.size))
         for t in range(N):
@@ -299,7 +322,9 @@ class JointForces:
             M = np.triu(M) + np.triu(M, 1).T
             out[t] = (d_q @ Aq[t] + (d_v + np.diag(self.damping)) @ Av[t]
                       + (M + np.diag(self.armature)) @ Aa[t])
-        return out.reshape(N * n, x.size)
+        J = out.reshape(N * n, x.size)
+        self._jacobian = (x.copy(), J)
+        return J
 
 
 def _scaled(x: np.ndarray, n: int, scale: float) -> np.ndarray:
@@ -309,22 +334,70 @@ def _scaled(x: np.ndarray, n: int, scale: float) -> np.ndarray:
     return out
 
 
-def _shrink_into(x: np.ndarray, n: int, limits: Limits, maps) -> np.ndarray:
-    """``x`` with each joint's oscillation scaled towards its offset until the limits hold on
-    ``maps`` (``x = [q0, a (n, K), b (n, K)]``)."""
-    Aq, Av, Aa = maps
-    coef = x.copy()
-    coef[:n] = 0.0
-    osc = (Aq @ coef).reshape(-1, n)
+def _derivative(x: np.ndarray, n: int, K: int, frequency: float, order: int, t: np.ndarray):
+    """The ``order``-th time derivative of each joint's *velocity* at times ``t``, shape
+    (len(t), n); ``order = -1`` is the oscillation ``q - q0``. With ``c = a - i b``,
+    ``dq = Re sum_k c_k exp(i w_k t)``."""
+    w = 2 * np.pi * frequency * np.arange(1, K + 1)
+    c = (x[n:n + n * K] - 1j * x[n + n * K:]).reshape(n, K) * (1j * w) ** order
+    return (np.exp(1j * np.outer(t, w)) @ c.T).real
+
+
+def extrema(x: np.ndarray, n: int, K: int, frequency: float, order: int, n_grid: int):
+    """Smallest and largest value over the whole period of each joint's ``order``-th
+    derivative of the oscillation (``order = 0``: ``q - q0``, 1: ``dq``, 2: ``ddq``), each
+    shape (n,).
+
+    Exact, not sampled: every local extremum of a grid of ``n_grid`` instants (at least
+    16 per period of the highest harmonic) is refined by Newton's method on the next
+    derivative (the trajectory is a trigonometric polynomial with closed-form
+    derivatives), and the extremes of the grid and of the refined points are kept.
+    """
+    M = max(int(n_grid), 16 * K)
+    period = 1.0 / frequency
+    h = period / M
+    t = np.arange(M) * h
+    f = _derivative(x, n, K, frequency, order - 1, t)
+    lo, hi = f.min(axis=0), f.max(axis=0)
+    prev, nxt = np.roll(f, 1, axis=0), np.roll(f, -1, axis=0)
+    for mask in ((f >= prev) & (f >= nxt), (f <= prev) & (f <= nxt)):
+        i, j = np.nonzero(mask)
+        if i.size == 0:
+            continue
+        tt = t[i].copy()
+        for _ in range(8):
+            d1 = _derivative_at(x, n, K, frequency, order, tt, j)
+            d2 = _derivative_at(x, n, K, frequency, order + 1, tt, j)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = np.where(d2 != 0, d1 / d2, 0.0)
+            tt = np.clip(tt - np.clip(np.nan_to_num(step), -h, h), t[i] - h, t[i] + h)
+        v = _derivative_at(x, n, K, frequency, order - 1, tt, j)
+        np.maximum.at(hi, j, v)
+        np.minimum.at(lo, j, v)
+    return lo, hi
+
+
+def _derivative_at(x, n, K, frequency, order, t, joints):
+    """:func:`_derivative` of joint ``joints[m]`` at time ``t[m]``, shape (len(t),)."""
+    w = 2 * np.pi * frequency * np.arange(1, K + 1)
+    c = (x[n:n + n * K] - 1j * x[n + n * K:]).reshape(n, K) * (1j * w) ** order
+    return (np.exp(1j * np.outer(t, w)) * c[joints]).sum(axis=1).real
+
+
+def _shrink_into(x: np.ndarray, n: int, limits: Limits, K: int, frequency: float,
+                 n_grid: int) -> np.ndarray:
+    """``x`` with each joint's oscillation scaled towards its offset until the limits hold
+    over the whole period (:func:`extrema`; ``x = [q0, a (n, K), b (n, K)]``)."""
     q0 = x[:n]
+    (qlo, qhi), (vlo, vhi), (alo, ahi) = (extrema(x, n, K, frequency, order, n_grid)
+                                          for order in (0, 1, 2))
     with np.errstate(divide="ignore", invalid="ignore"):
-        room = np.minimum(np.where(osc.max(0) > 0, (limits.q[:, 1] - q0) / osc.max(0), np.inf),
-                          np.where(osc.min(0) < 0, (limits.q[:, 0] - q0) / osc.min(0), np.inf))
-        room = np.minimum(room, limits.dq / np.abs((Av @ coef).reshape(-1, n)).max(0))
-        room = np.minimum(room, limits.ddq / np.abs((Aa @ coef).reshape(-1, n)).max(0))
+        room = np.minimum(np.where(qhi > 0, (limits.q[:, 1] - q0) / qhi, np.inf),
+                          np.where(qlo < 0, (limits.q[:, 0] - q0) / qlo, np.inf))
+        room = np.minimum(room, limits.dq / np.maximum(-vlo, vhi))
+        room = np.minimum(room, limits.ddq / np.maximum(-alo, ahi))
     # joint j's trajectory depends only on its own coefficients: scale each joint alone
     scale = np.clip(np.nan_to_num(room, nan=1.0), 0.0, 1.0)
-    K = (x.size - n) // (2 * n)
     out = x.copy()
     out[n:] *= np.tile(np.repeat(scale, K), 2)
     return out
@@ -351,8 +424,8 @@ def optimize_excitation(
     regressor: TorqueRegressor | object,
     *,
     limits: Limits | None = None,
-    harmonics: int = 5,
-    frequency: float = 0.5,
+    harmonics: int = 10,
+    frequency: float = 0.25,
     n_grid: int = 100,
     n_constraint_grid: int = 50,
     n_starts: int = 3,
@@ -375,9 +448,9 @@ def optimize_excitation(
     n_grid, n_constraint_grid
         Instants per period at which the condition number and (by the optimiser) the
         limits are evaluated. Each optimised design is then shrunk towards its offsets
-        ``q0`` until the limits hold on a grid :data:`FINE` times finer (a convex
-        combination of ``q0`` and a feasible trajectory stays feasible), and the force
-        limits are checked there.
+        ``q0`` until the kinematic limits hold over the whole period (:func:`extrema`; a
+        convex combination of ``q0`` and a feasible trajectory stays feasible), and the
+        force limits are checked on a grid :data:`FINE` times finer.
     n_starts, max_iter
         Random feasible starts and SLSQP iterations per start.
     seed
@@ -407,7 +480,7 @@ def optimize_excitation(
         raise ParameterError("limits", f"{limits.q.shape[0]} joints given, the model has {n}")
     rng = np.random.default_rng(seed)
     force_max = torque_limits(reg.robot)
-    pi = reg.true_parameters()
+    forces = JointForces(reg, None, 0)
     t_con = np.arange(FINE * n_constraint_grid) / (frequency * FINE * n_constraint_grid)
     for _attempt in range(5):
         # small dense products: one BLAS thread is several times faster than contended ones
@@ -418,7 +491,7 @@ def optimize_excitation(
 
         def force_ratio(scale: float, traj=traj) -> float:
             shrunk = FourierTrajectory(traj.q0, traj.a * scale, traj.b * scale, traj.frequency)
-            u = reg(*shrunk(t_con)) @ pi
+            u = forces.at(*shrunk(t_con))
             return float(np.max(np.abs(u).max(axis=0) / force_max))
 
         ratio = force_ratio(1.0)
@@ -558,8 +631,7 @@ def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
     t_con = np.arange(n_constraint_grid) * period / n_constraint_grid
     objective = LogCondition(reg, base, _linear_maps(n, K, frequency, t_obj), n_grid)
     con_maps = _linear_maps(n, K, frequency, t_con)
-    fine = _linear_maps(n, K, frequency, np.arange(FINE * n_constraint_grid) * period
-                        / (FINE * n_constraint_grid))
+    n_fine = FINE * n_constraint_grid
     Aq, Av, Aa = con_maps
     lo = np.tile(limits.q[:, 0], n_constraint_grid)
     hi = np.tile(limits.q[:, 1], n_constraint_grid)
@@ -590,7 +662,7 @@ def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
     best_x, best_f, first_f, success = None, np.inf, np.inf, False
     for _ in range(int(n_starts)):
         x0 = _shrink_into(_random_feasible(rng, n, K, frequency, limits, con_maps, n_constraint_grid),
-                          n, limits, fine)
+                          n, limits, K, frequency, n_fine)
         if not fits(x0) and fits(_scaled(x0, n, 0.0)):  # start inside the force limits too
             low, high = 0.0, 1.0
             for _ in range(20):
@@ -603,7 +675,7 @@ def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
                                       options={"maxiter": int(max_iter), "ftol": 1e-6})
         x = res.x
         feasible = np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h)))
-        x = _shrink_into(x, n, limits, fine)
+        x = _shrink_into(x, n, limits, K, frequency, n_fine)
         feasible = feasible and fits(x, slack=1.02)  # the final check is on the fine grid
         f = objective(x)[0] if feasible else np.inf
         if f < best_f:

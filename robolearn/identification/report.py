@@ -26,14 +26,16 @@ Z95 = 1.959963984540054
 M1, M2 = "m_carriage + m_turntable", "m_arm"
 METHODS = ("sheet", "ols", "wls", "physical", "hybrid")
 #: Training samples per simulated set, the hybrid GP's size, and the excitation study's
-#: sample counts, repeats and optimiser budget.
+#: sample counts, repeats and optimiser budget (the Spinbot study keeps the 5 harmonics of
+#: 0.5 Hz it was designed with; the arms' default is 10 of 0.25 Hz).
 SETTINGS = Settings(
     quick={"samples": 1000, "hybrid": {"n_subset": 150, "n_inducing": 200},
            "study_counts": (250, 500, 1000, 2000), "study_repeats": 2,
-           "excitation": {"n_starts": 1, "max_iter": 30}},
+           "excitation": {"n_starts": 1, "max_iter": 30, "harmonics": 5, "frequency": 0.5}},
     full={"samples": 5000, "hybrid": {"n_subset": 300, "n_inducing": 500},
           "study_counts": (250, 500, 1000, 2000, 5000), "study_repeats": 4,
-          "excitation": {"n_starts": 2, "max_iter": 80}})
+          "excitation": {"n_starts": 2, "max_iter": 80, "harmonics": 5,
+                         "frequency": 0.5}})
 
 
 def sheet_structure() -> dict[str, float]:

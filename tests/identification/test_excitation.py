@@ -1,18 +1,26 @@
-"""Exact gradients of the excitation design (issue 18: excitation that finishes)."""
+"""The excitation design (issue 18: excitation that finishes): exact gradients, exact limits,
+the UR5e study on the optimised trajectory."""
 
 from __future__ import annotations
+
+import json
 
 import mujoco
 import numpy as np
 import pytest
 
+from robolearn.cli import main
+from robolearn.dataset import save_dataset
 from robolearn.identification import TorqueRegressor, base_parameters
 from robolearn.identification.excitation import (
+    FourierTrajectory,
     JointForces,
     LogCondition,
     _linear_maps,
+    extrema,
     optimize_excitation,
     torque_limits,
+    track,
 )
 
 #: Two links with armature, damping and a force limit: every column kind the design uses.
@@ -72,3 +80,39 @@ def test_design_keeps_every_limit_between_grid_points():
     u = reg(q, dq, ddq) @ reg.true_parameters()
     assert np.all(np.abs(u).max(axis=0) <= torque_limits(reg.robot) * (1 + 1e-3))
     assert 0.5 < res.max_force_ratio <= 1.0  # the forces are used, not left idle
+
+
+def test_extrema_are_those_of_the_continuous_trajectory():
+    n, K, f = 3, 6, 0.25
+    x = np.random.default_rng(5).standard_normal(n + 2 * n * K)
+    traj = FourierTrajectory.from_vector(x, n, K, f)
+    dense = traj(np.linspace(0, traj.period, 200_001))  # spacing 2e-5 s
+    for order, v in enumerate((dense[0] - traj.q0, dense[1], dense[2])):
+        lo, hi = extrema(x, n, K, f, order, 50)  # from a grid of 96 instants
+        # never inside the dense samples' range, and no further out than their spacing allows
+        assert np.all(lo <= v.min(0) + 1e-12) and np.all(hi >= v.max(0) - 1e-12)
+        np.testing.assert_allclose(lo, v.min(0), rtol=0, atol=1e-8 * np.abs(v).max())
+        np.testing.assert_allclose(hi, v.max(0), rtol=0, atol=1e-8 * np.abs(v).max())
+
+
+@pytest.mark.slow
+def test_ur5e_study_on_the_optimised_excitation_reaches_base_error_5e2(tmp_path, capsys):
+    """Issue 18: the UR5e, 5000 samples tracking the default design, noise on q, dq, ddq
+    (the identification study's levels) and 0.1 N m on u; ``identify --truth``."""
+    from benchmarks.bench_identification import UR5E_STUDY_NOISE
+    from robolearn.simulate import Noise
+
+    reg = TorqueRegressor("menagerie/ur5e")
+    res = optimize_excitation(reg, seed=0)
+    q, dq, ddq = res.trajectory(np.linspace(0, res.trajectory.period, 20_001))
+    lim = res.limits
+    assert np.all(q >= lim.q[:, 0] - 1e-9) and np.all(q <= lim.q[:, 1] + 1e-9)
+    assert np.all(np.abs(dq) <= lim.dq + 1e-9) and np.all(np.abs(ddq) <= lim.ddq + 1e-9)
+    u = reg(q, dq, ddq) @ reg.true_parameters()
+    assert np.all(np.abs(u).max(axis=0) <= torque_limits(reg.robot) * (1 + 1e-3))
+    ds = track("menagerie/ur5e", res.trajectory, 5000, seed=0, noise=Noise(**UR5E_STUDY_NOISE))
+    save_dataset(ds, tmp_path / "ur5e.npz")
+    assert main(["identify", "--model", "menagerie/ur5e", "--data", str(tmp_path / "ur5e.npz"),
+                 "--truth", "--json", "-q"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["truth"]["relative_base_error"] < 0.05

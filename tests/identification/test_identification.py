@@ -264,8 +264,9 @@ def test_optimised_excitation_lowers_condition_within_limits(pend2d_excitation):
     assert np.all(q >= lim.q[:, 0] - tol) and np.all(q <= lim.q[:, 1] + tol)
     assert np.all(np.abs(dq) <= lim.dq * (1 + tol)) and np.all(np.abs(ddq) <= lim.ddq * (1 + tol))
     reg = TorqueRegressor("pend2d")
-    c = condition_number(reg, base_parameters(reg), *res.trajectory.sample(100, 50.0))
-    assert c == pytest.approx(res.condition_number, rel=1e-6)  # 100 points per 2 s period
+    period = res.trajectory.period
+    c = condition_number(reg, base_parameters(reg), *res.trajectory.sample(100, 100 / period))
+    assert c == pytest.approx(res.condition_number, rel=1e-6)  # 100 points per period
 
 
 def test_tracked_excitation_is_consistent_rigid_body_data(pend2d_excitation):
