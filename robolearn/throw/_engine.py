@@ -131,7 +131,7 @@ class RolloutEngine:
 
     def copies(self, batch: int) -> int:
         """Throws per packed model for a batch: rows a multiple of the threads, each at most
-        the strategy's ``max_copies`` (course 128, physical 32), rounded up to its
+        the strategy's ``max_copies`` (course 128, physical 64), rounded up to its
         ``copies_step``.
 
         The results do not depend on it (packing is exact, tested bitwise).

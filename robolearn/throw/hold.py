@@ -33,7 +33,7 @@ import numpy as np
 from robolearn.assets import model_path
 from robolearn.throw.kinematics import tip_pose, tip_twist
 from robolearn.throw.model import configure_model
-from robolearn.throw.profiles import ThrowProfile
+from robolearn.throw.profiles import DIVERGENCE_BOUND, ThrowProfile
 
 __all__ = [
     "BALL_NSTATE",
@@ -43,6 +43,7 @@ __all__ = [
     "ball_spec",
     "ball_states",
     "build_held_model",
+    "calm_flights",
     "configure_ball",
     "configure_held",
     "flight_spec",
@@ -51,6 +52,7 @@ __all__ = [
     "held_states",
     "held_steps",
     "holds",
+    "inertial_only",
 ]
 
 #: Size of the held (and the arm) model's full-physics state: time, two joint angles, two
@@ -84,6 +86,22 @@ def held_spec(profile: ThrowProfile) -> mujoco.MjSpec:
     body = spec.body("link2").add_body(name="ball", pos=tip.pos)
     body.add_geom(name="ball", default=spec.find_default("ball"))
     return spec
+
+
+def inertial_only(spec: mujoco.MjSpec, name: str, like: mujoco.MjModel | None = None) -> None:
+    """Replace the geoms of body ``name`` by the explicit inertial they compile to (the
+    same mass, inertia and frame, bit for bit): for a body that touches nothing, so that
+    the pipeline does not place a geom it never uses every step. ``like``: a compiled
+    model of the spec to read them from (None: compile it)."""
+    body = spec.body(name)
+    compiled = (spec.compile() if like is None else like).body(name)
+    for geom in body.geoms:
+        spec.delete(geom)
+    body.explicitinertial = True
+    body.mass = compiled.mass[0]
+    body.ipos = compiled.ipos
+    body.iquat = compiled.iquat
+    body.inertia = compiled.inertia
 
 
 def arm_spec(profile: ThrowProfile) -> mujoco.MjSpec:
@@ -191,6 +209,25 @@ def ball_states(held: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     out[..., 0] = held[..., 0]
     out[..., 1:4], out[..., 4:8], out[..., 8:11], out[..., 11:14] = pos, quat, vel, omega
     return out
+
+
+def calm_flights(profile: ThrowProfile, balls: np.ndarray, duration: float) -> np.ndarray:
+    """Whether each free flight from the ball states ``balls`` (..., 14) stays far inside
+    the divergence bound for ``duration`` s, whatever MuJoCo's rounding: True only without
+    ground contact and when every entry is finite and at most 1e4 times below the bound
+    ``b``, so that over ``T = duration`` no position (``|p0| + |v0| T + g T^2 / 2``),
+    velocity (``|v0| + g T``) or angular velocity (constant) can reach ``b / 100``: such a
+    flight neither diverges nor makes MuJoCo reset its model (the divergence rule needs no
+    look at its states)."""
+    balls = np.asarray(balls)
+    if profile.ground:
+        return np.zeros(balls.shape[:-1], dtype=bool)
+    limit = 1e-4 * DIVERGENCE_BOUND
+    t, g = abs(float(duration)), abs(float(profile.gravity))
+    if limit * (1.0 + t) + g * t * (1.0 + t) >= 0.01 * DIVERGENCE_BOUND:
+        return np.zeros(balls.shape[:-1], dtype=bool)
+    with np.errstate(invalid="ignore"):
+        return np.abs(balls).max(axis=-1) <= limit  # NaN: False
 
 
 def flight_states(arm: np.ndarray, columns, nstate: int, ball: np.ndarray | None = None,

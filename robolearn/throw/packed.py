@@ -329,8 +329,14 @@ class PackedPhysical:
             raise ValueError(f"part must be one of {self.PARTS}, got {part!r}")
         self.copies = K = int(copies)
         self.part = part
+        self._scratch: dict[tuple, np.ndarray] = {}
         self.held = part == "held"
         build = {"held": hold.held_spec, "arm": hold.arm_spec, "ball": hold.ball_spec}[part]
+
+        # Without ground contact the ball's geom is only its mass: an explicit inertial
+        # (the geom's, bit for bit) spares the pipeline placing it every step.
+        bare_ball = part == "held" or (part == "ball" and not profile.ground)
+        single = build(profile).compile() if bare_ball else None
 
         def make():
             child = build(profile)
@@ -339,6 +345,8 @@ class PackedPhysical:
                     for geom in child.body(name).geoms:
                         child.delete(geom)
                 child.delete(child.site("ee"))
+            if bare_ball:
+                hold.inertial_only(child, "ball", like=single)
             return child
 
         spec = make()
@@ -348,7 +356,7 @@ class PackedPhysical:
             for element in [*world.geoms, *world.sites, *world.lights]:
                 child.delete(element)
             spec.attach(child, frame=spec.worldbody.add_frame(), prefix=_prefix(k))
-        if part == "ball":
+        if part == "ball" and profile.ground:
             for k in range(K):
                 spec.geom(_prefix(k) + "ball").conaffinity = 0
         model = spec.compile()
@@ -402,7 +410,10 @@ class PackedPhysical:
         g = self._grouped(states, batch)
         rows = g.shape[0]
         out = np.empty((rows, self.nstate)) if out is None else out
-        out[:, 0] = states[0, 0]  # one time per packed model: all copies start together
+        # One time per packed model, its first throw's: all copies start together unless one
+        # was reset by a blow-up (its row is run again one throw per model); never another
+        # row's throw (a reset throw 0 would put every row off time).
+        out[:, 0] = g[:, 0, 0]
         out[:, 1 : 1 + K * nq].reshape(rows, K, nq)[...] = g[:, :, 1 : 1 + nq]
         out[:, 1 + K * nq :].reshape(rows, K, nv)[...] = g[:, :, 1 + nq :]
         return out
@@ -417,6 +428,16 @@ class PackedPhysical:
         out.reshape(rows, n, K, nu)[...] = g.transpose(0, 2, 1, 3)
         return out
 
+    def _scratch_buf(self, key: tuple, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+        """A reused work array (a fresh one costs page faults on every call; the engine's
+        lock serialises the calls that share it)."""
+        buf = self._scratch.get(key)
+        if buf is None or buf.shape != shape:
+            if len(self._scratch) > 8:
+                self._scratch.clear()
+            buf = self._scratch[key] = np.empty(shape, dtype=dtype)
+        return buf
+
     def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray, sub: int,
                         out: np.ndarray | None = None,
                         steps: slice | None = None) -> np.ndarray:
@@ -425,30 +446,33 @@ class PackedPhysical:
 
         ``steps``: only the physics steps ``steps`` of the ``n * sub`` (a segment of the
         rollout). The same numbers as :meth:`pack_controls` of the engine's single-model
-        controls, written straight into ``out`` (no per-throw intermediate; padding
-        repeats throw 0).
+        controls (padding repeats throw 0): the packed controls of each control step are
+        gathered once, then copied to its physics steps (contiguous rows).
         """
         total = q_des.shape[1] * sub
         start, stop, _ = (steps or slice(None)).indices(total)
-        if self.nu == 0:  # the balls: nothing to control
-            out = np.empty((self.rows(q_des.shape[0]), stop - start, 0)) if out is None else out
-            return out
-        if start % sub == 0 and stop % sub == 0:  # whole control steps: broadcast over sub
-            q_des, qd_des = q_des[:, start // sub : stop // sub], qd_des[:, start // sub : stop // sub]
-        else:  # a segment boundary inside a control step: one reference per physics step
-            held = np.arange(start, stop) // sub
-            q_des, qd_des, sub = q_des[:, held], qd_des[:, held], 1
-        batch, n = q_des.shape[:2]
+        batch = q_des.shape[0]
         K, nu, rows = self.copies, self.nu, self.rows(batch)
         if out is None:
-            out = np.empty((rows, n * sub, self.ncontrol))
-        act = out.reshape(rows, n, sub, K, nu)
-        full, last = divmod(batch, K)
+            out = np.empty((rows, stop - start, self.ncontrol))
+        if self.nu == 0:  # the balls: nothing to control
+            return out
+        first, last = start // sub, -(-stop // sub)  # the control steps the segment touches
+        n = last - first
+        c = self._scratch_buf(("c", rows, n), (rows, n, K, nu))
+        full, extra = divmod(batch, K)
         for cols, ref in ((slice(0, 2), q_des), (slice(2, 4), qd_des)):
-            act[:full, :, :, :, cols] = ref[: full * K].reshape(full, K, n, 1, 2).transpose(0, 2, 3, 1, 4)
+            ref = ref[:, first:last]
+            c[:full, :, :, cols] = ref[: full * K].reshape(full, K, n, 2).transpose(0, 2, 1, 3)
             if full < rows:  # the padded row
-                act[full, :, :, :last, cols] = ref[full * K :].transpose(1, 0, 2)[:, None]
-                act[full, :, :, last:, cols] = ref[0][:, None, None]
+                c[full, :, :extra, cols] = ref[full * K :].transpose(1, 0, 2)
+                c[full, :, extra:, cols] = ref[0][:, None]
+        per_step = c.reshape(rows, n, 1, K * nu)
+        if start == first * sub and stop == last * sub:  # whole control steps
+            out.reshape(rows, n, sub, K * nu)[...] = per_step
+        else:  # a segment boundary inside a control step
+            held = np.arange(start, stop) // sub - first
+            out.reshape(rows, stop - start, K * nu)[...] = per_step[:, held, 0]
         return out
 
     def unpack(self, states: np.ndarray, sensors: np.ndarray, batch: int,
@@ -474,11 +498,31 @@ class PackedPhysical:
         return out_states, out_sensors
 
     # ------------------------------------------------------- per-throw read-outs
-    def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
+    def grouped_all(self, flags: np.ndarray, batch: int) -> np.ndarray:
+        """Per packed row (rows,): whether ``flags`` (B,) hold for all its throws (its
+        padding repeats throw 0)."""
+        return self._grouped(np.asarray(flags, dtype=bool)[:, None], batch)[:, :, 0].all(axis=1)
+
+    def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int,
+              skip: np.ndarray | None = None):
         """Per throw: largest |state coordinate| (time included) and |sensor| over the steps,
         and the final time (B,); reduced over the steps first (contiguous), then per copy.
         Max and min are exact in any order and propagate NaN: the values of the unpacked
-        rule (:func:`robolearn.throw.scoring.diverged`) bit for bit."""
+        rule (:func:`robolearn.throw.scoring.diverged`) bit for bit.
+
+        ``skip`` (rows,) of bool: rows known to stay far inside the divergence bound
+        (:func:`robolearn.throw.hold.calm_flights`) are not read; their peaks are 0 (the
+        rule's flags are the same), their final time is read as always.
+        """
+        if skip is not None and skip.any():
+            keep = np.flatnonzero(~skip)
+            peak, upeak = np.zeros((2, states.shape[0] * self.copies))
+            if keep.size:
+                sub = self.peaks(states[keep], sensors[keep], len(keep) * self.copies)
+                at = (keep[:, None] * self.copies + np.arange(self.copies)).ravel()
+                peak[at], upeak[at] = sub[0], sub[1]
+            final = np.repeat(states[:, -1, 0], self.copies)
+            return peak[:batch], upeak[:batch], final[:batch]
         rows = states.shape[0]
         K, nq, nv = self.copies, self.nq, self.nv
         col = np.maximum(states.max(axis=1), -states.min(axis=1))  # (rows, nstate)
@@ -499,15 +543,26 @@ class PackedPhysical:
         contiguous row per throw, all segments joined, like the unpacked one-segment path
         (the same bits whatever the segmentation)."""
         rows, K = sensors[0].shape[0], self.copies
-        u = np.empty((rows, K, sum(se.shape[1] for se in sensors), len(torque)))
+        n = sum(se.shape[1] for se in sensors)
+        torque = np.asarray(torque)
+        pairs = len(torque) == 2 and self.nsensor == 2 and tuple(torque) == (0, 1)
+        if pairs:  # the two torques of a step move as one 16-byte item (the same bytes)
+            u = self._scratch_buf(("u", rows, n), (rows, K, n), np.complex128)
+        else:
+            u = self._scratch_buf(("u", rows, n, len(torque)), (rows, K, n, len(torque)))
         at = 0
         for se in sensors:
-            n = se.shape[1]
-            u[:, :, at : at + n] = se.reshape(rows, n, K, self.nsensor)[..., torque].transpose(0, 2, 1, 3)
-            at += n
-        u = u.reshape(rows * K, -1)[:batch]
+            m = se.shape[1]
+            if pairs:
+                u[:, :, at : at + m] = se.view(np.complex128).transpose(0, 2, 1)
+            else:
+                u[:, :, at : at + m] = se.reshape(rows, m, K, self.nsensor)[..., torque].transpose(
+                    0, 2, 1, 3)
+            at += m
+        flat = u.view(np.float64).reshape(rows * K, -1)[:batch]
         with np.errstate(over="ignore", invalid="ignore"):
-            return (u * u).sum(axis=1)
+            np.multiply(flat, flat, out=flat)  # in place: u is scratch
+            return flat.sum(axis=1)
 
     def last_states(self, states: np.ndarray, batch: int) -> np.ndarray:
         """Per-throw states (B, 1 + nq + nv) after the last step of packed ``states``."""

@@ -183,7 +183,9 @@ class PhysicalStrategy(ProfileStrategy):
 
     name = "physical"
     serial_below = 8  # handing a few episodes to a pool costs more than it saves
-    max_copies = 32
+    # measured (one thread): 63-64 copies step ~5% cheaper per throw than 32, more copies
+    # little more, while compiling the three packed models takes ~2 s at 64, ~6 s at 128
+    max_copies = 64
     copies_step = 1  # a physical throw costs ~20x a course one: padding is dear
 
     def new_pack(self, profile, model, copies, ball, part):
@@ -207,7 +209,7 @@ class PhysicalStrategy(ProfileStrategy):
         nstep, cols, nstate = engine.n_phys, engine.layout.state, engine.layout.nstate
         dt = engine.model.opt.timestep  # segment ends at b * dt
         arm = hold.held_states(np.broadcast_to(engine.initial, (batch, nstate)), cols)
-        runs = []  # (first step, end, pack, outputs)
+        runs = []  # (first step, end, pack, outputs, rows not to read)
         for i, (a, b, part) in enumerate(self.segments(engine)):
             pk = engine.pack(copies, part=part)
             rows = pk.rows(batch)
@@ -222,17 +224,21 @@ class PhysicalStrategy(ProfileStrategy):
             st = engine.buf("s" + key, (rows, b - a, pk.nstate))
             se = engine.buf("e" + key, (rows, b - a, pk.model.nsensordata))
             engine.roll(pk.model, batch, x0, u, st, se, pk.control_spec)
-            runs.append((a, b, pk, st, se))
+            skip = None
+            if part == "ball":  # flights that cannot diverge: their states need no look
+                skip = pk.grouped_all(hold.calm_flights(engine.profile, start, (b - a) * dt),
+                                      batch)
+            runs.append((a, b, pk, st, se, skip))
             if part == "held":
                 arm = pk.last_states(st, batch)
         bad = np.zeros(batch, dtype=bool)
         peak = upeak = np.zeros(batch)
-        for _, b, pk, st, se in runs:
-            sp, up, final = pk.peaks(st, se, batch)
+        for _, b, pk, st, se, skip in runs:
+            sp, up, final = pk.peaks(st, se, batch, skip)
             peak, upeak = np.maximum(peak, sp), np.maximum(upeak, up)
             # MuJoCo's reset after a bad acceleration shows as a time off at a segment's end
             bad |= scoring.diverged_from_peaks(final, peak, upeak, b * dt)
-        torques = [(pk, se) for _, _, pk, _, se in runs if pk.nsensor]
+        torques = [(pk, se) for _, _, pk, _, se, _ in runs if pk.nsensor]
         usq = torques[0][0].torque_sq([se for _, se in torques], engine.layout.torque, batch)
         last = runs[-1]
         if last[2].part == "ball":
@@ -245,7 +251,7 @@ class PhysicalStrategy(ProfileStrategy):
             out = (engine.buf(f"st{tag}{batch}_{nstep}", shapes[0]),
                    engine.buf(f"se{tag}{batch}_{nstep}", shapes[1]))
             flight = None
-            for a, b, pk, st, se in runs:
+            for a, b, pk, st, se, _ in runs:
                 states, sens = pk.unpack(st, se, batch)
                 if pk.part == "held":
                     out[0][:, a:b] = hold.flight_states(states, cols, nstate)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from robolearn import dmp
-from robolearn.throw import ThrowEnv, get_profile, hold, reference
+from robolearn.throw import DIVERGENCE_BOUND, ThrowEnv, get_profile, hold, reference
 from robolearn.throw.kinematics import jacobian
 from robolearn.throw.model import ThrowLayout, build_model, set_torque_mode
 from robolearn.throw.stepping import StepEngine, ThrowStepper
@@ -90,6 +90,31 @@ def test_ball_without_contact_steps_the_same_with_euler_as_with_implicitfast():
     runs = [mujoco.rollout.rollout(m, mujoco.MjData(m), x0, np.zeros((1, 245, 0)))[0]
             for m in (model, implicit)]
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_calm_flights_cannot_reach_the_divergence_bound():
+    """A flight called calm stays far inside the bound on MuJoCo's ball model (checked at
+    the largest calm entries); anything larger, NaN or a ground contact is not calm."""
+    model = hold.ball_spec(PHYSICAL).compile()
+    hold.configure_ball(model, PHYSICAL)
+    limit = 1e-4 * DIVERGENCE_BOUND
+    rng = np.random.default_rng(4)
+    balls = hold.ball_states(np.c_[np.full(6, 0.5), rng.uniform(-3, 3, (6, 2)),
+                                   rng.normal(scale=20, size=(6, 2))])
+    edge = balls[:3].copy()
+    edge[:, [1, 3, 8, 10, 12]] = limit * np.array([[1, -1, 1, -1, 1], [-1, 1, -1, 1, -1],
+                                                   [1, 1, -1, -1, 1]])
+    balls = np.concatenate([balls, edge])
+    assert hold.calm_flights(PHYSICAL, balls, 0.49).all()
+    states = mujoco.rollout.rollout(model, mujoco.MjData(model), balls,
+                                    np.zeros((len(balls), 245, 0)))[0]
+    assert np.abs(states).max() < 0.01 * DIVERGENCE_BOUND
+    np.testing.assert_allclose(states[:, -1, 0], 0.5 + 245 * 0.002, rtol=1e-12)  # no reset
+    wild = np.repeat(balls[:1], 3, axis=0)
+    wild[0, 8], wild[1, 12], wild[2, 3] = 1.01 * limit, -2 * limit, np.nan
+    assert not hold.calm_flights(PHYSICAL, wild, 0.49).any()
+    assert not hold.calm_flights(get_profile("physical", ground=True), balls, 0.49).any()
+    assert not hold.calm_flights(PHYSICAL, balls, 1e4).any()  # too long to bound
 
 
 @pytest.mark.parametrize("options", [{}, {"ground": True}, {"release_time": 0.505}])

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from robolearn import dmp
-from robolearn.throw import DIVERGENCE_PENALTY, RolloutEngine, ThrowEnv, get_profile, hold
+from robolearn.throw import DIVERGENCE_PENALTY, RolloutEngine, ThrowEnv, get_profile, hold, scoring
+from robolearn.throw.model import ThrowLayout, build_model, configure_model, initial_state
+from robolearn.throw.packed import PackedPhysical
 
 
 @pytest.fixture(scope="module")
@@ -133,6 +135,55 @@ def _assert_packed_is_single(eng, thetas, copies):
     return s1
 
 
+def _single_model_rewards(prof, thetas):
+    """The physical rewards from the MJCF's own single-throw models (the held model, and
+    after the release the arm and the ball alone, geoms and all, one throw per model)."""
+    flight = build_model(prof)
+    lay = ThrowLayout.of(flight)
+    held_m = hold.build_held_model(prof)
+    arm_m = hold.arm_spec(prof).compile()
+    configure_model(arm_m, prof)
+    hold.configure_held(arm_m)
+    ball_m = hold.ball_spec(prof).compile()
+    hold.configure_ball(ball_m, prof)
+    traj = dmp.trajectories(thetas, prof.dmp)
+    n, k, h = prof.n_control_steps, prof.n_substeps, hold.held_steps(prof)
+    ctrl = np.empty((len(thetas), n * k, 4))
+    ctrl[..., 0:2] = np.repeat(traj.q[:, :n], k, axis=1)
+    ctrl[..., 2:4] = np.repeat(traj.qd[:, :n], k, axis=1)
+    arm0 = hold.held_states(np.tile(initial_state(flight, prof), (len(thetas), 1)), lay.state)
+
+    def roll(model, x0, u):
+        return mujoco.rollout.rollout(model, mujoco.MjData(model), x0, np.ascontiguousarray(u),
+                                      control_spec=mujoco.mjtState.mjSTATE_CTRL.value)
+
+    s_held, e_held = roll(held_m, arm0, ctrl[:, :h])
+    s_arm, e_arm = roll(arm_m, s_held[:, -1], ctrl[:, h:])
+    s_ball, _ = roll(ball_m, hold.ball_states(s_held[:, -1]), np.zeros((len(thetas), n * k - h, 0)))
+    u = np.concatenate([e_held, e_arm], axis=1).reshape(len(thetas), -1)
+    dt = flight.opt.timestep  # each segment's end time checked (MuJoCo resets a blow-up)
+    bad = (scoring.diverged([(s_held, e_held)], h * dt)
+           | scoring.diverged([(s_held, e_held), (s_arm, e_arm)], n * k * dt)
+           | scoring.diverged([(s_ball, e_arm)], n * k * dt))
+    return scoring.score(prof, (u * u).sum(axis=1), s_ball[:, -1, [1, 3]], bad)[0]
+
+
+@pytest.mark.parametrize("options", [{}, {"torque_limit": 50.0}])
+def test_physical_rewards_are_the_single_mjcf_models_bitwise(options):
+    """300 throws (scales 10-3e4, some diverge) in batches of 300, 250 and 7 on the pool:
+    ThrowEnv's rewards are those of the MJCF's single-throw models, bit for bit (what the
+    packed models leave out - drawing geoms, the ball's geom without ground - changes no bit)."""
+    prof = get_profile("physical", **options)
+    rng = np.random.default_rng(23)
+    thetas = rng.normal(size=(300, 10)) * 10.0 ** rng.uniform(1, 4.5, size=(300, 1))
+    ref = _single_model_rewards(prof, thetas)
+    assert 0 < (ref == DIVERGENCE_PENALTY).sum() < 100 or options  # the limit keeps all finite
+    with ThrowEnv(prof, nthread=2) as env:
+        for size in (300, 250, 7):
+            got = np.concatenate([env.rewards(thetas[i : i + size]) for i in range(0, 300, size)])
+            assert got.tobytes() == ref.tobytes()
+
+
 @pytest.mark.parametrize("release_time", [0.0, 0.505, 0.5, 2.0])
 def test_packed_physical_segments_equal_single_bitwise(release_time):
     """Held steps on the held model, the flight on the arm and ball models (split anywhere,
@@ -177,7 +228,7 @@ def test_packed_physical_model_layout():
     prof = get_profile("physical")
     eng = RolloutEngine(prof, 2)
     assert eng.copies(7) == 7 and eng.copies(25) == 13  # two rows, one per thread, no padding
-    assert eng.copies(250) == 32 and eng.copies(1000) == 32
+    assert eng.copies(250) == 63 and eng.copies(1000) == 63  # 4 and 16 rows
     held, arm, ball = (eng.pack(3, part=p) for p in ("held", "arm", "ball"))
     for pk, sizes in ((held, (6, 6, 12, 0, 6, 1 + 3 * 3)), (arm, (6, 6, 12, 0, 6, 1 + 3 * 2)),
                       (ball, (21, 18, 0, 0, 0, 1 + 3))):
@@ -188,8 +239,21 @@ def test_packed_physical_model_layout():
         assert m.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
     assert held.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
     assert held.model.body_parentid[held.model.body("c1_ball").id] == held.model.body("c1_link2").id
-    balls = [ball.model.geom(p + "ball").id for p in ("", "c1_", "c2_")]
-    assert (ball.model.geom_conaffinity[balls] == 0).all()  # balls never collide with each other
+    # Without ground contact a ball is its mass alone (no geom to place every step), the
+    # geom's mass and inertia bit for bit; with the ground the balls collide with it only.
+    single = hold.ball_spec(prof).compile()
+    for pk, name in ((held, "ball"), (ball, "ball"), (ball, "c2_ball")):
+        m = pk.model
+        assert m.body_geomnum[m.body(name).id] == 0
+        for field in ("mass", "inertia", "ipos", "iquat"):
+            assert getattr(m.body(name), field).tobytes() == getattr(single.body("ball"),
+                                                                     field).tobytes()
+    eng_ground = RolloutEngine(get_profile("physical", ground=True), 0)
+    grounded = eng_ground.pack(3, part="ball").model
+    balls = [grounded.geom(p + "ball").id for p in ("", "c1_", "c2_")]
+    assert (grounded.geom_conaffinity[balls] == 0).all()  # balls never collide with each other
+    assert grounded.geom_conaffinity[grounded.geom("ground").id] == 1
+    eng_ground.close()
     assert ball.model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER  # no contact: see hold
     rng = np.random.default_rng(3)
     states = rng.normal(size=(7, 1 + 2 + 2))
@@ -206,13 +270,44 @@ def test_packed_physical_model_layout():
     eng.close()
 
 
-def test_a_diverging_physical_throw_leaves_its_row_neighbours_alone():
+def test_physical_ball_peaks_skip_only_calm_rows():
+    """Rows of calm flights (:func:`hold.calm_flights`) are not read for the divergence
+    rule and its flags stay the rule's on all the states; a ball fast enough to diverge
+    while its arm is not (tip speed 1.2e8 m/s from joint rates of 6e7 rad/s) is read."""
+    prof = get_profile("physical")
+    pk = PackedPhysical(prof, 3, part="ball")
+    rng = np.random.default_rng(5)
+    arm = np.c_[np.full(8, 0.5), rng.uniform(-3, 3, (8, 2)), rng.normal(scale=20, size=(8, 2))]
+    arm[4, 2:5] = 0.0, 6e7, 0.0  # straight arm: the tip at twice the shoulder's rate
+    start = hold.ball_states(arm)
+    calm = hold.calm_flights(prof, start, 0.49)
+    assert calm.sum() == 7 and not calm[4]
+    x0 = pk.pack_state(start)
+    st, _ = mujoco.rollout.rollout(pk.model, mujoco.MjData(pk.model), x0,
+                                   np.zeros((pk.rows(8), 245, 0)))
+    se = np.empty((pk.rows(8), 245, 0))
+    skip = pk.grouped_all(calm, 8)
+    np.testing.assert_array_equal(skip, [True, False, True])  # throw 4 is in row 1
+    full, part = pk.peaks(st, se, 8), pk.peaks(st, se, 8, skip)
+    np.testing.assert_array_equal(full[2], part[2])  # final times read as always
+    for peaks in (full, part):
+        bad = scoring.diverged_from_peaks(peaks[2], peaks[0], peaks[1], 0.99)
+        np.testing.assert_array_equal(bad, np.arange(8) == 4)
+    np.testing.assert_array_equal(part[0][3:6], full[0][3:6])  # the row read is exact
+    assert (part[0][[0, 1, 2, 6, 7]] == 0).all()
+
+
+@pytest.mark.parametrize("at", [2, 0])
+def test_a_diverging_physical_throw_leaves_its_row_neighbours_alone(at):
+    """Also as the batch's first throw, whose reset time once started every packed row."""
     with ThrowEnv("physical", nthread=2) as env:
         rng = np.random.default_rng(0)
         thetas = rng.normal(scale=300, size=(20, 10))
         reference = env.rewards(thetas[:4])
-        thetas[2] = 1e300
+        thetas[at] = 1e300
         out = env.evaluate(thetas)
         assert env._engine.copies(20) > 1
-        assert out.diverged.tolist() == [i == 2 for i in range(20)]
-        np.testing.assert_array_equal(out.rewards[[0, 1, 3]], reference[[0, 1, 3]])
+        assert out.diverged.tolist() == [i == at for i in range(20)]
+        others = [i for i in range(4) if i != at]
+        np.testing.assert_array_equal(out.rewards[others], reference[others])
+        assert env.evaluate(thetas[:7]).diverged.tolist() == [i == at for i in range(7)]

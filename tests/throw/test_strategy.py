@@ -23,7 +23,7 @@ def test_each_profile_has_its_strategy():
     eng.close()
     eng = RolloutEngine(physical, 0)
     assert isinstance(eng.pack(3, part="ball"), PackedPhysical)
-    assert (eng.strategy.max_copies, eng.strategy.copies_step) == (32, 1)
+    assert (eng.strategy.max_copies, eng.strategy.copies_step) == (64, 1)
     eng.close()
 
 
