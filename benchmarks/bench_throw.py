@@ -11,7 +11,7 @@ call so that both see the same load on the shared 2-core machine; lower quartile
 - the same against the bare :func:`mujoco.rollout` of the packed model ThrowEnv runs
   (its physical limit).
 - ``physical rewards, B``: ``ThrowEnv("physical").rewards`` (everything; the rigid hold,
-  packed, 13-32 throws per MjModel, :mod:`robolearn.throw.hold`) against the naive floor:
+  packed, 13-64 throws per MjModel, :mod:`robolearn.throw.hold`) against the naive floor:
   ``mujoco.rollout`` of the former weld model (:func:`robolearn.throw.reference.
   weld_model`), one throw per model, one ``MjData``, the same 495 physics steps (target at
   B = 250 and 1000: <= 0.15x), and against the same floor on ours' threads (one
@@ -215,7 +215,9 @@ def _step_rows(quick: bool, rng) -> list[dict]:
     w_held = _step_cost(weld.models[0], weld.init, np.ascontiguousarray(weld.ctrl[:, :held_n]),
                         batch, reps)
     traj = env.controls(thetas)[0]
-    copies = env.engine.copies(batch)
+    # The rows' pack size (their names key docs/throw.md's values; ThrowEnv packs up to its
+    # strategy's max_copies, 63-64 at these batches, a few percent cheaper a step).
+    copies = 32
     arm = hold.held_states(np.tile(env.initial_state, (batch, 1)), env.layout.state)
     held = env.engine.pack(copies, part="held")
     u = held.pack_references(traj.q, traj.qd, k, steps=slice(0, held_n))
