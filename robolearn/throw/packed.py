@@ -186,7 +186,9 @@ class PackedModel:
         grouped = states.reshape(rows, K, -1)
         out[:, 1 : 1 + K * nj].reshape(rows, K, nj)[...] = grouped[:, :, sq]
         out[:, 1 + K * nj :].reshape(rows, K, nj)[...] = grouped[:, :, sv]
-        out[:, 0] = states[0, 0]  # one time per packed model: all copies start together
+        # One time per packed model, its first throw's: never another row's throw (a throw 0
+        # reset by a blow-up would put every row off time and flag the whole batch).
+        out[:, 0] = grouped[:, 0, 0]
         return out
 
     def pack_references(self, q_des: np.ndarray, qd_des: np.ndarray,

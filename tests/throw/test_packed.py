@@ -311,3 +311,16 @@ def test_a_diverging_physical_throw_leaves_its_row_neighbours_alone(at):
         others = [i for i in range(4) if i != at]
         np.testing.assert_array_equal(out.rewards[others], reference[others])
         assert env.evaluate(thetas[:7]).diverged.tolist() == [i == at for i in range(7)]
+
+
+@pytest.mark.parametrize("at", [3, 0])
+def test_a_diverging_course_throw_leaves_its_batch_alone(at):
+    """The course packing too: a blown-up throw 0 once put every packed row off time."""
+    with ThrowEnv("course") as env:
+        thetas = np.random.default_rng(1).normal(scale=10, size=(8, 10))
+        alone = np.array([env.rewards(t[None])[0] for t in thetas])
+        thetas[at] = 1e12
+        out = env.evaluate(thetas)
+        assert out.diverged.tolist() == [i == at for i in range(8)]
+        others = np.arange(8) != at
+        np.testing.assert_array_equal(out.rewards[others], alone[others])
