@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robolearn.errors import DataFormatError, MissingFileError, ParameterError
+from robolearn.errors import ArgumentTypeError, DataFormatError, MissingFileError, ParameterError
 from robolearn.io import atomic_write_bytes, input_path, to_jsonable
 
 FORMATS = ("course", "csv", "npz")
@@ -784,7 +784,9 @@ def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
 
 def save_dataset(ds: TorqueDataset, path: str | Path, fmt: str | None = None) -> Path:
     """Write ``ds`` to ``path`` (atomically) in ``fmt`` or the suffix's format."""
-    path = Path(path)
+    if not isinstance(ds, TorqueDataset):
+        raise ArgumentTypeError("ds", f"must be a TorqueDataset, got {type(ds).__name__}")
+    path = input_path(path, "path", must_exist=False)
     fmt = output_format(path, fmt)
     check_readable(ds, path)
     atomic_write_bytes(path, dataset_bytes(ds, fmt))

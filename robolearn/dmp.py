@@ -120,10 +120,8 @@ class DMPParams:
             val = getattr(self, name)
             if val is not None and not np.all(np.isfinite(val)):
                 raise ParameterError(name, "must be finite")
-        if not isinstance(self.n_basis, int | np.integer) or self.n_basis < 2:
-            raise ParameterError("n_basis", f"must be an integer >= 2, got {self.n_basis!r}")
-        if not isinstance(self.n_steps, int | np.integer) or self.n_steps < 2:
-            raise ParameterError("n_steps", f"must be an integer >= 2, got {self.n_steps!r}")
+        validate.integer("n_basis", self.n_basis, minimum=2, strict=True)
+        validate.integer("n_steps", self.n_steps, minimum=2, strict=True)
         for name in ("dt", "alpha", "alpha_z", "tau", "duration", "overlap", "beta"):
             validate.positive(name, getattr(self, name))
 

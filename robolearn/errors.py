@@ -73,5 +73,18 @@ class MissingFileError(DataFormatError, FileNotFoundError):
         return str(self.args[0])
 
 
+class MissingModelError(ModelError, FileNotFoundError):
+    """A model file that does not exist (a :class:`ModelError` and a ``FileNotFoundError``)."""
+
+    def __init__(self, path: object, message: str) -> None:
+        ModelError.__init__(self, f"{path}: {message}")
+        self.filename = str(path)
+        self.errno = 2  # ENOENT
+        self.strerror = message
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
 class ArgumentTypeError(ParameterError, TypeError):
     """An argument of the wrong type (also a ``TypeError``); the message names it."""

@@ -20,7 +20,9 @@ from robolearn.errors import ArgumentTypeError, MissingFileError, ParameterError
 
 
 def _user_path(path: str | os.PathLike, arg: str) -> Path:
-    text = os.fspath(path)
+    if not isinstance(path, str | bytes | os.PathLike):
+        input_path(path, arg, must_exist=False)  # the type error, naming the argument
+    text = os.fsdecode(path)
     if not str(text).strip():
         raise ParameterError(arg, "empty path; name a file or folder for the output")
     return Path(text)

@@ -52,6 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.dataset import MAX_ABS, MAX_FILE_BYTES, TorqueDataset
 from robolearn.errors import DataFormatError, ParameterError
 
@@ -247,16 +248,15 @@ def load_log(
         raise ParameterError("layout", f"unknown {layout!r} (choose from {', '.join(LAYOUTS)})")
     if smoother not in SMOOTHERS:
         raise ParameterError("smoother", f"unknown {smoother!r} (choose from {', '.join(SMOOTHERS)})")
-    if not (isinstance(cutoff, int | float) and math.isfinite(cutoff) and cutoff > 0):
-        raise ParameterError("cutoff", f"must be a positive number of Hz, got {cutoff!r}")
-    if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= 8:
-        raise ParameterError("order", f"must be an integer in [1, 8], got {order!r}")
-    if (isinstance(savgol_window, bool) or not isinstance(savgol_window, int) or savgol_window % 2 == 0
-            or savgol_window <= savgol_order or savgol_order < 2):
+    validate.positive("cutoff", cutoff)
+    validate.integer("order", order, minimum=1, maximum=8, strict=True)
+    savgol_order = validate.integer("savgol_order", savgol_order, strict=True)
+    savgol_window = validate.integer("savgol_window", savgol_window, strict=True)
+    if savgol_window % 2 == 0 or savgol_window <= savgol_order or savgol_order < 2:
         raise ParameterError("savgol_window", f"must be odd and above savgol_order (>= 2), got "
                              f"{savgol_window} and {savgol_order}")
-    if rate is not None and not (math.isfinite(rate) and rate > 0):
-        raise ParameterError("rate", f"must be a positive number of Hz, got {rate!r}")
+    if rate is not None:
+        validate.positive("rate", rate)
     known = None if joint_names is None else tuple(str(j) for j in joint_names)
     rows, _ = _read_rows(path, max_bytes)
     (header_line, header), data = rows[0], rows[1:]
@@ -337,8 +337,7 @@ def load_log(
     half = savgol_window // 2
     if trim is None:
         trim = 3 * math.ceil(out_rate / cutoff) if smoother == "butterworth" else half
-    if isinstance(trim, bool) or not isinstance(trim, int) or trim < 0:
-        raise ParameterError("trim", f"must be an integer >= 0, got {trim!r}")
+    trim = validate.integer("trim", trim, minimum=0, strict=True)
     if n_samples - 2 * trim < 2 or (smoother == "savgol" and n_samples < savgol_window) or \
             (smoother == "butterworth" and n_samples <= 3 * (order + 1)):
         raise DataFormatError(path, f"{n_samples} samples are too few for the {smoother} filter and "

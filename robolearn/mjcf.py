@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import weakref
 from pathlib import Path
@@ -9,7 +10,7 @@ from pathlib import Path
 import mujoco
 
 from robolearn.assets import model_path
-from robolearn.errors import ModelError
+from robolearn.errors import ArgumentTypeError, MissingModelError, ModelError, ParameterError
 from robolearn.mjwarn import captured_warnings
 from robolearn.urdf import ERD_PREFIX, erd_path, is_urdf, prepare_urdf
 
@@ -21,6 +22,11 @@ _ONE_DOF = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
 def resolve_model_path(model: str | Path) -> Path:
     """A shipped model name (``"spinbot"``), ``erd:<robot>`` (a URDF of the optional
     example-robot-data package, :mod:`robolearn.urdf`) or a path to an MJCF or URDF file."""
+    if isinstance(model, bool) or not isinstance(model, str | os.PathLike):
+        raise ArgumentTypeError("model", "must be a model name, a path or a mujoco.MjSpec, got "
+                                f"{type(model).__name__}")
+    if not str(model).strip():
+        raise ParameterError("model", "empty model name")
     if isinstance(model, str) and model.startswith(ERD_PREFIX):
         return erd_path(model)
     path = Path(model)
@@ -29,7 +35,7 @@ def resolve_model_path(model: str | Path) -> Path:
             return path
         if not path.exists() and path.parts[0] == "menagerie":  # a shipped third-party robot
             return model_path(str(model))
-        raise ModelError(f"{path}: {'URDF' if is_urdf(path) else 'MJCF'} file not found")
+        raise MissingModelError(path, f"{'URDF' if is_urdf(path) else 'MJCF'} file not found")
     return model_path(str(model))
 
 

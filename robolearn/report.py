@@ -68,9 +68,7 @@ class Options:
     course_data: str | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.seed, int):  # 1.0 is a typo here, not a seed
-            raise ParameterError("--seed", f"must be a non-negative integer, got {self.seed!r}")
-        validate.seed("--seed", self.seed)
+        validate.seed("--seed", self.seed, strict=True)  # 1.0 is a typo here, not a seed
         from robolearn.throw.profiles import PROFILES  # the one list of profile names
 
         names = tuple(PROFILES)

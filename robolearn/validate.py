@@ -14,7 +14,7 @@ import math
 import numbers
 import os
 
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 
 #: Environment variable that overrides the memory budget of :func:`memory_budget`
 #: (bytes, or a number with a K/M/G/T suffix, e.g. ``"4G"``).
@@ -83,9 +83,22 @@ def discount(name: str, value: object) -> float:
     return v
 
 
+def flag(name: str, value: object) -> bool:
+    """A boolean (``True``/``False`` or a numpy bool)."""
+    import numpy as np
+
+    if not isinstance(value, bool | np.bool_):
+        raise ParameterError(name, f"must be true or false, got {value!r}")
+    return bool(value)
+
+
 def integer(name: str, value: object, *, minimum: int | None = None,
-            maximum: int | None = None) -> int:
-    """An integer (an ``int``, a numpy integer or an integral float) in ``[minimum, maximum]``."""
+            maximum: int | None = None, strict: bool = False) -> int:
+    """An integer (an ``int``, a numpy integer or an integral float) in ``[minimum, maximum]``.
+
+    ``strict`` refuses integral floats too (``2.0`` in a configuration file is a typo, not a
+    count).
+    """
     what = "an integer" if minimum is None else f"an integer >= {minimum}"
     if maximum is not None:
         what = (f"an integer <= {maximum}" if minimum is None
@@ -94,7 +107,8 @@ def integer(name: str, value: object, *, minimum: int | None = None,
         raise ParameterError(name, f"must be {what}, got {value!r}")
     if isinstance(value, numbers.Integral):
         v = int(value)
-    elif isinstance(value, numbers.Real) and math.isfinite(float(value)) and float(value).is_integer():
+    elif (not strict and isinstance(value, numbers.Real) and math.isfinite(float(value))
+          and float(value).is_integer()):
         v = int(value)
     else:
         raise ParameterError(name, f"must be {what}, got {value!r}")
@@ -108,9 +122,64 @@ def positive_int(name: str, value: object, *, maximum: int | None = None) -> int
     return integer(name, value, minimum=1, maximum=maximum)
 
 
-def seed(name: str, value: object) -> int:
-    """A seed: an integer in ``[0, SEED_MAX]``."""
-    return integer(name, value, minimum=0, maximum=SEED_MAX)
+def seed(name: str, value: object, *, strict: bool = False) -> int:
+    """A seed: an integer in ``[0, SEED_MAX]`` (``strict``: see :func:`integer`)."""
+    return integer(name, value, minimum=0, maximum=SEED_MAX, strict=strict)
+
+
+def instance(name: str, value: object, cls: type | tuple[type, ...], what: str | None = None):
+    """``value`` itself when it is an instance of ``cls``; :class:`ArgumentTypeError` otherwise.
+
+    ``what`` names the expected kind in the message (default: the class names).
+    """
+    if isinstance(value, cls):
+        return value
+    if what is None:
+        classes = cls if isinstance(cls, tuple) else (cls,)
+        what = " or ".join(c.__name__ for c in classes)
+    raise ArgumentTypeError(name, f"must be a {what}, got {type(value).__name__}")
+
+
+def _shape_text(shape: tuple) -> str:
+    dims = ["..." if d is Ellipsis else ("n" if d is None else str(d)) for d in shape]
+    return "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
+
+
+def array(name: str, value: object, *, shape: tuple | None = None, ndim: int | tuple[int, ...] | None = None,
+          finite: bool = True, min_size: int = 0):
+    """``value`` as a float64 numpy array of real numbers.
+
+    ``shape`` is a tuple of sizes where ``None`` is any size and a leading ``...`` any
+    number of leading axes (``(..., 2)``); ``ndim`` an allowed number (or numbers) of axes;
+    ``finite`` refuses NaN and infinity; ``min_size`` the fewest elements.
+    :class:`ArgumentTypeError` for a value that is not numeric (``None``, a string, an
+    object), :class:`ParameterError` for a wrong shape or a non-finite element.
+    """
+    import numpy as np
+
+    if value is None or isinstance(value, (str, bytes)):
+        raise ArgumentTypeError(name, f"must be an array of numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError(name, f"must be an array of numbers, got {type(value).__name__} "
+                                f"({str(exc).splitlines()[0][:80]})") from None
+    if ndim is not None:
+        allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
+        if arr.ndim not in allowed:
+            want = " or ".join(str(d) for d in allowed)
+            raise ParameterError(name, f"must have {want} dimensions, got shape {arr.shape}")
+    if shape is not None:
+        fixed = shape[1:] if shape[:1] == (Ellipsis,) else shape
+        ok = arr.ndim >= len(fixed) if shape[:1] == (Ellipsis,) else arr.ndim == len(fixed)
+        tail = arr.shape[arr.ndim - len(fixed):] if ok else ()
+        if not ok or any(d is not None and d != t for d, t in zip(fixed, tail, strict=True)):
+            raise ParameterError(name, f"must have shape {_shape_text(shape)}, got {arr.shape}")
+    if arr.size < min_size:
+        raise ParameterError(name, f"needs at least {min_size} values, got {arr.size}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise ParameterError(name, "must be finite (no NaN or infinity)")
+    return arr
 
 
 def parse_bytes(text: str) -> int:
@@ -156,6 +225,7 @@ def memory_budget() -> int | None:
 
 def format_bytes(n: float) -> str:
     """``1.5 GiB``-style size."""
+    n = float(n) if n < 1e300 else math.inf  # an integer beyond a float's range
     for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n >= scale:
             return f"{n / scale:.3g} {unit}"
@@ -177,11 +247,14 @@ def check_memory(name: str, nbytes: float, what: str) -> None:
 __all__ = [
     "MEMORY_BUDGET_ENV",
     "SEED_MAX",
+    "array",
     "available_memory",
     "check_memory",
     "discount",
     "finite",
+    "flag",
     "format_bytes",
+    "instance",
     "integer",
     "memory_budget",
     "non_negative",

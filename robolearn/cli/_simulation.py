@@ -151,6 +151,10 @@ def check_output(args: argparse.Namespace) -> str:
     if getattr(args, "keep_constrained", False) and fmt == "course":
         raise ParameterError("--keep-constrained", "records the constraint force, which the course "
                              "layout cannot hold; write .npz or .csv")
+    if getattr(args, "sticking", "auto") == "keep" and fmt == "course":
+        raise ParameterError("--sticking", "keep records the dry friction's departure from "
+                             "Fc sign(dq) in channel uc, which the course layout cannot hold; "
+                             "write .npz or .csv")
     if args.format is not None and SUFFIXES.get(out.suffix.lower()) == args.format:
         raise ParameterError("--format", f"has no effect here: the suffix {out.suffix!r} already "
                              f"selects {args.format}")

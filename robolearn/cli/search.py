@@ -168,7 +168,7 @@ def _run(args: argparse.Namespace) -> int:
         method = str(given.get("method", "pg"))
         _check_applicable(given, method, given.get("learn_sigma"))
         cfg = RunConfig(**given)
-    RunDir(args.out).check_writable()
+    RunDir(args.out).check_writable("--out")
     summary = run_experiment(cfg, args.out, resume=args.resume, workers=args.workers or 1,
                              scheduler=args.scheduler, worker_timeout=timeout)
     keys = ("final_mean_return", "final_ci95", "final_mean_return_finite", "final_ci95_finite",

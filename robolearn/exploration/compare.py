@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from robolearn import validate
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.exploration.gradients import episode_gradient, step_gradient
 from robolearn.exploration.step_based import StepBasedThrow
 from robolearn.policy_search.config import check_fields
@@ -115,8 +115,7 @@ class LearnConfig:
         check_fields(self)
         if self.episodes < 2:
             raise ParameterError("episodes", "the mean baseline needs at least 2 episodes")
-        if len(self.mu0) != 10 or not np.all(np.isfinite(self.mu0)):
-            raise ParameterError("mu0", "must be 10 finite numbers")
+        validate.array("mu0", self.mu0, shape=(10,))
 
     def validate(self) -> LearnConfig:
         """Return self (construction validated every field)."""
@@ -194,6 +193,9 @@ class _Sims:
 
     @staticmethod
     def get(profile: str) -> tuple[ThrowEnv, StepBasedThrow]:
+        if not isinstance(profile, str):
+            raise ArgumentTypeError("profile", f"must be a profile name ({', '.join(PROFILES)}), got "
+                                    f"{type(profile).__name__}")
         if profile not in _SIMS:
             _SIMS[profile] = (ThrowEnv(profile), StepBasedThrow(profile))
         return _SIMS[profile]
@@ -254,7 +256,7 @@ def learn(cfg: LearnConfig, *, desc: str | None = None) -> dict:
         ``diverged_episodes`` (trials,): how many exploratory episodes diverged;
         ``episodes`` (total budget used); ``wall_seconds``; ``config``.
     """
-    cfg = cfg.validate()
+    cfg = validate.instance("cfg", cfg, LearnConfig).validate()
     env, sb = _Sims.get(cfg.profile)
     mus = np.tile(np.asarray(cfg.mu0, float), (cfg.trials, 1))
     learners = _learners(cfg.method, mus, cfg.sigma, cfg.episodes,
@@ -342,8 +344,9 @@ def match_noise(
 
 def true_gradient(theta: np.ndarray, *, h: float = 1e-3, profile: str = "course") -> np.ndarray:
     """Central finite-difference gradient of the noise-free return at ``theta`` (20 throws)."""
+    h = validate.positive("h", h)
     env, _ = _Sims.get(profile)
-    theta = np.asarray(theta, float)
+    theta = validate.array("theta", theta, shape=(env.profile.n_params,))
     eye = np.eye(theta.size) * h
     r = env.rewards(np.concatenate([theta + eye, theta - eye]))
     return (r[: theta.size] - r[theta.size :]) / (2 * h)
@@ -380,7 +383,7 @@ def gradient_variance(
         ``ref``: what a normalised step follows) with ``cosine_se``;
         ``return_mean`` (mean exploratory return).
     """
-    if kind not in ("episode", "step"):
+    if not isinstance(kind, str) or kind not in ("episode", "step"):
         raise ParameterError("kind", f"must be 'episode' or 'step', got {kind!r}")
     sigma = validate.positive("sigma", sigma)
     batches = validate.positive_int("batches", batches)
@@ -388,11 +391,12 @@ def gradient_variance(
         raise ParameterError("batches", "need at least 2 batches for a covariance")
     if validate.positive_int("episodes", episodes) < 2:
         raise ParameterError("episodes", "the mean baseline needs at least 2 episodes")
+    seed = validate.seed("seed", seed)
+    theta = validate.array("theta", theta, shape=(10,))
+    if reference is not None:
+        reference = validate.array("reference", reference, shape=(10,))
     env, sb = _Sims.get(profile)
-    theta = np.asarray(theta, float)
-    if theta.shape != (10,) or not np.all(np.isfinite(theta)):
-        raise ParameterError("theta", f"must be 10 finite numbers, got shape {theta.shape}")
-    ref = true_gradient(theta, profile=profile) if reference is None else np.asarray(reference)
+    ref = true_gradient(theta, profile=profile) if reference is None else reference
     rngs = _trial_rngs(seed, batches, 2)
     methods = ("episode",) if kind == "episode" else ("reinforce", "gpomdp")
     grads: dict[str, list[np.ndarray]] = {m: [] for m in methods}
@@ -433,7 +437,10 @@ def gradient_variance(
 
 def curve_summary(values: np.ndarray) -> dict:
     """Mean over trials with the Student-t 95% interval of the last column."""
-    return mean_ci(np.asarray(values, float)[:, -1])
+    values = validate.array("values", values, ndim=2, finite=False)
+    if values.shape[1] == 0:
+        raise ParameterError("values", "needs at least one column (iteration)")
+    return mean_ci(values[:, -1])
 
 
 #: The full and the quick comparison.

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.policy_search import likelihood_ratio_gradient
 from robolearn.policy_search.distribution import grad_log_mu
@@ -38,10 +39,10 @@ STEP_BASELINES = ("none", "mean")
 
 
 def _check(scores: np.ndarray, step_rewards: np.ndarray, baseline: str):
-    if baseline not in STEP_BASELINES:
+    if not isinstance(baseline, str) or baseline not in STEP_BASELINES:
         raise ParameterError("baseline", f"must be one of {STEP_BASELINES}, got {baseline!r}")
-    s = np.asarray(scores, float)
-    r = np.asarray(step_rewards, float)
+    s = validate.array("scores", scores, finite=False)
+    r = validate.array("step_rewards", step_rewards, finite=False)
     if s.ndim != 3:
         raise ParameterError("scores", f"expected shape (N, T, P), got {s.shape}")
     if r.shape != s.shape[:2]:
@@ -53,7 +54,7 @@ def _check(scores: np.ndarray, step_rewards: np.ndarray, baseline: str):
 
 def reward_to_go(step_rewards: np.ndarray) -> np.ndarray:
     """``G[i, t] = sum_{t' >= t} r[i, t']`` (no discount, finite horizon)."""
-    r = np.asarray(step_rewards, float)
+    r = validate.array("step_rewards", step_rewards, ndim=2, finite=False)
     return np.cumsum(r[:, ::-1], axis=1)[:, ::-1]
 
 
@@ -92,6 +93,8 @@ def step_gradient(
     leave_one_out: bool = False,
 ) -> np.ndarray:
     """Dispatch on ``estimator`` in :data:`ESTIMATORS`."""
+    if not isinstance(estimator, str):
+        raise ParameterError("estimator", f"must be one of {ESTIMATORS}, got {estimator!r}")
     if estimator == "reinforce":
         return reinforce_gradient(scores, step_rewards, baseline, leave_one_out=leave_one_out)
     if estimator == "gpomdp":
@@ -104,9 +107,13 @@ def episode_gradient(
     baseline: str = "mean", *, leave_one_out: bool = False,
 ) -> np.ndarray:
     """Parameter-space likelihood ratio ``1/N sum_i Sigma^-1 (theta_i - mu)(R_i - b)``, ``(P,)``."""
-    mu = np.asarray(mu, float)
-    sigma = np.broadcast_to(np.asarray(sigma, float), mu.shape)
+    mu = validate.array("mu", mu, ndim=1, min_size=1)
+    thetas = validate.array("thetas", thetas, shape=(None, mu.size), finite=False)
+    sigma = validate.array("sigma", sigma, finite=False)
+    if sigma.ndim > 1 or sigma.size not in (1, mu.size):
+        raise ParameterError("sigma", f"needs one value or {mu.size}, got shape {sigma.shape}")
+    sigma = np.broadcast_to(sigma, mu.shape)
     if np.any(~np.isfinite(sigma)) or np.any(sigma <= 0):
         raise ParameterError("sigma", "must be finite and > 0")
-    scores = grad_log_mu(np.asarray(thetas, float), mu, sigma)
+    scores = grad_log_mu(thetas, mu, sigma)
     return likelihood_ratio_gradient(scores, returns, baseline, leave_one_out=leave_one_out)

@@ -67,6 +67,7 @@ def score_jacobian(profile: ThrowProfile) -> np.ndarray:
     ``M_t = K_p dq^des_t/dtheta + K_d dqd^des_t/dtheta``; joint ``j`` depends on
     its own ``n_basis`` weights only (block structure).
     """
+    validate.instance("profile", profile, ThrowProfile)
     r, _ = dmp.response(profile.dmp)  # (3, n_steps, 3 + K): coefficients of (q0, qd0, g, w)
     t = profile.n_control_steps
     k = profile.dmp.n_basis

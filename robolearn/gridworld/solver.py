@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.gridworld.structured import solve_discounted
 from robolearn.gridworld.world import (
     ACTION_NAMES,
@@ -149,7 +149,15 @@ def policy_text(policy: np.ndarray) -> str:
     """The policy grid as arrows (v > ^ < o)."""
     from robolearn.gridworld.world import ACTION_ARROWS
 
-    arrows = np.array(ACTION_ARROWS)[np.asarray(policy)]  # vectorised: 1e6 cells in ~0.1 s
+    if policy is None or isinstance(policy, str | bytes):
+        raise ArgumentTypeError("policy", f"must be an array of actions, got {type(policy).__name__}")
+    policy = np.asarray(policy)
+    if policy.dtype.kind not in "iu" or policy.ndim != 2:
+        raise ParameterError("policy", f"must be a 2-D grid of integer actions, got {policy.dtype} "
+                             f"of shape {policy.shape}")
+    if policy.size and (policy.min() < 0 or policy.max() >= len(ACTION_ARROWS)):
+        raise ParameterError("policy", f"actions must lie in [0, {len(ACTION_ARROWS) - 1}]")
+    arrows = np.array(ACTION_ARROWS)[policy]  # vectorised: 1e6 cells in ~0.1 s
     return "\n".join(" ".join(row) for row in arrows.tolist())
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from robolearn import validate
+from robolearn.errors import ParameterError
 from robolearn.gridworld.world import GridWorld, StochasticModel, resolve_model
 from robolearn.mdp import (
     InfiniteHorizonResult,
@@ -52,8 +53,14 @@ def grid_q_values(
     world: GridWorld, V: np.ndarray, discount: float, model: StochasticModel
 ) -> np.ndarray:
     """All action values ``Q[s, a]`` (shape ``(S, 5)``) of a value grid, by shifting."""
+    validate.instance("world", world, GridWorld)
+    validate.instance("model", model, StochasticModel)
+    discount = validate.probability("discount", discount)
     n, m = world.shape
-    V = np.asarray(V, dtype=float).reshape(n, m)
+    V = validate.array("V", V, finite=False)
+    if V.size != n * m:
+        raise ParameterError("V", f"needs one value per state ({n * m}), got {V.size}")
+    V = V.reshape(n, m)
     Vp = np.pad(V, 1, mode="edge")
     down, up = Vp[2:, 1:-1], Vp[:-2, 1:-1]
     right, left = Vp[1:-1, 2:], Vp[1:-1, :-2]

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from robolearn import validate
-from robolearn.errors import DataFormatError, ParameterError
+from robolearn.errors import ArgumentTypeError, DataFormatError, ParameterError
 from robolearn.mdp import MDP
 
 DOWN, RIGHT, UP, LEFT, STAY = 0, 1, 2, 3, 4
@@ -77,6 +77,9 @@ def resolve_model(stochastic: bool | StochasticModel) -> StochasticModel:
     """``False`` -> deterministic, ``True`` -> the course's 0.7/0.1/0.1 model."""
     if isinstance(stochastic, StochasticModel):
         return stochastic
+    if not isinstance(stochastic, bool | np.bool_):
+        raise ArgumentTypeError("stochastic", "must be True, False or a StochasticModel, got "
+                                f"{type(stochastic).__name__}")
     return COURSE_SLIP if stochastic else DETERMINISTIC
 
 
@@ -162,6 +165,9 @@ class GridWorld:
             Naming ``source`` and the line/column of an unknown symbol, a ragged row or an
             empty grid.
         """
+        validate.instance("text", text, str)
+        if rewards is not None:
+            validate.instance("rewards", rewards, Mapping, "mapping of symbol to reward")
         table = dict(COURSE_REWARDS if rewards is None else rewards)
         known = set(table)
         rows: list[list[str]] = []
@@ -247,7 +253,12 @@ def course_world() -> GridWorld:
 
 def neighbours(shape: tuple[int, int]) -> np.ndarray:
     """Target state of every action from every state, shape ``(5, S)``; walls keep the state."""
-    n, m = shape
+    if (isinstance(shape, str | bytes) or not isinstance(shape, tuple | list | np.ndarray)
+            or np.ndim(shape) != 1 or len(shape) != 2):
+        raise ArgumentTypeError("shape", f"must be (rows, columns), got {shape!r}")
+    n, m = (validate.positive_int("shape", v) for v in shape)
+    validate.check_memory("shape", 3 * N_ACTIONS * n * m * np.dtype(np.intp).itemsize,
+                          f"the neighbours of {n} x {m} states")
     r, c = np.divmod(np.arange(n * m), m)
     out = np.empty((N_ACTIONS, n * m), dtype=np.intp)
     for a, (dr, dc) in enumerate(ACTION_DELTAS):
@@ -273,6 +284,7 @@ def transition_model(
     ``stochastic=False`` is deterministic, ``True`` the course model (0.7 success,
     0.1 slip to each side, 0.1 stay), or pass a :class:`StochasticModel`.
     """
+    validate.instance("world", world, GridWorld)
     model = resolve_model(stochastic)
     S = world.n_states
     validate.check_memory("world", S * SPARSE_BYTES_PER_STATE,

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from robolearn import validate
 from robolearn.identification.regressor import TorqueRegressor, random_states
 
 
@@ -159,9 +160,11 @@ def base_parameters(
     rtol, pivoting
         See :func:`base_parameters_from_matrix`.
     """
+    validate.instance("regressor", regressor, TorqueRegressor)
     p, n = regressor.n_parameters, regressor.n_joints
     if n_samples is None:
         n_samples = max(200, 20 * p // n)
+    n_samples = validate.positive_int("n_samples", n_samples)
     q, dq, ddq = random_states(regressor.robot, n_samples, seed)
     W = regressor.stacked(q, dq, ddq)
     return base_parameters_from_matrix(W, regressor.names, rtol=rtol, pivoting=pivoting)

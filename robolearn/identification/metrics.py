@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from robolearn import validate
+from robolearn.errors import ParameterError
+
 
 def nmse(u: np.ndarray, u_hat: np.ndarray) -> np.ndarray:
     """Normalised mean squared error per joint, ``mean((u - u_hat)^2) / var(u)``.
@@ -12,9 +15,12 @@ def nmse(u: np.ndarray, u_hat: np.ndarray) -> np.ndarray:
     is predicted exactly and ``inf`` otherwise - never ``nan``, so that a verdict
     built on it can test ``isfinite``.
     """
-    u, u_hat = np.asarray(u, dtype=float), np.asarray(u_hat, dtype=float)
+    u = validate.array("u", u, ndim=(1, 2), finite=False, min_size=1)
+    u_hat = validate.array("u_hat", u_hat, finite=False)
     if u.ndim == 1:
         u, u_hat = u[:, None], u_hat.reshape(-1, 1)
+    if u_hat.shape != u.shape:
+        raise ParameterError("u_hat", f"shape {u_hat.shape} differs from u's {u.shape}")
     var = u.var(axis=0)
     mse = ((u - u_hat) ** 2).mean(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -23,7 +29,10 @@ def nmse(u: np.ndarray, u_hat: np.ndarray) -> np.ndarray:
 
 def relative_error(estimate: np.ndarray, truth: np.ndarray) -> float:
     """``|estimate - truth| / |truth|`` (2-norms); ``inf`` if the estimate is not finite."""
-    estimate, truth = np.asarray(estimate, dtype=float), np.asarray(truth, dtype=float)
+    estimate = validate.array("estimate", estimate, finite=False)
+    truth = validate.array("truth", truth)
+    if estimate.shape != truth.shape:
+        raise ParameterError("estimate", f"shape {estimate.shape} differs from truth's {truth.shape}")
     if not np.all(np.isfinite(estimate)):
         return float("inf")
     scale = np.linalg.norm(truth)

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from robolearn import validate
+
 #: Default bound (m) on the distance of a body's centre of mass from its joint frame.
 COM_BOUND = 2.0
 
@@ -49,7 +51,12 @@ def violations(reg, pi: np.ndarray, *, com_bound: float = COM_BOUND, rtol: float
     rtol
         Relative tolerance of the eigenvalue tests (round-off of an SDP solution).
     """
-    pi = np.asarray(pi, dtype=float)
+    from robolearn.identification.regressor import TorqueRegressor
+
+    validate.instance("reg", reg, TorqueRegressor)
+    pi = validate.array("pi", pi, finite=False)
+    com_bound = validate.positive("com_bound", com_bound)
+    rtol = validate.non_negative("rtol", rtol)
     out: list[str] = []
     if pi.shape != (reg.n_parameters,):
         return [f"expected {reg.n_parameters} parameters, got shape {pi.shape}"]

@@ -10,7 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from robolearn.errors import ParameterError
+from robolearn import validate
+from robolearn.errors import ArgumentTypeError, ParameterError
 
 
 def torque_figure(
@@ -36,7 +37,14 @@ def torque_figure(
     """
     from matplotlib.figure import Figure
 
-    u, u_hat = np.atleast_2d(np.asarray(u, float)), np.atleast_2d(np.asarray(u_hat, float))
+    u = np.atleast_2d(validate.array("u", u, ndim=(1, 2), finite=False))
+    u_hat = np.atleast_2d(validate.array("u_hat", u_hat, ndim=(1, 2), finite=False))
+    for name, seq in (("joint_names", joint_names), ("joint_types", joint_types)):
+        if isinstance(seq, str | bytes) or not isinstance(seq, Sequence):
+            raise ArgumentTypeError(name, f"must be a sequence of strings, got {type(seq).__name__}")
+    if rate is not None:
+        rate = validate.positive("rate", rate)
+    max_columns = validate.positive_int("max_columns", max_columns)
     if u.shape != u_hat.shape or u.shape[1] != len(joint_names) or len(joint_types) != len(joint_names):
         raise ParameterError("u_hat", f"shapes differ: u {u.shape}, u_hat {u_hat.shape}, "
                              f"{len(joint_names)} names, {len(joint_types)} types")

@@ -52,6 +52,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.robot import RigidBodyModel, load_robot
 
@@ -448,6 +449,12 @@ def random_states(
     for unlimited joints and capped there), velocities in ``[-velocity, velocity]``
     and accelerations in ``[-acceleration, acceleration]``.
     """
+    validate.instance("robot", robot, RigidBodyModel)
+    n_samples = validate.integer("n_samples", n_samples, minimum=0)
+    seed = seed if isinstance(seed, np.random.Generator) else validate.seed("seed", seed)
+    velocity = validate.non_negative("velocity", velocity)
+    acceleration = validate.non_negative("acceleration", acceleration)
+    unlimited = validate.positive("unlimited", unlimited)
     rng = np.random.default_rng(seed)
     lim = np.clip(robot.joint_limits(unlimited), -unlimited, unlimited)
     n = robot.n_joints

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from robolearn.errors import ModelError
+from robolearn.errors import ArgumentTypeError, ModelError
 from robolearn.mjcf import compile_spec, load_spec, spec_notes, strip_free_bodies
 
 #: Pinocchio's order of the 10 inertial parameters of one body (``Inertia.toDynamicParameters``);
@@ -137,8 +137,8 @@ def _compile(model) -> tuple[mujoco.MjModel, tuple[str, ...], tuple[str, ...]]:
             )
         return model, (), ()
     if not isinstance(model, str | Path | mujoco.MjSpec):
-        raise ModelError(
-            f"model: expected a shipped name, an MJCF path, an MjSpec or an MjModel, "
+        raise ArgumentTypeError(
+            "model", f"expected a shipped name, an MJCF path, an MjSpec or an MjModel, "
             f"got {type(model).__name__}"
         )
     spec = load_spec(model)

@@ -17,7 +17,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
-from robolearn.errors import ModelError, ParameterError
+from robolearn.errors import ArgumentTypeError, ModelError, ParameterError
 from robolearn.identification.metrics import nmse, relative_error
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.identification.robot import RigidBodyModel, load_robot
@@ -164,11 +164,19 @@ def compare_to_truth(est, X_test=None, U_test=None, *, true_parameters=None) -> 
     (standard, in the regressor's order) replaces ``regressor_.true_parameters()``, e.g.
     when the simulation added friction to the file's.
     """
+    from robolearn.identification.base import EstimatorBase
+
     rbd = getattr(est, "rbd_", est)
+    if isinstance(est, EstimatorBase):
+        est.check_fitted()
+    if not isinstance(getattr(rbd, "regressor_", None), TorqueRegressor):
+        raise ArgumentTypeError("est", "must be a fitted rigid-body estimator (OLS, WLS, PhysicalLS, "
+                                f"HybridGP), got {type(est).__name__}")
     reg: TorqueRegressor = rbd.regressor_
     if rbd.fixed_index_.size:
         raise ParameterError("est", "a fit with fixed parameters has no ground truth to compare")
-    pi = reg.true_parameters() if true_parameters is None else np.asarray(true_parameters, float)
+    pi = (reg.true_parameters() if true_parameters is None
+          else validate.array("true_parameters", true_parameters))
     if pi.shape != (reg.n_parameters,):
         raise ParameterError("true_parameters", f"expected {reg.n_parameters} values, got {pi.shape}")
     truth = rbd.base_.project(pi)
@@ -179,7 +187,9 @@ def compare_to_truth(est, X_test=None, U_test=None, *, true_parameters=None) -> 
         "estimate": dict(zip(rbd.base_.names, theta.tolist(), strict=True)),
     }
     if X_test is not None:
-        U_test = np.asarray(U_test, dtype=float)
+        if U_test is None:
+            raise ParameterError("U_test", "needed with X_test")
+        U_test = validate.array("U_test", U_test)
         U_hat = est.predict(X_test)
         out["heldout_nmse"] = dict(zip(reg.robot.joint_names, nmse(U_test, U_hat).tolist(), strict=True))
         out["heldout_relative_error"] = relative_error(U_hat, U_test)

@@ -51,27 +51,24 @@ def check_fields(obj: Any) -> None:
     for f in fields(obj):
         kind = f.metadata.get("check")
         value = getattr(obj, f.name)
-        if kind is None or value is None:
+        if kind is None or (value is None and f.default is None):  # None: the default
             continue
         if kind == "bool":
             if not isinstance(value, bool):
                 raise ParameterError(f.name, f"must be true or false, got {value!r}")
         elif kind == "choice":
             choices = f.metadata["choices"]
-            if value not in choices:
+            if not isinstance(value, str) or value not in choices:
                 raise ParameterError(f.name, f"unknown {f.name} {value!r}; choose one of "
                                      f"{', '.join(choices)}")
         elif kind in ("positive", "non_negative", "finite"):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ParameterError(f.name, f"must be a number, got {value!r}")
             getattr(validate, kind)(f.name, value)
-        elif kind in ("count", "seed"):
-            if not isinstance(value, int):  # 2.0 in a config file is a typo, not a count
-                raise ParameterError(f.name, f"must be an integer, got {value!r}")
-            if kind == "seed":
-                validate.seed(f.name, value)
-            else:
-                validate.positive_int(f.name, value, maximum=MAX_EPISODES)
+        elif kind == "seed":  # strict: 2.0 in a config file is a typo, not a seed or a count
+            validate.seed(f.name, value, strict=True)
+        elif kind == "count":
+            validate.integer(f.name, value, minimum=1, maximum=MAX_EPISODES, strict=True)
 
 
 @dataclass(frozen=True)
@@ -250,8 +247,9 @@ class RunConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
+    def from_dict(cls, config: dict[str, Any]) -> RunConfig:
         """Rebuild from :meth:`to_dict` output; unknown keys are an error."""
+        data = config
         if not isinstance(data, dict):
             raise ParameterError("config", f"must be a JSON object, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}

@@ -16,6 +16,7 @@ from typing import Literal
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 
 Parameterisation = Literal["variance", "std", "log_std"]
@@ -116,15 +117,20 @@ class DiagonalGaussian:
     """
 
     def __init__(self, mu, sigma, seed: int | np.random.Generator = 0) -> None:
-        mu = np.array(mu, dtype=float).reshape(-1)
+        mu = np.array(validate.array("mu", mu, finite=False), dtype=float).reshape(-1)
         if mu.size == 0 or not np.all(np.isfinite(mu)):
             raise ParameterError("mu", "must be a non-empty finite vector")
-        sigma = np.broadcast_to(np.asarray(sigma, dtype=float), mu.shape).copy()
+        sigma = validate.array("sigma", sigma, finite=False)
+        if sigma.size not in (1, mu.size) or (sigma.size > 1 and sigma.ndim > 1):
+            raise ParameterError("sigma", f"needs one value or one per dimension ({mu.size}), got "
+                                 f"shape {sigma.shape}")
+        sigma = np.broadcast_to(sigma.reshape(-1), mu.shape).copy()
         if not np.all(np.isfinite(sigma)) or np.any(sigma <= 0):
             raise ParameterError("sigma", "must be finite and > 0 in every dimension")
         self.mu = mu
         self.sigma = sigma
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(
+            seed if isinstance(seed, np.random.Generator) else validate.seed("seed", seed))
 
     @property
     def dim(self) -> int:

@@ -28,6 +28,7 @@ from typing import Literal
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 
 Baseline = Literal["none", "mean", "optimal"]
@@ -35,10 +36,10 @@ BASELINES: tuple[str, ...] = ("none", "mean", "optimal")
 
 
 def _check(scores: np.ndarray, returns: np.ndarray, baseline: str) -> tuple[np.ndarray, np.ndarray]:
-    if baseline not in BASELINES:
+    if not isinstance(baseline, str) or baseline not in BASELINES:
         raise ParameterError("baseline", f"unknown baseline {baseline!r}; choose one of {BASELINES}")
-    scores = np.atleast_2d(np.asarray(scores, dtype=float))
-    returns = np.asarray(returns, dtype=float).reshape(-1)
+    scores = np.atleast_2d(validate.array("scores", scores, ndim=(1, 2), finite=False))
+    returns = validate.array("returns", returns, finite=False).reshape(-1)
     if scores.shape[0] != returns.shape[0]:
         raise ParameterError(
             "returns", f"{returns.shape[0]} returns for {scores.shape[0]} score rows"

@@ -23,6 +23,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.throw.profiles import PROFILES
 
@@ -58,10 +59,14 @@ class Quadratic:
     """
 
     def __init__(self, center, scale=1.0, offset: float = 0.0, diverge_radius: float | None = None):
-        self.center = np.asarray(center, float).reshape(-1)
-        self.scale = np.broadcast_to(np.asarray(scale, float), self.center.shape).copy()
-        self.offset = float(offset)
-        self.diverge_radius = None if diverge_radius is None else float(diverge_radius)
+        self.center = validate.array("center", center, min_size=1).reshape(-1)
+        scale = validate.array("scale", scale)
+        if scale.size not in (1, self.center.size) or (scale.size > 1 and scale.ndim > 1):
+            raise ParameterError("scale", f"needs one value or {self.center.size}, got shape {scale.shape}")
+        self.scale = np.broadcast_to(scale.reshape(-1), self.center.shape).copy()
+        self.offset = validate.finite("offset", offset)
+        self.diverge_radius = (None if diverge_radius is None
+                               else validate.positive("diverge_radius", diverge_radius))
 
     @property
     def dim(self) -> int:

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.policy_search import distribution as dist
 from robolearn.policy_search.config import (
@@ -48,9 +49,10 @@ _PG, _NAT, _EM, _CMA = PGConfig(), NaturalConfig(), EMConfig(), CMAConfig()
 
 
 def _samples(n: int, baseline: str = "none", minimum: int = 1) -> int:
-    if int(n) != n or int(n) < minimum:
-        raise ParameterError("samples", f"must be an integer >= {minimum}, got {n}")
-    if baseline != "none" and int(n) < 2:
+    if not isinstance(baseline, str):
+        raise ParameterError("baseline", f"must be a baseline name, got {baseline!r}")
+    n = validate.integer("samples", n, minimum=minimum)
+    if baseline != "none" and n < 2:
         raise ParameterError("samples", f"a {baseline} baseline needs at least 2 episodes, got {n}")
     return int(n)
 
@@ -61,7 +63,11 @@ class SearchMethod:
     name = "base"
 
     def __init__(self, mu0, sigma0, samples: int, seed: int | np.random.Generator) -> None:
-        self.dist = dist.DiagonalGaussian(mu0, sigma0, seed)
+        try:
+            self.dist = dist.DiagonalGaussian(mu0, sigma0, seed)
+        except ParameterError as exc:  # named as this class's arguments
+            raise type(exc)({"mu": "mu0", "sigma": "sigma0"}.get(exc.name, exc.name),
+                            exc.message) from None
         self.samples = int(samples)
         self.iteration = 0
 
@@ -142,11 +148,11 @@ class PolicyGradient(SearchMethod):
                                sigma_min=sigma_min, alpha_sigma=alpha_sigma,
                                leave_one_out=bool(leave_one_out))
         super().__init__(mu0, sigma0, _samples(samples, baseline), seed)
-        self.alpha = float(alpha)
+        self.alpha = validate.finite("alpha", alpha)
         self.baseline = baseline
         self.learn_sigma = bool(learn_sigma)
-        self.sigma_min = float(sigma_min)
-        self.alpha_sigma = float(alpha_sigma)
+        self.sigma_min = validate.finite("sigma_min", sigma_min)
+        self.alpha_sigma = validate.finite("alpha_sigma", alpha_sigma)
         self.leave_one_out = bool(leave_one_out)
 
     def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
@@ -210,10 +216,10 @@ class NaturalGradient(SearchMethod):
         self.config = NaturalConfig(epsilon=epsilon, baseline=baseline,
                                     learn_sigma=bool(learn_sigma), sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, baseline), seed)
-        self.epsilon = float(epsilon)
+        self.epsilon = validate.finite("epsilon", epsilon)
         self.baseline = baseline
         self.learn_sigma = bool(learn_sigma)
-        self.sigma_min = float(sigma_min)
+        self.sigma_min = validate.finite("sigma_min", sigma_min)
 
     def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
         d = self.dist
@@ -279,9 +285,9 @@ class RewardWeightedML(SearchMethod):
         self.config = EMConfig(temperature=temperature, learn_sigma=bool(learn_sigma),
                                sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, "none", minimum=2), seed)
-        self.temperature = float(temperature)
+        self.temperature = validate.finite("temperature", temperature)
         self.learn_sigma = bool(learn_sigma)
-        self.sigma_min = float(sigma_min)
+        self.sigma_min = validate.finite("sigma_min", sigma_min)
 
     def weights(self, returns: np.ndarray) -> np.ndarray:
         """Normalised exponential weights of the returns (sum 1)."""
@@ -353,7 +359,7 @@ class CMAES(SearchMethod):
 
         self.config = CMAConfig(sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, "none", minimum=2), seed)
-        self.sigma_min = float(sigma_min)
+        self.sigma_min = validate.finite("sigma_min", sigma_min)
         s0 = self.dist.sigma
         opts = {
             "popsize": self.samples,
@@ -446,11 +452,17 @@ def make_method(
     default. The runner's :class:`~robolearn.policy_search.config.RunConfig` refuses
     inapplicable ones before this is called.
     """
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise ParameterError("method", f"unknown method {method!r}; choose one of {METHODS}")
     from dataclasses import fields
 
     known = {f.name for f in fields(METHOD_CONFIGS[method])}
     kw = {k: v for k, v in hyper.items() if k in known and v is not None}
-    mu0 = np.broadcast_to(np.asarray(mu0, float), (int(dim),)).copy()
+    dim = validate.positive_int("dim", dim)
+    validate.check_memory("dim", 8.0 * dim * (validate.positive_int("samples", samples) + 8),
+                          f"a search distribution of {dim} dimensions")
+    mu0 = validate.array("mu0", mu0, finite=False)
+    if mu0.size not in (1, dim) or (mu0.size > 1 and mu0.ndim > 1):
+        raise ParameterError("mu0", f"needs one value or {dim}, got shape {mu0.shape}")
+    mu0 = np.broadcast_to(mu0.reshape(-1), (dim,)).copy()
     return _CLASSES[method](mu0, sigma0, samples, seed=seed, **kw)

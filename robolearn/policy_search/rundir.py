@@ -52,8 +52,8 @@ from typing import Any
 import numpy as np
 
 from robolearn import __version__
-from robolearn.errors import DataFormatError, ParameterError
-from robolearn.io import atomic_write_bytes, from_json_number, to_jsonable
+from robolearn.errors import DataFormatError, MissingFileError, ParameterError
+from robolearn.io import atomic_write_bytes, from_json_number, input_path, output_dir, to_jsonable
 from robolearn.manifest import digest, file_digest, verify
 from robolearn.policy_search.config import RunConfig
 
@@ -97,7 +97,7 @@ class RunDir:
     """
 
     def __init__(self, path: str | os.PathLike) -> None:
-        self.path = Path(path)
+        self.path = input_path(path, "out", must_exist=False)
         self._lock_fd: int | None = None
         self._hashes: dict[str, str] = {}
         self._history: list[list[dict[str, Any]]] | None = None
@@ -117,20 +117,11 @@ class RunDir:
         return self.path / LOG_DIR / f"iter_{it + 1:04d}.json"
 
     # ------------------------------------------------------------ lock
-    def check_writable(self) -> None:
-        """Refuse an output path that cannot be a run folder (before anything is written)."""
-        p = self.path
-        if str(p) in ("", "."):
-            raise ParameterError("out", f"{str(p)!r} is not a run folder; name a new directory")
-        if p.exists() and not p.is_dir():
-            raise ParameterError("out", f"{p} exists and is not a directory")
-        for parent in p.parents:
-            if parent.exists():
-                if not parent.is_dir():
-                    raise ParameterError("out", f"{p}: {parent} is not a directory")
-                if not os.access(parent, os.W_OK | os.X_OK) and not p.exists():
-                    raise ParameterError("out", f"{p}: {parent} is not writable")
-                break
+    def check_writable(self, arg: str = "out") -> None:
+        """Refuse an output path that cannot be a run folder (before anything is written):
+        :func:`robolearn.io.output_dir`'s rules (not a file, not under one, writable, not
+        the current directory), the error naming ``arg``."""
+        output_dir(self.path, arg)
 
     def acquire(self) -> RunDir:
         """Create the folder and take its exclusive lock; fail at once if another run holds it."""
@@ -492,8 +483,10 @@ def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
     ``summary.json`` and ``results.npz`` are verified against the manifest first (a
     corrupt, edited or foreign file is refused naming it); no array may hold objects.
     """
-    run_dir = Path(run_dir)
+    run_dir = input_path(run_dir, "run_dir", must_exist=False)
     summary_path = run_dir / SUMMARY
+    if not run_dir.exists():
+        raise MissingFileError(run_dir, "no such run folder")
     RunDir(run_dir).refuse_legacy()
     manifest = run_dir / MANIFEST
     if not summary_path.is_file() or not manifest.is_file():

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from robolearn import validate
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.executor import Executor, check_scheduler_address
 from robolearn.policy_search.objectives import as_objective, from_spec
@@ -67,8 +67,7 @@ class _Run:
 
 def _resolve(config: RunConfig, objective: Any) -> tuple[RunConfig, Any, Any]:
     """The configuration with its objective spec filled in once, the objective, its payload."""
-    if not isinstance(config, RunConfig):
-        raise ParameterError("config", f"must be a RunConfig, got {type(config).__name__}")
+    validate.instance("config", config, RunConfig)
     if objective is None:
         spec = config.objective or {"kind": "throw", "profile": config.profile}
         obj = from_spec(spec)
@@ -154,8 +153,14 @@ def run_many(
         check_scheduler_address(scheduler)
     validate.non_negative("checkpoint_every", checkpoint_every)
     validate.positive("worker_timeout", worker_timeout)  # an infinite wait hangs on lost workers
+    if isinstance(configs, str | bytes | RunConfig) or not isinstance(configs, Sequence):
+        raise ArgumentTypeError("configs", f"must be a sequence of RunConfig, got {type(configs).__name__}")
     if not configs:
         raise ParameterError("configs", "need at least one configuration")
+    if out_dirs is not None and (isinstance(out_dirs, str | bytes | os.PathLike)
+                                 or not isinstance(out_dirs, Sequence)):
+        raise ArgumentTypeError("out_dirs", f"must be a sequence of paths (or None), got "
+                                f"{type(out_dirs).__name__}")
     out_dirs = list(out_dirs) if out_dirs is not None else [None] * len(configs)
     if len(out_dirs) != len(configs):
         raise ParameterError("out_dirs", f"{len(out_dirs)} folders for {len(configs)} configs")

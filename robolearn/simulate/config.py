@@ -4,12 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.simulate.noise import Noise
+
+if TYPE_CHECKING:
+    import mujoco
 
 CONSTRAINT_MODES = ("drop", "keep")
 FRICTION_MODES = ("auto", "drop", "keep")
@@ -20,10 +24,26 @@ FRICTION_DROP_MAX = 0.25
 MIN_SEGMENT_SAMPLES = 2
 
 
+def compiled_model(model) -> mujoco.MjModel:
+    """``model`` itself when it is a compiled :class:`mujoco.MjModel` (``ArgumentTypeError`` else)."""
+    import mujoco
+
+    return validate.instance("model", model, mujoco.MjModel)
+
+
+def joint_samples(name: str, value, width: int, *, finite: bool = True) -> np.ndarray:
+    """``value`` as a float array (N, ``width``) of per-sample joint values (N >= 1)."""
+    return validate.array(name, value, shape=(None, width), finite=finite, min_size=1)
+
+
 def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = False) -> np.ndarray:
     """``value`` (one number, or one per joint) as an array of ``n`` finite values ``>= minimum``
     (``> minimum`` with ``strict``)."""
-    arr = np.asarray(value, dtype=float)
+    validate.instance("name", name, str)
+    n = validate.integer("n", n, minimum=0)
+    validate.check_memory("n", 8.0 * n, f"{n} per-joint values")
+    minimum = validate.finite("minimum", minimum)
+    arr = validate.array(name, value, finite=False)
     if arr.ndim > 1 or arr.size not in (1, n):
         raise ParameterError(name, f"needs one value or one per joint ({n}), got {arr.tolist()}")
     arr = np.broadcast_to(arr.reshape(-1), (n,)).copy()
@@ -35,12 +55,14 @@ def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = 
 
 
 def check_seed(seed) -> int | np.random.Generator:
-    """A seed must be a non-negative integer or a :class:`numpy.random.Generator`."""
+    """A seed must be a :func:`robolearn.validate.seed` (an integer in ``[0, SEED_MAX]``) or a
+    :class:`numpy.random.Generator`."""
     if isinstance(seed, np.random.Generator):
         return seed
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ParameterError("seed", f"must be an integer >= 0 or a numpy Generator, got {seed!r}")
-    return int(seed)
+    try:
+        return validate.seed("seed", seed)
+    except ParameterError as exc:
+        raise ParameterError("seed", exc.message.replace(", got", " or a numpy Generator, got")) from None
 
 
 @dataclass(frozen=True)
@@ -136,15 +158,21 @@ class SimulationConfig:
         object.__setattr__(self, "seed", check_seed(self.seed))
         if self.noise is None:
             object.__setattr__(self, "noise", Noise())
-        if self.friction not in FRICTION_MODES:
+        validate.instance("noise", self.noise, Noise)
+        for name in ("estimate_derivatives", "contact"):
+            validate.flag(name, getattr(self, name))
+        if not isinstance(self.integrator, str):
+            raise ParameterError("integrator", f"must be an integrator name, got {self.integrator!r}")
+        if not isinstance(self.friction, str) or self.friction not in FRICTION_MODES:
             raise ParameterError("friction", f"must be one of {FRICTION_MODES}, got {self.friction!r}")
-        if self.constraints not in CONSTRAINT_MODES:
+        if not isinstance(self.constraints, str) or self.constraints not in CONSTRAINT_MODES:
             raise ParameterError("constraints",
                                  f"must be one of {CONSTRAINT_MODES}, got {self.constraints!r}")
-        window, order = self.savgol_window, self.savgol_order
+        window = self.savgol_window
+        order = validate.integer("savgol_order", self.savgol_order, minimum=0, strict=True)
         # Checked even when no derivatives are estimated: a bad window is a mistake either way.
-        if (isinstance(window, bool) or not isinstance(window, int | np.integer)
-                or window % 2 == 0 or window <= order
+        validate.integer("savgol_window", window, strict=True)
+        if (window % 2 == 0 or window <= order
                 or (self.estimate_derivatives and window > samples)):
             raise ParameterError(
                 "savgol_window",
@@ -152,12 +180,12 @@ class SimulationConfig:
                 + (f" and <= samples ({samples})" if self.estimate_derivatives else "")
                 + f"; got {window!r}",
             )
-        lo, hi = self.segment_duration
+        lo, hi = validate.array("segment_duration", self.segment_duration, shape=(2,), finite=False)
         if not (0 < lo <= hi) or not np.isfinite(hi):
             raise ParameterError("segment_duration",
                                  f"need 0 < shortest <= longest, got {self.segment_duration}")
-        rate = self.rate
-        if np.isfinite(rate) and rate > 0 and rate * lo < MIN_SEGMENT_SAMPLES:
+        rate = validate.positive("rate", self.rate)
+        if rate * lo < MIN_SEGMENT_SAMPLES:
             raise ParameterError(
                 "rate", f"{rate:g} Hz samples the shortest movement ({lo:g} s) {rate * lo:.2g} times; "
                 f"tracking needs at least {MIN_SEGMENT_SAMPLES} (a rate >= {MIN_SEGMENT_SAMPLES / lo:g} Hz, "

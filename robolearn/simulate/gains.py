@@ -5,7 +5,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
+from robolearn.simulate.config import compiled_model
 
 #: Largest ``dt * lambda`` of the closed loop's modes the default gains allow
 #: (lambda: generalised eigenvalues of the gains against the mass matrix). Explicit
@@ -87,8 +89,13 @@ def default_gains(
         integration (RK4) at this time step (the message gives the rate that works);
         never under an integrator that takes damping implicitly.
     """
+    compiled_model(model)
+    q0 = validate.array("q0", q0, shape=(model.nq,))
+    bandwidth_hz = validate.positive("bandwidth_hz", bandwidth_hz)
+    if configurations is not None:
+        configurations = validate.array("configurations", configurations, shape=(None, model.nq))
     data = mujoco.MjData(model)
-    qs = [np.asarray(q0, float)] + ([] if configurations is None else list(np.asarray(configurations)))
+    qs = [q0] + ([] if configurations is None else list(configurations))
     masses = [_mass_matrix(model, data, q) for q in qs]
     full = masses[0]
     zero = np.zeros(model.nv)

@@ -10,10 +10,12 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from robolearn import validate
 from robolearn.dataset import TorqueDataset
-from robolearn.errors import SimulationError
+from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjwarn import captured_warnings
 from robolearn.progress import bar
+from robolearn.simulate.config import compiled_model, joint_samples
 
 #: The state a run starts from and records: MuJoCo's full physics state.
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -105,18 +107,21 @@ def constraint_forces(model: mujoco.MjModel, rec: Recording) -> np.ndarray:
     ``u + force`` (with the coupling, see :class:`Recording`) is what the rigid-body
     model explains in the constrained samples; dry friction is not part of it.
     """
-    return rec.constraint.copy()
+    compiled_model(model)
+    return validate.instance("rec", rec, Recording).constraint.copy()
 
 
 def as_dataset(model: mujoco.MjModel, q, dq, ddq, u, metadata=None,
                rate: float | None = None) -> TorqueDataset:
     """A :class:`TorqueDataset` with the model's joint names, units and the sample ``rate``
     (default: one sample per physics step)."""
-    n = model.njnt
+    n = compiled_model(model).njnt
+    if metadata is not None:
+        validate.instance("metadata", metadata, dict)
     names = tuple(model.joint(j).name or f"q{j + 1}" for j in range(n))
     units = tuple("m" if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
                   for j in range(n))
-    rate = 1.0 / model.opt.timestep if rate is None else rate
+    rate = 1.0 / model.opt.timestep if rate is None else validate.positive("rate", rate)
     return TorqueDataset(q, dq, ddq, u, rate=float(rate), joint_names=names, units=units,
                          metadata=metadata or {}, source="<simulation>")
 
@@ -226,10 +231,13 @@ def record(
     from robolearn.mjconstraints import constraint_forces as rows
     from robolearn.simulate.rig import rig_controls, steps_per_sample
 
-    n = model.njnt
+    n = compiled_model(model).njnt
+    q_ref = joint_samples("q_ref", q_ref, model.nq)
+    dq_ref = joint_samples("dq_ref", dq_ref, model.nv)
     steps = steps_per_sample(model, rate)
     if len(q_ref) % steps:
-        raise ValueError(f"the reference has {len(q_ref)} steps, not a multiple of {steps} per sample")
+        raise ParameterError("q_ref", f"the reference has {len(q_ref)} steps, not a multiple of "
+                             f"{steps} per sample")
     data = mujoco.MjData(model)
     data.qpos[:] = q_ref[0]
     if start_moving:

@@ -7,10 +7,14 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from robolearn import validate
+from robolearn.errors import ArgumentTypeError, ParameterError
+from robolearn.simulate.config import compiled_model, joint_samples
+
 
 def min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 and its first two s-derivatives."""
-    s = np.clip(s, 0.0, 1.0)
+    s = np.clip(validate.array("s", s, finite=False), 0.0, 1.0)
     p = s**3 * (10 - 15 * s + 6 * s**2)
     dp = 30 * s**2 * (1 - s) ** 2
     ddp = 60 * s * (1 - s) * (1 - 2 * s)
@@ -54,6 +58,26 @@ def point_to_point_reference(
     q, dq, ddq : ndarray, shape (n_samples, n)
         The reference and its derivatives; it starts at rest at the first target.
     """
+    n_samples = validate.positive_int("n_samples", n_samples)
+    rate = validate.positive("rate", rate)
+    workspace = validate.array("workspace", workspace, shape=(None, 2), min_size=2)
+    validate.instance("rng", rng, np.random.Generator, "numpy Generator")
+    shortest, longest = validate.array("segment_duration", segment_duration, shape=(2,))
+    if not 0 < shortest <= longest:
+        raise ParameterError("segment_duration", f"must be (shortest, longest) with 0 < shortest <= "
+                             f"longest, got {tuple(segment_duration)}")
+    if shortest * rate < 1.0:  # else the segments of a long reference are countless
+        raise ParameterError("segment_duration", f"the shortest segment ({shortest:g} s) must last at "
+                             f"least one sample period (1 / rate = {1.0 / rate:g} s)")
+    n = len(workspace)
+    validate.check_memory("n_samples", 8.0 * n_samples * (4 * n + 2), f"a reference of {n_samples} samples")
+    if max_velocity is not None:
+        validate.array("max_velocity", max_velocity, shape=(n,), finite=False)
+    if max_torque is not None:
+        validate.array("max_torque", max_torque, shape=(n,), finite=False)
+    if torque is not None and not callable(torque):
+        raise ArgumentTypeError("torque", "must be a function torque(q, dq, ddq), got "
+                                f"{type(torque).__name__}")
     lo, hi = workspace[:, 0], workspace[:, 1]
     t = np.arange(n_samples) / rate
     total = t[-1] + 1.0 / rate
@@ -105,6 +129,11 @@ def _min_jerk_segments(t: np.ndarray, bounds: np.ndarray, targets: np.ndarray):
 
 def inverse_dynamics(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """``qfrc_inverse`` of :func:`mujoco.mj_inverse` at each sample (a loop; used on a subsample)."""
+    compiled_model(model)
+    q = joint_samples("q", q, model.nq)
+    dq, ddq = joint_samples("dq", dq, model.nv), joint_samples("ddq", ddq, model.nv)
+    if not len(q) == len(dq) == len(ddq):
+        raise ParameterError("dq", f"q, dq and ddq have {len(q)}, {len(dq)} and {len(ddq)} samples")
     data = mujoco.MjData(model)
     out = np.empty_like(q)
     for i in range(len(q)):

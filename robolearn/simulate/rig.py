@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
-from robolearn.errors import ParameterError
+from robolearn import validate
+from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.mjcf import ModelLike, chain_joints, load_spec, strip_free_bodies
-from robolearn.simulate.config import per_joint
+from robolearn.simulate.config import compiled_model, joint_samples, per_joint
 
 #: The integrators a run may use; ``"model"`` (the default) keeps the file's own.
 INTEGRATORS = {
@@ -28,15 +31,18 @@ def physics_step(timestep: float, rate: float) -> tuple[float, int]:
     so that the sample rate is free of the physics step and the physics never coarser
     than the file's.
     """
-    period = 1.0 / rate
+    timestep = validate.positive("timestep", timestep)
+    period = 1.0 / validate.positive("rate", rate)
     steps = max(1, int(np.ceil(period / timestep - 1e-9)))
     return period / steps, steps
 
 
 def steps_per_sample(model: mujoco.MjModel, rate: float | None) -> int:
     """Physics steps per sample of a rigged model at ``rate`` (1 without a rate)."""
+    compiled_model(model)
     if rate is None:
         return 1
+    rate = validate.positive("rate", rate)
     steps = round(1.0 / (rate * model.opt.timestep))
     if steps < 1 or abs(steps * model.opt.timestep * rate - 1.0) > 1e-9:
         raise ParameterError("rate", f"{rate:g} Hz is not a whole number of physics steps of "
@@ -66,6 +72,12 @@ def declared_limits(spec: mujoco.MjSpec, joints) -> dict[str, np.ndarray]:
     fixed gain, no bias) ``ctrlrange`` times gain times gear. ``limited="auto"``
     counts as MuJoCo counts it (autolimits and a range given).
     """
+    validate.instance("spec", spec, mujoco.MjSpec)
+    if isinstance(joints, str | bytes) or not isinstance(joints, Sequence):
+        raise ArgumentTypeError("joints", f"must be a sequence of the spec's joints, got "
+                                f"{type(joints).__name__}")
+    for joint in joints:
+        validate.instance("joints", joint, mujoco.MjsJoint, "sequence of mujoco.MjsJoint")
     n = len(joints)
     out = {kind: np.tile([-np.inf, np.inf], (n, 1)) for kind in ("position", "velocity", "torque")}
     index = {joint.name: j for j, joint in enumerate(joints) if joint.name}
@@ -132,10 +144,9 @@ def rig(
     (:func:`simulate`), per model. Returns the spec and the file's
     :func:`declared_limits`.
     """
-    if integrator not in INTEGRATORS:
+    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
         raise ParameterError("integrator", f"unknown {integrator!r} (choose {', '.join(INTEGRATORS)})")
-    if not np.isfinite(rate) or rate <= 0:
-        raise ParameterError("rate", f"must be a positive number of Hz, got {rate}")
+    rate = validate.positive("rate", rate)
     spec = load_spec(model)
     strip_free_bodies(spec)
     joints = chain_joints(spec)
@@ -199,8 +210,12 @@ def rig(
 def rig_controls(model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray) -> np.ndarray:
     """The controls of a rigged model per sample: the reference position and velocity, and
     the dry-friction feedforward ``frictionloss sign(dq_ref)`` where the rig has it."""
+    n = compiled_model(model).njnt
+    q_ref = joint_samples("q_ref", q_ref, model.nq)
+    dq_ref = joint_samples("dq_ref", dq_ref, model.nv)
+    if len(dq_ref) != len(q_ref):
+        raise ParameterError("dq_ref", f"has {len(dq_ref)} samples, q_ref {len(q_ref)}")
     parts = [q_ref, dq_ref]
-    n = model.njnt
     if model.nu == 3 * n:
         parts.append(np.asarray(model.dof_frictionloss[:n], float) * np.sign(dq_ref))
     return np.ascontiguousarray(np.concatenate(parts, axis=1))
@@ -208,7 +223,11 @@ def rig_controls(model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray) -
 
 def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
     """Write PD gains into the position/velocity actuators made by :func:`tracking_spec`."""
-    n = model.njnt
+    n = compiled_model(model).njnt
+    if model.nu < 2 * n:
+        raise ParameterError("model", f"is not rigged by tracking_spec ({model.nu} actuators for "
+                             f"{n} joints)")
+    kp, kd = per_joint("kp", kp, n), per_joint("kd", kd, n)
     model.actuator_gainprm[:n, 0] = kp
     model.actuator_biasprm[:n, 1] = -kp
     model.actuator_gainprm[n:2 * n, 0] = kd

@@ -7,6 +7,7 @@ import os
 import mujoco
 import numpy as np
 
+from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjcf import ModelLike, compile_spec
@@ -44,7 +45,7 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
         If the physics diverges (MuJoCo warnings, non-finite values, states far
         beyond the reference) or every sample is constrained.
     """
-    c = config
+    c = validate.instance("config", config, SimulationConfig)
     n_samples, seed, noise, constraints = c.samples, c.seed, c.noise, c.constraints
     rate, integrator, viscous, coulomb, contact = c.rate, c.integrator, c.viscous, c.coulomb, c.contact
     rng = np.random.default_rng(seed)

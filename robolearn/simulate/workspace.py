@@ -5,7 +5,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ParameterError
+from robolearn.simulate.config import compiled_model
 
 WORKSPACE_NUMERIC = "workspace"
 
@@ -15,12 +17,14 @@ RANGE_MARGIN = 0.05
 
 
 def _position_limits(model: mujoco.MjModel, position_limits: np.ndarray | None) -> np.ndarray:
-    limits = np.tile([-np.inf, np.inf], (model.njnt, 1))
+    limits = np.tile([-np.inf, np.inf], (compiled_model(model).njnt, 1))
     for j in range(model.njnt):
         if model.jnt_limited[j]:
             limits[j] = model.jnt_range[j]
     if position_limits is not None:
-        pl = np.asarray(position_limits, dtype=float)
+        pl = validate.array("position_limits", position_limits, shape=(model.njnt, 2), finite=False)
+        if np.isnan(pl).any():
+            raise ParameterError("position_limits", "must not hold NaN (infinity: no limit)")
         limits = np.column_stack([np.maximum(limits[:, 0], pl[:, 0]), np.minimum(limits[:, 1], pl[:, 1])])
     return limits
 
@@ -33,6 +37,8 @@ def default_workspace(model: mujoco.MjModel, position_limits: np.ndarray | None 
     ``position_limits`` (array (n, 2), e.g. the ``ctrlrange`` of the file's
     position servos, see :func:`declared_limits`) narrow the joint ranges.
     """
+    compiled_model(model)
+    _position_limits(model, position_limits)  # checked before the model's own box is used
     for i in range(model.nnumeric):
         if model.numeric(i).name == WORKSPACE_NUMERIC:
             data = np.asarray(model.numeric(i).data, dtype=float)
@@ -50,8 +56,8 @@ def check_workspace(
     model: mujoco.MjModel, workspace: np.ndarray, position_limits: np.ndarray | None = None
 ) -> np.ndarray:
     """``workspace`` as an (n, 2) array inside every limited joint's range (with margin)."""
-    n = model.njnt
-    ws = np.asarray(workspace, dtype=float)
+    n = compiled_model(model).njnt
+    ws = validate.array("workspace", workspace, finite=False)
     if ws.shape != (n, 2) or not np.all(np.isfinite(ws)) or np.any(ws[:, 0] > ws[:, 1]):
         raise ParameterError("workspace", f"must be {n} finite [low, high] pairs, got {ws.tolist()}")
     for j, (lo, hi) in enumerate(_position_limits(model, position_limits)):

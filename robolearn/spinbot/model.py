@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.assets import model_path
 from robolearn.errors import ParameterError
 
@@ -83,7 +84,11 @@ def closed_form_torques(
     q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, m1: float = M1, m2: float = M2, g: float = G
 ) -> np.ndarray:
     """The sheet's inverse dynamics, vectorised over samples: arrays (..., 3) -> (..., 3)."""
-    q, dq, ddq = (np.asarray(a, dtype=float) for a in (q, dq, ddq))
+    q, dq, ddq = (validate.array(name, a, shape=(..., 3))
+                  for name, a in (("q", q), ("dq", dq), ("ddq", ddq)))
+    if not q.shape == dq.shape == ddq.shape:
+        raise ParameterError("dq", f"q, dq and ddq differ in shape: {q.shape}, {dq.shape}, {ddq.shape}")
+    m1, m2, g = (validate.finite(name, v) for name, v in (("m1", m1), ("m2", m2), ("g", g)))
     u1 = (m1 + m2) * (ddq[..., 0] + g)
     u2 = m2 * (2 * dq[..., 2] * dq[..., 1] * q[..., 2] + q[..., 2] ** 2 * ddq[..., 1])
     u3 = m2 * (ddq[..., 2] - q[..., 2] * dq[..., 1] ** 2)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import DataFormatError, ParameterError
 from robolearn.identification.base import EstimatorBase, check_U, split_X
@@ -31,6 +32,10 @@ Z95 = 1.959963984540054  # two-sided 95% normal quantile
 
 def feature_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """Per-sample features, shape (N, 3 joints, 3 parameters)."""
+    q, dq, ddq = (validate.array(name, a, shape=(None, 3))
+                  for name, a in (("q", q), ("dq", dq), ("ddq", ddq)))
+    if not q.shape == dq.shape == ddq.shape:
+        raise ParameterError("dq", f"q, dq and ddq differ in shape: {q.shape}, {dq.shape}, {ddq.shape}")
     n = q.shape[0]
     phi = np.zeros((n, 3, 3))
     phi[:, 0, 0] = ddq[:, 0]
@@ -93,9 +98,7 @@ class SheetLS(EstimatorBase):
 
     def fit(self, X, U) -> SheetLS:
         for name in ("g_nominal", "g_tolerance"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
-                raise ParameterError(name, f"must be a positive number, got {v!r}")
+            validate.positive(name, getattr(self, name))
         q, dq, ddq = split_X(X, 3)
         n = q.shape[0]
         U = check_U(U, n, 3)
@@ -213,6 +216,7 @@ class SheetLS(EstimatorBase):
 
 def fit_sheet_model(ds: TorqueDataset) -> SheetLS:
     """:class:`SheetLS` fitted on a Spinbot data set (3 joints)."""
+    validate.instance("ds", ds, TorqueDataset)
     if ds.n_joints != 3:
         raise DataFormatError("<dataset>", f"the Spinbot has 3 joints, the data set has {ds.n_joints}")
     return SheetLS().fit(ds.X, ds.u)

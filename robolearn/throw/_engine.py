@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from robolearn.errors import ParameterError
+from robolearn import validate
 from robolearn.mjwarn import captured_warnings
 from robolearn.throw.model import ThrowLayout, build_model, initial_state
 from robolearn.throw.packed import PackedModel, PackedPhysical
@@ -48,13 +48,15 @@ CHUNK_DIV = 4
 _ONE_ROW = 8
 
 
+#: Most rollout threads one engine may start (0: run serially in the calling thread).
+MAX_NTHREAD = 256
+
+
 def check_nthread(nthread: int | None) -> int:
-    """Validate a thread count (None: ``os.cpu_count()``, at most 8)."""
+    """Validate a thread count in ``[0, MAX_NTHREAD]`` (None: ``os.cpu_count()``, at most 8)."""
     if nthread is None:
         nthread = min(os.cpu_count() or 1, 8)
-    if not isinstance(nthread, int | np.integer) or isinstance(nthread, bool) or nthread < 0:
-        raise ParameterError("nthread", f"must be a non-negative integer, got {nthread!r}")
-    return int(nthread)
+    return validate.integer("nthread", nthread, minimum=0, maximum=MAX_NTHREAD)
 
 
 class EngineUser:
@@ -94,7 +96,7 @@ class RolloutEngine:
     """
 
     def __init__(self, profile: ThrowProfile, nthread: int) -> None:
-        self.profile = profile
+        self.profile = validate.instance("profile", profile, ThrowProfile)
         self.nthread = check_nthread(nthread)
         self.model = build_model(profile)
         self.layout = ThrowLayout.of(self.model)

@@ -18,6 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from robolearn import validate
+from robolearn.errors import ArgumentTypeError, ParameterError
+
 __all__ = ["course_ball", "ee_velocity", "forward_kinematics", "hand_over", "jacobian",
            "release_ball", "tip_pose", "tip_twist"]
 
@@ -27,7 +30,7 @@ def forward_kinematics(q: np.ndarray) -> np.ndarray:
 
     ``p(q) = (sin q1 + sin(q1 + q2), cos q1 + cos(q1 + q2))`` (the course's convention).
     """
-    q = np.asarray(q, dtype=float)
+    q = validate.array("q", q, shape=(..., 2), finite=False)  # a diverged state stays NaN
     q12 = q[..., 0] + q[..., 1]
     return np.stack(
         [np.sin(q[..., 0]) + np.sin(q12), np.cos(q[..., 0]) + np.cos(q12)], axis=-1
@@ -36,7 +39,7 @@ def forward_kinematics(q: np.ndarray) -> np.ndarray:
 
 def jacobian(q: np.ndarray) -> np.ndarray:
     """Jacobian ``dp/dq`` of :func:`forward_kinematics`, shape (..., 2, 2)."""
-    q = np.asarray(q, dtype=float)
+    q = validate.array("q", q, shape=(..., 2), finite=False)
     q12 = q[..., 0] + q[..., 1]
     c1, c12, s1, s12 = np.cos(q[..., 0]), np.cos(q12), np.sin(q[..., 0]), np.sin(q12)
     return np.stack([np.stack([c1 + c12, c12], -1), np.stack([-s1 - s12, -s12], -1)], -2)
@@ -44,8 +47,10 @@ def jacobian(q: np.ndarray) -> np.ndarray:
 
 def ee_velocity(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """End-effector velocity ``J(q) qd`` for batches of shape (..., 2), without forming ``J``."""
-    q = np.asarray(q, dtype=float)
-    qd = np.asarray(qd, dtype=float)
+    q = validate.array("q", q, shape=(..., 2), finite=False)
+    qd = validate.array("qd", qd, shape=(..., 2), finite=False)
+    if qd.shape != q.shape:
+        raise ParameterError("qd", f"shape {qd.shape} differs from q's {q.shape}")
     q12 = q[..., 0] + q[..., 1]
     c12, s12 = np.cos(q12), np.sin(q12)
     w12 = qd[..., 0] + qd[..., 1]
@@ -129,7 +134,16 @@ def release_ball(state: np.ndarray, columns, gravity_step: float) -> np.ndarray:
     ndarray (B, nstate)
         A new array.
     """
-    mid = np.array(state, dtype=float, copy=True)
+    mid = np.array(validate.array("state", state, ndim=2, finite=False), copy=True)
+    for field in ("arm_q", "arm_v", "ball_q", "ball_v"):
+        if not hasattr(columns, field):
+            raise ArgumentTypeError(
+                "columns", f"must be the state columns of a ThrowLayout, got {type(columns).__name__}")
+    width = 1 + max(int(np.max(getattr(columns, f))) for f in ("arm_q", "arm_v", "ball_q", "ball_v"))
+    if mid.shape[1] < width:
+        raise ParameterError("state", f"needs at least {width} columns for these state columns, "
+                             f"got shape {mid.shape}")
+    validate.finite("gravity_step", gravity_step)
     mid[:, columns.ball_q], mid[:, columns.ball_v] = hand_over(
         mid[:, columns.arm_q], mid[:, columns.arm_v], gravity_step)
     return mid

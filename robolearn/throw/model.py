@@ -14,7 +14,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from robolearn import validate
 from robolearn.assets import model_path
+from robolearn.errors import ParameterError
 from robolearn.throw.kinematics import forward_kinematics, tip_pose
 from robolearn.throw.profiles import ThrowProfile
 
@@ -41,6 +43,7 @@ def build_model(profile: ThrowProfile) -> mujoco.MjModel:
     defaults; setting them from the profile keeps one source of truth and
     allows overrides (``get_profile("physical", torque_limit=50)``).
     """
+    validate.instance("profile", profile, ThrowProfile)
     model = mujoco.MjModel.from_xml_path(str(model_path(profile.model_file)))
     configure_model(model, profile)
     return model
@@ -62,6 +65,14 @@ def configure_model(model: mujoco.MjModel, profile: ThrowProfile, prefix: str = 
     at ~1e-12). Sparse Jacobians also change the unconstrained dynamics' rounding, so
     these settings are fixed for every physical model, packed or not.
     """
+    validate.instance("model", model, mujoco.MjModel)
+    validate.instance("profile", profile, ThrowProfile)
+    validate.instance("prefix", prefix, str)
+    try:
+        model.actuator(prefix + "p1")
+    except KeyError:
+        raise ParameterError("model", f"has no throw named with prefix {prefix!r} (no actuator "
+                             f"{prefix + 'p1'!r})") from None
     for name in ("p1", "p2"):
         a = model.actuator(prefix + name).id
         model.actuator_gainprm[a, 0] = profile.kp
@@ -181,6 +192,14 @@ class ThrowLayout:
     def of(cls, model: mujoco.MjModel) -> ThrowLayout:
         """The layout of a throw model (course or physical MJCF; the physical one's flight
         model, with the free ball)."""
+        validate.instance("model", model, mujoco.MjModel)
+        try:
+            return cls._of(model)
+        except KeyError as exc:
+            raise ParameterError("model", f"not a throw model ({exc.args[0]})") from None
+
+    @classmethod
+    def _of(cls, model: mujoco.MjModel) -> ThrowLayout:
         arm = [model.joint(n) for n in ("j1", "j2")]
         arm_q = np.array([j.qposadr[0] for j in arm])
         arm_v = np.array([j.dofadr[0] for j in arm])
@@ -233,6 +252,10 @@ def reset_data(model: mujoco.MjModel, data: mujoco.MjData, profile: ThrowProfile
 def initial_state(model: mujoco.MjModel, profile: ThrowProfile,
                   layout: ThrowLayout | None = None) -> np.ndarray:
     """Full-physics state at t = 0 (see :func:`reset_data`), shape ``(nstate,)``."""
+    validate.instance("model", model, mujoco.MjModel)
+    validate.instance("profile", profile, ThrowProfile)
+    if layout is not None:
+        validate.instance("layout", layout, ThrowLayout)
     data = mujoco.MjData(model)
     reset_data(model, data, profile, layout)
     state = np.empty(mujoco.mj_stateSize(model, FULLPHYSICS))

@@ -172,8 +172,7 @@ def get_profile(profile: str | ThrowProfile = "course", **overrides) -> ThrowPro
         )
     if prof.torque_limit is not None:
         validate.positive("torque_limit", prof.torque_limit)
-    if not (isinstance(prof.n_substeps, int) and prof.n_substeps >= 1):
-        raise ParameterError("n_substeps", f"must be an integer >= 1, got {prof.n_substeps!r}")
+    validate.integer("n_substeps", prof.n_substeps, minimum=1, strict=True)
     if not 0 <= prof.release_step < prof.n_control_steps:
         raise ParameterError("release_step", f"must lie in [0, {prof.n_control_steps})")
     if len(prof.target) != 2 or not all(math.isfinite(v) for v in prof.target):

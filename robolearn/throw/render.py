@@ -27,7 +27,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError, RobolearnError
-from robolearn.io import atomic_write_bytes
+from robolearn.io import atomic_write_bytes, output_file
 
 __all__ = [
     "FILMSTRIP_STEPS",
@@ -203,17 +203,15 @@ def render_rollout(
 
 
 #: Largest frame side (pixels) and most extreme aspect ratio accepted for renders.
+MIN_FRAME_SIDE = 16
 MAX_FRAME_SIDE = 4096
 MAX_ASPECT = 8.0
 
 
 def check_frame_size(height, width) -> None:
     """Refuse frame sizes that are not positive integers, too large, or too elongated."""
-    for name, val in (("height", height), ("width", width)):
-        if isinstance(val, bool) or not isinstance(val, int | np.integer):
-            raise ParameterError(name, f"must be an integer number of pixels, got {val!r}")
-        if not 16 <= val <= MAX_FRAME_SIDE:
-            raise ParameterError(name, f"must lie in [16, {MAX_FRAME_SIDE}] pixels, got {val}")
+    height = validate.integer("height", height, minimum=MIN_FRAME_SIDE, maximum=MAX_FRAME_SIDE)
+    width = validate.integer("width", width, minimum=MIN_FRAME_SIDE, maximum=MAX_FRAME_SIDE)
     ratio = max(height / width, width / height)
     if ratio > MAX_ASPECT:
         raise ParameterError("width", f"aspect ratio {width}x{height} is more extreme than "
@@ -228,10 +226,7 @@ def _last_valid(result) -> int:
 
 
 def _check_theta(theta, n: int) -> np.ndarray:
-    arr = np.asarray(theta, dtype=float)
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ParameterError("theta", f"expected {n} finite numbers, got shape {arr.shape}")
-    return arr
+    return validate.array("theta", theta, shape=(n,))
 
 
 def _pixels(camera: mujoco.MjvCamera, height: int, width: int):
@@ -328,11 +323,11 @@ def filmstrip(
 
     from robolearn.throw.env import ThrowEnv
 
-    if renderer not in ("auto", "mujoco", "schematic"):
+    if not isinstance(renderer, str) or renderer not in ("auto", "mujoco", "schematic"):
         raise ParameterError("renderer", f"must be auto, mujoco or schematic, got {renderer!r}")
-    env = env if env is not None else ThrowEnv(profile, nthread=0)
+    env = validate.instance("env", env, ThrowEnv) if env is not None else ThrowEnv(profile, nthread=0)
     theta = _check_theta(theta, env.profile.n_params)
-    out = Path(out_path)
+    out = output_file(out_path, "out_path")
     if out.suffix.lower() != ".png":
         raise ParameterError("out_path", f"filmstrip must be a .png file, got {out.name!r}")
     if renderer == "auto":
@@ -396,10 +391,10 @@ def animation(
     """
     from robolearn.throw.env import ThrowEnv
 
-    env = env if env is not None else ThrowEnv(profile, nthread=0)
+    env = validate.instance("env", env, ThrowEnv) if env is not None else ThrowEnv(profile, nthread=0)
     theta = _check_theta(theta, env.profile.n_params)
     stride = validate.positive_int("stride", stride)
-    out = Path(out_path)
+    out = output_file(out_path, "out_path")
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ParameterError("out_path", f"animation must be .gif or .mp4, got {out.name!r}")

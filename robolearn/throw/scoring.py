@@ -18,7 +18,12 @@ refuses weights for which that bound is not far above the penalty). Its parts sa
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+
 import numpy as np
+
+from robolearn import validate
+from robolearn.errors import ArgumentTypeError, ParameterError
 
 # the bounds belong to the profiles (get_profile checks the weights against them)
 from robolearn.throw.profiles import (
@@ -56,6 +61,8 @@ def diverged(segments, expected_time: float) -> np.ndarray:
     -------
     ndarray (B,) of bool
     """
+    segments = _check_segments(segments)
+    validate.finite("expected_time", expected_time)
     peak = upeak = 0.0
     with np.errstate(invalid="ignore", over="ignore"):
         for states, sens in segments:
@@ -64,6 +71,26 @@ def diverged(segments, expected_time: float) -> np.ndarray:
             peak = np.maximum(peak, _peak(states))
             upeak = np.maximum(upeak, _peak(sens))
     return diverged_from_peaks(segments[-1][0][:, -1, 0], peak, upeak, expected_time)
+
+
+def _check_segments(segments) -> list:
+    """``segments`` as a non-empty list of ``(states (B, n, nstate), sensors (B, n, k))``."""
+    if isinstance(segments, (str, bytes, np.ndarray)) or not isinstance(segments, Iterable):
+        raise ArgumentTypeError("segments", f"must be a list of (states, sensors) pairs, got "
+                                f"{type(segments).__name__}")
+    out = []
+    for i, seg in enumerate(segments):
+        if isinstance(seg, (str, bytes)) or not isinstance(seg, Sequence | np.ndarray) or len(seg) != 2:
+            raise ParameterError("segments", f"entry {i} is not a (states, sensors) pair")
+        states, sens = (x if isinstance(x, np.ndarray) and x.dtype.kind == "f"
+                        else validate.array("segments", x, finite=False) for x in seg)
+        if states.ndim != 3 or states.shape[2] < 1 or sens.ndim < 2 or sens.shape[0] != states.shape[0]:
+            raise ParameterError("segments", f"entry {i}: states must be (B, n, nstate) and sensors "
+                                 f"(B, n, k), got {states.shape} and {sens.shape}")
+        out.append((states, sens))
+    if not out or out[-1][0].shape[1] == 0:
+        raise ParameterError("segments", "needs at least one segment with a step")
+    return out
 
 
 def _peak(x: np.ndarray) -> np.ndarray:
@@ -141,8 +168,19 @@ def score(profile: ThrowProfile, usq, ball_final, diverged_flags=None) -> tuple[
         ``torque_cost``, ``distance_cost`` (B,), ``ball_final`` (B, 2) and ``diverged``
         (B,) bool; a diverged episode has infinite costs and a NaN ball position.
     """
+    validate.instance("profile", profile, ThrowProfile)
+    usq = validate.array("usq", usq, ndim=(0, 1), finite=False)
+    ball_final = validate.array("ball_final", ball_final, shape=(..., 2), finite=False)
     tc = np.array(torque_cost(profile, usq), dtype=float, ndmin=1)
     ball = np.array(ball_final, dtype=float, ndmin=2)
+    if ball.ndim != 2 or ball.shape[0] != tc.shape[0]:
+        raise ParameterError("ball_final", f"needs one (x, z) per episode ({tc.shape[0]}), got "
+                             f"shape {np.shape(ball_final)}")
+    if diverged_flags is not None:
+        flags = np.asarray(diverged_flags)
+        if flags.dtype.kind not in "biu" or flags.shape not in ((tc.shape[0],), ()):
+            raise ParameterError("diverged_flags", f"needs one bool per episode ({tc.shape[0]}), "
+                                 f"got {flags.dtype} of shape {flags.shape}")
     dc = np.array(distance_cost(profile, ball), dtype=float, ndmin=1)
     with np.errstate(over="ignore", invalid="ignore"):
         reward = -tc - dc

@@ -131,6 +131,26 @@ def test_checked_rules_refuse(argv, needle, tmp_path):
     assert_refused(run_cli(resolve(argv, tmp_path), tmp_path), needle)
 
 
+@pytest.mark.parametrize("argv", [
+    ["simulate", "--model", "spinbot", "--samples", "20", "--out", "d.txt", "--coulomb", "0.5"],
+    ["spinbot", "simulate", "--samples", "20", "--out", "d.dat"],
+])
+def test_sticking_keep_into_the_course_layout_is_refused_before_simulating(argv, tmp_path,
+                                                                           monkeypatch):
+    import robolearn.simulate.tracking as tracking
+
+    def never(*args, **kwargs):
+        raise AssertionError("simulated before refusing")
+
+    monkeypatch.setattr(tracking, "simulate", never)
+    for given in (["--sticking", "keep"], ["--sticking=keep"]):
+        assert_refused(run_cli([*argv, *given], tmp_path), "--sticking", "course layout",
+                       "write .npz or .csv")
+    for fine in ("drop", "auto"):  # the course layout takes these: no channel is written
+        assert "--sticking" not in run_cli([*argv, "--sticking", fine, "--samples", "0"],
+                                           tmp_path).err
+
+
 def _json(argv: list[str], tmp_path, code: int = 0) -> dict:
     o = run_cli([*argv, "--json"], tmp_path)
     assert o.code == code, o.describe()

@@ -1,0 +1,327 @@
+"""Every public name of the library against hostile arguments (issue 20: the API raises the
+project's exceptions, never a foreign one from deep inside).
+
+The public names are read from each strand's lazy export map (``lazy.exports`` in
+``robolearn/<strand>/__init__.py``), so a name is covered the day it is exported.  Each
+callable, and each class- and static method of a public class, is called with every
+required argument set to one hostile value (a number where a path or model belongs,
+``None``, a missing path, NaN, an empty or a 3-D array, a bare object).  Then hypothesis
+corrupts one argument at a time of a valid call.  The outcome must be a normal return or
+a :class:`robolearn.errors.RobolearnError`; a :class:`ParameterError` must name one of the
+callable's arguments.  Anything else (``TypeError``, ``AttributeError``, ``IndexError``,
+numpy's ``ValueError``s) fails.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import os
+import re
+import warnings
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as npst
+
+from robolearn.errors import (
+    ArgumentTypeError,
+    MissingFileError,
+    NotFittedError,
+    ParameterError,
+    RobolearnError,
+)
+from robolearn.validate import MEMORY_BUDGET_ENV
+
+ROOT = Path(__file__).resolve().parents[2] / "robolearn"
+
+
+def _strands() -> list[str]:
+    """Every package of robolearn whose ``__init__`` exports names through ``lazy.exports``."""
+    return sorted(
+        "robolearn." + ".".join(init.parent.relative_to(ROOT).parts)
+        for init in ROOT.rglob("__init__.py")
+        if "lazy.exports(" in init.read_text(encoding="utf-8")
+    )
+
+
+def _public() -> dict[str, object]:
+    """Qualified name -> callable for every public function, class and class/static method."""
+    out: dict[str, object] = {}
+    for pkg in _strands():
+        module = importlib.import_module(pkg)
+        for name in module.__all__:
+            obj = getattr(module, name)
+            if (not callable(obj)
+                    or (inspect.isclass(obj) and issubclass(obj, BaseException | Warning))):
+                continue
+            out[f"{pkg}.{name}"] = obj
+            if inspect.isclass(obj):
+                for attr, raw in vars(obj).items():
+                    if not attr.startswith("_") and isinstance(raw, classmethod | staticmethod):
+                        out[f"{pkg}.{name}.{attr}"] = getattr(obj, attr)
+    return out
+
+
+PUBLIC = _public()
+
+#: One hostile value per kind, put into every required argument at once.
+HOSTILE = {
+    "int": 12345,
+    "none": None,
+    "missing-path": "/nonexistent/robolearn/x.txt",
+    "nan": np.full(3, np.nan),
+    "inf": np.array([1.0, np.inf]),
+    "empty": np.zeros((0,)),
+    "3d": np.ones((2, 2, 2)),
+    "object": object(),
+}
+
+
+def _required(fn) -> tuple[list[inspect.Parameter], list[inspect.Parameter]]:
+    params = inspect.signature(fn).parameters.values()
+    positional = [p for p in params if p.default is p.empty
+                  and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    keyword = [p for p in params if p.default is p.empty and p.kind == p.KEYWORD_ONLY]
+    return positional, keyword
+
+
+def _foreign(fn, args, kwargs) -> str | None:
+    """``None`` when ``fn(*args, **kwargs)`` returns or raises one of our errors naming one of
+    its arguments; else what went wrong."""
+    params = inspect.signature(fn).parameters
+    names = set(params) | (set(kwargs) if any(p.kind == p.VAR_KEYWORD for p in params.values())
+                           else set())
+    if "name" in params:  # a checker told the name to report (simulate.per_joint)
+        given = inspect.signature(fn).bind_partial(*args, **kwargs).arguments.get("name")
+        names |= {given} if isinstance(given, str) else set()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fn(*args, **kwargs)
+    except ParameterError as exc:
+        # "horizon/discount": either; "noise u": argument u of a nested config
+        if not {part.split()[-1] for part in exc.name.split("/")} <= names:
+            return f"ParameterError names {exc.name!r}, not one of {sorted(names)}: {exc}"
+    except RobolearnError:
+        pass
+    except Exception as exc:
+        return f"{type(exc).__name__}: {str(exc).splitlines()[0][:160] if str(exc) else ''}"
+    return None
+
+
+WITH_ARGUMENTS = sorted(n for n, fn in PUBLIC.items() if any(_required(fn)))
+
+
+def test_the_public_surface_is_found():
+    strands = _strands()
+    for pkg in ("gridworld", "simulate", "identification", "spinbot", "exploration",
+                "policy_search", "throw"):
+        assert f"robolearn.{pkg}" in strands
+    assert len(PUBLIC) >= 100 and len(WITH_ARGUMENTS) >= 70
+
+
+@pytest.mark.parametrize("name", WITH_ARGUMENTS)
+def test_hostile_arguments_raise_our_errors(name):
+    fn = PUBLIC[name]
+    positional, keyword = _required(fn)
+    failures = []
+    for kind, value in HOSTILE.items():
+        why = _foreign(fn, [value] * len(positional), {p.name: value for p in keyword})
+        if why:
+            failures.append(f"{kind}: {why}")
+    assert not failures, f"{name}:\n  " + "\n  ".join(failures)
+
+
+# ---------------------------------------------------------------- one argument at a time
+def _valid_calls() -> dict[str, tuple[tuple, dict]]:
+    """A valid call of each cheap public function (hypothesis corrupts one argument)."""
+    import mujoco
+
+    from robolearn.gridworld import COURSE_SLIP, course_world
+    from robolearn.mjcf import compile_spec
+    from robolearn.simulate import Noise, tracking_spec
+    from robolearn.throw import get_profile
+
+    model = compile_spec(tracking_spec("spinbot"))
+    n = model.njnt
+    q = np.full((4, n), 0.1)
+    q3 = np.tile([0.1, 0.2, 0.5], (5, 1))
+    course = get_profile("course")
+    world = course_world()
+    seg = [(np.zeros((2, 3, 6)), np.zeros((2, 3, 2)))]
+    u = np.arange(10.0).reshape(5, 2) ** 2
+    calls = {
+        "throw.forward_kinematics": ((np.zeros((3, 2)),), {}),
+        "throw.jacobian": ((np.zeros((3, 2)),), {}),
+        "throw.ee_velocity": ((np.zeros((3, 2)), np.ones((3, 2))), {}),
+        "throw.score": ((course, np.ones(2), np.zeros((2, 2))), {"diverged_flags": [False, True]}),
+        "throw.diverged": ((seg, 0.0), {}),
+        "throw.get_profile": (("physical",), {"torque_limit": 50.0}),
+        "spinbot.closed_form_torques": ((q3, q3, q3), {"m1": 0.5, "m2": 1.5, "g": 9.81}),
+        "spinbot.feature_matrix": ((q3, q3, q3), {}),
+        "identification.nmse": ((u, u + 1.0), {}),
+        "identification.relative_error": ((np.ones(3), np.full(3, 2.0)), {}),
+        "gridworld.neighbours": (((3, 4),), {}),
+        "gridworld.policy_text": ((np.zeros((2, 3), int),), {}),
+        "gridworld.transition_model": ((world,), {"stochastic": True}),
+        "gridworld.grid_q_values": ((world, np.zeros(world.n_states), 0.9, COURSE_SLIP), {}),
+        "simulate.min_jerk": ((np.linspace(0, 1, 5),), {}),
+        "simulate.per_joint": (("viscous", 1.0, 3), {"minimum": 0.0}),
+        "simulate.physics_step": ((0.002, 100.0), {}),
+        "simulate.steps_per_sample": ((model, 1.0 / model.opt.timestep), {}),
+        "simulate.default_workspace": ((model,), {}),
+        "simulate.check_workspace": ((model, np.tile([-0.1, 0.1], (n, 1))), {}),
+        "simulate.rig_controls": ((model, q, q), {}),
+        "simulate.set_gains": ((model, np.ones(n), np.ones(n)), {}),
+        "simulate.inverse_dynamics": ((model, q, q, q), {}),
+        "simulate.point_to_point_reference": (
+            (50, 100.0, np.tile([-0.1, 0.1], (n, 1)), np.random.default_rng(0)), {}),
+        "exploration.reward_to_go": ((np.ones((3, 4)),), {}),
+        "exploration.reinforce_gradient": ((np.ones((3, 4, 2)), np.ones((3, 4))), {}),
+        "exploration.gpomdp_gradient": ((np.ones((3, 4, 2)), np.ones((3, 4))), {}),
+        "exploration.step_gradient": (("gpomdp", np.ones((3, 4, 2)), np.ones((3, 4))), {}),
+        "exploration.episode_gradient": ((np.ones((3, 2)), np.zeros(2), 1.0, np.arange(3.0)), {}),
+        "exploration.curve_summary": ((np.arange(12.0).reshape(3, 4),), {}),
+        "policy_search.likelihood_ratio_gradient": ((np.ones((3, 2)), np.arange(3.0)), {}),
+        "policy_search.DiagonalGaussian": ((np.zeros(2), 1.0), {"seed": 1}),
+        "policy_search.Quadratic": ((np.zeros(2),), {"scale": 2.0}),
+        "policy_search.make_method": (("pg",), {"dim": 2, "samples": 4, "mu0": 0.0}),
+        "policy_search.PolicyGradient": ((np.zeros(2), 1.0, 4), {"alpha": 0.1}),
+        "policy_search.RewardWeightedML": ((np.zeros(2), 1.0, 4), {}),
+        "policy_search.NaturalGradient": ((np.zeros(2), 1.0, 4), {}),
+        "policy_search.RunConfig": ((), {"method": "pg", "alpha": 0.1, "baseline": "mean",
+                                         "trials": 2, "iterations": 3, "samples": 4, "mu0": 0.0,
+                                         "sigma0": 1.0, "profile": "course", "seed": 1,
+                                         "divergence_factor": 10.0}),
+        "exploration.LearnConfig": (("episode", 0.1, 1.0), {"trials": 2, "iterations": 3,
+                                                            "episodes": 4, "seed": 1,
+                                                            "profile": "course"}),
+        "simulate.SimulationConfig": ((20,), {
+            "rate": 100.0, "seed": 1, "workspace": None, "kp": 10.0, "kd": None,
+            "noise": Noise(q=0.01), "viscous": 0.0, "coulomb": 0.0, "gravity": 9.81,
+            "estimate_derivatives": False, "savgol_window": 7, "savgol_order": 3,
+            "segment_duration": (0.4, 1.2), "integrator": "model", "contact": False,
+            "constraints": "drop", "friction": "auto"}),
+        "simulate.Noise": ((0.1, 0.0, 0.0, 0.2), {}),
+    }
+    assert isinstance(model, mujoco.MjModel)
+    return {f"robolearn.{k}": v for k, v in calls.items()}
+
+
+VALID = _valid_calls()
+
+HOSTILE_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(min_value=-(2**70), max_value=2**70),
+    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=6), st.binary(max_size=3),
+    st.just(object()), st.just([]), st.just({}), st.lists(st.floats(), max_size=3),
+    npst.arrays(np.float64, npst.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4),
+                elements=st.floats(allow_nan=True, allow_infinity=True)),
+    npst.arrays(np.int64, npst.array_shapes(min_dims=1, max_dims=2, max_side=3),
+                elements=st.integers(-(2**62), 2**62)),
+)
+
+
+def test_the_valid_calls_are_valid():
+    for name, (args, kwargs) in VALID.items():
+        assert name in PUBLIC, name
+        PUBLIC[name](*args, **kwargs)  # raises nothing
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_one_corrupted_argument_raises_our_errors(data):
+    name = data.draw(st.sampled_from(sorted(VALID)), label="function")
+    args, kwargs = VALID[name]
+    slots = [("arg", i) for i in range(len(args))] + [("kw", k) for k in kwargs]
+    where, key = data.draw(st.sampled_from(slots), label="argument")
+    bad = data.draw(HOSTILE_VALUES, label="value")
+    args, kwargs = list(args), dict(kwargs)
+    if where == "arg":
+        args[key] = bad
+    else:
+        kwargs[key] = bad
+    # a small budget: a huge but valid size is refused at once instead of computed
+    with mock.patch.dict(os.environ, {MEMORY_BUDGET_ENV: "64M"}):
+        why = _foreign(PUBLIC[name], args, kwargs)
+    assert why is None, f"{name} with {where} {key} = {bad!r}: {why}"
+
+
+@pytest.mark.parametrize("name,position,param", [
+    ("robolearn.spinbot.feature_matrix", 0, "q"),
+    ("robolearn.spinbot.closed_form_torques", 2, "ddq"),
+    ("robolearn.simulate.inverse_dynamics", 1, "q"),
+    ("robolearn.simulate.point_to_point_reference", 2, "workspace"),
+    ("robolearn.policy_search.DiagonalGaussian", 0, "mu"),
+    ("robolearn.policy_search.Quadratic", 0, "center"),
+    ("robolearn.identification.relative_error", 1, "truth"),
+])
+@pytest.mark.parametrize("poison", [np.nan, np.inf, -np.inf])
+def test_non_finite_data_is_refused_naming_the_argument(name, position, param, poison):
+    args, kwargs = VALID[name]
+    args = list(args)
+    arr = np.array(args[position], dtype=float)
+    arr.flat[-1] = poison
+    args[position] = arr
+    with pytest.raises(ParameterError, match=rf"^{param}: .*finite") as info:
+        PUBLIC[name](*args, **kwargs)
+    assert info.value.name == param
+
+
+@pytest.mark.parametrize("name", [
+    "robolearn.spinbot.load_dataset", "robolearn.gridworld.GridWorld.load",
+    "robolearn.identification.load_robot", "robolearn.policy_search.load_run",
+])
+def test_a_missing_file_is_a_file_not_found_naming_it(tmp_path, name):
+    missing = tmp_path / "gone" / "x.txt"
+    with pytest.raises(FileNotFoundError) as info:
+        PUBLIC[name](missing)
+    assert isinstance(info.value, RobolearnError) and str(missing) in str(info.value)
+    assert info.value.filename == str(missing)
+    with pytest.raises(ArgumentTypeError):
+        PUBLIC[name](12345)
+
+
+@pytest.mark.parametrize("name", ["robolearn.identification.OLS", "robolearn.identification.WLS",
+                                  "robolearn.identification.PhysicalLS",
+                                  "robolearn.identification.HybridGP", "robolearn.spinbot.SheetLS"])
+def test_estimators_refuse_bad_data_and_predict_before_fit(name, course_data_path):
+    import sklearn.exceptions
+
+    from robolearn.spinbot import load_dataset
+
+    est = PUBLIC[name]()
+    ds = load_dataset(course_data_path)
+    X, U = ds.X[:60], ds.u[:60]
+    with pytest.raises(sklearn.exceptions.NotFittedError) as info:
+        est.predict(X)
+    assert isinstance(info.value, NotFittedError)
+    for bad_x, bad_u in ((None, U), ("x.txt", U), (X[:, :2], U), (X, U[:10]), (object(), U),
+                         (np.where(np.arange(X.size).reshape(X.shape) == 7, np.nan, X), U)):
+        why = _foreign(est.fit, (bad_x, bad_u), {})
+        assert why is None, f"{name}.fit: {why}"
+    if name.endswith("HybridGP"):
+        return  # fitting the GP is slow; its input checks are the rigid-body estimator's
+    est.fit(X, U)
+    for bad in (None, "x", X[:, :4], np.full_like(X, np.nan), object()):
+        why = _foreign(est.predict, (bad,), {})
+        assert why is None, f"{name}.predict: {why}"
+
+
+def test_messages_name_the_argument_and_the_type():
+    from robolearn.throw import build_model, forward_kinematics
+
+    with pytest.raises(ArgumentTypeError, match=r"^profile: must be a ThrowProfile, got int$"):
+        build_model(3)
+    with pytest.raises(ParameterError, match=re.escape("q: must have shape (..., 2), got (4, 3)")):
+        forward_kinematics(np.zeros((4, 3)))
+    from robolearn.policy_search import PolicyGradient
+
+    with pytest.raises(ParameterError, match=r"^sigma0: "):
+        PolicyGradient(np.zeros(2), np.ones((2, 2, 2)))
+    with pytest.raises(MissingFileError):
+        PUBLIC["robolearn.spinbot.load_dataset"]("/nonexistent/robolearn/d.txt")
