@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import threading
 import time
 from collections.abc import Callable
+from multiprocessing.context import SpawnContext, SpawnProcess
 from typing import Any
 
 from robolearn.errors import ParameterError, SimulationError
@@ -92,11 +94,37 @@ def _worker_init(parent: int) -> None:
     Ctrl-C reaches every process of the terminal's group: a worker ignores it (no
     worker traceback), and the parent, which owns the run folder, stops the pool.
     """
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
                      name="robolearn-parent-watch").start()
+
+
+class _QuietProcess(SpawnProcess):
+    """A spawned worker that starts with SIGINT ignored.
+
+    The pool starts a worker when a task needs one, so a Ctrl-C could reach a worker still
+    importing, before :func:`_worker_init` runs, and it printed a traceback. A process
+    started while its parent ignores SIGINT starts ignoring it (Python keeps an inherited
+    ``SIG_IGN``), so the parent ignores it only while it starts one.
+    """
+
+    def start(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return super().start()  # signal dispositions are the main thread's to change
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            return super().start()
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
+class _QuietSpawnContext(SpawnContext):
+    Process = _QuietProcess
+
+
+def _quiet_spawn_context() -> _QuietSpawnContext:
+    """The ``spawn`` context whose workers start with SIGINT ignored (:class:`_QuietProcess`)."""
+    return _QuietSpawnContext()
 
 
 def _mute_distributed() -> list[tuple[Any, int]]:
@@ -161,10 +189,9 @@ class Executor:
             self.slots = max(1, sum(self.client.nthreads().values()))
         elif workers > 1:
             from concurrent.futures import ProcessPoolExecutor
-            from multiprocessing import get_context
 
             self.kind = "pool"
-            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=_quiet_spawn_context(),
                                             initializer=_worker_init, initargs=(os.getpid(),))
             self.slots = workers
 
