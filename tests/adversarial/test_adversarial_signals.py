@@ -60,7 +60,7 @@ def test_interrupted_pool_run_is_one_line(tmp_path, sig):
         # liveness bounds only, generous for a loaded machine: start-up (imports, the pool,
         # the first iteration) can take long there; the assertions below are unchanged
         deadline = time.monotonic() + 300
-        while len(_workers(kids)) < 2 or not (out / "manifest.json").is_file():
+        while len(_workers(kids)) < 2 or not (out / "log" / "iter_0001.json").exists():
             assert proc.poll() is None, proc.communicate()[1]
             assert time.monotonic() < deadline, "the run did not start its workers"
             kids = _python_children(proc.pid)
