@@ -93,6 +93,32 @@ def merge(previous: dict | None, rows: list[dict], timings: dict,
     return merged, {**previous.get("wall_seconds", {}), **timings}
 
 
+def reruns(previous: dict, updated: list[str], date: str, machine: dict) -> list[dict]:
+    """The partial re-runs a merged table records, each with its date and machine.
+
+    A re-run module (``bench_x``) or part (``bench_x:part``) leaves the older entries that
+    named it (a whole module also covers its parts), so every row is credited to the run
+    that produced it; entries left with nothing are dropped.
+    """
+    def covered(name: str) -> bool:
+        return any(name == u or name.startswith(u + ":") for u in updated)
+
+    old = previous.get("reruns")
+    if old is None and previous.get("updated"):  # the single re-run an older table records
+        old = [{"modules": previous["updated"], "date": previous.get("updated_date", "?"),
+                "machine": previous.get("updated_machine", {})}]
+    kept = []
+    for entry in old or []:
+        left = [m for m in entry.get("modules", []) if not covered(m)]
+        if left:
+            kept.append(entry | {"modules": left})
+    last = kept[-1] if kept else None
+    if last is not None and last.get("date") == date and last.get("machine") == machine:
+        last["modules"] = sorted(set(last["modules"]) | set(updated))
+        return kept
+    return [*kept, {"modules": sorted(updated), "date": date, "machine": machine}]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke run")
@@ -156,8 +182,8 @@ def main(argv: list[str] | None = None) -> int:
         # the table's machine stays that of the rows kept; the re-run's is recorded beside it
         result |= {"rows": merged, "wall_seconds": all_timings,
                    "machine": previous.get("machine", result["machine"]),
-                   "updated": sorted(updated), "date": previous.get("date", result["date"]),
-                   "updated_date": result["date"], "updated_machine": result["machine"]}
+                   "date": previous.get("date", result["date"]),
+                   "reruns": reruns(previous, updated, result["date"], result["machine"])}
     result["table"] = format_table(result["rows"])
     write_json(args.out, result)
     how = f"merged {', '.join(sorted(updated))} into" if previous is not None else "wrote"

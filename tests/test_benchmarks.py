@@ -54,7 +54,8 @@ def test_only_keeps_the_other_rows_of_the_file(tmp_path):
     saved = json.loads(out.read_text())
     assert saved["rows"][0] == other and len(saved["rows"]) > 1
     assert {r["module"] for r in saved["rows"][1:]} == {"bench_identification"}
-    assert saved["updated"] == ["bench_identification"] and saved["date"] == "2020-01-01"
+    assert [e["modules"] for e in saved["reruns"]] == [["bench_identification"]]
+    assert saved["date"] == "2020-01-01"
     assert "kept" in saved["table"]
     # a quick partial run never lands in a full table
     out.write_text(json.dumps({"quick": False, "rows": [other], "wall_seconds": {}}))
@@ -67,3 +68,26 @@ def test_unknown_benchmark_is_refused(capsys):
     with pytest.raises(SystemExit):
         main(["--only", "nope"])
     assert "unknown benchmark 'nope'" in capsys.readouterr().err
+
+
+def test_reruns_credit_each_row_to_the_run_that_made_it():
+    from benchmarks.__main__ import reruns
+
+    a, b = {"cpu": "A"}, {"cpu": "B"}
+    first = reruns({}, ["bench_identification:excitation"], "d1", a)
+    assert first == [{"modules": ["bench_identification:excitation"], "date": "d1", "machine": a}]
+    # another module on another machine: both runs recorded
+    two = reruns({"reruns": first}, ["bench_throw"], "d2", b)
+    assert [(e["modules"], e["date"]) for e in two] == [
+        (["bench_identification:excitation"], "d1"), (["bench_throw"], "d2")]
+    # the same day and machine: one entry
+    assert reruns({"reruns": two}, ["bench_gridworld"], "d2", b)[-1]["modules"] == [
+        "bench_gridworld", "bench_throw"]
+    # the whole module re-run covers its part's older entry, which is dropped
+    assert reruns({"reruns": two}, ["bench_identification"], "d3", a) == [
+        {"modules": ["bench_throw"], "date": "d2", "machine": b},
+        {"modules": ["bench_identification"], "date": "d3", "machine": a}]
+    # an older table's single re-run is read too
+    legacy = {"updated": ["bench_throw"], "updated_date": "d0", "updated_machine": a}
+    assert reruns(legacy, ["bench_spinbot"], "d4", b)[0] == {
+        "modules": ["bench_throw"], "date": "d0", "machine": a}

@@ -164,10 +164,16 @@ def render_benchmarks(results: dict) -> str:
 
     machine = described(results.get("machine", {}))
     wall = results.get("wall_seconds") or {}
-    rerun = ""
-    if results.get("updated") and results.get("updated_machine"):
-        rerun = (f" Re-run {results.get('updated_date', '?')} ({', '.join(results['updated'])}) "
-                 f"on {described(results['updated_machine'])}.")
+    reruns = results.get("reruns", [])
+
+    def took(modules) -> str:  # the wall time of the whole modules among them (parts have none)
+        t = [wall[m] for m in modules if m in wall]
+        return f"; {sum(t):.0f} s" if t else ""
+
+    rerun = "".join(f" Re-run {e.get('date', '?')} ({', '.join(e['modules'])}) on "
+                    f"{described(e.get('machine', {}))}{took(e['modules'])}." for e in reruns)
+    later = {m for e in reruns for m in e["modules"]}
+    first = [m for m in wall if m not in later]
     lines = [
         GENERATED.format(source="benchmarks/results.json"),
         "",
@@ -182,7 +188,8 @@ def render_benchmarks(results: dict) -> str:
         f"Recorded {results.get('date', '?')}"
         + (" (quick sizes)" if results.get("quick") else "")
         + f" on {machine}"
-        + (f"; {sum(wall.values()):.0f} s in all." if wall else ".") + rerun,
+        + (took(first) + "." if reruns else f"; {sum(wall.values()):.0f} s in all." if wall
+           else ".") + rerun,
         "",
     ]
     groups: dict[str, list[dict]] = {}
