@@ -144,16 +144,17 @@ class PolicyGradient(SearchMethod):
         leave_one_out: bool = _PG.leave_one_out,
         seed: int | np.random.Generator = 0,
     ) -> None:
-        self.config = PGConfig(alpha=alpha, baseline=baseline, learn_sigma=bool(learn_sigma),
+        self.config = PGConfig(alpha=alpha, baseline=baseline,
+                               learn_sigma=validate.flag("learn_sigma", learn_sigma),
                                sigma_min=sigma_min, alpha_sigma=alpha_sigma,
-                               leave_one_out=bool(leave_one_out))
+                               leave_one_out=validate.flag("leave_one_out", leave_one_out))
         super().__init__(mu0, sigma0, _samples(samples, baseline), seed)
         self.alpha = validate.finite("alpha", alpha)
         self.baseline = baseline
-        self.learn_sigma = bool(learn_sigma)
+        self.learn_sigma = self.config.learn_sigma
         self.sigma_min = validate.finite("sigma_min", sigma_min)
         self.alpha_sigma = validate.finite("alpha_sigma", alpha_sigma)
-        self.leave_one_out = bool(leave_one_out)
+        self.leave_one_out = self.config.leave_one_out
 
     def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
         d = self.dist
@@ -214,11 +215,12 @@ class NaturalGradient(SearchMethod):
         seed: int | np.random.Generator = 0,
     ) -> None:
         self.config = NaturalConfig(epsilon=epsilon, baseline=baseline,
-                                    learn_sigma=bool(learn_sigma), sigma_min=sigma_min)
+                                    learn_sigma=validate.flag("learn_sigma", learn_sigma),
+                                    sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, baseline), seed)
         self.epsilon = validate.finite("epsilon", epsilon)
         self.baseline = baseline
-        self.learn_sigma = bool(learn_sigma)
+        self.learn_sigma = self.config.learn_sigma
         self.sigma_min = validate.finite("sigma_min", sigma_min)
 
     def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
@@ -282,11 +284,12 @@ class RewardWeightedML(SearchMethod):
         sigma_min: float = _EM.sigma_min,
         seed: int | np.random.Generator = 0,
     ) -> None:
-        self.config = EMConfig(temperature=temperature, learn_sigma=bool(learn_sigma),
+        self.config = EMConfig(temperature=temperature,
+                               learn_sigma=validate.flag("learn_sigma", learn_sigma),
                                sigma_min=sigma_min)
         super().__init__(mu0, sigma0, _samples(samples, "none", minimum=2), seed)
         self.temperature = validate.finite("temperature", temperature)
-        self.learn_sigma = bool(learn_sigma)
+        self.learn_sigma = self.config.learn_sigma
         self.sigma_min = validate.finite("sigma_min", sigma_min)
 
     def weights(self, returns: np.ndarray) -> np.ndarray:

@@ -372,3 +372,18 @@ def test_cli_run_json_resume_and_plot(tmp_path, capsys):
     assert main(["search", "plot", str(out), "--out", str(fig), "--symlog"]) == 0
     assert fig.stat().st_size > 10_000 and fig.with_suffix(".pdf").is_file()
     assert main(["search", "plot", str(tmp_path / "nope"), "--out", str(fig)]) == 2
+
+
+@pytest.mark.parametrize(("cls", "flag"), [
+    ("PolicyGradient", "learn_sigma"), ("PolicyGradient", "leave_one_out"),
+    ("NaturalGradient", "learn_sigma"), ("RewardWeightedML", "learn_sigma"),
+])
+@pytest.mark.parametrize("value", [object(), "no", 1, None, np.array([True, False])])
+def test_switches_are_booleans_not_truthy_values(cls, flag, value):
+    """``learn_sigma="no"`` would learn sigma if it went through bool(): refused instead."""
+    import robolearn.policy_search.optimizers as opt
+
+    with pytest.raises(ParameterError, match=flag):
+        getattr(opt, cls)(np.zeros(3), 1.0, **{flag: value})
+    method = getattr(opt, cls)(np.zeros(3), 1.0, **{flag: np.bool_(True)})
+    assert getattr(method, flag) is True
