@@ -205,17 +205,43 @@ class TorqueDataset:
                   "joint_names": self.joint_names, "units": self.units,
                   "metadata": dict(self.metadata), "source": self.source,
                   "constraint_force": self.constraint_force}
-        unknown = set(changes) - set(fields)
+        unknown = sorted(set(changes) - set(fields))
         if unknown:
-            raise TypeError(f"unknown TorqueDataset fields {sorted(unknown)}")
+            raise ArgumentTypeError(unknown[0], f"is not a TorqueDataset field (unknown: {unknown})")
         fields.update(changes)
         return TorqueDataset(**fields)
 
     def subset(self, index) -> TorqueDataset:
         """Samples selected by a slice, mask or index array."""
+        self._check_index(index)
         fc = None if self.constraint_force is None else self.constraint_force[index]
         return self.replace(q=self.q[index], dq=self.dq[index], ddq=self.ddq[index],
                             u=self.u[index], constraint_force=fc)
+
+    def _check_index(self, index) -> None:
+        """:class:`ParameterError` naming ``index`` unless it is a slice, a mask of
+        :attr:`n_samples` booleans or a 1-D array of sample indices in range."""
+        if isinstance(index, slice):
+            return
+        n = self.n_samples
+        if index is None or isinstance(index, (str, bytes, bool, np.bool_)):
+            raise ArgumentTypeError("index", f"must be a slice, a mask or an index array, "
+                                    f"got {type(index).__name__}")
+        try:
+            idx = np.asarray(index)
+        except (TypeError, ValueError):
+            raise ArgumentTypeError("index", "must be a slice, a mask or an index array, got "
+                                    f"{type(index).__name__}") from None
+        if idx.ndim != 1:
+            raise ParameterError("index", f"must be one-dimensional, got shape {idx.shape}")
+        if idx.dtype == bool:
+            if idx.shape != (n,):
+                raise ParameterError("index", f"a mask needs {n} values, got {idx.size}")
+        elif not np.issubdtype(idx.dtype, np.integer):
+            raise ParameterError("index", f"must hold integers or booleans, got {idx.dtype}")
+        elif idx.size and not (-n <= idx.min() and idx.max() < n):
+            raise ParameterError("index", f"sample indices must lie in [-{n}, {n}), got "
+                                 f"{idx.min()} .. {idx.max()}")
 
     def split(self, fraction: float = TRAIN_FRACTION) -> tuple[TorqueDataset, TorqueDataset]:
         """The first ``fraction`` of the samples and the rest: ``(train, test)``.

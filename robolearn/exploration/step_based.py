@@ -180,14 +180,14 @@ class StepBasedThrow(EngineUser):
     # ------------------------------------------------------------- validation
     def _check(self, thetas, noise) -> tuple[np.ndarray, np.ndarray]:
         p = self.n_params
-        th = np.asarray(thetas, dtype=float)
+        th = validate.array("thetas", thetas, finite=False)
         if th.ndim == 1:
             th = th[None]
         if th.ndim != 2 or th.shape[1] != p or th.shape[0] == 0:
             raise ParameterError("thetas", f"expected shape (B, {p}) or ({p},), got {th.shape}")
         if not np.all(np.isfinite(th)):
             raise ParameterError("thetas", "contains NaN or inf")
-        eps = np.asarray(noise, dtype=float)
+        eps = validate.array("noise", noise, finite=False)
         want = (th.shape[0], self.n_steps, 2)
         if eps.shape != want:
             if th.shape[0] == 1 and eps.ndim == 3 and eps.shape[1:] == want[1:]:
@@ -274,18 +274,23 @@ class StepBasedThrow(EngineUser):
             Number of episodes when ``thetas`` is a single row.
         """
         sigma = _sigma(sigma, allow_zero=True)
-        th = np.asarray(thetas, dtype=float)
+        th = validate.array("thetas", thetas, ndim=(1, 2), finite=False)
         if th.ndim == 1:
             n = 1 if n is None else validate.positive_int("n", n)
             th = np.broadcast_to(th, (n, th.shape[0]))
-        rng = np.random.default_rng(rng)
+        elif n is not None:
+            raise ParameterError("n", "only with a single row of thetas")
+        validate.check_memory("n" if n is not None else "thetas",
+                              th.shape[0] * self.n_steps * 2 * 8, "the noise of the episodes")
+        rng = np.random.default_rng(
+            rng if isinstance(rng, np.random.Generator) else validate.seed("rng", rng))
         eps = sigma * rng.standard_normal((th.shape[0], self.n_steps, 2))
         return self.simulate(th, eps, record=record)
 
     def scores(self, noise: np.ndarray, sigma: float) -> np.ndarray:
         """Per-step scores ``d log pi(u_t | s_t) / d theta = M_t^T eps_t / sigma^2``, ``(B, T, P)``."""
         sigma = _sigma(sigma)
-        eps = np.asarray(noise, float)
+        eps = validate.array("noise", noise, finite=False)
         if eps.ndim != 3 or eps.shape[1:] != (self.n_steps, 2):
             raise ParameterError("noise", f"expected shape (B, {self.n_steps}, 2), got {eps.shape}")
         return np.einsum("tjp,btj->btp", self.jacobian, eps) / sigma**2

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.gridworld.structured import solve_discounted
 from robolearn.gridworld.world import (
@@ -58,7 +59,7 @@ class GridSolution:
         n, m = self.world.shape
         res = self.result
         if isinstance(res, FiniteHorizonResult):
-            k = res.horizon if steps_left is None else int(steps_left)
+            k = res.horizon if steps_left is None else validate.integer("steps_left", steps_left)
             if not 1 <= k <= res.horizon:
                 raise ParameterError("steps_left", f"must lie in [1, {res.horizon}], got {k}")
             return (
@@ -67,6 +68,7 @@ class GridSolution:
                 res.optimal[k].reshape(n, m, -1),
             )
         if steps_left is not None:
+            validate.integer("steps_left", steps_left)
             raise ParameterError("steps_left", "only meaningful for a finite horizon")
         return res.values.reshape(n, m), res.policy.reshape(n, m), res.optimal.reshape(n, m, -1)
 

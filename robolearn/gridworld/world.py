@@ -106,17 +106,22 @@ class GridWorld:
 
     def state(self, row: int, col: int) -> int:
         """Flat state id of ``(row, col)``; :class:`ParameterError` when off the grid."""
-        self.check_cell(row, col)
-        return int(row) * self.shape[1] + int(col)
+        row, col = validate.integer("row", row), validate.integer("col", col)
+        self.check_cell(row, col, "row/col")
+        return row * self.shape[1] + col
 
     def cell(self, state: int) -> tuple[int, int]:
         """``(row, col)`` of a flat state id."""
+        state = validate.integer("state", state)
         if not 0 <= state < self.n_states:
             raise ParameterError("state", f"must lie in [0, {self.n_states}), got {state}")
         r, c = divmod(int(state), self.shape[1])
         return (r, c)
 
     def check_cell(self, row: int, col: int, name: str = "state") -> None:
+        """:class:`ParameterError` naming ``name`` unless ``(row, col)`` is a cell of the grid."""
+        validate.instance("name", name, str)
+        row, col = validate.integer(name, row), validate.integer(name, col)
         n, m = self.shape
         if not (0 <= row < n and 0 <= col < m):
             raise ParameterError(
@@ -231,8 +236,10 @@ class GridWorld:
 
     def tile(self, rows: int, cols: int) -> GridWorld:
         """Repeat the world periodically and crop it to ``rows x cols`` (benchmark worlds)."""
-        if rows < 1 or cols < 1:
-            raise ParameterError("shape", f"must be positive, got {rows} x {cols}")
+        rows, cols = validate.positive_int("rows", rows), validate.positive_int("cols", cols)
+        validate.check_memory("rows/cols", rows * cols * (self.symbols.itemsize
+                                                        + self.rewards.itemsize),
+                              f"a {rows} x {cols} world")
         n, m = self.shape
         reps = (-(-rows // n), -(-cols // m))
         return GridWorld(

@@ -12,6 +12,7 @@ import numpy as np
 import sklearn.exceptions
 from sklearn.base import BaseEstimator, RegressorMixin
 
+from robolearn import validate
 from robolearn.errors import NotFittedError, ParameterError
 from robolearn.identification.metrics import nmse
 
@@ -113,5 +114,5 @@ class EstimatorBase(RegressorMixin, BaseEstimator):
         """Mean over joints of ``1 - nMSE`` (the coefficient of determination R^2)."""
         if sample_weight is not None:
             raise ParameterError("sample_weight", "is not supported (the fit weighs every sample alike)")
-        U = np.asarray(U, dtype=float)
+        U = validate.array("U", U, finite=False)
         return float(np.mean(1.0 - nmse(U, self.predict(X))))

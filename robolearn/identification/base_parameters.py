@@ -27,6 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from robolearn import validate
+from robolearn.errors import ParameterError
 from robolearn.identification.regressor import TorqueRegressor, random_states
 
 
@@ -67,11 +68,16 @@ class BaseParameters:
         return len(self.standard_names)
 
     def project(self, pi: np.ndarray) -> np.ndarray:
-        """Base parameters ``K pi`` of a standard parameter vector."""
-        return self.projection @ np.asarray(pi, dtype=float)
+        """Base parameters ``K pi`` of a standard parameter vector (or of its columns)."""
+        pi = validate.array("pi", pi, ndim=(1, 2), finite=False)
+        if pi.shape[0] != self.n_standard:
+            raise ParameterError("pi", f"must have {self.n_standard} rows (one per standard "
+                                 f"parameter), got shape {pi.shape}")
+        return self.projection @ pi
 
     def columns(self, Y: np.ndarray) -> np.ndarray:
         """The base regressor: the independent columns of a full regressor (last axis)."""
+        Y = validate.array("Y", Y, shape=(..., self.n_standard), finite=False)
         return Y[..., self.independent]
 
 

@@ -99,7 +99,7 @@ def check_states(n: int, q, dq, ddq, *, what: str = "samples") -> tuple[np.ndarr
     """Validate and return (q, dq, ddq) as float arrays of shape (N, n)."""
     out = []
     for label, arr in (("q", q), ("dq", dq), ("ddq", ddq)):
-        a = np.asarray(arr, dtype=float)
+        a = validate.array(label, arr, finite=False)
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or a.shape[1] != n:

@@ -26,7 +26,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from robolearn.errors import ArgumentTypeError, ModelError
+from robolearn import validate
+from robolearn.errors import ArgumentTypeError, ModelError, ParameterError
 from robolearn.mjcf import compile_spec, load_spec, spec_notes, strip_free_bodies
 
 #: Pinocchio's order of the 10 inertial parameters of one body (``Inertia.toDynamicParameters``);
@@ -96,6 +97,7 @@ class RigidBodyModel:
 
     def joint_limits(self, unlimited: float = np.pi) -> np.ndarray:
         """Array (n, 2) of joint ranges; ``[-unlimited, unlimited]`` where MuJoCo has none."""
+        unlimited = validate.positive("unlimited", unlimited)
         lim = np.tile([-unlimited, unlimited], (self.n_joints, 1))
         m = self.mj_model
         for j in range(self.n_joints):
@@ -105,7 +107,13 @@ class RigidBodyModel:
 
     def mj_inverse(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """MuJoCo's inverse dynamics ``qfrc_inverse`` for each sample, shape (N, n)."""
-        q, dq, ddq = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, dq, ddq))
+        n = self.n_joints
+        q, dq, ddq = (np.atleast_2d(validate.array(label, a, ndim=(1, 2)))
+                      for label, a in (("q", q), ("dq", dq), ("ddq", ddq)))
+        for label, a in (("q", q), ("dq", dq), ("ddq", ddq)):
+            if a.shape != (q.shape[0], n):
+                raise ParameterError(label, f"must have shape ({q.shape[0]}, {n}) like q, "
+                                     f"got {a.shape}")
         data = mujoco.MjData(self.mj_model)
         out = np.empty_like(q)
         for i in range(q.shape[0]):

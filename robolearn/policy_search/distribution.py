@@ -26,7 +26,7 @@ _LOG_2PI = float(np.log(2.0 * np.pi))
 
 
 def _check_param(param: str) -> None:
-    if param not in PARAMETERISATIONS:
+    if not isinstance(param, str) or param not in PARAMETERISATIONS:
         raise ParameterError(
             "param", f"unknown parameterisation {param!r}; choose one of {PARAMETERISATIONS}"
         )
@@ -143,21 +143,30 @@ class DiagonalGaussian:
 
     def sample(self, n: int) -> np.ndarray:
         """Draw ``n`` parameter vectors, shape ``(n, D)``."""
-        if int(n) < 1:
-            raise ParameterError("n", f"must be >= 1, got {n}")
-        eps = self.rng.standard_normal((int(n), self.dim))
+        n = validate.positive_int("n", n)
+        validate.check_memory("n", 2 * n * self.dim * 8, f"{n} samples")
+        eps = self.rng.standard_normal((n, self.dim))
         return self.mu + self.sigma * eps
 
+    def _thetas(self, thetas) -> np.ndarray:
+        """``thetas`` checked: finite, shape ``(D,)`` or ``(N, D)``."""
+        arr = validate.array("thetas", thetas, ndim=(1, 2))
+        if arr.shape[-1] != self.dim:
+            raise ParameterError("thetas", f"must have shape (N, {self.dim}) or ({self.dim},), "
+                                 f"got {arr.shape}")
+        return arr
+
     def log_likelihood(self, thetas: np.ndarray) -> np.ndarray:
-        return log_likelihood(thetas, self.mu, self.sigma)
+        return log_likelihood(self._thetas(thetas), self.mu, self.sigma)
 
     def grad_log_mu(self, thetas: np.ndarray) -> np.ndarray:
-        return grad_log_mu(thetas, self.mu, self.sigma)
+        return grad_log_mu(self._thetas(thetas), self.mu, self.sigma)
 
     def grad_log_spread(
         self, thetas: np.ndarray, param: Parameterisation = "log_std"
     ) -> np.ndarray:
-        return grad_log_spread(thetas, self.mu, self.sigma, param)
+        _check_param(param)
+        return grad_log_spread(self._thetas(thetas), self.mu, self.sigma, param)
 
     def fisher(self, param: Parameterisation = "log_std") -> np.ndarray:
         return fisher_diagonal(self.sigma, param)

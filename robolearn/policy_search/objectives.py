@@ -81,8 +81,15 @@ class Quadratic:
             "diverge_radius": self.diverge_radius,
         }
 
+    def _check(self, name: str, value, *, finite: bool = True) -> np.ndarray:
+        """``value`` as an array of shape ``(D,)`` (``(N, D)`` too for ``thetas``)."""
+        arr = validate.array(name, value, ndim=(1, 2) if name == "thetas" else 1, finite=finite)
+        if arr.shape[-1] != self.dim:
+            raise ParameterError(name, f"must have {self.dim} columns, got shape {arr.shape}")
+        return arr
+
     def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        thetas = np.atleast_2d(np.asarray(thetas, float))
+        thetas = np.atleast_2d(self._check("thetas", thetas, finite=False))
         with np.errstate(over="ignore", invalid="ignore"):
             r = self.offset - np.sum(self.scale * (thetas - self.center) ** 2, axis=1)
         bad = ~np.isfinite(r)
@@ -93,13 +100,22 @@ class Quadratic:
     def __call__(self, thetas: np.ndarray) -> np.ndarray:
         return self.evaluate(thetas)[0]
 
+    def _sigma(self, sigma) -> np.ndarray:
+        """A spread: one number or one per dimension."""
+        arr = validate.array("sigma", sigma)
+        if arr.size != 1 and arr.shape != (self.dim,):
+            raise ParameterError("sigma", f"needs one value or {self.dim}, got shape {arr.shape}")
+        return arr
+
     def expected_return(self, mu: np.ndarray, sigma: np.ndarray) -> float:
+        mu, sigma = self._check("mu", mu), self._sigma(sigma)
         return float(
             self.offset - np.sum(self.scale * (mu - self.center) ** 2) - np.sum(self.scale * sigma**2)
         )
 
     def true_gradient(self, mu: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(dJ/dmu, dJ/dsigma) in closed form."""
+        mu, sigma = self._check("mu", mu), self._sigma(sigma)
         return -2.0 * self.scale * (mu - self.center), -2.0 * self.scale * sigma
 
 

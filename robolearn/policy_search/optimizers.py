@@ -24,6 +24,7 @@ were told: the experiment runner resumes a run by replaying the logged iteration
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -91,8 +92,8 @@ class SearchMethod:
 
     def tell(self, thetas: np.ndarray, returns: np.ndarray) -> None:
         """Update the distribution from the evaluated episodes."""
-        thetas = np.asarray(thetas, float)
-        returns = np.asarray(returns, float).reshape(-1)
+        thetas = validate.array("thetas", thetas, finite=False)
+        returns = validate.array("returns", returns, finite=False).reshape(-1)
         if thetas.shape != (self.samples, self.dist.dim) or returns.shape != (self.samples,):
             raise ParameterError(
                 "returns", f"expected {self.samples} returns for thetas of shape "
@@ -294,7 +295,7 @@ class RewardWeightedML(SearchMethod):
 
     def weights(self, returns: np.ndarray) -> np.ndarray:
         """Normalised exponential weights of the returns (sum 1)."""
-        r = np.asarray(returns, float)
+        r = validate.array("returns", returns, min_size=1, finite=False)
         ok = np.isfinite(r)
         if not ok.any():
             return np.full(r.shape, 1.0 / r.size)
@@ -421,6 +422,9 @@ class CMAES(SearchMethod):
 
     def optimize(self, objective, iterations: int | None = None) -> CMAES:
         """Ask/tell on ``objective(thetas) -> returns`` until :meth:`stop` (or ``iterations``)."""
+        validate.instance("objective", objective, Callable, "callable")
+        if iterations is not None:
+            validate.integer("iterations", iterations, minimum=0)
         n = 0
         while not self.stop() and (iterations is None or n < iterations):
             th = self.ask()

@@ -28,8 +28,11 @@ class Noise:
 
     def apply(self, q, dq, ddq, u, rng: np.random.Generator):
         """The four channels with this noise added (unchanged, and no draws, when zero)."""
+        channels = [validate.array(name, x, finite=False)
+                    for name, x in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u))]
+        validate.instance("rng", rng, np.random.Generator, "numpy Generator")
         if not self.any:
             return q, dq, ddq, u
         return tuple(x + std * rng.standard_normal(x.shape)
-                     for x, std in ((q, self.q), (dq, self.dq), (ddq, self.ddq), (u, self.u)))
+                     for x, std in zip(channels, (self.q, self.dq, self.ddq, self.u), strict=True))
 

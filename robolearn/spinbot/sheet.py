@@ -165,6 +165,7 @@ class SheetLS(EstimatorBase):
         intervals), and for a parameter whose standard error is not finite;
         :attr:`ci_unavailable_` says why.
         """
+        z = validate.positive("z", z)
         se = self.physical_std_errors_
         if self.rank_ < 3:
             return dict.fromkeys(self.physical_)

@@ -34,6 +34,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from robolearn import validate
+from robolearn.errors import ParameterError
 from robolearn.mjwarn import captured_warnings
 from robolearn.throw.model import ThrowLayout, build_model, initial_state
 from robolearn.throw.packed import PackedModel, PackedPhysical
@@ -46,6 +47,9 @@ from robolearn.throw.strategy import strategy_of
 CHUNK_DIV = 4
 # Batches up to this size are one packed row (one packed model of that many throws).
 _ONE_ROW = 8
+#: Most throws in one packed model: the strategies pack at most 128 (course) or 64
+#: (physical); a packed model of ~10^4 throws does not fit MuJoCo's arena.
+MAX_COPIES = 1024
 
 
 #: Most rollout threads one engine may start (0: run serially in the calling thread).
@@ -124,6 +128,10 @@ class RolloutEngine:
         """The packed model with ``copies`` throws (cached); course ``ball=False``: arms only;
         physical: the ``part`` (``"held"``, ``"arm"``, ``"ball"``, see
         :class:`~robolearn.throw.packed.PackedPhysical`)."""
+        copies = validate.positive_int("copies", copies, maximum=MAX_COPIES)
+        ball = validate.flag("ball", ball)
+        if not isinstance(part, str) or part not in PackedPhysical.PARTS:
+            raise ParameterError("part", f"must be one of {PackedPhysical.PARTS}, got {part!r}")
         key = (copies, ball, part)
         pack = self._packs.get(key)
         if pack is None:
@@ -138,6 +146,7 @@ class RolloutEngine:
 
         The results do not depend on it (packing is exact, tested bitwise).
         """
+        batch = validate.positive_int("batch", batch)
         if batch <= _ONE_ROW:
             return batch
         s = self.strategy
@@ -148,6 +157,7 @@ class RolloutEngine:
 
     def serial(self, batch: int) -> bool:
         """Whether a batch runs on the calling thread."""
+        batch = validate.integer("batch", batch, minimum=0)
         return batch < self.strategy.serial_below or self.nthread <= 1
 
     def _runner(self, batch: int, model: mujoco.MjModel):
@@ -174,6 +184,12 @@ class RolloutEngine:
 
     def buf(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
         """A reusable buffer (fresh arrays cost page faults on every call)."""
+        validate.instance("key", key, str)
+        validate.instance("shape", shape, tuple)
+        size = 1
+        for d in shape:
+            size *= validate.integer("shape", d, minimum=0)
+        validate.check_memory("shape", 8 * size, f"a buffer of shape {shape}")
         arr = self._bufs.get(key)
         if arr is None or arr.shape != shape:
             if len(self._bufs) > 32:
@@ -181,12 +197,23 @@ class RolloutEngine:
             arr = self._bufs[key] = np.empty(shape)
         return arr
 
+    def _references(self, q_des, qd_des) -> tuple[np.ndarray, np.ndarray]:
+        """Checked references: arrays of one shape (B, >= n_control_steps, 2)."""
+        n = self.profile.n_control_steps
+        q_des = validate.array("q_des", q_des, shape=(None, None, 2), finite=False)
+        qd_des = validate.array("qd_des", qd_des, shape=q_des.shape, finite=False)
+        if q_des.shape[1] < n:
+            raise ParameterError("q_des", f"needs at least {n} control steps, got shape "
+                                 f"{q_des.shape}")
+        return q_des, qd_des
+
     # ------------------------------------------------------------------- controls
     def controls(self, q_des: np.ndarray, qd_des: np.ndarray) -> np.ndarray:
         """Open-loop controls (B, n_phys, ncontrol) from references (B, n_control_steps, 2).
 
         Desired angle and desired velocity per control step, held over its physics steps.
         """
+        q_des, qd_des = self._references(q_des, qd_des)
         p = self.profile
         batch, n, k = q_des.shape[0], p.n_control_steps, p.n_substeps
         ctrl = np.empty((batch, n, k, self.layout.ncontrol))
@@ -204,6 +231,9 @@ class RolloutEngine:
         warnings are collected, not printed: divergence is flagged by
         :func:`robolearn.throw.scoring.diverged`.
         """
+        q_des, qd_des = self._references(q_des, qd_des)
+        if copies is not None:
+            copies = validate.positive_int("copies", copies, maximum=MAX_COPIES)
         n = self.profile.n_control_steps
         q_des, qd_des = q_des[:, :n], qd_des[:, :n]
         with captured_warnings():
@@ -211,11 +241,21 @@ class RolloutEngine:
 
     def chunk_size(self, rows: int) -> int:
         """Rollouts per chunk handed to a pool thread for ``rows`` rollouts."""
+        rows = validate.integer("rows", rows, minimum=0)
         return max(1, -(-rows // max(CHUNK_DIV * self.nthread, 1)))
 
     def roll(self, model, batch: int, x0, u, states, sens, spec: int) -> None:
         """``mujoco.rollout`` of ``x0`` (rows, nstate) under ``u`` (rows, n, ncontrol) into
         ``states`` / ``sens`` on the runner for a batch of ``batch`` throws."""
+        validate.instance("model", model, mujoco.MjModel)
+        validate.positive_int("batch", batch)
+        validate.integer("spec", spec, minimum=0)
+        for name, arr, ndim in (("x0", x0, 2), ("u", u, 3), ("states", states, 3),
+                                ("sens", sens, 3)):
+            validate.instance(name, arr, np.ndarray, "numpy array")
+            if arr.ndim != ndim or arr.shape[0] != x0.shape[0]:
+                raise ParameterError(name, f"must have {ndim} dimensions and one row per row "
+                                     f"of x0, got shape {arr.shape}")
         rows = x0.shape[0]
         runner, datas = self._runner(batch, model)
         chunk = self.chunk_size(rows)
@@ -227,6 +267,10 @@ class RolloutEngine:
 
     def redo(self, sim: Simulation, q_des, qd_des, bad, copies) -> Simulation:
         """Run the packed rows holding a diverged throw again, one throw per model."""
+        validate.instance("sim", sim, Simulation)
+        q_des, qd_des = self._references(q_des, qd_des)
+        validate.array("bad", bad, shape=(q_des.shape[0],), finite=False)
+        copies = validate.positive_int("copies", copies, maximum=MAX_COPIES)
         batch = q_des.shape[0]
         rows = np.unique(np.flatnonzero(bad) // copies)
         redo = (rows[:, None] * copies + np.arange(copies)).ravel()

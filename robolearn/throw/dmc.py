@@ -25,6 +25,7 @@ import sys
 import mujoco
 import numpy as np
 
+from robolearn import validate
 from robolearn.assets import model_path
 from robolearn.errors import ParameterError
 from robolearn.throw.model import (
@@ -142,6 +143,10 @@ class Physics(dm_mujoco.Physics):
         return self._throw_torques.copy()
 
 
+def _check_physics(physics) -> None:
+    validate.instance("physics", physics, Physics, "robolearn.throw.dmc Physics")
+
+
 class ThrowTask(base.Task):
     """Suite-style task: throw the ball at the target in 99 control steps.
 
@@ -175,6 +180,7 @@ class ThrowTask(base.Task):
 
     def rules(self, physics: Physics) -> ThrowStepper:
         """The stepper whose rules this task applies (on ``physics``'s engine)."""
+        _check_physics(physics)
         if self._rules is None:
             self._rules = ThrowStepper(self.profile, physics.model.ptr, mode=self.mode,
                                        base_theta=self.base_theta, engine=physics.engine)
@@ -182,20 +188,29 @@ class ThrowTask(base.Task):
 
     def steps_done(self, physics: Physics) -> np.ndarray:
         """Control steps completed, from the physics time, shape (1,)."""
+        _check_physics(physics)
         return np.array([round(physics.data.time / self.profile.control_dt)])
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
+        _check_physics(physics)
         b = self.action_bound
         return specs.BoundedArray((2,), np.float64, np.full(2, -b), np.full(2, b), name="action")
 
     def initialize_episode(self, physics: Physics) -> None:
+        _check_physics(physics)
         reset_data(physics.model.ptr, physics.data.ptr, self.profile, physics.layout)
 
     def before_step(self, action, physics: Physics) -> None:
-        action = np.asarray(action, dtype=float).reshape(1, 2)
+        _check_physics(physics)
+        action = validate.array("action", action)
+        if action.size != 2:
+            raise ParameterError("action", f"must have shape (2,) (the action spec), got "
+                                 f"{action.shape}")
+        action = action.reshape(1, 2)
         physics.data.ctrl[:] = self.rules(physics).controls(self.steps_done(physics), action)[0]
 
     def after_step(self, physics: Physics) -> None:
+        _check_physics(physics)
         i = self.steps_done(physics) - 1
         state = physics.full_state()[None]
         final = self.rules(physics).finish(i, state)
@@ -208,6 +223,7 @@ class ThrowTask(base.Task):
                                           physics.full_state()[None])
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        _check_physics(physics)
         steps = self.steps_done(physics)
         pos, vel = self.rules(physics).ball(physics.full_state()[None], steps)
         return collections.OrderedDict(
@@ -219,9 +235,11 @@ class ThrowTask(base.Task):
         )
 
     def get_reward(self, physics: Physics) -> float:
+        _check_physics(physics)
         return float(self._outcome(physics).reward[0])
 
     def get_termination(self, physics: Physics) -> float | None:
+        _check_physics(physics)
         return 0.0 if self._outcome(physics).done[0] else None
 
 

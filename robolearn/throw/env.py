@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robolearn import dmp
+from robolearn import dmp, validate
 from robolearn.errors import ParameterError
 from robolearn.throw import scoring
 from robolearn.throw._engine import EngineUser, RolloutEngine, check_nthread
@@ -176,7 +176,7 @@ class ThrowEnv(EngineUser):
     # ------------------------------------------------------------- validation
     def _thetas(self, thetas, name: str = "thetas") -> np.ndarray:
         n = self.profile.n_params
-        arr = np.asarray(thetas, dtype=float)
+        arr = validate.array(name, thetas, finite=False)
         if arr.ndim != 2 or arr.shape[1] != n or arr.shape[0] == 0:
             raise ParameterError(name, f"expected shape (B, {n}) with B >= 1, got {arr.shape}")
         if not np.all(np.isfinite(arr)):
@@ -186,7 +186,7 @@ class ThrowEnv(EngineUser):
 
     def _theta(self, theta) -> np.ndarray:
         n = self.profile.n_params
-        arr = np.asarray(theta, dtype=float)
+        arr = validate.array("theta", theta, finite=False)
         if arr.shape != (n,):
             raise ParameterError("theta", f"expected {n} numbers, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
@@ -196,7 +196,7 @@ class ThrowEnv(EngineUser):
     # -------------------------------------------------------------- simulation
     def controls(self, thetas: np.ndarray) -> tuple[dmp.DMPTrajectories, np.ndarray]:
         """DMP trajectories of ``thetas`` and the one-throw-per-model rollout controls they give."""
-        traj = dmp.trajectories(thetas, self.profile.dmp, validate=False)
+        traj = dmp.trajectories(self._thetas(thetas), self.profile.dmp, validate=False)
         return traj, self._engine.controls(traj.q, traj.qd)
 
     def _score(self, sim) -> ThrowBatch:

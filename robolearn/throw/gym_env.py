@@ -68,16 +68,39 @@ THETA_BOUND = 1e4
 _RENDER_MODES = (None, "rgb_array")
 
 
-def _check_action(space: spaces.Box, action: np.ndarray, scale: float) -> None:
+def _as_actions(actions, rows: int, n: int, name: str) -> np.ndarray:
+    """``actions`` as a ``(rows, n)`` float array: ``rows * n`` numbers (one action of the
+    space per environment), else :class:`ParameterError` naming ``name``."""
+    a = validate.array(name, actions, finite=False)
+    if a.size != rows * n or a.ndim > 2:
+        want = f"({n},)" if rows == 1 else f"({rows}, {n})"
+        raise ParameterError(name, f"must have shape {want} (the action space), got {a.shape}")
+    return a.reshape(rows, n)
+
+
+def _check_reset(seed, options) -> int | None:
+    """Gymnasium's ``reset`` arguments: a seed (or None; returned as an ``int``) and no
+    options (None or empty)."""
+    if seed is not None:
+        seed = validate.seed("seed", seed, strict=True)
+    if options is not None:
+        validate.instance("options", options, dict)
+        if options:
+            raise ParameterError("options", f"this env takes no reset options, got {list(options)}")
+    return seed
+
+
+def _check_action(space: spaces.Box, action: np.ndarray, scale: float,
+                  name: str = "action") -> None:
     """Refuse a NaN or an action outside ``space`` (never clip it silently)."""
     if not np.all(np.isfinite(action)):
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(action))[0])
-        raise ParameterError("action", f"contains NaN or inf (first at index {bad})")
+        raise ParameterError(name, f"contains NaN or inf (first at index {bad})")
     out = (action < space.low) | (action > space.high)
     if out.any():
         i = tuple(int(k) for k in np.argwhere(out)[0])
         raise ParameterError(
-            "action", f"entry {i} = {action[i]:g} lies outside the action space "
+            name, f"entry {i} = {action[i]:g} lies outside the action space "
             f"[{space.low[i[-1]]:g}, {space.high[i[-1]]:g}] (the bound is {scale:g}; "
             "pass a larger one to the env rather than clipping)")
 
@@ -108,9 +131,9 @@ class _Episodic:
         self._start = forward_kinematics(np.array(self.sim.profile.dmp.start))
         self._last_thetas: np.ndarray | None = None
 
-    def _thetas(self, actions) -> np.ndarray:
-        a = np.asarray(actions, dtype=float).reshape(-1, self._n)
-        _check_action(self.single_action, a, self.theta_bound)
+    def _thetas(self, actions, rows: int, name: str) -> np.ndarray:
+        a = _as_actions(actions, rows, self._n, name)
+        _check_action(self.single_action, a, self.theta_bound, name)
         return a * self.theta_bound if self.normalize_actions else a
 
     def _run(self, thetas: np.ndarray):
@@ -163,11 +186,12 @@ class ThrowEpisodicEnv(_Episodic, gym.Env):
         self.observation_space = self.single_observation
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        seed = _check_reset(seed, options)
         super().reset(seed=seed)
         return self._start.copy(), {}
 
     def step(self, action):
-        obs, rewards, info = self._run(self._thetas(action))
+        obs, rewards, info = self._run(self._thetas(action, 1, "action"))
         info = {k: (bool(v[0]) if k == "diverged" else float(v[0])) for k, v in info.items()}
         return obs[0], float(rewards[0]), True, False, info
 
@@ -204,14 +228,13 @@ class ThrowEpisodicVectorEnv(_Episodic, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
     def reset(self, *, seed=None, options=None):
+        seed = _check_reset(seed, options)
         super().reset(seed=seed)
         self.action_space.seed(seed)
         return np.tile(self._start, (self.num_envs, 1)), {}
 
     def step(self, actions):
-        thetas = self._thetas(actions)
-        if thetas.shape[0] != self.num_envs:
-            raise ParameterError("actions", f"expected {self.num_envs} rows, got {thetas.shape[0]}")
+        thetas = self._thetas(actions, self.num_envs, "actions")
         final, rewards, info = self._run(thetas)
         info["final_obs"] = final
         done = np.ones(self.num_envs, dtype=bool)
@@ -260,9 +283,9 @@ class _Stepped:
         self._renderer = None
         self._render_data = None
 
-    def _actions(self, actions) -> np.ndarray:
-        a = np.asarray(actions, dtype=float).reshape(self.stepper.num_envs, 2)
-        _check_action(self.single_action, a, self.action_bound)
+    def _actions(self, actions, name: str) -> np.ndarray:
+        a = _as_actions(actions, self.stepper.num_envs, 2, name)
+        _check_action(self.single_action, a, self.action_bound, name)
         return a * self.action_bound if self.normalize_actions else a
 
     def _frames(self) -> tuple[np.ndarray, ...] | None:
@@ -321,6 +344,7 @@ class ThrowStepEnv(_Stepped, gym.Env):
         self._done = True
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        seed = _check_reset(seed, options)
         super().reset(seed=seed)
         self.stepper.reset()
         self._done = False
@@ -329,7 +353,7 @@ class ThrowStepEnv(_Stepped, gym.Env):
     def step(self, action):
         if self._done:
             raise ParameterError("step", "episode is over; call reset() first")
-        out = self.stepper.step(self._actions(action))
+        out = self.stepper.step(self._actions(action, "action"))
         self._done = bool(out.done[0])
         info = {
             "u": out.u[0].copy(),
@@ -378,6 +402,7 @@ class ThrowStepVectorEnv(_Stepped, VectorEnv):
         self._reset_next = np.zeros(self.num_envs, dtype=bool)
 
     def reset(self, *, seed=None, options=None):
+        seed = _check_reset(seed, options)
         super().reset(seed=seed)
         self.action_space.seed(seed)
         self.stepper.reset()
@@ -385,7 +410,7 @@ class ThrowStepVectorEnv(_Stepped, VectorEnv):
         return self.stepper.own_observation(), {}
 
     def step(self, actions):
-        a = self._actions(actions)
+        a = self._actions(actions, "actions")
         restart = self._reset_next.copy()
         if restart.any():
             self.stepper.reset(restart)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robolearn.errors import ParameterError
 from robolearn.throw.kinematics import ee_velocity, forward_kinematics
 from robolearn.throw.profiles import ThrowProfile
 
@@ -326,9 +327,9 @@ class PackedPhysical:
         from robolearn.throw.model import configure_model
 
         if profile.exact_course:
-            raise ValueError("PackedPhysical packs the physical profile")
-        if part not in self.PARTS:
-            raise ValueError(f"part must be one of {self.PARTS}, got {part!r}")
+            raise ParameterError("profile", "PackedPhysical packs the physical profile")
+        if not isinstance(part, str) or part not in self.PARTS:
+            raise ParameterError("part", f"must be one of {self.PARTS}, got {part!r}")
         self.copies = K = int(copies)
         self.part = part
         self._scratch: dict[tuple, np.ndarray] = {}

@@ -5,7 +5,9 @@ The public names are read from each strand's lazy export map (``lazy.exports`` i
 ``robolearn/<strand>/__init__.py``), so a name is covered the day it is exported.  Each
 callable, and each class- and static method of a public class, is called with every
 required argument set to one hostile value (a number where a path or model belongs,
-``None``, a missing path, NaN, an empty or a 3-D array, a bare object).  Then hypothesis
+``None``, a missing path, NaN, an empty or a 3-D array, a bare object); so is each public
+instance method (defined in robolearn, taking arguments) of one valid instance of each
+public class (:func:`_instances`; the Gymnasium envs and the dm_control task too).  Then hypothesis
 corrupts one argument at a time of a valid call.  The outcome must be a normal return or
 a :class:`robolearn.errors.RobolearnError`; a :class:`ParameterError` must name one of the
 callable's arguments.  Anything else (``TypeError``, ``AttributeError``, ``IndexError``,
@@ -97,7 +99,9 @@ def _foreign(fn, args, kwargs) -> str | None:
     names = set(params) | (set(kwargs) if any(p.kind == p.VAR_KEYWORD for p in params.values())
                            else set())
     if "name" in params:  # a checker told the name to report (simulate.per_joint)
-        given = inspect.signature(fn).bind_partial(*args, **kwargs).arguments.get("name")
+        bound = inspect.signature(fn).bind_partial(*args, **kwargs)
+        bound.apply_defaults()
+        given = bound.arguments.get("name")
         names |= {given} if isinstance(given, str) else set()
     try:
         with warnings.catch_warnings():
@@ -225,6 +229,170 @@ HOSTILE_VALUES = st.one_of(
                 elements=st.integers(-(2**62), 2**62)),
 )
 
+
+
+def _instances() -> dict[str, object]:
+    """A factory of one valid instance of each public class whose methods take arguments
+    (the methods get the hostile values); kept next to :func:`_valid_calls`."""
+    from robolearn.gridworld import course_world, solve
+    from robolearn.identification import (
+        OLS,
+        PhysicalLS,
+        TorqueRegressor,
+        base_parameters,
+        load_robot,
+    )
+    from robolearn.policy_search import (
+        CMAES,
+        DiagonalGaussian,
+        NaturalGradient,
+        PolicyGradient,
+        Quadratic,
+        RewardWeightedML,
+    )
+    from robolearn.simulate import Noise
+    from robolearn.spinbot import SheetLS, course_data_path, load_dataset
+    from robolearn.throw import RolloutEngine, ThrowEnv, get_profile
+
+    def data():
+        return load_dataset(course_data_path()).subset(np.arange(60))
+
+    def fitted(cls):
+        ds = data()
+        return lambda: cls().fit(ds.X, ds.u)
+
+    def reset(env):
+        env.reset(seed=0)
+        return env
+
+    def gym(name, **kwargs):
+        from robolearn.throw import gym_env
+
+        return lambda: reset(getattr(gym_env, name)(**kwargs))
+
+    def dmc_task():
+        from robolearn.throw import dmc
+
+        env = dmc.load("throw_offset")
+        env.reset()
+        return env.task
+
+    def exploration():
+        from robolearn.exploration import StepBasedThrow
+
+        return StepBasedThrow("course", nthread=0)
+
+    factories = {
+        "gridworld.GridWorld": course_world,
+        "gridworld.GridSolution": lambda: solve(course_world(), horizon=3),
+        "identification.BaseParameters": lambda: base_parameters(TorqueRegressor("spinbot")),
+        "identification.RigidBodyModel": lambda: load_robot("spinbot"),
+        "identification.TorqueRegressor": lambda: TorqueRegressor("spinbot"),
+        "identification.OLS": fitted(OLS),
+        "identification.WLS": fitted(PUBLIC["robolearn.identification.WLS"]),
+        "identification.PhysicalLS": fitted(PhysicalLS),
+        "identification.HybridGP": lambda: PUBLIC["robolearn.identification.HybridGP"](),
+        "spinbot.SheetLS": fitted(SheetLS),
+        "spinbot.TorqueDataset": data,
+        "simulate.Noise": lambda: Noise(0.1, 0.1, 0.1, 0.1),
+        "policy_search.CMAES": lambda: CMAES(np.zeros(2), 1.0, 4),
+        "policy_search.DiagonalGaussian": lambda: DiagonalGaussian(np.zeros(2), 1.0),
+        "policy_search.NaturalGradient": lambda: NaturalGradient(np.zeros(2), 1.0, 4),
+        "policy_search.PolicyGradient": lambda: PolicyGradient(np.zeros(2), 1.0, 4),
+        "policy_search.RewardWeightedML": lambda: RewardWeightedML(np.zeros(2), 1.0, 4),
+        "policy_search.Quadratic": lambda: Quadratic(np.zeros(2)),
+        "throw.ThrowEnv": lambda: ThrowEnv("course", nthread=0),
+        "throw.RolloutEngine": lambda: RolloutEngine(get_profile("course"), 0),
+        "exploration.StepBasedThrow": exploration,
+        # public through gymnasium.make and robolearn.throw.dmc.load, not a lazy export
+        "throw.gym_env.ThrowEpisodicEnv": gym("ThrowEpisodicEnv"),
+        "throw.gym_env.ThrowEpisodicVectorEnv": gym("ThrowEpisodicVectorEnv", num_envs=2,
+                                                    nthread=0),
+        "throw.gym_env.ThrowStepEnv": gym("ThrowStepEnv"),
+        "throw.gym_env.ThrowStepVectorEnv": gym("ThrowStepVectorEnv", num_envs=2),
+        "throw.dmc.ThrowTask": dmc_task,
+    }
+    return {f"robolearn.{k}": v for k, v in factories.items()}
+
+
+INSTANCES = _instances()
+#: Public classes with methods that take arguments but no instance to call them on.
+NO_INSTANCE = {
+    "robolearn.policy_search.Objective": "a Protocol (its implementations are tested)",
+}
+
+
+def _methods(cls: type) -> dict[str, object]:
+    """Name -> function of each public instance method ``cls`` gets from a robolearn class
+    (class- and static methods are in :data:`PUBLIC`; methods taking nothing are left out)."""
+    out: dict[str, object] = {}
+    for klass in reversed(cls.__mro__):
+        if not klass.__module__.startswith("robolearn."):
+            continue
+        for attr, raw in vars(klass).items():
+            if attr.startswith("_") or not inspect.isfunction(raw):
+                continue
+            params = list(inspect.signature(raw).parameters.values())[1:]
+            if any(p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+                   for p in params):
+                out[attr] = getattr(cls, attr)
+            else:
+                out.pop(attr, None)  # an override without arguments
+    return out
+
+
+def _method_names() -> list[str]:
+    classes = {n: o for n, o in PUBLIC.items() if inspect.isclass(o)}
+    for name in INSTANCES:
+        if name not in classes:
+            module, _, cls = name.rpartition(".")
+            classes[name] = getattr(importlib.import_module(module), cls)
+    return sorted(f"{n}.{m}" for n, cls in classes.items() for m in _methods(cls))
+
+
+METHODS = _method_names()
+
+
+def test_every_public_class_with_methods_has_an_instance():
+    classes = {name.rpartition(".")[0] for name in METHODS}
+    assert classes - set(INSTANCES) == set(NO_INSTANCE)
+    assert len(METHODS) >= 60
+
+
+@pytest.fixture(scope="module")
+def instances():
+    made: dict[str, object] = {}
+
+    def get(name):
+        if name not in made:
+            made[name] = INSTANCES[name]()
+        return made[name]
+
+    yield get
+    for obj in made.values():
+        close = getattr(obj, "close", None)
+        if callable(close) and not inspect.isclass(obj):
+            close()
+
+
+@pytest.mark.parametrize("name", [m for m in METHODS if m.rpartition(".")[0] in INSTANCES])
+def test_hostile_arguments_to_methods_raise_our_errors(name, instances):
+    cls, _, attr = name.rpartition(".")
+    method = getattr(instances(cls), attr)
+    positional, keyword = _required(method)
+    optional = [p.name for p in inspect.signature(method).parameters.values()
+                if p.default is not p.empty]
+    failures = []
+    for kind, value in HOSTILE.items():
+        if positional or keyword:
+            args, kwargs = [value] * len(positional), {p.name: value for p in keyword}
+        else:  # only optional arguments: all of them hostile
+            args, kwargs = [], dict.fromkeys(optional, value)
+        with mock.patch.dict(os.environ, {MEMORY_BUDGET_ENV: "64M"}):
+            why = _foreign(method, args, kwargs)
+        if why:
+            failures.append(f"{kind}: {why}")
+    assert not failures, f"{name}:\n  " + "\n  ".join(failures)
 
 def test_the_valid_calls_are_valid():
     for name, (args, kwargs) in VALID.items():

@@ -79,7 +79,7 @@ def test_binary_file_is_a_format_error(tmp_path):
 
 def test_cell_indexing(world):
     assert world.state(8, 3) == 83 and world.cell(83) == (8, 3)
-    with pytest.raises(ParameterError, match=r"state: cell \(9, 0\) is off the 9 x 10 grid"):
+    with pytest.raises(ParameterError, match=r"^row/col: cell \(9, 0\) is off the 9 x 10 grid"):
         world.state(9, 0)
     with pytest.raises(ParameterError, match="off the"):
         world.state(0, -1)
