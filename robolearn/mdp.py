@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robolearn import validate
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
@@ -183,6 +183,7 @@ class MDP:
         """The ``(S, S)`` matrix of one action."""
         import scipy.sparse as sp
 
+        action = validate.integer("action", action, minimum=0, maximum=self.n_actions - 1)
         S = self.n_states
         return sp.csr_array(self.P[action * S : (action + 1) * S])
 
@@ -201,6 +202,8 @@ class MDP:
 
     def q_values(self, V: np.ndarray, discount: float = 1.0) -> np.ndarray:
         """``Q[s, a] = R[s, a] + discount * sum_s' P(s'|s,a) V[s']``, shape ``(S, A)``."""
+        V = validate.array("V", V, shape=(self.n_states,), finite=False)
+        discount = validate.finite("discount", discount)
         Q = (self.P @ V).reshape(self.n_actions, self.n_states)
         Q *= discount
         Q += self.reward
@@ -225,6 +228,14 @@ class MDP:
         Uses a single ``searchsorted`` over the per-row cumulative probabilities,
         shifted by the row number so all rows live in one sorted array.
         """
+        states = _ids("states", states, self.n_states)
+        actions = _ids("actions", actions, self.n_actions)
+        try:
+            np.broadcast_shapes(states.shape, actions.shape)
+        except ValueError:
+            raise ParameterError("actions", f"shape {actions.shape} does not match the states' "
+                                 f"{states.shape}") from None
+        validate.instance("rng", rng, np.random.Generator, "numpy Generator")
         if self._row_cum is None:
             P = self.P
             row_of = np.repeat(np.arange(P.shape[0]), np.diff(P.indptr))
@@ -235,7 +246,7 @@ class MDP:
             last = P.indptr[1:] - 1
             within[last[np.diff(P.indptr) > 0]] = 1.0
             object.__setattr__(self, "_row_cum", row_of + within)
-        rows = np.asarray(actions) * self.n_states + np.asarray(states)
+        rows = actions * self.n_states + states
         u = rng.random(rows.shape)
         # Strictly inside (0, 1) so the key never equals a row boundary.
         u = np.clip(u, 1e-300, 1.0 - 1e-16)
@@ -331,9 +342,22 @@ class FiniteHorizonResult:
 
     def course_index(self, steps_left: int) -> int:
         """Index in the course's tables (0 = T steps left) of ``steps_left``."""
+        steps_left = validate.integer("steps_left", steps_left)
         if not 0 <= steps_left <= self.horizon:
             raise ParameterError("steps_left", f"must lie in [0, {self.horizon}]")
         return self.horizon - steps_left
+
+
+def _ids(name: str, value, n: int) -> np.ndarray:
+    """``value`` as an integer array of ids in ``[0, n)``; :class:`ParameterError` otherwise."""
+    if value is None or isinstance(value, str | bytes):
+        raise ArgumentTypeError(name, f"must be integer ids, got {type(value).__name__}")
+    arr = np.asarray(value)
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise ParameterError(name, f"must be integer ids in [0, {n}), got dtype {arr.dtype}")
+    if arr.size and (arr.min() < 0 or arr.max() >= n):
+        raise ParameterError(name, f"ids must lie in [0, {n}), got {arr.min()} .. {arr.max()}")
+    return arr
 
 
 def backward_induction(mdp: MDP, horizon: int) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
+from robolearn import validate
 from robolearn.errors import ParameterError
 
 __all__ = ["Settings"]
@@ -42,4 +43,5 @@ class Settings:
 
     def pick(self, quick: bool) -> dict[str, Any]:
         """A fresh dict of the quick (``quick=True``) or the full setting."""
+        quick = validate.flag("quick", quick)
         return dict(self.quick if quick else self.full)

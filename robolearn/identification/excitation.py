@@ -203,6 +203,10 @@ class FourierTrajectory:
 
     def sample(self, n_samples: int, rate: float, t0: float = 0.0):
         """``q, dq, ddq`` at ``n_samples`` instants ``t0 + k / rate``."""
+        n_samples = validate.positive_int("n_samples", n_samples)
+        validate.check_memory("n_samples", 8 * n_samples * 3 * (self.n_joints + 2 * self.harmonics),
+                              f"{n_samples} samples (and their basis)")
+        rate, t0 = validate.positive("rate", rate), validate.finite("t0", t0)
         return self(t0 + np.arange(n_samples) / float(rate))
 
     def to_dict(self) -> dict:

@@ -136,7 +136,7 @@ class ThrowObjective:
         return {"kind": "throw", "profile": self.profile}
 
     def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        thetas = np.atleast_2d(np.asarray(thetas, float))
+        thetas = np.atleast_2d(validate.array("thetas", thetas, ndim=(1, 2), finite=False))
         rewards, diverged = self.env.evaluate(thetas)  # a ThrowBatch unpacks as the pair
         rewards = np.asarray(rewards, float).reshape(-1)
         diverged = np.asarray(diverged, bool).reshape(-1) | ~np.isfinite(rewards)
@@ -158,6 +158,9 @@ class CallableObjective:
         return {"kind": "callable", "name": str(name), "dim": self.dim}
 
     def evaluate(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        thetas = validate.array("thetas", thetas, ndim=(1, 2), finite=False)
+        if thetas.shape[-1] != self.dim:
+            raise ParameterError("thetas", f"must have {self.dim} columns, got shape {thetas.shape}")
         with np.errstate(all="ignore"):
             r = np.asarray(self.func(np.atleast_2d(thetas)), float).reshape(-1)
         return r, ~np.isfinite(r)

@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from robolearn import __version__
+from robolearn import __version__, validate
 from robolearn.errors import DataFormatError, MissingFileError, ParameterError
 from robolearn.io import atomic_write_bytes, from_json_number, input_path, output_dir, to_jsonable
 from robolearn.manifest import digest, file_digest, verify
@@ -114,6 +114,7 @@ class RunDir:
 
     def iteration_path(self, it: int) -> Path:
         """Log file of iteration ``it`` (0-based)."""
+        it = validate.integer("it", it, minimum=0)
         return self.path / LOG_DIR / f"iter_{it + 1:04d}.json"
 
     # ------------------------------------------------------------ lock
@@ -187,6 +188,7 @@ class RunDir:
 
     def write_config(self, config: RunConfig) -> None:
         """Write ``config.json`` and commit the empty run (iteration 0)."""
+        validate.instance("config", config, RunConfig)
         data = json.dumps(to_jsonable(config.to_dict() | {"robolearn_version": __version__}),
                           indent=2, allow_nan=False) + "\n"
         atomic_write_bytes(self.config_path, data.encode())
@@ -200,6 +202,8 @@ class RunDir:
         return read_config(self.config_path)
 
     def write_iteration(self, it: int, records: list[dict[str, Any]]) -> None:
+        it = validate.integer("it", it, minimum=0)
+        _check_records("records", records, ("returns", "mu", "sigma"))
         # one finiteness check and one tolist per field over all trials (not per trial)
         columns: dict[str, list[Any]] = {}
         for key in ("returns", "mu", "sigma"):
@@ -219,6 +223,9 @@ class RunDir:
 
     def save_checkpoint(self, config: RunConfig, state: dict[str, Any]) -> None:
         """Commit the run after ``state["iteration"]`` iterations (logs already written)."""
+        validate.instance("config", config, RunConfig)
+        validate.instance("state", state, dict)
+        _check_records("state", [state], ("iteration", "trials", "elapsed"))
         self._commit(config, int(state["iteration"]), [trial_state(t) for t in state["trials"]],
                      float(state["elapsed"]))
 
@@ -317,6 +324,11 @@ class RunDir:
         logged returns; a logged mean, spread or flag that the replay does not reproduce
         is a :class:`DataFormatError` naming the log.
         """
+        validate.instance("trials", trials, list)
+        validate.instance("step", step, Callable, "callable")
+        validate.instance("history", history, list)
+        for recs in history:
+            _check_records("history", recs, ("returns",))
         for it, recs in enumerate(history):
             for t, rec in zip(trials, recs, strict=True):
                 _, (got,) = step([t], _Logged(rec["returns"]))
@@ -326,6 +338,8 @@ class RunDir:
         return trials
 
     def load_iterations(self, upto: int, trials: int) -> list[list[dict[str, Any]]]:
+        upto = validate.integer("upto", upto, minimum=0)
+        trials = validate.integer("trials", trials, minimum=0)
         cached = getattr(self, "_history", None)
         if cached is not None and len(cached) == upto:
             return cached
@@ -360,6 +374,8 @@ class RunDir:
 
     def write_results(self, summary: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         """Write ``results.npz`` and ``summary.json``, then commit them with the final state."""
+        validate.instance("summary", summary, dict)
+        validate.instance("arrays", arrays, dict)
         npz = npz_bytes(arrays)
         atomic_write_bytes(self.path / RESULTS, npz)
         text = json.dumps(to_jsonable(summary), indent=2, allow_nan=False) + "\n"
@@ -367,6 +383,17 @@ class RunDir:
         self._hashes[RESULTS], self._hashes[SUMMARY] = digest(npz), digest(text.encode())
         config, it, trials, elapsed = self._last
         self._commit(config, it, trials, elapsed, finished=(RESULTS, SUMMARY))
+
+
+def _check_records(name: str, records, keys: tuple[str, ...]) -> None:
+    """:class:`ParameterError` naming ``name`` unless ``records`` is a list of dicts with
+    ``keys``."""
+    validate.instance(name, records, list)
+    for r in records:
+        validate.instance(name, r, dict, "list of dicts")
+        missing = [k for k in keys if k not in r]
+        if missing:
+            raise ParameterError(name, f"a record lacks {missing}")
 
 
 class _Logged:

@@ -101,6 +101,7 @@ class Physics(dm_mujoco.Physics):
 
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics steps under the current controls (one native call)."""
+        nstep = validate.positive_int("nstep", nstep)
         if self.engine is None:
             raise ParameterError("physics", "no step engine: build it with Physics.attach")
         sub, torques = self.engine.advance(self.full_state()[None], self.data.ctrl[None], nstep)
@@ -114,8 +115,9 @@ class Physics(dm_mujoco.Physics):
 
     def set_full_state(self, state: np.ndarray) -> None:
         """Load a full-physics state (body poses updated for rendering)."""
-        mujoco.mj_setState(self.model.ptr, self.data.ptr, np.asarray(state, dtype=float),
-                           FULLPHYSICS)
+        size = mujoco.mj_stateSize(self.model.ptr, FULLPHYSICS)
+        state = validate.array("state", state, shape=(size,), finite=False)
+        mujoco.mj_setState(self.model.ptr, self.data.ptr, state, FULLPHYSICS)
         mujoco.mj_kinematics(self.model.ptr, self.data.ptr)
 
     def arm_angles(self) -> np.ndarray:

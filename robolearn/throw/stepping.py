@@ -31,7 +31,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from robolearn import dmp, validate
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.mjwarn import captured_warnings
 from robolearn.throw import hold, scoring
 from robolearn.throw.model import ThrowLayout, initial_state, set_torque_mode
@@ -257,10 +257,32 @@ class ThrowStepper:
         self.distance_cost = np.zeros(n)
         self.diverged = np.zeros(n, dtype=bool)
 
+    # ------------------------------------------------------------- argument checks
+    def _steps(self, name: str, value) -> np.ndarray:
+        """Control-step counts: a 1-D array of integers >= 0."""
+        if value is None or isinstance(value, str | bytes):
+            raise ArgumentTypeError(name, f"must be an array of step counts, got "
+                                    f"{type(value).__name__}")
+        arr = np.asarray(value)
+        if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer) or (
+                arr.size and arr.min() < 0):
+            raise ParameterError(name, f"must be a 1-D array of integers >= 0, got "
+                                 f"{arr.dtype} of shape {arr.shape}")
+        return arr
+
+    def _rows(self, name: str, value, rows: int, tail: tuple) -> np.ndarray:
+        """An array of shape ``(rows, *tail)`` (``None`` in ``tail``: any size)."""
+        return validate.array(name, value, shape=(rows, *tail), finite=False)
+
+    def _states(self, name: str, value, rows: int, *middle) -> np.ndarray:
+        return self._rows(name, value, rows, (*middle, self.layout.nstate))
+
     # ------------------------------------------------------------------ rules
     def controls(self, step_index: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Actuator controls (B, nu) of ``actions`` (B, 2) at control steps ``step_index``."""
-        a = np.clip(np.asarray(actions, dtype=float), -_CTRL_LIMIT, _CTRL_LIMIT)
+        step_index = self._steps("step_index", step_index)
+        actions = self._rows("actions", actions, len(step_index), (2,))
+        a = np.clip(actions, -_CTRL_LIMIT, _CTRL_LIMIT)
         lay = self.layout
         ctrl = np.zeros((a.shape[0], self.model.nu))
         if self.mode == "offset":
@@ -273,6 +295,8 @@ class ThrowStepper:
 
     def released(self, steps_done: np.ndarray, time: np.ndarray) -> np.ndarray:
         """Whether the ball flies after ``steps_done`` control steps (time ``time``), (B,)."""
+        steps_done = self._steps("steps_done", steps_done)
+        time = self._rows("time", time, len(steps_done), ())
         after = self.strategy.released(self.profile, steps_done - 1, time)
         return np.asarray(after, dtype=bool) & (steps_done > 0)
 
@@ -284,6 +308,8 @@ class ThrowStepper:
         (:func:`~robolearn.throw.kinematics.release_ball`); the physical release is the
         engine's switch from the held to the flight model.
         """
+        step_index = self._steps("step_index", step_index)
+        states = self._states("states", states, len(step_index))
         t = states[:, 0]
         new = self.released(step_index + 1, t) & ~self.released(step_index,
                                                                 t - self.profile.control_dt)
@@ -309,6 +335,11 @@ class ThrowStepper:
         final : ndarray (B, nstate)
             The state at the end of the step (after :meth:`finish`).
         """
+        steps_done = self._steps("steps_done", steps_done)
+        b = len(steps_done)
+        substates = self._states("substates", substates, b, None)
+        torques = self._rows("torques", torques, b, (substates.shape[1], 2))
+        final = self._states("final", final, b)
         p = self.profile
         usq = 0.0
         for s in range(torques.shape[1]):  # per physics step ||u||^2, summed in step order
@@ -334,11 +365,15 @@ class ThrowStepper:
 
     def ball(self, states: np.ndarray, step_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Ball position and velocity (B, 2) as reported (the strategy's convention)."""
+        step_index = self._steps("step_index", step_index)
+        states = self._states("states", states, len(step_index))
         released = self.released(step_index, states[:, 0])
         return self.strategy.ball(self.profile, states, self.layout.state, released)
 
     def observation(self, states: np.ndarray, step_index: np.ndarray) -> np.ndarray:
         """``[q1, q2, qd1, qd2, ball_x, ball_z, ball_vx, ball_vz, t]`` (B, 9)."""
+        step_index = self._steps("step_index", step_index)
+        states = self._states("states", states, len(step_index))
         cols = self.layout.state
         pos, vel = self.ball(states, step_index)
         t = (step_index * self.profile.control_dt)[:, None]
@@ -348,6 +383,17 @@ class ThrowStepper:
     # ---------------------------------------------------------- own episodes
     def reset(self, rows=slice(None)) -> None:
         """Put the throws ``rows`` at the DMP start, the ball on the end effector."""
+        if not isinstance(rows, slice):
+            if isinstance(rows, np.ndarray) and rows.dtype == bool:
+                if rows.shape != (self.num_envs,):
+                    raise ParameterError("rows", f"a mask needs {self.num_envs} values, got "
+                                         f"shape {rows.shape}")
+            else:
+                ids = self._steps("rows", np.atleast_1d(rows) if isinstance(
+                    rows, int | np.integer) and not isinstance(rows, bool) else rows)
+                if ids.size and ids.max() >= self.num_envs:
+                    raise ParameterError("rows", f"must lie in [0, {self.num_envs}), got "
+                                         f"{ids.max()}")
         self.states[rows] = self.engine.initial
         self.step_index[rows] = 0
         self.torque_cost[rows] = 0.0
@@ -361,8 +407,14 @@ class ThrowStepper:
         and get reward 0 (all rows are simulated, one native call).
         """
         n = self.num_envs
-        live = np.ones(n, dtype=bool) if live is None else live
-        ctrl = self.controls(self.step_index, np.asarray(actions, dtype=float).reshape(n, 2))
+        actions = validate.array("actions", actions, finite=False)
+        if actions.size != 2 * n:
+            raise ParameterError("actions", f"must have shape ({n}, 2), got {actions.shape}")
+        if live is None:
+            live = np.ones(n, dtype=bool)
+        elif not (isinstance(live, np.ndarray) and live.dtype == bool and live.shape == (n,)):
+            raise ParameterError("live", f"must be a boolean array of shape ({n},)")
+        ctrl = self.controls(self.step_index, actions.reshape(n, 2))
         sub, torques = self.engine.advance(self.states, ctrl)
         steps_done = self.step_index + 1
         final = self.finish(self.step_index, sub[:, -1])

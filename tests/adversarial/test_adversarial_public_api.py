@@ -233,8 +233,9 @@ HOSTILE_VALUES = st.one_of(
 
 def _instances() -> dict[str, object]:
     """A factory of one valid instance of each public class whose methods take arguments
-    (the methods get the hostile values); kept next to :func:`_valid_calls`."""
-    from robolearn.gridworld import course_world, solve
+    (the methods get the hostile values; a factory taking an argument gets a fresh
+    folder); kept next to :func:`_valid_calls`."""
+    from robolearn.gridworld import course_world, solve, transition_model
     from robolearn.identification import (
         OLS,
         PhysicalLS,
@@ -242,6 +243,7 @@ def _instances() -> dict[str, object]:
         base_parameters,
         load_robot,
     )
+    from robolearn.identification.excitation import FourierTrajectory
     from robolearn.policy_search import (
         CMAES,
         DiagonalGaussian,
@@ -250,6 +252,9 @@ def _instances() -> dict[str, object]:
         Quadratic,
         RewardWeightedML,
     )
+    from robolearn.policy_search.objectives import CallableObjective, ThrowObjective
+    from robolearn.policy_search.rundir import RunDir
+    from robolearn.settings import Settings
     from robolearn.simulate import Noise
     from robolearn.spinbot import SheetLS, course_data_path, load_dataset
     from robolearn.throw import RolloutEngine, ThrowEnv, get_profile
@@ -276,6 +281,13 @@ def _instances() -> dict[str, object]:
         env = dmc.load("throw_offset")
         env.reset()
         return env.task
+
+    def physics():
+        from robolearn.throw import dmc
+
+        env = dmc.load("throw_offset")
+        env.reset()
+        return env.physics
 
     def exploration():
         from robolearn.exploration import StepBasedThrow
@@ -311,6 +323,18 @@ def _instances() -> dict[str, object]:
         "throw.gym_env.ThrowStepEnv": gym("ThrowStepEnv"),
         "throw.gym_env.ThrowStepVectorEnv": gym("ThrowStepVectorEnv", num_envs=2),
         "throw.dmc.ThrowTask": dmc_task,
+        "throw.dmc.Physics": physics,
+        "throw.stepping.ThrowStepper": lambda: gym("ThrowStepEnv")().stepper,
+        # the classes of public modules that the maps do not name
+        "mdp.MDP": lambda: transition_model(course_world()),
+        "mdp.FiniteHorizonResult": lambda: solve(course_world(), horizon=3).result,
+        "identification.excitation.FourierTrajectory": lambda: FourierTrajectory(
+            np.zeros(2), np.ones((2, 3)), np.ones((2, 3)), 0.5),
+        "policy_search.objectives.ThrowObjective": lambda: ThrowObjective("course"),
+        "policy_search.objectives.CallableObjective": lambda: CallableObjective(
+            lambda th: -np.sum(th**2, axis=1), 2),
+        "policy_search.rundir.RunDir": lambda tmp: RunDir(tmp / "run"),
+        "settings.Settings": lambda: Settings(quick={"n": 1}, full={"n": 2}),
     }
     return {f"robolearn.{k}": v for k, v in factories.items()}
 
@@ -360,12 +384,14 @@ def test_every_public_class_with_methods_has_an_instance():
 
 
 @pytest.fixture(scope="module")
-def instances():
+def instances(tmp_path_factory):
     made: dict[str, object] = {}
 
     def get(name):
         if name not in made:
-            made[name] = INSTANCES[name]()
+            factory = INSTANCES[name]
+            made[name] = (factory(tmp_path_factory.mktemp("instance"))
+                          if inspect.signature(factory).parameters else factory())
         return made[name]
 
     yield get
