@@ -54,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robolearn import dmp, validate
+from robolearn.dataset import MAX_ABS
 from robolearn.errors import ParameterError
 from robolearn.throw import EngineUser, RolloutEngine, check_nthread, scoring
 from robolearn.throw.profiles import ThrowProfile, get_profile
@@ -224,6 +225,7 @@ class StepBasedThrow(EngineUser):
             Wrong shapes or non-finite entries.
         """
         p, lay = self.profile, self.layout
+        record = validate.flag("record", record)
         thetas, noise = self._check(thetas, noise)
         q_des, qd_des = self._references(thetas, noise)
         with self._engine.lock:
@@ -274,6 +276,7 @@ class StepBasedThrow(EngineUser):
             Number of episodes when ``thetas`` is a single row.
         """
         sigma = _sigma(sigma, allow_zero=True)
+        validate.flag("record", record)
         th = validate.array("thetas", thetas, ndim=(1, 2), finite=False)
         if th.ndim == 1:
             n = 1 if n is None else validate.positive_int("n", n)
@@ -297,4 +300,6 @@ class StepBasedThrow(EngineUser):
 
 
 def _sigma(sigma: float, *, allow_zero: bool = False, name: str = "sigma") -> float:
-    return validate.non_negative(name, sigma) if allow_zero else validate.positive(name, sigma)
+    """A torque-noise spread (N m), at most the data readers' magnitude bound."""
+    check = validate.non_negative if allow_zero else validate.positive
+    return check(name, sigma, maximum=MAX_ABS)

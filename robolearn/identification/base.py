@@ -114,5 +114,9 @@ class EstimatorBase(RegressorMixin, BaseEstimator):
         """Mean over joints of ``1 - nMSE`` (the coefficient of determination R^2)."""
         if sample_weight is not None:
             raise ParameterError("sample_weight", "is not supported (the fit weighs every sample alike)")
-        U = validate.array("U", U, finite=False)
-        return float(np.mean(1.0 - nmse(U, self.predict(X))))
+        U = validate.array("U", U, ndim=(1, 2), finite=False)
+        predicted = self.predict(X)
+        if U.shape != predicted.shape:
+            raise ParameterError("U", f"must have the shape of the predictions "
+                                 f"{predicted.shape}, got {U.shape}")
+        return float(np.mean(1.0 - nmse(U, predicted)))

@@ -420,6 +420,72 @@ def test_hostile_arguments_to_methods_raise_our_errors(name, instances):
             failures.append(f"{kind}: {why}")
     assert not failures, f"{name}:\n  " + "\n  ".join(failures)
 
+
+def _valid_method_calls() -> dict[str, object]:
+    """A valid call of public methods (``(args, kwargs)``, or a function of the instance
+    giving them); hypothesis corrupts one argument, the optional ones included."""
+    from robolearn.spinbot import course_data_path, load_dataset
+
+    ds = load_dataset(course_data_path()).subset(np.arange(20))
+    rng = np.random.default_rng(0)
+    z = np.zeros
+
+    def states(o):
+        return (z((2, o.n_joints)),) * 3, {}
+
+    calls = {
+        "gridworld.GridWorld.state": ((8, 3), {}),
+        "gridworld.GridWorld.cell": ((83,), {}),
+        "gridworld.GridWorld.check_cell": ((1, 2), {"name": "start"}),
+        "gridworld.GridWorld.tile": ((3, 4), {}),
+        "gridworld.GridSolution.at": ((), {"steps_left": 2}),
+        "gridworld.GridSolution.ties": ((), {"steps_left": 2}),
+        "identification.BaseParameters.project": lambda o: ((np.ones(o.n_standard),), {}),
+        "identification.BaseParameters.columns": lambda o: ((np.ones((3, o.n_standard)),), {}),
+        "identification.RigidBodyModel.mj_inverse": states,
+        "identification.RigidBodyModel.joint_limits": ((), {"unlimited": 2.0}),
+        "identification.TorqueRegressor.inertial": states,
+        "identification.TorqueRegressor.stacked": states,
+        "identification.OLS.score": ((ds.X, ds.u), {"sample_weight": None}),
+        "spinbot.SheetLS.score": ((ds.X, ds.u), {}),
+        "spinbot.SheetLS.confidence_intervals": ((), {"z": 1.96}),
+        "spinbot.TorqueDataset.subset": ((np.arange(5),), {}),
+        "spinbot.TorqueDataset.split": ((), {"fraction": 0.5}),
+        "simulate.Noise.apply": ((z((3, 2)), z((3, 2)), z((3, 2)), z((3, 2)), rng), {}),
+        "policy_search.DiagonalGaussian.sample": ((3,), {}),
+        "policy_search.DiagonalGaussian.log_likelihood": ((z((3, 2)),), {}),
+        "policy_search.DiagonalGaussian.grad_log_spread": ((z((3, 2)),), {"param": "std"}),
+        "policy_search.DiagonalGaussian.fisher": ((), {"param": "variance"}),
+        "policy_search.PolicyGradient.tell": ((z((4, 2)), np.arange(4.0)), {}),
+        "policy_search.RewardWeightedML.weights": ((np.arange(4.0),), {}),
+        "policy_search.CMAES.optimize": ((lambda th: -np.sum(th**2, axis=1),),
+                                         {"iterations": 1}),
+        "policy_search.Quadratic.evaluate": ((z((3, 2)),), {}),
+        "policy_search.Quadratic.expected_return": ((z(2), np.ones(2)), {}),
+        "policy_search.Quadratic.true_gradient": ((z(2), np.ones(2)), {}),
+        "throw.ThrowEnv.reward": ((z(10),), {}),
+        "throw.ThrowEnv.rewards": ((z((2, 10)),), {}),
+        "throw.RolloutEngine.copies": ((10,), {}),
+        "throw.RolloutEngine.pack": ((2,), {"ball": True, "part": "held"}),
+        "throw.RolloutEngine.chunk_size": ((10,), {}),
+        "exploration.StepBasedThrow.sample": ((z(10), 1.0, 0), {"n": 2, "record": False}),
+        "exploration.StepBasedThrow.scores": (lambda o: ((z((1, o.n_steps, 2)), 1.0), {})),
+        "throw.gym_env.ThrowEpisodicEnv.step": ((z(10),), {}),
+        "throw.gym_env.ThrowEpisodicEnv.reset": ((), {"seed": 1, "options": None}),
+        "throw.gym_env.ThrowStepVectorEnv.reset": ((), {"seed": 1, "options": {}}),
+        "throw.stepping.ThrowStepper.observation": lambda o: ((o.states, o.step_index), {}),
+        "throw.stepping.ThrowStepper.controls": ((z(1, int), z((1, 2))), {}),
+        "mdp.MDP.q_values": lambda o: ((z(o.n_states), 0.9), {}),
+        "mdp.MDP.sample_next": ((np.array([0, 1]), np.array([0, 1]), rng), {}),
+        "mdp.MDP.transition_matrix": ((1,), {}),
+        "identification.excitation.FourierTrajectory.sample": ((5, 10.0), {"t0": 0.0}),
+        "settings.Settings.pick": ((), {"quick": True}),
+    }
+    return {f"robolearn.{k}": v for k, v in calls.items()}
+
+
+VALID_METHODS = _valid_method_calls()
+
 def test_the_valid_calls_are_valid():
     for name, (args, kwargs) in VALID.items():
         assert name in PUBLIC, name
@@ -519,3 +585,36 @@ def test_messages_name_the_argument_and_the_type():
         PolicyGradient(np.zeros(2), np.ones((2, 2, 2)))
     with pytest.raises(MissingFileError):
         PUBLIC["robolearn.spinbot.load_dataset"]("/nonexistent/robolearn/d.txt")
+
+
+
+def _method_call(instances, name):
+    cls, _, attr = name.rpartition(".")
+    obj = instances(cls)
+    call = VALID_METHODS[name]
+    args, kwargs = call(obj) if callable(call) else call
+    return getattr(obj, attr), list(args), dict(kwargs)
+
+
+def test_the_valid_method_calls_are_valid(instances):
+    for name in VALID_METHODS:
+        assert name in METHODS, name
+        method, args, kwargs = _method_call(instances, name)
+        method(*args, **kwargs)  # raises nothing
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_one_corrupted_method_argument_raises_our_errors(instances, data):
+    name = data.draw(st.sampled_from(sorted(VALID_METHODS)), label="method")
+    method, args, kwargs = _method_call(instances, name)
+    slots = [("arg", i) for i in range(len(args))] + [("kw", k) for k in kwargs]
+    where, key = data.draw(st.sampled_from(slots), label="argument")
+    bad = data.draw(HOSTILE_VALUES, label="value")
+    if where == "arg":
+        args[key] = bad
+    else:
+        kwargs[key] = bad
+    with mock.patch.dict(os.environ, {MEMORY_BUDGET_ENV: "64M"}):
+        why = _foreign(method, args, kwargs)
+    assert why is None, f"{name} with {where} {key} = {bad!r}: {why}"
