@@ -43,7 +43,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ArgumentTypeError, ParameterError
-from robolearn.exploration.gradients import episode_gradient, step_gradient
+from robolearn.exploration.gradients import ESTIMATORS, episode_gradient, step_gradient
 from robolearn.exploration.step_based import StepBasedThrow
 from robolearn.policy_search.config import check_fields
 from robolearn.policy_search.optimizers import SearchMethod
@@ -177,6 +177,10 @@ class StepLearner:
 
     def gradients(self, scores: np.ndarray, step_rewards: np.ndarray,
                   methods: tuple[str, ...], leave_one_out: bool = False) -> dict[str, np.ndarray]:
+        validate.instance("methods", methods, tuple | list, "tuple of estimator names")
+        for m in methods:
+            if not isinstance(m, str) or m not in ESTIMATORS:
+                raise ParameterError("methods", f"each must be one of {ESTIMATORS}, got {m!r}")
         return {m: step_gradient(m, scores, step_rewards, "mean", leave_one_out=leave_one_out)
                 for m in methods}
 

@@ -28,6 +28,7 @@ from collections.abc import Callable
 from multiprocessing.context import SpawnContext, SpawnProcess
 from typing import Any
 
+from robolearn import validate
 from robolearn.errors import ParameterError, SimulationError
 
 _SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
@@ -196,6 +197,9 @@ class Executor:
             self.slots = workers
 
     def map(self, func: Callable[[bytes], bytes], payloads: list[bytes]) -> list[bytes]:
+        """``[func(p) for p in payloads]`` on the workers (in order)."""
+        validate.instance("func", func, Callable, "callable")
+        validate.instance("payloads", payloads, list)
         if self.pool is not None:
             return list(self.pool.map(func, payloads))
         if self.client is not None:

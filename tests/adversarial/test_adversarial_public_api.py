@@ -235,6 +235,7 @@ def _instances() -> dict[str, object]:
     """A factory of one valid instance of each public class whose methods take arguments
     (the methods get the hostile values; a factory taking an argument gets a fresh
     folder); kept next to :func:`_valid_calls`."""
+    from robolearn.exploration.compare import EpisodeLearner, StepLearner
     from robolearn.gridworld import course_world, solve, transition_model
     from robolearn.identification import (
         OLS,
@@ -252,6 +253,7 @@ def _instances() -> dict[str, object]:
         Quadratic,
         RewardWeightedML,
     )
+    from robolearn.policy_search.executor import Executor
     from robolearn.policy_search.objectives import CallableObjective, ThrowObjective
     from robolearn.policy_search.rundir import RunDir
     from robolearn.settings import Settings
@@ -335,6 +337,11 @@ def _instances() -> dict[str, object]:
             lambda th: -np.sum(th**2, axis=1), 2),
         "policy_search.rundir.RunDir": lambda tmp: RunDir(tmp / "run"),
         "settings.Settings": lambda: Settings(quick={"n": 1}, full={"n": 2}),
+        "exploration.compare.EpisodeLearner": lambda: EpisodeLearner(np.zeros(10), 1.0, 4,
+                                                                     alpha=0.1),
+        "exploration.compare.StepLearner": lambda: StepLearner("gpomdp", np.zeros(10), 1.0, 4,
+                                                               99, alpha=0.1),
+        "policy_search.executor.Executor": lambda: Executor(1),
     }
     return {f"robolearn.{k}": v for k, v in factories.items()}
 
