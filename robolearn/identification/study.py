@@ -59,7 +59,13 @@ class StudyResult:
 
     def summary(self, design: str, what: str = "param_error") -> np.ndarray:
         """Array (len(sample_counts), 3): 25th, 50th and 75th percentile over repeats."""
-        data = getattr(self, what)[design]
+        if not isinstance(what, str) or what not in ("param_error", "nmse", "condition"):
+            raise ParameterError("what", f"must be 'param_error', 'nmse' or 'condition', got "
+                                 f"{what!r}")
+        table = getattr(self, what)
+        if not isinstance(design, str) or design not in table:
+            raise ParameterError("design", f"must be one of {sorted(table)}, got {design!r}")
+        data = table[design]
         return np.percentile(data, [25, 50, 75], axis=0).T
 
     def table(self) -> dict:

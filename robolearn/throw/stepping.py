@@ -129,8 +129,13 @@ class StepEngine:
             The joint torques of each physics step.
         """
         lay, model = self.layout, self.model
-        k = self.profile.n_substeps if nstep is None else int(nstep)
+        k = self.profile.n_substeps if nstep is None else validate.positive_int("nstep", nstep)
+        # the rollout skips its own checks: shapes are checked here
+        states = validate.array("states", states, shape=(None, lay.nstate), finite=False)
         batch = states.shape[0]
+        ctrl = validate.array("ctrl", ctrl, shape=(batch, model.nu), finite=False)
+        validate.check_memory("nstep", 8 * batch * k * (lay.nstate + model.nsensordata + model.nu),
+                              f"{k} physics steps of {batch} throws")
         control = np.ascontiguousarray(np.broadcast_to(ctrl[:, None], (batch, k, model.nu)))
         out = self._buf(("s", batch, k), (batch, k, lay.nstate))
         sens = self._buf(("e", batch, k), (batch, k, model.nsensordata))

@@ -245,6 +245,7 @@ def _instances() -> dict[str, object]:
         load_robot,
     )
     from robolearn.identification.excitation import FourierTrajectory
+    from robolearn.identification.study import StudyResult
     from robolearn.policy_search import (
         CMAES,
         DiagonalGaussian,
@@ -342,6 +343,10 @@ def _instances() -> dict[str, object]:
         "exploration.compare.StepLearner": lambda: StepLearner("gpomdp", np.zeros(10), 1.0, 4,
                                                                99, alpha=0.1),
         "policy_search.executor.Executor": lambda: Executor(1),
+        "throw.stepping.StepEngine": lambda: gym("ThrowStepEnv")().stepper.engine,
+        "identification.study.StudyResult": lambda: StudyResult(
+            "spinbot", [10], *({"random": np.ones((2, 1))} for _ in range(3)), None, Noise(),
+            "ols", 100.0),
     }
     return {f"robolearn.{k}": v for k, v in factories.items()}
 
@@ -487,6 +492,9 @@ def _valid_method_calls() -> dict[str, object]:
         "mdp.MDP.transition_matrix": ((1,), {}),
         "identification.excitation.FourierTrajectory.sample": ((5, 10.0), {"t0": 0.0}),
         "settings.Settings.pick": ((), {"quick": True}),
+        "throw.stepping.StepEngine.advance": lambda o: ((o.initial[None], z((1, o.model.nu))),
+                                                        {"nstep": 2}),
+        "identification.study.StudyResult.summary": (("random",), {"what": "nmse"}),
     }
     return {f"robolearn.{k}": v for k, v in calls.items()}
 
