@@ -13,7 +13,8 @@ rendered page) that name its source::
 first of that case, or the first whose baseline starts with ``BASELINE``); ``reference
 PATH`` a ``/``-separated path into ``docs/data/reference_results.json`` (the
 ``results.json`` of a full ``robolearn reproduce`` run; list items by index);
-``timing full|quick PART`` a part's wall time (``total``: their sum) in
+``timing full|quick PART`` a part's wall time (``total``: their sum; ``machine``: the
+processor and cores it ran on) in
 ``docs/data/reference_timings.json``; ``data NAME PATH`` a path into ``docs/data/NAME.json``,
 a file the script named in its ``"script"`` key writes (a measurement no reproduce run or
 benchmark makes). The last word is the format (Python format spec).
@@ -250,6 +251,8 @@ def source_value(spec: str, sources: dict[str, dict]):
         return _walk(rows[0], args[-1], spec)
     if kind == "reference" and len(args) == 1:
         return _walk(sources["reference"], args[0], spec)
+    if kind == "timing" and len(args) == 2 and args[1] == "machine":
+        return _walk(sources["timings"], f"{args[0]}/machine", spec)
     if kind == "timing" and len(args) == 2:
         times = _walk(sources["timings"], f"{args[0]}/wall_seconds", spec)
         return sum(times.values()) if args[1] == "total" else _walk(times, args[1], spec)
@@ -322,9 +325,7 @@ def pages() -> dict[Path, str]:
 
 
 def record(kind: str, folder: str) -> None:
-    """Store a finished reproduce run in docs/data: results (full run) and wall times."""
-    import platform
-
+    """Store a finished reproduce run in docs/data: results (full run), wall times, machine."""
     if kind not in ("full", "quick"):
         raise SystemExit(f"error: --record takes full or quick, got {kind!r}")
     folder = Path(folder)
@@ -336,8 +337,21 @@ def record(kind: str, folder: str) -> None:
         REFERENCE.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n", encoding="utf-8")
     stored = _load(TIMINGS) if TIMINGS.exists() else {}
     stored[kind] = {"wall_seconds": timings["wall_seconds"], "date": timings["date"],
-                    "machine": f"{platform.processor() or platform.machine()}, {_cpu_count()} cores"}
+                    "machine": f"{_cpu_name()}, {_cpu_count()} cores"}
     TIMINGS.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+
+
+def _cpu_name() -> str:
+    """The processor's model name (``/proc/cpuinfo``; else what ``platform`` knows)."""
+    import platform
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def _cpu_count() -> int:
