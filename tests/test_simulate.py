@@ -14,6 +14,7 @@ from robolearn.errors import ModelError, ParameterError, SimulationError
 from robolearn.mjcf import compile_spec
 from robolearn.simulate import RANGE_MARGIN, SimulationConfig, simulate, tracking_spec
 from robolearn.spinbot import simulate_spinbot
+from tests._cli import run_main
 
 
 def chain_xml(n, *, mass=0.1, length=0.1, kind="hinge", joint="", world="", extra="", motor=""):
@@ -221,12 +222,7 @@ def test_model_errors_are_one_line_naming_the_file(tmp_path, capfd, xml, needle)
 # --- CLI ---------------------------------------------------------------------------------------
 
 
-def _run(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    return code, capsys.readouterr()
+_run = run_main
 
 
 @pytest.mark.parametrize(

@@ -26,23 +26,15 @@ from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.objectives import Quadratic
 from robolearn.policy_search.runner import run_experiment
 from tests.adversarial._harness import REPO, assert_refused, run_cli
+from tests.policy_search._runs import Stop, interrupted
 
 QUAD = Quadratic(center=[2.0, -1.0, 0.5])
 CFG = RunConfig(trials=2, iterations=5, samples=4, sigma0=1.0, alpha=0.05, objective=QUAD.spec())
 METHODS = {"pg": {"alpha": 0.05}, "natural": {}, "em": {}, "cma": {}}
 
 
-class Stop(Exception):
-    pass
-
-
 def _interrupted(path: Path, at: int = 3, cfg: RunConfig = CFG) -> None:
-    def cb(it, _):
-        if it == at:
-            raise Stop
-
-    with pytest.raises(Stop):
-        run_experiment(cfg, path, objective=QUAD, callback=cb)
+    interrupted(path, cfg, QUAD, at)
 
 
 def _arrays(path: Path) -> dict[str, np.ndarray]:

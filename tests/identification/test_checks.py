@@ -15,6 +15,7 @@ from robolearn.dataset import TorqueDataset, save_dataset
 from robolearn.errors import ModelError, ParameterError
 from robolearn.identification import OLS, WLS, IdentifiabilityWarning, PhysicalLS, TorqueRegressor
 from robolearn.identification.truth import check_dataset, exact_dataset
+from tests._cli import run_main
 
 ARM3 = """<mujoco model="hinge3">
   <worldbody>
@@ -29,12 +30,7 @@ ARM3 = """<mujoco model="hinge3">
 </mujoco>"""
 
 
-def _run(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    return code, capsys.readouterr()
+_run = run_main
 
 
 def _one_error_line(captured, needle):

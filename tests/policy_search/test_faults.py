@@ -22,23 +22,15 @@ from robolearn.errors import DataFormatError, RobolearnError, SimulationError
 from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.objectives import Quadratic
 from robolearn.policy_search.runner import run_experiment
+from tests.policy_search._runs import interrupted
 
 QUAD = Quadratic(center=[2.0, -1.0, 0.5])
 CFG = RunConfig(trials=3, iterations=6, samples=6, sigma0=1.0, alpha=0.05)
 ENV = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
 
 
-class Stop(Exception):
-    pass
-
-
 def _interrupted(path: Path, at: int = 3, cfg: RunConfig = CFG) -> None:
-    def cb(it, _):
-        if it == at:
-            raise Stop
-
-    with pytest.raises(Stop):
-        run_experiment(cfg, path, objective=QUAD, callback=cb)
+    interrupted(path, cfg, QUAD, at)
 
 
 def _one_error(capsys, *needles: str) -> str:
