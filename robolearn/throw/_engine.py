@@ -185,13 +185,15 @@ class RolloutEngine:
     def buf(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
         """A reusable buffer (fresh arrays cost page faults on every call)."""
         validate.instance("key", key, str)
-        validate.instance("shape", shape, tuple)
-        size = 1
-        for d in shape:
-            size *= validate.integer("shape", d, minimum=0)
-        validate.check_memory("shape", 8 * size, f"a buffer of shape {shape}")
         arr = self._bufs.get(key)
         if arr is None or arr.shape != shape:
+            # Checked where it is allocated: a hit has the shape of an earlier, checked one
+            # (the engine asks for its buffers several times a call).
+            validate.instance("shape", shape, tuple)
+            size = 1
+            for d in shape:
+                size *= validate.integer("shape", d, minimum=0)
+            validate.check_memory("shape", 8 * size, f"a buffer of shape {shape}")
             if len(self._bufs) > 32:
                 self._bufs.clear()
             arr = self._bufs[key] = np.empty(shape)
