@@ -7,9 +7,16 @@ from pathlib import Path
 
 import matplotlib
 import pytest
+from hypothesis import settings
 
 matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+# Property tests draw the same examples on every run, like every other seeded process here: a
+# CI run never fails by the luck of the draw. (`--hypothesis-profile explore` searches anew.)
+settings.register_profile("ci", derandomize=True, database=None)
+settings.register_profile("explore")
+settings.load_profile("ci")
 
 REPO = Path(__file__).resolve().parents[1]
 

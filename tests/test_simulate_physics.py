@@ -75,3 +75,17 @@ def test_noise_free_recovery_with_the_files_frictionloss():
     assert res["truth"]["relative_base_error"] <= 1e-8
     assert max(res["heldout_nmse"].values()) < 1e-8
     assert res["regressor_columns"]["coulomb"]
+
+
+@pytest.mark.parametrize("rate", [1e-308, 5e-324])
+def test_a_rate_too_low_for_any_whole_step_count_is_refused_as_rate(rate):
+    """1 / (rate dt) overflows to inf: refused naming the rate, not an OverflowError."""
+    import mujoco
+
+    from robolearn.errors import ParameterError
+    from robolearn.simulate.rig import steps_per_sample
+
+    model = mujoco.MjModel.from_xml_string(chain_xml(2))
+    with pytest.raises(ParameterError, match="rate"):
+        steps_per_sample(model, rate)
+    assert steps_per_sample(model, 1.0 / (4 * model.opt.timestep)) == 4

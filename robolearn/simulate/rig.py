@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mujoco
@@ -43,7 +44,12 @@ def steps_per_sample(model: mujoco.MjModel, rate: float | None) -> int:
     if rate is None:
         return 1
     rate = validate.positive("rate", rate)
-    steps = round(1.0 / (rate * model.opt.timestep))
+    step_fraction = rate * model.opt.timestep  # 0 for a subnormal rate
+    ratio = 1.0 / step_fraction if step_fraction > 0 else math.inf
+    if not math.isfinite(ratio):  # a rate of ~1e-308 Hz: no whole number of steps exists
+        raise ParameterError("rate", f"{rate:g} Hz is too low for physics steps of "
+                             f"{model.opt.timestep:g} s")
+    steps = round(ratio)
     if steps < 1 or abs(steps * model.opt.timestep * rate - 1.0) > 1e-9:
         raise ParameterError("rate", f"{rate:g} Hz is not a whole number of physics steps of "
                              f"{model.opt.timestep:g} s")
