@@ -62,12 +62,50 @@ def print_error(message: object) -> None:
         pass
 
 
+def did_you_mean(word: str, candidates: Sequence[str]) -> str:
+    """``" (did you mean 'X'?)"`` for the candidate closest to a mistyped ``word``, or ``""``.
+
+    Python 3.14's ``argparse`` has ``suggest_on_error``; this is the same idea for 3.11
+    (``difflib``'s ratio, cut-off 0.6, as ``get_close_matches`` has it).
+    """
+    import difflib
+
+    match = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+#: Where a sub-parser leaves the arguments it did not know (namespace attribute).
+_LEAF = "_unrecognized_by"
+
+
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse with a one-line error message (no usage dump) and exit status 2."""
+    """argparse with a one-line error message (no usage dump), exit status 2 and a
+    "did you mean" for a mistyped sub-command or option."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        import re
+
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m:
+            message += did_you_mean(m.group(1), re.findall(r"'([^']*)'", m.group(2)))
         print_error(f"{self.prog}: {message}")
         raise SystemExit(EXIT_USAGE)
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        ns, extras = super().parse_known_args(args, namespace)
+        if extras and not hasattr(ns, _LEAF):  # the innermost parser returns first
+            setattr(ns, _LEAF, self)
+        return ns, extras
+
+    def parse_args(self, args=None, namespace=None):  # type: ignore[override]
+        ns, extras = self.parse_known_args(args, namespace)
+        leaf = vars(ns).pop(_LEAF, self)
+        if extras:
+            options = [o for a in leaf._actions for o in a.option_strings]
+            hints = [w.split("=", 1)[0] for w in extras if w.startswith("-")]
+            hint = next((h for h in (did_you_mean(w, options) for w in hints) if h), "")
+            self.error(f"unrecognized arguments: {' '.join(extras)}{hint}")
+        return ns
 
 
 def examples(*lines: str) -> str:
