@@ -4,6 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= reproduce
+QUICK_OUT ?= reproduce-quick
 
 .PHONY: help venv reproduce reproduce-quick gallery test lint bench docs notebooks clean
 
@@ -22,9 +23,9 @@ reproduce: $(STAMP)  ## run every experiment of the exercise into $(OUT)/report.
 	$(BIN)/robolearn reproduce --out "$(OUT)"
 	$(BIN)/python tools/check_report.py "$(OUT)"
 
-reproduce-quick: $(STAMP)  ## the reduced version of reproduce (times: docs/reproduce.md)
-	$(BIN)/robolearn reproduce --quick --out "$(OUT)"
-	$(BIN)/python tools/check_report.py "$(OUT)"
+reproduce-quick: $(STAMP)  ## the reduced version of reproduce into $(QUICK_OUT)/ (times: docs/reproduce.md)
+	$(BIN)/robolearn reproduce --quick --out "$(QUICK_OUT)"
+	$(BIN)/python tools/check_report.py "$(QUICK_OUT)"
 
 gallery: $(STAMP)  ## full reproduce run, then refresh the README's thumbnails in docs/gallery
 	$(BIN)/robolearn reproduce --out "$(OUT)"

@@ -24,7 +24,7 @@ PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 LINKED = ("robolearn", "models", "experiments", "notebooks", "tools")
 #: Where a documented command may write (git-ignored output folders): run from a clone, it
 #: leaves nothing else behind.
-OUTPUT_DIRS = ("out", "runs", "reproduce", "notebook_output")
+OUTPUT_DIRS = ("out", "runs", "reproduce", "reproduce-quick", "notebook_output")
 LANGUAGES = {"bash", "console", "python", "text"}
 TIMEOUT = 600
 # Words that belong to the project's bookkeeping, not to a reader.

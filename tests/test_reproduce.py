@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -428,3 +429,38 @@ def test_gradient_variance_legend_has_one_entry_per_estimator_and_theta(tmp_path
     assert labels == ["episode-based", "step-based REINFORCE", "step-based G(PO)MDP",
                       "at theta = 0", "at mid", "at end"]
     assert (tmp_path / "v.png").is_file()
+
+
+def _fake_reproduce(monkeypatch, seen):
+    def fake(out, opt, **kw):
+        seen.append((Path(out), opt.quick))
+        return {"files": [], "timings": {"wall_seconds": {}, "reused": []}}
+
+    monkeypatch.setattr(rep, "reproduce", fake)
+
+
+def test_quick_run_has_its_own_default_folder(tmp_path, monkeypatch):
+    """Issue 30: ``make reproduce-quick`` replaced the full report in ``reproduce/``."""
+    seen = []
+    _fake_reproduce(monkeypatch, seen)
+    monkeypatch.chdir(tmp_path)
+    assert main(["reproduce", "--quick", "-q"]) == 0
+    assert main(["reproduce", "-q"]) == 0
+    assert [(p.name, q) for p, q in seen] == [("reproduce-quick", True), ("reproduce", False)]
+
+
+def test_quick_run_refuses_to_replace_a_full_report(tmp_path, monkeypatch, capsys):
+    seen = []
+    _fake_reproduce(monkeypatch, seen)
+    full = tmp_path / "full"
+    full.mkdir()
+    (full / "results.json").write_text(json.dumps({"options": {"quick": False}}))
+    assert main(["reproduce", "--quick", "--out", str(full)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --out:") and "holds a full report" in err and "--force" in err
+    assert main(["reproduce", "--out", str(full)]) == 0  # the same setting reuses its parts
+    assert main(["reproduce", "--quick", "--force", "--out", str(full)]) == 0
+    assert [q for _, q in seen] == [False, True]
+    (full / "results.json").write_text(json.dumps({"options": {"quick": True}}))
+    assert main(["reproduce", "--out", str(full)]) == 2
+    assert "holds a quick report" in capsys.readouterr().err

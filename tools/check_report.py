@@ -1,6 +1,7 @@
 """Check a ``robolearn reproduce`` output folder the way a newcomer would look at it.
 
-    python tools/check_report.py [DIR]     (default: reproduce)
+    python tools/check_report.py [DIR]     (default: reproduce, the full run's folder;
+                                            the quick run's is reproduce-quick)
 
 Exits 1 with one line per problem when ``report.md``, ``report.html`` or
 ``results.json`` is missing or a link in ``report.md`` does not resolve.

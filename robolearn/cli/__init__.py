@@ -264,7 +264,7 @@ def build_parser(only: str | None = None) -> ArgumentParser:
         "Exit status: 0 ok, 1 internal error (a bug), 2 bad input (one 'error:' line), "
         "3 not converged (result flagged), 130 interrupted, 141 output pipe closed.",
         epilog=examples(
-            "robolearn reproduce --quick --out reproduce",
+            "robolearn reproduce --quick",
             "robolearn spinbot simulate --samples 1000 --seed 1 --out data.txt",
             "robolearn spinbot identify data.txt --json",
             "robolearn <command> --help",

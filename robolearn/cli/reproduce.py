@@ -14,7 +14,10 @@ def _run(args: argparse.Namespace) -> int:
     from robolearn.reproduce import Options, reproduce
     from robolearn.spinbot.report import find_course_data
 
-    out = output_dir(args.out, "--out")  # before the minutes of work, not after
+    # a quick run has its own folder, so it never replaces a full report
+    out = output_dir(args.out or ("reproduce-quick" if args.quick else "reproduce"), "--out")
+    if not args.force:  # before the minutes of work, not after
+        refuse_overwrite(out, quick=args.quick)
     validate.seed("--seed", args.seed)
     only = None
     if args.only is not None:
@@ -45,6 +48,25 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def refuse_overwrite(out, *, quick: bool) -> None:
+    """Refuse to write a run of one setting over a finished report of the other.
+
+    ``DIR/results.json`` names the setting of the report in ``DIR``; a quick run over a
+    full report (or a full run over a quick one) would replace it, so it needs ``--force``.
+    """
+    import json
+
+    path = out / "results.json"
+    try:
+        saved = json.loads(path.read_text(encoding="utf-8"))["options"]["quick"]
+    except (OSError, ValueError, KeyError, TypeError):  # no report there (or not ours)
+        return
+    if bool(saved) != bool(quick):
+        old, new = ("quick", "full") if saved else ("full", "quick")
+        raise ParameterError("--out", f"{out} holds a {old} report ({path}); a {new} run would "
+                             "replace it: pick another --out or pass --force")
+
+
 def register(subparsers) -> None:
     from robolearn.throw.profiles import PROFILES
 
@@ -61,15 +83,18 @@ def register(subparsers) -> None:
             "DIR/timings.json. Re-running with the same --out reuses finished parts."
         ),
         epilog=examples(
-            "robolearn reproduce --quick --out reproduce",
+            "robolearn reproduce --quick",
             "robolearn reproduce --profile course --out full",
             "robolearn reproduce --quick --only model_learning,gridworld --seed 1 --out r1",
             "robolearn reproduce --course-data robolearn/data/spinbotdata.txt --out r --json",
         ),
     )
-    parser.add_argument("--out", default="reproduce",
+    parser.add_argument("--out", default=None,
                         help="output folder, relative to the current directory or absolute "
-                             "(default: ./reproduce)")
+                             "(default: ./reproduce, with --quick ./reproduce-quick)")
+    parser.add_argument("--force", action="store_true",
+                        help="write even where --out holds a report of the other setting "
+                             "(a quick run over a full report replaces it)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced trials/iterations (under 2 minutes on 2 cores)")
     parser.add_argument("--profile", choices=(*PROFILES, "both"), default=None,
@@ -88,6 +113,6 @@ def register(subparsers) -> None:
                              "policy_search_<profile>, exploration); default: all")
     add_common(parser)
     checked = Rule(text="checked against --only")
-    option_rules(parser, {"--out": ALWAYS, "--quick": ALWAYS, "--profile": checked,
+    option_rules(parser, {"--out": ALWAYS, "--force": ALWAYS, "--quick": ALWAYS, "--profile": checked,
                           "--course-data": checked, "--seed": ALWAYS, "--only": ALWAYS})
     parser.set_defaults(func=_run)
