@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from collections.abc import Iterable, Iterator
 from typing import TypeVar
@@ -35,3 +36,47 @@ def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None)
 def bar(total: int, desc: str = ""):
     """A manual tqdm bar (``update(n)``, ``close()``), disabled when not :func:`enabled`."""
     return tqdm(total=total, desc=desc, file=sys.stderr, leave=False, disable=not enabled())
+
+
+#: Seconds between two redraws of a :func:`ticker` line (the report promises one every 10 s).
+TICK_SECONDS = 1.0
+
+
+class _Ticker:
+    """The body of :func:`ticker`: a bar without a total that a thread redraws."""
+
+    def __init__(self, desc: str, interval: float) -> None:
+        import threading
+
+        self.bar = tqdm(total=None, desc=desc, file=sys.stderr, leave=False,
+                        bar_format="{desc}: {elapsed} elapsed", disable=not enabled())
+        self._stop = threading.Event()
+        self._thread = None
+        if not self.bar.disable:
+            self._thread = threading.Thread(target=self._run, args=(interval,), daemon=True)
+            self._thread.start()
+
+    def _run(self, interval: float) -> None:
+        while not self._stop.wait(interval):
+            self.bar.refresh()  # tqdm takes its own lock: inner bars may draw meanwhile
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self.bar.close()
+
+
+@contextlib.contextmanager
+def ticker(desc: str, interval: float = TICK_SECONDS) -> Iterator[_Ticker]:
+    """A line ``desc: 00:35 elapsed`` on stderr, redrawn every ``interval`` seconds.
+
+    For a long step whose own loops are coarse (a report part): the user sees it is
+    alive between the bars of its loops, which draw below it. Disabled, like every bar,
+    when stderr is not a terminal or under ``--quiet``.
+    """
+    body = _Ticker(desc, float(interval))
+    try:
+        yield body
+    finally:
+        body.close()

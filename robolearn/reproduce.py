@@ -31,6 +31,7 @@ from pathlib import Path
 from robolearn import report as rp
 from robolearn.errors import ParameterError
 from robolearn.io import output_dir, to_jsonable, write_json
+from robolearn.progress import ticker
 from robolearn.report import Comparison, Options, Part, PartSpec
 
 #: Keys of a part's numbers that hold wall times (kept out of results.json).
@@ -184,7 +185,8 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
             continue
         log(f"[{i}/{len(parts)}] {name} ...")
         t0 = time.perf_counter()
-        part = spec.run(part_dir, opt)
+        with ticker(f"[{i}/{len(parts)}] {name}"):  # alive between the part's own bars
+            part = spec.run(part_dir, opt)
         seconds = time.perf_counter() - t0
         res = {"title": part.title, "numbers": to_jsonable(part.numbers), "blocks": part.blocks,
                "key": key, "seconds": seconds}

@@ -15,6 +15,7 @@ from robolearn.identification.least_squares import OLS, WLS
 from robolearn.identification.metrics import nmse
 from robolearn.identification.physical import PhysicalLS
 from robolearn.identification.study import STUDY_NOISE, plot_study, sample_size_study
+from robolearn.progress import progress
 from robolearn.report import Options, Part, PartSpec
 from robolearn.settings import Settings
 from robolearn.simulate import Noise, SimulationConfig
@@ -151,7 +152,8 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
         clean = {k: v for k, v in kwargs.items() if k != "noise"}
         test = simulate_spinbot(SimulationConfig(2000, seed=seed + 101 + i, **clean))
         sets[f"simulated, {name}"] = (train, test)
-    results = {name: _fit_all(train, test, quick, seed) for name, (train, test) in sets.items()}
+    results = {name: _fit_all(train, test, quick, seed)
+               for name, (train, test) in progress(sets.items(), desc="fitting data sets", total=len(sets))}
     course_fix = {}
     if course_data is not None:  # the sheet's point-mass structure on the whole recording
         full = load_dataset(course_data)
