@@ -230,7 +230,8 @@ def to_markdown(blocks: list[dict], base: Path) -> str:
         elif kind == "figure":
             rel = Path(os.path.relpath(b["path"], base)).as_posix()
             target = f"<{rel}>" if re.search(r"[\s()<>]", rel) else rel
-            alt = re.sub(r"([\[\]])", r"\\\1", b["caption"])
+            # the caption shows once, in italics; the alt text names the figure (its file)
+            alt = Path(b["path"]).stem.replace("_", " ")
             out.append(f"![{alt}]({target})\n\n*{b['caption']}*")
         else:
             raise ValueError(f"unknown block kind {kind!r}")
@@ -365,7 +366,8 @@ def to_html(blocks: list[dict], title: str) -> str:
             out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
         elif kind == "figure":
             data = base64.b64encode(Path(b["path"]).read_bytes()).decode("ascii")
-            out.append(f"<figure><img alt='{html.escape(b['caption'])}' "
+            alt = html.escape(Path(b["path"]).stem.replace("_", " "))  # the caption shows below
+            out.append(f"<figure><img alt='{alt}' "
                        f"src='data:image/png;base64,{data}'/>"
                        f"<figcaption>{_inline(b['caption'])}</figcaption></figure>")
     out.append("</body></html>")

@@ -7,11 +7,14 @@ two strands state their intervals and divergence counts the same way.
 Confidence interval
 -------------------
 Each trial contributes one number per iteration (its average return over the
-episodes); the curve is the mean over the n trials and the 95% interval is the
-Student-t interval ``mean +- t_{0.975, n-1} s / sqrt(n)`` (s the sample standard
-deviation over the trials). A non-finite trial makes the interval non-finite:
-divergence is reported (:func:`finite_statistics`, :func:`diverged_trials`), not
-averaged away.
+episodes); the curve is the mean over the n trials. Returns are negative and
+heavy-tailed (-2e5 next to -10), so the Student-t interval ``mean +- t s / sqrt(n)``
+(:func:`confidence_interval`) reaches above 0, where no return can be. Returns get the
+percentile bootstrap of the mean instead (:func:`bootstrap_interval`: resampled
+trials, a fixed seed): its bounds are means of resampled trials, so they lie within
+the trials' range and never cross 0; with fewer than :data:`MIN_TRIALS` trials it
+gives no interval. A non-finite trial makes the interval non-finite: divergence is
+reported (:func:`finite_statistics`, :func:`diverged_trials`), not averaged away.
 """
 
 from __future__ import annotations
@@ -21,11 +24,55 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CI_METHOD", "confidence_interval", "diverged_trials", "finite_statistics", "mean_ci",
-           "mean_se", "proportion_interval"]
+__all__ = [
+    "CI_METHOD",
+    "MIN_TRIALS",
+    "bootstrap_interval",
+    "confidence_interval",
+    "diverged_trials",
+    "finite_statistics",
+    "mean_ci",
+    "mean_se",
+    "proportion_interval",
+]
 
-#: How :func:`confidence_interval` is computed, in words (for summaries).
-CI_METHOD = "Student-t 95% interval over trials of the per-trial average return"
+#: Fewest trials :func:`bootstrap_interval` gives an interval for: with 3 trials the
+#: resampled means take at most 10 distinct values, too few for 2.5% tails.
+MIN_TRIALS = 4
+#: Resamples and seed of :func:`bootstrap_interval` (fixed: the same trials give the same interval).
+RESAMPLES, BOOTSTRAP_SEED = 4000, 0
+
+#: How the intervals of returns are computed, in words (for summaries and captions).
+CI_METHOD = (f"percentile-bootstrap 95% interval of the mean over trials ({RESAMPLES} resamples; "
+             f"none for fewer than {MIN_TRIALS} trials)")
+
+
+def bootstrap_interval(values: np.ndarray, level: float = 0.95, *, resamples: int = RESAMPLES,
+                       seed: int = BOOTSTRAP_SEED) -> tuple[Any, Any, Any]:
+    """Mean over trials and its percentile-bootstrap ``level`` interval (lo, hi) along axis 0.
+
+    ``values`` is (trials, ...); the same resampled trials serve every further column (an
+    iteration of a learning curve). Each bound is a mean of resampled trials, so it lies
+    between the smallest and the largest trial: an interval of negative returns stays
+    below 0. NaN bounds with fewer than :data:`MIN_TRIALS` trials; a non-finite trial makes
+    its column non-finite (divergence is reported, not averaged away).
+    """
+    values = np.asarray(values, float)
+    n = values.shape[0]
+    with np.errstate(all="ignore"):
+        mean = np.mean(values, axis=0)
+        if n < MIN_TRIALS:
+            nan = np.full_like(mean, np.nan)
+            return mean, nan[()], nan.copy()[()]
+        idx = np.random.default_rng(seed).integers(0, n, size=(int(resamples), n))
+        flat = values.reshape(n, -1)
+        means = np.mean(flat[idx], axis=1)  # (resamples, columns)
+        tail = (1 - level) / 2
+        lo, hi = np.quantile(means, [tail, 1 - tail], axis=0)
+        bad = ~np.all(np.isfinite(flat), axis=0)
+        lo[bad], hi[bad] = np.nan, np.nan
+    shape = values.shape[1:]
+    return mean, lo.reshape(shape)[()], hi.reshape(shape)[()]
 
 
 def confidence_interval(values: np.ndarray, level: float = 0.95) -> tuple[Any, Any, Any]:
@@ -56,21 +103,24 @@ def mean_se(values: np.ndarray) -> tuple[float, float]:
 
 
 def mean_ci(values: np.ndarray) -> dict[str, Any]:
-    """``{"mean", "ci95"}`` of one number per trial (a 1-D array), as plain floats."""
-    mean, lo, hi = confidence_interval(np.asarray(values, float))
+    """``{"mean", "ci95"}`` of one return per trial (a 1-D array), as plain floats
+    (:func:`bootstrap_interval`: NaN bounds for fewer than :data:`MIN_TRIALS` trials)."""
+    mean, lo, hi = bootstrap_interval(np.asarray(values, float))
     return {"mean": float(mean), "ci95": [float(lo), float(hi)]}
 
 
 def finite_statistics(values: np.ndarray) -> tuple[float, list[float], int]:
-    """Mean, 95% interval and count of the finite trials alone (one number per trial).
+    """Mean, 95% interval (:func:`bootstrap_interval`) and count of the finite trials alone
+    (one return per trial).
 
-    NaN and ``[NaN, NaN]`` with a count of 0 when no trial is finite.
+    NaN and ``[NaN, NaN]`` with a count of 0 when no trial is finite; NaN bounds with
+    fewer than :data:`MIN_TRIALS` finite trials.
     """
     values = np.asarray(values, float)
     ok = np.isfinite(values)
     if not ok.any():
         return math.nan, [math.nan, math.nan], 0
-    m, lo, hi = confidence_interval(values[ok])
+    m, lo, hi = bootstrap_interval(values[ok])
     return float(m), [float(lo), float(hi)], int(ok.sum())
 
 

@@ -50,3 +50,16 @@ def test_check_report_reads_the_html(tmp_path):
     (tmp_path / "results.json").write_text("{}")
     problems = rp.check_report(tmp_path)
     assert any("full stop" in p for p in problems) and any("table cell" in p for p in problems)
+
+
+def test_report_md_shows_each_caption_once(tmp_path):
+    """Issue 30: report.md showed every caption twice, as the alt text and in italics."""
+    (tmp_path / "policy_search_course_fig6.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    caption = "Subtracting the mean return: final mean return -1787 after 100 iterations."
+    md, page = rp.write_report([rp.figure(tmp_path / "policy_search_course_fig6.png", caption)],
+                               tmp_path, "t")
+    text = md.read_text()
+    assert text.count(caption) == 1
+    assert "![policy search course fig6](policy_search_course_fig6.png)" in text
+    html_text = page.read_text()
+    assert html_text.count("final mean return -1787") == 1 and "alt='policy search course fig6'" in html_text

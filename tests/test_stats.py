@@ -54,3 +54,35 @@ def test_mean_se_is_the_standard_error_of_the_mean():
     m, se = mean_se(np.array([1.0, 2.0, 4.0, 7.0]))
     assert m == 3.5 and se == pytest.approx(math.sqrt(7.0) / 2.0, rel=1e-15)
     assert isinstance(m, float) and isinstance(se, float)
+
+
+def test_bootstrap_interval_of_negative_returns_stays_below_zero():
+    """Issue 30: the t interval of [-1.96e5, ...] reached +1.24e4, where no return can be."""
+    from robolearn.stats import MIN_TRIALS, bootstrap_interval
+
+    rng = np.random.default_rng(3)
+    for n in (MIN_TRIALS, 10, 30):
+        x = -np.exp(rng.normal(5, 3, size=n))  # heavy-tailed negative returns
+        mean, lo, hi = bootstrap_interval(x)
+        _, tlo, thi = confidence_interval(x)
+        assert x.min() <= lo <= mean <= hi <= x.max() < 0
+        assert float(mean) == pytest.approx(float(np.mean(x)))
+    x = np.array([-1.964e5, -12.0, -30.0, -2.0e3, -45.0])
+    assert confidence_interval(x)[2] > 0  # the t interval the report printed
+    assert bootstrap_interval(x)[2] < 0
+
+
+def test_bootstrap_interval_too_few_trials_columns_and_determinism():
+    from robolearn.stats import MIN_TRIALS, bootstrap_interval
+
+    few = np.array([-3.0, -1.0, -2.0])[: MIN_TRIALS - 1]
+    m, lo, hi = bootstrap_interval(few)
+    assert m == pytest.approx(few.mean()) and math.isnan(lo) and math.isnan(hi)
+    x = np.array([[-1.0, -10.0], [-2.0, math.nan], [-4.0, -30.0], [-8.0, -20.0], [-3.0, -5.0]])
+    mean, lo, hi = bootstrap_interval(x)
+    one = bootstrap_interval(x[:, 0])
+    assert (lo[0], hi[0]) == (one[1], one[2])  # the same resamples for every column
+    assert math.isnan(lo[1]) and math.isnan(hi[1])  # a diverged trial: no interval, not averaged
+    again = bootstrap_interval(x[:, 0])
+    assert (again[1], again[2]) == (one[1], one[2])  # a fixed seed: the same numbers
+    assert bootstrap_interval(x[:, 0], level=0.5)[1] >= one[1]

@@ -187,11 +187,17 @@ def _run(args: argparse.Namespace) -> int:
 
 def summary_line(summary: dict, out: str) -> str:
     """The one-line report of a finished run: finite trials' statistics and divergences."""
+    import math
+
+    from robolearn.stats import MIN_TRIALS
+
     lo, hi = summary["final_ci95_finite"]
     n, nf = summary["config"]["trials"], summary["finite_trials"]
     over = f"over {n} trials" if nf == n else f"over the {nf} finite of {n} trials"
+    ci = (f"95% CI {lo:.6g} .. {hi:.6g}" if lo is not None and hi is not None and math.isfinite(lo)
+          and math.isfinite(hi) else f"no 95% CI: fewer than {MIN_TRIALS} finite trials")
     stats = (f"final mean return {summary['final_mean_return_finite']:.6g} "
-             f"(95% CI {lo:.6g} .. {hi:.6g}) {over}" if nf else
+             f"({ci}) {over}" if nf else
              f"no trial finished with a finite return ({n} trials)")
     return (f"{summary['method']}: {stats}; diverged: {summary['diverged_trials']}/{n}; "
             f"{summary['episodes']} episodes in {summary['wall_seconds']:.1f} s -> {out}")

@@ -440,7 +440,8 @@ def gradient_variance(
 
 
 def curve_summary(values: np.ndarray) -> dict:
-    """Mean over trials with the Student-t 95% interval of the last column."""
+    """Mean over trials with the 95% interval of the last column (returns:
+    :func:`robolearn.stats.bootstrap_interval`, below 0; NaN bounds for too few trials)."""
     values = validate.array("values", values, ndim=2, finite=False)
     if values.shape[1] == 0:
         raise ParameterError("values", "needs at least one column (iteration)")

@@ -8,6 +8,7 @@ import numpy as np
 
 from robolearn.exploration.compare import curve_summary, run_comparison
 from robolearn.report import Options, Part, PartSpec
+from robolearn.stats import CI_METHOD
 
 TITLE = "Exploration: step-based versus episode-based"
 _NAMES = {"episode": "episode-based (parameter noise)", "reinforce": "step-based REINFORCE",
@@ -18,9 +19,36 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
 
-def _ci(summary: dict) -> str:
+def _ci(summary: dict, trials: int) -> str:
+    """A mean return and its 95% interval, or why there is none (too few trials)."""
     lo, hi = summary["ci95"]
+    if lo is None or hi is None or not (np.isfinite(lo) and np.isfinite(hi)):
+        return f"{_fmt(summary['mean'])} (no interval: {trials} trials)"
     return f"{_fmt(summary['mean'])} [{_fmt(lo)}, {_fmt(hi)}]"
+
+
+def _unbiased(name: str, v: dict, expected: float) -> str:
+    """Is the mean projection consistent with ``expected`` (unbiased), in the words its
+    95% interval allows: too noisy when the interval holds 0 as well."""
+    lo, hi = v["projection"] - 1.96 * v["projection_se"], v["projection"] + 1.96 * v["projection_se"]
+    nums = f"{name} {v['projection']:.2f} ± {1.96 * v['projection_se']:.2f}"
+    if lo <= expected <= hi:
+        return nums + (" (holds 0 too: too noisy to test)" if lo <= 0 <= hi else " (consistent)")
+    return nums + " (biased: the interval misses it)"
+
+
+def _noise_effect(result: dict, p0: str, pl: str, final: float) -> str:
+    """How the relative variance changes over the noise sweep at the final mean, from the numbers."""
+    at0 = {m: _spread(result, m, p0) for m in ("episode", "reinforce")}
+    atl = {m: _spread(result, m, pl) for m in ("episode", "reinforce")}
+    grows = [m for m in at0 if atl[m] > at0[m]]
+    nums = (f"at the episode-based final mean (noise-free return {final:.4g}) {atl['episode']:.3g}x "
+            f"and {atl['reinforce']:.3g}x")
+    if len(grows) == 2:
+        return f"{nums}: the noise level matters more there than at theta = 0, for both estimates."
+    if not grows:
+        return f"{nums}: the noise level matters less there than at theta = 0, for both estimates."
+    return f"{nums}: the noise level matters more there only for the {grows[0]} estimate."
 
 
 def report(result: dict, out_dir: Path) -> dict:
@@ -42,7 +70,7 @@ def report(result: dict, out_dir: Path) -> dict:
     for m, r in runs.items():
         unit = "sigma_theta" if m == "episode" else "sigma_u [N m]"
         rows_final.append([_NAMES[m], f"{unit} = {r['config']['sigma']:.4g}", tuning[m]["alpha"],
-                           budget, _ci(finals[m]), _ci(explo[m]),
+                           budget, _ci(finals[m], cfg["trials"]), _ci(explo[m], cfg["trials"]),
                            f"{int(np.sum(r['diverged']))}/{r['returns'].shape[0]}"])
     rows_tune = []
     for m in runs:
@@ -57,7 +85,7 @@ def report(result: dict, out_dir: Path) -> dict:
                          f"{v['cosine']:.3f} ± {1.96 * v['cosine_se']:.3f}"])
     tables = [
         {"title": f"Final returns after {cfg['iterations']} iterations x {cfg['episodes']} "
-                  f"episodes ({cfg['trials']} trials, Student-t 95% CI over trials)",
+                  f"episodes ({cfg['trials']} trials; 95% CI: {CI_METHOD})",
          "header": t_final, "rows": rows_final},
         {"title": f"Step-size tuning: median final return of the mean over "
                   f"{cfg['tune_trials']} tuning trials (seeds disjoint from the reported ones)",
@@ -77,13 +105,14 @@ def report(result: dict, out_dir: Path) -> dict:
     pl = result["variance"][-1]["point"]
     e0, s0, g0 = (ref[(p0, m)] for m in ("episode", "reinforce", "gpomdp"))
     noise = result["noise"]
+    expected_projection = (cfg["episodes"] - 1) / cfg["episodes"]
     summary = [
         f"Noise matched on the ball's final-position spread at theta = 0: sigma_theta = "
         f"{noise['sigma_theta']:g} on the DMP weights spreads it like torque noise of "
         f"sigma_u = {noise['sigma_u']:.3g} N m per control step (trace of the covariance "
         f"{noise['ball_spread_episode']:.3g} vs {noise['ball_spread_step']:.3g} m^2).",
         f"At equal budgets ({budget} episodes per trial), the mean parameters reach "
-        + "; ".join(f"{_NAMES[m]} {_ci(finals[m])}" for m in runs)
+        + "; ".join(f"{_NAMES[m]} {_ci(finals[m], cfg['trials'])}" for m in runs)
         + f" (mean over {cfg['trials']} trials, 95% CI; step sizes tuned per method).",
         f"At theta = 0 one batch of {cfg['episodes']} episodes gives a relative variance "
         f"tr Cov / ||grad R||^2 of {e0['relative_variance']:.3g} (episode-based) against "
@@ -96,17 +125,15 @@ def report(result: dict, out_dir: Path) -> dict:
         _gpomdp_vs_reinforce(g0, s0),
         "Relative variance from the smallest to the largest noise level of the sweep: at "
         f"theta = 0 {_spread(result, 'episode', p0):.3g}x (episode-based) and "
-        f"{_spread(result, 'reinforce', p0):.3g}x (step-based); at the episode-based final "
-        f"mean (noise-free return {runs['episode']['mean_returns'][0, -1]:.4g}) "
-        f"{_spread(result, 'episode', pl):.3g}x and {_spread(result, 'reinforce', pl):.3g}x. "
-        "Where the return is close to linear in the noise the ratio stays near 1 (noise and "
-        "signal of the likelihood ratio scale alike), so a different sigma_u does not close the "
-        "gap; near the optimum the curved return makes larger noise worse for both. "
-        "Both estimators stay unbiased at theta = 0 "
-        f"(mean projection on the true gradient {e0['projection']:.2f} ± "
-        f"{1.96 * e0['projection_se']:.2f} and {s0['projection']:.2f} ± "
-        f"{1.96 * s0['projection_se']:.2f}; (N-1)/N = {(cfg['episodes'] - 1) / cfg['episodes']:.2f}"
-        " expected with the batch-mean baseline).",
+        f"{_spread(result, 'reinforce', p0):.3g}x (step-based); "
+        + _noise_effect(result, p0, pl, float(runs['episode']['mean_returns'][0, -1]))
+        + " Where the ratio stays near 1 (noise and signal of the likelihood ratio scale alike), "
+        "a different sigma_u does not close the gap.",
+        f"Bias at theta = 0: with the batch-mean baseline an unbiased estimate has the mean "
+        f"projection on the true gradient (N-1)/N = {expected_projection:.2f}; "
+        + "; ".join(_unbiased(n, v, expected_projection)
+                    for n, v in (("episode-based", e0), ("step-based REINFORCE", s0)))
+        + " (mean ± 1.96 standard errors).",
     ]
     figures = [
         {"path": str(curves[0]), "caption": "Learning curves at equal episode budgets: return of "

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from matplotlib.colors import SymLogNorm
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import FixedLocator, FuncFormatter
 
@@ -86,6 +86,50 @@ def value_label(v: float) -> str:
     return f"{v:.0f}"
 
 
+class SignedLogNorm(Normalize):
+    """Colour position of a value: the symmetric-log of :func:`_symlog`, negative values on
+    the lower half of the colour map and positive ones on the upper half, each half spread
+    over its own range (so 1k and 15k get colours of their own even when -1e5 is drawn)."""
+
+    def __init__(self, vmin: float, vmax: float) -> None:
+        super().__init__(vmin=min(float(vmin), -LINTHRESH), vmax=max(float(vmax), LINTHRESH))
+
+    def __call__(self, value, clip=None):
+        v = np.ma.asarray(value, dtype=float)
+        lo, hi = float(_symlog(np.asarray(self.vmin))), float(_symlog(np.asarray(self.vmax)))
+        z = _symlog(np.asarray(v.filled(0.0)))
+        out = np.where(z < 0, 0.5 - 0.5 * z / lo, 0.5 + 0.5 * z / hi)
+        return np.ma.masked_array(np.clip(out, 0.0, 1.0), mask=np.ma.getmaskarray(v))
+
+    def inverse(self, value):
+        lo, hi = float(_symlog(np.asarray(self.vmin))), float(_symlog(np.asarray(self.vmax)))
+        t = np.asarray(value, dtype=float)
+        z = np.where(t < 0.5, (0.5 - t) / 0.5 * lo, (t - 0.5) / 0.5 * hi)
+        return _symlog_inverse(z)
+
+
+def value_ticks(vmin: float, vmax: float) -> list[float]:
+    """Colour-bar ticks: both extremes, 0 and the powers of ten between them (the ones
+    crowding an extreme, within a factor of 3, left out)."""
+    inner = [t for t in _symlog_ticks(vmin, vmax) if vmin < t < vmax
+             and not (t < 0 and vmin / t < 3) and not (t > 0 and vmax / t < 3)]
+    return sorted({float(vmin), *inner, float(vmax)})
+
+
+def text_color(rgba) -> str:
+    """Black or white, whichever contrasts more with a cell's colour (WCAG luminance)."""
+    def lin(c):
+        return c / 12.92 if c <= 0.03928 else ((c + 0.055) / 1.055) ** 2.4
+
+    r, g, b = (lin(float(c)) for c in rgba[:3])
+    lum = 0.2126 * r + 0.7152 * g + 0.0722 * b
+    return "black" if (lum + 0.05) / 0.05 > 1.05 / (lum + 0.05) else "white"
+
+
+#: The colour map of the unclipped value plots: diverging, negative values red, positive blue.
+VALUE_CMAP = "RdYlBu"
+
+
 def plot_values(
     world: GridWorld,
     values: np.ndarray,
@@ -94,35 +138,45 @@ def plot_values(
     clip: bool = True,
     title: str | None = None,
     annotate: bool | None = None,
+    vrange: tuple[float, float] | None = None,
 ) -> Figure:
     """Heat map of a value grid, each cell labelled with its value.
 
     ``clip=True`` colours negative values as 0 on a linear scale (the course's picture);
-    ``clip=False`` colours the values themselves on a symmetric-log scale (linear within
-    +-:data:`LINTHRESH`), so that -1e5, 35 and 1e4 all get colours of their own. The
-    labels are always the unclipped values.
+    ``clip=False`` colours the values themselves on a signed symmetric-log scale
+    (:class:`SignedLogNorm`: negative values on one half of a diverging map, positive ones
+    on the other), so that -1e5, 35 and 1e4 all get colours of their own; ``vrange``
+    (default: the values' own) gives several figures one scale, and the colour bar has
+    ticks at both of its ends. The labels are always the unclipped values, in black or
+    white, whichever contrasts more with their cell.
     """
     fig, ax = _axes(ax)
     V = np.asarray(values, dtype=float).reshape(world.shape)
     shown = np.maximum(V, 0.0) if clip else V
-    norm = None if clip else SymLogNorm(LINTHRESH, vmin=min(float(V.min()), -LINTHRESH),
-                                        vmax=max(float(V.max()), LINTHRESH), base=10)
-    im = ax.imshow(shown, cmap="viridis", interpolation="nearest", norm=norm)
+    lo, hi = vrange if vrange is not None else (float(V.min()), float(V.max()))
+    norm = None if clip else SignedLogNorm(lo, hi)
+    im = ax.imshow(shown, cmap="viridis" if clip else VALUE_CMAP, interpolation="nearest", norm=norm)
     _grid_axes(ax, world)
     cb = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
     cb.set_label("value (reward units), " + ("colour clipped at 0" if clip else
-                                             f"symlog colour scale (linear within +-{LINTHRESH:g})"))
+                                             f"signed symlog\n(linear within +-{LINTHRESH:g})"))
     if not clip:
+        cb.set_ticks(value_ticks(norm.vmin, norm.vmax))
         cb.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: value_label(v)))
     if annotate is None:
         annotate = world.n_states <= _ANNOTATE_MAX_CELLS
     if annotate:
-        level = im.norm(shown)  # 0..1 position on the colour scale
+        colors = im.cmap(im.norm(shown))
         for (r, c), v in np.ndenumerate(V):
             ax.text(c, r, value_label(v), ha="center", va="center", fontsize=6.5,
-                    color="black" if level[r, c] > 0.6 else "white")
+                    color=text_color(colors[r, c]))
     ax.set_title(title or "Value function")
     return fig
+
+
+#: Policy marks: the chosen action blue, tied alternatives orange, each with a white edge
+#: so that it reads on the dark dangerous cells too.
+_POLICY = {"edgecolor": "white", "linewidth": 0.7}
 
 
 def plot_policy(
@@ -136,23 +190,30 @@ def plot_policy(
     """Policy arrows over the world; a dot marks "stay".
 
     With ``optimal`` (``(rows, cols, 5)`` bool) the other tied optimal actions are drawn
-    as thin orange arrows (rings for a tied "stay").
+    as thin orange arrows (rings for a tied "stay"). A legend below the grid names every
+    kind of mark drawn.
     """
+    from matplotlib.lines import Line2D
+
     fig, ax = _axes(ax)
     plot_world(world, ax, title=None, corner_labels=True)
     n, m = world.shape
     pol = np.asarray(policy).reshape(n, m)
     rr, cc = np.mgrid[0:n, 0:m]
     scale = 0.6  # arrow length in cells
+    legend = {}
     for a, (dr, dc) in enumerate(ACTION_DELTAS):
-        if a == STAY:
-            continue
         mask = pol == a
+        if a == STAY or not mask.any():
+            continue
         ax.quiver(cc[mask], rr[mask], dc * scale * np.ones(mask.sum()),
                   dr * scale * np.ones(mask.sum()), angles="xy", scale_units="xy", scale=1.0,
-                  color="tab:blue", width=0.008, headwidth=4, pivot="mid", zorder=3)
+                  color="tab:blue", width=0.008, headwidth=4, pivot="mid", zorder=3, **_POLICY)
+        legend["optimal action"] = Line2D([], [], color="tab:blue", marker=r"$\rightarrow$", ms=12, ls="")
     stay = pol == STAY
-    ax.plot(cc[stay], rr[stay], "o", color="tab:blue", markersize=6, zorder=3)
+    if stay.any():
+        ax.plot(cc[stay], rr[stay], "o", color="tab:blue", mec="white", markersize=6, zorder=3)
+        legend["optimal: stay"] = Line2D([], [], color="tab:blue", mec="white", marker="o", ls="")
     if optimal is not None:
         opt = np.asarray(optimal, dtype=bool).reshape(n, m, -1).copy()
         opt[rr, cc, pol] = False  # only the extra tied actions
@@ -161,14 +222,22 @@ def plot_policy(
             if not mask.any():
                 continue
             if a == STAY:
-                ax.plot(cc[mask], rr[mask], "o", mfc="none", mec="tab:orange", markersize=9,
+                ax.plot(cc[mask], rr[mask], "o", mfc="none", mec="tab:orange", mew=1.6, markersize=9,
                         zorder=4)
+                legend["tied: stay"] = Line2D([], [], mfc="none", mec="tab:orange", mew=1.6,
+                                              marker="o", ms=9, ls="")
                 continue
             ax.quiver(cc[mask], rr[mask], dc * scale * np.ones(mask.sum()),
                       dr * scale * np.ones(mask.sum()), angles="xy", scale_units="xy",
                       scale=1.0, color="tab:orange", width=0.005, headwidth=4, pivot="mid",
-                      zorder=4)
-    ax.set_title(title or "Policy (blue; orange: tied alternatives; dot: stay)")
+                      zorder=4, **_POLICY)
+            legend["tied action"] = Line2D([], [], color="tab:orange", marker=r"$\rightarrow$", ms=12,
+                                           ls="")
+    order = ["optimal action", "optimal: stay", "tied action", "tied: stay"]
+    names = [k for k in order if k in legend]
+    ax.legend([legend[k] for k in names], names, loc="upper center", bbox_to_anchor=(0.5, -0.1),
+              ncol=len(names), fontsize=8, frameon=False)
+    ax.set_title(title or "Policy")
     return fig
 
 
@@ -242,15 +311,16 @@ def course_figure(
     steps_left: int | None = None,
     clip: bool = True,
     title: str | None = None,
+    vrange: tuple[float, float] | None = None,
 ) -> Figure:
-    """The course's figure layout: value heat map (left) and policy over the world (right)."""
+    """The course's figure layout: value heat map (left) and policy over the world (right);
+    ``vrange`` gives several such figures one colour scale."""
     values, policy, optimal = solution.at(steps_left)
     fig = figures.new_figure((13.0, 5.0))
     a1, a2 = fig.subplots(1, 2)
-    plot_values(solution.world, values, a1, clip=clip, title="Values" + (
+    plot_values(solution.world, values, a1, clip=clip, vrange=vrange, title="Values" + (
         f" ({steps_left} steps left)" if steps_left is not None else ""))
-    plot_policy(solution.world, policy, a2, optimal=optimal,
-                title="Policy (blue; orange: tied; dot: stay)")
+    plot_policy(solution.world, policy, a2, optimal=optimal, title="Policy")
     fig.suptitle(title or solution.describe(), fontsize=13)
     fig.tight_layout()
     return fig

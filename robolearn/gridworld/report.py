@@ -150,13 +150,18 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
         (inf_det, "gridworld_fig3_infinite_gamma0.8", "Figure 3"),
         (fin_sto, "gridworld_fig4_finite_T15_stochastic", "Figure 4"),
     ]
-    for sol, stem, name in cases:
-        V = np.asarray(sol.at(None)[0], dtype=float)
-        emit(plots.course_figure(sol, clip=False, title=f"{name}: {sol.describe()}"), stem,
+    # one colour scale for Figures 2-4, so that a colour means the same value in each
+    shared = [np.asarray(sol.at(None)[0], dtype=float) for sol, _, _ in cases]
+    vrange = (min(float(V.min()) for V in shared), max(float(V.max()) for V in shared))
+    for (sol, stem, name), V in zip(cases, shared, strict=True):
+        emit(plots.course_figure(sol, clip=False, title=f"{name}: {sol.describe()}", vrange=vrange),
+             stem,
              f"{name} of the course: values and optimal policy, {sol.describe()}. Each cell is "
-             f"labelled with its value (from {_k(V.min())} to {_k(V.max())}); the colour scale is "
-             f"symmetric-log, linear within +-{plots.LINTHRESH:g}, so that the dangerous cells, "
-             "the dirt and the toy each read on it (the course clipped negative values at 0).")
+             f"labelled with its value (here from {_k(V.min())} to {_k(V.max())}); Figures 2-4 "
+             f"share one colour scale, from {_k(vrange[0])} to {_k(vrange[1])}, signed "
+             f"symmetric-log (negative values red, positive blue, linear within "
+             f"+-{plots.LINTHRESH:g}), so that the dangerous cells, the dirt and the toy each read "
+             "on it (the course clipped negative values at 0).")
 
     from robolearn.figures import new_figure
 

@@ -100,16 +100,36 @@ def run_set(
     return out
 
 
+#: The course's expectations for Figures 5-7: the one home of these numbers. Source: the
+#: seed's figures (the course's own code run by the course, as its exercise sheet shows
+#: Figures 5-7: 10 trials x 100 iterations x 25 episodes, sigma = 10); they hold for the
+#: course profile only (the physical profile's returns are on another scale).
+COURSE_EXPECTATIONS: dict[str, dict[str, Any]] = {
+    "no_baseline_diverges": {"value": True, "source": "the seed's Figure 5",
+                             "text": "no baseline at alpha 0.1 diverges"},
+    "mean_baseline_a0.1_final": {"value": -1.7e3, "iterations": 100, "source": "the seed's Figure 6",
+                                 "text": "the mean baseline at alpha 0.1 reaches about -1.7e3 after "
+                                         "100 iterations"},
+    "mean_baseline_a0.4_plateau": {"value": -60.0, "iterations": 50, "source": "the seed's Figure 7",
+                                   "text": "alpha 0.4 plateaus near -60 within about 50 iterations, "
+                                           "where the exploration noise of sigma = 10 limits the "
+                                           "average return"},
+}
+
+
 def course_facts(runs: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The course's expectations next to the measured values."""
+    """The course's expectations (:data:`COURSE_EXPECTATIONS`) next to the measured values."""
+    exp = COURSE_EXPECTATIONS
     nb = runs["fig5_no_baseline_a0.1"]
     m01 = runs["fig6_mean_baseline_a0.1"]["arrays"]["mean_returns"].mean(axis=0)
     m04 = runs["fig7_mean_baseline_a0.4"]["arrays"]["mean_returns"].mean(axis=0)
-    it50 = min(50, m04.size)
+    it50 = min(exp["mean_baseline_a0.4_plateau"]["iterations"], m04.size)
+    plateau = exp["mean_baseline_a0.4_plateau"]["value"]
     return {
-        "no_baseline_diverges": {"expected": True, "measured": bool(nb["diverged"])},
-        "mean_baseline_a0.1_final": {"expected": -1.7e3, "measured": float(m01[-1]),
-                                     "iterations": int(m01.size)},
-        "mean_baseline_a0.4_at_50": {"expected": -60.0, "measured": float(m04[it50 - 1])},
-        "mean_baseline_a0.4_final": {"expected": -60.0, "measured": float(m04[-1])},
+        "no_baseline_diverges": {"expected": exp["no_baseline_diverges"]["value"],
+                                 "measured": bool(nb["diverged"])},
+        "mean_baseline_a0.1_final": {"expected": exp["mean_baseline_a0.1_final"]["value"],
+                                     "measured": float(m01[-1]), "iterations": int(m01.size)},
+        "mean_baseline_a0.4_at_50": {"expected": plateau, "measured": float(m04[it50 - 1])},
+        "mean_baseline_a0.4_final": {"expected": plateau, "measured": float(m04[-1])},
     }

@@ -1,12 +1,14 @@
 """Learning-curve figures: mean over trials with a shaded 95% band.
 
 Each curve is the mean over trials of the per-trial average return per iteration,
-with the Student-t 95% interval of :func:`robolearn.stats.confidence_interval`.
+with the percentile-bootstrap 95% interval of :func:`robolearn.stats.bootstrap_interval`
+(none for fewer than :data:`robolearn.stats.MIN_TRIALS` trials; never above 0).
 Divergence keeps plots readable: a curve is drawn while every trial is finite and
 ends with a cross and the count of diverged trials; the y axis can be
-symmetric-log (``symlog=True``), which shows -2e5 and -1e12 next to -6. The band is
-clipped to the range spanned by the trials; after the first non-finite trial a dashed line
-continues with the mean of the trials that are still finite.
+symmetric-log (``symlog=True``), which shows -2e5 and -1e12 next to -6, with ticks at 1,
+2 and 5 of each decade. After the first non-finite trial a dashed line continues with the
+mean of the trials that are still finite. :func:`describe_curve` says in numbers what is
+drawn, so captions are written from the figure's own data.
 """
 
 from __future__ import annotations
@@ -16,40 +18,74 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 import numpy as np
 
 from robolearn.figures import new_figure, save_figure
 from robolearn.policy_search.rundir import load_run
-from robolearn.stats import confidence_interval
+from robolearn.stats import CI_METHOD, MIN_TRIALS, bootstrap_interval
 
 Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
 
 
-def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False, legend: dict | None = None) -> None:
+def iteration_span(iterations: Sequence[int]) -> str:
+    """``"iteration 7"``, ``"iterations 7 and 12"`` or ``"iterations 7-20"`` (1-based)."""
+    its = sorted(set(int(i) for i in iterations))
+    if len(its) == 1:
+        return f"iteration {its[0]}"
+    if len(its) == 2:
+        return f"iterations {its[0]} and {its[1]}"
+    return f"iterations {its[0]}-{its[-1]}"
+
+
+def describe_curve(label: str, values: np.ndarray) -> dict:
+    """What :func:`draw_curves` draws for one series, as numbers (captions are written from it).
+
+    Returns ``label``, ``trials``, ``iterations``; ``diverged_at``: the 1-based iteration
+    at which each diverged trial first turned non-finite (sorted); ``stop``: the
+    iterations drawn solid (every trial finite); ``final``: the final mean return of the
+    trials still finite at the end (``None`` when none is) and ``final_trials``, their
+    count; ``band``: whether a 95% band is drawn (:func:`robolearn.stats.bootstrap_interval`:
+    enough trials); ``legend``: the legend entry.
+    """
+    values = np.asarray(values, float)
+    n_trials, n_it = values.shape
+    finite = np.isfinite(values)
+    bad = ~finite.all(axis=1)
+    diverged_at = sorted(int(np.argmin(finite[t])) + 1 for t in np.flatnonzero(bad))
+    stop = n_it if finite.all() else int(np.argmin(finite.all(axis=0)))
+    last = values[finite[:, -1], -1] if n_it else np.empty(0)
+    final = float(np.mean(last)) if last.size else None
+    text = label
+    if diverged_at:
+        text += f" ({len(diverged_at)}/{n_trials} trials diverged, at {iteration_span(diverged_at)})"
+    if final is not None:
+        text += f"; final {_short(final)}"
+    return {"label": label, "trials": int(n_trials), "iterations": int(n_it), "diverged_at": diverged_at,
+            "stop": stop, "final": final, "final_trials": int(last.size),
+            "band": bool(stop > 0 and n_trials >= MIN_TRIALS), "legend": text}
+
+
+def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False,
+                legend: dict | None = None) -> list[dict]:
     """Draw mean curves with shaded 95% bands onto ``ax``; ``legend`` holds the keyword
-    arguments of its legend (default: best place, font size 8)."""
+    arguments of its legend (default: outside, right of the axes, where it covers no
+    curve). Returns :func:`describe_curve` of each series: what was drawn."""
     colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    drawn = []
     for k, (label, values) in enumerate(series):
         values = np.asarray(values, float)
-        n_trials, n_it = values.shape
+        info = describe_curve(label, values)
+        drawn.append(info)
+        n_it, stop = info["iterations"], info["stop"]
         x = np.arange(1, n_it + 1)
-        finite = np.all(np.isfinite(values), axis=0)
-        stop = n_it if finite.all() else int(np.argmin(finite))
-        mean, lo, hi = confidence_interval(values[:, :stop])
-        # The t interval of heavy-tailed returns can reach past every trial (even above 0);
-        # clip the band to the range the trials actually span.
-        if stop > 0:
-            lo = np.maximum(lo, values[:, :stop].min(axis=0))
-            hi = np.minimum(hi, values[:, :stop].max(axis=0))
+        # the bootstrap's bounds are means of resampled trials: inside the trials' range
+        mean, lo, hi = bootstrap_interval(values[:, :stop])
         color = colors[k % len(colors)]
-        text = label
-        if stop < n_it:
-            bad = int(np.sum(~np.all(np.isfinite(values), axis=1)))
-            text = f"{label} ({bad}/{n_trials} trials diverged at it. {stop + 1})"
-        ax.plot(x[:stop], mean, color=color, lw=1.6, label=text)
+        ax.plot(x[:stop], mean, color=color, lw=1.6, label=info["legend"])
         band_ok = np.isfinite(lo) & np.isfinite(hi)
-        ax.fill_between(x[:stop][band_ok], lo[band_ok], hi[band_ok], color=color, alpha=0.22,
-                        lw=0)
+        if info["band"] and band_ok.any():
+            ax.fill_between(x[:stop][band_ok], lo[band_ok], hi[band_ok], color=color, alpha=0.22, lw=0)
         if stop < n_it and stop > 0:
             ax.plot(x[stop - 1], mean[-1], marker="x", ms=9, mew=2, color=color)
             # the trials still finite, dashed (their mean is no longer over all trials)
@@ -59,11 +95,52 @@ def draw_curves(ax, series: Sequence[Series], *, symlog: bool = False, legend: d
             ax.plot(x[stop - 1:], rest, color=color, lw=1.2, ls="--",
                     label=f"{label}: mean of the still-finite trials")
     if symlog:
-        ax.set_yscale("symlog", linthresh=10.0)
+        symlog_axis(ax)
     ax.set_xlabel("iteration")
     ax.set_ylabel("average return (mean over trials)" + (" [symlog]" if symlog else ""))
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(**({"loc": "best", "fontsize": 8} if legend is None else legend))
+    ax.legend(**({"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "fontsize": 8,
+                  "frameon": False} if legend is None else legend))
+    return drawn
+
+
+def symlog_axis(ax, linthresh: float = 10.0) -> None:
+    """A symmetric-log y axis whose ticks let a curve's end be read: labelled ticks at 1, 2
+    and 5 of each decade (1 alone over more than 4 decades), unlabelled ones at 1..9, and
+    limits widened to the next labelled tick beyond the data."""
+    ax.set_yscale("symlog", linthresh=linthresh)
+    lo, hi = ax.dataLim.y0, ax.dataLim.y1
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return
+    span = np.log10(max(abs(lo), abs(hi), linthresh) / max(min(abs(lo), abs(hi)), linthresh))
+    subs = (1.0,) if span > 4 else (1.0, 2.0, 5.0)
+    major = matplotlib.ticker.SymmetricalLogLocator(base=10, linthresh=linthresh, subs=subs)
+    ax.yaxis.set_major_locator(major)
+    ax.yaxis.set_minor_locator(matplotlib.ticker.SymmetricalLogLocator(
+        base=10, linthresh=linthresh, subs=np.arange(1.0, 10.0)))
+    ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_compact))
+    ticks = np.asarray(major.tick_values(min(lo, -linthresh) * 10, max(hi, linthresh) * 10))
+    below, above = ticks[ticks <= lo], ticks[ticks >= hi]
+    ax.set_ylim(below.max() if below.size else lo, above.min() if above.size else hi)
+
+
+def _short(value: float) -> str:
+    """A number in a legend: 3 significant digits, ``-1.79e3`` rather than ``-1.79e+03``."""
+    text = f"{value:.3g}"
+    if "e" in text:
+        mant, exp = text.split("e")
+        text = f"{mant}e{int(exp)}"
+    return text
+
+
+def _compact(value: float, _pos=None) -> str:
+    """A tick label: ``-2e3``, ``-500``, ``0``."""
+    if value == 0:
+        return "0"
+    if abs(value) < 1000:
+        return f"{value:g}"
+    mant, exp = f"{value:.0e}".split("e")
+    return f"{mant}e{int(exp)}"
 
 
 def plot_curves(
@@ -189,4 +266,4 @@ def plot_runs(
     if title is None:
         title = "Policy search on the throwing task (" + ", ".join(sorted(profiles)) + ")"
     return plot_curves(series, out, title=title, symlog=symlog,
-                       note="shaded: Student-t 95% interval over trials")
+                       note=f"shaded: {CI_METHOD}")

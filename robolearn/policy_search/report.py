@@ -16,6 +16,7 @@ findings get the evidence they need:
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -25,9 +26,16 @@ from typing import Any
 import numpy as np
 
 from robolearn import report as rp
-from robolearn.policy_search.experiments import COMPARISON, COURSE_SET, course_facts, run_set, settings
+from robolearn.policy_search.experiments import (
+    COMPARISON,
+    COURSE_EXPECTATIONS,
+    COURSE_SET,
+    course_facts,
+    run_set,
+    settings,
+)
 from robolearn.report import Options, Part
-from robolearn.stats import finite_statistics, proportion_interval
+from robolearn.stats import CI_METHOD, MIN_TRIALS, finite_statistics, proportion_interval
 
 #: Run seeds of the divergence study (Figure 5, course profile): the run seed and the next ones.
 STUDY_SEEDS = 3
@@ -70,7 +78,8 @@ def finite_final(final_returns: Sequence[float]) -> dict[str, Any]:
     m, (lo, hi), n = finite_statistics(np.asarray(final_returns, float))
     if n == 0:
         return {"mean": None, "ci95": [None, None], "finite": 0}
-    return {"mean": m, "ci95": [lo, hi] if n > 1 else [None, None], "finite": n}
+    ok = math.isfinite(lo) and math.isfinite(hi)  # none for fewer than MIN_TRIALS trials
+    return {"mean": m, "ci95": [lo, hi] if ok else [None, None], "finite": n}
 
 
 def _rate(d: dict) -> str:
@@ -101,22 +110,20 @@ def fig5_caption(nb: dict, study: dict | None) -> str:
                  "not resolve the course's finding that no baseline is unstable. ")
     else:
         text += "The course's finding, that no baseline is unstable, does not show in these trials. "
-    fa, fb = a["final"], b["final"]
-    if fa["mean"] is not None and fb["mean"] is not None:
-        text += (f"The trials that stay finite end at {_g(fa['mean'])} without a baseline "
-                 f"({fa['finite']} trials) and {_g(fb['mean'])} with it ({fb['finite']}).")
-    return text
+    return text.rstrip()
 
 
 def fig8_caption(ls: dict, fixed: dict, course: dict | None) -> str:
     """Figure 8's caption: this project's update against the fixed sigma (and the course's)."""
-    better = (_finite(ls["final_mean_return"]) and _finite(fixed["final_mean_return"])
-              and ls["final_mean_return"] > fixed["final_mean_return"])
+    order = _order(fixed, ls)  # the stated test: disjoint 95% intervals
+    verdict = {1: "lifts the noise plateau of the fixed sigma = 10 (95% intervals disjoint)",
+               -1: "ends below the fixed sigma = 10 (95% intervals disjoint)",
+               0: "does not separate from the fixed sigma = 10 in this run (95% intervals overlap)",
+               None: "is not tested against the fixed sigma = 10 (no 95% interval: too few trials "
+                     "or a diverged one)"}[order]
     text = ("Learning log sigma (this project's update: standardised returns, own step size 0.1, "
-            "floor 0.1) "
-            + ("lifts the noise plateau of the fixed sigma = 10" if better else
-               "does not beat the fixed sigma = 10 in this run")
-            + f": final mean return {_g(ls['final_mean_return'])} against {_g(fixed['final_mean_return'])}.")
+            f"floor 0.1) {verdict}: final mean return {_g(ls['final_mean_return'])} against "
+            f"{_g(fixed['final_mean_return'])}.")
     if course is not None:
         gap = abs(course["final_mean_return"] - fixed["final_mean_return"]) if (
             _finite(course["final_mean_return"]) and _finite(fixed["final_mean_return"])) else None
@@ -128,24 +135,56 @@ def fig8_caption(ls: dict, fixed: dict, course: dict | None) -> str:
     return text
 
 
+def _order(a: dict, b: dict) -> int | None:
+    """+1 when ``b``'s final 95% interval lies above ``a``'s, -1 below, 0 when they overlap,
+    ``None`` when either has no interval (too few trials, or diverged)."""
+    la, ha = a.get("final_ci95") or [None, None]
+    lb, hb = b.get("final_ci95") or [None, None]
+    if a.get("diverged") or b.get("diverged") or not all(_finite(v) for v in (la, ha, lb, hb)):
+        return None
+    return 1 if lb > ha else -1 if hb < la else 0
+
+
+def alpha_order(steps: list[tuple[float, dict]]) -> str:
+    """Figure 7's sentence: do the step sizes order the final returns? A stated test, not a
+    reading of the means: two step sizes are ordered when their 95% intervals are disjoint."""
+    steps = sorted(steps, key=lambda p: p[0])
+    finals = ", ".join(f"alpha {a:g} {_g(c['final_mean_return'])}" for a, c in steps)
+    verdicts = []
+    for (a, ca), (b, cb) in itertools.pairwise(steps):
+        o = _order(ca, cb)
+        verdicts.append(f"{b:g} against {a:g}: " + {
+            1: "above (intervals disjoint)", -1: "below (intervals disjoint)",
+            0: "not ordered (intervals overlap)", None: "not tested (no interval)"}[o])
+    orders = [_order(ca, cb) for (_, ca), (_, cb) in itertools.pairwise(steps)]
+    if all(o == 1 for o in orders):
+        lead = "Larger steps learn faster"
+    elif all(o == -1 for o in orders):
+        lead = "Larger steps end lower"
+    elif any(o is None for o in orders):
+        lead = "Final mean return by step size"
+    elif all(o == 0 for o in orders):
+        lead = "The step sizes do not order the returns"
+    else:
+        lead = "The step sizes order the returns only in part"
+    return (f"{lead}: {finals}. Test: a step size ends above another when its 95% interval of "
+            f"the final mean return lies above the other's; {'; '.join(verdicts)}.")
+
+
 def captions(confs: dict[str, dict], facts: dict | None, study: dict | None = None,
              course_sigma: dict | None = None) -> dict[str, str]:
     """The figure captions, from the measured numbers of this run."""
     nb, m01 = confs["fig5_no_baseline_a0.1"], confs["fig6_mean_baseline_a0.1"]
-    m02, m04 = confs["fig7_mean_baseline_a0.2"], confs["fig7_mean_baseline_a0.4"]
+    m04 = confs["fig7_mean_baseline_a0.4"]
     ls = confs["fig8_learned_sigma_a0.4"]
     fig5 = fig5_caption(nb, study)
+    exp = COURSE_EXPECTATIONS
     fig6 = (f"Subtracting the mean return: final mean return {_g(m01['final_mean_return'])} after "
-            f"{m01['iterations']} iterations (the course reached about -1.7e3 after 100).")
-    finals = [m01["final_mean_return"], m02["final_mean_return"], m04["final_mean_return"]]
-    ordered = (all(v is not None and math.isfinite(v) for v in finals)
-               and finals[0] < finals[1] < finals[2])
-    at50 = (f"; alpha 0.4 at iteration 50: {_g(facts['mean_baseline_a0.4_at_50']['measured'])}"
-            if facts else "")
-    fig7 = (("Larger steps learn faster" if ordered else "The step sizes do not order the returns here")
-            + f": final mean return alpha 0.1 {_g(finals[0])}, 0.2 {_g(finals[1])}, 0.4 "
-            f"{_g(finals[2])}{at50} (the course: alpha 0.4 plateaus near -60 within about 50 "
-            "iterations, the exploration noise of sigma = 10 limiting the average return).")
+            f"{m01['iterations']} iterations"
+            + (f" (the course: {exp['mean_baseline_a0.1_final']['text']})." if facts else "."))
+    at50 = (f" Alpha 0.4 at iteration 50: {_g(facts['mean_baseline_a0.4_at_50']['measured'])} (the "
+            f"course: {exp['mean_baseline_a0.4_plateau']['text']})." if facts else "")
+    fig7 = alpha_order([(a, confs[k]) for k, a in ALPHAS.items()]) + at50
     fig8 = fig8_caption(ls, m04, course_sigma)
     comp = ("Beyond the course, at the same budget of episodes: "
             + "; ".join(f"{confs[k]['label']} {_g(confs[k]['final_mean_return'])}"
@@ -202,29 +241,31 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
         course_sigma["seed"] = seed + 1
     facts = course_facts(runs) if profile == "course" else None
     text = captions(configurations, facts, study, course_sigma)
+    from robolearn.policy_search.plots import describe_curve
+
     figures = []
-    per = f"{setting['trials']} trials x {setting['iterations']} iterations x {setting['samples']}"
     for key, title, members in FIGURES:
         series = [(table[m][0], runs[m]["arrays"]["mean_returns"]) for m in members]
         png_path = out_dir / f"policy_search_{profile}_{key}.png"
-        caption = f"{text[key]} Profile {profile}, {per} episodes."
         if key == "fig5_no_baseline" and study is not None:
             from robolearn.policy_search.plots import plot_divergence_study
 
+            series = [(table[m][0], study["curves"][m]) for m in STUDY]
             png, pdf = plot_divergence_study(
-                [(table[m][0], study["curves"][m]) for m in STUDY],
-                [(table[m][0], study["configurations"][m]) for m in STUDY], png_path,
+                series, [(table[m][0], study["configurations"][m]) for m in STUDY], png_path,
                 title=f"{title} [{profile}]: {study['seeds']} run seeds")
             caption = (f"{text[key]} Left: the learning curves of all these trials; right: the "
-                       f"divergence rates. Profile {profile}, {study['seeds']} run seeds x {per} "
-                       "episodes; shaded: 95% t-interval over trials.")
+                       "divergence rates.")
         else:
             if key == "fig8_learned_variance" and course_sigma is not None:
                 series.append((COURSE_SIGMA_LABEL + f" (run seed {seed + 1})",
                                extra[seed + 1][COURSE_SIGMA]["arrays"]["mean_returns"]))
             png, pdf = plot_curves(series, png_path, title=f"{title} [{profile}]", symlog=True,
-                                   note=f"{per} episodes; shaded: 95% t-interval over trials")
-        figures.append({"path": str(png), "pdf": str(pdf), "caption": caption})
+                                   note=f"shaded: {CI_METHOD}")
+            caption = text[key]
+        drawn = [describe_curve(label, values) for label, values in series]
+        figures.append({"path": str(png), "pdf": str(pdf), "caption": f"{caption} {drawn_sentence(drawn)}",
+                        "drawn": drawn})
     result = {
         "profile": profile, "quick": bool(quick), **setting, "seed": seed,
         "configurations": configurations, "figures": figures,
@@ -236,6 +277,37 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
     if facts is not None:
         result["course_facts"] = facts
     return result
+
+
+def drawn_sentence(drawn: list[dict], lead: str = "Drawn") -> str:
+    """What a learning-curve figure draws, from :func:`~robolearn.policy_search.plots.describe_curve`
+    of its series: each curve's trials, divergences (at which iterations) and final mean; the
+    trials and iterations once when every curve has the same."""
+    from robolearn.policy_search.plots import iteration_span
+
+    shapes = {(d["trials"], d["iterations"]) for d in drawn}
+    common = len(shapes) == 1
+    items = []
+    for d in drawn:
+        text = d["label"] if common else f"{d['label']}, {d['trials']} trials x {d['iterations']} iterations"
+        if d["diverged_at"]:
+            text += f", {len(d['diverged_at'])} diverged (at {iteration_span(d['diverged_at'])})"
+        if d["final"] is None:
+            text += ", none finite at the end"
+        else:
+            text += f", final mean {_g(d['final'])}"
+            if d["final_trials"] < d["trials"]:
+                text += f" over the {d['final_trials']} finite trials"
+        items.append(text)
+    head = lead
+    if common:
+        trials, iterations = next(iter(shapes))
+        head += f" ({trials} trials x {iterations} iterations each)"
+    bands = [d["band"] for d in drawn]
+    tail = ("" if all(bands) else f" No 95% band: fewer than {MIN_TRIALS} trials." if not any(bands)
+            else " No 95% band for " + ", ".join(d["label"] for d in drawn if not d["band"])
+            + f" (fewer than {MIN_TRIALS} trials).")
+    return f"{head}: " + "; ".join(items) + "." + tail
 
 
 def _configuration(label: str, s: dict, setting: dict) -> dict[str, Any]:
@@ -295,8 +367,9 @@ def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
     blocks = [rp.paragraph(
         f"{res['trials']} trials x {res['iterations']} iterations x {res['samples']} "
         f"episodes per configuration{' (quick setting)' if options.quick else ''}, run seed "
-        f"{res['seed']}; search distribution N(mu, sigma^2 I) with mu_0 = 0, sigma_0 = 10; 95% "
-        "intervals are Student-t over the trials' average returns at the final iteration. A "
+        f"{res['seed']}; search distribution N(mu, sigma^2 I) with mu_0 = 0, sigma_0 = 10. "
+        f"Intervals and the figures' shaded bands: {CI_METHOD}, over the trials' average "
+        "returns (at the final iteration in the table), so they stay below 0 as every return does. A "
         "trial that diverges has no final return: the table gives the statistics of the "
         "finite trials and counts the diverged ones.")]
     facts = res.get("course_facts")
@@ -309,12 +382,15 @@ def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
         else:
             nb_text = ("diverged" if facts["no_baseline_diverges"]["measured"]
                        else "did not diverge in this run")
+        exp = COURSE_EXPECTATIONS
         blocks.append(rp.paragraph(
-            f"Course expectations: no baseline at alpha 0.1 diverges -> {nb_text}; "
-            f"mean baseline alpha 0.1 about -1.7e3 after 100 iterations -> "
+            "Course expectations (source: the seed's Figures 5-7): "
+            f"{exp['no_baseline_diverges']['text']} -> {nb_text}; "
+            f"{exp['mean_baseline_a0.1_final']['text']} -> "
             f"{_g(facts['mean_baseline_a0.1_final']['measured'])} after "
-            f"{facts['mean_baseline_a0.1_final']['iterations']}; alpha 0.4 plateaus near "
-            f"-60 within about 50 iterations -> {_g(facts['mean_baseline_a0.4_at_50']['measured'])}"
+            f"{facts['mean_baseline_a0.1_final']['iterations']}; "
+            f"{exp['mean_baseline_a0.4_plateau']['text'].split(', where')[0]} -> "
+            f"{_g(facts['mean_baseline_a0.4_at_50']['measured'])}"
             f" at 50, {_g(facts['mean_baseline_a0.4_final']['measured'])} at the end."))
     if study:
         blocks.append(rp.paragraph(study_paragraph(study, options.quick)))
@@ -343,7 +419,8 @@ def final_cells(c: dict) -> list[str]:
     if not finite:
         return ["none finite", "n/a", f"**{k}/{n}**"]
     mean = rp.fmt(m) + (f" ({finite} of {n} trials)" if finite < n else "")
-    interval = f"[{rp.fmt(lo)}, {rp.fmt(hi)}]" if lo is not None else "n/a (one finite trial)"
+    interval = (f"[{rp.fmt(lo)}, {rp.fmt(hi)}]" if _finite(lo) and _finite(hi) else
+                f"none ({finite} finite trial{'s' if finite != 1 else ''}: too few)")
     return [mean, interval, f"**{k}/{n}**" if k else "0"]
 
 
@@ -591,16 +668,19 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
     out_dir = Path(out_dir)
     table = COURSE_SET | COMPARISON
     curves = {"course": _curves(course_dir, course), "physical": _curves(physical_dir, physical)}
-    text = {n: captions(r["configurations"], None, r.get("divergence_study"), r.get("course_sigma_update"))
-            for n, r in (("course", course), ("physical", physical))}
+    from robolearn.policy_search.plots import describe_curve
+
     for key, title, members in FIGURES:
         panels = [(f"{name} profile ({res['trials']} x {res['iterations']} x {res['samples']} episodes)",
                    [(table[m][0], curves[name][m]) for m in members])
                   for name, res in (("course", course), ("physical", physical))]
         png, _ = plot_side_by_side(panels, out_dir / f"policy_search_profiles_{key}.png",
                                    title=title + ": course (left) and physical (right)", symlog=True)
-        blocks.append(rp.figure(png, f"{title}. Course: {text['course'][key]} Physical: "
-                                     f"{text['physical'][key]} Shaded: 95% t-interval over trials."))
+        # the caption says what the panels draw (one run seed each), nothing more
+        left, right = ([describe_curve(label, values) for label, values in series] for _, series in panels)
+        blocks.append(rp.figure(png, f"{title}, one run seed per profile. "
+                                     f"{drawn_sentence(left, 'Course profile (left)')} "
+                                     f"{drawn_sentence(right, 'Physical profile (right)')}"))
     for name, res, folder in (("course", course, course_dir), ("physical", physical, physical_dir)):
         png = Path(folder) / f"best_throw_{name}.png"
         if png.is_file():

@@ -1,8 +1,9 @@
 """The statistics of a finished (or interrupted) run: its summary and its arrays.
 
 Per iteration, each trial contributes its average return over the episodes; the
-curve is the mean over trials with the Student-t 95% interval of
-:func:`robolearn.stats.confidence_interval` (n = 10 trials by default). The summary
+curve is the mean over trials with the percentile-bootstrap 95% interval of
+:func:`robolearn.stats.bootstrap_interval` (n = 10 trials by default; none for fewer
+than :data:`robolearn.stats.MIN_TRIALS`, and never above 0 for negative returns). The summary
 also gives the statistics of the finite trials alone, with the number of diverged
 ones (:func:`robolearn.stats.finite_statistics`).
 """
@@ -16,7 +17,7 @@ import numpy as np
 
 from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.trial import Trial
-from robolearn.stats import CI_METHOD, confidence_interval, finite_statistics
+from robolearn.stats import CI_METHOD, bootstrap_interval, finite_statistics
 
 __all__ = ["summarise"]
 
@@ -47,7 +48,7 @@ def summarise(
     if finite_mu.any():
         r, b = objective.evaluate(final_mu[finite_mu])
         mu_return[finite_mu] = np.where(b, np.nan, r)
-    curve, lo, hi = confidence_interval(mean_returns)
+    curve, lo, hi = bootstrap_interval(mean_returns)
     best = int(np.nanargmax(mu_return)) if np.isfinite(mu_return).any() else 0
     final = float(curve[-1]) if n_it else math.nan
     last = mean_returns[:, -1] if n_it else np.full(n_tr, np.nan)

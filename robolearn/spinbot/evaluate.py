@@ -49,20 +49,37 @@ def plot_prediction(
 def plot_residuals(
     ds: TorqueDataset, predicted: np.ndarray, out: Path, stem: str, title: str, start: int = 0
 ) -> list[Path]:
-    """Residuals u - u_hat per joint over time, with a histogram beside each."""
+    """Residuals u - u_hat per joint over time, with a normal QQ plot beside each.
+
+    The QQ plot shares the residual axis: each sample is one dot at its normal quantile,
+    which reads at 30 samples as well as at 3000 (a histogram of 30 samples is mostly
+    single counts); the line through the quartiles is where Gaussian residuals would lie.
+    """
+    from scipy.special import ndtri
+
     t, xlabel = _time(ds, start)
     res = ds.u - predicted
     fig = Figure(figsize=(9, 7))
-    axes = fig.subplots(3, 2, sharex="col", gridspec_kw={"width_ratios": [4, 1]})
+    axes = fig.subplots(3, 2, sharex="col", gridspec_kw={"width_ratios": [4, 1.3]})
+    n = res.shape[0]
+    z = ndtri((np.arange(1, n + 1) - 0.375) / (n + 0.25))  # Blom's plotting positions
     for j in range(3):
-        ax, hx = axes[j]
-        ax.plot(t, res[:, j], color="tab:blue", lw=0.8)
+        ax, qx = axes[j]
+        qx.sharey(ax)
+        ax.plot(t, res[:, j], color="tab:blue", lw=0.8, marker="." if n <= 200 else None, ms=3)
         ax.axhline(0, color="0.3", lw=0.8)
         ax.set_ylabel(f"u{j + 1} - û{j + 1} [{FORCE_UNITS[j]}]")
         ax.grid(alpha=0.3)
-        hx.hist(res[:, j], bins=30, orientation="horizontal", color="tab:blue", alpha=0.7)
-        hx.set_xlabel("count" if j == 2 else "")
-        hx.tick_params(labelleft=False)
+        r = np.sort(res[:, j])
+        qx.plot(z, r, ".", color="tab:blue", ms=4)
+        q1, q3 = np.quantile(r, [0.25, 0.75])
+        slope = (q3 - q1) / (2 * 0.6744897501960817)  # the normal quartiles are +-0.674
+        qx.plot(z[[0, -1]], np.median(r) + slope * z[[0, -1]], color="0.3", lw=0.8)
+        qx.grid(alpha=0.3)
+        qx.set_xlabel("normal quantile" if j == 2 else "")
+        qx.tick_params(labelleft=False)
+        if j == 0:
+            qx.set_title(f"QQ plot ({n} samples)", fontsize=9)
     axes[0, 0].set_title(title)
     axes[-1, 0].set_xlabel(xlabel)
     fig.tight_layout()

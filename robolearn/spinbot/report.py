@@ -101,7 +101,8 @@ def part(out_dir: Path, options: Options) -> Part:
                      f"{split + 1}-{n_all} (the last 30%, time continuing the training part's) by the "
                      f"same fit; nMSE {_nmse(res['nmse_test'])}."),
             (png[2], f"Residuals u - û on the held-out samples {split + 1}-{n_all} ({name}), "
-                     "same fit."),
+                     f"same fit: over time (left) and as a normal QQ plot of the {n_all - split} "
+                     "samples (right; the line is where Gaussian residuals would lie)."),
         ]
     blocks += rp.figures(figures, base=out_dir)
     return Part(TITLE, blocks, numbers)

@@ -30,7 +30,9 @@ def test_wilson_interval(k, n, lo, hi):
 def test_finite_final_skips_diverged_trials():
     out = ps.finite_final([1.0, 3.0, math.nan])
     assert out["mean"] == 2.0 and out["finite"] == 2
-    assert out["ci95"][0] < 2.0 < out["ci95"][1]
+    assert out["ci95"] == [None, None]  # two finite trials: too few for an interval (issue 30)
+    out = ps.finite_final([-1.0, -3.0, -2.0, -1e5, math.nan])
+    assert out["finite"] == 4 and -1e5 <= out["ci95"][0] < out["mean"] < out["ci95"][1] < 0
     assert ps.finite_final([math.nan])["mean"] is None
     assert ps.finite_final([5.0])["ci95"] == [None, None]
 
@@ -50,7 +52,7 @@ def test_final_cells_never_show_nan():
     assert cells[0] == "-1208 (9 of 10 trials)" and cells[2] == "**1/10**"
     assert not any("nan" in c for c in cells)
     assert ps.final_cells(_conf(0.0, diverged=10))[:2] == ["none finite", "n/a"]
-    assert ps.final_cells(_conf(-5.0, diverged=9))[1] == "n/a (one finite trial)"
+    assert ps.final_cells(_conf(-5.0, diverged=9))[1] == "none (1 finite trial: too few)"
     # numbers saved before the finite-trial statistics existed
     old = {k: v for k, v in _conf(-3.0).items() if "finite" not in k}
     assert ps.final_cells(old)[0] == "-3"
