@@ -64,7 +64,6 @@ def test_bootstrap_interval_of_negative_returns_stays_below_zero():
     for n in (MIN_TRIALS, 10, 30):
         x = -np.exp(rng.normal(5, 3, size=n))  # heavy-tailed negative returns
         mean, lo, hi = bootstrap_interval(x)
-        _, tlo, thi = confidence_interval(x)
         assert x.min() <= lo <= mean <= hi <= x.max() < 0
         assert float(mean) == pytest.approx(float(np.mean(x)))
     x = np.array([-1.964e5, -12.0, -30.0, -2.0e3, -45.0])
@@ -79,7 +78,7 @@ def test_bootstrap_interval_too_few_trials_columns_and_determinism():
     m, lo, hi = bootstrap_interval(few)
     assert m == pytest.approx(few.mean()) and math.isnan(lo) and math.isnan(hi)
     x = np.array([[-1.0, -10.0], [-2.0, math.nan], [-4.0, -30.0], [-8.0, -20.0], [-3.0, -5.0]])
-    mean, lo, hi = bootstrap_interval(x)
+    _, lo, hi = bootstrap_interval(x)
     one = bootstrap_interval(x[:, 0])
     assert (lo[0], hi[0]) == (one[1], one[2])  # the same resamples for every column
     assert math.isnan(lo[1]) and math.isnan(hi[1])  # a diverged trial: no interval, not averaged

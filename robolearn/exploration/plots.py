@@ -35,7 +35,7 @@ def plot_learning_curves(result: dict, path: str | os.PathLike) -> list[Path]:
     """
     runs, tuning = result["runs"], result["tuning"]
     episodes = result["settings"]["episodes"]
-    fig = new_figure((12, 4.6))
+    fig = new_figure((12, 5.2))
     axes = fig.subplots(1, 2, sharey=True)
     panels = (("mean_returns", "return of the mean parameters (noise-free)"),
               ("returns", "mean return of the exploratory episodes"))
@@ -45,7 +45,8 @@ def plot_learning_curves(result: dict, path: str | os.PathLike) -> list[Path]:
         for line in ax.get_lines():
             if str(line.get_label()).startswith(SHORT["gpomdp"]):
                 line.set_linestyle((0, (4, 3)))
-        ax.legend(loc="best", fontsize=8)
+        # below the panel, where it covers no curve
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, frameon=False)
         ax.xaxis.set_major_formatter(FuncFormatter(lambda t, _pos: f"{t * episodes:g}"))
         ax.set_xlim(0, max(r[key].shape[1] for r in runs.values()) + 1)
         ax.set_xlabel(f"episodes ({episodes} per iteration)")

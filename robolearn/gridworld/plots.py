@@ -235,7 +235,7 @@ def plot_policy(
                                            ls="")
     order = ["optimal action", "optimal: stay", "tied action", "tied: stay"]
     names = [k for k in order if k in legend]
-    ax.legend([legend[k] for k in names], names, loc="upper center", bbox_to_anchor=(0.5, -0.1),
+    ax.legend([legend[k] for k in names], names, loc="upper center", bbox_to_anchor=(0.5, -0.12),
               ncol=len(names), fontsize=8, frameon=False)
     ax.set_title(title or "Policy")
     return fig

@@ -200,3 +200,29 @@ def test_generic_simulator_uses_the_models_workspace():
     ds = simulate("spinbot", SimulationConfig(1500, viscous=0.3, coulomb=0.5, seed=2))
     assert np.all(ds.q[:, 2] > 0.25) and np.all(np.isfinite(ds.ddq))
     assert np.max(np.abs(ds.ddq)) < 200
+
+
+def test_residuals_of_30_samples_are_a_qq_plot_not_a_histogram(tmp_path, monkeypatch):
+    """Issue 30: Figure 1's residual histograms on 30 samples were mostly single counts."""
+    from matplotlib.patches import Rectangle
+
+    import robolearn.spinbot.evaluate as ev
+    from robolearn.spinbot import course_dataset
+
+    ds = course_dataset().subset(slice(70, 100))
+    captured = {}
+    real = ev.save_figure
+    monkeypatch.setattr(ev, "save_figure",
+                        lambda fig, path: captured.setdefault("fig", fig) and real(fig, path))
+    ev.plot_residuals(ds, np.zeros_like(ds.u), tmp_path, "r", "residuals")
+    fig = captured["fig"]
+    qq = [ax for ax in fig.axes if ax.get_title().startswith("QQ plot")]
+    assert qq and qq[0].get_title() == "QQ plot (30 samples)"
+    side = fig.axes[1::2]
+    assert len(side) == 3
+    for ax, j in zip(side, range(3), strict=True):
+        assert not [p for p in ax.patches if isinstance(p, Rectangle)]  # no histogram bars
+        dots = ax.get_lines()[0]
+        assert len(dots.get_xdata()) == 30
+        assert np.all(np.diff(dots.get_ydata()) >= 0)  # sorted residuals against normal quantiles
+        assert np.sort(ds.u[:, j]) == pytest.approx(dots.get_ydata())
