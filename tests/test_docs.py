@@ -234,6 +234,12 @@ def check(block: Block, proc: subprocess.CompletedProcess, what: str, expected: 
         f"{block.id}: {what} exited {proc.returncode}\n--- stdout\n{proc.stdout[-3000:]}"
         f"\n--- stderr\n{proc.stderr[-3000:]}")
     assert "Traceback (most recent call last)" not in proc.stderr, f"{block.id}: {what}\n{proc.stderr}"
+    page = block.page.read_text(encoding="utf-8")
+    for line in proc.stderr.splitlines():  # issue 30: the docs show every warning a command prints
+        start = line.strip()
+        if start.lower().startswith(("warning:", "warn:")):
+            assert start[:60] in page, (f"{block.id}: {what} warns {start!r} on stderr, which "
+                                        f"{block.page.name} does not show")
     if expected is not None:
         why = output_mismatch(expected, proc.stdout)
         assert why is None, (f"{block.id}: {what}: {why}\n--- shown\n{expected}\n--- actual stdout\n"

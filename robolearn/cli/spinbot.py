@@ -65,7 +65,10 @@ def _identify(args: argparse.Namespace) -> int:
     print(f"  condition number {fit.condition_number_:.3g}")
     for warning in fit.violations_:
         print(f"  warning: {warning}")
-    print("  plausible" if fit.plausible_ else "  IMPLAUSIBLE estimate")
+    from robolearn.spinbot.sheet import plausibility_rule
+
+    rule = plausibility_rule(fit.g_nominal, fit.g_tolerance)
+    print(f"  plausible ({rule})" if fit.plausible_ else f"  IMPLAUSIBLE estimate (plausible: {rule})")
     return 0
 
 

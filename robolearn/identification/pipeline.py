@@ -300,7 +300,13 @@ def identify(
     elif test is not None:
         notes += fit_warnings(robot.joint_names, held, what="held-out nMSE")
     else:
-        notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE")
+        cause = {}
+        if method == "sheet" and _is_spinbot(robot):
+            from robolearn.spinbot import COURSE_MISFIT, is_course_recording
+
+            if is_course_recording(train):
+                cause = {"cause": COURSE_MISFIT}
+        notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE", **cause)
     if truth:
         pi = None
         if added:  # the simulated model: the file's parameters plus the recorded friction / offsets

@@ -20,6 +20,7 @@ from robolearn.report import Options, Part, PartSpec
 from robolearn.settings import Settings
 from robolearn.simulate import Noise, SimulationConfig
 from robolearn.spinbot import model as spinbot
+from robolearn.spinbot.sheet import plausibility_rule
 
 TITLE = "Model learning: regressor identification"
 
@@ -192,7 +193,9 @@ def identify_all(out_dir: Path, quick: bool = False, course_data: Path | str | N
         c = results["course data"]
         summary.append(
             f"Course data ({sets['course data'][0].n_samples} fitting samples): the sheet's features "
-            f"give m1 = {c['sheet']['m1']:.3f} kg (plausible: {c['sheet']['plausible']}); the full "
+            f"give m1 = {c['sheet']['m1']:.3f} kg ("
+            + ("plausible" if c["sheet"]["plausible"] else "implausible")
+            + f" by the rule {plausibility_rule()}); the full "
             f"regressor gives m1 = {c['ols']['m1']:.3f}, m2 = {c['ols']['m2']:.3f} kg (OLS) and "
             f"m1 = {c['physical']['m1']:.3f}, m2 = {c['physical']['m2']:.3f} kg (physically "
             f"consistent); held-out nMSE (mean over joints) sheet {np.mean(c['sheet']['nmse_test']):.3g}, "

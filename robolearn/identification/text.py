@@ -80,7 +80,8 @@ def format_fit(out: Mapping, width: int = WIDTH) -> str:
         lines.append(line)
     if "cv" in out:
         lines += cv_lines(out["cv"], width)
-    lines.append(f"  condition number {out['condition_number']:.4g}, plausible: {out['plausible']}")
+    verdict = "yes" if out["plausible"] else "no"  # words, not a Python boolean
+    lines.append(f"  condition number {out['condition_number']:.4g}, plausible: {verdict}")
     for reason in out.get("violations", []):
         lines += textwrap.wrap(reason, width=width, initial_indent="    - ", subsequent_indent=" " * 6)
     for note in out.get("accounted", []):

@@ -92,12 +92,19 @@ def range_warnings(robot: RigidBodyModel, q: np.ndarray, *, tolerance: float = 1
     return out
 
 
+#: Why a rigid-body model may not explain a data set's torques, when nothing more is known.
+MISFIT_CAUSES = ("the rigid-body model does not explain these torques (contacts, joint limits or "
+                 "constraints in the data, a wrong model, or missing friction/armature columns?)")
+
+
 def fit_warnings(joint_names, values: np.ndarray, *, what: str = "nMSE",
-                 threshold: float = NMSE_WARN, noise_nmse: np.ndarray | None = None) -> list[str]:
+                 threshold: float = NMSE_WARN, noise_nmse: np.ndarray | None = None,
+                 cause: str = MISFIT_CAUSES) -> list[str]:
     """Joints whose ``values`` (nMSE) are far above the noise level.
 
     ``noise_nmse`` (per joint, e.g. noise variance over torque variance when the noise is
-    known) raises each joint's threshold to ``max(threshold, 10 * noise_nmse)``.
+    known) raises each joint's threshold to ``max(threshold, 10 * noise_nmse)``. ``cause``
+    says what the misfit is, where the caller knows (the course's own recording).
     """
     values = np.asarray(values, dtype=float)
     limit = np.full(values.shape, threshold)
@@ -108,9 +115,7 @@ def fit_warnings(joint_names, values: np.ndarray, *, what: str = "nMSE",
     if not bad:
         return []
     listed = ", ".join(f"{j} ({v:.3g})" for j, v in bad)
-    return [f"{what} far above the noise level on joints {listed}: the rigid-body model does not "
-            "explain these torques (contacts, joint limits or constraints in the data, a wrong "
-            "model, or missing friction/armature columns?)"]
+    return [f"{what} far above the noise level on joints {listed}: {cause}"]
 
 
 def exact_dataset(

@@ -44,10 +44,26 @@ def course_dataset() -> TorqueDataset:
     return load_dataset(course_data_path())
 
 
+#: What the sheet's model gets wrong on the course's recording (identify and the report say it).
+COURSE_MISFIT = ("this is the course's own recording, and the misfit is model error: the sheet's "
+                 "point-mass model does not reproduce the recorded torques (a real recording, no "
+                 "simulated contacts or joint limits), and the same fit gives the negative m1 the "
+                 "course's exercise asks about (m1 < 0)")
+
+
+def is_course_recording(ds: TorqueDataset) -> bool:
+    """Whether ``ds`` holds exactly the course's recording (:func:`course_dataset`'s samples)."""
+    import numpy as np
+
+    course = course_dataset()
+    return ds.n_samples == course.n_samples and all(
+        np.array_equal(getattr(ds, k), getattr(course, k)) for k in ("q", "dq", "ddq", "u"))
+
+
 __getattr__, __dir__, _LAZY = lazy.exports(__name__, {
     "sheet": ("SheetLS", "feature_matrix", "fit_sheet_model"),
     "model": ("closed_form_torques", "pinocchio_model", "spinbot_model", "spinbot_spec"),
     "simulate": ("simulate_spinbot",),
 })
-__all__ = sorted([*_LAZY, "COURSE_RATE", "TorqueDataset", "course_data_path", "course_dataset",
-                  "load_dataset", "save_dataset"])
+__all__ = sorted([*_LAZY, "COURSE_MISFIT", "COURSE_RATE", "TorqueDataset", "course_data_path",
+                  "course_dataset", "is_course_recording", "load_dataset", "save_dataset"])

@@ -29,7 +29,7 @@ def part(out_dir: Path, options: Options) -> Part:
     from robolearn.simulate import Noise, SimulationConfig
     from robolearn.spinbot import load_dataset, simulate_spinbot
     from robolearn.spinbot.evaluate import evaluate
-    from robolearn.spinbot.sheet import fit_sheet_model
+    from robolearn.spinbot.sheet import fit_sheet_model, plausibility_rule
 
     out_dir = Path(out_dir)
     n = SETTINGS.pick(options.quick)["samples"]
@@ -54,14 +54,16 @@ def part(out_dir: Path, options: Options) -> Part:
         rows.append([name, ds.n_samples]
                     + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" if ci[k] is not None
                        else f"{phys[k]:.4f} [no interval]" for k in ("m1", "m2", "g")]
-                    + [float(v) for v in fit.nmse_] + ["yes" if fit.plausible_ else "**no**"])
+                    + [float(v) for v in fit.nmse_]
+                    + ["yes" if fit.plausible_ else "**no**: " + "; ".join(fit.violations_)])
     blocks.append(rp.paragraph(
         "Least squares with the sheet's features, theta = [m1+m2, m2, g(m1+m2)]; simulated "
         f"data from the MuJoCo Spinbot (true m1 = {TRUTH['m1']}, m2 = {TRUTH['m2']}, "
         f"g = {TRUTH['g']}) tracking random minimum-jerk movements with PD + gravity "
         f"compensation at 500 Hz ({n} samples each, seeds {options.seed}..{options.seed + 3}). "
         "Intervals: 95%, normal approximation with a heteroscedasticity-consistent covariance "
-        "(delta method for m1 and g)."))
+        f"(delta method for m1 and g). An estimate is plausible when {plausibility_rule()}; the "
+        "table names the condition an implausible one breaks."))
     blocks.append(rp.table(["data", "N", "m1 [kg]", "m2 [kg]", "g [m/s^2]", "nMSE u1", "nMSE u2",
                             "nMSE u3", "plausible"], rows))
     if "course data" in numbers:

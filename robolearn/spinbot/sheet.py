@@ -30,6 +30,12 @@ G_TOLERANCE = 0.05  # relative deviation of g that makes an estimate implausible
 Z95 = 1.959963984540054  # two-sided 95% normal quantile
 
 
+def plausibility_rule(g_nominal: float = G_NOMINAL, g_tolerance: float = G_TOLERANCE) -> str:
+    """The rule :class:`SheetLS` judges an estimate by, in words (the CLI and reports state it)."""
+    return (f"m1 >= 0, m2 >= 0 and g within {g_tolerance:.0%} of {g_nominal:g} m/s^2, with features "
+            "of full rank and a finite fit")
+
+
 def feature_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """Per-sample features, shape (N, 3 joints, 3 parameters)."""
     q, dq, ddq = (validate.array(name, a, shape=(None, 3))

@@ -226,3 +226,30 @@ def test_residuals_of_30_samples_are_a_qq_plot_not_a_histogram(tmp_path, monkeyp
         assert len(dots.get_xdata()) == 30
         assert np.all(np.diff(dots.get_ydata()) >= 0)  # sorted residuals against normal quantiles
         assert np.sort(ds.u[:, j]) == pytest.approx(dots.get_ydata())
+
+
+def test_course_recording_misfit_is_named_model_error_and_the_rule_is_stated(course_data_path, capsys):
+    """Issue 30: identify on the course's recording blamed contacts or joint limits, and the
+    report printed a Python boolean ("plausible: False") with no rule."""
+    assert main(["spinbot", "identify", str(course_data_path)]) == 0
+    out = capsys.readouterr()
+    warning = [line for line in out.err.splitlines() if line.startswith("warning:")]
+    assert len(warning) == 1 and "course's own recording" in warning[0] and "model error" in warning[0]
+    assert "m1 < 0" in warning[0] and "contacts, joint limits or constraints in the data" not in warning[0]
+    last = out.out.strip().splitlines()[-1]
+    assert last == ("  IMPLAUSIBLE estimate (plausible: m1 >= 0, m2 >= 0 and g within 5% of 9.81 m/s^2, "
+                    "with features of full rank and a finite fit)")
+    assert "True" not in out.out and "False" not in out.out
+
+
+def test_other_data_keeps_the_generic_misfit_causes(tmp_path, capsys):
+    from robolearn.identification.truth import MISFIT_CAUSES
+    from robolearn.spinbot import course_dataset, is_course_recording, save_dataset
+
+    course = course_dataset()
+    other = course.replace(u=course.u * 1.01)
+    assert is_course_recording(course) and not is_course_recording(other)
+    save_dataset(other, tmp_path / "other.txt")
+    assert main(["spinbot", "identify", str(tmp_path / "other.txt")]) == 0
+    err = capsys.readouterr().err
+    assert MISFIT_CAUSES in err and "course's own recording" not in err

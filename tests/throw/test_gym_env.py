@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -20,6 +21,30 @@ def _check(env) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # gymnasium's advice on unbounded boxes etc.
         check_env(env, skip_render_check=True)
+
+
+UNBOUNDED_OBS = ("A Box observation space minimum value is -infinity",
+                 "A Box observation space maximum value is infinity")
+UNNORMALISED = "For Box action spaces, we recommend using a symmetric and normalized space"
+
+
+@pytest.mark.parametrize(("make", "action_warns"), [
+    (lambda: ThrowEpisodicEnv("course"), True),
+    (lambda: ThrowEpisodicEnv("physical", normalize_actions=True), False),
+    (lambda: ThrowStepEnv("course"), False),
+    (lambda: ThrowStepEnv("course", mode="torque"), True),
+])
+def test_env_checker_prints_what_docs_throw_md_says(make, action_warns):
+    """Issue 30: the docs said check_env was clean while it printed 2-4 WARN lines."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(make(), skip_render_check=True)
+    lines = [str(w.message) for w in caught]
+    expected = [*UNBOUNDED_OBS, *([UNNORMALISED] if action_warns else [])]
+    assert sorted(next(e for e in expected if e in line) for line in lines) == sorted(expected), lines
+    page = (Path(__file__).resolve().parents[2] / "docs" / "throw.md").read_text(encoding="utf-8")
+    for text in (*UNBOUNDED_OBS, UNNORMALISED):
+        assert " ".join(text.split()[:6]) in " ".join(page.split())
 
 
 @pytest.mark.parametrize("profile", ["course", "physical"])
