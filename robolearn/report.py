@@ -303,8 +303,9 @@ def text_problems(page: str) -> list[str]:
 
     A literal Markdown marker (``**``, ``_x_``, ``*x*``) outside code, a table cell that
     is ``nan`` (a table gives the statistics of the finite trials and counts the others),
-    a sentence that a paragraph or caption repeats, and a paragraph or caption that does
-    not end with a full stop (a title, all bold or italic, is not a sentence).
+    a sentence that a paragraph or caption repeats, a sentence that two captions share
+    word for word, and a paragraph or caption that does not end with a full stop (a
+    title, all bold or italic, is not a sentence).
     """
     body = re.sub(r"src='data:[^']*'", "", page)
     body = re.sub(r"<code>.*?</code>", "", body, flags=re.DOTALL)
@@ -324,6 +325,12 @@ def text_problems(page: str) -> list[str]:
                 if sentence in seen:
                     problems.append(f"repeats the sentence {sentence[:80]!r}")
                 seen.add(sentence)
+    seen_in_captions: dict[str, int] = {}
+    for inner in re.findall(r"<figcaption>(.*?)</figcaption>", body, flags=re.DOTALL):
+        for sentence in set(_sentences(html.unescape(re.sub(r"<[^>]+>", "", inner)))):
+            seen_in_captions[sentence] = seen_in_captions.get(sentence, 0) + 1
+    problems += [f"repeats the sentence {s[:80]!r} in {n} captions (say it once, outside them)"
+                 for s, n in seen_in_captions.items() if n > 1]
     for cell in re.findall(r"<td>(.*?)</td>", body, flags=re.DOTALL):
         if re.search(r"(?<![\w.])[-+]?nan(?![\w])", cell, flags=re.IGNORECASE):
             problems.append(f"has a table cell {cell!r}")

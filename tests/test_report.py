@@ -63,3 +63,16 @@ def test_report_md_shows_each_caption_once(tmp_path):
     assert "![policy search course fig6](policy_search_course_fig6.png)" in text
     html_text = page.read_text()
     assert html_text.count("final mean return -1787") == 1 and "alt='policy search course fig6'" in html_text
+
+
+def test_a_sentence_shared_by_two_captions_is_a_problem(tmp_path):
+    """Issue 30: one caption phrase appeared 4 times, another 5 times."""
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.png").write_bytes(b"\x89PNG\r\n\x1a\n")
+    shared = "Profile physical, 2 trials x 30 iterations x 25 episodes."
+    blocks = [rp.figure(tmp_path / "a.png", f"Figure 6: the mean baseline ends at -1.8e3. {shared}"),
+              rp.figure(tmp_path / "b.png", f"Figure 7: alpha 0.4 ends at -56 here. {shared}")]
+    problems = _problems(*blocks)
+    assert len(problems) == 1 and "in 2 captions" in problems[0] and "Profile physical" in problems[0]
+    blocks[1] = rp.figure(tmp_path / "b.png", "Figure 7: alpha 0.4 ends at -56 here.")
+    assert _problems(*blocks) == []

@@ -299,14 +299,16 @@ def drawn_sentence(drawn: list[dict], lead: str = "Drawn") -> str:
             if d["final_trials"] < d["trials"]:
                 text += f" over the {d['final_trials']} finite trials"
         items.append(text)
-    head = lead
+    bands = [d["band"] for d in drawn]
+    about = []
     if common:
         trials, iterations = next(iter(shapes))
-        head += f" ({trials} trials x {iterations} iterations each)"
-    bands = [d["band"] for d in drawn]
-    tail = ("" if all(bands) else f" No 95% band: fewer than {MIN_TRIALS} trials." if not any(bands)
-            else " No 95% band for " + ", ".join(d["label"] for d in drawn if not d["band"])
-            + f" (fewer than {MIN_TRIALS} trials).")
+        about.append(f"{trials} trials x {iterations} iterations each")
+    if not any(bands):
+        about.append(f"no 95% band: fewer than {MIN_TRIALS} trials")
+    head = lead + (f" ({'; '.join(about)})" if about else "")
+    tail = ("" if all(bands) or not any(bands) else " No 95% band for "
+            + ", ".join(d["label"] for d in drawn if not d["band"]) + f" (fewer than {MIN_TRIALS} trials).")
     return f"{head}: " + "; ".join(items) + "." + tail
 
 

@@ -51,7 +51,7 @@ def test_drawn_sentence_states_trials_divergences_and_only_the_curves_drawn():
     few = ps.drawn_sentence([plots.describe_curve("x", _curves(2, 5)),
                              plots.describe_curve("y", _curves(3, 5))])
     assert "x, 2 trials x 5 iterations" in few and "y, 3 trials x 5 iterations" in few
-    assert few.endswith("No 95% band: fewer than 4 trials.")
+    assert few.startswith("Drawn (no 95% band: fewer than 4 trials): x, 2 trials x 5 iterations")
 
 
 def _conf(mean, lo, hi, trials=10, label="x"):
@@ -125,7 +125,8 @@ def test_side_by_side_captions_describe_only_what_their_panels_draw(tmp_path, mo
     assert "Divergence over" not in fig5 and "30 trials" not in fig5
     assert "Course profile (left) (10 trials x 30 iterations each): no baseline, alpha=0.1, 2 diverged " \
            "(at iterations 7 and 20)" in fig5
-    assert "Physical profile (right) (2 trials x 20 iterations each)" in fig5
+    assert ("Physical profile (right) (2 trials x 20 iterations each; no 95% band: fewer than 4 "
+            "trials)") in fig5
     assert "mean baseline" not in fig5  # not drawn in these panels
     fig8 = captions["policy_search_profiles_fig8_learned_variance"]
     assert "-60.05" not in fig8 and "course's sigma update" not in fig8
