@@ -234,9 +234,9 @@ def check(block: Block, proc: subprocess.CompletedProcess, what: str, expected: 
         f"{block.id}: {what} exited {proc.returncode}\n--- stdout\n{proc.stdout[-3000:]}"
         f"\n--- stderr\n{proc.stderr[-3000:]}")
     assert "Traceback (most recent call last)" not in proc.stderr, f"{block.id}: {what}\n{proc.stderr}"
-    page = block.page.read_text(encoding="utf-8")
+    page = " ".join(block.page.read_text(encoding="utf-8").split())
     for line in proc.stderr.splitlines():  # issue 30: the docs show every warning a command prints
-        start = line.strip()
+        start = " ".join(line.split())
         if start.lower().startswith(("warning:", "warn:")):
             assert start[:60] in page, (f"{block.id}: {what} warns {start!r} on stderr, which "
                                         f"{block.page.name} does not show")

@@ -308,3 +308,17 @@ def test_lost_dask_workers_and_scheduler_fail_cleanly_and_resume(tmp_path, capsy
         for p in procs:
             p.kill()
             p.wait()
+
+
+def test_summary_line_prints_no_interval_for_two_trials_and_none_above_zero(tmp_path, capsys):
+    """Issue 30: ``search run`` printed "95% CI -1.788e+06 .. 1.50903e+06" for two trials."""
+    from robolearn.cli import main
+
+    assert main(["search", "run", "--trials", "2", "--iterations", "3", "--out", str(tmp_path / "r2")]) == 0
+    line = capsys.readouterr().out
+    assert "no 95% CI: fewer than 4 finite trials" in line and "95% CI -" not in line
+    assert main(["search", "run", "--trials", "5", "--iterations", "3", "--out", str(tmp_path / "r5")]) == 0
+    line = capsys.readouterr().out
+    lo, hi = (float(v) for v in line.split("95% CI ")[1].split(")")[0].split(" .. "))
+    mean = float(line.split("final mean return ")[1].split(" ")[0])
+    assert lo <= mean <= hi < 0
