@@ -12,6 +12,7 @@ Writes ``policy_search_<profile>_<figure>.png/.pdf`` for each profile, side-by-s
 from __future__ import annotations
 
 import argparse
+import math
 
 from robolearn.io import output_dir, write_json
 from robolearn.policy_search.experiments import COMPARISON, COURSE_SET
@@ -51,8 +52,8 @@ def main() -> None:
     for p in args.profiles:
         for name, c in results[p]["configurations"].items():
             lo, hi = c["final_ci95"]
-            print(f"{p:9s} {name:26s} {c['final_mean_return']:12.5g}  [{lo:.5g}, {hi:.5g}]"
-                  f"  diverged={c['diverged']}")
+            ci = f"[{lo:.5g}, {hi:.5g}]" if math.isfinite(lo) and math.isfinite(hi) else "(no interval)"
+            print(f"{p:9s} {name:26s} {c['final_mean_return']:12.5g}  {ci}  diverged={c['diverged']}")
 
 
 if __name__ == "__main__":

@@ -260,8 +260,10 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
             if key == "fig8_learned_variance" and course_sigma is not None:
                 series.append((COURSE_SIGMA_LABEL + f" (run seed {seed + 1})",
                                extra[seed + 1][COURSE_SIGMA]["arrays"]["mean_returns"]))
+            banded = setting["trials"] >= MIN_TRIALS
             png, pdf = plot_curves(series, png_path, title=f"{title} [{profile}]", symlog=True,
-                                   note=f"shaded: {CI_METHOD}")
+                                   note=f"shaded: {CI_METHOD}" if banded else
+                                   f"no 95% band: {setting['trials']} trials, fewer than {MIN_TRIALS}")
             caption = text[key]
         drawn = [describe_curve(label, values) for label, values in series]
         figures.append({"path": str(png), "pdf": str(pdf), "caption": f"{caption} {drawn_sentence(drawn)}",
