@@ -1,4 +1,4 @@
-"""Statistics over independent trials: means, Student-t intervals, finite trials, divergence.
+"""Statistics over independent trials: means, intervals (bootstrap, Student-t), finite trials, divergence.
 
 Policy search (:mod:`robolearn.policy_search.summary`) and the exploration comparison
 (:mod:`robolearn.exploration.compare`) report their learning curves with these, so the

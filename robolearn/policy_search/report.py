@@ -74,7 +74,8 @@ def _diverged(conf: dict) -> str:
 
 
 def finite_final(final_returns: Sequence[float]) -> dict[str, Any]:
-    """Mean and Student-t 95% interval of the finite final returns, and how many there are."""
+    """Mean and 95% interval (:func:`robolearn.stats.bootstrap_interval`; ``None`` bounds for
+    fewer than :data:`robolearn.stats.MIN_TRIALS`) of the finite final returns, and their count."""
     m, (lo, hi), n = finite_statistics(np.asarray(final_returns, float))
     if n == 0:
         return {"mean": None, "ci95": [None, None], "finite": 0}
@@ -214,7 +215,7 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
     dict
         ``profile``, ``quick``, ``trials``, ``iterations``, ``samples``, ``seed``;
         ``configurations``: name -> {``label``, ``final_mean_return``, ``final_ci95``
-        ([lo, hi], Student-t over trials), ``diverged``, ``diverged_trials``, ``trials``,
+        ([lo, hi], the bootstrap over trials), ``diverged``, ``diverged_trials``, ``trials``,
         ``iterations``, ``best_theta`` (final mean of the best trial), ``best_theta_return``,
         ``episodes``, ``wall_seconds``, ``config``}; ``course_facts`` (course profile only);
         ``figures``: list of {``path`` (PNG), ``pdf``, ``caption``}; ``wall_seconds``.
