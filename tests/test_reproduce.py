@@ -277,7 +277,9 @@ def test_profiles_side_by_side_blocks(tmp_path):
         "policy_search_profiles_fig7_learning_rates.png", "policy_search_profiles_fig8_learned_variance.png",
         "policy_search_profiles_comparison.png", "best_throw_course.png", "best_throw_physical.png"]
     assert all(f["path"].is_file() for f in figs)
-    assert "Course: Without a baseline" in figs[0]["caption"] and "Physical: " in figs[0]["caption"]
+    # issue 30: each caption says what its two panels draw (was: the parts' own captions)
+    assert "Course profile (left) (4 trials x 60 iterations each)" in figs[0]["caption"]
+    assert "Physical profile (right) (2 trials x 30 iterations each" in figs[0]["caption"]
 
 
 def test_report_sets_the_profiles_side_by_side(tmp_path, monkeypatch):
