@@ -163,7 +163,8 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
     # joined to itself: ``reproduce/<part>/reproduce/<part>/...``).
     out = output_dir(out, "out").absolute()
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-    declared = parts_for(opt)
+    with ticker("collecting the parts"):  # imports every strand's report module
+        declared = parts_for(opt)
     parts = declared
     if only:
         names = [spec.name for spec in parts]

@@ -11,13 +11,12 @@ from robolearn.io import dumps, output_dir
 
 
 def _run(args: argparse.Namespace) -> int:
-    from robolearn.reproduce import Options, reproduce
-    from robolearn.spinbot.report import find_course_data
-
     # a quick run has its own folder, so it never replaces a full report
     out = output_dir(args.out or ("reproduce-quick" if args.quick else "reproduce"), "--out")
     if not args.force:  # before the minutes of work, not after
         refuse_overwrite(out, quick=args.quick)
+    from robolearn.reproduce import Options, reproduce
+    from robolearn.spinbot.report import find_course_data
     validate.seed("--seed", args.seed)
     only = None
     if args.only is not None:

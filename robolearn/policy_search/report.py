@@ -136,6 +136,10 @@ def fig8_caption(ls: dict, fixed: dict, course: dict | None) -> str:
     return text
 
 
+#: How the report ranks two configurations (stated once, in each part's first paragraph).
+RANKING_TEST = "disjoint 95% intervals of the final mean return"
+
+
 def _order(a: dict, b: dict) -> int | None:
     """+1 when ``b``'s final 95% interval lies above ``a``'s, -1 below, 0 when they overlap,
     ``None`` when either has no interval (too few trials, or diverged)."""
@@ -168,8 +172,7 @@ def alpha_order(steps: list[tuple[float, dict]]) -> str:
         lead = "The step sizes do not order the returns"
     else:
         lead = "The step sizes order the returns only in part"
-    return (f"{lead}: {finals}. Test: a step size ends above another when its 95% interval of "
-            f"the final mean return lies above the other's; {'; '.join(verdicts)}.")
+    return f"{lead}: {finals}; by the interval test ({RANKING_TEST}), {'; '.join(verdicts)}."
 
 
 def captions(confs: dict[str, dict], facts: dict | None, study: dict | None = None,
@@ -374,7 +377,9 @@ def part(out_dir: Path, options: Options, profile: str = "course") -> Part:
         f"episodes per configuration{' (quick setting)' if options.quick else ''}, run seed "
         f"{res['seed']}; search distribution N(mu, sigma^2 I) with mu_0 = 0, sigma_0 = 10. "
         f"Intervals and the figures' shaded bands: {CI_METHOD}, over the trials' average "
-        "returns (at the final iteration in the table), so they stay below 0 as every return does. A "
+        "returns (at the final iteration in the table), so they stay below 0 as every return does. "
+        "One configuration ranks above another only when their 95% intervals are disjoint (a "
+        "stated test; overlapping intervals leave the order unresolved). A "
         "trial that diverges has no final return: the table gives the statistics of the "
         "finite trials and counts the diverged ones.")]
     facts = res.get("course_facts")
