@@ -12,7 +12,8 @@ from robolearn.io import dumps, output_dir
 
 def _run(args: argparse.Namespace) -> int:
     # a quick run has its own folder, so it never replaces a full report
-    out = output_dir(args.out or ("reproduce-quick" if args.quick else "reproduce"), "--out")
+    default = "reproduce-quick" if args.quick else "reproduce"
+    out = output_dir(default if args.out is None else args.out, "--out")  # '' is refused, not the default
     if not args.force:  # before the minutes of work, not after
         refuse_overwrite(out, quick=args.quick)
     from robolearn.reproduce import Options, reproduce

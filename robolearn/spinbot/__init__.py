@@ -45,10 +45,10 @@ def course_dataset() -> TorqueDataset:
 
 
 #: What the sheet's model gets wrong on the course's recording (identify and the report say it).
-COURSE_MISFIT = ("this is the course's own recording, and the misfit is model error: the sheet's "
-                 "point-mass model does not reproduce the recorded torques (a real recording, no "
-                 "simulated contacts or joint limits), and the same fit gives the negative m1 the "
-                 "course's exercise asks about (m1 < 0)")
+COURSE_MISFIT = ("this is the course's own recording, and the misfit is model error against it "
+                 "(the sheet's point-mass model does not reproduce the recorded torques; a real "
+                 "recording, no simulated contacts or joint limits), and the same fit gives the "
+                 "negative m1 the course's exercise asks about (m1 < 0)")
 
 
 def is_course_recording(ds: TorqueDataset) -> bool:
