@@ -234,14 +234,14 @@ def check(block: Block, proc: subprocess.CompletedProcess, what: str, expected: 
         f"{block.id}: {what} exited {proc.returncode}\n--- stdout\n{proc.stdout[-3000:]}"
         f"\n--- stderr\n{proc.stderr[-3000:]}")
     assert "Traceback (most recent call last)" not in proc.stderr, f"{block.id}: {what}\n{proc.stderr}"
-    def words(text: str) -> str:  # every number reads N: a page may say "N" or quote one run's count
-        return " ".join(re.sub(r"[-+]?\d[\d.e+-]*", "N", text).split())
+    def words(text: str) -> str:  # every number (and a placeholder N, M) reads N: counts vary
+        return " ".join(re.sub(r"[-+]?\d[\d.e+-]*|\b[NM]\b", "N", text).split())
 
     page = words(block.page.read_text(encoding="utf-8"))
     for line in proc.stderr.splitlines():  # issue 30: the docs show every warning a command prints
         start = words(" ".join(line.split()[:5]))  # the warning's first words (paths vary)
         if start.lower().startswith(("warning:", "warn:")):
-            assert start in page, (f"{block.id}: {what} warns {start!r} on stderr, which "
+            assert start in page, (f"{block.id}: {what} warns {line.strip()!r} on stderr, which "
                                         f"{block.page.name} does not show")
     if expected is not None:
         why = output_mismatch(expected, proc.stdout)
