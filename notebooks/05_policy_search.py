@@ -77,7 +77,7 @@ for label, cfg in configs.items():
 fig, ax = plt.subplots(figsize=(7, 4.4))
 draw_curves(ax, [(k, v["arrays"]["mean_returns"]) for k, v in results.items()], symlog=True)
 ax.set_title("Policy gradient on the course throw (mean and 95% band over trials)")
-fig.savefig(OUT / "05_policy_search_curves.png", dpi=100)
+fig.savefig(OUT / "05_policy_search_curves.png", dpi=100, bbox_inches="tight")  # legend right of the axes
 plt.close(fig)
 display(Image(filename=str(OUT / "05_policy_search_curves.png")))
 
