@@ -62,12 +62,23 @@ def _quiet_gl_choice():
         del os.environ["MUJOCO_GL"]
 
 
-with _quiet_gl_choice():
-    from dm_control import mujoco as dm_mujoco
-    from dm_control.rl import control
-    from dm_control.suite import base
-    from dm_control.utils import containers
-    from dm_env import specs
+#: What the import error says to install (dm-control is an extra: its labmaze has no wheel
+#: for Python 3.13, where it builds from source with bazel).
+INSTALL_HINT = ("robolearn.throw.dmc needs dm_control, which is not installed: "
+                "pip install 'robolearn[dmc]' (or pip install dm-control); on Python 3.13 its "
+                "dependency labmaze has no wheel and builds from source with bazel")
+
+try:
+    with _quiet_gl_choice():
+        from dm_control import mujoco as dm_mujoco
+        from dm_control.rl import control
+        from dm_control.suite import base
+        from dm_control.utils import containers
+        from dm_env import specs
+except ModuleNotFoundError as exc:
+    if (exc.name or "").partition(".")[0] not in ("dm_control", "dm_env", "labmaze"):
+        raise
+    raise ModuleNotFoundError(INSTALL_HINT, name=exc.name) from None
 
 __all__ = ["SUITE", "Physics", "ThrowTask", "load", "throw_offset", "throw_torque"]
 

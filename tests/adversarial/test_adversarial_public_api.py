@@ -17,6 +17,7 @@ numpy's ``ValueError``s) fails.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
 import os
 import re
@@ -348,6 +349,8 @@ def _instances() -> dict[str, object]:
             "spinbot", [10], *({"random": np.ones((2, 1))} for _ in range(3)), None, Noise(),
             "ols", 100.0),
     }
+    if importlib.util.find_spec("dm_control") is None:  # the extra robolearn[dmc] (no 3.13 wheel)
+        del factories["throw.dmc.ThrowTask"], factories["throw.dmc.Physics"]
     return {f"robolearn.{k}": v for k, v in factories.items()}
 
 

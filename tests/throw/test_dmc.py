@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
 
 from robolearn.errors import ParameterError
 from robolearn.throw import ThrowEnv
 from robolearn.throw.gym_env import ThrowStepEnv, ThrowStepVectorEnv
+
+pytestmark = pytest.mark.skipif(
+    importlib.util.find_spec("dm_control") is None,
+    reason="dm_control is not installed (the extra robolearn[dmc]; no labmaze wheel for Python 3.13)")
 
 THETA = np.array([300.0, 100.0, -200.0, 500.0, 200.0, -300.0, 400.0, 100.0, 0.0, -100.0])
 MODES = [("course", "offset"), ("course", "torque"), ("physical", "offset"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import warnings
 
 import gymnasium as gym
@@ -14,6 +15,9 @@ from robolearn.throw import ThrowEnv
 from robolearn.throw.gym_env import ThrowEpisodicEnv, ThrowStepEnv
 
 THETA = np.array([300.0, 100.0, -200.0, 500.0, 200.0, -300.0, 400.0, 100.0, 0.0, -100.0])
+NEEDS_DM_CONTROL = pytest.mark.skipif(
+    importlib.util.find_spec("dm_control") is None,
+    reason="dm_control is not installed (the extra robolearn[dmc]; no labmaze wheel for Python 3.13)")
 
 
 def _check(env) -> None:
@@ -257,6 +261,7 @@ def test_actions_outside_the_space_raise_never_clip():
         sv.step(np.array([[0.0, 0.0], [1.5, 0.0]]))
 
 
+@NEEDS_DM_CONTROL
 def test_action_bound_defaults_have_one_home():
     from robolearn.throw import dmc
     from robolearn.throw.gym_env import ThrowStepVectorEnv
@@ -270,6 +275,7 @@ def test_action_bound_defaults_have_one_home():
         ThrowStepVectorEnv(1, action_bound=0.0)
 
 
+@NEEDS_DM_CONTROL
 def test_dm_control_import_prints_nothing_without_a_display():
     import os
     import subprocess
