@@ -104,9 +104,9 @@ def default_references(model: str, n: int, rate: float = 500.0, seed: int = 0):
     """The point-to-point references ``robolearn simulate`` tracks by default (q, dq, ddq)."""
     from robolearn.mjcf import compile_spec
     from robolearn.simulate import default_workspace, inverse_dynamics, point_to_point_reference
-    from robolearn.simulate.rig import rig, steps_per_sample
+    from robolearn.simulate.rig import build_rig, steps_per_sample
 
-    spec, declared = rig(model, rate=rate)
+    spec, declared = build_rig(model, rate=rate)
     m = compile_spec(spec)
     steps = steps_per_sample(m, rate)
     ws = default_workspace(m, declared["position"])

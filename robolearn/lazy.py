@@ -11,15 +11,14 @@ the two module hooks and the ``__all__`` this returns::
 ``import robolearn.<strand>`` then runs no submodule (no MuJoCo, SciPy, scikit-learn,
 cvxpy or Matplotlib); ``robolearn.<strand>.name`` or ``from robolearn.<strand> import
 name`` imports the one submodule it needs. A name must not be also the name of a
-submodule; where it is (a function named like its module), the package attribute stays
-the function even after the import system binds the loaded submodule to the package.
+submodule: the import system binds a loaded submodule to its package, replacing the
+name, so :func:`exports` refuses it (name the function apart from its module).
 """
 
 from __future__ import annotations
 
 import importlib
 import sys
-import types
 from collections.abc import Callable, Mapping, Sequence
 
 
@@ -30,18 +29,11 @@ def exports(package: str, names: Mapping[str, Sequence[str]]) -> tuple[Callable,
     defines; a loaded name is bound on the package, so each is looked up once.
     """
     where = {name: sub for sub, subnames in names.items() for name in subnames}
-    module = sys.modules[package]
-    shadowed = frozenset(n for n, sub in where.items() if n == sub)
+    # a package attribute named like a submodule would become the submodule once the import
+    # system binds it (``from pkg import f`` then returns a module): name the function apart
+    shadowed = sorted(set(where) & set(names))
     if shadowed:
-
-        class Package(type(module)):
-            def __setattr__(self, name: str, value) -> None:
-                if (name in shadowed and isinstance(value, types.ModuleType)
-                        and value.__name__ == f"{package}.{name}" and hasattr(value, name)):
-                    value = getattr(value, name)
-                super().__setattr__(name, value)
-
-        module.__class__ = Package
+        raise ValueError(f"{package}: public names {shadowed} are also submodule names")
 
     def __getattr__(name: str):
         if name in where:

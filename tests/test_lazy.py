@@ -67,10 +67,23 @@ def test_names_load_on_first_use_and_a_function_keeps_its_name():
             "assert 'robolearn.simulate.tracking' not in sys.modules; "
             "f = s.simulate; assert callable(f) and 'robolearn.simulate.tracking' in sys.modules; "
             "from robolearn.identification import base_parameters; "
-            "import robolearn.identification.base_parameters; "
+            "import robolearn.identification.base_params; "
             "assert i.base_parameters is base_parameters and callable(base_parameters); "
             "assert 'OLS' in dir(i) and 'simulate' in dir(s)")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_name_that_is_also_a_submodule_is_refused():
+    from robolearn import lazy
+
+    module = types.ModuleType("robolearn_lazy_shadow")
+    sys.modules[module.__name__] = module
+    try:
+        with pytest.raises(ValueError, match=r"\['rig'\] are also submodule names"):
+            lazy.exports(module.__name__, {"rig": ("rig",), "gains": ("default_gains",)})
+        lazy.exports(module.__name__, {"rig": ("build_rig",)})  # named apart: fine
+    finally:
+        del sys.modules[module.__name__]
 
 
 def test_an_unknown_name_is_an_attribute_error():

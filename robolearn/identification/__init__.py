@@ -3,7 +3,7 @@
 - :mod:`~robolearn.identification.robot` - the chain as a Pinocchio model;
 - :mod:`~robolearn.identification.regressor` - stacked joint-torque regressor with
   armature / viscous / Coulomb columns (by default those the MJCF declares);
-- :mod:`~robolearn.identification.base_parameters` - numerical base parameters;
+- :mod:`~robolearn.identification.base_params` - numerical base parameters;
 - :mod:`~robolearn.identification.base` - data checks and the scikit-learn estimator base;
 - :mod:`~robolearn.identification.least_squares` - OLS and WLS on the base regressor;
 - :mod:`~robolearn.identification.physical` - physically consistent least squares (an SDP),
@@ -29,7 +29,7 @@ from __future__ import annotations
 from robolearn import lazy
 
 __getattr__, __dir__, __all__ = lazy.exports(__name__, {
-    "base_parameters": ("BaseParameters", "base_parameters"),
+    "base_params": ("BaseParameters", "base_parameters"),
     "pipeline": ("ESTIMATORS", "IdentificationResult", "identify"),
     "least_squares": ("OLS", "WLS"),
     "hybrid": ("HybridGP",),

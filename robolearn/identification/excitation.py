@@ -59,7 +59,7 @@ from threadpoolctl import threadpool_limits
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError
-from robolearn.identification.base_parameters import BaseParameters, base_parameters
+from robolearn.identification.base_params import BaseParameters, base_parameters
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.mjcf import compile_spec
 from robolearn.simulate import (

@@ -29,7 +29,7 @@ import numpy as np
 
 from robolearn.errors import ParameterError
 from robolearn.identification.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
-from robolearn.identification.base_parameters import base_parameters
+from robolearn.identification.base_params import base_parameters
 from robolearn.identification.metrics import nmse
 from robolearn.identification.plausibility import base_violations, listed
 from robolearn.identification.regressor import TorqueRegressor
@@ -95,7 +95,7 @@ class RigidBodyEstimator(EstimatorBase):
         self.fixed_values_ = np.array([float(v) for v in fixed.values()])
         self.free_index_ = np.setdiff1d(np.arange(reg.n_parameters), self.fixed_index_)
         if fixed:
-            from robolearn.identification.base_parameters import base_parameters_from_matrix
+            from robolearn.identification.base_params import base_parameters_from_matrix
             from robolearn.identification.regressor import random_states
 
             n_rand = max(200, 20 * reg.n_parameters // reg.n_joints)

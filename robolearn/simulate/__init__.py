@@ -63,7 +63,7 @@ __getattr__, __dir__, __all__ = lazy.exports(__name__, {
     "references": ("TORQUE_HEADROOM", "TORQUE_ROUNDS", "inverse_dynamics", "min_jerk",
                    "point_to_point_reference"),
     "workspace": ("RANGE_MARGIN", "WORKSPACE_NUMERIC", "check_workspace", "default_workspace"),
-    "rig": ("INTEGRATORS", "declared_limits", "physics_step", "steps_per_sample", "rig", "rig_controls",
+    "rig": ("INTEGRATORS", "declared_limits", "physics_step", "steps_per_sample", "build_rig", "rig_controls",
             "set_gains", "tracking_spec"),
     "gains": ("DAMPING_STEP", "STABLE_STEP", "default_gains"),
     "recording": ("CHUNK", "CONSTRAINT_TOL", "Recording", "as_dataset", "constraint_forces", "record"),

@@ -109,7 +109,7 @@ class SimulationConfig:
         Range of movement durations in seconds.
     integrator
         ``"model"`` (default: the file's own integrator and time step, see
-        :func:`~robolearn.simulate.rig`), or ``"Euler"``, ``"RK4"``, ``"implicit"``,
+        :mod:`~robolearn.simulate.rig`), or ``"Euler"``, ``"RK4"``, ``"implicit"``,
         ``"implicitfast"`` in its place.
     contact
         Keep the model's contacts (default: disabled, as identification data

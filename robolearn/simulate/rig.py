@@ -114,12 +114,12 @@ def declared_limits(spec: mujoco.MjSpec, joints) -> dict[str, np.ndarray]:
 
 
 def tracking_spec(model: ModelLike, **options) -> mujoco.MjSpec:
-    """A copy of ``model`` rigged for PD tracking with gravity compensation; see :func:`rig`
+    """A copy of ``model`` rigged for PD tracking with gravity compensation; see :func:`build_rig`
     (the same keyword options)."""
-    return rig(model, **options)[0]
+    return build_rig(model, **options)[0]
 
 
-def rig(
+def build_rig(
     model: ModelLike,
     *,
     rate: float = 500.0,

@@ -15,7 +15,7 @@ from robolearn.simulate.config import FRICTION_DROP_MAX, SimulationConfig, per_j
 from robolearn.simulate.gains import default_gains
 from robolearn.simulate.recording import FULL, as_dataset, record
 from robolearn.simulate.references import inverse_dynamics, point_to_point_reference
-from robolearn.simulate.rig import INTEGRATOR_NAMES, rig, set_gains, steps_per_sample
+from robolearn.simulate.rig import INTEGRATOR_NAMES, build_rig, set_gains, steps_per_sample
 from robolearn.simulate.workspace import check_workspace, default_workspace
 
 
@@ -49,7 +49,7 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
     n_samples, seed, noise, constraints = c.samples, c.seed, c.noise, c.constraints
     rate, integrator, viscous, coulomb, contact = c.rate, c.integrator, c.viscous, c.coulomb, c.contact
     rng = np.random.default_rng(seed)
-    spec, declared = rig(
+    spec, declared = build_rig(
         model, rate=rate, integrator=integrator, viscous=viscous, coulomb=coulomb, gravity=c.gravity,
         contact=contact,
     )

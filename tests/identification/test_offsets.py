@@ -63,7 +63,7 @@ def test_offsets_in_the_base_parameters():
     static = np.zeros((200, 2))
     q = np.column_stack([np.linspace(-1, 1, 200), np.linspace(-3, 3, 200)])
     W = reg.stacked(q, static, static)  # at rest: the lift's weight and its offset coincide
-    from robolearn.identification.base_parameters import base_parameters_from_matrix
+    from robolearn.identification.base_params import base_parameters_from_matrix
 
     at_rest = base_parameters_from_matrix(W, reg.names)
     assert "u0_lift" in at_rest.dependent and any(n.startswith("m_carriage") and "u0_lift" in n
