@@ -40,8 +40,9 @@ test: $(STAMP)  ## ruff check plus the default pytest run (slow tests excluded)
 bench: $(STAMP)  ## every benchmark, one table, benchmarks/results.json
 	$(BIN)/python -m benchmarks
 
-docs: $(STAMP)  ## regenerate docs/cli.md (argparse parsers) and docs/benchmarks.md (benchmarks/results.json)
+docs: $(STAMP)  ## regenerate docs/cli.md and docs/benchmarks.md, then build the API site into build/site (Sphinx, warnings are errors)
 	$(BIN)/python -m tools.gendocs
+	$(BIN)/sphinx-build -q -W --keep-going -b html -c docs/site docs build/site
 
 $(VENV)/.notebooks: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[notebooks]'

@@ -57,7 +57,7 @@ class _RegisterAfterGymnasium:
             exec_module(module)
             register_gymnasium_envs()
 
-        spec.loader.exec_module = exec_and_register
+        spec.loader.exec_module = exec_and_register  # type: ignore[method-assign]
         return spec
 
 

@@ -42,6 +42,7 @@ import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -201,7 +202,7 @@ class TorqueDataset:
 
     def replace(self, **changes) -> TorqueDataset:
         """A copy with some fields changed (``rate=``, ``units=``, ``metadata=`` ...)."""
-        fields = {"q": self.q, "dq": self.dq, "ddq": self.ddq, "u": self.u, "rate": self.rate,
+        fields: dict[str, Any] = {"q": self.q, "dq": self.dq, "ddq": self.ddq, "u": self.u, "rate": self.rate,
                   "joint_names": self.joint_names, "units": self.units,
                   "metadata": dict(self.metadata), "source": self.source,
                   "constraint_force": self.constraint_force}
@@ -437,7 +438,7 @@ def _load_course(path: Path, n_joints: int | None) -> TorqueDataset:
         raise DataFormatError(path, f"{n_rows} rows is not 4 x joints (q, dq, ddq, u)")
     n = n_rows // 4
     if meta is None:  # the course's own conventions, applied here once
-        kwargs = {"metadata": {"conventions": "course"}}
+        kwargs: dict[str, Any] = {"metadata": {"conventions": "course"}}
         if n == len(COURSE_UNITS):
             kwargs.update(units=COURSE_UNITS, rate=COURSE_RATE)
     else:
@@ -497,9 +498,9 @@ def _csv_layout(path: Path, header: list[str], line: int):
         else:
             derived.append((m.group(1), m.group(2), m.group(3), unit, c))
     if all(_q_index(j) is not None for j, _, _ in joints):
-        joints.sort(key=lambda item: int(_q_index(item[0])))  # q1..qn in their numeric order
+        joints.sort(key=lambda item: int(_q_index(item[0]) or 0))  # q1..qn in their numeric order
     joint_names = [j for j, _, _ in joints]
-    columns = {"q": [c for _, _, c in joints]}
+    columns: dict[str, list[int | None]] = {"q": [c for _, _, c in joints]}
     units = []
     for _name, unit, c in joints:
         unit = "" if unit == "-" else unit
@@ -552,7 +553,7 @@ def _csv_layout(path: Path, header: list[str], line: int):
 def _load_csv(path: Path, n_joints: int | None) -> TorqueDataset:
     text = _read_text(path, "csv")
     meta = None
-    lines = []
+    lines: list[tuple[int, list[str]]] = []
     reader = csv.reader(io.StringIO(text, newline=""))
     rows = []
     try:
@@ -787,24 +788,24 @@ def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
         np.savetxt(buf, rows.T, fmt=_FLOAT_FMT, delimiter=",")
         return buf.getvalue().encode()
     if fmt == "npz":
-        buf = io.BytesIO()
-        arrays = {g: np.ascontiguousarray(getattr(ds, g)) for g in GROUPS}
+        raw = io.BytesIO()
+        arrays: dict[str, np.ndarray] = {g: np.ascontiguousarray(getattr(ds, g)) for g in GROUPS}
         if ds.constraint_force is not None:
             arrays["constraint_force"] = np.ascontiguousarray(ds.constraint_force)
         if ds.rate is not None:
-            arrays["rate"] = np.float64(ds.rate)
+            arrays["rate"] = np.asarray(ds.rate, np.float64)
         arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
         arrays["units"] = np.array(ds.units, dtype=str)
         arrays["metadata"] = np.array(json.dumps(to_jsonable(dict(ds.metadata)), sort_keys=True))
         # Fixed member time stamps, so that equal data give equal bytes.
-        with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        with zipfile.ZipFile(raw, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             for name, arr in arrays.items():
                 member = io.BytesIO()
                 np.lib.format.write_array(member, np.asanyarray(arr), allow_pickle=False)
                 info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
                 info.compress_type = zipfile.ZIP_DEFLATED
                 zf.writestr(info, member.getvalue())
-        return buf.getvalue()
+        return raw.getvalue()
     raise DataFormatError(ds.source, f"unknown format {fmt!r} (choose from {', '.join(FORMATS)})")
 
 

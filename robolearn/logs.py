@@ -49,6 +49,7 @@ import io
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -342,7 +343,7 @@ def load_log(
             (smoother == "butterworth" and n_samples <= 3 * (order + 1)):
         raise DataFormatError(path, f"{n_samples} samples are too few for the {smoother} filter and "
                               f"trimming {trim} samples at each end")
-    f = {"smoother": smoother, "rate": out_rate, "cutoff": cutoff, "order": order,
+    f: dict[str, Any] = {"smoother": smoother, "rate": out_rate, "cutoff": cutoff, "order": order,
          "window": savgol_window, "polyorder": savgol_order}
 
     def smooth(x, deriv=0):

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -123,7 +123,7 @@ class MDP:
                 mats = list(transitions)
             if not mats:
                 raise ParameterError("transitions", "needs at least one action")
-            blocks = []
+            blocks: list[Any] = []
             for a, M in enumerate(mats):
                 M = sp.csr_array(M, dtype=float)
                 if M.ndim != 2 or M.shape[0] != M.shape[1]:
@@ -250,6 +250,7 @@ class MDP:
         u = rng.random(rows.shape)
         # Strictly inside (0, 1) so the key never equals a row boundary.
         u = np.clip(u, 1e-300, 1.0 - 1e-16)
+        assert self._row_cum is not None  # set just above
         k = np.searchsorted(self._row_cum, rows + u, side="left")
         return self.P.indices[k]
 

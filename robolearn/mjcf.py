@@ -6,6 +6,7 @@ import os
 import re
 import weakref
 from pathlib import Path
+from typing import TypeAlias
 
 import mujoco
 
@@ -14,7 +15,7 @@ from robolearn.errors import ArgumentTypeError, MissingModelError, ModelError, P
 from robolearn.mjwarn import captured_warnings
 from robolearn.urdf import ERD_PREFIX, erd_path, is_urdf, prepare_urdf
 
-ModelLike = str | Path | mujoco.MjSpec
+ModelLike: TypeAlias = str | Path | mujoco.MjSpec
 
 _ONE_DOF = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
 

@@ -117,7 +117,7 @@ def constraint_forces(model: mujoco.MjModel, states: np.ndarray, ctrl: np.ndarra
 def _equality_force(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """``J^T f`` of the equality rows of ``data`` (zero without any)."""
     n = data.nefc
-    rows = np.flatnonzero(np.asarray(data.efc_type[:n]) == _EQUALITY) if n else []
+    rows = np.flatnonzero(np.asarray(data.efc_type[:n]) == _EQUALITY) if n else np.zeros(0, int)
     if not len(rows):
         return np.zeros(model.nv)
     J = np.zeros((n, model.nv))

@@ -120,7 +120,7 @@ def _cached(part_dir: Path, key: dict) -> dict | None:
 
 
 def provenance() -> dict:
-    packages = {}
+    packages: dict[str, str | None] = {}
     for name in ("robolearn", "mujoco", "pin", "dm-control", "numpy", "scipy", "matplotlib",
                  "gymnasium", "scikit-learn", "cvxpy", "cma"):
         try:
@@ -194,7 +194,7 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
 
     mode = "Quick run (reduced trials and iterations, see each part)" if opt.quick else "Full run"
     blocks = [rp.heading("robolearn: the robot-learning exercise, reproduced", 1),
-              rp.paragraph(f"{mode}, seed {opt.seed}, profiles: {', '.join(opt.profiles)}. "
+              rp.paragraph(f"{mode}, seed {opt.seed}, profiles: {', '.join(opt.profiles or ())}. "
                            f"Generated {time.strftime('%Y-%m-%d %H:%M')} by `robolearn reproduce`.")]
     for spec in parts:
         name = spec.name
@@ -216,7 +216,7 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
     for c in _comparisons(parts, results):
         first, second = c.parts
         numbers[c.name] = to_jsonable(c.numbers(results[first]["numbers"], results[second]["numbers"]))
-    options = {"quick": opt.quick, "seed": opt.seed, "profiles": list(opt.profiles),
+    options = {"quick": opt.quick, "seed": opt.seed, "profiles": list(opt.profiles or ()),
                "course_data": opt.course_data, "parts": [spec.name for spec in parts]}
     timings = {"wall_seconds": timing, "reused": reused, "parts": part_times, "argv": sys.argv,
                "date": time.strftime("%Y-%m-%d %H:%M:%S")}
@@ -243,10 +243,10 @@ def write_gallery(out: Path, dest: Path, parts: list[PartSpec],
         src = Path(out) / name / rel
         if not src.is_file():
             continue
-        with Image.open(src) as img:
-            img = img.convert("RGB")
+        with Image.open(src) as opened:
+            img = opened.convert("RGB")
             height = round(img.height * width / img.width)
-            small = img.resize((width, height), Image.LANCZOS)
+            small = img.resize((width, height), Image.Resampling.LANCZOS)
             target = dest / src.name
             small.quantize(256).save(target, optimize=True)  # plots need few colours
         written.append((target, caption))

@@ -97,4 +97,4 @@ def diverged_trials(flags: np.ndarray) -> np.ndarray:
     -4e28, above the penalty.
     """
     flags = np.asarray(flags, bool)
-    return flags.reshape(flags.shape[0], -1).any(axis=1)
+    return np.asarray(flags.reshape(flags.shape[0], -1).any(axis=1))

@@ -13,8 +13,12 @@ from __future__ import annotations
 import math
 import numbers
 import os
+from typing import TYPE_CHECKING, Any
 
 from robolearn.errors import ArgumentTypeError, ParameterError
+
+if TYPE_CHECKING:  # numpy is imported where an array is checked (a light import)
+    import numpy as np
 
 #: Environment variable that overrides the memory budget of :func:`memory_budget`
 #: (bytes, or a number with a K/M/G/T suffix, e.g. ``"4G"``).
@@ -109,7 +113,7 @@ def integer(name: str, value: object, *, minimum: int | None = None,
         v = int(value)
     elif (not strict and isinstance(value, numbers.Real) and math.isfinite(float(value))
           and float(value).is_integer()):
-        v = int(value)
+        v = int(float(value))
     else:
         raise ParameterError(name, f"must be {what}, got {value!r}")
     if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
@@ -127,7 +131,7 @@ def seed(name: str, value: object, *, strict: bool = False) -> int:
     return integer(name, value, minimum=0, maximum=SEED_MAX, strict=strict)
 
 
-def instance(name: str, value: object, cls: type | tuple[type, ...], what: str | None = None):
+def instance(name: str, value: object, cls: type | tuple[type, ...] | Any, what: str | None = None):
     """``value`` itself when it is an instance of ``cls``; :class:`ArgumentTypeError` otherwise.
 
     ``what`` names the expected kind in the message (default: the class names).
@@ -146,7 +150,7 @@ def _shape_text(shape: tuple) -> str:
 
 
 def array(name: str, value: object, *, shape: tuple | None = None, ndim: int | tuple[int, ...] | None = None,
-          finite: bool = True, min_size: int = 0):
+          finite: bool = True, min_size: int = 0) -> np.ndarray:
     """``value`` as a float64 numpy array of real numbers.
 
     ``shape`` is a tuple of sizes where ``None`` is any size and a leading ``...`` any
@@ -195,19 +199,27 @@ def parse_bytes(text: str) -> int:
     return int(v)
 
 
+def _virtual_memory():
+    """psutil's ``virtual_memory()`` (``None`` where the platform does not say), the one probe
+    of this machine's memory; psutil is imported here so that importing this module stays light."""
+    import psutil
+
+    try:
+        return psutil.virtual_memory()
+    except (OSError, RuntimeError, NotImplementedError):
+        return None
+
+
 def available_memory() -> int | None:
     """Bytes of memory available to a new allocation (Linux ``MemAvailable``), if known."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
-    except (AttributeError, ValueError, OSError):
-        return None
+    vm = _virtual_memory()
+    return None if vm is None else int(vm.available)
+
+
+def physical_memory() -> int | None:
+    """Bytes of physical memory of this machine, if known."""
+    vm = _virtual_memory()
+    return None if vm is None else int(vm.total)
 
 
 def memory_budget() -> int | None:
@@ -259,6 +271,7 @@ __all__ = [
     "memory_budget",
     "non_negative",
     "parse_bytes",
+    "physical_memory",
     "positive",
     "positive_int",
     "probability",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -301,3 +303,16 @@ def test_memory_budget_environment_and_sizes(monkeypatch):
     monkeypatch.delenv("ROBOLEARN_MEMORY_BUDGET")
     avail = validate.available_memory()
     assert avail is None or validate.memory_budget() == avail // 2
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/meminfo"), reason="Linux reports memory in /proc/meminfo")
+def test_memory_probes_agree_with_the_kernel():
+    """psutil's probes: the total exactly MemTotal, the available memory MemAvailable (which
+    moves while the tests run: to 10%)."""
+    from robolearn import validate
+
+    with open("/proc/meminfo", encoding="ascii") as fh:
+        kib = {line.split(":")[0]: int(line.split()[1]) for line in fh if line.split()[-1] == "kB"}
+    assert validate.physical_memory() == kib["MemTotal"] * 1024
+    avail = validate.available_memory()
+    assert avail is not None and abs(avail - kib["MemAvailable"] * 1024) < 0.1 * kib["MemTotal"] * 1024

@@ -34,7 +34,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.course_data:  # a malformed file is refused before any progress line or folder
         from robolearn.spinbot import load_dataset
 
-        load_dataset(opt.course_data)
+        load_dataset(opt.course_data or args.course_data)
     log = (lambda msg: None) if args.quiet else None
     summary = reproduce(out, opt, log=log, only=only)
     if args.json:

@@ -167,7 +167,7 @@ def _run(args: argparse.Namespace) -> int:
     else:
         method = str(given.get("method", "pg"))
         _check_applicable(given, method, given.get("learn_sigma"))
-        cfg = RunConfig(**given)
+        cfg = RunConfig(**given)  # type: ignore[arg-type]  # checked by RunConfig itself
     RunDir(args.out).check_writable("--out")
     summary = run_experiment(cfg, args.out, resume=args.resume, workers=args.workers or 1,
                              scheduler=args.scheduler, worker_timeout=timeout)

@@ -177,7 +177,7 @@ class StepLearner:
 
     def gradients(self, scores: np.ndarray, step_rewards: np.ndarray,
                   methods: tuple[str, ...], leave_one_out: bool = False) -> dict[str, np.ndarray]:
-        validate.instance("methods", methods, tuple | list, "tuple of estimator names")
+        validate.instance("methods", methods, (tuple, list), "tuple of estimator names")
         for m in methods:
             if not isinstance(m, str) or m not in ESTIMATORS:
                 raise ParameterError("methods", f"each must be one of {ESTIMATORS}, got {m!r}")

@@ -109,10 +109,10 @@ def episode_gradient(
     """Parameter-space likelihood ratio ``1/N sum_i Sigma^-1 (theta_i - mu)(R_i - b)``, ``(P,)``."""
     mu = validate.array("mu", mu, ndim=1, min_size=1)
     thetas = validate.array("thetas", thetas, shape=(None, mu.size), finite=False)
-    sigma = validate.array("sigma", sigma, finite=False)
-    if sigma.ndim > 1 or sigma.size not in (1, mu.size):
-        raise ParameterError("sigma", f"needs one value or {mu.size}, got shape {sigma.shape}")
-    sigma = np.broadcast_to(sigma, mu.shape)
+    sig = validate.array("sigma", sigma, finite=False)
+    if sig.ndim > 1 or sig.size not in (1, mu.size):
+        raise ParameterError("sigma", f"needs one value or {mu.size}, got shape {sig.shape}")
+    sigma = np.broadcast_to(sig, mu.shape)
     if np.any(~np.isfinite(sigma)) or np.any(sigma <= 0):
         raise ParameterError("sigma", "must be finite and > 0")
     scores = grad_log_mu(thetas, mu, sigma)

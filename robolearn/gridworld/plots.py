@@ -7,6 +7,7 @@ figure; :func:`save_figure` writes PNG (dpi 150) and PDF side by side, atomicall
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.colors import SymLogNorm
@@ -16,6 +17,9 @@ from matplotlib.ticker import FixedLocator, FuncFormatter
 from robolearn import figures
 from robolearn.gridworld.solver import GridSolution
 from robolearn.gridworld.world import ACTION_DELTAS, ACTION_NAMES, STAY, GridWorld
+
+if TYPE_CHECKING:
+    from robolearn.gridworld.analysis import HorizonSweep
 
 #: Cell colours, sampled from matplotlib's "copper" map like the course's picture;
 #: dangerous cells are the darkest.
@@ -215,7 +219,7 @@ def plot_mesh(
     return fig
 
 
-def _symlog(v: np.ndarray) -> np.ndarray:
+def _symlog(v: np.ndarray | float) -> Any:
     """sign(v) log10(1 + |v| / LINTHRESH): linear near 0, logarithmic beyond +-LINTHRESH."""
     return np.sign(v) * np.log10(1.0 + np.abs(v) / LINTHRESH)
 
@@ -281,7 +285,7 @@ def plot_convergence(
     return fig
 
 
-def plot_horizon_sweep(sweeps: Mapping[str, object]) -> Figure:
+def plot_horizon_sweep(sweeps: Mapping[str, HorizonSweep]) -> Figure:
     """Optimal first actions of one cell against the horizon, ties shown as ties.
 
     ``sweeps`` maps a label (``"deterministic"``) to a

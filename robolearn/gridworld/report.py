@@ -206,6 +206,7 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
         final[f"td0_{label}"] = float(td.errors[-1])
         ep_axis = q.episodes
     final["episodes"] = episodes
+    assert ep_axis is not None  # one run per model at least
     emit(plots.plot_convergence(ep_axis, curves,
                                 title="Model-free learning vs. value iteration (gamma=0.8)"),
          "gridworld_model_free_convergence",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -137,14 +138,16 @@ def solve(
         return GridSolution(world, model, res.horizon, None, res)
     if method not in METHODS:
         raise ParameterError("method", f"must be one of {METHODS}, got {method!r}")
-    limit = {} if max_iter is None else {"max_iter": max_iter}
+    limit: dict[str, Any] = {} if max_iter is None else {"max_iter": max_iter}
+    assert discount is not None  # exactly one of horizon, discount (checked above)
+    inf: InfiniteHorizonResult
     if method == "structured":
-        res = solve_discounted(world, discount, stochastic=model, eps=eps, **limit)
+        inf = solve_discounted(world, discount, stochastic=model, eps=eps, **limit)
     elif method == "vi":
-        res = value_iteration(transition_model(world, model), discount, eps=eps, **limit)
+        inf = value_iteration(transition_model(world, model), discount, eps=eps, **limit)
     else:
-        res = policy_iteration(transition_model(world, model), discount, **limit)
-    return GridSolution(world, model, None, float(discount), res)
+        inf = policy_iteration(transition_model(world, model), discount, **limit)
+    return GridSolution(world, model, None, float(discount), inf)
 
 
 def policy_text(policy: np.ndarray) -> str:

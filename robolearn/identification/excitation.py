@@ -51,6 +51,7 @@ one :func:`mujoco.rollout.rollout`), with the same measurement noise model.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.optimize
@@ -292,7 +293,8 @@ class JointForces:
         self.armature = np.asarray(m.dof_armature, float) if reg.armature else zero
         self.damping = np.asarray(m.dof_damping, float) if reg.viscous else zero
         self.coulomb = np.asarray(m.dof_frictionloss, float) if reg.coulomb else zero
-        self._value = self._jacobian = (None, None)
+        self._value: tuple[Any, Any] = (None, None)
+        self._jacobian: tuple[Any, Any] = (None, None)
 
     def _states(self, x: np.ndarray):
         n = self.reg.n_joints
@@ -678,7 +680,7 @@ def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
         res = scipy.optimize.minimize(objective, x0, jac=True, method="SLSQP", constraints=constraints,
                                       options={"maxiter": int(max_iter), "ftol": 1e-6})
         x = res.x
-        feasible = np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h)))
+        feasible = bool(np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h))))
         x = _shrink_into(x, n, limits, K, frequency, n_fine)
         feasible = feasible and fits(x, slack=1.02)  # the final check is on the fine grid
         f = objective(x)[0] if feasible else np.inf

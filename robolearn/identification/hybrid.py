@@ -10,6 +10,7 @@ subset-of-regressors / DTC mean over all training data with 500 inducing inputs,
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 from sklearn.base import clone
@@ -123,7 +124,8 @@ class HybridGP(EstimatorBase):
         d = X.shape[1]
         m = min(int(self.n_inducing), N)
         self.inducing_ = Z_all[rng.choice(N, size=m, replace=False)] if m else None
-        self.gps_, self.weights_, self._offsets = [], [], []
+        self._offsets: list[tuple[Any, Any]] = []
+        self.gps_, self.weights_ = [], []
         for j in progress(range(U.shape[1]), desc="GP residual per joint"):
             kernel = ConstantKernel(1.0, (1e-4, 1e4)) * RBF(
                 np.ones(d), (1e-2, 1e3)

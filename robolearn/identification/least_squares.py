@@ -43,7 +43,7 @@ def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
     M = B if b is None else np.column_stack([B, b])
     if M.shape[0] < M.shape[1]:  # fewer rows than parameters: pad so that Vt is square
         M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
-    R = np.linalg.qr(M, mode="r")
+    R: np.ndarray = np.linalg.qr(M, mode="r")  # type: ignore[assignment]  # mode "r": R alone
     U, s, Vt = np.linalg.svd(R[:r, :r])
     return U, s, Vt, (None if b is None else R[:r, r])
 

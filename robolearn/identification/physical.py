@@ -68,8 +68,8 @@ class PhysicalLS(RigidBodyEstimator):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
             unconstrained.fit(X, U)
-        for w in caught:
-            warnings.warn(w.message, stacklevel=2)
+        for message in caught:
+            warnings.warn(message.message, stacklevel=2)
         self.unconstrained_ = unconstrained
         reg = unconstrained.regressor_
         self.regressor_, self.base_ = reg, unconstrained.base_

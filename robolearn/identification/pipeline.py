@@ -14,6 +14,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ class IdentificationResult:
     """
 
     summary: dict
-    estimator: object
+    estimator: Any
     robot: RigidBodyModel
     evaluation: TorqueDataset
     predicted: np.ndarray
@@ -252,9 +253,9 @@ def identify(
             raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
         train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
     if method == "sheet":
-        est = SheetLS()
+        est: Any = SheetLS()
     else:
-        kwargs = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
+        kwargs: dict[str, Any] = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
                   "offsets": bool(offsets)}
         if method == "physical":
             kwargs["solver"] = solver

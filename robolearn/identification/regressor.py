@@ -49,6 +49,8 @@ size grows as ``K^2`` and gains nothing). Two backends therefore exist:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
@@ -337,7 +339,10 @@ class TorqueRegressor:
         qT, vT, aT = q.T, dq.T, ddq.T
         YT = np.zeros((n, 10 * n, N))
         g = -self.robot.gravity  # the base accelerates upwards instead of gravity acting
-        trig, pos, vel, acc = [], [], [], []
+        trig: list[Any] = []
+        pos: list[Any] = []
+        vel: list[Any] = []
+        acc: list[Any] = []
         for i in range(n):
             Rp, pp = self._placements[i]
             s = self._axes[i]

@@ -224,7 +224,7 @@ class RunConfig:
             object.__setattr__(self, name, getattr(cfg, name, None))
         needs_two = (getattr(cfg, "baseline", "none") != "none") or self.method in ("em", "cma")
         if needs_two and self.samples < 2:
-            what = (f"a {cfg.baseline} baseline" if self.method in ("pg", "natural")
+            what = (f"a {getattr(cfg, 'baseline', 'none')} baseline" if self.method in ("pg", "natural")
                     else f"method {self.method}")
             raise ParameterError("samples", f"{what} needs at least 2 episodes, got {self.samples}")
         if self.objective is not None:

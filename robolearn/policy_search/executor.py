@@ -59,6 +59,7 @@ def check_scheduler_address(address: str) -> str:
     if not sep or scheme not in _SCHEMES:
         raise bad(f"scheme must be one of {', '.join(_SCHEMES)}")
     rest = rest.removesuffix("/")
+    port: str | None
     if rest.startswith("["):
         host, close, port = rest[1:].partition("]")
         if not close:
@@ -208,6 +209,8 @@ class Executor:
 
     def _dask_map(self, func: Callable[[bytes], bytes], payloads: list[bytes]) -> list[bytes]:
         from distributed import wait
+
+        assert self.client is not None  # map() calls this only with a client
 
         try:
             futures = [self.client.submit(func, p, pure=False) for p in payloads]

@@ -91,6 +91,7 @@ def run_set(
     out: dict[str, dict[str, Any]] = {}
     for name, summary, run_dir in zip(todo, summaries, dirs, strict=True):
         if "arrays" not in summary:
+            assert run_dir is not None  # summaries without arrays come from a folder
             with np.load(Path(run_dir) / "results.npz", allow_pickle=False) as data:
                 summary["arrays"] = {k: data[k] for k in data.files}
         out[name] = summary

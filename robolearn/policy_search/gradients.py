@@ -90,7 +90,7 @@ def _baseline_values(scores: np.ndarray, returns: np.ndarray, baseline: str,
 def likelihood_ratio_gradient(
     scores: np.ndarray,
     returns: np.ndarray,
-    baseline: Baseline = "mean",
+    baseline: Baseline | str = "mean",  # a name of BASELINES (checked)
     *,
     leave_one_out: bool = False,
 ) -> np.ndarray:

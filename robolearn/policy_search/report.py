@@ -65,7 +65,7 @@ def _diverged(conf: dict) -> str:
     return f"{conf['diverged_trials']}/{conf['trials']} trials diverged"
 
 
-def finite_final(final_returns: Sequence[float]) -> dict[str, Any]:
+def finite_final(final_returns: Sequence[float] | np.ndarray) -> dict[str, Any]:
     """Mean and Student-t 95% interval of the finite final returns, and how many there are."""
     m, (lo, hi), n = finite_statistics(np.asarray(final_returns, float))
     if n == 0:
@@ -183,7 +183,7 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
     from robolearn.policy_search.plots import plot_curves
 
     out_dir = Path(out_dir)
-    setting = settings(quick, profile)
+    setting: dict[str, Any] = settings(quick, profile)
     t0 = time.perf_counter()
     names = list(COURSE_SET) + list(COMPARISON)
     root = out_dir / "runs" / ("quick" if quick else "full")
@@ -637,4 +637,4 @@ def parts(options: Options) -> list[rp.PartSpec]:
     return [rp.PartSpec(f"policy_search_{p}", runner(p), order=40,
                         gallery=GALLERY if p == "course" else (),
                         comparisons=(SIDE_BY_SIDE,) if p == "physical" else ())
-            for p in options.profiles]
+            for p in options.profiles or ()]

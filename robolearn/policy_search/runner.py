@@ -183,7 +183,7 @@ def run_many(
             _open(run, resume)
         _loop(runs, executor, callback, desc, float(checkpoint_every))
         for run in runs:
-            summary, arrays = summarise(run.config, run.history, run.trials, run.objective,
+            summary, arrays = summarise(run.config, run.history, run.trials or [], run.objective,
                                         run.elapsed)
             if run.folder is not None:
                 run.folder.write_results(summary, arrays)
@@ -218,7 +218,7 @@ def _loop(runs: list[_Run], executor: Executor | None, callback, desc,
             key = (repr(r.payload) if isinstance(r.payload, dict) else id(r.payload))
             groups.setdefault(key, []).append(r)
         for members in groups.values():
-            trials = [t for r in members for t in r.trials]
+            trials = [t for r in members for t in r.trials or ()]
             if executor is None or executor.kind == "serial":
                 trials, records = step_group(trials, members[0].objective)
             else:
@@ -231,7 +231,7 @@ def _loop(runs: list[_Run], executor: Executor | None, callback, desc,
                 records = [rec for res in results for rec in res[1]]
             pos = 0
             for r in members:
-                n = len(r.trials)
+                n = len(r.trials or ())
                 r.trials, recs = trials[pos:pos + n], records[pos:pos + n]
                 pos += n
                 it = r.start + _it_done(r)
@@ -250,6 +250,7 @@ def _loop(runs: list[_Run], executor: Executor | None, callback, desc,
 def _flush(run: _Run) -> None:
     """Write the iteration logs not yet on disk, then the checkpoint of the current state."""
     done = len(run.history)
+    assert run.folder is not None  # called for runs with a folder only
     for it in range(run.saved, done):
         run.folder.write_iteration(it, run.history[it])
     run.folder.save_checkpoint(run.config, {"iteration": done, "trials": run.trials,

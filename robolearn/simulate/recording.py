@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import mujoco.rollout
@@ -16,6 +17,9 @@ from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjwarn import captured_warnings
 from robolearn.progress import bar
 from robolearn.simulate.config import compiled_model, joint_samples
+
+if TYPE_CHECKING:
+    from robolearn.mjconstraints import ConstraintForces
 
 #: The state a run starts from and records: MuJoCo's full physics state.
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -255,6 +259,7 @@ def record(
         qvel_at = state_offset(model, mujoco.mjtState.mjSTATE_QVEL)
         q = pre[:, qpos_at:qpos_at + n].copy()
         dq = pre[:, qvel_at:qvel_at + n].copy()
+        forces: ConstraintForces | None
         if _other_constraints_possible(model):  # a row may exist in any sample
             forces = rows(model, pre, ctrl, spec=int(FULL))
             ddq = forces.qacc.copy()

@@ -81,12 +81,12 @@ def point_to_point_reference(
     lo, hi = workspace[:, 0], workspace[:, 1]
     t = np.arange(n_samples) / rate
     total = t[-1] + 1.0 / rate
-    bounds = [0.0]
-    while bounds[-1] < total:
-        bounds.append(bounds[-1] + rng.uniform(*segment_duration))
-    n_seg = len(bounds) - 1
+    edges = [0.0]
+    while edges[-1] < total:
+        edges.append(edges[-1] + rng.uniform(*segment_duration))
+    n_seg = len(edges) - 1
     targets = lo + (hi - lo) * rng.random((n_seg + 1, len(lo)))
-    bounds = np.asarray(bounds)
+    bounds = np.asarray(edges)
     if max_velocity is not None and np.any(np.isfinite(max_velocity)):
         vmax = np.asarray(max_velocity, dtype=float)
         vmax = np.where(vmax > 0, vmax, np.inf)

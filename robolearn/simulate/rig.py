@@ -93,9 +93,10 @@ def declared_limits(spec: mujoco.MjSpec, joints) -> dict[str, np.ndarray]:
         if _limited(spec, joint.actfrclimited, joint.actfrcrange):
             _intersect(out["torque"], j, *joint.actfrcrange)
     for act in spec.actuators:
-        j = index.get(act.target)
-        if act.trntype != mujoco.mjtTrn.mjTRN_JOINT or j is None:
+        target = index.get(act.target)
+        if act.trntype != mujoco.mjtTrn.mjTRN_JOINT or target is None:
             continue
+        j = target
         gear = float(act.gear[0]) or 1.0
         if _limited(spec, act.forcelimited, act.forcerange):
             _intersect(out["torque"], j, *np.sort(np.asarray(act.forcerange, float) * abs(gear)))

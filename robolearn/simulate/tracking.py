@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import mujoco
 import numpy as np
 
@@ -140,20 +138,13 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
     return ds.replace(constraint_force=force[keep]) if channel else ds
 
 
-def _physical_memory() -> int | None:
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
 def _check_memory(model: mujoco.MjModel, n_samples: int) -> None:
     """Refuse, before allocating, a run whose arrays would not fit in this machine's memory."""
     state = mujoco.mj_stateSize(model, FULL)
     # states, pre-step states and two one-step rollouts, controls, sensors, 8 channel arrays
     per_sample = 8 * (4 * state + 2 * model.nu + model.nsensordata + 8 * model.njnt)
     need = per_sample * n_samples
-    total = _physical_memory()
+    total = validate.physical_memory()
     if total is not None and need > 0.8 * total:
         raise ParameterError(
             "samples", f"{n_samples} samples need about {need / 2**30:.1f} GiB, more than 80% of this "

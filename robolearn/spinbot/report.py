@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from robolearn import report as rp
 from robolearn.report import Options, Part
@@ -45,14 +46,17 @@ def part(out_dir: Path, options: Options) -> Part:
         sets["course data"] = load_dataset(options.course_data)
     for i, (name, kwargs) in enumerate(cases.items()):
         sets[f"simulated, {name}"] = simulate_spinbot(SimulationConfig(n, seed=options.seed + i, **kwargs))
-    rows, numbers, blocks = [], {}, []
+    rows: list[list[Any]] = []
+    numbers: dict[str, Any] = {}
+    blocks: list[Any] = []
     for name, ds in sets.items():
         fit = fit_sheet_model(ds)
         ci = fit.confidence_intervals()
         phys = fit.physical_
         numbers[name] = fit.to_dict() | {"samples": ds.n_samples}
         rows.append([name, ds.n_samples]
-                    + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" if ci[k] is not None
+                    + [f"{phys[k]:.4f} [{ci[k][0]:.3f}, {ci[k][1]:.3f}]"  # type: ignore[index]
+                       if ci[k] is not None
                        else f"{phys[k]:.4f} [no interval]" for k in ("m1", "m2", "g")]
                     + [float(v) for v in fit.nmse_] + ["yes" if fit.plausible_ else "**no**"])
     blocks.append(rp.paragraph(

@@ -114,7 +114,7 @@ class RolloutEngine:
         self._datas: dict[tuple[int, bool], list[mujoco.MjData]] = {}
         self._models: dict[tuple[int, int], list[mujoco.MjModel]] = {}
         self._bufs: dict[str, np.ndarray] = {}
-        self._packs: dict[tuple[int, bool, bool], PackedModel | PackedPhysical] = {}
+        self._packs: dict[tuple[int, bool, str], PackedModel | PackedPhysical] = {}
 
     # ------------------------------------------------------------------ resources
     def close(self) -> None:

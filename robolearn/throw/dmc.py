@@ -99,15 +99,16 @@ class Physics(dm_mujoco.Physics):
 
     def attach(self, profile: ThrowProfile) -> Physics:
         """Set up the step engine of ``profile`` on this (configured) model."""
-        self.engine = StepEngine(profile, self.model.ptr)
-        self._throw_state = np.empty(self.engine.layout.nstate)
-        self._throw_substates = np.empty((0, self.engine.layout.nstate))
+        self.engine = engine = StepEngine(profile, self.model.ptr)
+        self._throw_state = np.empty(engine.layout.nstate)
+        self._throw_substates = np.empty((0, engine.layout.nstate))
         self._throw_torques = np.empty((0, 2))
         return self
 
     @property
     def layout(self) -> ThrowLayout:
         """Named addresses of the throw model."""
+        assert self.engine is not None, "attach() sets the engine up"
         return self.engine.layout
 
     def step(self, nstep: int = 1) -> None:

@@ -244,6 +244,7 @@ def reset_data(model: mujoco.MjModel, data: mujoco.MjData, profile: ThrowProfile
     else:
         pos, quat = tip_pose(start)  # as robolearn.throw.hold.flight_states places it
         free = layout.ball_free
+        assert free is not None  # a full-physics layout has the ball's free joint
         data.qpos[free.start : free.start + 3] = pos
         data.qpos[free.start + 3 : free.stop] = quat
     mujoco.mj_forward(model, data)

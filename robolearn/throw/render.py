@@ -242,7 +242,7 @@ def _pixels(camera: mujoco.MjvCamera, height: int, width: int):
     def to_pixel(x: float, z: float) -> tuple[float, float]:
         return width / 2 + (x - cx) * per_metre, height / 2 - (z - cz) * per_metre
 
-    to_pixel.per_metre = per_metre
+    to_pixel.per_metre = per_metre  # type: ignore[attr-defined]
     return to_pixel
 
 
