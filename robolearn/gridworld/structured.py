@@ -2,10 +2,10 @@
 
 On a walled grid every action looks at one of five cells: the cell itself and its
 four neighbours (a blocked move reads the cell itself).  With the move model
-``success / slip / slip / fail`` the best move value is
+``success / slip / slip / fail`` the best move value is::
 
-``max(s * max(V_down, V_up) + p * (V_left + V_right),
-      s * max(V_left, V_right) + p * (V_up + V_down)) + f * V``
+    max(s * max(V_down, V_up) + p * (V_left + V_right),
+        s * max(V_left, V_right) + p * (V_up + V_down)) + f * V
 
 (the two vertical moves share their slip targets, as do the two horizontal ones), and
 the best action compares that with "stay" (``V``).  One Bellman sweep is therefore a

@@ -51,6 +51,7 @@ def grad_log_spread(
     ``variance`` (v = sigma^2, the diagonal of Sigma):
         d/dv = 1/2 (-1/v + (theta - mu)^2 / v^2), the diagonal of
         1/2 (-Sigma^-1 + Sigma^-1 (theta - mu)(theta - mu)^T Sigma^-1);
+
     ``std``: d/dsigma = -1/sigma + (theta - mu)^2 / sigma^3;
     ``log_std``: d/dlog sigma = -1 + (theta - mu)^2 / sigma^2.
     """

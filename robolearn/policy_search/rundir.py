@@ -29,6 +29,7 @@ state included) without serialising any optimiser. A folder of the previous
 format (``checkpoint.pkl``) is refused with its version and never unpickled; one
 killed before its first commit (``config.json`` without ``manifest.json``) resumes
 from the start.
+
 ``.lock``
     held (``fcntl.flock``, exclusive) by the process running the experiment, so two
     runs into one folder cannot interleave: the second fails at once.
@@ -381,6 +382,7 @@ class RunDir:
         text = json.dumps(to_jsonable(summary), indent=2, allow_nan=False) + "\n"
         atomic_write_bytes(self.path / SUMMARY, text.encode())
         self._hashes[RESULTS], self._hashes[SUMMARY] = digest(npz), digest(text.encode())
+        assert self._last is not None, "write_results before any state"  # the runner's order
         config, it, trials, elapsed = self._last
         self._commit(config, it, trials, elapsed, finished=(RESULTS, SUMMARY))
 
@@ -455,7 +457,7 @@ def _read_manifest(path: Path, folder: Path) -> dict[str, Any]:
           and (data.get("trials") is None or isinstance(data.get("trials"), list)))
     if not ok:
         raise DataFormatError(path, "inconsistent manifest (iteration, elapsed time or files)")
-    data["elapsed"] = float(el)
+    data["elapsed"] = float(el)  # type: ignore[arg-type]  # a finite number (checked above)
     return data
 
 

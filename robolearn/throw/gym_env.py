@@ -61,7 +61,7 @@ __all__ = ["THETA_BOUND", "ThrowEpisodicEnv", "ThrowEpisodicVectorEnv", "ThrowSt
            "ThrowStepVectorEnv"]
 
 #: Default half-width of the episodic envs' theta box. The searches are unbounded; their
-#: best throws reach |theta| ~ 1300 (course) to ~ 4400 (physical, CMA-ES, 200 iterations),
+#: best throws reach ``|theta|`` ~ 1300 (course) to ~ 4400 (physical, CMA-ES, 200 iterations),
 #: and an action outside the box raises instead of being clipped.
 THETA_BOUND = 1e4
 

@@ -250,7 +250,7 @@ class PackedModel:
         return self._single(states[:, -1:])[:batch, 0]
 
     def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int):
-        """Per throw: largest |state coordinate| and |torque| over the steps, final time (B,).
+        """Per throw: largest ``|state coordinate|`` and ``|torque|`` over the steps, final time (B,).
 
         Reduced over the steps first (contiguous, vectorised over the columns), then per
         copy; max and min propagate NaN.
@@ -504,11 +504,11 @@ class PackedPhysical:
     def grouped_all(self, flags: np.ndarray, batch: int) -> np.ndarray:
         """Per packed row (rows,): whether ``flags`` (B,) hold for all its throws (its
         padding repeats throw 0)."""
-        return self._grouped(np.asarray(flags, dtype=bool)[:, None], batch)[:, :, 0].all(axis=1)
+        return np.asarray(self._grouped(np.asarray(flags, dtype=bool)[:, None], batch)[:, :, 0].all(axis=1))
 
     def peaks(self, states: np.ndarray, sensors: np.ndarray, batch: int,
               skip: np.ndarray | None = None):
-        """Per throw: largest |state coordinate| (time included) and |sensor| over the steps,
+        """Per throw: largest ``|state coordinate|`` (time included) and ``|sensor|`` over the steps,
         and the final time (B,); reduced over the steps first (contiguous), then per copy.
         Max and min are exact in any order and propagate NaN: the values of the unpacked
         rule (:func:`robolearn.throw.scoring.diverged`) bit for bit.
