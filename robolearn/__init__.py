@@ -16,11 +16,16 @@ when it is (at once if it already was).
 """
 
 import importlib.util
+import logging
 import sys
 
 from robolearn.errors import RobolearnError
 
 __version__ = "0.1.0"
+
+# The library logs (``logging.getLogger(__name__)`` per module) and configures nothing: an
+# application (the CLI: :func:`robolearn.cli.configure_logging`) decides what is shown.
+logging.getLogger(__name__).addHandler(logging.NullHandler())
 __all__ = ["RobolearnError", "__version__", "register_gymnasium_envs"]
 
 #: Gymnasium id -> (entry point, vector entry point).

@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import json
+import logging
 import pkgutil
 import platform
 import sys
@@ -32,6 +33,9 @@ from robolearn import report as rp
 from robolearn.errors import ParameterError
 from robolearn.io import output_dir, to_jsonable, write_json
 from robolearn.report import Comparison, Options, Part, PartSpec
+
+#: The progress lines (``[i/n] part ...``) go to this logger; the CLI shows them on stderr.
+logger = logging.getLogger(__name__)
 
 #: Keys of a part's numbers that hold wall times (kept out of results.json).
 TIMING_KEYS = frozenset({"seconds", "wall_seconds"})
@@ -154,14 +158,15 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
               only: tuple[str, ...] | None = None) -> dict:
     """Run (or reuse) every part, then write report.md, report.html, results.json, timings.json.
 
-    ``only`` restricts the run to the named parts (report order is kept). Returns
+    ``only`` restricts the run to the named parts (report order is kept). The progress
+    lines go to ``log``, by default the ``robolearn.reproduce`` logger (level INFO). Returns
     ``{"numbers", "options", "provenance", "timings", "files"}``.
     """
     # Every part gets an absolute directory: strands return the paths they wrote, and
     # those must not depend on the working directory (a relative ``out`` used to be
     # joined to itself: ``reproduce/<part>/reproduce/<part>/...``).
     out = output_dir(out, "out").absolute()
-    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    log = log or logger.info
     declared = parts_for(opt)
     parts = declared
     if only:

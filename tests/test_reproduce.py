@@ -61,6 +61,29 @@ def test_a_comparison_follows_the_later_of_its_parts(tmp_path, monkeypatch):
     assert "a_vs_b" not in json.loads((tmp_path / "one" / "results.json").read_text())["numbers"]
 
 
+def test_progress_is_logged_and_the_cli_shows_it(tmp_path, monkeypatch, caplog, capsys):
+    """The library logs its progress lines (logger robolearn.reproduce, INFO) and prints
+    nothing itself; the CLI shows them on stderr, and --quiet does not."""
+    import logging
+
+    from robolearn.cli import main
+    from robolearn.report import Part, PartSpec, paragraph
+
+    spec = PartSpec("a", lambda out, opt: Part("A", [paragraph("text")], {"value": 1}), order=1)
+    monkeypatch.setattr(rep, "parts_for", lambda opt: [spec])
+    with caplog.at_level(logging.INFO, logger="robolearn.reproduce"):
+        rep.reproduce(tmp_path / "lib", rep.Options(quick=True))
+    assert [r.name for r in caplog.records] == ["robolearn.reproduce"] * 2
+    assert caplog.records[0].getMessage() == "[1/1] a ..."
+    assert capsys.readouterr().err == ""
+    assert main(["reproduce", "--quick", "--out", str(tmp_path / "cli")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "[1/1] a ..." and err[1].startswith("[1/1] a: done in ")
+    assert main(["reproduce", "--quick", "--quiet", "--out", str(tmp_path / "quiet")]) == 0
+    assert capsys.readouterr().err == ""
+    assert not logging.getLogger("robolearn").handlers[1:]  # the CLI's handler is gone again
+
+
 def test_report_and_reuse(tmp_path, only_model_learning):
     opt = rep.Options(quick=True, course_data=None)
     logs: list[str] = []

@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import logging
 import os
 import pkgutil
 import sys
@@ -283,6 +284,25 @@ def _path_error(exc: OSError) -> str:
     return f"{where}: {why}" if where is not None else why
 
 
+@contextlib.contextmanager
+def configure_logging(quiet: bool = False):
+    """Show the library's log records of level INFO (WARNING with ``quiet``) on stderr, as
+    bare messages, for one command; an in-process caller's next call starts afresh."""
+    handler = logging.StreamHandler(sys.stderr)  # the stderr of this call (tests swap it)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    root = logging.getLogger("robolearn")
+    level, propagate = root.level, root.propagate
+    root.addHandler(handler)
+    root.setLevel(logging.WARNING if quiet else logging.INFO)
+    root.propagate = False  # the records are shown here, once
+    try:
+        yield
+    finally:
+        root.removeHandler(handler)
+        root.setLevel(level)
+        root.propagate = propagate
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``robolearn`` console script; returns the exit status."""
     # The CLI (not the library) chooses matplotlib's backend: it only writes files.
@@ -302,7 +322,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_rules(args, argv)
         set_quiet(getattr(args, "quiet", False))
         try:
-            with _sigterm_as_interrupt():
+            with _sigterm_as_interrupt(), configure_logging(getattr(args, "quiet", False)):
                 result = args.func(args)
         finally:  # --quiet is this call's: an in-process caller's next call starts loud
             set_quiet(False)

@@ -35,8 +35,7 @@ def _run(args: argparse.Namespace) -> int:
         from robolearn.spinbot import load_dataset
 
         load_dataset(opt.course_data or args.course_data)
-    log = (lambda msg: None) if args.quiet else None
-    summary = reproduce(out, opt, log=log, only=only)
+    summary = reproduce(out, opt, only=only)  # progress lines: logging (quiet: none)
     if args.json:
         print(dumps({"files": summary["files"], "wall_seconds": summary["timings"]["wall_seconds"],
                      "reused": summary["timings"]["reused"]}))
