@@ -1,8 +1,8 @@
 """K-fold cross-validation in time: does a fit generalise beyond the samples it saw?
 
-The samples are cut into ``K`` contiguous folds (:func:`numpy.array_split` of the sample
-index, so fold sizes differ by at most one). Each fold in turn is held out: a fresh copy of
-the estimator (:func:`sklearn.base.clone`, the same hyper-parameters) is fitted on the other
+The samples are cut into ``K`` contiguous folds (scikit-learn's unshuffled
+:class:`~sklearn.model_selection.KFold`, so fold sizes differ by at most one). Each fold
+in turn is held out: a fresh copy of the estimator (:func:`sklearn.base.clone`, the same hyper-parameters) is fitted on the other
 ``K - 1`` folds and predicts the held-out one. Contiguous folds, not shuffled samples: a
 recording's neighbouring samples are nearly equal, so a shuffled hold-out would test on data
 the fit has practically seen. The last-fraction hold-out (``identify --holdout``) is one such
@@ -11,7 +11,6 @@ fold; ``K`` of them give the spread as well as the level.
 
 from __future__ import annotations
 
-import itertools
 import warnings
 
 import numpy as np
@@ -21,13 +20,20 @@ from robolearn.errors import ParameterError
 from robolearn.identification.metrics import nmse
 
 
-def contiguous_folds(n_samples: int, k: int) -> list[tuple[int, int]]:
-    """``[(start, stop), ...]`` of ``k`` contiguous folds covering ``range(n_samples)``."""
+def _kfold(n_samples: int, k: int):
+    """scikit-learn's unshuffled ``KFold`` of ``k`` folds for ``n_samples`` (checked): contiguous
+    test folds in time order, the first ``n_samples % k`` one sample longer."""
+    from sklearn.model_selection import KFold
+
     k = validate.integer("k", k, minimum=2)
     if n_samples < 2 * k:
         raise ParameterError("k", f"{k} folds of {n_samples} samples leave fewer than 2 samples per fold")
-    bounds = [int(b[0]) for b in np.array_split(np.arange(n_samples), k)] + [n_samples]
-    return list(itertools.pairwise(bounds))
+    return KFold(n_splits=k, shuffle=False).split(np.empty((n_samples, 0)))
+
+
+def contiguous_folds(n_samples: int, k: int) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` of ``k`` contiguous folds covering ``range(n_samples)``."""
+    return [(int(test[0]), int(test[-1]) + 1) for _, test in _kfold(n_samples, k)]
 
 
 def cross_validate(estimator, X, U, k: int = 5, *, joint_names=None) -> dict:
@@ -63,8 +69,8 @@ def cross_validate(estimator, X, U, k: int = 5, *, joint_names=None) -> dict:
     if len(names) != n:
         raise ParameterError("joint_names", f"{len(names)} names for {n} joints")
     folds, scores, notes = [], [], []
-    for i, (start, stop) in enumerate(contiguous_folds(X.shape[0], k)):
-        train = np.r_[0:start, stop:X.shape[0]]
+    for i, (train, test) in enumerate(_kfold(X.shape[0], k)):
+        start, stop = int(test[0]), int(test[-1]) + 1
         est = clone(estimator)
         with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
             warnings.simplefilter("always")

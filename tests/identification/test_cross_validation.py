@@ -22,6 +22,11 @@ def test_folds_are_contiguous_and_cover_every_sample():
         contiguous_folds(9, 5)
     with pytest.raises(ParameterError, match="k"):
         contiguous_folds(100, 1)
+    # scikit-learn's KFold cuts exactly the former numpy.array_split folds (same numbers)
+    for n_samples in (4, 9, 10, 101, 1000):
+        for k in range(2, n_samples // 2 + 1, max(1, n_samples // 20)):
+            split = np.array_split(np.arange(n_samples), k)
+            assert contiguous_folds(n_samples, k) == [(int(f[0]), int(f[-1]) + 1) for f in split]
 
 
 def test_each_fold_is_a_fresh_fit_on_the_other_folds():
