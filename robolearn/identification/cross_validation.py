@@ -2,11 +2,12 @@
 
 The samples are cut into ``K`` contiguous folds (scikit-learn's unshuffled
 :class:`~sklearn.model_selection.KFold`, so fold sizes differ by at most one). Each fold
-in turn is held out: a fresh copy of the estimator (:func:`sklearn.base.clone`, the same hyper-parameters) is fitted on the other
-``K - 1`` folds and predicts the held-out one. Contiguous folds, not shuffled samples: a
-recording's neighbouring samples are nearly equal, so a shuffled hold-out would test on data
-the fit has practically seen. The last-fraction hold-out (``identify --holdout``) is one such
-fold; ``K`` of them give the spread as well as the level.
+in turn is held out: a fresh copy of the estimator (:func:`sklearn.base.clone`, the same
+hyper-parameters) is fitted on the other ``K - 1`` folds and predicts the held-out one.
+Contiguous folds, not shuffled samples: a recording's neighbouring samples are nearly
+equal, so a shuffled hold-out would test on data the fit has practically seen. The
+last-fraction hold-out (``identify --holdout``) is one such fold; ``K`` of them give the
+spread as well as the level.
 """
 
 from __future__ import annotations
