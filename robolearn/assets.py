@@ -15,6 +15,8 @@ from pathlib import Path
 
 from robolearn.errors import ModelError
 
+__all__ = ["available_models", "model_path", "models_dir"]
+
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 

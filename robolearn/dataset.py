@@ -49,6 +49,12 @@ import numpy as np
 from robolearn.errors import ArgumentTypeError, DataFormatError, MissingFileError, ParameterError
 from robolearn.io import atomic_write_bytes, input_path, to_jsonable
 
+__all__ = [
+    "COURSE_RATE", "COURSE_UNITS", "FORMATS", "GROUPS", "JOINT_UNITS", "MAX_ABS", "MAX_FILE_BYTES",
+    "MAX_RATE", "SUFFIXES", "TRAIN_FRACTION", "TorqueDataset", "check_readable", "dataset_bytes",
+    "load_dataset", "output_format", "save_dataset",
+]
+
 FORMATS = ("course", "csv", "npz")
 GROUPS = ("q", "dq", "ddq", "u")
 SUFFIXES = {".txt": "course", ".dat": "course", ".csv": "csv", ".npz": "npz"}

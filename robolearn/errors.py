@@ -9,6 +9,11 @@ subclasses the built-in a Python user would catch: :class:`MissingFileError` is 
 
 from __future__ import annotations
 
+__all__ = [
+    "ArgumentTypeError", "DataFormatError", "MissingFileError", "MissingModelError", "ModelError",
+    "NotFittedError", "ParameterError", "RobolearnError", "SimulationError",
+]
+
 
 class RobolearnError(ValueError):
     """Base class of all input and configuration errors."""

@@ -16,6 +16,8 @@ from matplotlib.figure import Figure
 
 from robolearn.io import atomic_write_bytes
 
+__all__ = ["DPI", "new_figure", "save_figure"]
+
 DPI = 150
 
 

@@ -18,6 +18,11 @@ import numpy as np
 
 from robolearn.errors import ArgumentTypeError, MissingFileError, ParameterError, RobolearnError
 
+__all__ = [
+    "atomic_write_bytes", "atomic_write_text", "dumps", "from_json_number", "input_path",
+    "output_dir", "output_file", "to_jsonable", "write_json",
+]
+
 
 def _user_path(path: str | os.PathLike, arg: str) -> Path:
     if not isinstance(path, str | bytes | os.PathLike):

@@ -21,6 +21,8 @@ import importlib
 import sys
 from collections.abc import Callable, Mapping, Sequence
 
+__all__ = ["exports"]
+
 
 def exports(package: str, names: Mapping[str, Sequence[str]]) -> tuple[Callable, Callable, list[str]]:
     """The ``__getattr__``, ``__dir__`` and ``__all__`` of ``package`` for ``names``.

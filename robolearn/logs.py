@@ -57,6 +57,11 @@ from robolearn import validate
 from robolearn.dataset import MAX_ABS, MAX_FILE_BYTES, TorqueDataset
 from robolearn.errors import DataFormatError, ParameterError
 
+__all__ = [
+    "DEFAULT_CUTOFF", "DEFAULT_ORDER", "JITTER_RTOL", "LAYOUTS", "SMOOTHERS", "load_log",
+    "log_text",
+]
+
 LAYOUTS = ("joint_states", "plain")
 SMOOTHERS = ("butterworth", "savgol")
 #: Butterworth cutoff (Hz) when none is given: well above the few-hertz band of an

@@ -40,6 +40,27 @@ from robolearn.errors import ArgumentTypeError, ParameterError
 if TYPE_CHECKING:
     import scipy.sparse as sp
 
+__all__ = [
+    "MAX_VALUE",
+    "MDP",
+    "ROW_SUM_TOL",
+    "FiniteHorizonResult",
+    "InfiniteHorizonResult",
+    "backward_induction",
+    "check_finite_values",
+    "check_value_scale",
+    "default_tie_tol",
+    "discounted_scale",
+    "evaluate_finite",
+    "evaluate_policy",
+    "finite_horizon",
+    "finite_horizon_bytes",
+    "greedy",
+    "policy_iteration",
+    "stopping_threshold",
+    "value_iteration",
+]
+
 # scipy.sparse (~0.2 s to import) is imported in the functions that build or solve sparse
 # systems, so that importing the grid world (whose structured solver needs none) stays fast.
 

@@ -15,6 +15,11 @@ from robolearn.errors import ArgumentTypeError, MissingModelError, ModelError, P
 from robolearn.mjwarn import captured_warnings
 from robolearn.urdf import ERD_PREFIX, erd_path, is_urdf, prepare_urdf
 
+__all__ = [
+    "ModelLike", "chain_joints", "check_model_values", "compile_spec", "drop_missing_meshes",
+    "load_spec", "resolve_model_path", "spec_notes", "strip_free_bodies",
+]
+
 ModelLike: TypeAlias = str | Path | mujoco.MjSpec
 
 _ONE_DOF = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)

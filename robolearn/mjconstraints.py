@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+__all__ = ["SATURATION_TOL", "ConstraintForces", "constraint_forces", "friction_rows"]
+
 _FRICTION_DOF = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
 _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 _SATURATED = (int(mujoco.mjtConstraintState.mjCNSTRSTATE_LINEARNEG),

@@ -16,6 +16,8 @@ from contextlib import contextmanager
 
 import mujoco
 
+__all__ = ["captured_warnings"]
+
 _LOCK = threading.RLock()  # the handler is process-global
 
 

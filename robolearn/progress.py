@@ -8,6 +8,8 @@ from typing import TypeVar
 
 from tqdm.auto import tqdm
 
+__all__ = ["bar", "enabled", "progress", "set_quiet"]
+
 T = TypeVar("T")
 
 _QUIET = False

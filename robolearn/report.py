@@ -43,6 +43,12 @@ from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.io import atomic_write_text
 
+__all__ = [
+    "Comparison", "Options", "Part", "PartSpec", "broken_links", "check_report", "figure",
+    "figures", "fmt", "heading", "links", "paragraph", "table", "text_problems", "titled_table",
+    "to_html", "to_markdown", "write_report",
+]
+
 
 @dataclass(frozen=True)
 class Options:

@@ -34,6 +34,11 @@ import mujoco
 
 from robolearn.errors import ModelError
 
+__all__ = [
+    "ERD_DISTRIBUTION", "ERD_INSTALL", "ERD_PREFIX", "MESH_SUFFIXES", "URDF_SUFFIXES",
+    "erd_models", "erd_path", "erd_root", "is_urdf", "package_dir", "prepare_urdf", "resolve_uri",
+]
+
 #: Prefix of a model name that refers to the ``example-robot-data`` package.
 ERD_PREFIX = "erd:"
 #: The pip distribution that ships those URDFs, and the optional extra that installs it.

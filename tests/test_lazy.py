@@ -100,3 +100,28 @@ def test_an_unknown_name_is_an_attribute_error():
         assert "dumps" in dir_() and names == ["dumps"]
     finally:
         del sys.modules[module.__name__]
+
+
+def test_every_module_declares_its_public_names():
+    """``__all__`` in every module (the API site documents it), each name defined there, and
+    a strand exports no internal such as the recorder's CHUNK (issue 28)."""
+    import ast
+    import importlib
+    from pathlib import Path
+
+    root = Path(lazy.__file__).resolve().parent
+    missing = []
+    for path in sorted(root.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        targets = [t for node in tree.body if isinstance(node, ast.Assign | ast.AnnAssign)
+                   for t in (node.targets if isinstance(node, ast.Assign) else [node.target])]
+        names = [e for t in targets for e in (t.elts if isinstance(t, ast.Tuple) else [t])]
+        if not any(isinstance(e, ast.Name) and e.id == "__all__" for e in names):
+            missing.append(str(path.relative_to(root)))
+    assert missing == []
+    for name in ("robolearn.simulate.recording", "robolearn.validate", "robolearn.throw.packed"):
+        module = importlib.import_module(name)
+        assert all(hasattr(module, n) for n in module.__all__), name
+    import robolearn.simulate
+
+    assert "CHUNK" not in robolearn.simulate.__all__ and "record" in robolearn.simulate.__all__

@@ -392,3 +392,30 @@ def test_damping_too_stiff_for_the_rate_is_refused_with_the_rate_that_works():
     ds = simulate(spec_of(xml), SimulationConfig(200))
     assert ds.metadata["integrator"] == "Euler"
     np.testing.assert_allclose(inverse_dynamics(xml, ds), ds.u, atol=1e-9 * np.abs(ds.u).max())
+
+
+def test_the_model_is_checked_at_the_boundary_only(monkeypatch):
+    """The public steps refuse what is not a compiled model; simulate() compiles its own
+    and its internal steps do not check it again (issue 28: twelve checks before)."""
+    from robolearn import validate
+    from robolearn.assets import model_path
+    from robolearn.errors import ArgumentTypeError
+    from robolearn.simulate import default_workspace, record, rig_controls, steps_per_sample
+
+    for fn, args in ((steps_per_sample, (500.0,)), (default_workspace, ()),
+                     (rig_controls, (np.zeros((2, 3)), np.zeros((2, 3)))),
+                     (record, (np.zeros((2, 3)), np.zeros((2, 3))))):
+        with pytest.raises(ArgumentTypeError, match="^model: must be a MjModel"):
+            fn("spinbot", *args)
+    checked, instance = [], validate.instance
+
+    def spy(name, value, cls, what=None):
+        if cls is mujoco.MjModel:
+            checked.append(name)
+        return instance(name, value, cls, what)
+
+    monkeypatch.setattr(validate, "instance", spy)
+    ds = simulate("spinbot", SimulationConfig(50, seed=0))
+    assert checked == [] and ds.n_samples == 50
+    steps_per_sample(mujoco.MjModel.from_xml_path(str(model_path("spinbot"))), None)
+    assert checked == ["model"]  # a public call checks once

@@ -41,6 +41,32 @@ from robolearn import __version__
 from robolearn.errors import ParameterError, RobolearnError
 from robolearn.progress import set_quiet
 
+__all__ = [
+    "ALWAYS",
+    "DEBUG_ENV",
+    "EXIT_BROKEN_PIPE",
+    "EXIT_INTERNAL",
+    "EXIT_INTERRUPTED",
+    "EXIT_NOT_CONVERGED",
+    "EXIT_USAGE",
+    "FORMAT_RULE",
+    "ArgumentParser",
+    "Rule",
+    "add_common",
+    "build_parser",
+    "check_rules",
+    "configure_logging",
+    "examples",
+    "format_override",
+    "given_options",
+    "main",
+    "one_line",
+    "option_name",
+    "option_rules",
+    "print_error",
+    "subparser",
+]
+
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2
 EXIT_NOT_CONVERGED = 3

@@ -23,6 +23,11 @@ from robolearn.dataset import (
 from robolearn.errors import ParameterError
 from robolearn.io import atomic_write_bytes, dumps, output_file
 
+__all__ = [
+    "MAX_PHYSICAL", "MAX_SAMPLES", "SIMULATION_RULES", "add_simulation_options", "check_output",
+    "floats", "model_help", "odd_window", "seed_type", "simulation_config", "write_and_report",
+]
+
 #: Largest noise std, friction, mass or gravity an option takes: a thousandth of the
 #: readers' bound on any value (:data:`robolearn.dataset.MAX_ABS`), so that what is
 #: simulated stays readable; the writer refuses anything beyond that bound itself.

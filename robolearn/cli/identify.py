@@ -22,6 +22,8 @@ from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
 
+__all__ = ["METHODS", "register", "run"]
+
 #: ``--method`` choices: the keys of :data:`robolearn.identification.pipeline.ESTIMATORS`.
 METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
 

@@ -9,6 +9,8 @@ from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subp
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
 
+__all__ = ["register"]
+
 
 def _run(args: argparse.Namespace) -> int:
     from robolearn.reproduce import Options, reproduce

@@ -15,6 +15,8 @@ from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subp
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir, output_file
 
+__all__ = ["register", "summary_line"]
+
 
 def _hyper_help() -> dict[str, tuple[str, str, type, tuple | None]]:
     """Flag -> (help, defaults per method, type, choices), generated from the method configs."""

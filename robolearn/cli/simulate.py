@@ -12,6 +12,8 @@ from robolearn.cli._simulation import (
     write_and_report,
 )
 
+__all__ = ["register", "run"]
+
 
 def register(subparsers) -> None:
     p = subparser(

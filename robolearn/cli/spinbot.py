@@ -29,6 +29,8 @@ from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
 from robolearn.spinbot.model import M1, M2, G
 
+__all__ = ["register"]
+
 
 def _simulate(args: argparse.Namespace) -> int:
     from robolearn.spinbot import simulate_spinbot

@@ -13,6 +13,8 @@ from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subp
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_file
 
+__all__ = ["N_THETA", "parse_theta", "register"]
+
 N_THETA = 10
 
 

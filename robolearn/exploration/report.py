@@ -9,6 +9,8 @@ import numpy as np
 from robolearn.exploration.compare import curve_summary, run_comparison
 from robolearn.report import Options, Part, PartSpec
 
+__all__ = ["TITLE", "part", "parts", "report"]
+
 TITLE = "Exploration: step-based versus episode-based"
 _NAMES = {"episode": "episode-based (parameter noise)", "reinforce": "step-based REINFORCE",
           "gpomdp": "step-based G(PO)MDP"}

@@ -23,6 +23,11 @@ from robolearn.errors import ParameterError
 from robolearn.gridworld.world import GridWorld
 from robolearn.mdp import MDP
 
+__all__ = [
+    "LearningCurve", "coarse_features", "one_hot_features", "q_learning", "td0_linear",
+    "td_fixed_point", "visitation",
+]
+
 
 @dataclass(frozen=True)
 class LearningCurve:

@@ -15,6 +15,8 @@ from robolearn.mdp import policy_iteration
 from robolearn.report import Options, Part
 from robolearn.settings import Settings
 
+__all__ = ["COURSE_STATE", "MC_START", "SETTINGS", "TITLE", "course_results", "part", "parts"]
+
 TITLE = "Grid world: dynamic programming"
 #: The course's state "(9,4)" (1-based) in 0-based (row, column).
 COURSE_STATE = (8, 3)

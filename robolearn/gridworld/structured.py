@@ -35,6 +35,8 @@ from robolearn.mdp import (
     stopping_threshold,
 )
 
+__all__ = ["STRUCTURED_BYTES_PER_STATE", "grid_q_values", "solve_discounted"]
+
 _BLOCK_CELLS = 16384
 #: Peak bytes per cell of :func:`solve_discounted`: two padded value grids, the (S, 5) action
 #: values and the greedy policy's arrays.

@@ -23,6 +23,32 @@ from robolearn import validate
 from robolearn.errors import ArgumentTypeError, DataFormatError, ParameterError
 from robolearn.mdp import MDP
 
+__all__ = [
+    "ACTION_ARROWS",
+    "ACTION_DELTAS",
+    "ACTION_NAMES",
+    "COURSE_REWARDS",
+    "COURSE_SLIP",
+    "DETERMINISTIC",
+    "DOWN",
+    "LEFT",
+    "MAX_GRID_BYTES",
+    "N_ACTIONS",
+    "PERPENDICULAR",
+    "RIGHT",
+    "SPARSE_BYTES_PER_STATE",
+    "STAY",
+    "SYMBOL_NAMES",
+    "UP",
+    "GridWorld",
+    "StochasticModel",
+    "course_grid_path",
+    "course_world",
+    "neighbours",
+    "resolve_model",
+    "transition_model",
+]
+
 DOWN, RIGHT, UP, LEFT, STAY = 0, 1, 2, 3, 4
 ACTION_NAMES: tuple[str, ...] = ("down", "right", "up", "left", "stay")
 ACTION_ARROWS: tuple[str, ...] = ("v", ">", "^", "<", "o")

@@ -16,6 +16,15 @@ from robolearn import validate
 from robolearn.errors import NotFittedError, ParameterError
 from robolearn.identification.metrics import nmse
 
+__all__ = [
+    "MAX_ABS",
+    "EstimatorBase",
+    "EstimatorNotFittedError",
+    "IdentifiabilityWarning",
+    "check_U",
+    "split_X",
+]
+
 #: Largest magnitude accepted in q, dq, ddq and u: beyond it the data are badly scaled (wrong
 #: units or an exploded simulation) and the least squares would overflow or lose all precision.
 MAX_ABS = 1e8

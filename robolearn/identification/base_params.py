@@ -30,6 +30,8 @@ from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.regressor import TorqueRegressor, random_states
 
+__all__ = ["BaseParameters", "base_parameters", "base_parameters_from_matrix"]
+
 
 @dataclass(frozen=True)
 class BaseParameters:

@@ -13,6 +13,8 @@ from __future__ import annotations
 from robolearn.errors import RobolearnError
 from robolearn.identification.regressor import TorqueRegressor
 
+__all__ = ["SOLVERS", "consistent_variables", "pseudo_inertia_parameters", "solve"]
+
 SOLVERS = ("CLARABEL", "SCS")
 
 def pseudo_inertia_parameters(J) -> list:

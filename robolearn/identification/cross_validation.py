@@ -20,6 +20,8 @@ from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.metrics import nmse
 
+__all__ = ["contiguous_folds", "cross_validate"]
+
 
 def _kfold(n_samples: int, k: int):
     """scikit-learn's unshuffled ``KFold`` of ``k`` folds for ``n_samples`` (checked): contiguous

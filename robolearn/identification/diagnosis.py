@@ -37,6 +37,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_filter
 
+__all__ = [
+    "CAUSES",
+    "COND_WARN",
+    "EXACT",
+    "FLOOR_FACTOR",
+    "FRICTION_RATIO",
+    "LOW_SPEED",
+    "NMSE_WARN",
+    "REL_STD_WARN",
+    "Finding",
+    "diagnose",
+    "metadata_noise",
+    "metadata_noise_floor",
+    "residual_noise_floor",
+    "warnings_from",
+]
+
 #: A joint whose nMSE is at most this many times its noise floor is explained.
 FLOOR_FACTOR = 2.0
 #: nMSE that counts as exact whatever the floor (solver precision of noise-free data).

@@ -74,6 +74,23 @@ from robolearn.simulate import (
     tracking_spec,
 )
 
+__all__ = [
+    "FINE",
+    "FORCE_SHARE",
+    "RANGE_MARGIN",
+    "ExcitationResult",
+    "FourierTrajectory",
+    "JointForces",
+    "Limits",
+    "LogCondition",
+    "condition_number",
+    "default_limits",
+    "extrema",
+    "optimize_excitation",
+    "torque_limits",
+    "track",
+]
+
 
 @dataclass(frozen=True)
 class Limits:

@@ -23,6 +23,8 @@ from robolearn.identification.metrics import nmse
 from robolearn.identification.physical import PhysicalLS
 from robolearn.progress import progress
 
+__all__ = ["GP_MAX_ITER", "RBD_ESTIMATORS", "HybridGP"]
+
 #: The parametric part of a :class:`HybridGP`, by name (the rigid-body estimators).
 RBD_ESTIMATORS = {"ols": OLS, "wls": WLS, "physical": PhysicalLS}
 

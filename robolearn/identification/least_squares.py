@@ -34,6 +34,8 @@ from robolearn.identification.metrics import nmse
 from robolearn.identification.plausibility import base_violations, listed
 from robolearn.identification.regressor import TorqueRegressor
 
+__all__ = ["OLS", "WLS", "RigidBodyEstimator", "data_identifiability"]
+
 
 def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
     """SVD ``U diag(s) Vt`` of the R factor of a tall (N n x r) matrix ``B`` (same singular

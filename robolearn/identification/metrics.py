@@ -7,6 +7,8 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 
+__all__ = ["nmse", "relative_error"]
+
 
 def nmse(u: np.ndarray, u_hat: np.ndarray) -> np.ndarray:
     """Normalised mean squared error per joint, ``mean((u - u_hat)^2) / var(u)``.

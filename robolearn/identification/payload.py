@@ -36,6 +36,11 @@ from robolearn.identification.metrics import nmse
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.identification.robot import INERTIAL_PARAMETERS, RigidBodyModel, load_robot
 
+__all__ = [
+    "METHODS", "PAYLOAD_PARAMETERS", "PayloadFit", "body_placement", "consistent", "frame_map",
+    "identify_payload", "payload_parameters", "payload_regressor", "pseudo_inertia",
+]
+
 #: The payload's parameters, in Pinocchio's order (``Inertia.toDynamicParameters``).
 PAYLOAD_PARAMETERS = INERTIAL_PARAMETERS
 METHODS = ("ols", "physical")

@@ -18,6 +18,8 @@ from robolearn.identification.consistency import SOLVERS, consistent_variables, 
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.plausibility import violations
 
+__all__ = ["PhysicalLS"]
+
 
 class PhysicalLS(RigidBodyEstimator):
     """Physically consistent least squares (a semidefinite program).

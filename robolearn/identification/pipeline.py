@@ -34,6 +34,15 @@ from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
 from robolearn.spinbot.sheet import SheetLS
 
+__all__ = [
+    "ESTIMATORS",
+    "METHODS",
+    "IdentificationResult",
+    "identify",
+    "identify_payload_data",
+    "load_data",
+]
+
 #: The estimator of each method, by name.
 ESTIMATORS = {**RBD_ESTIMATORS, "hybrid": HybridGP, "sheet": SheetLS}
 METHODS = tuple(ESTIMATORS)

@@ -22,6 +22,8 @@ import numpy as np
 
 from robolearn import validate
 
+__all__ = ["COM_BOUND", "base_violations", "listed", "physically_consistent", "violations"]
+
 #: Default bound (m) on the distance of a body's centre of mass from its joint frame.
 COM_BOUND = 2.0
 

@@ -13,6 +13,8 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ArgumentTypeError, ParameterError
 
+__all__ = ["torque_figure"]
+
 
 def torque_figure(
     u: np.ndarray,

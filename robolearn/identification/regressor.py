@@ -58,6 +58,10 @@ from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.robot import RigidBodyModel, load_robot
 
+__all__ = [
+    "BACKENDS", "TorqueRegressor", "body_regressor", "check_states", "declared", "random_states",
+]
+
 BACKENDS = ("numpy", "pinocchio")
 _CHUNK = 4096  # samples per vectorised chunk: keeps the (chunk, 6, 10) blocks in cache
 

@@ -20,6 +20,11 @@ from robolearn.settings import Settings
 from robolearn.simulate import Noise, SimulationConfig
 from robolearn.spinbot import model as spinbot
 
+__all__ = [
+    "M1", "M2", "METHODS", "SETTINGS", "TITLE", "Z95", "identify_all", "part", "parts",
+    "sheet_structure",
+]
+
 TITLE = "Model learning: regressor identification"
 
 Z95 = 1.959963984540054

@@ -30,6 +30,8 @@ from robolearn import validate
 from robolearn.errors import ArgumentTypeError, ModelError, ParameterError
 from robolearn.mjcf import compile_spec, load_spec, spec_notes, strip_free_bodies
 
+__all__ = ["INERTIAL_PARAMETERS", "RigidBodyModel", "load_robot"]
+
 #: Pinocchio's order of the 10 inertial parameters of one body (``Inertia.toDynamicParameters``);
 #: first moments and rotational inertia are about the joint frame's origin.
 INERTIAL_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")

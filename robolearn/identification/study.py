@@ -33,6 +33,8 @@ from robolearn.identification.regressor import TorqueRegressor
 from robolearn.progress import progress
 from robolearn.simulate import Noise, SimulationConfig, simulate
 
+__all__ = ["DESIGNS", "STUDY_NOISE", "StudyResult", "plot_study", "sample_size_study"]
+
 DESIGNS = ("random", "excitation")
 #: Default measurement noise of the study (std per channel group).
 STUDY_NOISE = Noise(q=1e-4, dq=1e-3, ddq=0.05, u=0.2)

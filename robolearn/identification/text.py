@@ -13,6 +13,8 @@ import re
 import textwrap
 from collections.abc import Mapping
 
+__all__ = ["WIDTH", "cv_lines", "format_fit", "format_payload", "parameter_table", "short_name"]
+
 #: Terminal width the report is laid out for.
 WIDTH = 100
 _NBSP = "\u00a0"

@@ -22,6 +22,11 @@ from robolearn.identification.metrics import nmse, relative_error
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.identification.robot import RigidBodyModel, load_robot
 
+__all__ = [
+    "NMSE_WARN", "check_dataset", "compare_to_truth", "exact_dataset", "fit_warnings",
+    "force_units", "joint_units", "range_warnings",
+]
+
 #: nMSE above which a joint's fit is reported: the rigid-body model explains at most
 #: ``1 - NMSE_WARN`` of that joint's torque variance (noise-free data reach ~1e-20; the
 #: course's real recording reaches ~1e-2).

@@ -32,6 +32,24 @@ from robolearn.errors import ParameterError
 from robolearn.policy_search.gradients import BASELINES
 from robolearn.throw.profiles import PROFILES
 
+__all__ = [
+    "MAX_EPISODES",
+    "METHODS",
+    "METHOD_CONFIGS",
+    "CMAConfig",
+    "EMConfig",
+    "MethodConfig",
+    "NaturalConfig",
+    "PGConfig",
+    "RunConfig",
+    "check_fields",
+    "field_default",
+    "hyper_names",
+    "method_config",
+    "method_fields",
+    "run_fields",
+]
+
 #: Most episodes (trials x iterations x samples) one run may ask for: about a day of the
 #: throwing task on one machine; the course figure set runs 1.5e5.
 MAX_EPISODES = 10**8

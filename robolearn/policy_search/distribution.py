@@ -19,6 +19,18 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 
+__all__ = [
+    "PARAMETERISATIONS",
+    "DiagonalGaussian",
+    "Parameterisation",
+    "fisher_diagonal",
+    "grad_log_full_covariance",
+    "grad_log_mu",
+    "grad_log_spread",
+    "kl_diagonal",
+    "log_likelihood",
+]
+
 Parameterisation = Literal["variance", "std", "log_std"]
 PARAMETERISATIONS: tuple[str, ...] = ("variance", "std", "log_std")
 

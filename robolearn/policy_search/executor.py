@@ -31,6 +31,8 @@ from typing import Any
 from robolearn import validate
 from robolearn.errors import ParameterError, SimulationError
 
+__all__ = ["MAX_WORKERS", "MAX_WORKER_TIMEOUT", "Executor", "check_scheduler_address"]
+
 _SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 _HOST = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,62})?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,62})?)*\.?$")
 #: Most local worker processes (``--workers``): more than any machine has cores.

@@ -21,6 +21,8 @@ from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.runner import run_many
 from robolearn.settings import Settings
 
+__all__ = ["COMPARISON", "COURSE_SET", "SETTINGS", "course_facts", "run_set", "settings"]
+
 #: name -> (legend label, RunConfig keyword arguments)
 COURSE_SET: dict[str, tuple[str, dict[str, Any]]] = {
     "fig5_no_baseline_a0.1": ("no baseline, alpha=0.1", {"baseline": "none", "alpha": 0.1}),

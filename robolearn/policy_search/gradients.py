@@ -31,6 +31,8 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 
+__all__ = ["BASELINES", "Baseline", "baseline_values", "likelihood_ratio_gradient"]
+
 Baseline = Literal["none", "mean", "optimal"]
 BASELINES: tuple[str, ...] = ("none", "mean", "optimal")
 

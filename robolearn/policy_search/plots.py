@@ -22,6 +22,11 @@ from robolearn.figures import new_figure, save_figure
 from robolearn.policy_search.rundir import load_run
 from robolearn.stats import confidence_interval
 
+__all__ = [
+    "Series", "draw_curves", "plot_curves", "plot_divergence_study", "plot_runs",
+    "plot_side_by_side", "run_label",
+]
+
 Series = tuple[str, np.ndarray]  # (label, mean returns (trials, iterations))
 
 

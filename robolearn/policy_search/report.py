@@ -29,6 +29,14 @@ from robolearn.policy_search.experiments import COMPARISON, COURSE_SET, course_f
 from robolearn.report import Options, Part
 from robolearn.stats import finite_statistics, proportion_interval
 
+__all__ = [
+    "ALPHAS", "COURSE_SIGMA", "COURSE_SIGMA_LABEL", "FIGURES", "GALLERY", "METHODS",
+    "SIDE_BY_SIDE", "STUDY", "STUDY_SEEDS", "best_configuration", "captions", "divergence_study",
+    "fig5_caption", "fig8_caption", "final_cells", "finite_final", "part", "parts",
+    "physics_changes", "profile_comparison", "profiles_side_by_side", "run_figures",
+    "study_paragraph", "throw_filmstrip", "variance_paragraph",
+]
+
 #: Run seeds of the divergence study (Figure 5, course profile): the run seed and the next ones.
 STUDY_SEEDS = 3
 #: The two configurations whose divergence rates Figure 5 compares.

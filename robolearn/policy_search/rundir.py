@@ -58,6 +58,23 @@ from robolearn.io import atomic_write_bytes, from_json_number, input_path, outpu
 from robolearn.manifest import digest, file_digest, verify
 from robolearn.policy_search.config import RunConfig
 
+__all__ = [
+    "CHECKPOINT",
+    "CHECKPOINT_VERSION",
+    "CONFIG",
+    "LEGACY_CHECKPOINT",
+    "LOCK",
+    "LOG_DIR",
+    "MANIFEST",
+    "RESULTS",
+    "SUMMARY",
+    "RunDir",
+    "load_run",
+    "npz_bytes",
+    "read_config",
+    "trial_state",
+]
+
 #: The commit record of a run folder: checkpoint state plus the hash of every file.
 CHECKPOINT = "manifest.json"
 MANIFEST = CHECKPOINT

@@ -66,6 +66,6 @@ __getattr__, __dir__, __all__ = lazy.exports(__name__, {
     "rig": ("INTEGRATORS", "declared_limits", "physics_step", "steps_per_sample", "build_rig", "rig_controls",
             "set_gains", "tracking_spec"),
     "gains": ("DAMPING_STEP", "STABLE_STEP", "default_gains"),
-    "recording": ("CHUNK", "CONSTRAINT_TOL", "Recording", "as_dataset", "constraint_forces", "record"),
+    "recording": ("CONSTRAINT_TOL", "Recording", "as_dataset", "constraint_forces", "record"),
     "tracking": ("simulate",),
 })

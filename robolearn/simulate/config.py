@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Generic, ParamSpec, Protocol, TypeVar
 
 import numpy as np
 
@@ -14,6 +15,12 @@ from robolearn.simulate.noise import Noise
 
 if TYPE_CHECKING:
     import mujoco
+
+__all__ = [
+    "CONSTRAINT_MODES", "FRICTION_DROP_MAX", "FRICTION_MODES", "MIN_SEGMENT_SAMPLES",
+    "ModelChecked", "SimulationConfig", "check_seed", "compiled_model", "joint_samples",
+    "per_joint", "takes_model",
+]
 
 CONSTRAINT_MODES = ("drop", "keep")
 FRICTION_MODES = ("auto", "drop", "keep")
@@ -29,6 +36,32 @@ def compiled_model(model) -> mujoco.MjModel:
     import mujoco
 
     return validate.instance("model", model, mujoco.MjModel)
+
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+class ModelChecked(Protocol, Generic[_P, _R]):
+    """What :func:`takes_model` returns: the checked function, and the function itself."""
+
+    __wrapped__: Callable[_P, _R]
+
+    def __call__(self, *args: _P.args, **kwargs: _P.kwargs) -> _R: ...
+
+
+def takes_model(fn: Callable[_P, _R]) -> ModelChecked[_P, _R]:
+    """Decorator of a public function whose first argument is a compiled model: the call
+    refuses anything else (:func:`compiled_model`), at the boundary only. The package's own
+    calls, which hold a model they compiled or checked, call ``fn.__wrapped__`` (the
+    function itself) and do not check it again."""
+
+    @functools.wraps(fn)
+    def checked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        compiled_model(args[0] if args else kwargs.get("model"))
+        return fn(*args, **kwargs)
+
+    return checked
 
 
 def joint_samples(name: str, value, width: int, *, finite: bool = True) -> np.ndarray:

@@ -7,7 +7,9 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.simulate.config import compiled_model
+from robolearn.simulate.config import takes_model
+
+__all__ = ["DAMPING_STEP", "STABLE_STEP", "default_gains", "implicit_terms"]
 
 #: Largest ``dt * lambda`` of the closed loop's modes the default gains allow
 #: (lambda: generalised eigenvalues of the gains against the mass matrix). Explicit
@@ -67,6 +69,7 @@ def _stiffest_step(model, kp, kd, masses, *, damping: bool = False) -> float:
 DAMPING_STEP = 2.5
 
 
+@takes_model
 def default_gains(
     model: mujoco.MjModel, q0: np.ndarray, bandwidth_hz: float = 4.0, configurations=None
 ):
@@ -89,7 +92,6 @@ def default_gains(
         integration (RK4) at this time step (the message gives the rate that works);
         never under an integrator that takes damping implicitly.
     """
-    compiled_model(model)
     q0 = validate.array("q0", q0, shape=(model.nq,))
     bandwidth_hz = validate.positive("bandwidth_hz", bandwidth_hz)
     if configurations is not None:

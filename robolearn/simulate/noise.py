@@ -8,6 +8,8 @@ import numpy as np
 
 from robolearn import validate
 
+__all__ = ["Noise"]
+
 
 @dataclass(frozen=True)
 class Noise:

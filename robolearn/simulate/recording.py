@@ -16,10 +16,15 @@ from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjwarn import captured_warnings
 from robolearn.progress import bar
-from robolearn.simulate.config import compiled_model, joint_samples
+from robolearn.simulate.config import joint_samples, takes_model
 
 if TYPE_CHECKING:
     from robolearn.mjconstraints import ConstraintForces
+
+__all__ = [
+    "CONSTRAINT_TOL", "FULL", "Recording", "as_dataset", "constraint_forces", "record",
+    "state_offset",
+]
 
 #: The state a run starts from and records: MuJoCo's full physics state.
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -105,21 +110,22 @@ class Recording:
         return bool(np.any(self.coupling != 0))
 
 
+@takes_model
 def constraint_forces(model: mujoco.MjModel, rec: Recording) -> np.ndarray:
     """The recorded constraint force of ``rec`` (limits, contacts, intermittent equalities).
 
     ``u + force`` (with the coupling, see :class:`Recording`) is what the rigid-body
     model explains in the constrained samples; dry friction is not part of it.
     """
-    compiled_model(model)
     return validate.instance("rec", rec, Recording).constraint.copy()
 
 
+@takes_model
 def as_dataset(model: mujoco.MjModel, q, dq, ddq, u, metadata=None,
                rate: float | None = None) -> TorqueDataset:
     """A :class:`TorqueDataset` with the model's joint names, units and the sample ``rate``
     (default: one sample per physics step)."""
-    n = compiled_model(model).njnt
+    n = model.njnt
     if metadata is not None:
         validate.instance("metadata", metadata, dict)
     names = tuple(model.joint(j).name or f"q{j + 1}" for j in range(n))
@@ -209,6 +215,7 @@ def _on_subset(forces, index: np.ndarray, n_samples: int, qacc: np.ndarray):
                             spread(forces.other, 0.0), spread(forces.sliding, True))
 
 
+@takes_model
 def record(
     model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray, *, start_moving: bool = False,
     rate: float | None = None,
@@ -235,10 +242,10 @@ def record(
     from robolearn.mjconstraints import constraint_forces as rows
     from robolearn.simulate.rig import rig_controls, steps_per_sample
 
-    n = compiled_model(model).njnt
+    n = model.njnt
     q_ref = joint_samples("q_ref", q_ref, model.nq)
     dq_ref = joint_samples("dq_ref", dq_ref, model.nv)
-    steps = steps_per_sample(model, rate)
+    steps = steps_per_sample.__wrapped__(model, rate)  # the model is checked (takes_model)
     if len(q_ref) % steps:
         raise ParameterError("q_ref", f"the reference has {len(q_ref)} steps, not a multiple of "
                              f"{steps} per sample")
@@ -249,7 +256,7 @@ def record(
     mujoco.mj_forward(model, data)
     x0 = np.empty(mujoco.mj_stateSize(model, FULL))
     mujoco.mj_getState(model, data, x0, FULL)
-    held = rig_controls(model, q_ref, dq_ref)  # one control per physics step
+    held = rig_controls.__wrapped__(model, q_ref, dq_ref)  # one control per physics step
     ctrl = held[::steps]
     with captured_warnings() as messages:
         states, sensors = _rollout_in_chunks(model, data, x0, held)

@@ -9,7 +9,11 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ArgumentTypeError, ParameterError
-from robolearn.simulate.config import compiled_model, joint_samples
+from robolearn.simulate.config import joint_samples, takes_model
+
+__all__ = [
+    "TORQUE_HEADROOM", "TORQUE_ROUNDS", "inverse_dynamics", "min_jerk", "point_to_point_reference",
+]
 
 
 def min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -127,9 +131,9 @@ def _min_jerk_segments(t: np.ndarray, bounds: np.ndarray, targets: np.ndarray):
     return targets[seg] + delta * p, delta * dp / duration, delta * ddp / duration**2
 
 
+@takes_model
 def inverse_dynamics(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """``qfrc_inverse`` of :func:`mujoco.mj_inverse` at each sample (a loop; used on a subsample)."""
-    compiled_model(model)
     q = joint_samples("q", q, model.nq)
     dq, ddq = joint_samples("dq", dq, model.nv), joint_samples("ddq", ddq, model.nv)
     if not len(q) == len(dq) == len(ddq):

@@ -11,7 +11,12 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.mjcf import ModelLike, chain_joints, load_spec, strip_free_bodies
-from robolearn.simulate.config import compiled_model, joint_samples, per_joint
+from robolearn.simulate.config import joint_samples, per_joint, takes_model
+
+__all__ = [
+    "INTEGRATORS", "INTEGRATOR_NAMES", "build_rig", "declared_limits", "physics_step",
+    "rig_controls", "set_gains", "steps_per_sample", "tracking_spec",
+]
 
 #: The integrators a run may use; ``"model"`` (the default) keeps the file's own.
 INTEGRATORS = {
@@ -38,9 +43,9 @@ def physics_step(timestep: float, rate: float) -> tuple[float, int]:
     return period / steps, steps
 
 
+@takes_model
 def steps_per_sample(model: mujoco.MjModel, rate: float | None) -> int:
     """Physics steps per sample of a rigged model at ``rate`` (1 without a rate)."""
-    compiled_model(model)
     if rate is None:
         return 1
     rate = validate.positive("rate", rate)
@@ -214,10 +219,11 @@ def build_rig(
     return spec, declared
 
 
+@takes_model
 def rig_controls(model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray) -> np.ndarray:
     """The controls of a rigged model per sample: the reference position and velocity, and
     the dry-friction feedforward ``frictionloss sign(dq_ref)`` where the rig has it."""
-    n = compiled_model(model).njnt
+    n = model.njnt
     q_ref = joint_samples("q_ref", q_ref, model.nq)
     dq_ref = joint_samples("dq_ref", dq_ref, model.nv)
     if len(dq_ref) != len(q_ref):
@@ -228,9 +234,10 @@ def rig_controls(model: mujoco.MjModel, q_ref: np.ndarray, dq_ref: np.ndarray) -
     return np.ascontiguousarray(np.concatenate(parts, axis=1))
 
 
+@takes_model
 def set_gains(model: mujoco.MjModel, kp: np.ndarray, kd: np.ndarray) -> None:
     """Write PD gains into the position/velocity actuators made by :func:`tracking_spec`."""
-    n = compiled_model(model).njnt
+    n = model.njnt
     if model.nu < 2 * n:
         raise ParameterError("model", f"is not rigged by tracking_spec ({model.nu} actuators for "
                              f"{n} joints)")

@@ -16,6 +16,8 @@ from robolearn.simulate.references import inverse_dynamics, point_to_point_refer
 from robolearn.simulate.rig import INTEGRATOR_NAMES, build_rig, set_gains, steps_per_sample
 from robolearn.simulate.workspace import check_workspace, default_workspace
 
+__all__ = ["simulate"]
+
 
 def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
     """Generate a torque data set by tracking random point-to-point movements.
@@ -52,27 +54,29 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
         contact=contact,
     )
     mj_model = compile_spec(spec, _model_label(model))
+    # the model is compiled here: the steps below take it unchecked (``__wrapped__``, see
+    # config.takes_model); their other arguments come from the checked config
     n = mj_model.njnt
     _check_memory(mj_model, int(n_samples))
     position = declared["position"]
-    ws = default_workspace(mj_model, position) if c.workspace is None else c.workspace
-    ws = check_workspace(mj_model, ws, position)
-    steps = steps_per_sample(mj_model, rate)  # the controller acts on every physics step
+    ws = default_workspace.__wrapped__(mj_model, position) if c.workspace is None else c.workspace
+    ws = check_workspace.__wrapped__(mj_model, ws, position)
+    steps = steps_per_sample.__wrapped__(mj_model, rate)  # the controller acts on every physics step
     q_ref, dq_ref, _ = point_to_point_reference(
         n_samples * steps, rate * steps, ws, rng, c.segment_duration,
         max_velocity=np.abs(declared["velocity"]).min(axis=1),
         max_torque=np.abs(declared["torque"]).min(axis=1),
-        torque=lambda q, dq, ddq: inverse_dynamics(mj_model, q, dq, ddq),
+        torque=lambda q, dq, ddq: inverse_dynamics.__wrapped__(mj_model, q, dq, ddq),
     )
     kp, kd = c.kp, c.kd
     if kp is None or kd is None:
         probe = q_ref[np.linspace(0, len(q_ref) - 1, min(n_samples, 16)).astype(int)]
-        kp0, kd0 = default_gains(mj_model, q_ref[0], configurations=probe)
+        kp0, kd0 = default_gains.__wrapped__(mj_model, q_ref[0], configurations=probe)
         kp = kp0 if kp is None else kp
         kd = kd0 if kd is None else kd
-    set_gains(mj_model, per_joint("kp", kp, n, strict=True), per_joint("kd", kd, n))
+    set_gains.__wrapped__(mj_model, per_joint("kp", kp, n, strict=True), per_joint("kd", kd, n))
 
-    rec = record(mj_model, q_ref, dq_ref, rate=rate)
+    rec = record.__wrapped__(mj_model, q_ref, dq_ref, rate=rate)
     q, dq, ddq, u = noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng)
     if c.estimate_derivatives:
         from scipy.signal import savgol_filter  # ~0.7 s to import: only when asked for
@@ -101,7 +105,7 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
         "model": _model_label(model),
         "integrator": INTEGRATOR_NAMES.get(int(mj_model.opt.integrator), str(mj_model.opt.integrator)),
         "timestep": float(mj_model.opt.timestep),
-        "physics_steps_per_sample": steps_per_sample(mj_model, rate),
+        "physics_steps_per_sample": steps,
         "seed": seed if isinstance(seed, int) else None,
         "contact": "enabled" if contact else "disabled",
         "constraints": "dropped" if constraints == "drop" else "kept",
@@ -134,7 +138,7 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
             "the constraint from the model, or keep them with constraints='keep' / "
             "--keep-constrained, friction='keep' / --sticking keep)"
         )
-    ds = as_dataset(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta, rate=rate)
+    ds = as_dataset.__wrapped__(mj_model, q[keep], dq[keep], ddq[keep], u[keep], metadata=meta, rate=rate)
     return ds.replace(constraint_force=force[keep]) if channel else ds
 
 

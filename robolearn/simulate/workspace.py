@@ -7,7 +7,9 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.simulate.config import compiled_model
+from robolearn.simulate.config import takes_model
+
+__all__ = ["RANGE_MARGIN", "WORKSPACE_NUMERIC", "check_workspace", "default_workspace"]
 
 WORKSPACE_NUMERIC = "workspace"
 
@@ -17,7 +19,7 @@ RANGE_MARGIN = 0.05
 
 
 def _position_limits(model: mujoco.MjModel, position_limits: np.ndarray | None) -> np.ndarray:
-    limits = np.tile([-np.inf, np.inf], (compiled_model(model).njnt, 1))
+    limits = np.tile([-np.inf, np.inf], (model.njnt, 1))
     for j in range(model.njnt):
         if model.jnt_limited[j]:
             limits[j] = model.jnt_range[j]
@@ -29,6 +31,7 @@ def _position_limits(model: mujoco.MjModel, position_limits: np.ndarray | None) 
     return limits
 
 
+@takes_model
 def default_workspace(model: mujoco.MjModel, position_limits: np.ndarray | None = None) -> np.ndarray:
     """The model's own target box, else the central 60% of each limited joint's range.
 
@@ -37,7 +40,6 @@ def default_workspace(model: mujoco.MjModel, position_limits: np.ndarray | None 
     ``position_limits`` (array (n, 2), e.g. the ``ctrlrange`` of the file's
     position servos, see :func:`declared_limits`) narrow the joint ranges.
     """
-    compiled_model(model)
     _position_limits(model, position_limits)  # checked before the model's own box is used
     for i in range(model.nnumeric):
         if model.numeric(i).name == WORKSPACE_NUMERIC:
@@ -52,11 +54,12 @@ def default_workspace(model: mujoco.MjModel, position_limits: np.ndarray | None 
     return ws
 
 
+@takes_model
 def check_workspace(
     model: mujoco.MjModel, workspace: np.ndarray, position_limits: np.ndarray | None = None
 ) -> np.ndarray:
     """``workspace`` as an (n, 2) array inside every limited joint's range (with margin)."""
-    n = compiled_model(model).njnt
+    n = model.njnt
     ws = validate.array("workspace", workspace, finite=False)
     if ws.shape != (n, 2) or not np.all(np.isfinite(ws)) or np.any(ws[:, 0] > ws[:, 1]):
         raise ParameterError("workspace", f"must be {n} finite [low, high] pairs, got {ws.tolist()}")

@@ -14,6 +14,8 @@ from robolearn.identification.metrics import nmse
 from robolearn.spinbot.model import FORCE_UNITS
 from robolearn.spinbot.sheet import SheetLS
 
+__all__ = ["evaluate", "plot_prediction", "plot_residuals"]
+
 
 def _time(ds: TorqueDataset, start: int = 0) -> tuple[np.ndarray, str]:
     """The time axis of ``ds`` whose first sample is sample ``start`` of the recording."""

@@ -18,6 +18,21 @@ from robolearn.errors import ParameterError
 if TYPE_CHECKING:
     import mujoco
 
+__all__ = [
+    "FORCE_UNITS",
+    "M1",
+    "M2",
+    "TRUTH",
+    "UNITS",
+    "WORKSPACE",
+    "G",
+    "check_parameters",
+    "closed_form_torques",
+    "pinocchio_model",
+    "spinbot_model",
+    "spinbot_spec",
+]
+
 #: The true masses (kg) and gravity (m/s^2), as written in ``models/spinbot.xml``: the defaults
 #: of every Spinbot variant, simulation and CLI option.
 M1 = 0.5

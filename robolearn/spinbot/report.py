@@ -10,6 +10,8 @@ from robolearn.report import Options, Part
 from robolearn.settings import Settings
 from robolearn.spinbot.model import TRUTH
 
+__all__ = ["SETTINGS", "TITLE", "find_course_data", "part", "parts"]
+
 TITLE = "Model learning: the sheet's features"
 #: Samples of each simulated data set.
 SETTINGS = Settings(quick={"samples": 1000}, full={"samples": 5000})

@@ -23,6 +23,18 @@ from robolearn.identification.base import EstimatorBase, check_U, split_X
 from robolearn.identification.metrics import nmse
 from robolearn.spinbot.model import G
 
+__all__ = [
+    "G_NOMINAL",
+    "G_TOLERANCE",
+    "THETA_NAMES",
+    "Z95",
+    "SheetLS",
+    "feature_matrix",
+    "fit_sheet_model",
+    "physical_std_errors",
+    "std_errors",
+]
+
 THETA_NAMES = ("m1+m2", "m2", "g(m1+m2)")
 #: The gravity a plausible estimate is compared with: the model's own.
 G_NOMINAL = G

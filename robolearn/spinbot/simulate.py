@@ -9,6 +9,8 @@ from robolearn.simulate.config import SimulationConfig
 from robolearn.simulate.tracking import simulate
 from robolearn.spinbot.model import M1, M2, WORKSPACE, G, spinbot_spec
 
+__all__ = ["simulate_spinbot"]
+
 
 def simulate_spinbot(
     config: SimulationConfig | None = None, *, m1: float = M1, m2: float = M2, g: float = G

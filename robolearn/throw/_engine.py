@@ -42,6 +42,8 @@ from robolearn.throw.profiles import ThrowProfile
 from robolearn.throw.simulation import Simulation
 from robolearn.throw.strategy import strategy_of
 
+__all__ = ["CHUNK_DIV", "MAX_COPIES", "MAX_NTHREAD", "EngineUser", "RolloutEngine", "check_nthread"]
+
 # Rollout chunks per thread: fewer than mujoco's default of ~10 (less hand-over
 # between threads) but enough that a preempted thread does not stall a call.
 CHUNK_DIV = 4
@@ -258,6 +260,12 @@ class RolloutEngine:
             if arr.ndim != ndim or arr.shape[0] != x0.shape[0]:
                 raise ParameterError(name, f"must have {ndim} dimensions and one row per row "
                                      f"of x0, got shape {arr.shape}")
+        self._roll(model, batch, x0, u, states, sens, spec)
+
+    def _roll(self, model, batch: int, x0, u, states, sens, spec: int) -> None:
+        """:meth:`roll` without its checks: the strategies' hot path, whose arrays the engine
+        itself allocated with the packed model's shapes (``mujoco.rollout`` runs with
+        ``skip_checks``, so a caller from outside goes through :meth:`roll`)."""
         rows = x0.shape[0]
         runner, datas = self._runner(batch, model)
         chunk = self.chunk_size(rows)

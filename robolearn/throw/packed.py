@@ -34,6 +34,8 @@ from robolearn.errors import ParameterError
 from robolearn.throw.kinematics import ee_velocity, forward_kinematics
 from robolearn.throw.profiles import ThrowProfile
 
+__all__ = ["PackedModel", "PackedPhysical"]
+
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _JOINTS = ("j1", "j2", "bx", "bz")
 _ACTUATORS = ("a1", "a2")

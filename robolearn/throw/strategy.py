@@ -138,7 +138,7 @@ class CourseStrategy(ProfileStrategy):
                                    out=engine.buf("u" + tag, (rows, b - a, pk.model.nu)))
             st = engine.buf("s" + tag, (rows, b - a, pk.nstate))
             se = engine.buf("e" + tag, (rows, b - a, pk.model.nsensordata))
-            engine.roll(pk.model, batch, x0, u, st, se, _CTRL)
+            engine._roll(pk.model, batch, x0, u, st, se, _CTRL)  # the engine's own buffers
             outs.append((st, se))
             if i + 1 < len(bounds):
                 state = release_ball(pk.last_states(st, batch), engine.layout.state,
@@ -223,7 +223,7 @@ class PhysicalStrategy(ProfileStrategy):
                                    out=engine.buf("u" + key, (rows, b - a, pk.ncontrol)))
             st = engine.buf("s" + key, (rows, b - a, pk.nstate))
             se = engine.buf("e" + key, (rows, b - a, pk.model.nsensordata))
-            engine.roll(pk.model, batch, x0, u, st, se, pk.control_spec)
+            engine._roll(pk.model, batch, x0, u, st, se, pk.control_spec)  # the engine's own buffers
             skip = None
             if part == "ball":  # flights that cannot diverge: their states need no look
                 skip = pk.grouped_all(hold.calm_flights(engine.profile, start, (b - a) * dt),

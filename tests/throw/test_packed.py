@@ -324,3 +324,18 @@ def test_a_diverging_course_throw_leaves_its_batch_alone(at):
         assert out.diverged.tolist() == [i == at for i in range(8)]
         others = np.arange(8) != at
         np.testing.assert_array_equal(out.rewards[others], alone[others])
+
+
+def test_the_strategies_roll_without_the_public_checks(monkeypatch):
+    """RolloutEngine.roll checks its arguments for callers from outside; the strategies' own
+    calls (the engine's buffers, packed shapes) take the unchecked path, with equal numbers."""
+    thetas = np.random.default_rng(3).normal(0.0, 300.0, (4, 10))
+    for profile in ("course", "physical"):
+        before = ThrowEnv(profile, nthread=0).evaluate(thetas).rewards
+
+        def refuse(*args, **kwargs):
+            raise AssertionError("the hot path went through the checks")
+
+        monkeypatch.setattr(RolloutEngine, "roll", refuse)
+        assert np.array_equal(ThrowEnv(profile, nthread=0).evaluate(thetas).rewards, before)
+        monkeypatch.undo()
