@@ -218,7 +218,7 @@ class TorqueDataset:
         fields.update(changes)
         return TorqueDataset(**fields)
 
-    def subset(self, index) -> TorqueDataset:
+    def subset(self, index: slice | np.ndarray) -> TorqueDataset:
         """Samples selected by a slice, mask or index array."""
         self._check_index(index)
         fc = None if self.constraint_force is None else self.constraint_force[index]

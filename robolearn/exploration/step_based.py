@@ -207,7 +207,7 @@ class StepBasedThrow(EngineUser):
         # A PD-target offset of eps / Kp is a torque eps added to the PD law.
         return traj.q[:, :t] + noise / p.kp, traj.qd[:, :t]
 
-    def simulate(self, thetas, noise, *, record: bool = False) -> NoisyBatch:
+    def simulate(self, thetas: np.ndarray, noise: np.ndarray, *, record: bool = False) -> NoisyBatch:
         """Run throws with given torque noise.
 
         Parameters

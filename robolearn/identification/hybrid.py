@@ -93,7 +93,7 @@ class HybridGP(EstimatorBase):
         self.offsets, self.seed, self.rbd = offsets, seed, rbd
         self.n_subset, self.n_inducing, self.n_restarts = n_subset, n_inducing, n_restarts
 
-    def fit(self, X, U) -> HybridGP:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> HybridGP:
         if isinstance(self.rbd, str):
             if self.rbd not in RBD_ESTIMATORS:
                 raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(RBD_ESTIMATORS)})")
@@ -167,7 +167,7 @@ class HybridGP(EstimatorBase):
         keep = w > 1e-12 * w.max()
         return V[:, keep] @ ((V[:, keep].T @ b) / w[keep])
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n): the rigid-body prediction plus each joint's GP residual."""
         self.check_fitted()
         X = np.asarray(X, dtype=float)

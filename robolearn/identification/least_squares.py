@@ -203,7 +203,7 @@ class RigidBodyEstimator(EstimatorBase):
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
         return self.base_.columns(Y[..., self.free_index_]) @ self.coef_ + self._fixed_part(Y)
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         n = self.regressor_.n_joints
@@ -262,7 +262,7 @@ class OLS(RigidBodyEstimator):
     violations_ : list of str  why not (empty exactly when ``plausible_``)
     """
 
-    def fit(self, X, U) -> OLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> OLS:
         Y, Yb, U_free, U = self._setup(X, U)
         self._solve(Yb, U_free, np.ones(U.shape[1]))
         N, n = U.shape
@@ -296,7 +296,7 @@ class WLS(RigidBodyEstimator):
                          seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
-    def fit(self, X, U) -> WLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> WLS:
         Y, Yb, U_free, U = self._setup(X, U)
         N, n = U.shape
         acting = np.array([(np.abs(Yb[:, j]).max(axis=0) > 0).sum() for j in range(n)])

@@ -59,7 +59,7 @@ class PhysicalLS(RigidBodyEstimator):
                          seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
 
-    def fit(self, X, U) -> PhysicalLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> PhysicalLS:
         if self.solver not in SOLVERS:
             raise ParameterError("solver", f"unknown {self.solver!r} (choose from {SOLVERS})")
         validate.non_negative("regularization", self.regularization)

@@ -69,7 +69,8 @@ def joint_samples(name: str, value, width: int, *, finite: bool = True) -> np.nd
     return validate.array(name, value, shape=(None, width), finite=finite, min_size=1)
 
 
-def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = False) -> np.ndarray:
+def per_joint(name: str, value: float | np.ndarray, n: int, *, minimum: float = 0.0,
+              strict: bool = False) -> np.ndarray:
     """``value`` (one number, or one per joint) as an array of ``n`` finite values ``>= minimum``
     (``> minimum`` with ``strict``)."""
     validate.instance("name", name, str)
@@ -87,7 +88,7 @@ def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = 
     return arr
 
 
-def check_seed(seed) -> int | np.random.Generator:
+def check_seed(seed: object) -> int | np.random.Generator:
     """A seed must be a :func:`robolearn.validate.seed` (an integer in ``[0, SEED_MAX]``) or a
     :class:`numpy.random.Generator`."""
     if isinstance(seed, np.random.Generator):

@@ -28,7 +28,8 @@ class Noise:
     def any(self) -> bool:
         return any(getattr(self, n) > 0 for n in ("q", "dq", "ddq", "u"))
 
-    def apply(self, q, dq, ddq, u, rng: np.random.Generator):
+    def apply(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, u: np.ndarray,
+              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The four channels with this noise added (unchanged, and no draws, when zero)."""
         channels = [validate.array(name, x, finite=False)
                     for name, x in (("q", q), ("dq", dq), ("ddq", ddq), ("u", u))]

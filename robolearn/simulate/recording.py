@@ -121,7 +121,8 @@ def constraint_forces(model: mujoco.MjModel, rec: Recording) -> np.ndarray:
 
 
 @takes_model
-def as_dataset(model: mujoco.MjModel, q, dq, ddq, u, metadata=None,
+def as_dataset(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, u: np.ndarray,
+               metadata: dict | None = None,
                rate: float | None = None) -> TorqueDataset:
     """A :class:`TorqueDataset` with the model's joint names, units and the sample ``rate``
     (default: one sample per physics step)."""

@@ -108,7 +108,7 @@ class SheetLS(EstimatorBase):
         self.g_nominal = g_nominal
         self.g_tolerance = g_tolerance
 
-    def fit(self, X, U) -> SheetLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> SheetLS:
         for name in ("g_nominal", "g_tolerance"):
             validate.positive(name, getattr(self, name))
         q, dq, ddq = split_X(X, 3)
@@ -163,7 +163,7 @@ class SheetLS(EstimatorBase):
             out.append(f"training nMSE is not finite for {', '.join(bad)}")
         return out
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Predicted joint forces (N, 3) for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         q, dq, ddq = split_X(X, 3)

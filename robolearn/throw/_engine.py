@@ -248,7 +248,8 @@ class RolloutEngine:
         rows = validate.integer("rows", rows, minimum=0)
         return max(1, -(-rows // max(CHUNK_DIV * self.nthread, 1)))
 
-    def roll(self, model, batch: int, x0, u, states, sens, spec: int) -> None:
+    def roll(self, model: mujoco.MjModel, batch: int, x0: np.ndarray, u: np.ndarray,
+             states: np.ndarray, sens: np.ndarray, spec: int) -> None:
         """``mujoco.rollout`` of ``x0`` (rows, nstate) under ``u`` (rows, n, ncontrol) into
         ``states`` / ``sens`` on the runner for a batch of ``batch`` throws."""
         validate.instance("model", model, mujoco.MjModel)
@@ -275,7 +276,8 @@ class RolloutEngine:
             chunk_size=chunk,
         )
 
-    def redo(self, sim: Simulation, q_des, qd_des, bad, copies) -> Simulation:
+    def redo(self, sim: Simulation, q_des: np.ndarray, qd_des: np.ndarray, bad: np.ndarray,
+             copies: int) -> Simulation:
         """Run the packed rows holding a diverged throw again, one throw per model."""
         validate.instance("sim", sim, Simulation)
         q_des, qd_des = self._references(q_des, qd_des)

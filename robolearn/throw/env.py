@@ -205,7 +205,7 @@ class ThrowEnv(EngineUser):
                           parts["ball_final"], parts["diverged"])
 
     # ---------------------------------------------------------------- public API
-    def evaluate(self, thetas) -> ThrowBatch:
+    def evaluate(self, thetas: np.ndarray) -> ThrowBatch:
         """Simulate a batch of throws and return rewards, costs, final ball and flags.
 
         The result unpacks as ``rewards, diverged = env.evaluate(thetas)``.
@@ -225,19 +225,19 @@ class ThrowEnv(EngineUser):
         with self._engine.lock:
             return self._score(self._engine.simulate(traj.q, traj.qd))
 
-    def rewards(self, thetas) -> np.ndarray:
+    def rewards(self, thetas: np.ndarray) -> np.ndarray:
         """Rewards of a batch of throws, shape (B,) (see :meth:`evaluate`)."""
         return self.evaluate(thetas).rewards
 
-    def reward(self, theta) -> float:
+    def reward(self, theta: np.ndarray) -> float:
         """Reward of one throw, ``theta`` of shape (10,)."""
         return float(self.evaluate(self._theta(theta)).rewards[0])
 
-    def getReward(self, theta) -> float:  # the course's name
+    def getReward(self, theta: np.ndarray) -> float:  # the course's name
         """Alias of :meth:`reward` so the course's scripts run unchanged."""
         return self.reward(theta)
 
-    def rollout(self, theta) -> ThrowRollout:
+    def rollout(self, theta: np.ndarray) -> ThrowRollout:
         """Simulate one throw and return its whole trajectory (see :class:`ThrowRollout`).
 
         A diverged throw keeps its samples up to the divergence (``diverged_index``);

@@ -285,7 +285,7 @@ def _schematic_panel(ax, result, i: int) -> None:
 
 
 def filmstrip(
-    theta,
+    theta: np.ndarray,
     profile: str = "course",
     out_path: str | os.PathLike = "throw_filmstrip.png",
     *,
@@ -376,7 +376,7 @@ def filmstrip(
 
 
 def animation(
-    theta,
+    theta: np.ndarray,
     profile: str = "course",
     out_path: str | os.PathLike = "throw.gif",
     *,

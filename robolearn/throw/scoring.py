@@ -148,7 +148,8 @@ def distance_cost(profile: ThrowProfile, ball) -> np.ndarray:
         return profile.distance_weight * (diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
 
 
-def score(profile: ThrowProfile, usq, ball_final, diverged_flags=None) -> tuple[np.ndarray, dict]:
+def score(profile: ThrowProfile, usq: np.ndarray, ball_final: np.ndarray,
+          diverged_flags: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """Rewards and their parts for a batch of episodes.
 
     Parameters
