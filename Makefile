@@ -13,7 +13,7 @@ help:  ## list targets
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,bench,docs]'
+	$(BIN)/python -m pip install --quiet -e '.[test,bench,docs,dmc]'
 	touch $(STAMP)
 
 venv: $(STAMP)  ## create .venv and install robolearn with its test extras
@@ -30,11 +30,13 @@ gallery: $(STAMP)  ## full reproduce run, then refresh the README's thumbnails i
 	$(BIN)/robolearn reproduce --out "$(OUT)"
 	rm -rf docs/gallery && cp -r "$(OUT)/gallery" docs/gallery
 
-lint: $(STAMP)  ## ruff check
+lint: $(STAMP)  ## ruff check and mypy
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 
-test: $(STAMP)  ## ruff check plus the default pytest run (slow tests excluded)
+test: $(STAMP)  ## ruff check, mypy (configured in pyproject.toml) and the default pytest run (slow tests excluded)
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)  ## every benchmark, one table, benchmarks/results.json
