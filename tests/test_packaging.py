@@ -147,3 +147,16 @@ def test_the_readme_states_the_supported_pythons():
     assert "Python 3.11, 3.12 or 3.13" in line and "`.[dmc]`" in line
     assert "dmc" in project["optional-dependencies"]
     assert not any(d.startswith("dm-control") for d in project["dependencies"])
+
+
+def test_the_project_environment_gets_dm_control_only_where_it_has_wheels():
+    """make's environment installs the test extra, which carries dm-control below Python 3.13
+    (the dm_control tests run there); naming the extra [dmc] would build labmaze on 3.13."""
+    import re
+    import tomllib
+
+    extras = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    assert "dm-control>=1.0.30; python_version < '3.13'" in extras["test"]
+    installs = re.findall(r"pip install --quiet -e '\.\[([a-z,]+)\]'", (REPO / "Makefile").read_text())
+    (line,) = [extras for extras in installs if "test" in extras.split(",")]
+    assert "dmc" not in line.split(",")
