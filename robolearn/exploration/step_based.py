@@ -256,7 +256,7 @@ class StepBasedThrow(EngineUser):
 
     def sample(
         self,
-        thetas,
+        thetas: np.ndarray,
         sigma: float,
         rng: int | np.random.Generator,
         n: int | None = None,

@@ -71,8 +71,9 @@ DAMPING_STEP = 2.5
 
 @takes_model
 def default_gains(
-    model: mujoco.MjModel, q0: np.ndarray, bandwidth_hz: float = 4.0, configurations=None
-):
+    model: mujoco.MjModel, q0: np.ndarray, bandwidth_hz: float = 4.0,
+    configurations: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Critically damped per-joint gains for a closed-loop bandwidth, stable at the model's rate.
 
     Each joint's inertia is ``M_jj + armature_j`` at ``q0`` (floored at 1e-6). If

@@ -73,7 +73,7 @@ def _intersect(limits: np.ndarray, j: int, lo: float, hi: float) -> None:
     limits[j] = [max(limits[j, 0], lo), min(limits[j, 1], hi)]
 
 
-def declared_limits(spec: mujoco.MjSpec, joints) -> dict[str, np.ndarray]:
+def declared_limits(spec: mujoco.MjSpec, joints: Sequence) -> dict[str, np.ndarray]:
     """Per-joint ``[low, high]`` limits the file declares, ``+-inf`` where none.
 
     ``"position"``: the joint ``range`` and the ``ctrlrange`` of position servos on

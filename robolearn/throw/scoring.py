@@ -45,7 +45,7 @@ __all__ = [
     "worst_finite_cost",
 ]
 
-def diverged(segments, expected_time: float) -> np.ndarray:
+def diverged(segments: Iterable[tuple[np.ndarray, np.ndarray]], expected_time: float) -> np.ndarray:
     """The divergence rule: one flag per episode.
 
     Parameters
