@@ -32,12 +32,10 @@ names the file and the line, column or key.
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import math
 import re
-import stat
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -45,8 +43,17 @@ from pathlib import Path
 
 import numpy as np
 
-from robolearn.errors import ArgumentTypeError, DataFormatError, MissingFileError, ParameterError
+from robolearn.errors import ArgumentTypeError, DataFormatError, ParameterError
 from robolearn.io import atomic_write_bytes, input_path, to_jsonable
+from robolearn.table import (
+    MAX_ABS,
+    MAX_FILE_BYTES,
+    check_file,
+    parse_cell,
+    read_table,
+    read_text,
+    time_columns,
+)
 
 FORMATS = ("course", "csv", "npz")
 GROUPS = ("q", "dq", "ddq", "u")
@@ -57,14 +64,9 @@ _FLOAT_FMT = "%.16e"  # round-trips float64 exactly
 COURSE_RATE = 500.0
 #: Units of the Spinbot's joints, the course file's convention for 3 joints.
 COURSE_UNITS = ("m", "rad", "m")
-#: Largest magnitude accepted in a data file. Joint signals of real robots in SI units
-#: stay far below it; beyond it, products in a regressor overflow float64.
-MAX_ABS = 1e12
 #: Highest sample rate accepted (Hz): a MuJoCo step of a microsecond; data recorded
 #: faster has no robot behind it.
 MAX_RATE = 1e6
-#: Largest data file read (bytes); beyond it a file is refused before reading.
-MAX_FILE_BYTES = 2**30
 #: Default fraction of samples in the training part of :meth:`TorqueDataset.split`.
 TRAIN_FRACTION = 0.7
 #: Units a joint position may have ("" when unknown).
@@ -333,34 +335,6 @@ def output_format(path: str | Path, fmt: str | None = None) -> str:
 # --- reading ----------------------------------------------------------------------------------
 
 
-def _check_file(path: Path, max_bytes: int) -> None:
-    """A plain, readable file of at most ``max_bytes`` (no device, FIFO or directory)."""
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        raise MissingFileError(path) from None
-    except OSError as exc:
-        raise DataFormatError(path, f"cannot read it ({exc.strerror or exc})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise DataFormatError(path, "is a directory, not a data file")
-    if not stat.S_ISREG(st.st_mode):
-        raise DataFormatError(path, "not a regular file (a device, pipe or socket); refusing to read it")
-    if st.st_size > max_bytes:
-        raise DataFormatError(
-            path, f"{st.st_size} bytes is beyond the {max_bytes}-byte limit of a data file"
-        )
-
-
-def _read_text(path: Path, fmt: str) -> str:
-    raw = path.read_bytes()
-    if b"\x00" in raw:
-        raise DataFormatError(path, f"not a text file (format {fmt!r}): it contains NUL bytes")
-    try:
-        return raw.decode("utf-8-sig")  # -sig: files saved by Excel start with a BOM
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(path, f"not a UTF-8 text file (format {fmt!r}): byte {exc.start}") from None
-
-
 def _meta_from_comment(path: Path, line: str, lineno: int) -> dict:
     try:
         meta = json.loads(line[len(_META_TAG):])
@@ -385,25 +359,12 @@ def _check_values(path: Path, values: np.ndarray, where) -> None:
         raise DataFormatError(path, f"{why}{loc}: {float(value)}", **kwargs)
 
 
-def _parse_float(path: Path, token: str, line: int, column: int) -> float:
-    try:
-        value = float(token)
-    except ValueError:
-        raise DataFormatError(path, f"not a number: {token!r}", line=line, column=column) from None
-    if not math.isfinite(value):
-        raise DataFormatError(path, f"non-finite value {value}", line=line, column=column)
-    if abs(value) > MAX_ABS:
-        raise DataFormatError(path, f"absurd magnitude (beyond {MAX_ABS:g}): {value}", line=line,
-                              column=column)
-    return value
-
-
 def _course_channel(n: int, row: int) -> str:
     return f"{GROUPS[row // n]}{row % n + 1}"
 
 
 def _load_course(path: Path, n_joints: int | None) -> TorqueDataset:
-    text = _read_text(path, "course")
+    text = read_text(path, "course")
     rows: list[list[float]] = []
     first_len = None
     meta = None
@@ -415,7 +376,7 @@ def _load_course(path: Path, n_joints: int | None) -> TorqueDataset:
             if line.startswith(_META_TAG) and meta is None and not rows:
                 meta = _meta_from_comment(path, line, lineno)
             continue
-        values = [_parse_float(path, t, lineno, c) for c, t in enumerate(tokens, start=1)]
+        values = [parse_cell(path, t, lineno, c) for c, t in enumerate(tokens, start=1)]
         if first_len is None:
             first_len = len(values)
         elif len(values) != first_len:
@@ -530,6 +491,12 @@ def _csv_layout(path: Path, header: list[str], line: int):
                 path, f"column {header[c].strip()!r}: unit {unit!r} does not fit joint "
                 f"{joint_names[where]!r} in {units[where] or '-'} (expected {expected})",
                 line=line, column=c + 1)
+        if columns[group][where] is not None:  # u1 and u_q1: one quantity twice is ambiguous
+            first = columns[group][where]
+            raise DataFormatError(
+                path, f"columns {header[first].strip()!r} (column {first + 1}) and {header[c].strip()!r} "
+                f"(column {c + 1}) are both {group} of joint {joint_names[where]!r}; keep one",
+                line=line, column=c + 1)
         columns[group][where] = c
     if not joints:
         raise DataFormatError(path, "the header names no joint position column", line=line)
@@ -549,42 +516,27 @@ def _csv_layout(path: Path, header: list[str], line: int):
     return joint_names, units, columns
 
 
-def _load_csv(path: Path, n_joints: int | None) -> TorqueDataset:
-    text = _read_text(path, "csv")
-    meta = None
-    lines = []
-    reader = csv.reader(io.StringIO(text, newline=""))
-    rows = []
+def _load_csv(path: Path, n_joints: int | None, max_bytes: int = MAX_FILE_BYTES) -> TorqueDataset:
+    table = read_table(path, fmt="csv", max_bytes=max_bytes)
+    meta = next((_meta_from_comment(path, text, i) for i, text in table.comments
+                 if text.startswith(_META_TAG)), None)
+    header_line, header = table.header_line, list(table.header)
     try:
-        for row in reader:
-            rows.append((reader.line_num, row))
-    except csv.Error as exc:
-        raise DataFormatError(path, f"not valid CSV ({exc})", line=reader.line_num) from None
-    for i, row in rows:
-        if not row or not any(c.strip() for c in row):
-            continue
-        if row[0].lstrip().startswith("#"):
-            joined = ",".join(row)
-            if joined.startswith(_META_TAG) and meta is None and not lines:
-                meta = _meta_from_comment(path, joined, i)
-            continue
-        lines.append((i, row))
-    if not lines:
-        raise DataFormatError(path, "empty file: no header")
-    header_line, header = lines[0]
-    joint_names, units, columns = _csv_layout(path, header, header_line)
+        joint_names, units, columns = _csv_layout(path, header, header_line)
+    except DataFormatError as exc:
+        time = time_columns(table.names)
+        if not time:
+            raise
+        # a robot log read as a data set: name the fix, not the first column it trips on
+        raise DataFormatError(path, f"{str(exc).split(': ', 1)[-1]}; the header has a time column "
+                              f"{table.names[time[0]]!r}, so this looks like a robot log: read it "
+                              "with --format log (fmt='log')", line=header_line) from None
     n = len(joint_names)
     if n_joints is not None and n != n_joints:
         raise DataFormatError(path, f"expected {n_joints} joints ({4 * n_joints} channels), found {n}")
-    if len(lines) == 1:
+    if not table.rows:
         raise DataFormatError(path, "no data rows after the header")
-    values = np.empty((len(lines) - 1, len(header)))
-    for k, (lineno, row) in enumerate(lines[1:]):
-        if len(row) != len(header):
-            raise DataFormatError(
-                path, f"{len(row)} fields, the header has {len(header)}", line=lineno
-            )
-        values[k] = [_parse_float(path, t.strip(), lineno, c) for c, t in enumerate(row, start=1)]
+    values = table.numbers()
     kwargs = _meta_kwargs(path, meta, n) if meta is not None else {}
     if "joint_names" in kwargs and list(kwargs["joint_names"]) != joint_names:
         raise DataFormatError(path, f"header joint_names {list(kwargs['joint_names'])} differ from the "
@@ -737,10 +689,12 @@ def load_dataset(
     fmt = _resolve_format(path, fmt)
     if n_joints is not None and n_joints < 1:
         raise DataFormatError(path, f"n_joints must be >= 1, got {n_joints}")
-    _check_file(path, max_bytes)
+    check_file(path, max_bytes)
     if fmt == "npz":
         return _load_npz(path, n_joints, max_bytes)
-    return {"course": _load_course, "csv": _load_csv}[fmt](path, n_joints)
+    if fmt == "csv":
+        return _load_csv(path, n_joints, max_bytes)
+    return _load_course(path, n_joints)
 
 
 # --- writing ----------------------------------------------------------------------------------

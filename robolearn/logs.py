@@ -1,53 +1,77 @@
 """Robot logs in: CSV files with a time column and named joint signals, as a :class:`TorqueDataset`.
 
-Two layouts are read (one row per sample or message, comma separated, a header row):
+Three layouts are read (one row per sample or message, comma separated, a header row):
 
 ``joint_states``
     What a ROS ``sensor_msgs/JointState`` topic exports as a table (PlotJuggler, rosbag
     converters): a time column and one column per joint and quantity, the name joining a
     joint name and ``position``, ``velocity`` or ``effort`` (and optionally
-    ``acceleration``) with ``/`` or ``.`` in either order, under any prefix:
-    ``__time, /joint_states/panda_joint1/position, ..., /joint_states/panda_joint1/effort``
+    ``acceleration``; ``torque`` for ``effort``) with ``/`` or ``.`` in either order, under
+    any prefix: ``__time, /joint_states/panda_joint1/position, ..., /joint_states/panda_joint1/effort``
     or ``time, position.j1, velocity.j1, effort.j1``.
 ``plain``
     ``t, q_1..q_n, u_1..u_n`` with optional ``dq_1..dq_n`` and ``ddq_1..ddq_n`` (``q1``
     and ``q_<joint name>`` are read too).
+``numbered``
+    A quantity word and the joint's number: ``Time, Position1..7, Velocity1..7, Torque1..7``
+    (a Kinova Gen3 recording); ``effort="TorqueSm"`` reads ``TorqueSm1..7`` as the efforts.
 
 The time column is the one named ``t``, ``time``, ``__time``, ``stamp``, ``timestamp`` (any
 prefix, e.g. ``header.stamp``) in seconds, or ``%time`` / ``field.header.stamp`` (rostopic's
-nanoseconds); ``time [ms]``-style units ``s``, ``ms``, ``us``, ``ns`` are honoured.
+epoch nanoseconds, recognised by name before any magnitude check); ``time [ms]``-style units
+``s``, ``ms``, ``us``, ``ns`` are honoured, and ``time_unit`` states it for a bare column (a
+sample counter at 1 kHz is ``time_unit="ms"``). Times are read exactly (decimal, relative to
+the first row), so epoch stamps keep their sub-microsecond spacing.
 
-Columns are mapped to the model's joints by name (:func:`load_log` with ``joint_names``);
-joints the file has and the model lacks (a gripper) are ignored and listed. Processing, every
-step recorded in the data set's ``metadata["log"]``:
+Columns are mapped to the model's joints by name (:func:`load_log` with ``joint_names``): a
+``joint_map`` (``{"panda_joint1": "joint1"}``) first, then equal names, then a unique suffix
+at a name boundary (``panda_joint1`` is the model's ``joint1``), which is noted. Joints the
+file has and the model lacks (a gripper) are ignored and listed. Ambiguity is an error: two
+columns for one quantity of one joint (or two time columns) name both.
 
-1. Uneven timestamps (spread of the intervals above :data:`JITTER_RTOL` of their median) are
-   resampled onto a uniform grid at ``rate`` (default: the mean interval's rate) with a
-   cubic spline per channel, and the metadata says so with the interval statistics.
-2. Measured signals are low-pass filtered without phase lag: a Butterworth filter of
-   ``order`` applied forwards and backwards (:func:`scipy.signal.filtfilt`) at ``cutoff`` Hz
-   (default :data:`DEFAULT_CUTOFF`), or a Savitzky-Golay filter (``smoother="savgol"``).
-   Torques get the same filter as the states ("parallel filtering"), so that the rigid-body
-   model sees both through the same lag-free band.
-3. Missing velocities and accelerations are derivatives of the filtered positions (and
-   measured velocities): central differences (:func:`numpy.gradient`) after Butterworth,
-   the Savitzky-Golay derivative after Savitzky-Golay.
-4. ``trim`` samples at each end (default: three periods of the cutoff, or the Savitzky-Golay
-   half window), where the filters' edge effects sit, are dropped; the Butterworth filter
-   pads each end by six periods of the cutoff (odd extension) so that its start-up
-   transients fall outside the data.
+The stages, each a function of its own, every step recorded in ``metadata["log"]``:
+
+1. :func:`robolearn.table.read_table` - the file as a table (file, line and column in errors).
+2. :func:`map_columns` - the time column and each joint's columns.
+3. :func:`read_times` and :func:`read_signals` - seconds and the raw signals, strictly parsed.
+4. :func:`dead_channels` - a constant channel (or one whose spread is below
+   :data:`DEAD_RTOL` of the same quantity's largest) is one error naming its columns.
+5. :func:`stale_rows` - rows repeating the previous row in every channel are dropped, noted.
+6. :func:`find_gaps` - the rate is the median interval's; an interval above
+   :data:`GAP_FACTOR` medians is a gap and is reported; a gap above ``max_gap`` medians
+   (default :data:`MAX_GAP`) is refused unless ``gaps="split"``, which uses the segments on
+   either side, each resampled and filtered on its own.
+7. :func:`resample` - uneven timestamps (spread of the intervals above :data:`JITTER_RTOL` of
+   their median) go onto a uniform grid with a cubic spline per channel.
+8. :func:`excitation_cutoff` - the default cutoff: :data:`CUTOFF_FACTOR` times the frequency
+   below which :data:`BAND_POWER` of the positions' power lies (within :data:`MIN_CUTOFF` and
+   :data:`MAX_CUTOFF_SHARE` of the rate).
+9. :func:`smooth` - zero-phase filtering: a Butterworth filter of ``order`` applied forwards
+   and backwards (:func:`scipy.signal.filtfilt`) at ``cutoff`` Hz, or Savitzky-Golay.
+   Torques get the same filter as the states ("parallel filtering"). Missing velocities and
+   accelerations are derivatives of the filtered positions (and measured velocities).
+10. :func:`velocity_lag` - the delay of the measured velocity behind the derivative of the
+    position, reported; ``compensate_lag=True`` shifts the velocity by it.
+11. :func:`torque_noise` - the torque's noise level from the *unfiltered* torque (its part
+    above the cutoff), so that :mod:`robolearn.identification.diagnosis` compares a fit with
+    the sensor's noise, not with what the filter left of it.
+12. ``trim`` samples at each end (default: three periods of the cutoff, or the Savitzky-Golay
+    half window), where the filters' edge effects sit, are dropped.
 
 Bad input is a :class:`~robolearn.errors.DataFormatError` naming the file, line and column:
 no time column, a joint of the model missing from the file, a cell that is not a number,
-timestamps that repeat or go backwards, a cutoff at or above the Nyquist frequency.
+timestamps that repeat or go backwards, a dead channel, a gap beyond the limit, a cutoff at
+or above the Nyquist frequency.
 """
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -55,68 +79,164 @@ import numpy as np
 from robolearn import validate
 from robolearn.dataset import MAX_ABS, MAX_FILE_BYTES, TorqueDataset
 from robolearn.errors import DataFormatError, ParameterError
+from robolearn.numparse import parse_float
+from robolearn.table import NANOSECOND_NAMES, Table, name_tokens, read_table, split_unit, time_columns
 
-LAYOUTS = ("joint_states", "plain")
+__all__ = [
+    "BAND_POWER",
+    "CUTOFF_FACTOR",
+    "DEAD_RTOL",
+    "DEFAULT_CUTOFF",
+    "DEFAULT_ORDER",
+    "GAPS",
+    "GAP_FACTOR",
+    "JITTER_RTOL",
+    "LAYOUTS",
+    "MAX_CUTOFF_SHARE",
+    "MAX_GAP",
+    "MIN_CUTOFF",
+    "SMOOTHERS",
+    "LogColumns",
+    "dead_channels",
+    "excitation_cutoff",
+    "find_gaps",
+    "load_log",
+    "log_text",
+    "map_columns",
+    "read_signals",
+    "read_times",
+    "resample",
+    "smooth",
+    "stale_rows",
+    "torque_noise",
+    "velocity_lag",
+]
+
+LAYOUTS = ("joint_states", "plain", "numbered")
 SMOOTHERS = ("butterworth", "savgol")
-#: Butterworth cutoff (Hz) when none is given: well above the few-hertz band of an
-#: excitation trajectory, well below the sensor noise of a 500 Hz - 1 kHz log.
+GAPS = ("refuse", "split")
+#: The former fixed Butterworth cutoff (Hz); the default is now :func:`excitation_cutoff`'s.
 DEFAULT_CUTOFF = 20.0
 #: Butterworth order (applied twice by filtfilt: the magnitude response is squared).
 DEFAULT_ORDER = 4
 #: Timestamps count as uneven when ``max |dt - median(dt)| > JITTER_RTOL * median(dt)``.
 JITTER_RTOL = 1e-6
+#: An interval above this many median intervals is a gap (reported): a dropped sample makes 2.
+GAP_FACTOR = 1.5
+#: Default limit (median intervals) above which a gap is refused or split, never interpolated:
+#: the spline across 10 intervals stays within the filter's band at the default cutoffs.
+MAX_GAP = 10.0
+#: Share of the (detrended) positions' power that sets the excitation's band edge.
+BAND_POWER = 0.99
+#: The default cutoff is this many times the excitation's band edge.
+CUTOFF_FACTOR = 10.0
+#: Lowest default cutoff (Hz): below it the filter's edge trim eats short logs.
+MIN_CUTOFF = 2.0
+#: Highest default cutoff, as a share of the rate (the Nyquist frequency is half of it).
+MAX_CUTOFF_SHARE = 0.4
+#: A channel whose standard deviation is below this share of the same quantity's largest
+#: (over the joints) is dead, as is one that never changes.
+DEAD_RTOL = 1e-3
+#: Largest velocity lag looked for (seconds).
+MAX_LAG = 0.05
 
-_QUANTITIES = {"position": "q", "velocity": "dq", "acceleration": "ddq", "effort": "u"}
-_TIME_NAMES = {"t", "time", "__time", "stamp", "timestamp", "%time"}
-_NANOSECOND_NAMES = {"%time", "field.header.stamp"}
+_QUANTITIES = {"position": "q", "velocity": "dq", "acceleration": "ddq", "effort": "u", "torque": "u"}
+_WORDS = {"q": "position", "dq": "velocity", "ddq": "acceleration", "u": "effort"}
 _TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9}
 _PLAIN = re.compile(r"^(q|dq|ddq|u)_?(.+)$")
-_UNIT = re.compile(r"^(.*?)\s*\[([^\]]*)\]\s*$")
+_NUMBERED = re.compile(r"^([A-Za-z]+)[_ ]?([0-9]+)$")
+_BOUNDARY = re.compile(r"[^A-Za-z0-9]")
+_WORD = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 
 
-def _split_unit(name: str) -> tuple[str, str]:
-    m = _UNIT.match(name.strip())
-    return (m.group(1).strip(), m.group(2).strip()) if m else (name.strip(), "")
+@dataclass(frozen=True)
+class LogColumns:
+    """Which columns of a log hold what (the result of :func:`map_columns`).
+
+    ``columns[joint][group]`` is a 0-based column, ``group`` one of ``q, dq, ddq, u``;
+    ``joints`` are the output's joint names in output order; ``file_names[joint]`` the
+    joint's name in the file.
+    """
+
+    layout: str
+    time: int
+    time_scale: float
+    joints: tuple[str, ...]
+    columns: Mapping[str, Mapping[str, int]]
+    file_names: Mapping[str, str]
+    ignored: tuple[str, ...] = ()
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def measured(self) -> dict[str, bool]:
+        """Whether every joint has a ``dq`` / ``ddq`` column."""
+        return {g: all(g in self.columns[j] for j in self.joints) for g in ("dq", "ddq")}
+
+    def groups(self) -> list[str]:
+        """The quantities read from the file, in ``q, dq, ddq, u`` order."""
+        measured = self.measured
+        return [g for g in ("q", "dq", "ddq", "u") if g in ("q", "u") or measured[g]]
 
 
-def _tokens(name: str) -> list[str]:
-    return [t for t in re.split(r"[/.]", name) if t]
+# --- stage 2: columns ------------------------------------------------------------------------
 
 
-def _time_column(path: Path, names: list[str], line: int) -> tuple[int, float]:
-    """Index of the time column and its scale to seconds."""
-    hits = []
-    for c, raw in enumerate(names):
-        name, unit = _split_unit(raw)
-        toks = _tokens(name)
-        if name.lower() in _NANOSECOND_NAMES or (toks and toks[-1].lower() in _TIME_NAMES):
-            scale = 1e-9 if name.lower() in _NANOSECOND_NAMES else 1.0
-            if unit:
-                if unit not in _TIME_UNITS:
-                    raise DataFormatError(path, f"column {raw.strip()!r}: unknown time unit {unit!r} "
-                                          f"({', '.join(_TIME_UNITS)})", line=line, column=c + 1)
-                scale = _TIME_UNITS[unit]
-            hits.append((c, scale))
+def _time_column(table: Table, time_column: str | None, time_unit: str | None) -> tuple[int, float]:
+    names = table.names
+    if time_column is not None:
+        if time_column not in names:
+            raise table.error(f"no column {time_column!r} (time_column); the header has "
+                              f"{', '.join(names[:12])}{' ...' if len(names) > 12 else ''}",
+                              line=table.header_line)
+        hits = [names.index(time_column)]
+    else:
+        hits = time_columns(names)
     if not hits:
-        raise DataFormatError(path, "no time column (one named t, time, __time, stamp, timestamp, "
-                              "header.stamp or %time)", line=line)
-    return hits[0]
+        raise table.error("no time column (one named t, time, __time, stamp, timestamp, header.stamp or "
+                          "%time; time_column names another)", line=table.header_line)
+    if len(hits) > 1:
+        listed = " and ".join(f"{names[c]!r} (column {c + 1})" for c in hits)
+        raise table.error(f"columns {listed} are all time columns: choose one with time_column= "
+                          "(--time-column)", line=table.header_line, column=hits[1])
+    c = hits[0]
+    name, unit = split_unit(names[c])
+    scale = 1e-9 if name.lower() in NANOSECOND_NAMES else 1.0
+    if unit:
+        if unit not in _TIME_UNITS:
+            raise table.error(f"column {names[c]!r}: unknown time unit {unit!r} ({', '.join(_TIME_UNITS)})",
+                              line=table.header_line, column=c)
+        scale = _TIME_UNITS[unit]
+    if time_unit is not None:
+        if time_unit not in _TIME_UNITS:
+            raise ParameterError("time_unit", f"unknown {time_unit!r} (choose from {', '.join(_TIME_UNITS)})")
+        scale = _TIME_UNITS[time_unit]
+    return c, scale
 
 
-def _joint_states_columns(names: list[str], time_col: int, known: tuple[str, ...] | None):
-    """``{joint: {group: column}}`` of the per-joint, per-quantity layout, in file order."""
-    out: dict[str, dict[str, int]] = {}
+def _add(found: dict, joint: str, group: str, c: int) -> None:
+    found.setdefault(joint, {}).setdefault(group, []).append(c)
+
+
+def _effort_words(effort: str | None) -> dict[str, str]:
+    words = {k: v for k, v in _QUANTITIES.items() if v != "u" or effort is None}
+    if effort is not None:
+        words[effort.lower()] = "u"
+    return words
+
+
+def _joint_states_columns(names: list[str], time_col: int, known: set[str], words: dict[str, str]):
+    """``{joint: {group: [columns]}}`` of the per-joint, per-quantity layout, in file order."""
+    out: dict[str, dict[str, list[int]]] = {}
     for c, raw in enumerate(names):
         if c == time_col:
             continue
-        toks = _tokens(_split_unit(raw)[0])
-        quantity = [k for k, t in enumerate(toks) if t.lower() in _QUANTITIES]
+        toks = name_tokens(split_unit(raw)[0])
+        quantity = [k for k, t in enumerate(toks) if t.lower() in words]
         if len(quantity) != 1 or len(toks) < 2:
             continue
         k = quantity[0]
-        group = _QUANTITIES[toks[k].lower()]
         others = [t for i, t in enumerate(toks) if i != k]
-        if known is not None and any(t in known for t in others):
+        if any(t in known for t in others):
             joint = next(t for t in others if t in known)
         elif k == len(toks) - 1:
             joint = toks[k - 1]
@@ -124,80 +244,393 @@ def _joint_states_columns(names: list[str], time_col: int, known: tuple[str, ...
             joint = toks[1]
         else:
             continue
-        out.setdefault(joint, {})[group] = c
+        _add(out, joint, words[toks[k].lower()], c)
     return out
 
 
-def _plain_columns(names: list[str], time_col: int):
-    out: dict[str, dict[str, int]] = {}
+def _plain_columns(names: list[str], time_col: int, effort: str | None):
+    out: dict[str, dict[str, list[int]]] = {}
     for c, raw in enumerate(names):
         if c == time_col:
             continue
-        m = _PLAIN.match(_split_unit(raw)[0])
-        if m:
-            out.setdefault(m.group(2), {})[m.group(1)] = c
+        name = split_unit(raw)[0]
+        if effort is not None and name.lower().startswith(effort.lower()):
+            rest = name[len(effort):].lstrip("_")
+            if rest:
+                _add(out, rest, "u", c)
+            continue
+        m = _PLAIN.match(name)
+        if m and not (effort is not None and m.group(1) == "u"):
+            _add(out, m.group(2), m.group(1), c)
     return out
 
 
-def _read_rows(path: Path, max_bytes: int) -> tuple[list[tuple[int, list[str]]], int]:
-    try:
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise FileNotFoundError(2, "No such file or directory", str(path)) from None
-    if not path.is_file():
-        raise DataFormatError(path, "not a regular file")
-    if size > max_bytes:
-        raise DataFormatError(path, f"{size} bytes is beyond the {max_bytes}-byte limit of a data file")
-    raw = path.read_bytes()
-    if b"\x00" in raw:
-        raise DataFormatError(path, "not a text file: it contains NUL bytes")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(path, f"not a UTF-8 text file: byte {exc.start}") from None
-    reader = csv.reader(io.StringIO(text, newline=""))
-    rows = []
-    try:
-        for row in reader:
-            if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
-                rows.append((reader.line_num, row))
-    except csv.Error as exc:
-        raise DataFormatError(path, f"not valid CSV ({exc})", line=reader.line_num) from None
-    if not rows:
-        raise DataFormatError(path, "empty file: no header")
-    return rows, len(rows)
-
-
-def _values(path: Path, rows, columns: list[int], width: int) -> np.ndarray:
-    out = np.empty((len(rows), len(columns)))
-    for k, (line, row) in enumerate(rows):
-        if len(row) != width:
-            raise DataFormatError(path, f"{len(row)} fields, the header has {width}", line=line)
-        for i, c in enumerate(columns):
-            token = row[c].strip()
-            try:
-                value = float(token)
-            except ValueError:
-                raise DataFormatError(path, f"not a number: {token!r}", line=line, column=c + 1) from None
-            if not math.isfinite(value) or abs(value) > MAX_ABS:
-                raise DataFormatError(path, f"non-finite or absurd value {token!r}", line=line,
-                                      column=c + 1)
-            out[k, i] = value
+def _numbered_columns(names: list[str], time_col: int, words: dict[str, str]):
+    out: dict[str, dict[str, list[int]]] = {}
+    for c, raw in enumerate(names):
+        m = _NUMBERED.match(split_unit(raw)[0])
+        if c != time_col and m and m.group(1).lower() in words:
+            _add(out, str(int(m.group(2))), words[m.group(1).lower()], c)
     return out
 
 
-def _filtered(x: np.ndarray, smoother: str, rate: float, cutoff: float, order: int,
-              window: int, polyorder: int, deriv: int = 0) -> np.ndarray:
+def _suffix_of(a: str, b: str) -> bool:
+    """``b`` ends with ``a`` at a name boundary (``panda_joint1`` ends with ``joint1``)."""
+    return len(b) > len(a) and b.endswith(a) and bool(_BOUNDARY.fullmatch(b[-len(a) - 1]))
+
+
+def _match_joints(table: Table, file_joints: list[str], known: tuple[str, ...],
+                  joint_map: Mapping[str, str]) -> tuple[dict[str, str], list[str]]:
+    """``{model joint: file joint}`` and the notes on how they were matched."""
+    line = table.header_line
+    for src, dst in joint_map.items():
+        if src not in file_joints:
+            raise ParameterError("joint_map", f"{src!r} is no joint of {table.path} (its joints: "
+                                 f"{', '.join(file_joints)})")
+        if dst not in known:
+            raise ParameterError("joint_map", f"{dst!r} is no joint of the model ({', '.join(known)})")
+    targets = list(joint_map.values())
+    if len(set(targets)) != len(targets):
+        raise ParameterError("joint_map", f"maps two file joints onto one model joint: {dict(joint_map)}")
+    found = {dst: src for src, dst in joint_map.items()}
+    taken = set(joint_map)
+    for j in known:
+        if j not in found and j in file_joints and j not in taken:
+            found[j] = j
+            taken.add(j)
+    by_suffix = []
+    for j in known:
+        if j in found:
+            continue
+        hits = [f for f in file_joints if f not in taken and (_suffix_of(j, f) or _suffix_of(f, j))]
+        if len(hits) > 1:
+            raise DataFormatError(table.path, f"the model's joint {j!r} matches the file's joints "
+                                  f"{', '.join(hits)} by suffix: map it with joint_map (--joint-map "
+                                  f"{hits[0]}={j})", line=line)
+        if hits:
+            found[j] = hits[0]
+            taken.add(hits[0])
+            by_suffix.append(f"{hits[0]}={j}")
+    missing = [j for j in known if j not in found]
+    if missing:
+        raise DataFormatError(table.path, f"no columns for the model's joints {', '.join(missing)} (the file "
+                              f"has joints {', '.join(file_joints)}); map names with joint_map "
+                              f"(--joint-map FILE_JOINT=MODEL_JOINT)", line=line)
+    notes = [f"log joints matched to the model's by a unique name suffix: {', '.join(by_suffix)}"] \
+        if by_suffix else []
+    return found, notes
+
+
+def map_columns(table: Table, joint_names: Sequence[str] | None = None, *, layout: str | None = None,
+                joint_map: Mapping[str, str] | None = None, time_column: str | None = None,
+                time_unit: str | None = None, effort: str | None = None) -> LogColumns:
+    """The time column and each joint's columns of ``table`` (see the module docstring).
+
+    Raises :class:`DataFormatError` on the header line for a missing time column, missing
+    joints or quantities, and two columns for one quantity (naming both).
+    """
+    if layout is not None and layout not in LAYOUTS:
+        raise ParameterError("layout", f"unknown {layout!r} (choose from {', '.join(LAYOUTS)})")
+    if effort is not None and not (isinstance(effort, str) and _WORD.fullmatch(effort)):
+        raise ParameterError("effort", f"must be a column-name word such as TorqueSm, got {effort!r}")
+    joint_map = dict(joint_map or {})
+    known = None if joint_names is None else tuple(str(j) for j in joint_names)
+    names, line = table.names, table.header_line
+    time_col, scale = _time_column(table, time_column, time_unit)
+    words = _effort_words(effort)
+    tokens = set(known or ()) | set(joint_map)
+    finders = {"joint_states": lambda: _joint_states_columns(names, time_col, tokens, words),
+               "numbered": lambda: _numbered_columns(names, time_col, words),
+               "plain": lambda: _plain_columns(names, time_col, effort)}
+    if layout is None:
+        layout = next((k for k in ("joint_states", "numbered") if finders[k]()), "plain")
+    found = finders[layout]()
+    if not found:
+        example = {"joint_states": "/joint_states/<joint>/position", "numbered": "Position1",
+                   "plain": "q_1"}[layout]
+        raise table.error(f"no joint columns of the {layout} layout (e.g. {example})", line=line)
+    for joint, groups in found.items():
+        for group, cols in groups.items():
+            if len(cols) > 1:
+                listed = " and ".join(f"{names[c]!r} (column {c + 1})" for c in cols)
+                raise table.error(f"columns {listed} are both joint {joint}'s {_WORDS[group]}: keep one "
+                                  "(or choose the effort channel with effort=, --effort)",
+                                  line=line, column=cols[1])
+    columns = {j: {g: cols[0] for g, cols in groups.items()} for j, groups in found.items()}
+    file_joints = list(columns)
+    notes: list[str] = []
+    numbered = layout in ("plain", "numbered") and all(j.isdigit() for j in file_joints)
+    if numbered:  # q_1..q_n: the model's joints in model order
+        if joint_map:
+            raise ParameterError("joint_map", f"{table.path} numbers its joints ({layout} layout): they "
+                                 "are the model's in model order, no names to map")
+        file_joints.sort(key=int)
+        if known is not None and len(file_joints) != len(known):
+            raise table.error(f"{len(file_joints)} joints (numbered {file_joints[0]}..{file_joints[-1]}) but "
+                              f"the model has {len(known)} ({', '.join(known)})", line=line)
+        out_names = known or tuple(f"q{j}" for j in file_joints)
+        match = dict(zip(out_names, file_joints, strict=True))
+        joints, ignored = list(out_names), []
+    elif known is None:  # every joint with a position and an effort column
+        match = {joint_map.get(j, j): j for j in file_joints}
+        joints = [joint_map.get(j, j) for j in file_joints if {"q", "u"} <= set(columns[j])]
+        ignored = [j for j in file_joints if joint_map.get(j, j) not in joints]
+    else:
+        match, notes = _match_joints(table, file_joints, known, joint_map)
+        joints = list(known)
+        ignored = [j for j in file_joints if j not in match.values()]
+    out = {j: columns[match[j]] for j in joints}
+    for group in ("q", "u"):
+        lacking = [j for j in joints if group not in out[j]]
+        if lacking:
+            raise table.error(f"no {_WORDS[group]} column for joints {', '.join(lacking)}", line=line)
+    return LogColumns(layout, time_col, scale, tuple(joints), out, {j: match[j] for j in joints},
+                      tuple(ignored), tuple(notes))
+
+
+# --- stage 3: values --------------------------------------------------------------------------
+
+
+def read_times(table: Table, cols: LogColumns) -> np.ndarray:
+    """Each row's time in seconds after the first row's, read exactly (decimal arithmetic).
+
+    The magnitude check applies to the seconds, after the unit's scaling, so epoch
+    nanoseconds (1.7e18) are read; a bare column with values beyond 1e15 (thirty million
+    years in seconds) is refused as an unstated unit.
+    """
+    c = cols.time
+    cells = table.cells(c)
+    if not cells:
+        return np.empty(0)
+    values = []
+    for (line, _), token in zip(table.rows, cells, strict=True):
+        try:
+            number = parse_float(token)
+        except ValueError:
+            raise table.error(f"not a number: {token!r}", line=line, column=c) from None
+        if not math.isfinite(number):
+            raise table.error(f"non-finite time {token!r}", line=line, column=c)
+        if cols.time_scale == 1.0 and abs(number) > 1e15:
+            raise table.error(f"time {token} is beyond 1e15 s: nanoseconds? state the unit in the "
+                              f"header ({table.names[c]} [ns]) or with time_unit= (--time-unit)",
+                              line=line, column=c)
+        if abs(number * cols.time_scale) > MAX_ABS:
+            raise table.error(f"absurd time {token!r} (beyond {MAX_ABS:g} s)", line=line, column=c)
+        values.append(Decimal(token))
+    scale = Decimal(repr(cols.time_scale))
+    return np.array([float((v - values[0]) * scale) for v in values])
+
+
+def read_signals(table: Table, cols: LogColumns) -> dict[str, np.ndarray]:
+    """``{group: (rows, joints)}`` of the raw values, each cell strictly parsed."""
+    return {g: table.numbers([cols.columns[j][g] for j in cols.joints]) for g in cols.groups()}
+
+
+# --- stage 4, 5: dead channels and stale rows ----------------------------------------------------
+
+
+def dead_channels(table: Table, cols: LogColumns, signals: Mapping[str, np.ndarray]) -> None:
+    """Refuse constant channels: one error naming the file and every dead column.
+
+    A channel is dead when it never changes, or when its standard deviation is below
+    :data:`DEAD_RTOL` of the largest among the joints' channels of the same quantity (a
+    torque channel left at its offset while the others carry the motion).
+    """
+    dead = []
+    for g, x in signals.items():
+        spread = np.std(x, axis=0)
+        top = float(spread.max()) if spread.size else 0.0
+        for j, joint in enumerate(cols.joints):
+            if np.ptp(x[:, j]) == 0 or spread[j] < DEAD_RTOL * top:
+                dead.append((cols.columns[joint][g], g, joint, float(spread[j]), top))
+    if not dead:
+        return
+    dead.sort()
+    names = table.names
+    listed = ", ".join(f"{names[c]!r} (column {c + 1}, joint {joint}'s {_WORDS[g]}"
+                       + (f", constant {float(signals[g][0, cols.joints.index(joint)]):g})" if s == 0 else
+                          f", spread {s:.2g} against {top:.2g})")
+                       for c, g, joint, s, top in dead)
+    raise table.error(f"dead channel{'s' if len(dead) > 1 else ''}: {listed}; a log needs live channels "
+                      "(choose another effort channel with effort=, --effort)", column=dead[0][0])
+
+
+def stale_rows(signals: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Mask of the rows that repeat the previous row in every channel (a logger's stale sample)."""
+    rows = np.hstack(list(signals.values()))
+    stale = np.zeros(rows.shape[0], dtype=bool)
+    stale[1:] = np.all(rows[1:] == rows[:-1], axis=1)
+    return stale
+
+
+# --- stage 6, 7: gaps and resampling -------------------------------------------------------------
+
+
+def _check_increasing(table: Table, cols: LogColumns, t: np.ndarray, lines: Sequence[int]) -> None:
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise table.error(f"time {t[k]:.9g} s does not increase (previous {t[k - 1]:.9g} s)",
+                          line=lines[k], column=cols.time)
+
+
+def find_gaps(t: np.ndarray, factor: float = GAP_FACTOR) -> tuple[float, np.ndarray]:
+    """The median interval and the indices ``k`` where ``t[k + 1] - t[k]`` exceeds ``factor`` of it."""
+    step = np.diff(t)
+    median = float(np.median(step))
+    return median, np.flatnonzero(step > factor * median)
+
+
+def resample(t: np.ndarray, signals: Mapping[str, np.ndarray], rate: float) -> tuple[np.ndarray, dict]:
+    """The signals on the grid ``t[0] + k / rate`` (cubic spline per channel)."""
+    from scipy.interpolate import CubicSpline
+
+    n_out = math.floor((t[-1] - t[0]) * rate + 1e-9) + 1
+    grid = t[0] + np.arange(n_out) / rate
+    return grid, {g: CubicSpline(t, x, axis=0)(grid) for g, x in signals.items()}
+
+
+# --- stage 8-11: filtering ----------------------------------------------------------------------
+
+
+def excitation_cutoff(q: np.ndarray, rate: float) -> tuple[float, float]:
+    """``(cutoff, band edge)`` in Hz from the positions' spectrum.
+
+    The band edge is the lowest frequency below which :data:`BAND_POWER` of the detrended,
+    Hann-windowed positions' power lies (joints weighted equally); the cutoff is
+    :data:`CUTOFF_FACTOR` times it, within ``[MIN_CUTOFF, MAX_CUTOFF_SHARE * rate]``.
+    """
+    x = np.asarray(q, dtype=float)
+    n = x.shape[0]
+    k = np.arange(n)
+    slope = np.polynomial.polynomial.polyfit(k, x, 1)  # the trend would leak over the band
+    x = x - (slope[0] + np.outer(k, slope[1]))
+    power = np.abs(np.fft.rfft(x * np.hanning(n)[:, None], axis=0)) ** 2
+    total = power.sum(axis=0)
+    live = total > 0
+    if not live.any():
+        return max(MIN_CUTOFF, min(DEFAULT_CUTOFF, MAX_CUTOFF_SHARE * rate)), 0.0
+    share = (power[:, live] / total[live]).mean(axis=1)
+    freqs = np.fft.rfftfreq(n, 1.0 / rate)
+    edge = float(freqs[min(int(np.searchsorted(np.cumsum(share), BAND_POWER)), freqs.size - 1)])
+    return float(np.clip(CUTOFF_FACTOR * edge, MIN_CUTOFF, MAX_CUTOFF_SHARE * rate)), edge
+
+
+@dataclass(frozen=True)
+class _Filter:
+    smoother: str
+    rate: float
+    cutoff: float
+    order: int
+    window: int
+    polyorder: int
+
+    @property
+    def padding(self) -> int:
+        return 6 * math.ceil(self.rate / self.cutoff)
+
+    def band(self) -> float:
+        """The filter's pass band (Hz): the cutoff, or a Savitzky-Golay filter's -3 dB point."""
+        if self.smoother == "butterworth":
+            return self.cutoff
+        return min(self.rate / 2, (self.polyorder + 1) / (3.2 * self.window - 4.6) * self.rate)
+
+
+def smooth(x: np.ndarray, spec: _Filter, deriv: int = 0) -> np.ndarray:
+    """Zero-phase filtering of ``x`` (rows are samples) and its ``deriv``-th derivative."""
     from scipy.signal import butter, filtfilt, savgol_filter
 
-    if smoother == "savgol":
-        return savgol_filter(x, window, polyorder, deriv=deriv, delta=1.0 / rate, axis=0)
-    b, a = butter(order, cutoff / (rate / 2.0))
-    pad = min(x.shape[0] - 1, 6 * math.ceil(rate / cutoff))  # edge transients land in the padding
+    if spec.smoother == "savgol":
+        return savgol_filter(x, spec.window, spec.polyorder, deriv=deriv, delta=1.0 / spec.rate, axis=0)
+    b, a = butter(spec.order, spec.cutoff / (spec.rate / 2.0))
+    pad = min(x.shape[0] - 1, spec.padding)  # edge transients land in the padding
     y = filtfilt(b, a, x, axis=0, padlen=pad)
     for _ in range(deriv):
-        y = np.gradient(y, 1.0 / rate, axis=0)
+        y = np.gradient(y, 1.0 / spec.rate, axis=0)
     return y
+
+
+def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: _Filter, trim: int = 0) -> tuple[float, list[float]]:
+    """Delay (seconds) of the measured velocity behind the derivative of the position.
+
+    Both go through the same zero-phase filter; the lag maximises the cross-correlation
+    (pooled over the joints, each normalised; sub-sample by a parabola through the peak),
+    searched within :data:`MAX_LAG`. Positive: the velocity is late. Also per joint.
+    """
+    derived = smooth(q, spec, 1)
+    measured = smooth(dq, spec)
+    keep = slice(trim, q.shape[0] - trim) if trim and q.shape[0] > 2 * trim + 8 else slice(None)
+    a, b = measured[keep], derived[keep]
+    n = a.shape[0]
+    span = max(1, min(int(MAX_LAG * spec.rate), n // 4))
+
+    def lag_of(x: np.ndarray, y: np.ndarray) -> float:
+        x = x - x.mean(axis=0)
+        y = y - y.mean(axis=0)
+        scale = np.sqrt((x ** 2).sum(axis=0) * (y ** 2).sum(axis=0))
+        live = scale > 0
+        if not live.any():
+            return 0.0
+        x, y, scale = x[:, live], y[:, live], scale[live]
+        corr = np.array([np.sum((x[max(k, 0):n + min(k, 0)] * y[max(-k, 0):n - max(k, 0)]).sum(axis=0)
+                                / scale) for k in range(-span, span + 1)])
+        i = int(np.argmax(corr))
+        shift = 0.0
+        if 0 < i < corr.size - 1:
+            den = corr[i - 1] - 2 * corr[i] + corr[i + 1]
+            shift = 0.5 * (corr[i - 1] - corr[i + 1]) / den if den < 0 else 0.0
+        return (i - span + shift) / spec.rate
+
+    return lag_of(a, b), [lag_of(a[:, j:j + 1], b[:, j:j + 1]) for j in range(a.shape[1])]
+
+
+def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: _Filter) -> np.ndarray:
+    """Per-joint standard deviation of the torque noise, from the unfiltered torque.
+
+    What the filter removed, ``u_raw - u_filtered``, holds the noise above the pass band;
+    white noise spreads evenly up to the Nyquist frequency, so its variance is scaled by
+    ``nyquist / (nyquist - band)``.
+    """
+    nyquist = spec.rate / 2.0
+    removed = np.asarray(u_raw, dtype=float) - np.asarray(u_filtered, dtype=float)
+    share = max(1.0 - spec.band() / nyquist, 1e-3)
+    return np.sqrt(np.mean(removed ** 2, axis=0) / share)
+
+
+# --- the whole reader ---------------------------------------------------------------------------
+
+
+def _segment(signals: dict[str, np.ndarray], measured: dict[str, bool], spec: _Filter, trim: int,
+             lag: float | None) -> tuple[dict[str, np.ndarray], dict[str, str], np.ndarray]:
+    """One gap-free, uniform segment filtered and trimmed: ``(q, dq, ddq, u)``, what was
+    estimated, and the torque noise per joint."""
+    estimated = {}
+    how = ("central differences of the filtered" if spec.smoother == "butterworth"
+           else "Savitzky-Golay derivative of")
+    q = smooth(signals["q"], spec)
+    dq_raw = signals.get("dq")
+    if measured["dq"] and lag:  # dq(t) is the velocity at t - lag: read it at t + lag
+        n = dq_raw.shape[0]
+        k = np.arange(n, dtype=float)
+        dq_raw = np.column_stack([np.interp(k + lag * spec.rate, k, dq_raw[:, j])
+                                  for j in range(dq_raw.shape[1])])
+    if measured["dq"]:
+        dq = smooth(dq_raw, spec)
+    else:
+        dq = smooth(signals["q"], spec, 1)
+        estimated["dq"] = f"{how} positions"
+    if measured["ddq"]:
+        ddq = smooth(signals["ddq"], spec)
+    elif measured["dq"]:
+        ddq = smooth(dq_raw, spec, 1)
+        estimated["ddq"] = f"{how} measured velocities"
+    else:
+        ddq = smooth(signals["q"], spec, 2)
+        estimated["ddq"] = f"{how} positions (second derivative)"
+    u = smooth(signals["u"], spec)
+    keep = slice(trim, q.shape[0] - trim)
+    noise = torque_noise(signals["u"][keep], u[keep], spec)
+    return {"q": q[keep], "dq": dq[keep], "ddq": ddq[keep], "u": u[keep]}, estimated, noise
 
 
 def load_log(
@@ -207,12 +640,19 @@ def load_log(
     layout: str | None = None,
     rate: float | None = None,
     smoother: str = "butterworth",
-    cutoff: float = DEFAULT_CUTOFF,
+    cutoff: float | None = None,
     order: int = DEFAULT_ORDER,
     savgol_window: int = 21,
     savgol_order: int = 3,
     trim: int | None = None,
     units=(),
+    joint_map: Mapping[str, str] | None = None,
+    time_column: str | None = None,
+    time_unit: str | None = None,
+    effort: str | None = None,
+    gaps: str = "refuse",
+    max_gap: float = MAX_GAP,
+    compensate_lag: bool = False,
     max_bytes: int = MAX_FILE_BYTES,
 ) -> TorqueDataset:
     """Read a CSV robot log into a :class:`TorqueDataset` (see the module docstring).
@@ -225,30 +665,50 @@ def load_log(
         The model's joints, in model order (e.g. ``robot.joint_names``): the data set's
         columns follow it. None: every joint of the file, in file order.
     layout
-        ``"joint_states"`` or ``"plain"``; None tells them apart by the header.
+        ``"joint_states"``, ``"plain"`` or ``"numbered"``; None tells them apart by the header.
     rate
-        Sample rate (Hz) of the output; None keeps the log's (mean) rate, resampling only
-        uneven timestamps.
+        Sample rate (Hz) of the output; None keeps the log's (median interval's) rate,
+        resampling only uneven timestamps.
     smoother, cutoff, order, savgol_window, savgol_order
-        The zero-phase filter: Butterworth of ``order`` at ``cutoff`` Hz, or Savitzky-Golay
-        with an odd ``savgol_window`` (samples) and polynomial ``savgol_order``.
+        The zero-phase filter: Butterworth of ``order`` at ``cutoff`` Hz (None: from the
+        excitation's spectrum, :func:`excitation_cutoff`), or Savitzky-Golay with an odd
+        ``savgol_window`` (samples) and polynomial ``savgol_order``.
     trim
         Samples dropped at each end (default: ``3 ceil(rate / cutoff)``; for Savitzky-Golay
         half its window).
     units
         Position unit per joint (``"rad"``/``"m"``), as :class:`TorqueDataset` takes them.
+    joint_map
+        ``{file joint: model joint}`` for names that differ.
+    time_column, time_unit
+        The time column's name (when several qualify) and its unit (``s, ms, us, ns``),
+        overriding the header's.
+    effort
+        The word naming the effort columns (``"TorqueSm"`` for ``TorqueSm1..7``) instead of
+        ``effort`` / ``torque``.
+    gaps, max_gap
+        A gap above ``max_gap`` median intervals is refused (``"refuse"``) or splits the log
+        into segments processed on their own and stacked (``"split"``).
+    compensate_lag
+        Shift the measured velocity by its estimated lag (:func:`velocity_lag`).
 
     Returns
     -------
     TorqueDataset
-        With ``metadata["log"]`` saying what was resampled, filtered and estimated.
+        With ``metadata["log"]`` saying what was read, dropped, resampled, filtered and
+        estimated, and ``notes`` worth a user's attention.
     """
     path = Path(path)
-    if layout is not None and layout not in LAYOUTS:
-        raise ParameterError("layout", f"unknown {layout!r} (choose from {', '.join(LAYOUTS)})")
     if smoother not in SMOOTHERS:
         raise ParameterError("smoother", f"unknown {smoother!r} (choose from {', '.join(SMOOTHERS)})")
-    validate.positive("cutoff", cutoff)
+    if gaps not in GAPS:
+        raise ParameterError("gaps", f"unknown {gaps!r} (choose from {', '.join(GAPS)})")
+    if cutoff is not None:
+        validate.positive("cutoff", cutoff)
+    max_gap = validate.positive("max_gap", max_gap)
+    if max_gap < GAP_FACTOR:
+        raise ParameterError("max_gap", f"must be at least {GAP_FACTOR} median intervals, got {max_gap:g}")
+    compensate_lag = validate.flag("compensate_lag", compensate_lag)
     validate.integer("order", order, minimum=1, maximum=8, strict=True)
     savgol_order = validate.integer("savgol_order", savgol_order, strict=True)
     savgol_window = validate.integer("savgol_window", savgol_window, strict=True)
@@ -257,129 +717,131 @@ def load_log(
                              f"{savgol_window} and {savgol_order}")
     if rate is not None:
         validate.positive("rate", rate)
-    known = None if joint_names is None else tuple(str(j) for j in joint_names)
-    rows, _ = _read_rows(path, max_bytes)
-    (header_line, header), data = rows[0], rows[1:]
-    names = [h.strip() for h in header]
-    time_col, time_scale = _time_column(path, names, header_line)
-    if layout is None:
-        named = _joint_states_columns(names, time_col, known)
-        layout = "joint_states" if named else "plain"
-    columns = (_joint_states_columns(names, time_col, known) if layout == "joint_states"
-               else _plain_columns(names, time_col))
-    if not columns:
-        raise DataFormatError(path, f"no joint columns of the {layout} layout (e.g. "
-                              + ("/joint_states/<joint>/position" if layout == "joint_states" else "q_1")
-                              + ")", line=header_line)
-    file_joints = list(columns)
-    numbered = layout == "plain" and all(j.isdigit() for j in file_joints)
-    if numbered:  # q_1..q_n: the model's joints in model order
-        file_joints.sort(key=int)
-        if known is not None and len(file_joints) != len(known):
-            raise DataFormatError(path, f"{len(file_joints)} joints (q_1..q_{len(file_joints)}) but the "
-                                  f"model has {len(known)} ({', '.join(known)})", line=header_line)
-        names_out = known or tuple(f"q{j}" for j in file_joints)
-        columns = {name: columns[j] for name, j in zip(names_out, file_joints, strict=True)}
-        joints, ignored = list(names_out), []
-    elif known is None:  # every joint with a position and an effort column
-        joints = [j for j in file_joints if {"q", "u"} <= set(columns[j])]
-        ignored = [j for j in file_joints if j not in joints]
-    else:
-        missing = [j for j in known if j not in columns]
-        if missing:
-            raise DataFormatError(path, f"no columns for the model's joints {', '.join(missing)} (the file "
-                                  f"has joints {', '.join(file_joints)})", line=header_line)
-        joints, ignored = list(known), [j for j in file_joints if j not in known]
-    for group in ("q", "u"):
-        lacking = [j for j in joints if group not in columns[j]]
-        if lacking:
-            what = {"q": "position", "u": "effort"}[group]
-            raise DataFormatError(path, f"no {what} column for joints {', '.join(lacking)}", line=header_line)
-    measured = {g: all(g in columns[j] for j in joints) for g in ("dq", "ddq")}
-    if len(data) < 4:
-        raise DataFormatError(path, f"{len(data)} data rows; a log needs at least 4")
-    t = _values(path, data, [time_col], len(header))[:, 0] * time_scale
+    table = read_table(path, fmt="log", max_bytes=max_bytes)
+    cols = map_columns(table, joint_names, layout=layout, joint_map=joint_map, time_column=time_column,
+                       time_unit=time_unit, effort=effort)
+    notes = list(cols.notes)
+    if len(table.rows) < 4:
+        raise DataFormatError(path, f"{len(table.rows)} data rows; a log needs at least 4")
+    t = read_times(table, cols)
+    signals = read_signals(table, cols)
+    dead_channels(table, cols, signals)
+    lines = [line for line, _ in table.rows]
+    stale = stale_rows(signals)
+    if stale.any():
+        keep = ~stale
+        t, signals = t[keep], {g: x[keep] for g, x in signals.items()}
+        lines = [line for line, k in zip(lines, keep, strict=True) if k]
+        notes.append(f"dropped {int(stale.sum())} stale rows ({stale.mean():.1%}) that repeat the previous "
+                     f"row in every channel (first at line {table.rows[int(np.argmax(stale))][0]})")
+    _check_increasing(table, cols, t, lines)
     step = np.diff(t)
-    bad = np.flatnonzero(step <= 0)
-    if bad.size:
-        k = int(bad[0]) + 1
-        raise DataFormatError(path, f"time {t[k]:.9g} s does not increase (previous {t[k - 1]:.9g} s)",
-                              line=data[k][0], column=time_col + 1)
-    signals = {}
-    for g in ("q", "dq", "ddq", "u"):
-        if g == "q" or g == "u" or measured[g]:
-            signals[g] = _values(path, data, [columns[j][g] for j in joints], len(header))
-    median = float(np.median(step))
-    spread = float(np.max(np.abs(step - median)))
-    uneven = spread > JITTER_RTOL * median
-    # the mean interval, not the median: under jitter the sample median drifts (0.6 % at +-25 %)
-    out_rate = float(rate) if rate is not None else (t.size - 1) / (t[-1] - t[0])
-    info: dict = {"layout": layout, "file_rows": len(data), "time_column": names[time_col],
-                  "joint_columns": {j: {g: names[c] for g, c in columns[j].items()} for j in joints},
-                  "ignored_joints": ignored,
-                  "interval_s": {"median": median, "min": float(step.min()), "max": float(step.max())}}
+    median, gap_at = find_gaps(t)
+    info: dict = {"layout": cols.layout, "file_rows": len(table.rows), "time_column": table.names[cols.time],
+                  "joint_columns": {j: {g: table.names[c] for g, c in cols.columns[j].items()}
+                                    for j in cols.joints},
+                  "ignored_joints": list(cols.ignored),
+                  "interval_s": {"median": median, "min": float(step.min()), "max": float(step.max())},
+                  "stale_rows_dropped": int(stale.sum())}
+    if cols.layout == "joint_states" and any(cols.file_names[j] != j for j in cols.joints):
+        info["file_joints"] = dict(cols.file_names)
+    # the median interval, not the mean: a gap or dropped rows would lower a mean's rate
+    out_rate = float(rate) if rate is not None else 1.0 / median
+    big = gap_at[step[gap_at] > max_gap * median]
+    if gap_at.size:
+        k = int(gap_at[np.argmax(step[gap_at])])
+        info["gaps"] = {"count": int(gap_at.size), "largest_s": float(step[k]), "at_line": lines[k + 1],
+                        "factor": GAP_FACTOR, "limit_intervals": max_gap}
+        notes.append(f"{gap_at.size} gaps above {GAP_FACTOR:g} median intervals ({median * 1e3:.4g} ms) "
+                     f"in the timestamps, the largest {step[k]:.4g} s before line {lines[k + 1]}"
+                     + ("" if big.size else "; interpolated by the spline"))
+    if big.size and gaps == "refuse":
+        k = int(big[0])
+        raise table.error(f"a gap of {step[k]:.4g} s ({step[k] / median:.4g} median intervals of "
+                          f"{median:.4g} s) after time {t[k]:.6g} s; gaps above {max_gap:g} intervals are "
+                          "not interpolated: gaps='split' (--gaps split) uses the segments on either side, "
+                          "max_gap= (--max-gap) raises the limit", line=lines[k + 1], column=cols.time)
+    bounds = [0, *(int(k) + 1 for k in big), t.size]
+    parts = [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
+    uneven = float(np.max(np.abs(step - median))) > JITTER_RTOL * median
+    segments = []
+    for a, b in parts:
+        ts = t[a:b]
+        seg = {g: x[a:b] for g, x in signals.items()}
+        if ts.size >= 2 and (uneven or rate is not None):
+            _, seg = resample(ts, seg, out_rate)
+        segments.append(seg)
     if uneven or rate is not None:
-        from scipy.interpolate import CubicSpline
-
-        n_out = math.floor((t[-1] - t[0]) * out_rate + 1e-9) + 1
-        grid = t[0] + np.arange(n_out) / out_rate
-        signals = {g: CubicSpline(t, x, axis=0)(grid) for g, x in signals.items()}
-        reason = "uneven timestamps" if uneven else "a requested rate"
-        info["resampled"] = {"reason": reason, "method": "cubic spline", "rate_hz": out_rate,
-                             "samples": n_out}
+        info["resampled"] = {"reason": "uneven timestamps" if uneven else "a requested rate",
+                             "method": "cubic spline", "rate_hz": out_rate,
+                             "samples": int(sum(s["q"].shape[0] for s in segments))}
     else:
         info["resampled"] = False
+    longest = max(segments, key=lambda s: s["q"].shape[0])
     nyquist = out_rate / 2.0
+    if cutoff is None and smoother == "butterworth":
+        cutoff, edge = excitation_cutoff(longest["q"], out_rate)
+        cutoff_source = (f"excitation spectrum: {BAND_POWER:.0%} of the positions' power lies below "
+                         f"{edge:.3g} Hz; the cutoff is {CUTOFF_FACTOR:g}x that")
+        notes.append(f"low-pass cutoff {cutoff:.3g} Hz chosen from the excitation's spectrum "
+                     f"({BAND_POWER:.0%} of the positions' power below {edge:.3g} Hz); --cutoff sets another")
+    else:
+        cutoff = DEFAULT_CUTOFF if cutoff is None else float(cutoff)
+        cutoff_source = "given"
     if smoother == "butterworth" and cutoff >= nyquist:
         raise ParameterError("cutoff", f"{cutoff:g} Hz is at or above the Nyquist frequency "
                              f"{nyquist:g} Hz of the {out_rate:g} Hz log")
-    n_samples = signals["q"].shape[0]
-    half = savgol_window // 2
+    spec = _Filter(smoother, out_rate, cutoff, order, savgol_window, savgol_order)
     if trim is None:
-        trim = 3 * math.ceil(out_rate / cutoff) if smoother == "butterworth" else half
+        trim = 3 * math.ceil(out_rate / cutoff) if smoother == "butterworth" else savgol_window // 2
     trim = validate.integer("trim", trim, minimum=0, strict=True)
-    if n_samples - 2 * trim < 2 or (smoother == "savgol" and n_samples < savgol_window) or \
-            (smoother == "butterworth" and n_samples <= 3 * (order + 1)):
-        raise DataFormatError(path, f"{n_samples} samples are too few for the {smoother} filter and "
-                              f"trimming {trim} samples at each end")
-    f = {"smoother": smoother, "rate": out_rate, "cutoff": cutoff, "order": order,
-         "window": savgol_window, "polyorder": savgol_order}
+    measured = cols.measured
 
-    def smooth(x, deriv=0):
-        return _filtered(x, f["smoother"], f["rate"], f["cutoff"], f["order"], f["window"],
-                         f["polyorder"], deriv)
+    def too_short(n: int) -> bool:
+        return n - 2 * trim < 2 or (smoother == "savgol" and n < savgol_window) or \
+            (smoother == "butterworth" and n <= 3 * (order + 1))
 
-    estimated = {}
-    q = smooth(signals["q"])
-    how = ("central differences of the filtered" if smoother == "butterworth"
-           else "Savitzky-Golay derivative of")
+    usable = [s for s in segments if not too_short(s["q"].shape[0])]
+    if not usable:
+        raise DataFormatError(path, f"{longest['q'].shape[0]} samples are too few for the {smoother} "
+                              f"filter and trimming {trim} samples at each end")
+    if len(parts) > 1:
+        info["segments"] = {"count": len(parts), "used": len(usable),
+                            "samples": [s["q"].shape[0] for s in segments]}
+        notes.append(f"split at {len(parts) - 1} gaps above {max_gap:g} median intervals into {len(parts)} "
+                     f"segments, each filtered on its own; {len(usable)} long enough are stacked")
+    lag = None
     if measured["dq"]:
-        dq = smooth(signals["dq"])
-    else:
-        dq = smooth(signals["q"], 1)
-        estimated["dq"] = f"{how} positions"
-    if measured["ddq"]:
-        ddq = smooth(signals["ddq"])
-    elif measured["dq"]:
-        ddq = smooth(signals["dq"], 1)
-        estimated["ddq"] = f"{how} measured velocities"
-    else:
-        ddq = smooth(signals["q"], 2)
-        estimated["ddq"] = f"{how} positions (second derivative)"
-    u = smooth(signals["u"])
+        main = max(usable, key=lambda s: s["q"].shape[0])
+        lag, per_joint = velocity_lag(main["q"], main["dq"], spec, trim)
+        info["velocity_lag"] = {"seconds": lag, "samples": lag * out_rate, "per_joint_s": per_joint,
+                                "compensated": compensate_lag}
+        if abs(lag * out_rate) >= 0.5:
+            fix = "; compensated" if compensate_lag else "; compensate_lag (--compensate-lag) shifts it"
+            notes.append(f"the logged velocity lags the derivative of the position by {lag * 1e3:.3g} ms "
+                         f"({lag * out_rate:.3g} samples){fix}")
+    results = [_segment(s, measured, spec, trim, lag if compensate_lag else None) for s in usable]
+    stacked = {g: np.vstack([r[0][g] for r in results]) for g in ("q", "dq", "ddq", "u")}
+    noise = np.sqrt(np.average(np.vstack([r[2] ** 2 for r in results]), axis=0,
+                               weights=[r[0]["q"].shape[0] for r in results]))
     if smoother == "butterworth":
         info["filter"] = {"kind": "butterworth", "order": order, "cutoff_hz": cutoff,
+                          "cutoff_source": cutoff_source,
                           "zero_phase": "scipy.signal.filtfilt (forwards and backwards)",
-                          "edge_padding_samples": min(n_samples - 1, 6 * math.ceil(out_rate / cutoff))}
+                          "edge_padding_samples": min(longest["q"].shape[0] - 1, spec.padding)}
     else:
         info["filter"] = {"kind": "savitzky-golay", "window_samples": savgol_window,
                           "polyorder": savgol_order}
-    info["filtered"] = ["q", *(g for g in ("dq", "ddq") if measured[g]), "u"]
-    info["estimated"] = estimated
+    info["filtered"] = cols.groups()
+    info["estimated"] = results[0][1]
     info["trimmed_samples_each_end"] = trim
-    keep = slice(trim, n_samples - trim)
-    return TorqueDataset(q[keep], dq[keep], ddq[keep], u[keep], rate=out_rate, joint_names=tuple(joints),
-                         units=tuple(units), metadata={"source": "log", "log": info}, source=str(path))
+    info["torque_noise"] = {"sigma": noise.tolist(), "band_hz": [spec.band(), nyquist],
+                            "method": "the unfiltered torque's part above the pass band, scaled to the "
+                                      "whole band (white noise)"}
+    info["notes"] = notes
+    return TorqueDataset(stacked["q"], stacked["dq"], stacked["ddq"], stacked["u"], rate=out_rate,
+                         joint_names=cols.joints, units=tuple(units), metadata={"source": "log", "log": info},
+                         source=str(path))
 
 
 def log_text(ds: TorqueDataset, *, layout: str = "joint_states", times=None,
@@ -389,8 +851,8 @@ def log_text(ds: TorqueDataset, *, layout: str = "joint_states", times=None,
     ``times`` (default: ``k / rate``) gives each sample's timestamp in seconds; ``channels``
     picks the quantities written (positions and efforts are required by the reader).
     """
-    if layout not in LAYOUTS:
-        raise ParameterError("layout", f"unknown {layout!r} (choose from {', '.join(LAYOUTS)})")
+    if layout not in ("joint_states", "plain"):
+        raise ParameterError("layout", f"unknown {layout!r} (choose from joint_states, plain)")
     bad = [c for c in channels if c not in ("q", "dq", "ddq", "u")]
     if bad or "q" not in channels or "u" not in channels:
         raise ParameterError("channels", f"need q and u among q, dq, ddq, u; got {list(channels)}")
@@ -401,11 +863,10 @@ def log_text(ds: TorqueDataset, *, layout: str = "joint_states", times=None,
     times = np.asarray(times, dtype=float)
     if times.shape != (ds.n_samples,):
         raise ParameterError("times", f"expected {ds.n_samples} timestamps, got shape {times.shape}")
-    word = {v: k for k, v in _QUANTITIES.items()}
     names, blocks = ["__time" if layout == "joint_states" else "t"], [times[:, None]]
     for j, joint in enumerate(ds.joint_names):
         for g in channels:
-            names.append(f"{prefix}/{joint}/{word[g]}" if layout == "joint_states" else f"{g}_{j + 1}")
+            names.append(f"{prefix}/{joint}/{_WORDS[g]}" if layout == "joint_states" else f"{g}_{j + 1}")
             blocks.append(getattr(ds, g)[:, j:j + 1])
     buf = io.StringIO()
     buf.write(",".join(names) + "\n")

@@ -12,6 +12,7 @@ compares with the model's own parameters on request; the returned
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,18 +77,21 @@ def _is_spinbot(robot: RigidBodyModel) -> bool:
 
 
 def load_data(robot: RigidBodyModel, data, fmt: str | None = None, *, n_joints: int | None = None,
-              cutoff: float | None = None) -> TorqueDataset:
+              cutoff: float | None = None, log_options: Mapping | None = None) -> TorqueDataset:
     """A data file as a data set: a robot log (``fmt="log"``, :func:`robolearn.logs.load_log`,
-    columns mapped to ``robot``'s joints, ``cutoff`` its Butterworth cutoff) or one of
+    columns mapped to ``robot``'s joints, ``cutoff`` its Butterworth cutoff, None: from the
+    excitation's spectrum; ``log_options`` more of its keyword arguments) or one of
     :data:`robolearn.dataset.FORMATS`."""
     if fmt == "log":
         from robolearn.identification.truth import joint_units
-        from robolearn.logs import DEFAULT_CUTOFF, load_log
+        from robolearn.logs import load_log
 
-        return load_log(data, robot.joint_names, cutoff=DEFAULT_CUTOFF if cutoff is None else cutoff,
-                        units=joint_units(robot))
+        return load_log(data, robot.joint_names, cutoff=cutoff, units=joint_units(robot),
+                        **dict(log_options or {}))
     if cutoff is not None:
         raise ParameterError("cutoff", "only for a robot log (format log), which is filtered")
+    if log_options:
+        raise ParameterError(next(iter(log_options)), "only for a robot log (format log)")
     return load_dataset(data, fmt, n_joints=n_joints)
 
 
@@ -162,6 +166,7 @@ def identify(
     truth: bool = False,
     cv: int = 0,
     cutoff: float | None = None,
+    log_options: Mapping | None = None,
 ) -> IdentificationResult:
     """Identify ``data`` on ``model`` with ``method`` (a key of :data:`ESTIMATORS`).
 
@@ -195,7 +200,10 @@ def identify(
         (:func:`~robolearn.identification.cross_validation.cross_validate`), in
         ``summary["cv"]``; 0: none. Not together with ``holdout``.
     cutoff
-        Butterworth cutoff (Hz) of a robot log (``fmt="log"``).
+        Butterworth cutoff (Hz) of a robot log (``fmt="log"``); None: from its spectrum.
+    log_options
+        More keyword arguments of :func:`robolearn.logs.load_log` (``joint_map``, ``gaps``,
+        ``compensate_lag``, ...) for a robot log; its notes join the warnings.
 
     Raises
     ------
@@ -227,8 +235,10 @@ def identify(
     if isinstance(data, TorqueDataset):
         ds, source = data, data.source
     else:
-        ds = load_data(robot, data, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff)
+        ds = load_data(robot, data, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff,
+                       log_options=log_options)
         source = str(data)
+        notes += [str(n) for n in dict(ds.metadata).get("log", {}).get("notes", [])]
     check_dataset(robot, ds, source=source, model=str(model))
     if cv and ds.n_samples < 2 * cv:  # before any fit
         raise ParameterError("cv", f"{cv} folds of {ds.n_samples} samples leave fewer than 2 samples "

@@ -76,7 +76,7 @@ def test_noise_free_log_recovers_the_signals_and_says_what_it_estimated(arm, tmp
     assert info["layout"] == "joint_states" and info["resampled"] is False
     assert info["time_column"] == "__time"
     assert info["joint_columns"]["j2"] == {"q": "/joint_states/j2/position", "u": "/joint_states/j2/effort"}
-    assert info["filter"] == {"kind": "butterworth", "order": 4, "cutoff_hz": 20.0,
+    assert info["filter"] == {"kind": "butterworth", "order": 4, "cutoff_hz": 20.0, "cutoff_source": "given",
                               "zero_phase": "scipy.signal.filtfilt (forwards and backwards)",
                               "edge_padding_samples": 150}
     assert info["estimated"] == {"dq": "central differences of the filtered positions",
