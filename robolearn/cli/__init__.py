@@ -243,7 +243,24 @@ def build_parser(only: str | None = None) -> ArgumentParser:
         register = getattr(module, "register", None)
         if register is not None:
             register(subparsers)
+    strict_numbers(parser)
     return parser
+
+
+def strict_numbers(parser: argparse.ArgumentParser) -> None:
+    """Every ``type=float`` / ``type=int`` option of ``parser`` and its sub-commands parses
+    strictly (:mod:`robolearn.numparse`): ``--theta=1_0`` or Arabic-Indic digits are refused,
+    not read as 10. One place, so that no command's option can miss it."""
+    from robolearn.numparse import float_arg, int_arg
+
+    strict = {float: float_arg, int: int_arg}
+    for action in parser._actions:
+        if action.type in strict:
+            action.type = strict[action.type]
+        for sub in getattr(action, "choices", None) or {}:
+            child = action.choices[sub] if isinstance(action.choices, dict) else None
+            if isinstance(child, argparse.ArgumentParser):
+                strict_numbers(child)
 
 
 @contextlib.contextmanager

@@ -22,6 +22,7 @@ from robolearn.dataset import (
 )
 from robolearn.errors import ParameterError
 from robolearn.io import atomic_write_bytes, dumps, output_file
+from robolearn.numparse import parse_float, parse_int
 
 #: Largest noise std, friction, mass or gravity an option takes: a thousandth of the
 #: readers' bound on any value (:data:`robolearn.dataset.MAX_ABS`), so that what is
@@ -56,7 +57,7 @@ def floats(name: str):
 
     def parse(text: str):
         try:
-            values = [float(v) for v in text.split(",")]
+            values = [parse_float(v) for v in text.split(",")]
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: not a number list: {text!r}") from None
         if not all(np.isfinite(values)) or max(abs(v) for v in values) > MAX_PHYSICAL:
@@ -71,7 +72,7 @@ def floats(name: str):
 def seed_type(text: str) -> int:
     """argparse type: a seed, an integer in ``[0, robolearn.validate.SEED_MAX]``."""
     try:
-        value = int(text)
+        value = parse_int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
     try:
@@ -83,7 +84,7 @@ def seed_type(text: str) -> int:
 def odd_window(text: str) -> int:
     """argparse type: a Savitzky-Golay window, an odd integer > 3 (the filter's order)."""
     try:
-        value = int(text)
+        value = parse_int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
     if value <= 3 or value % 2 == 0 or value > MAX_SAMPLES:

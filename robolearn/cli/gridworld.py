@@ -8,6 +8,7 @@ from pathlib import Path
 from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subparser
 from robolearn.errors import ParameterError
 from robolearn.io import output_dir
+from robolearn.numparse import parse_float
 
 
 def _reward(text: str) -> tuple[str, float]:
@@ -17,7 +18,7 @@ def _reward(text: str) -> tuple[str, float]:
 
     symbol, sep, value = text.partition("=")
     try:
-        number = float(value)
+        number = parse_float(value)
     except ValueError:
         number = math.nan
     if not sep or not symbol.strip() or not math.isfinite(number):

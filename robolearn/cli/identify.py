@@ -52,6 +52,27 @@ def register(subparsers) -> None:
                         "resampled when uneven, filtered and differentiated (see --cutoff)")
     p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
                    help="cutoff of the zero-phase Butterworth filter of a robot log (default 20 Hz)")
+    p.add_argument("--joint-map", type=_joint_pairs, action="append", default=None,
+                   metavar="FILE_JOINT=MODEL_JOINT",
+                   help="map a robot log's joint names to the model's (repeatable, or comma-separated: "
+                        "panda_joint1=joint1,panda_joint2=joint2); without it equal names match, then a "
+                        "unique name suffix (noted)")
+    p.add_argument("--effort", default=None, metavar="WORD",
+                   help="the word naming a robot log's effort columns (e.g. TorqueSm for TorqueSm1..7) "
+                        "instead of effort/torque")
+    p.add_argument("--time-column", default=None, metavar="NAME",
+                   help="a robot log's time column, where several qualify")
+    p.add_argument("--time-unit", choices=("s", "ms", "us", "ns"), default=None,
+                   help="unit of a robot log's time column, overriding its header (a 1 kHz sample "
+                        "counter: ms)")
+    p.add_argument("--gaps", choices=("refuse", "split"), default="refuse",
+                   help="a robot log's timestamp gaps above --max-gap median intervals: refuse (default) "
+                        "or split the log there, each segment filtered on its own")
+    p.add_argument("--max-gap", type=float, default=None, metavar="INTERVALS",
+                   help="largest gap interpolated, in median intervals (default 10)")
+    p.add_argument("--compensate-lag", action="store_true",
+                   help="shift a robot log's measured velocity by its estimated lag behind the "
+                        "derivative of the position (the lag is always reported)")
     p.add_argument("--method", choices=METHODS, default="ols",
                    help="ols (default), wls (per-joint noise weights), physical (physically "
                         "consistent SDP), hybrid (rigid body + GP residual), sheet (the course "
@@ -99,6 +120,7 @@ def register(subparsers) -> None:
                      "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
+                     **{flag: Rule({"--format": ("log",)}) for flag in _LOG_OPTIONS.values()},
                      "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
                                        excludes=("--payload",)),
                      "--cv": Rule(excludes=("--holdout", "--payload")),
@@ -107,9 +129,47 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+#: Keyword arguments of :func:`robolearn.logs.load_log` and the options that set them.
+_LOG_OPTIONS = {"joint_map": "--joint-map", "effort": "--effort", "time_column": "--time-column",
+                "time_unit": "--time-unit", "gaps": "--gaps", "max_gap": "--max-gap",
+                "compensate_lag": "--compensate-lag"}
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
-          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets"}
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", **_LOG_OPTIONS}
+
+
+def _joint_pairs(text: str) -> dict[str, str]:
+    """argparse type of ``--joint-map``: ``A=B[,C=D...]``."""
+    out = {}
+    for item in text.split(","):
+        src, sep, dst = (part.strip() for part in item.partition("="))
+        if not sep or not src or not dst:
+            raise argparse.ArgumentTypeError(f"expected FILE_JOINT=MODEL_JOINT, got {item.strip()!r}")
+        if src in out:
+            raise argparse.ArgumentTypeError(f"joint {src!r} mapped twice")
+        out[src] = dst
+    return out
+
+
+def _log_options(args) -> dict:
+    """The robot-log options given, as :func:`robolearn.logs.load_log` keywords."""
+    out: dict = {}
+    if args.joint_map:
+        merged: dict[str, str] = {}
+        for pairs in args.joint_map:
+            twice = sorted(set(merged) & set(pairs))
+            if twice:
+                raise ParameterError("--joint-map", f"joint {twice[0]!r} mapped twice")
+            merged.update(pairs)
+        out["joint_map"] = merged
+    for key in ("effort", "time_column", "time_unit", "max_gap"):
+        if getattr(args, key) is not None:
+            out[key] = getattr(args, key)
+    if args.gaps != "refuse":
+        out["gaps"] = args.gaps
+    if args.compensate_lag:
+        out["compensate_lag"] = True
+    return out
 
 
 def _run_payload(args) -> int:
@@ -118,6 +178,7 @@ def _run_payload(args) -> int:
     given = [flag for flag, on in (("--cv", args.cv), ("--holdout", args.holdout), ("--truth", args.truth),
                                    ("--plot", args.plot is not None), ("--offsets", args.offsets))
              if on]
+    given += [_LOG_OPTIONS[key] for key in _log_options(args)]
     if given:
         raise ParameterError("--payload", f"takes none of {', '.join(given)}")
     try:
@@ -153,7 +214,7 @@ def run(args) -> int:
             args.model, args.data, args.method, fmt=format_override(args.data, args.format),
             armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
-            cutoff=args.cutoff,
+            cutoff=args.cutoff, log_options=_log_options(args),
         )
     except ParameterError as exc:  # name the option, not the library's argument
         if exc.name not in _FLAGS:

@@ -12,6 +12,7 @@ import numpy as np
 from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subparser
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_file
+from robolearn.numparse import parse_float
 
 N_THETA = 10
 
@@ -23,7 +24,7 @@ def parse_theta(text: str) -> np.ndarray:
         raise ParameterError("--theta", f"expected {N_THETA} comma-separated numbers, got "
                              f"{len(parts)}")
     try:
-        values = np.array([float(p) for p in parts])
+        values = np.array([parse_float(p) for p in parts])
     except ValueError as exc:
         raise ParameterError("--theta", f"not a number: {exc}") from None
     if not np.all(np.isfinite(values)):

@@ -8,6 +8,10 @@ measurement noise alone leaves:
   ``q, dq, ddq`` propagated through the fitted model (:func:`metadata_noise_floor`; when
   the derivatives were estimated from noisy positions, the same Savitzky-Golay filter
   is applied to the position noise first);
+- from a robot log's metadata (:func:`robolearn.logs.load_log` records
+  ``metadata["log"]["torque_noise"]``, the noise of the *unfiltered* torque): its
+  ``sigma_u^2 / var(u_j)`` (:func:`log_noise_floor`). The residuals of the filtered torques
+  would put the floor 100-1000x below the sensor's noise and blame the model for it;
 - else, for time series, from the residuals: white noise changes from one sample to the
   next, a model error does not, so ``mean(diff(r)^2) / 2`` estimates the noise variance
   (:func:`residual_noise_floor`).
@@ -116,6 +120,27 @@ def metadata_noise_floor(predict: Callable[[np.ndarray], np.ndarray], q: np.ndar
     power = np.mean((moved - base) ** 2, axis=0) + noise["u"] ** 2
     var = np.var(u, axis=0)
     return np.where(var > 0, power / np.where(var > 0, var, 1.0), np.inf)
+
+
+def log_noise_floor(metadata: Mapping | None, u: np.ndarray) -> np.ndarray | None:
+    """Per-joint nMSE of a robot log's torque noise, measured on its unfiltered torque.
+
+    ``metadata["log"]["torque_noise"]["sigma"]`` (one value per joint) over ``var(u_j)``;
+    ``None`` when the metadata has none. The filtered torques a fit sees hold less noise
+    than that, so a joint at this floor is never blamed on the model for noise alone.
+    """
+    log = dict(metadata or {}).get("log")
+    noise = log.get("torque_noise") if isinstance(log, Mapping) else None
+    sigma = noise.get("sigma") if isinstance(noise, Mapping) else None
+    u = np.asarray(u, dtype=float)
+    try:
+        sigma = np.asarray(sigma, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if sigma.ndim != 1 or u.ndim != 2 or sigma.shape[0] != u.shape[1] or not np.all(np.isfinite(sigma)):
+        return None
+    var = np.var(u, axis=0)
+    return np.where(var > 0, sigma ** 2 / np.where(var > 0, var, 1.0), np.inf)
 
 
 def residual_noise_floor(residual: np.ndarray, u: np.ndarray) -> np.ndarray:

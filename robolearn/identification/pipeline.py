@@ -24,6 +24,7 @@ from robolearn.errors import ModelError, ParameterError
 from robolearn.identification.base import IdentifiabilityWarning
 from robolearn.identification.diagnosis import (
     diagnose,
+    log_noise_floor,
     metadata_noise_floor,
     residual_noise_floor,
     warnings_from,
@@ -136,6 +137,9 @@ def _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed, values, rate):
     floor = metadata_noise_floor(est.predict, evaluation.q, evaluation.dq, evaluation.ddq,
                                  evaluation.u, meta, seed=seed)
     source = "metadata"
+    if floor is None:  # a robot log: the noise of its unfiltered torque
+        floor = log_noise_floor(meta, evaluation.u)
+        source = "unfiltered torque" if floor is not None else source
     residual = evaluation.u - u_hat
     if floor is None and rate and evaluation.n_samples > 20 and meta.get("source") != "simulation":
         floor, source = residual_noise_floor(residual, evaluation.u), "residuals"

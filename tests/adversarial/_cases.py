@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from robolearn.numparse import float_arg, int_arg
+
 #: Smallest argv that satisfies each command's required arguments, chosen so that work
 #: started by mistake (instead of a refusal) is small.  ``{COURSE}`` is the shipped data.
 BASE: dict[str, list[str]] = {
@@ -95,18 +97,22 @@ def _set_positional(command: str, argv: list[str], value: str) -> list[str]:
     return out
 
 
+_NUMBER_TYPES = {int: int, float: float, int_arg: int, float_arg: float}
+
+
 def number_cases(parser: argparse.ArgumentParser) -> list[tuple[str, list[str]]]:
     """Malformed values of every numeric option of every command."""
     cases = []
     for command, leaf in leaf_parsers(parser):
         base = command.split() + BASE[command]
         for action in leaf._actions:
-            if not action.option_strings or action.type not in (int, float):
+            kind = _NUMBER_TYPES.get(action.type)  # the CLI swaps int/float for strict parsers
+            if not action.option_strings or kind is None:
                 continue
             opt = action.option_strings[-1]
             nargs = action.nargs if isinstance(action.nargs, int) else 1
             values = ["abc"]
-            if action.type is float:
+            if kind is float:
                 values += ["nan", "inf", "-inf"]
                 if opt in NON_NEGATIVE_FLOATS:
                     values.append("-1")
