@@ -70,7 +70,7 @@ import io
 import math
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from decimal import Decimal
 from pathlib import Path
 
@@ -553,35 +553,39 @@ def smooth(x: np.ndarray, spec: _Filter, deriv: int = 0) -> np.ndarray:
 def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: _Filter, trim: int = 0) -> tuple[float, list[float]]:
     """Delay (seconds) of the measured velocity behind the derivative of the position.
 
-    Both go through the same zero-phase filter; the lag maximises the cross-correlation
-    (pooled over the joints, each normalised; sub-sample by a parabola through the peak),
-    searched within :data:`MAX_LAG`. Positive: the velocity is late. Also per joint.
+    Both go through the same zero-phase filter; the lag ``L`` is the least-squares fit of
+    ``dq(t) = d/dt q(t - L)`` (Gauss-Newton on the shifted derivative, joints pooled, each
+    scaled by its spread), within :data:`MAX_LAG`. Positive: the velocity is late. A
+    cross-correlation peak would not do: a sub-hertz motion's correlation is flat over
+    milliseconds. Also per joint.
     """
     derived = smooth(q, spec, 1)
+    accel = np.gradient(derived, 1.0 / spec.rate, axis=0)
     measured = smooth(dq, spec)
-    keep = slice(trim, q.shape[0] - trim) if trim and q.shape[0] > 2 * trim + 8 else slice(None)
-    a, b = measured[keep], derived[keep]
-    n = a.shape[0]
-    span = max(1, min(int(MAX_LAG * spec.rate), n // 4))
+    n = q.shape[0]
+    keep = np.arange(trim, n - trim) if n > 2 * trim + 8 else np.arange(n)
+    k = np.arange(n, dtype=float)
 
-    def lag_of(x: np.ndarray, y: np.ndarray) -> float:
-        x = x - x.mean(axis=0)
-        y = y - y.mean(axis=0)
-        scale = np.sqrt((x ** 2).sum(axis=0) * (y ** 2).sum(axis=0))
-        live = scale > 0
-        if not live.any():
+    def lag_of(js: list[int]) -> float:
+        scale = np.std(derived[keep][:, js], axis=0)
+        live = [j for j, s in zip(js, scale, strict=True) if s > 0]
+        if not live:
             return 0.0
-        x, y, scale = x[:, live], y[:, live], scale[live]
-        corr = np.array([np.sum((x[max(k, 0):n + min(k, 0)] * y[max(-k, 0):n - max(k, 0)]).sum(axis=0)
-                                / scale) for k in range(-span, span + 1)])
-        i = int(np.argmax(corr))
-        shift = 0.0
-        if 0 < i < corr.size - 1:
-            den = corr[i - 1] - 2 * corr[i] + corr[i + 1]
-            shift = 0.5 * (corr[i - 1] - corr[i + 1]) / den if den < 0 else 0.0
-        return (i - span + shift) / spec.rate
+        w = 1.0 / np.std(derived[keep][:, live], axis=0)
+        lag = 0.0
+        for _ in range(8):
+            at = keep - lag * spec.rate
+            d = np.column_stack([np.interp(at, k, derived[:, j]) for j in live]) * w
+            a = np.column_stack([np.interp(at, k, accel[:, j]) for j in live]) * w
+            r = measured[keep][:, live] * w - d
+            step = float(np.sum(r * a) / max(np.sum(a * a), 1e-300))
+            lag = float(np.clip(lag - step, -MAX_LAG, MAX_LAG))
+            if abs(step) < 1e-9:
+                break
+        return lag
 
-    return lag_of(a, b), [lag_of(a[:, j:j + 1], b[:, j:j + 1]) for j in range(a.shape[1])]
+    joints = list(range(q.shape[1]))
+    return lag_of(joints), [lag_of([j]) for j in joints]
 
 
 def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: _Filter) -> np.ndarray:
@@ -813,7 +817,11 @@ def load_log(
     lag = None
     if measured["dq"]:
         main = max(usable, key=lambda s: s["q"].shape[0])
-        lag, per_joint = velocity_lag(main["q"], main["dq"], spec, trim)
+        # a quarter of the cutoff: the lag shows in the motion's band; above it the noise of the
+        # differentiated positions biases the fit (ms on the Kinova logs at 20 Hz)
+        band = spec.band()
+        lag_spec = replace(spec, smoother="butterworth", cutoff=min(band, max(band / 4, MIN_CUTOFF)))
+        lag, per_joint = velocity_lag(main["q"], main["dq"], lag_spec, trim)
         info["velocity_lag"] = {"seconds": lag, "samples": lag * out_rate, "per_joint_s": per_joint,
                                 "compensated": compensate_lag}
         if abs(lag * out_rate) >= 0.5:

@@ -12,19 +12,30 @@ Gaussian, sigma 1e-4 rad on positions, 1e-3 rad/s on velocities and 0.02 N m on 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
 from robolearn.cli import main
-from robolearn.dataset import TorqueDataset
+from robolearn.dataset import TorqueDataset, load_dataset
 from robolearn.errors import DataFormatError, ParameterError
-from robolearn.identification import OLS, load_robot
+from robolearn.identification import OLS, identify, load_robot
+from robolearn.identification.diagnosis import log_noise_floor
 from robolearn.identification.excitation import FourierTrajectory
 from robolearn.identification.metrics import relative_error
 from robolearn.identification.truth import compare_to_truth, exact_dataset
-from robolearn.logs import load_log, log_text
+from robolearn.logs import (
+    excitation_cutoff,
+    find_gaps,
+    load_log,
+    log_text,
+    map_columns,
+    read_times,
+    stale_rows,
+)
+from robolearn.table import read_table
 
 from .arms import arm_urdf
 
@@ -194,3 +205,237 @@ def test_rostopic_nanosecond_time_and_time_units(tmp_path):
                                               f"{a * scale},{b},{b}\n" for a, b in zip(t, q, strict=True))
         log = load_log(_write(tmp_path, text), cutoff=20.0)
         assert log.rate == pytest.approx(500.0), name
+
+
+# --- the stages, one by one ---------------------------------------------------------------------
+
+KINOVA = Path(__file__).parent / "data" / "kinova_gen3"  # trimmed real logs, origin in README.md
+
+
+def _table(tmp_path, text: str):
+    return read_table(_write(tmp_path, text), fmt="log")
+
+
+def test_map_columns_finds_time_layout_and_joints(tmp_path):
+    table = _table(tmp_path, "Time,Position1,Velocity1,Torque1,TorqueSm1,Position2,Torque2,TorqueSm2\n"
+                             "0,0,0,0,0,0,0,0\n")
+    cols = map_columns(table, ("a", "b"))
+    assert (cols.layout, cols.time, cols.joints) == ("numbered", 0, ("a", "b"))
+    assert cols.columns == {"a": {"q": 1, "dq": 2, "u": 3}, "b": {"q": 5, "u": 6}}
+    assert cols.measured == {"dq": False, "ddq": False} and cols.groups() == ["q", "u"]
+    sm = map_columns(table, ("a", "b"), effort="TorqueSm")
+    assert sm.columns["a"]["u"] == 4 and sm.columns["b"]["u"] == 7
+    assert map_columns(table, time_unit="ms").time_scale == 1e-3
+
+
+def test_two_columns_for_one_quantity_are_one_error_naming_both(tmp_path):
+    with pytest.raises(DataFormatError, match=r"bad.csv, line 1, column 4: columns '/js/j1/effort' "
+                       r"\(column 3\) and '/js/j1/torque' \(column 4\) are both joint j1's effort"):
+        map_columns(_table(tmp_path, "t,/js/j1/position,/js/j1/effort,/js/j1/torque\n0,0,0,0\n"), ("j1",))
+    with pytest.raises(DataFormatError, match=r"columns 't' \(column 1\) and 'header.stamp' \(column 2\) "
+                       r"are all time columns: choose one with time_column="):
+        map_columns(_table(tmp_path, "t,header.stamp,q_1,u_1\n0,0,0,0\n"))
+    assert map_columns(_table(tmp_path, "t,header.stamp,q_1,u_1\n0,0,0,0\n"), time_column="t").time == 0
+    with pytest.raises(DataFormatError, match=r"columns 'u1' \(column 4\) and 'u_q1' \(column 5\) are "
+                       r"both u of joint 'q1'"):  # the data-set reader too
+        load_dataset(_write(tmp_path, "q1,dq1,ddq1,u1,u_q1\n0,0,0,0,0\n1,1,1,1,1\n"))
+
+
+def test_joint_map_and_unique_suffix_match(tmp_path, arm):
+    robot, t, truth, _ = _run(arm)
+    text = log_text(truth, times=t, channels=("q", "u"))
+    path = tmp_path / "panda.csv"
+    renamed = text
+    for old, new in (("/j1/", "/panda_j1/"), ("/j2/", "/panda_j2/"), ("/j3/", "/arm-j3/")):
+        renamed = renamed.replace(old, new)
+    path.write_text(renamed)
+    log = load_log(path, robot.joint_names, cutoff=20.0)
+    assert log.joint_names == ("j1", "j2", "j3")
+    np.testing.assert_array_equal(log.u, load_log(_write(tmp_path, text), robot.joint_names, cutoff=20.0).u)
+    assert ("log joints matched to the model's by a unique name suffix: panda_j1=j1, panda_j2=j2, arm-j3=j3"
+            in log.metadata["log"]["notes"])
+    mapped = load_log(path, robot.joint_names, cutoff=20.0, joint_map={"arm-j3": "j3", "panda_j1": "j1"})
+    assert mapped.metadata["log"]["notes"][0].endswith("suffix: panda_j2=j2")
+    other = tmp_path / "two.csv"  # two file joints end in j1: ambiguous, map it
+    other.write_text(text.replace("/j2/", "/left_j1/").replace("/j1/", "/right_j1/"))
+    with pytest.raises(DataFormatError, match=r"the model's joint 'j1' matches the file's joints right_j1, "
+                       r"left_j1 by suffix: map it with joint_map \(--joint-map right_j1=j1\)"):
+        load_log(other, robot.joint_names)
+    with pytest.raises(ParameterError, match="joint_map: 'elbow' is no joint of"):
+        load_log(path, robot.joint_names, joint_map={"elbow": "j1"})
+    with pytest.raises(ParameterError, match="joint_map: 'x' is no joint of the model"):
+        load_log(path, robot.joint_names, joint_map={"panda_j1": "x"})
+
+
+def test_read_times_is_exact_for_epoch_nanoseconds_and_strict(tmp_path):
+    stamps = [1_700_000_000_123_456_789 + 2_000_000 * k for k in range(6)]
+    table = _table(tmp_path, "%time,q_1,u_1\n" + "".join(f"{s},{k},{k}\n" for k, s in enumerate(stamps)))
+    t = read_times(table, map_columns(table))
+    np.testing.assert_array_equal(t, np.arange(6) * 0.002)  # exact: float64 alone would keep 256 ns steps
+    bare = _table(tmp_path, "time,q_1,u_1\n" + "".join(f"{s},{k},{k}\n" for k, s in enumerate(stamps)))
+    with pytest.raises(DataFormatError, match=r"line 2, column 1: time 1700000000123456789 is beyond 1e15 s: "
+                       r"nanoseconds\? state the unit in the header \(time \[ns\]\)"):
+        read_times(bare, map_columns(bare))
+    for token in ("1_000", "\u0661\u0662", "\uff11", "0x10"):
+        bad = _table(tmp_path, f"t,q_1,u_1\n0,0,0\n{token},1,1\n")
+        with pytest.raises(DataFormatError, match=r"line 3, column 1: not a number"):
+            read_times(bad, map_columns(bad))
+        with pytest.raises(DataFormatError, match=r"line 3, column 2: not a number"):
+            load_log(_write(tmp_path, f"t,q_1,u_1\n0,0,0\n0.1,{token},1\n0.2,2,2\n0.3,1,0\n"))
+
+
+def test_dead_channels_of_real_kinova_logs_are_one_error_naming_file_and_columns():
+    with pytest.raises(DataFormatError, match=r"RunTrajectory1.csv, column 22: dead channel: 'Torque7' "
+                       r"\(column 22, joint q7's effort, spread 6.1e-05 against 1.2\); a log needs live "
+                       r"channels \(choose another effort channel with effort=, --effort\)"):
+        load_log(KINOVA / "RunTrajectory1.csv", time_unit="ms", trim=50)
+    with pytest.raises(DataFormatError, match=r"RunTrajectory1.csv, column 23: dead channel: 'TorqueSm1' "
+                       r"\(column 23, joint q1's effort, constant 0\);"):
+        load_log(KINOVA / "RunTrajectory1.csv", time_unit="ms", effort="TorqueSm", trim=50)
+    with pytest.raises(DataFormatError, match=r"RecordTrajectory_quadratic.csv, column 23: dead channels: "
+                       + ", ".join(rf"'TorqueSm{k}' \(column {22 + k}, joint q{k}'s effort, constant 0\)"
+                                   for k in range(1, 8))):
+        load_log(KINOVA / "RecordTrajectory_quadratic.csv", time_unit="ms", effort="TorqueSm", trim=50)
+    # the live channel of another file reads
+    log = load_log(KINOVA / "opti_traj_testing1.csv", time_unit="ms", effort="TorqueSm")
+    assert log.n_joints == 7 and log.rate == pytest.approx(1000.0)
+
+
+def test_stale_rows_are_dropped_with_a_note(arm, tmp_path):
+    """5.5 % stale repeats (every channel equal to the row before, a later timestamp): dropped,
+    resampled, identified as well as the clean log (measured 0.23 % against 0.27 %)."""
+    robot, t, _, rec = _run(arm, noise=True, seed=1)
+    rng = np.random.default_rng(3)
+    src = np.arange(t.size)
+    for k in np.flatnonzero(rng.random(t.size) < 0.055):
+        src[k] = src[k - 1] if k else 0
+    stale = rec.subset(src)
+    assert stale_rows({"q": stale.q, "u": stale.u}).sum() == np.sum(src[1:] == src[:-1])
+    log = load_log(_write(tmp_path, log_text(stale, times=t, channels=("q", "dq", "u"))), robot.joint_names)
+    info = log.metadata["log"]
+    assert info["stale_rows_dropped"] == np.sum(src[1:] == src[:-1]) > 0.05 * t.size
+    assert info["notes"][0].startswith(f"dropped {info['stale_rows_dropped']} stale rows (6.2%) that repeat")
+    assert info["resampled"]["reason"] == "uneven timestamps" and log.rate == pytest.approx(RATE)
+    assert _identify(arm, log)[0] < 0.005
+
+
+def test_gaps_are_reported_refused_or_split(arm, tmp_path):
+    """A 2 s dropout of a 20 s log (issue 31: silently 6.07 relative base error at a mean-interval
+    rate of 450 Hz): refused naming the option; split, it identifies as the gap-free log does."""
+    robot, t, _, rec = _run(arm, noise=True, seed=1)
+    median, at = find_gaps(t)
+    assert median == pytest.approx(1 / RATE) and at.size == 0
+    for gap in (2.0, 0.2):
+        keep = ~((t > 9) & (t < 9 + gap))
+        path = _write(tmp_path, log_text(rec.subset(keep), times=t[keep], channels=("q", "dq", "u")))
+        line = int(np.argmax(~keep)) + 2
+        with pytest.raises(DataFormatError, match=rf"bad.csv, line {line}, column 1: a gap of {gap:g} s "
+                           rf"\({gap * RATE:g} median intervals of 0.002 s\) after time 9 s; gaps above 10 "
+                           r"intervals are not interpolated: gaps='split' \(--gaps split\)"):
+            load_log(path, robot.joint_names)
+        log = load_log(path, robot.joint_names, gaps="split")
+        info = log.metadata["log"]
+        assert log.rate == pytest.approx(RATE) and info["segments"]["count"] == 2
+        assert info["gaps"]["largest_s"] == pytest.approx(gap, abs=0.003)
+        assert _identify(arm, log)[0] < 0.005, gap
+    keep = np.ones(t.size, dtype=bool)
+    keep[4000:4004] = False  # 5 intervals: reported and interpolated
+    log = load_log(_write(tmp_path, log_text(rec.subset(keep), times=t[keep], channels=("q", "dq", "u"))),
+                   robot.joint_names)
+    assert any(n.startswith("1 gaps above 1.5 median intervals (2 ms) in the timestamps, the largest 0.01 s "
+                            "before line 4002; interpolated") for n in log.metadata["log"]["notes"])
+    with pytest.raises(ParameterError, match="gaps: unknown 'fill'"):
+        load_log(_write(tmp_path, "t,q_1,u_1\n"), gaps="fill")
+
+
+def test_default_cutoff_comes_from_the_excitation_spectrum(arm, tmp_path):
+    """The trajectory's harmonics reach 0.8 Hz: the cutoff is 10x the 99 % power edge, reported."""
+    robot, t, _, rec = _run(arm, noise=True, seed=1)
+    log = load_log(_write(tmp_path, log_text(rec, times=t, channels=("q", "dq", "u"))), robot.joint_names)
+    f = log.metadata["log"]["filter"]
+    cutoff, edge = excitation_cutoff(rec.q, RATE)
+    assert f["cutoff_hz"] == pytest.approx(cutoff) and cutoff == pytest.approx(10 * edge)
+    assert 0.6 <= edge <= 0.9
+    assert f["cutoff_source"].startswith(f"excitation spectrum: 99% of the positions' power lies below "
+                                         f"{edge:.3g}")
+    assert log.metadata["log"]["notes"][-1].startswith(f"low-pass cutoff {cutoff:.3g} Hz chosen from")
+    assert excitation_cutoff(rec.q[:, :1] * 0, RATE)[0] == 20.0  # nothing moves: the former default
+    sine = np.sin(2 * np.pi * 40.0 * np.arange(2000) / 1000.0)[:, None]
+    assert excitation_cutoff(sine, 1000.0)[0] == pytest.approx(400.0)  # capped at 0.4 of the rate
+    real = load_log(KINOVA / "opti_traj_testing1.csv", time_unit="ms", effort="TorqueSm")
+    # 2 s of a sub-hertz motion (measured: 99 % of the power below 1.0 Hz, cutoff 10 Hz)
+    assert real.metadata["log"]["filter"]["cutoff_hz"] == pytest.approx(10.0, abs=0.5)
+    assert "below 1 Hz" in real.metadata["log"]["filter"]["cutoff_source"]
+
+
+def test_velocity_lag_is_estimated_reported_and_compensated_on_a_real_log(tmp_path):
+    """The Kinova log's velocity is a backward difference of the position at 1 ms: it lags by half
+    a sample. Delayed by 5 more rows it lags by 5.5 ms, and compensation gives back the
+    undelayed velocity."""
+    real = load_log(KINOVA / "opti_traj_testing1.csv", time_unit="ms", effort="TorqueSm")
+    assert real.metadata["log"]["velocity_lag"]["seconds"] == pytest.approx(0.5e-3, abs=0.15e-3)
+    rows = (KINOVA / "opti_traj_testing1.csv").read_text().splitlines()
+    cells = [r.split(",") for r in rows]
+    late = [cells[0]] + [c[:8] + cells[max(k - 5, 1)][8:15] + c[15:] for k, c in enumerate(cells[1:], 1)]
+    path = tmp_path / "late.csv"
+    path.write_text("\n".join(",".join(c) for c in late) + "\n")
+    log = load_log(path, time_unit="ms", effort="TorqueSm")
+    lag = log.metadata["log"]["velocity_lag"]
+    assert lag["seconds"] == pytest.approx(5.5e-3, abs=0.3e-3) and not lag["compensated"]
+    assert any(n.startswith("the logged velocity lags the derivative of the position by 5.")
+               and n.endswith("compensate_lag (--compensate-lag) shifts it")
+               for n in log.metadata["log"]["notes"])
+    fixed = load_log(path, time_unit="ms", effort="TorqueSm", compensate_lag=True)
+    assert fixed.metadata["log"]["velocity_lag"]["compensated"]
+    assert "; compensated" in " ".join(fixed.metadata["log"]["notes"])
+    # the shifted velocity is the undelayed one, half a sample earlier
+    off, fixed_off = np.abs(log.dq - real.dq).max(), np.abs(fixed.dq - real.dq).max()
+    assert fixed_off < 0.4 * off
+
+
+def test_torque_noise_comes_from_the_unfiltered_torque(arm, tmp_path):
+    robot, t, _, rec = _run(arm, noise=True, seed=1)
+    log = load_log(_write(tmp_path, log_text(rec, times=t, channels=("q", "dq", "u"))), robot.joint_names)
+    np.testing.assert_allclose(log.metadata["log"]["torque_noise"]["sigma"], NOISE["u"], rtol=0.05)
+    # on the real log: the torque's content above the 10 Hz band (a brick-wall split of the
+    # Hann-windowed spectrum here, not the reader's Butterworth), spread over the whole band: within
+    # 25 % (measured 0.5-20 % lower: the Butterworth's transition band keeps some of it)
+    real = load_log(KINOVA / "opti_traj_testing1.csv", time_unit="ms", effort="TorqueSm", cutoff=10.0,
+                    trim=0)
+    raw = np.loadtxt(KINOVA / "opti_traj_testing1.csv", delimiter=",", skiprows=1)[:, 15:22]
+    raw = raw[~stale_rows({"u": raw})]
+    n = raw.shape[0]
+    raw = raw - (raw[0] + np.outer(np.arange(n) / (n - 1), raw[-1] - raw[0]))  # no step at the wrap
+    window = np.hanning(n)[:, None]
+    spectrum = np.fft.rfft(raw * window, axis=0)
+    high = np.fft.rfftfreq(n, 1e-3) > 10.0
+    power = 2 * np.sum(np.abs(spectrum[high]) ** 2, axis=0) / n ** 2 / np.mean(window ** 2)
+    np.testing.assert_allclose(real.metadata["log"]["torque_noise"]["sigma"], np.sqrt(power / (1 - 10 / 500)),
+                               rtol=0.25)
+
+
+def test_torque_noise_alone_never_names_a_cause(arm, tmp_path):
+    """Torque noise of 0.3 N m (up to 3x a joint's torque RMS) and nothing else wrong: every joint
+    is at the noise floor of the unfiltered torque, no warning blames the model."""
+    _, t, truth, rec = _run(arm, noise=True, seed=1)
+    noisy = rec.replace(u=truth.u + np.random.default_rng(5).normal(0, 0.3, truth.u.shape))
+    path = _write(tmp_path, log_text(noisy, times=t, channels=("q", "dq", "u")))
+    result = identify(arm, str(path), fmt="log", holdout=0.3)
+    findings = result.summary["diagnosis"]
+    assert [f["cause"] for f in findings] == ["noise_floor"] * 3
+    assert {f["floor_source"] for f in findings} == {"unfiltered torque"}
+    assert not [w for w in result.warnings if "nMSE" in w]
+    floor = log_noise_floor(result.evaluation.metadata, result.evaluation.u)
+    assert floor is None or floor.shape == (3,)
+    assert log_noise_floor({"log": {"torque_noise": {"sigma": [0.1, 0.2]}}}, np.ones((4, 3))) is None
+
+
+def test_a_log_read_as_a_data_set_names_the_fix(arm, tmp_path, capsys):
+    _, t, truth, _ = _run(arm)
+    for layout in ("plain", "joint_states"):
+        path = tmp_path / f"{layout}.csv"
+        path.write_text(log_text(truth, layout=layout, times=t, channels=("q", "dq", "u")))
+        assert main(["identify", "--model", str(arm), "--data", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.endswith("so this looks like a robot log: read it with --format "
+                                                     "log (fmt='log')\n"), err
