@@ -214,7 +214,8 @@ def _numeric_cases():
             continue
         for action in parser._actions:
             name = getattr(action.type, "__name__", "")
-            numeric = action.type in (int, float) or name in ("seed_type", "odd_window", "parse", "float", "int")
+            numeric = action.type in (int, float) or name in ("seed_type", "odd_window", "parse", "float",
+                                                               "int")
             if not action.option_strings or not numeric:
                 continue
             flag = option_name(action)
