@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parent.parent / "robolearn"
 
 #: Modules that depend on nothing above them (errors, files, validation, figures, data, maths).
 CORE = ("errors", "io", "validate", "manifest", "progress", "figures", "assets", "mjcf", "urdf",
-        "mjconstraints", "mjwarn", "dataset", "logs", "dmp", "mdp", "settings", "stats", "lazy")
+        "mjconstraints", "mjwarn", "numparse", "table", "dataset", "logs", "dmp", "mdp", "settings", "stats",
+        "lazy")
 
 
 def _module_name(path: Path) -> str:

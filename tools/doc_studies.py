@@ -10,7 +10,8 @@ test measures:
   (a 1.3 kg payload on the UR5e's ``wrist_3_link``, 2000 exact samples, torque noise 1 N m);
 - ``log``: ``tests/identification/test_logs.py`` (the 3R URDF arm of ``tests/identification/arms.py``,
   a 0.2 Hz Fourier trajectory at 500 Hz with jittered timestamps and noise): the
-  ``joint_states`` log with velocities and the plain layout with positions and torques only;
+  ``joint_states`` log with velocities (at 10 Hz and at the default cutoff, from the
+  excitation's spectrum) and the plain layout with positions and torques only;
 - ``pend2d_condition``: the condition number of the pend2d base regressor on the optimised
   excitation (as designed, seed 0, default limits) and on random point-to-point data at the
   study's sample counts (:func:`robolearn.identification.study.sample_size_study`'s
@@ -63,6 +64,10 @@ def log() -> dict:
         path.write_text(log_text(rec, times=t, channels=("q", "dq", "u")))
         base, torque = _identify(arm, load_log(path, robot.joint_names, cutoff=10.0))
         out["joint_states"] = {"base_error": float(base), "torque_error": float(torque)}
+        default = load_log(path, robot.joint_names)  # the cutoff from the excitation's spectrum
+        base, torque = _identify(arm, default)
+        out["joint_states_default"] = {"base_error": float(base), "torque_error": float(torque),
+                                       "cutoff_hz": float(default.metadata["log"]["filter"]["cutoff_hz"])}
         robot, t, _, rec = _run(arm, jitter=0.25, noise=True, seed=2)
         path = Path(tmp) / "plain.csv"
         path.write_text(log_text(rec, layout="plain", times=t, channels=("q", "u")))

@@ -51,7 +51,8 @@ def register(subparsers) -> None:
                         "export, or t, q_1.., u_1..), mapped to the model's joints by name, "
                         "resampled when uneven, filtered and differentiated (see --cutoff)")
     p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
-                   help="cutoff of the zero-phase Butterworth filter of a robot log (default 20 Hz)")
+                   help="cutoff of the zero-phase Butterworth filter of a robot log (default: ten times the "
+                        "frequency below which 99%% of the positions' power lies, reported)")
     p.add_argument("--joint-map", type=_joint_pairs, action="append", default=None,
                    metavar="FILE_JOINT=MODEL_JOINT",
                    help="map a robot log's joint names to the model's (repeatable, or comma-separated: "
