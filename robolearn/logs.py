@@ -255,9 +255,10 @@ def _plain_columns(names: list[str], time_col: int, effort: str | None):
             continue
         name = split_unit(raw)[0]
         if effort is not None and name.lower().startswith(effort.lower()):
-            rest = name[len(effort):].lstrip("_")
-            if rest:
-                _add(out, rest, "u", c)
+            rest = name[len(effort):]
+            # torquesm_j1 or TorqueSm1
+            if (rest[:1] == "_" and rest[1:]) or (rest.isascii() and rest.isdigit()):
+                _add(out, rest.lstrip("_"), "u", c)
             continue
         m = _PLAIN.match(name)
         if m and not (effort is not None and m.group(1) == "u"):
