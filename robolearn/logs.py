@@ -518,7 +518,10 @@ def excitation_cutoff(q: np.ndarray, rate: float) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class _Filter:
+class FilterSpec:
+    """A zero-phase filter: Butterworth of ``order`` at ``cutoff`` Hz, or Savitzky-Golay of
+    ``window`` samples and ``polyorder``, for signals at ``rate`` Hz."""
+
     smoother: str
     rate: float
     cutoff: float
@@ -537,7 +540,7 @@ class _Filter:
         return min(self.rate / 2, (self.polyorder + 1) / (3.2 * self.window - 4.6) * self.rate)
 
 
-def smooth(x: np.ndarray, spec: _Filter, deriv: int = 0) -> np.ndarray:
+def smooth(x: np.ndarray, spec: FilterSpec, deriv: int = 0) -> np.ndarray:
     """Zero-phase filtering of ``x`` (rows are samples) and its ``deriv``-th derivative."""
     from scipy.signal import butter, filtfilt, savgol_filter
 
@@ -551,7 +554,7 @@ def smooth(x: np.ndarray, spec: _Filter, deriv: int = 0) -> np.ndarray:
     return y
 
 
-def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: _Filter, trim: int = 0) -> tuple[float, list[float]]:
+def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: FilterSpec, trim: int = 0) -> tuple[float, list[float]]:
     """Delay (seconds) of the measured velocity behind the derivative of the position.
 
     Both go through the same zero-phase filter; the lag ``L`` is the least-squares fit of
@@ -589,7 +592,7 @@ def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: _Filter, trim: int = 0) ->
     return lag_of(joints), [lag_of([j]) for j in joints]
 
 
-def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: _Filter) -> np.ndarray:
+def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: FilterSpec) -> np.ndarray:
     """Per-joint standard deviation of the torque noise, from the unfiltered torque.
 
     What the filter removed, ``u_raw - u_filtered``, holds the noise above the pass band;
@@ -605,7 +608,7 @@ def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: _Filter) -> np
 # --- the whole reader ---------------------------------------------------------------------------
 
 
-def _segment(signals: dict[str, np.ndarray], measured: dict[str, bool], spec: _Filter, trim: int,
+def _segment(signals: dict[str, np.ndarray], measured: dict[str, bool], spec: FilterSpec, trim: int,
              lag: float | None) -> tuple[dict[str, np.ndarray], dict[str, str], np.ndarray]:
     """One gap-free, uniform segment filtered and trimmed: ``(q, dq, ddq, u)``, what was
     estimated, and the torque noise per joint."""
@@ -796,7 +799,7 @@ def load_log(
     if smoother == "butterworth" and cutoff >= nyquist:
         raise ParameterError("cutoff", f"{cutoff:g} Hz is at or above the Nyquist frequency "
                              f"{nyquist:g} Hz of the {out_rate:g} Hz log")
-    spec = _Filter(smoother, out_rate, cutoff, order, savgol_window, savgol_order)
+    spec = FilterSpec(smoother, out_rate, cutoff, order, savgol_window, savgol_order)
     if trim is None:
         trim = 3 * math.ceil(out_rate / cutoff) if smoother == "butterworth" else savgol_window // 2
     trim = validate.integer("trim", trim, minimum=0, strict=True)

@@ -27,13 +27,20 @@ from robolearn.identification.excitation import FourierTrajectory
 from robolearn.identification.metrics import relative_error
 from robolearn.identification.truth import compare_to_truth, exact_dataset
 from robolearn.logs import (
+    FilterSpec,
+    dead_channels,
     excitation_cutoff,
     find_gaps,
     load_log,
     log_text,
     map_columns,
+    read_signals,
     read_times,
+    resample,
+    smooth,
     stale_rows,
+    torque_noise,
+    velocity_lag,
 )
 from robolearn.table import read_table
 
@@ -439,3 +446,39 @@ def test_a_log_read_as_a_data_set_names_the_fix(arm, tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.endswith("so this looks like a robot log: read it with --format "
                                                      "log (fmt='log')\n"), err
+
+
+def test_resample_lag_and_noise_stages_on_closed_forms():
+    """resample: a cubic spline is exact on a cubic; velocity_lag: a pure delay of a sum of sines;
+    torque_noise: white noise of known sigma on a slow signal."""
+    rng = np.random.default_rng(0)
+    t = np.sort(rng.uniform(0, 2, 400))
+    grid, out = resample(t, {"q": np.column_stack([t ** 3 - t, 2 * t])}, 100.0)
+    assert grid[0] == t[0] and np.allclose(np.diff(grid), 0.01)
+    np.testing.assert_allclose(out["q"], np.column_stack([grid ** 3 - grid, 2 * grid]), atol=1e-9)
+    rate, delay = 1000.0, 4.2e-3
+    k = np.arange(8000) / rate
+    q = np.column_stack([np.sin(2 * np.pi * 0.3 * k) + 0.3 * np.sin(2 * np.pi * 0.7 * k + 1),
+                         np.cos(2 * np.pi * 0.5 * k)])
+    late = k - delay
+    dq = np.column_stack([2 * np.pi * 0.3 * np.cos(2 * np.pi * 0.3 * late)
+                          + 0.3 * 2 * np.pi * 0.7 * np.cos(2 * np.pi * 0.7 * late + 1),
+                          -2 * np.pi * 0.5 * np.sin(2 * np.pi * 0.5 * late)])
+    spec = FilterSpec("butterworth", rate, 5.0, 4, 21, 3)
+    lag, per_joint = velocity_lag(q, dq, spec, trim=600)
+    assert lag == pytest.approx(delay, abs=2e-5) and per_joint == pytest.approx([delay] * 2, abs=2e-5)
+    u = np.sin(2 * np.pi * 0.4 * k)[:, None] + rng.normal(0, 0.05, (k.size, 1))
+    sigma = torque_noise(u, smooth(u, spec), spec)
+    assert sigma == pytest.approx([0.05], rel=0.03)
+
+
+def test_dead_channels_and_signals_stages(tmp_path):
+    body = "".join(f"{k * 0.002},{np.sin(k / 9):.6f},{k % 7},{0.25}\n" for k in range(50))
+    table = _table(tmp_path, "t,q_1,dq_1,u_1\n" + body)
+    cols = map_columns(table)
+    signals = read_signals(table, cols)
+    assert set(signals) == {"q", "dq", "u"} and signals["dq"][:8, 0].tolist() == [0, 1, 2, 3, 4, 5, 6, 0]
+    with pytest.raises(DataFormatError, match=r"bad.csv, column 4: dead channel: 'u_1' \(column 4, joint "
+                       r"q1's effort, constant 0.25\)"):
+        dead_channels(table, cols, signals)
+    dead_channels(table, cols, {"q": signals["q"], "dq": signals["dq"]})  # the live ones pass
