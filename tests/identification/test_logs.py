@@ -482,3 +482,30 @@ def test_dead_channels_and_signals_stages(tmp_path):
                        r"q1's effort, constant 0.25\)"):
         dead_channels(table, cols, signals)
     dead_channels(table, cols, {"q": signals["q"], "dq": signals["dq"]})  # the live ones pass
+
+
+def test_stale_rows_of_a_real_log_are_dropped_with_their_line():
+    log = load_log(KINOVA / "opti_traj_testing1.csv", time_unit="ms", effort="TorqueSm")
+    info = log.metadata["log"]
+    assert info["stale_rows_dropped"] == 2 and info["file_rows"] == 2000
+    assert info["notes"][0] == ("dropped 2 stale rows (0.1%) that repeat the previous row in every channel "
+                                "(first at line 197)")
+
+
+def test_identify_cli_takes_the_log_options(arm, tmp_path, capsys):
+    _, t, _, rec = _run(arm, noise=True, seed=1)
+    text = log_text(rec, times=t * 1e3, channels=("q", "dq", "u"))  # in ms, joints renamed
+    path = tmp_path / "renamed.csv"
+    path.write_text(text.replace("/j1/", "/a/").replace("/j2/", "/b/").replace("/j3/", "/c/"))
+    base = ["identify", "--model", str(arm), "--data", str(path), "--format", "log", "--time-unit", "ms"]
+    assert main([*base, "--truth", "--json", "--joint-map", "a=j1,b=j2", "--joint-map", "c=j3",
+                 "--compensate-lag"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    log = out["data_metadata"]["log"]
+    assert log["velocity_lag"]["compensated"]
+    assert log["joint_columns"]["j3"]["q"] == "/joint_states/c/position"
+    assert out["truth"]["relative_base_error"] < 0.01
+    assert "warning: low-pass cutoff 8.5 Hz chosen from the excitation's spectrum" in captured.err
+    assert main(base) == 2  # no map: the renamed joints are missing
+    assert "map names with joint_map (--joint-map FILE_JOINT=MODEL_JOINT)" in capsys.readouterr().err
