@@ -41,6 +41,7 @@ TIME_NAMES = frozenset({"t", "time", "__time", "stamp", "timestamp", "%time"})
 #: Whole header names whose time is in nanoseconds (rostopic's ``echo -p`` export).
 NANOSECOND_NAMES = frozenset({"%time", "field.header.stamp"})
 
+_NUMBER_CHARS = frozenset("0123456789+-.eE")
 _UNIT = re.compile(r"^(.*?)\s*\[([^\]]*)\]\s*$")
 
 
@@ -151,6 +152,17 @@ class Table:
         checked by :func:`parse_cell`."""
         self.check_width()
         columns = list(range(self.width)) if columns is None else list(columns)
+        cells = [row[c].strip() for _, row in self.rows for c in columns]
+        # fast path: only ASCII digits, signs, points and exponents (no "_", no other digits,
+        # no nan/inf words), then float(); the loop below finds and names the first bad
+        # cell only when there is one
+        if all(cells) and not set("".join(cells)) - _NUMBER_CHARS:
+            try:
+                out = np.fromiter(map(float, cells), dtype=float, count=len(cells))
+            except ValueError:  # "1e", "+-1": float() refuses them too
+                out = None
+            if out is not None and np.all(np.abs(out) <= MAX_ABS):
+                return out.reshape(len(self.rows), len(columns))
         out = np.empty((len(self.rows), len(columns)))
         for k, (line, row) in enumerate(self.rows):
             out[k] = [parse_cell(self.path, row[c].strip(), line, c + 1) for c in columns]
