@@ -452,8 +452,13 @@ def dead_channels(table: Table, cols: LogColumns, signals: Mapping[str, np.ndarr
                        + (f", constant {float(signals[g][0, cols.joints.index(joint)]):g})" if s == 0 else
                           f", spread {s:.2g} against {top:.2g})")
                        for c, g, joint, s, top in dead)
+    fixes = []
+    if any(g == "u" for _, g, _, _, _ in dead):
+        fixes.append("choose another effort channel with effort=, --effort")
+    if any(g != "u" for _, g, _, _, _ in dead):
+        fixes.append("a joint that does not move is not identified by this log")
     raise table.error(f"dead channel{'s' if len(dead) > 1 else ''}: {listed}; a log needs live channels "
-                      "(choose another effort channel with effort=, --effort)", column=dead[0][0])
+                      f"({'; '.join(fixes)})", column=dead[0][0])
 
 
 def stale_rows(signals: Mapping[str, np.ndarray]) -> np.ndarray:

@@ -482,6 +482,12 @@ def test_dead_channels_and_signals_stages(tmp_path):
                        r"q1's effort, constant 0.25\)"):
         dead_channels(table, cols, signals)
     dead_channels(table, cols, {"q": signals["q"], "dq": signals["dq"]})  # the live ones pass
+    rows = "".join(f"{k},{k},{k % 3},0.5,{k % 5}\n" for k in range(9))
+    still = _table(tmp_path, "t,q_1,u_1,q_2,u_2\n" + rows)
+    cols = map_columns(still)
+    with pytest.raises(DataFormatError, match=r"dead channel: 'q_2' \(column 4, joint q2's position, "
+                       r"constant 0.5\); a log needs live channels \(a joint that does not move is not"):
+        dead_channels(still, cols, read_signals(still, cols))
 
 
 def test_stale_rows_of_a_real_log_are_dropped_with_their_line():
