@@ -776,7 +776,8 @@ def load_log(
                           "max_gap= (--max-gap) raises the limit", line=lines[k + 1], column=cols.time)
     bounds = [0, *(int(k) + 1 for k in big), t.size]
     parts = [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
-    uneven = float(np.max(np.abs(step - median))) > JITTER_RTOL * median
+    inner = np.delete(step, big)  # a split gap is no jitter: the segments on its sides may be even
+    uneven = inner.size > 0 and float(np.max(np.abs(inner - median))) > JITTER_RTOL * median
     segments = []
     for a, b in parts:
         ts = t[a:b]
