@@ -343,6 +343,7 @@ def test_gaps_are_reported_refused_or_split(arm, tmp_path):
         log = load_log(path, robot.joint_names, gaps="split")
         info = log.metadata["log"]
         assert log.rate == pytest.approx(RATE) and info["segments"]["count"] == 2
+        assert info["resampled"] is False  # both segments are evenly sampled
         assert info["gaps"]["largest_s"] == pytest.approx(gap, abs=0.003)
         assert _identify(arm, log)[0] < 0.005, gap
     keep = np.ones(t.size, dtype=bool)
