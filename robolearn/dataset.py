@@ -40,6 +40,7 @@ import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -54,6 +55,12 @@ from robolearn.table import (
     read_text,
     time_columns,
 )
+
+__all__ = [
+    "COURSE_RATE", "COURSE_UNITS", "FORMATS", "GROUPS", "JOINT_UNITS", "MAX_ABS", "MAX_FILE_BYTES",
+    "MAX_RATE", "SUFFIXES", "TRAIN_FRACTION", "TorqueDataset", "check_readable", "dataset_bytes",
+    "load_dataset", "output_format", "save_dataset",
+]
 
 FORMATS = ("course", "csv", "npz")
 GROUPS = ("q", "dq", "ddq", "u")
@@ -203,7 +210,7 @@ class TorqueDataset:
 
     def replace(self, **changes) -> TorqueDataset:
         """A copy with some fields changed (``rate=``, ``units=``, ``metadata=`` ...)."""
-        fields = {"q": self.q, "dq": self.dq, "ddq": self.ddq, "u": self.u, "rate": self.rate,
+        fields: dict[str, Any] = {"q": self.q, "dq": self.dq, "ddq": self.ddq, "u": self.u, "rate": self.rate,
                   "joint_names": self.joint_names, "units": self.units,
                   "metadata": dict(self.metadata), "source": self.source,
                   "constraint_force": self.constraint_force}
@@ -213,7 +220,7 @@ class TorqueDataset:
         fields.update(changes)
         return TorqueDataset(**fields)
 
-    def subset(self, index) -> TorqueDataset:
+    def subset(self, index: slice | np.ndarray) -> TorqueDataset:
         """Samples selected by a slice, mask or index array."""
         self._check_index(index)
         fc = None if self.constraint_force is None else self.constraint_force[index]
@@ -398,7 +405,7 @@ def _load_course(path: Path, n_joints: int | None) -> TorqueDataset:
         raise DataFormatError(path, f"{n_rows} rows is not 4 x joints (q, dq, ddq, u)")
     n = n_rows // 4
     if meta is None:  # the course's own conventions, applied here once
-        kwargs = {"metadata": {"conventions": "course"}}
+        kwargs: dict[str, Any] = {"metadata": {"conventions": "course"}}
         if n == len(COURSE_UNITS):
             kwargs.update(units=COURSE_UNITS, rate=COURSE_RATE)
     else:
@@ -458,9 +465,9 @@ def _csv_layout(path: Path, header: list[str], line: int):
         else:
             derived.append((m.group(1), m.group(2), m.group(3), unit, c))
     if all(_q_index(j) is not None for j, _, _ in joints):
-        joints.sort(key=lambda item: int(_q_index(item[0])))  # q1..qn in their numeric order
+        joints.sort(key=lambda item: int(_q_index(item[0]) or 0))  # q1..qn in their numeric order
     joint_names = [j for j, _, _ in joints]
-    columns = {"q": [c for _, _, c in joints]}
+    columns: dict[str, list[int | None]] = {"q": [c for _, _, c in joints]}
     units = []
     for _name, unit, c in joints:
         unit = "" if unit == "-" else unit
@@ -491,8 +498,8 @@ def _csv_layout(path: Path, header: list[str], line: int):
                 path, f"column {header[c].strip()!r}: unit {unit!r} does not fit joint "
                 f"{joint_names[where]!r} in {units[where] or '-'} (expected {expected})",
                 line=line, column=c + 1)
-        if columns[group][where] is not None:  # u1 and u_q1: one quantity twice is ambiguous
-            first = columns[group][where]
+        first = columns[group][where]
+        if first is not None:  # u1 and u_q1: one quantity twice is ambiguous
             raise DataFormatError(
                 path, f"columns {header[first].strip()!r} (column {first + 1}) and {header[c].strip()!r} "
                 f"(column {c + 1}) are both {group} of joint {joint_names[where]!r}; keep one",
@@ -741,24 +748,24 @@ def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
         np.savetxt(buf, rows.T, fmt=_FLOAT_FMT, delimiter=",")
         return buf.getvalue().encode()
     if fmt == "npz":
-        buf = io.BytesIO()
-        arrays = {g: np.ascontiguousarray(getattr(ds, g)) for g in GROUPS}
+        raw = io.BytesIO()
+        arrays: dict[str, np.ndarray] = {g: np.ascontiguousarray(getattr(ds, g)) for g in GROUPS}
         if ds.constraint_force is not None:
             arrays["constraint_force"] = np.ascontiguousarray(ds.constraint_force)
         if ds.rate is not None:
-            arrays["rate"] = np.float64(ds.rate)
+            arrays["rate"] = np.asarray(ds.rate, np.float64)
         arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
         arrays["units"] = np.array(ds.units, dtype=str)
         arrays["metadata"] = np.array(json.dumps(to_jsonable(dict(ds.metadata)), sort_keys=True))
         # Fixed member time stamps, so that equal data give equal bytes.
-        with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        with zipfile.ZipFile(raw, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             for name, arr in arrays.items():
                 member = io.BytesIO()
                 np.lib.format.write_array(member, np.asanyarray(arr), allow_pickle=False)
                 info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
                 info.compress_type = zipfile.ZIP_DEFLATED
                 zf.writestr(info, member.getvalue())
-        return buf.getvalue()
+        return raw.getvalue()
     raise DataFormatError(ds.source, f"unknown format {fmt!r} (choose from {', '.join(FORMATS)})")
 
 

@@ -96,6 +96,7 @@ __all__ = [
     "MAX_GAP",
     "MIN_CUTOFF",
     "SMOOTHERS",
+    "FilterSpec",
     "LogColumns",
     "dead_channels",
     "excitation_cutoff",
@@ -621,7 +622,7 @@ def _segment(signals: dict[str, np.ndarray], measured: dict[str, bool], spec: Fi
     how = ("central differences of the filtered" if spec.smoother == "butterworth"
            else "Savitzky-Golay derivative of")
     q = smooth(signals["q"], spec)
-    dq_raw = signals.get("dq")
+    dq_raw = signals["dq"] if measured["dq"] else signals["q"]  # the latter never used as dq
     if measured["dq"] and lag:  # dq(t) is the velocity at t - lag: read it at t + lag
         n = dq_raw.shape[0]
         k = np.arange(n, dtype=float)

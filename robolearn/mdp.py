@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,6 +39,27 @@ from robolearn.errors import ArgumentTypeError, ParameterError
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
+
+__all__ = [
+    "MAX_VALUE",
+    "MDP",
+    "ROW_SUM_TOL",
+    "FiniteHorizonResult",
+    "InfiniteHorizonResult",
+    "backward_induction",
+    "check_finite_values",
+    "check_value_scale",
+    "default_tie_tol",
+    "discounted_scale",
+    "evaluate_finite",
+    "evaluate_policy",
+    "finite_horizon",
+    "finite_horizon_bytes",
+    "greedy",
+    "policy_iteration",
+    "stopping_threshold",
+    "value_iteration",
+]
 
 # scipy.sparse (~0.2 s to import) is imported in the functions that build or solve sparse
 # systems, so that importing the grid world (whose structured solver needs none) stays fast.
@@ -123,7 +144,7 @@ class MDP:
                 mats = list(transitions)
             if not mats:
                 raise ParameterError("transitions", "needs at least one action")
-            blocks = []
+            blocks: list[Any] = []
             for a, M in enumerate(mats):
                 M = sp.csr_array(M, dtype=float)
                 if M.ndim != 2 or M.shape[0] != M.shape[1]:
@@ -250,6 +271,7 @@ class MDP:
         u = rng.random(rows.shape)
         # Strictly inside (0, 1) so the key never equals a row boundary.
         u = np.clip(u, 1e-300, 1.0 - 1e-16)
+        assert self._row_cum is not None  # set just above
         k = np.searchsorted(self._row_cum, rows + u, side="left")
         return self.P.indices[k]
 

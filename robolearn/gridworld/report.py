@@ -15,6 +15,8 @@ from robolearn.mdp import policy_iteration
 from robolearn.report import Options, Part
 from robolearn.settings import Settings
 
+__all__ = ["COURSE_STATE", "MC_START", "SETTINGS", "TITLE", "course_results", "part", "parts"]
+
 TITLE = "Grid world: dynamic programming"
 #: The course's state "(9,4)" (1-based) in 0-based (row, column).
 COURSE_STATE = (8, 3)
@@ -206,6 +208,7 @@ def course_results(out_dir: str | Path, quick: bool = False, seed: int = 0) -> d
         final[f"td0_{label}"] = float(td.errors[-1])
         ep_axis = q.episodes
     final["episodes"] = episodes
+    assert ep_axis is not None  # one run per model at least
     emit(plots.plot_convergence(ep_axis, curves,
                                 title="Model-free learning vs. value iteration (gamma=0.8)"),
          "gridworld_model_free_convergence",

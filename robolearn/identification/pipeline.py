@@ -15,6 +15,7 @@ import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,6 +35,15 @@ from robolearn.identification.metrics import nmse
 from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
 from robolearn.spinbot.sheet import SheetLS
+
+__all__ = [
+    "ESTIMATORS",
+    "METHODS",
+    "IdentificationResult",
+    "identify",
+    "identify_payload_data",
+    "load_data",
+]
 
 #: The estimator of each method, by name.
 ESTIMATORS = {**RBD_ESTIMATORS, "hybrid": HybridGP, "sheet": SheetLS}
@@ -62,7 +72,7 @@ class IdentificationResult:
     """
 
     summary: dict
-    estimator: object
+    estimator: Any
     robot: RigidBodyModel
     evaluation: TorqueDataset
     predicted: np.ndarray
@@ -242,7 +252,9 @@ def identify(
         ds = load_data(robot, data, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff,
                        log_options=log_options)
         source = str(data)
-        notes += [str(n) for n in dict(ds.metadata).get("log", {}).get("notes", [])]
+        log_info = dict(ds.metadata).get("log")
+        if isinstance(log_info, Mapping):  # a robot log's notes (stale rows, gaps, cutoff, lag)
+            notes += [str(n) for n in log_info.get("notes", [])]
     check_dataset(robot, ds, source=source, model=str(model))
     if cv and ds.n_samples < 2 * cv:  # before any fit
         raise ParameterError("cv", f"{cv} folds of {ds.n_samples} samples leave fewer than 2 samples "
@@ -266,9 +278,9 @@ def identify(
             raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
         train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
     if method == "sheet":
-        est = SheetLS()
+        est: Any = SheetLS()
     else:
-        kwargs = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
+        kwargs: dict[str, Any] = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
                   "offsets": bool(offsets)}
         if method == "physical":
             kwargs["solver"] = solver

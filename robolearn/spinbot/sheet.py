@@ -23,6 +23,18 @@ from robolearn.identification.base import EstimatorBase, check_U, split_X
 from robolearn.identification.metrics import nmse
 from robolearn.spinbot.model import G
 
+__all__ = [
+    "G_NOMINAL",
+    "G_TOLERANCE",
+    "THETA_NAMES",
+    "Z95",
+    "SheetLS",
+    "feature_matrix",
+    "fit_sheet_model",
+    "physical_std_errors",
+    "std_errors",
+]
+
 THETA_NAMES = ("m1+m2", "m2", "g(m1+m2)")
 #: The gravity a plausible estimate is compared with: the model's own.
 G_NOMINAL = G
@@ -96,7 +108,7 @@ class SheetLS(EstimatorBase):
         self.g_nominal = g_nominal
         self.g_tolerance = g_tolerance
 
-    def fit(self, X, U) -> SheetLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> SheetLS:
         for name in ("g_nominal", "g_tolerance"):
             validate.positive(name, getattr(self, name))
         q, dq, ddq = split_X(X, 3)
@@ -151,7 +163,7 @@ class SheetLS(EstimatorBase):
             out.append(f"training nMSE is not finite for {', '.join(bad)}")
         return out
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Predicted joint forces (N, 3) for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         q, dq, ddq = split_X(X, 3)
