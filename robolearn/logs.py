@@ -335,6 +335,13 @@ def map_columns(table: Table, joint_names: Sequence[str] | None = None, *, layou
         raise ParameterError("layout", f"unknown {layout!r} (choose from {', '.join(LAYOUTS)})")
     if effort is not None and not (isinstance(effort, str) and _WORD.fullmatch(effort)):
         raise ParameterError("effort", f"must be a column-name word such as TorqueSm, got {effort!r}")
+    if joint_map is not None and not (isinstance(joint_map, Mapping) and all(
+            isinstance(k, str) and isinstance(v, str) for k, v in joint_map.items())):
+        raise ParameterError("joint_map", f"must map file joint names to model joint names (str: str), "
+                             f"got {joint_map!r:.80}")
+    for name, value in (("time_column", time_column), ("time_unit", time_unit)):
+        if value is not None and not isinstance(value, str):
+            raise ParameterError(name, f"must be a string, got {type(value).__name__}")
     joint_map = dict(joint_map or {})
     known = None if joint_names is None else tuple(str(j) for j in joint_names)
     names, line = table.names, table.header_line

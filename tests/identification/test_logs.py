@@ -272,6 +272,11 @@ def test_joint_map_and_unique_suffix_match(tmp_path, arm):
         load_log(path, robot.joint_names, joint_map={"elbow": "j1"})
     with pytest.raises(ParameterError, match="joint_map: 'x' is no joint of the model"):
         load_log(path, robot.joint_names, joint_map={"panda_j1": "x"})
+    for bad in ("panda_j1=j1", {"panda_j1": 1}, [("panda_j1", "j1")]):
+        with pytest.raises(ParameterError, match=r"joint_map: must map file joint names to model joint"):
+            load_log(path, robot.joint_names, joint_map=bad)
+    with pytest.raises(ParameterError, match="time_unit: must be a string"):
+        load_log(path, robot.joint_names, time_unit=1e-3)
 
 
 def test_read_times_is_exact_for_epoch_nanoseconds_and_strict(tmp_path):
