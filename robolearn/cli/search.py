@@ -17,20 +17,31 @@ from robolearn.io import dumps, output_dir, output_file
 
 
 def _hyper_help() -> dict[str, tuple[str, str, type, tuple | None]]:
-    """Flag -> (help, defaults per method, type, choices), generated from the method configs."""
+    """Flag -> (help, defaults per method, type, choices), generated from the method configs.
+
+    A name that several methods take with different help texts shows each method's.
+    """
     from dataclasses import fields
 
     from robolearn.policy_search.config import METHOD_CONFIGS
 
-    out: dict[str, tuple[str, dict[str, object], type, tuple | None]] = {}
+    out: dict[str, tuple[dict[str, str], dict[str, object], type, tuple | None]] = {}
     for method, cls in METHOD_CONFIGS.items():
         for f in fields(cls):
-            help_, defaults, typ, ch = out.get(f.name, (f.metadata["help"], {}, type(f.default),
+            helps, defaults, typ, ch = out.get(f.name, ({}, {}, type(f.default),
                                                         f.metadata.get("choices")))
+            helps[method] = f.metadata["help"]
             defaults[method] = f.default
-            out[f.name] = (help_, defaults, typ, ch)
-    return {name: (h, "; ".join(f"{m} {_fmt(v)}" for m, v in d.items()), t, ch)
+            out[f.name] = (helps, defaults, typ, ch)
+    return {name: (_joined(h), "; ".join(f"{m} {_fmt(v)}" for m, v in d.items()), t, ch)
             for name, (h, d, t, ch) in out.items()}
+
+
+def _joined(helps: dict[str, str]) -> str:
+    texts = list(dict.fromkeys(helps.values()))
+    if len(texts) == 1:
+        return texts[0]
+    return "; ".join(f"{', '.join(m for m, h in helps.items() if h == t)}: {t}" for t in texts)
 
 
 def _fmt(v: object) -> str:
@@ -128,17 +139,23 @@ def _given(args: argparse.Namespace) -> dict[str, object]:
     return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
 
 
-def _check_applicable(given: dict[str, object], method: str, learn_sigma: object) -> None:
-    """Refuse an option the chosen method would silently ignore."""
-    from robolearn.policy_search.config import method_config
+def _check_applicable(given: dict[str, object], method: str) -> None:
+    """Refuse an option the chosen method would silently ignore.
+
+    A hyper-parameter whose declaration ``needs`` a switch (``sigma_min`` needs
+    ``learn_sigma`` for the Gaussian methods) is refused unless the switch is given on.
+    """
+    from dataclasses import fields
+
+    from robolearn.policy_search.config import METHOD_CONFIGS, method_config
 
     method_config(method, **{k: v for k, v in given.items()
                              if k not in ("method",) and k in _hyper_help()})
-    if method != "cma" and not learn_sigma:
-        for name in ("sigma_min", "alpha_sigma"):
-            if name in given:
-                raise ParameterError(name.replace("_", "-"),
-                                     f"applies only with --learn-sigma (method {method})")
+    for f in fields(METHOD_CONFIGS[method]):
+        switch = f.metadata.get("needs")
+        if switch and f.name in given and not given.get(switch):
+            raise ParameterError(f.name.replace("_", "-"),
+                                 f"applies only with {_flag(switch)} (method {method})")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -166,7 +183,7 @@ def _run(args: argparse.Namespace) -> int:
         cfg = base
     else:
         method = str(given.get("method", "pg"))
-        _check_applicable(given, method, given.get("learn_sigma"))
+        _check_applicable(given, method)
         cfg = RunConfig(**given)
     RunDir(args.out).check_writable("--out")
     summary = run_experiment(cfg, args.out, resume=args.resume, workers=args.workers or 1,

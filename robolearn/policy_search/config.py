@@ -1,16 +1,19 @@
-"""Configurations of policy search: one frozen dataclass per method, and the run's.
+"""Configurations of policy search: the run's, built on the methods' own declarations.
 
-Every default of policy search has exactly one definition, here. The method classes
-(:mod:`~robolearn.policy_search.optimizers`) take their keyword defaults from these
-dataclasses, :class:`RunConfig` leaves a method's hyper-parameters unset (``None``)
-until it resolves them from the method's dataclass, and ``robolearn search run``
-generates its flags and help text from the field metadata (``help``) of both.
+Every default of policy search has exactly one definition. A method's hyper-parameters
+are the fields of its frozen configuration, declared in the method's own file
+(:mod:`robolearn.policy_search.methods`, collected by
+:mod:`~robolearn.policy_search.registry`); :data:`METHOD_CONFIGS` maps the method names
+to them. :class:`RunConfig` takes a method's hyper-parameters as flat keyword
+arguments and resolves the ones left unset from the method's configuration, and
+``robolearn search run`` generates its flags and help text from the field metadata
+(``help``) of both.
 
 Method configurations
 ---------------------
-:class:`PGConfig`, :class:`NaturalConfig`, :class:`EMConfig`, :class:`CMAConfig`
-(:data:`METHOD_CONFIGS` maps the method names to them). Constructing one validates
-it and raises :class:`~robolearn.errors.ParameterError` naming the field.
+:class:`PGConfig`, :class:`NaturalConfig`, :class:`EMConfig`, :class:`CMAConfig`, and
+one per further method. Constructing one validates it and raises
+:class:`~robolearn.errors.ParameterError` naming the field.
 
 The sigma floor ``sigma_min`` means two things: for the Gaussian methods (pg,
 natural, em) it bounds a *learned* sigma from below and is unused with
@@ -24,125 +27,26 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import MISSING, asdict, dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
-from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.policy_search.gradients import BASELINES
+from robolearn.policy_search.method import MAX_EPISODES, MethodConfig, check_fields
+from robolearn.policy_search.method import param as _f
+from robolearn.policy_search.methods.cma import CMAConfig
+from robolearn.policy_search.methods.em import EMConfig
+from robolearn.policy_search.methods.natural import NaturalConfig
+from robolearn.policy_search.methods.pg import PGConfig
+from robolearn.policy_search.registry import configs
 from robolearn.throw.profiles import PROFILES
 
-#: Most episodes (trials x iterations x samples) one run may ask for: about a day of the
-#: throwing task on one machine; the course figure set runs 1.5e5.
-MAX_EPISODES = 10**8
+__all__ = ["MAX_EPISODES", "METHODS", "METHOD_CONFIGS", "CMAConfig", "EMConfig", "MethodConfig",
+           "NaturalConfig", "PGConfig", "RunConfig", "check_fields", "field_default",
+           "hyper_names", "method_config", "method_fields", "run_fields"]
 
 
-def _f(default: Any, help: str, **meta: Any) -> Any:
-    return field(default=default, metadata={"help": help, **meta})
-
-
-def check_fields(obj: Any) -> None:
-    """Validate every field of a config dataclass from its metadata ``check``.
-
-    ``check`` is one of ``bool``, ``choice`` (with ``choices``), ``positive``,
-    ``non_negative``, ``finite``, ``count`` (integer >= 1), ``seed`` (integer >= 0);
-    a failure raises :class:`ParameterError` naming the field.
-    """
-    for f in fields(obj):
-        kind = f.metadata.get("check")
-        value = getattr(obj, f.name)
-        if kind is None or (value is None and f.default is None):  # None: the default
-            continue
-        if kind == "bool":
-            if not isinstance(value, bool):
-                raise ParameterError(f.name, f"must be true or false, got {value!r}")
-        elif kind == "choice":
-            choices = f.metadata["choices"]
-            if not isinstance(value, str) or value not in choices:
-                raise ParameterError(f.name, f"unknown {f.name} {value!r}; choose one of "
-                                     f"{', '.join(choices)}")
-        elif kind in ("positive", "non_negative", "finite"):
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(f.name, f"must be a number, got {value!r}")
-            getattr(validate, kind)(f.name, value)
-        elif kind == "seed":  # strict: 2.0 in a config file is a typo, not a seed or a count
-            validate.seed(f.name, value, strict=True)
-        elif kind == "count":
-            validate.integer(f.name, value, minimum=1, maximum=MAX_EPISODES, strict=True)
-
-
-@dataclass(frozen=True)
-class MethodConfig:
-    """Base of the per-method hyper-parameter sets."""
-
-    method = "base"
-
-    def __post_init__(self) -> None:
-        check_fields(self)
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class PGConfig(MethodConfig):
-    """Likelihood-ratio policy gradient (the course's exercise)."""
-
-    method = "pg"
-    alpha: float = _f(0.1, "learning rate of the mean: mu <- mu + alpha grad / N", check="positive")
-    baseline: str = _f("mean", "baseline subtracted from the returns", check="choice",
-                       choices=BASELINES)
-    learn_sigma: bool = _f(False, "also learn sigma (in log sigma, on standardised returns)",
-                           check="bool")
-    sigma_min: float = _f(0.1, "lower bound on a learned sigma", check="non_negative")
-    alpha_sigma: float = _f(0.1, "step size on log sigma (standardised returns)",
-                            check="positive")
-    leave_one_out: bool = _f(False, "leave-one-out baselines (exactly unbiased estimates)",
-                             check="bool")
-
-
-@dataclass(frozen=True)
-class NaturalConfig(MethodConfig):
-    """Natural gradient with a KL trust region.
-
-    The defaults are the ones that work on the throwing task: the optimum lies ~100
-    sigma from mu_0, so the trust region must be wide (KL 2) and only the mean moves
-    (learning sigma as well shrinks sigma and stalls at -1.1e5).
-    """
-
-    method = "natural"
-    epsilon: float = _f(2.0, "KL bound per iteration of the natural-gradient step",
-                        check="positive")
-    baseline: str = _f("optimal", "baseline subtracted from the returns", check="choice",
-                       choices=BASELINES)
-    learn_sigma: bool = _f(False, "also learn sigma (in log sigma)", check="bool")
-    sigma_min: float = _f(0.1, "lower bound on a learned sigma", check="non_negative")
-
-
-@dataclass(frozen=True)
-class EMConfig(MethodConfig):
-    """Reward-weighted maximum likelihood (EM) with the exponential transformation."""
-
-    method = "em"
-    temperature: float = _f(7.0, "lambda of the exponential reward transformation",
-                            check="positive")
-    learn_sigma: bool = _f(False, "also re-estimate sigma (collapses it on the throw task)",
-                           check="bool")
-    sigma_min: float = _f(0.1, "lower bound on a learned sigma", check="non_negative")
-
-
-@dataclass(frozen=True)
-class CMAConfig(MethodConfig):
-    """CMA-ES (pycma) with population ``samples``."""
-
-    method = "cma"
-    sigma_min: float = _f(0.0, "floor on every coordinate's spread (pycma minstd; 0: none)",
-                          check="non_negative")
-
-
-METHOD_CONFIGS: dict[str, type[MethodConfig]] = {
-    "pg": PGConfig, "natural": NaturalConfig, "em": EMConfig, "cma": CMAConfig,
-}
+#: Method name -> its configuration class, from the registry (in rank order).
+METHOD_CONFIGS: dict[str, type[MethodConfig]] = configs()
 METHODS: tuple[str, ...] = tuple(METHOD_CONFIGS)
 
 
@@ -170,32 +74,25 @@ def method_config(method: str, **hyper: Any) -> MethodConfig:
     return cls(**{k: v for k, v in hyper.items() if k in known and v is not None})
 
 
-def _m(help: str) -> Any:
-    return field(default=None, metadata={"help": help, "hyper": True})
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class RunConfig:
     """One experiment: a method, its hyper-parameters, the budget and the objective.
 
-    Hyper-parameters left ``None`` take the method's default (from its dataclass,
-    see :data:`METHOD_CONFIGS`); after construction every hyper-parameter the method
-    takes holds a value and every other one is ``None``. Setting one the method does
-    not take raises :class:`~robolearn.errors.ParameterError`, as does any invalid
-    value (construction validates; :meth:`validate` is kept for symmetry).
+    ``RunConfig(method="reps", epsilon=1.0, trials=3)``: the method's hyper-parameters
+    are flat keyword arguments; those left unset (or ``None``) take the method's
+    default (from its configuration, see :data:`METHOD_CONFIGS`), and :attr:`hyper`
+    holds the resolved configuration. Reading a hyper-parameter by name
+    (``config.alpha``) gives its value, or ``None`` where the method does not take it.
+    Setting one the method does not take raises
+    :class:`~robolearn.errors.ParameterError`, as does any invalid value
+    (construction validates; :meth:`validate` is kept for symmetry).
     Course defaults: pg, mean baseline, alpha 0.1, 10 trials x 100 iterations x 25
     episodes, mu_0 = 0, sigma_0 = 10.
     """
 
     method: str = _f("pg", "search method", check="choice", choices=METHODS)
-    alpha: float | None = _m("see PGConfig")
-    baseline: str | None = _m("see PGConfig / NaturalConfig")
-    learn_sigma: bool | None = _m("see the method configs")
-    sigma_min: float | None = _m("see the method configs")
-    alpha_sigma: float | None = _m("see PGConfig")
-    epsilon: float | None = _m("see NaturalConfig")
-    temperature: float | None = _m("see EMConfig")
-    leave_one_out: bool | None = _m("see PGConfig")
+    hyper: MethodConfig = field(default=None, metadata={  # type: ignore[assignment]
+        "help": "the method's hyper-parameters (resolved)"})
     trials: int = _f(10, "independent trials", check="count", cli=True)
     iterations: int = _f(100, "iterations per trial", check="count", cli=True)
     samples: int = _f(25, "episodes per iteration and trial", check="count", cli=True)
@@ -211,22 +108,32 @@ class RunConfig:
         check="positive", cli=True)
     objective: dict[str, Any] | None = field(default=None, metadata={"help": "objective spec"})
 
-    def __post_init__(self) -> None:
+    def __init__(self, **kwargs: Any) -> None:
+        given = dict(kwargs)
+        for f in fields(self):
+            object.__setattr__(self, f.name, given.pop(f.name, field_default(f)))
+        names = set(hyper_names())
+        unknown = sorted(set(given) - names)
+        if unknown:
+            raise TypeError(f"RunConfig got an unexpected keyword argument {unknown[0]!r}")
         check_fields(self)
         if self.episodes > MAX_EPISODES:
             raise ParameterError(
                 "trials", f"{self.trials} trials x {self.iterations} iterations x {self.samples} "
                 f"episodes = {self.episodes:.3g} episodes, more than the budget of "
                 f"{MAX_EPISODES:.0e} (the course set runs 1.5e5)")
-        hyper = {n: getattr(self, n) for n in hyper_names()}
-        cfg = method_config(self.method, **hyper)
-        for name in hyper:
-            object.__setattr__(self, name, getattr(cfg, name, None))
-        needs_two = (getattr(cfg, "baseline", "none") != "none") or self.method in ("em", "cma")
-        if needs_two and self.samples < 2:
-            what = (f"a {cfg.baseline} baseline" if self.method in ("pg", "natural")
-                    else f"method {self.method}")
-            raise ParameterError("samples", f"{what} needs at least 2 episodes, got {self.samples}")
+        hyper = self.hyper
+        if isinstance(hyper, MethodConfig) and type(hyper) is METHOD_CONFIGS[self.method]:
+            cfg = hyper if not given else method_config(self.method, **(hyper.to_dict() | given))
+        elif hyper is None:
+            cfg = method_config(self.method, **given)
+        else:
+            raise ParameterError("hyper", f"must be a {METHOD_CONFIGS[self.method].__name__}, "
+                                 f"got {hyper!r}")
+        object.__setattr__(self, "hyper", cfg)
+        need, who = cfg.min_samples()
+        if self.samples < need:
+            raise ParameterError("samples", f"{who} needs at least {need} episodes, got {self.samples}")
         if self.objective is not None:
             if not isinstance(self.objective, dict) or "kind" not in self.objective:
                 raise ParameterError("objective", f"must be a spec dict with a 'kind', got "
@@ -234,30 +141,42 @@ class RunConfig:
             # a private copy: the caller's dict must not change the frozen config
             object.__setattr__(self, "objective", json.loads(json.dumps(self.objective)))
 
-    @property
-    def hyper(self) -> MethodConfig:
-        """The method's configuration (every hyper-parameter resolved)."""
-        return method_config(self.method, **{n: getattr(self, n) for n in hyper_names()})
+    def __getattr__(self, name: str) -> Any:
+        # a hyper-parameter by name: the method's value, None where it does not take it
+        if name in _hyper_set():
+            return getattr(self.__dict__.get("hyper"), name, None)
+        raise AttributeError(f"'RunConfig' object has no attribute {name!r}")
 
     def validate(self) -> RunConfig:
         """Return self (construction already validated every field)."""
         return self
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """Flat: the method, its hyper-parameters, the run's fields and the objective."""
+        out: dict[str, Any] = {"method": self.method, **self.hyper.to_dict()}
+        for f in fields(self):
+            if f.name not in ("method", "hyper"):
+                value = getattr(self, f.name)
+                out[f.name] = json.loads(json.dumps(value)) if f.name == "objective" else value
+        return out
 
     @classmethod
     def from_dict(cls, config: dict[str, Any]) -> RunConfig:
-        """Rebuild from :meth:`to_dict` output; unknown keys are an error."""
+        """Rebuild from :meth:`to_dict` output; unknown keys are an error.
+
+        A hyper-parameter stored as ``null`` (files of earlier versions list every
+        method's) is left to the method.
+        """
         data = config
         if not isinstance(data, dict):
             raise ParameterError("config", f"must be a JSON object, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
+        known = ({f.name for f in fields(cls)} - {"hyper"}) | set(hyper_names())
         unknown = sorted(set(data) - known - {"robolearn_version"})
         if unknown:
             raise ParameterError("config", f"unknown keys {', '.join(unknown)}")
         try:
-            return cls(**{k: v for k, v in data.items() if k in known})
+            return cls(**{k: v for k, v in data.items()
+                          if k in known and not (v is None and k in _hyper_set())})
         except TypeError as exc:
             raise ParameterError("config", str(exc)) from None
 
@@ -272,8 +191,15 @@ class RunConfig:
 
 
 def hyper_names() -> list[str]:
-    """The hyper-parameter fields of :class:`RunConfig` (those of the method configs)."""
-    return [f.name for f in fields(RunConfig) if f.metadata.get("hyper")]
+    """Every method's hyper-parameter names (the flat keyword set of :class:`RunConfig`)."""
+    return list(method_fields())
+
+
+def _hyper_set() -> frozenset[str]:
+    return _HYPER
+
+
+_HYPER = frozenset(hyper_names())
 
 
 def run_fields() -> list[Any]:

@@ -158,18 +158,22 @@ def plot_divergence_study(
 
 
 def run_label(config: dict) -> str:
-    """Short legend label of a run configuration."""
+    """Short legend label of a run configuration (the method's own ``label``)."""
+    from dataclasses import fields
+
+    from robolearn.errors import ParameterError
+    from robolearn.policy_search.registry import methods
+
     m = config.get("method", "pg")
-    if m == "pg":
-        lab = f"PG, {config.get('baseline')} baseline, alpha={config.get('alpha'):g}"
-        if config.get("learn_sigma"):
-            lab += f", learned sigma (min {config.get('sigma_min'):g})"
-        return lab
-    if m == "natural":
-        return f"natural gradient, KL<={config.get('epsilon'):g}"
-    if m == "em":
-        return f"EM / reward-weighted ML, lambda={config.get('temperature'):g}"
-    return "CMA-ES"
+    cls = methods().get(m)
+    if cls is None:
+        return str(m)
+    try:
+        cfg = cls.Config(**{f.name: config[f.name] for f in fields(cls.Config)
+                            if config.get(f.name) is not None})
+    except (ParameterError, TypeError):
+        return str(m)
+    return cfg.label()
 
 
 def plot_runs(
