@@ -1,14 +1,18 @@
 """Episodic policy search over DMP parameters.
 
-- :mod:`~robolearn.policy_search.config` - every default: one frozen configuration per
-  method (:class:`PGConfig`, :class:`NaturalConfig`, :class:`EMConfig`,
-  :class:`CMAConfig`) and the run's :class:`RunConfig`;
+- :mod:`~robolearn.policy_search.methods` - the search methods, one file each (policy
+  gradient, the course's sigma update, natural gradient, EM, CMA-ES, REPS, MORE, PoWER,
+  PGPE), each declaring its frozen configuration; :mod:`~robolearn.policy_search.registry`
+  collects them and :mod:`~robolearn.policy_search.method` is what they declare;
+- :mod:`~robolearn.policy_search.config` - the run's :class:`RunConfig`, built on the
+  methods' configurations (:class:`PGConfig`, :class:`NaturalConfig`, :class:`EMConfig`,
+  :class:`CMAConfig`, ...);
 - :mod:`~robolearn.policy_search.distribution` - the diagonal Gaussian search
   distribution, its log-likelihood gradients and Fisher information;
 - :mod:`~robolearn.policy_search.gradients` - likelihood-ratio gradients with
   baselines;
-- :mod:`~robolearn.policy_search.optimizers` - policy gradient, natural gradient,
-  reward-weighted ML (EM) and CMA-ES behind one ask/tell interface;
+- :mod:`~robolearn.policy_search.optimizers` - the methods' face: :func:`make_method` by
+  name, the ask/tell interface;
 - :mod:`~robolearn.policy_search.objectives` - the objective protocol
   ``evaluate(thetas) -> (rewards, diverged)`` and its implementations;
 - :mod:`~robolearn.policy_search.runner` - the batched, resumable experiment runner

@@ -170,3 +170,57 @@ class DiagonalGaussian:
 
     def fisher(self, param: Parameterisation = "log_std") -> np.ndarray:
         return fisher_diagonal(self.sigma, param)
+
+
+def kl_full(mu0: np.ndarray, cov0: np.ndarray, mu1: np.ndarray, cov1: np.ndarray) -> float:
+    """KL(N(mu0, cov0) || N(mu1, cov1)) in closed form (full covariances)."""
+    dim = mu0.size
+    l1 = np.linalg.cholesky(cov1)
+    a = np.linalg.solve(l1, np.linalg.cholesky(cov0))
+    d = np.linalg.solve(l1, mu1 - mu0)
+    logdet = 2.0 * (np.sum(np.log(np.diag(l1))) - np.sum(np.log(np.diag(np.linalg.cholesky(cov0)))))
+    return float(0.5 * (np.sum(a * a) + d @ d - dim + logdet))
+
+
+def entropy_full(cov: np.ndarray) -> float:
+    """Differential entropy of N(., cov): D/2 log(2 pi e) + 1/2 log det cov."""
+    dim = cov.shape[0]
+    return float(0.5 * dim * (1.0 + _LOG_2PI) + np.sum(np.log(np.diag(np.linalg.cholesky(cov)))))
+
+
+class FullGaussian:
+    """N(mu, Sigma) with a full covariance and its own seeded generator.
+
+    Samples are ``mu + z L^T`` with ``L`` the Cholesky factor of Sigma and ``z`` standard
+    normal draws of the generator; :attr:`sigma` is ``sqrt(diag Sigma)``.
+    """
+
+    def __init__(self, mu, sigma, seed: int | np.random.Generator = 0) -> None:
+        diag = DiagonalGaussian(mu, sigma, seed)
+        self.mu = diag.mu
+        self.cov = np.diag(diag.sigma**2)
+        self.rng = diag.rng
+
+    @property
+    def dim(self) -> int:
+        return self.mu.size
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.cov))
+
+    def sample(self, n: int) -> np.ndarray:
+        n = validate.positive_int("n", n)
+        validate.check_memory("n", 2 * n * self.dim * 8, f"{n} samples")
+        z = self.rng.standard_normal((n, self.dim))
+        return self.mu + z @ cov_factor(self.cov).T
+
+
+def cov_factor(cov: np.ndarray) -> np.ndarray:
+    """A factor L with L L^T = cov: Cholesky, or for a singular (collapsed) covariance the
+    symmetric square root with negative round-off eigenvalues set to 0."""
+    try:
+        return np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        vals, vecs = np.linalg.eigh(0.5 * (cov + cov.T))
+        return vecs * np.sqrt(np.maximum(vals, 0.0))
