@@ -7,16 +7,25 @@ in the same process: each trial stepped on its own (25 episodes per call, the
 per-trial runner) and each configuration on its own (250 per call). Target: the set
 in under 6 s on the 2-core machine. The physical profile's set is measured on a few
 iterations and projected to 150 000 episodes.
+
+Part ``methods`` (issue 29): every search method side by side at the course's budget
+(10 trials x 100 iterations x 25 episodes, mu_0 = 0, sigma_0 = 10, default settings):
+final mean return with its 95% interval and divergence count, and the wall time of the
+run (25 000 episodes), on both profiles. Part ``ablation``: REPS, MORE, PoWER and PGPE
+faithful against adapted, one adaptation at a time, on both profiles.
 """
 
 from __future__ import annotations
 
+import math
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from robolearn.policy_search.config import RunConfig
-from robolearn.policy_search.experiments import COURSE_SET
+from robolearn.policy_search.experiments import ABLATION, COMPARISON, COURSE_SET, COURSE_VARIANTS, LAB_METHODS
 from robolearn.policy_search.objectives import from_spec
 from robolearn.policy_search.runner import run_experiment, run_many
 from robolearn.policy_search.trial import make_trials, step_group
@@ -66,7 +75,70 @@ def _interleaved(profile: str, iterations: int, reps: int) -> tuple[float, float
     return times[0], times[1], times[2], reps * sum(c.episodes for c in configs)
 
 
-def run(quick: bool) -> list[dict]:
+PARTS = ("set", "methods", "ablation")
+
+#: The methods of the side-by-side rows: the best gradient run, the course's own sigma
+#: update, the comparison and the lab's four, each at its default settings.
+SIDE_BY_SIDE = {k: v for k, v in (COURSE_SET | COURSE_VARIANTS | COMPARISON | LAB_METHODS).items()
+                if k in ("fig8_learned_sigma_a0.4", "fig8_course_sigma_a0.4", *COMPARISON,
+                         *LAB_METHODS)}
+
+
+def log_interval(finals: np.ndarray) -> list[float] | None:
+    """95% interval of the mean final return that cannot cross 0: Student-t on log(-R).
+
+    None with fewer than two finite trials (or a return >= 0, where the log is undefined).
+    """
+    from scipy import stats
+
+    r = np.asarray(finals, float)
+    r = r[np.isfinite(r)]
+    if r.size < 2 or np.any(r >= 0):
+        return None
+    x = np.log(-r)
+    half = stats.t.ppf(0.975, r.size - 1) * x.std(ddof=1) / math.sqrt(r.size)
+    return [-math.exp(x.mean() + half), -math.exp(x.mean() - half)]
+
+
+def _method_rows(table: dict, quick: bool, tag: str) -> list[dict]:
+    trials, iterations = (2, 10) if quick else (10, 100)
+    rows = []
+    for profile in ("course", "physical"):
+        run_experiment(RunConfig(profile=profile, trials=1, iterations=1), None)  # warm-up
+        for name, (label, kw) in table.items():
+            cfg = RunConfig(profile=profile, trials=trials, iterations=iterations, samples=25, **kw)
+            t = time.perf_counter()
+            s = run_experiment(cfg, None)
+            wall = time.perf_counter() - t
+            finals = np.asarray(s["arrays"]["mean_returns"], float)[:, -1]
+            ok = finals[np.isfinite(finals)]
+            ci = log_interval(finals)
+            k = int(s["diverged_trials"])
+            rows.append({
+                "benchmark": f"policy_search {tag}",
+                "case": f"{profile}: {label}",
+                "value": float(ok.mean()) if ok.size else math.nan,
+                "unit": f"final mean return ({trials} x {iterations} x 25)",
+                "baseline": ("95% interval " + (f"[{ci[0]:.4g}, {ci[1]:.4g}]" if ci else "n/a")
+                             + f"; diverged {k}/{trials}; {wall * 25_000 / cfg.episodes:.1f} s "
+                             "per 25k episodes"),
+                "target": "> -1800, two > -100 (course, issue 29)" if name in LAB_METHODS else "info",
+                "name": name, "profile": profile, "ci95": ci, "diverged": k, "trials": trials,
+                "seconds_per_25k": wall * 25_000 / cfg.episodes,
+            })
+    return rows
+
+
+def run(quick: bool, parts=PARTS) -> list[dict]:
+    rows = _set_rows(quick) if "set" in parts else []
+    if "methods" in parts:
+        rows += _method_rows(SIDE_BY_SIDE, quick, "methods")
+    if "ablation" in parts:
+        rows += _method_rows(ABLATION, quick, "ablation")
+    return rows
+
+
+def _set_rows(quick: bool) -> list[dict]:
     # Two halves of the set's 100 iterations: each full run's fixed costs (run folders,
     # results, summary) count as often as in the real set plus once, and the baselines
     # still alternate with ours.

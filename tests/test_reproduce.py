@@ -274,7 +274,8 @@ def test_profiles_side_by_side_blocks(tmp_path):
     assert [f["path"].name for f in figs] == [
         "policy_search_profiles_fig5_no_baseline.png", "policy_search_profiles_fig6_mean_baseline.png",
         "policy_search_profiles_fig7_learning_rates.png", "policy_search_profiles_fig8_learned_variance.png",
-        "policy_search_profiles_comparison.png", "best_throw_course.png", "best_throw_physical.png"]
+        "policy_search_profiles_comparison.png", "policy_search_profiles_all_methods.png",
+        "best_throw_course.png", "best_throw_physical.png"]
     assert all(f["path"].is_file() for f in figs)
     assert "Course: Without a baseline" in figs[0]["caption"] and "Physical: " in figs[0]["caption"]
 
@@ -301,7 +302,7 @@ def test_report_sets_the_profiles_side_by_side(tmp_path, monkeypatch):
     md = (tmp_path / "report.md").read_text()
     assert md.index("## Policy search (physical profile)") < md.index("side by side")
     assert "Without a baseline 4/4 course trials and 0/2 physical trials diverged" in md
-    assert md.count("policy_search_profiles/policy_search_profiles_") == 5
+    assert md.count("policy_search_profiles/policy_search_profiles_") == 6  # + all methods
     assert check_report(tmp_path) == []
     numbers = json.loads((tmp_path / "results.json").read_text())["numbers"]
     assert numbers["policy_search_profiles"]["physical"]["best_final_return"] == -200.0

@@ -6,7 +6,11 @@ alpha 0.1; Figure 6 the mean baseline at alpha 0.1; Figure 7 alphas 0.2 and 0.4 
 Figure 6's 0.1); Figure 8 learned against fixed variance at alpha 0.4. The fixed-
 variance run of Figure 8 is the same configuration (and seed) as Figure 7's alpha 0.4,
 so the report (:mod:`robolearn.policy_search.report`) runs it once; the benchmark runs
-all six like the course did. :data:`COMPARISON` adds the natural gradient, EM and CMA-ES.
+all six like the course did. :data:`COURSE_VARIANTS` executes the course's own sigma
+update (``pg-course``: Sigma <- Sigma + alpha Sigma / N, floor 1) for Figure 8.
+:data:`COMPARISON` adds the natural gradient, EM and CMA-ES, :data:`LAB_METHODS` REPS,
+MORE, PoWER and PGPE at their default settings, and :data:`ABLATION` each of those four
+in its faithful form and with one adaptation at a time.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from robolearn.errors import ParameterError
-from robolearn.policy_search.config import RunConfig
+from robolearn.policy_search.config import RunConfig, method_config
 from robolearn.policy_search.runner import run_many
 from robolearn.settings import Settings
 
@@ -41,6 +45,55 @@ COMPARISON: dict[str, tuple[str, dict[str, Any]]] = {
     ),
     "em_lambda7": ("EM / reward-weighted ML (lambda=7)", {"method": "em", "temperature": 7.0}),
     "cma": ("CMA-ES (popsize 25)", {"method": "cma"}),
+}
+#: The course's own sigma update, executed (Figure 8; issue 30).
+COURSE_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "fig8_course_sigma_a0.4": (
+        "course's sigma update (Sigma <- Sigma + alpha Sigma/N, floor 1), alpha=0.4",
+        {"method": "pg-course", "alpha": 0.4},
+    ),
+}
+
+
+def _labelled(kw: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """(the method's own label of ``kw``, ``kw``)."""
+    method = kw["method"]
+    return method_config(method, **{k: v for k, v in kw.items() if k != "method"}).label(), kw
+
+
+#: The lab's episodic methods (issue 29), each at its default settings.
+LAB_METHODS: dict[str, tuple[str, dict[str, Any]]] = {
+    name: _labelled({"method": name}) for name in ("reps", "more", "power", "pgpe")
+}
+
+#: Faithful against adapted, one adaptation at a time (issue 29): name -> (label, kwargs).
+ABLATION: dict[str, tuple[str, dict[str, Any]]] = {
+    name: (label, kw) for name, label, kw in [
+        ("reps_faithful", "REPS faithful (KL 0.5, ML around the new mean, no floor)",
+         {"method": "reps", "centre": "new", "spread_floor": 0.0}),
+        ("reps_old_centre", "REPS + covariance around the old mean",
+         {"method": "reps", "spread_floor": 0.0}),
+        ("reps_floor", "REPS + spread floor 0.6", {"method": "reps", "centre": "new"}),
+        ("reps_diagonal", "REPS adapted, diagonal covariance",
+         {"method": "reps", "covariance": "diagonal"}),
+        ("reps_adapted", "REPS adapted (default)", {"method": "reps"}),
+        ("more_faithful", "MORE faithful (KL 0.05)", {"method": "more", "epsilon": 0.05}),
+        ("more_kl1", "MORE, KL step 1", {"method": "more", "epsilon": 1.0}),
+        ("more_adapted", "MORE adapted (default, KL step 2)", {"method": "more"}),
+        ("more_diagonal", "MORE adapted, diagonal surrogate",
+         {"method": "more", "surrogate": "diagonal"}),
+        ("power_faithful", "PoWER faithful (variance re-estimated, no floor)",
+         {"method": "power", "spread_floor": 0.0}),
+        ("power_fixed_sigma", "PoWER, mean only (sigma fixed)",
+         {"method": "power", "learn_sigma": False}),
+        ("power_adapted", "PoWER adapted (default, spread floor 0.9)", {"method": "power"}),
+        ("pgpe_faithful", "PGPE faithful (Sehnke's max normalisation, alpha 0.2 / 0.1)",
+         {"method": "pgpe", "normalise": "max", "alpha": 0.2, "alpha_sigma": 0.1}),
+        ("pgpe_std", "PGPE, standardised returns (steps in sigma units)",
+         {"method": "pgpe", "normalise": "std"}),
+        ("pgpe_fixed_sigma", "PGPE adapted, sigma fixed", {"method": "pgpe", "alpha_sigma": 0.0}),
+        ("pgpe_adapted", "PGPE adapted (default)", {"method": "pgpe"}),
+    ]
 }
 _DUPLICATE = {"fig8_fixed_sigma_a0.4": "fig7_mean_baseline_a0.4"}
 
@@ -78,7 +131,7 @@ def run_set(
     All configurations advance together (:func:`run_many`): one batched call per
     iteration evaluates every trial of every configuration.
     """
-    table = COURSE_SET | COMPARISON
+    table = COURSE_SET | COURSE_VARIANTS | COMPARISON | LAB_METHODS | ABLATION
     unknown = [n for n in names if n not in table]
     if unknown:
         raise ParameterError("configuration", f"unknown configuration {unknown[0]!r}")

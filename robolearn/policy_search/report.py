@@ -8,10 +8,10 @@ findings get the evidence they need:
   mean-baseline runs are repeated for :data:`STUDY_SEEDS` run seeds (30 trials in the
   full run), and the divergence rates are reported with 95% Wilson intervals;
 - Figure 8's "learning the variance makes almost no difference" is the course's update,
-  whose sigma gradient is overwritten by sigma itself, so sigma stays at sigma_0 = 10 and
-  the "learned" run is the fixed-sigma run with another random stream (run seed + 1);
-  the figure shows it beside the fixed sigma and this project's corrected update (log
-  sigma on standardised returns).
+  whose sigma gradient is overwritten by Sigma itself (Sigma <- Sigma + alpha Sigma / N,
+  floor 1): sigma grows by sqrt(1 + alpha/N) per iteration whatever the returns. The
+  figure runs that rule (method ``pg-course``) beside the fixed sigma and this project's
+  corrected update (log sigma on standardised returns).
 """
 
 from __future__ import annotations
@@ -25,7 +25,15 @@ from typing import Any
 import numpy as np
 
 from robolearn import report as rp
-from robolearn.policy_search.experiments import COMPARISON, COURSE_SET, course_facts, run_set, settings
+from robolearn.policy_search.experiments import (
+    COMPARISON,
+    COURSE_SET,
+    COURSE_VARIANTS,
+    LAB_METHODS,
+    course_facts,
+    run_set,
+    settings,
+)
 from robolearn.report import Options, Part
 from robolearn.stats import finite_statistics, proportion_interval
 
@@ -33,11 +41,8 @@ from robolearn.stats import finite_statistics, proportion_interval
 STUDY_SEEDS = 3
 #: The two configurations whose divergence rates Figure 5 compares.
 STUDY = ("fig5_no_baseline_a0.1", "fig6_mean_baseline_a0.1")
-#: The course's learned-sigma update: sigma stays at sigma_0, so it is the fixed-sigma
-#: configuration, run with the next run seed (another random stream, as the course's
-#: separate run had).
-COURSE_SIGMA = "fig7_mean_baseline_a0.4"
-COURSE_SIGMA_LABEL = "course's sigma update (sigma stays 10), alpha=0.4"
+#: The course's own sigma update, executed (method pg-course).
+COURSE_SIGMA = "fig8_course_sigma_a0.4"
 
 #: (file key, title, members) of each figure.
 FIGURES: list[tuple[str, str, list[str]]] = [
@@ -48,9 +53,11 @@ FIGURES: list[tuple[str, str, list[str]]] = [
     ("fig7_learning_rates", "Figure 7: learning rates with the mean baseline",
      ["fig6_mean_baseline_a0.1", "fig7_mean_baseline_a0.2", "fig7_mean_baseline_a0.4"]),
     ("fig8_learned_variance", "Figure 8: learned against fixed variance (alpha 0.4)",
-     ["fig8_learned_sigma_a0.4", "fig8_fixed_sigma_a0.4"]),
+     ["fig8_learned_sigma_a0.4", "fig8_fixed_sigma_a0.4", COURSE_SIGMA]),
     ("comparison", "Natural gradient, EM and CMA-ES against the best gradient run",
      ["fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma"]),
+    ("all_methods", "Every search method at the same budget",
+     ["fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma", *LAB_METHODS]),
 ]
 
 
@@ -120,7 +127,9 @@ def fig8_caption(ls: dict, fixed: dict, course: dict | None) -> str:
     if course is not None:
         gap = abs(course["final_mean_return"] - fixed["final_mean_return"]) if (
             _finite(course["final_mean_return"]) and _finite(fixed["final_mean_return"])) else None
-        text += (f" The course's update (sigma stays 10; another random stream) ends at "
+        text += (f" The course's update (its sigma gradient overwritten by Sigma itself: Sigma "
+                 f"grows by 1 + alpha/N per iteration, sigma from 10 to "
+                 f"{course.get('final_sigma', math.nan):.3g}) ends at "
                  f"{_g(course['final_mean_return'])}"
                  + (f", {gap:.3g} from the fixed sigma: the course's \"almost no difference\"."
                     if gap is not None and gap < abs(fixed["final_mean_return"] - ls["final_mean_return"])
@@ -151,8 +160,15 @@ def captions(confs: dict[str, dict], facts: dict | None, study: dict | None = No
             + "; ".join(f"{confs[k]['label']} {_g(confs[k]['final_mean_return'])}"
                         for k in ("fig8_learned_sigma_a0.4", "natural_kl2", "em_lambda7", "cma"))
             + " (final mean return).")
+    members = next(m for key, _, m in FIGURES if key == "all_methods")
+    shown = [k for k in members if k in confs]
+    every = ("Every method on one symlog axis, each at its default settings and the same budget "
+             "(final mean return; diverged trials): "
+             + "; ".join(f"{confs[k]['label']} {_g(confs[k]['final_mean_return'])} "
+                         f"({confs[k]['diverged_trials']}/{confs[k]['trials']})" for k in shown)
+             + ".")
     return {"fig5_no_baseline": fig5, "fig6_mean_baseline": fig6, "fig7_learning_rates": fig7,
-            "fig8_learned_variance": fig8, "comparison": comp}
+            "fig8_learned_variance": fig8, "comparison": comp, "all_methods": every}
 
 
 def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int = 0) -> dict[str, Any]:
@@ -185,21 +201,22 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
     out_dir = Path(out_dir)
     setting = settings(quick, profile)
     t0 = time.perf_counter()
-    names = list(COURSE_SET) + list(COMPARISON)
+    table = COURSE_SET | COURSE_VARIANTS | COMPARISON | LAB_METHODS
+    names = list(table)
     root = out_dir / "runs" / ("quick" if quick else "full")
     runs = run_set(names, root / f"seed{seed}" / profile, profile=profile, seed=seed, **setting)
-    table = COURSE_SET | COMPARISON
     configurations = {name: _configuration(table[name][0], runs[name], setting) for name in names}
-    study = course_sigma = None
+    study = None
+    # Figure 8's course update: the course's rule executed, with the spread it ends at
+    course_sigma = configurations[COURSE_SIGMA] | {
+        "seed": seed, "final_sigma": float(np.mean(runs[COURSE_SIGMA]["arrays"]["final_sigma"]))}
     if profile == "course":
-        # The seeds' findings need more than one seed's trials: Figure 5's rates come from
-        # STUDY_SEEDS seeds, Figure 8's course update from the next seed's fixed-sigma run.
-        extra = {s: run_set(list(STUDY) + ([COURSE_SIGMA] if s == seed + 1 else []),
-                            root / f"seed{s}" / profile, profile=profile, seed=s, **setting)
+        # The seed's finding needs more than one seed's trials: Figure 5's rates come from
+        # STUDY_SEEDS seeds.
+        extra = {s: run_set(list(STUDY), root / f"seed{s}" / profile, profile=profile, seed=s,
+                            **setting)
                  for s in range(seed + 1, seed + STUDY_SEEDS)}
         study = divergence_study({seed: runs} | extra, setting)
-        course_sigma = _configuration(COURSE_SIGMA_LABEL, extra[seed + 1][COURSE_SIGMA], setting)
-        course_sigma["seed"] = seed + 1
     facts = course_facts(runs) if profile == "course" else None
     text = captions(configurations, facts, study, course_sigma)
     figures = []
@@ -219,9 +236,6 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
                        f"divergence rates. Profile {profile}, {study['seeds']} run seeds x {per} "
                        "episodes; shaded: 95% t-interval over trials.")
         else:
-            if key == "fig8_learned_variance" and course_sigma is not None:
-                series.append((COURSE_SIGMA_LABEL + f" (run seed {seed + 1})",
-                               extra[seed + 1][COURSE_SIGMA]["arrays"]["mean_returns"]))
             png, pdf = plot_curves(series, png_path, title=f"{title} [{profile}]", symlog=True,
                                    note=f"{per} episodes; shaded: 95% t-interval over trials")
         figures.append({"path": str(png), "pdf": str(pdf), "caption": caption})
@@ -230,9 +244,9 @@ def run_figures(out_dir: Path, quick: bool, profile: str = "course", seed: int =
         "configurations": configurations, "figures": figures,
         "wall_seconds": time.perf_counter() - t0,
     }
+    result["course_sigma_update"] = course_sigma
     if study is not None:
         result["divergence_study"] = {k: v for k, v in study.items() if k != "curves"}
-        result["course_sigma_update"] = course_sigma
     if facts is not None:
         result["course_facts"] = facts
     return result
@@ -366,20 +380,23 @@ def study_paragraph(study: dict, quick: bool) -> str:
 
 
 def variance_paragraph(confs: dict, course: dict) -> str:
-    """Why the course saw "almost no difference" from learning sigma, and what changes it."""
+    """What the course's sigma update does, and what a working update needs (Figure 8)."""
     ls, fixed = confs["fig8_learned_sigma_a0.4"], confs["fig7_mean_baseline_a0.4"]
+    cfg = course["config"]
     return ("**Learning the variance (Figure 8).** The course's update overwrites the sigma "
-            "gradient with sigma itself, so sigma never leaves sigma_0 = 10 and its \"learned\" run "
-            "is the fixed-sigma run with another random stream: here it ends at "
-            f"{_g(course['final_mean_return'])} against the fixed sigma's {_g(fixed['final_mean_return'])} "
-            "(run seeds "
-            f"{course['seed']} and {course['seed'] - 1}), the course's \"almost no difference\". A "
-            "working update has a second obstacle: the returns shrink from about -2e5 to -10 "
-            "while learning, so a raw gradient step on sigma that is safe at the start does "
-            "nothing later, and one large enough to matter later blows sigma up at the start. "
-            "This project steps log sigma (relative steps, sigma stays positive) on returns "
-            "divided by their batch standard deviation (the same step at every return scale), "
-            f"with a floor of 0.1: it ends at {_g(ls['final_mean_return'])}.")
+            "gradient with Sigma itself (gradient_sigma = diag(diag(Sigma))) and then steps "
+            "Sigma <- Sigma + alpha gradient_sigma / N with a floor of 1 on the diagonal, so the "
+            "\"learned\" variance ignores the returns and grows by the factor 1 + alpha/N = "
+            f"{1 + cfg['alpha'] / cfg['samples']:.4g} every iteration: sigma ends at "
+            f"{course['final_sigma']:.3g} after {course['iterations']} iterations (from "
+            f"{cfg['sigma0']:g}). Run as the course wrote it (method pg-course), it ends at "
+            f"{_g(course['final_mean_return'])} against the fixed sigma's "
+            f"{_g(fixed['final_mean_return'])}. A working update has a second obstacle: the "
+            "returns shrink from about -2e5 to -10 while learning, so a raw gradient step on "
+            "sigma that is safe at the start does nothing later, and one large enough to matter "
+            "later blows sigma up at the start. This project steps log sigma (relative steps, "
+            "sigma stays positive) on returns divided by their batch standard deviation (the same "
+            f"step at every return scale), with a floor of 0.1: it ends at {_g(ls['final_mean_return'])}.")
 
 
 def best_configuration(confs: dict[str, dict]) -> str:
@@ -589,11 +606,15 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
     from robolearn.policy_search.plots import plot_side_by_side
 
     out_dir = Path(out_dir)
-    table = COURSE_SET | COMPARISON
+    table = COURSE_SET | COURSE_VARIANTS | COMPARISON | LAB_METHODS
     curves = {"course": _curves(course_dir, course), "physical": _curves(physical_dir, physical)}
     text = {n: captions(r["configurations"], None, r.get("divergence_study"), r.get("course_sigma_update"))
             for n, r in (("course", course), ("physical", physical))}
     for key, title, members in FIGURES:
+        # numbers saved by an earlier version lack the newer configurations: draw what is there
+        members = [m for m in members if m in curves["course"] and m in curves["physical"]]
+        if not members:
+            continue
         panels = [(f"{name} profile ({res['trials']} x {res['iterations']} x {res['samples']} episodes)",
                    [(table[m][0], curves[name][m]) for m in members])
                   for name, res in (("course", course), ("physical", physical))]

@@ -86,9 +86,14 @@ def test_divergence_study_states_the_finding_only_when_the_intervals_separate():
 
 
 def test_figure8_names_both_updates():
-    ls, fixed, course = _conf(-6.9), _conf(-58.7), _conf(-61.0) | {"seed": 1}
+    ls, fixed = _conf(-6.9), _conf(-58.7)
+    course = _conf(-61.0) | {"seed": 0, "final_sigma": 22.1,
+                             "config": {"alpha": 0.4, "samples": 25, "sigma0": 10.0}}
     text = ps.fig8_caption(ls, fixed, course)
     assert "lifts the noise plateau" in text and "almost no difference" in text
+    assert "sigma from 10 to 22.1" in text  # what the course's rule does, from its run
     para = ps.variance_paragraph({"fig8_learned_sigma_a0.4": ls, "fig7_mean_baseline_a0.4": fixed}, course)
-    assert "overwrites the sigma gradient with sigma itself" in para
+    assert "overwrites the sigma gradient with Sigma itself" in para
+    assert "1 + alpha/N = 1.016" in para and "sigma ends at 22.1" in para
     assert "-61" in para and "-58.7" in para and "-6.9" in para
+    assert "another random stream" not in text + para  # executed, not relabelled

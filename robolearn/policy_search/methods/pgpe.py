@@ -43,7 +43,8 @@ class PGPEConfig(MethodConfig):
         return 2, "method pgpe (a symmetric pair)"
 
     def label(self) -> str:
-        return f"PGPE, alpha={self.alpha:g}, {self.normalise} normalisation"
+        how = {"none": "raw returns", "std": "standardised returns", "max": "Sehnke's normalisation"}
+        return f"PGPE, alpha={self.alpha:g}, {how[self.normalise]}"
 
 
 def symmetric_gradient(eps: np.ndarray, r_plus: np.ndarray, r_minus: np.ndarray,
