@@ -1,4 +1,4 @@
-"""Reproduce the course's policy-search Figures 5-8 and the method comparison.
+"""Reproduce the course's policy-search Figures 5-8, the method comparison and every method.
 
     python experiments/policy_search_figures.py --out figures/policy_search [--quick]
         [--profiles course physical]
@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 
 from robolearn.io import output_dir, write_json
-from robolearn.policy_search.experiments import COMPARISON, COURSE_SET
+from robolearn.policy_search.experiments import COMPARISON, COURSE_SET, COURSE_VARIANTS, LAB_METHODS
 from robolearn.policy_search.plots import plot_side_by_side
 from robolearn.policy_search.report import FIGURES, run_figures
 from robolearn.policy_search.rundir import load_run
@@ -32,7 +32,7 @@ def main() -> None:
     results = {p: run_figures(out, args.quick, p, seed=args.seed) for p in args.profiles}
     files = [f[k] for r in results.values() for f in r.pop("figures") for k in ("path", "pdf")]
     if len(args.profiles) > 1:
-        table = COURSE_SET | COMPARISON
+        table = COURSE_SET | COURSE_VARIANTS | COMPARISON | LAB_METHODS
         mode = "quick" if args.quick else "full"
         for key, title, members in FIGURES:
             panels = []

@@ -31,7 +31,12 @@ from robolearn import lazy
 
 __getattr__, __dir__, __all__ = lazy.exports(__name__, {
     "config": ("CMAConfig", "EMConfig", "NaturalConfig", "PGConfig", "RunConfig"),
-    "distribution": ("DiagonalGaussian",),
+    "distribution": ("DiagonalGaussian", "FullGaussian"),
+    "methods.reps": ("REPS",),
+    "methods.more": ("MORE",),
+    "methods.power": ("PoWER",),
+    "methods.pgpe": ("PGPE",),
+    "methods.pg_course": ("CoursePG",),
     "gradients": ("likelihood_ratio_gradient",),
     "objectives": ("Objective", "Quadratic"),
     "optimizers": ("CMAES", "NaturalGradient", "PolicyGradient", "RewardWeightedML", "make_method"),

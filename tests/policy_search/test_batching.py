@@ -92,3 +92,15 @@ def test_pool_and_dask_batch_several_configurations_identically(cluster):
     for a, b, c in zip(serial, pool, dask, strict=True):
         _equal(a["arrays"], b["arrays"])
         _equal(a["arrays"], c["arrays"])
+
+
+def test_dask_runs_every_registered_method_like_serial(cluster):
+    """REPS, MORE, PoWER, PGPE and pg-course (issue 29, 30) on Dask: the numbers of a
+    serial run, bit for bit (every registered method, so a new one is covered too)."""
+    from robolearn.policy_search.config import METHODS
+
+    cfgs = [RunConfig(method=m, trials=2, iterations=3, samples=6, sigma0=1.0) for m in METHODS]
+    serial = run_many(cfgs, objective=QUAD)
+    dask = run_many(cfgs, objective=QUAD, scheduler=cluster.scheduler_address)
+    for a, c in zip(serial, dask, strict=True):
+        _equal(a["arrays"], c["arrays"])

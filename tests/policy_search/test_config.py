@@ -21,9 +21,11 @@ from robolearn.policy_search.optimizers import (
     RewardWeightedML,
     make_method,
 )
+from robolearn.policy_search.registry import methods
 from robolearn.policy_search.runner import run_experiment
 
 CLASSES = {"pg": PolicyGradient, "natural": NaturalGradient, "em": RewardWeightedML, "cma": CMAES}
+CLASSES = methods() | CLASSES  # every registered method (REPS, MORE, ... too); the four by name
 
 
 def _run_help() -> str:

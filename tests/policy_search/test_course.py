@@ -51,8 +51,12 @@ def test_reproduce_quick_writes_figures_and_numbers(tmp_path):
     res = reproduce(tmp_path, quick=True)
     json.loads(dumps(res))
     assert res["quick"] and res["trials"] == 4
-    assert set(res["configurations"]) >= {"fig5_no_baseline_a0.1", "cma", "natural_kl2"}
-    assert len(res["figures"]) == 5
+    assert set(res["configurations"]) >= {"fig5_no_baseline_a0.1", "cma", "natural_kl2",
+                                          "fig8_course_sigma_a0.4", "reps", "more", "power", "pgpe"}
+    assert len(res["figures"]) == 6  # Figures 5-8, the comparison, every method (issue 29)
+    # Figure 8's course update is the course's rule executed: sigma grew from 10
+    assert res["course_sigma_update"]["config"]["method"] == "pg-course"
+    assert res["course_sigma_update"]["final_sigma"] > 10.0
     for f in res["figures"]:
         assert (tmp_path / f["path"]).stat().st_size > 10_000 and f["caption"]
     again = reproduce(tmp_path, quick=True)  # reuses the finished run directories

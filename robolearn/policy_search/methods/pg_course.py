@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robolearn.policy_search.gradients import BASELINES, likelihood_ratio_gradient
+from robolearn.policy_search.gradients import likelihood_ratio_gradient
 from robolearn.policy_search.method import MethodConfig, SearchMethod, param
 from robolearn.policy_search.registry import register
 
@@ -32,13 +32,11 @@ class CoursePGConfig(MethodConfig):
 
     alpha: float = param(0.1, "learning rate of the mean: mu <- mu + alpha grad / N",
                          check="positive")
-    baseline: str = param("mean", "baseline subtracted from the returns", check="choice",
-                          choices=BASELINES)
     variance_floor: float = param(1.0, "lower bound on the diagonal of Sigma (the course's 1)",
                                   check="non_negative")
 
     def min_samples(self) -> tuple[int, str]:
-        return (2, f"a {self.baseline} baseline") if self.baseline != "none" else (1, "")
+        return 2, "the course's mean baseline"
 
     def label(self) -> str:
         return f"course's sigma update (Sigma <- Sigma + alpha Sigma/N), alpha={self.alpha:g}"
@@ -48,8 +46,9 @@ class CoursePGConfig(MethodConfig):
 class CoursePG(SearchMethod):
     """The course's code path: mean by the likelihood-ratio gradient, Sigma by itself.
 
-    Per iteration (N episodes): ``mu <- mu + alpha g_mu`` (g_mu as in :mod:`.pg`, with
-    the pre-update Sigma), then ``var <- max(var (1 + alpha / N), variance_floor)``.
+    Per iteration (N episodes): ``mu <- mu + alpha g_mu`` (g_mu as in :mod:`.pg` with the
+    course's mean baseline and the pre-update Sigma), then
+    ``var <- max(var (1 + alpha / N), variance_floor)``.
     """
 
     name = "pg-course"
@@ -59,7 +58,7 @@ class CoursePG(SearchMethod):
 
     def _update(self, thetas: np.ndarray, returns: np.ndarray) -> None:
         d, c = self.dist, self.config
-        g_mu = likelihood_ratio_gradient(d.grad_log_mu(thetas), returns, c.baseline)
+        g_mu = likelihood_ratio_gradient(d.grad_log_mu(thetas), returns, "mean")
         var = d.sigma**2
         gradient_sigma = var  # the course: gradient_sigma = diag(diag(Sigma))
         var = np.maximum(var + c.alpha * gradient_sigma / self.samples, c.variance_floor)

@@ -78,14 +78,12 @@ class PGPE(SearchMethod):
     config: PGPEConfig
 
     def _setup(self) -> None:
-        self._eps: np.ndarray | None = None
-        self.best = -np.inf
+        self.best = -np.inf  # the best return so far (Sehnke's normalisation)
 
     def ask(self) -> np.ndarray:
         d = self.dist
         pairs = self.samples // 2
         eps = d.rng.standard_normal((pairs, d.dim)) * d.sigma
-        self._eps = eps
         rows = [d.mu + eps, d.mu - eps]
         if self.samples % 2:
             rows.append(d.mu[None, :])
