@@ -13,7 +13,7 @@ help:  ## list targets
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[test,bench,docs,dmc]'
 	touch $(STAMP)
 
 venv: $(STAMP)  ## create .venv and install robolearn with its test extras
@@ -30,18 +30,21 @@ gallery: $(STAMP)  ## full reproduce run, then refresh the README's thumbnails i
 	$(BIN)/robolearn reproduce --out "$(OUT)"
 	rm -rf docs/gallery && cp -r "$(OUT)/gallery" docs/gallery
 
-lint: $(STAMP)  ## ruff check
+lint: $(STAMP)  ## ruff check and mypy
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 
-test: $(STAMP)  ## ruff check plus the default pytest run (slow tests excluded)
+test: $(STAMP)  ## ruff check, mypy (configured in pyproject.toml) and the default pytest run (slow tests excluded)
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)  ## every benchmark, one table, benchmarks/results.json
 	$(BIN)/python -m benchmarks
 
-docs: $(STAMP)  ## regenerate docs/cli.md (argparse parsers) and docs/benchmarks.md (benchmarks/results.json)
+docs: $(STAMP)  ## regenerate docs/cli.md and docs/benchmarks.md, then build the API site into build/site (Sphinx, warnings are errors)
 	$(BIN)/python -m tools.gendocs
+	$(BIN)/sphinx-build -q -W --keep-going -b html -c docs/site docs build/site
 
 $(VENV)/.notebooks: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[notebooks]'

@@ -25,6 +25,9 @@ from robolearn.policy_search.config import RunConfig, method_config
 from robolearn.policy_search.runner import run_many
 from robolearn.settings import Settings
 
+__all__ = ["ABLATION", "COMPARISON", "COURSE_SET", "COURSE_VARIANTS", "LAB_METHODS", "SETTINGS",
+           "course_facts", "run_set", "settings"]
+
 #: name -> (legend label, RunConfig keyword arguments)
 COURSE_SET: dict[str, tuple[str, dict[str, Any]]] = {
     "fig5_no_baseline_a0.1": ("no baseline, alpha=0.1", {"baseline": "none", "alpha": 0.1}),
@@ -67,34 +70,34 @@ LAB_METHODS: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 #: Faithful against adapted, one adaptation at a time (issue 29): name -> (label, kwargs).
+_ABLATION_ROWS: list[tuple[str, str, dict[str, Any]]] = [
+    ("reps_faithful", "REPS faithful (KL 0.5, ML around the new mean, no floor)",
+     {"method": "reps", "centre": "new", "spread_floor": 0.0}),
+    ("reps_old_centre", "REPS + covariance around the old mean",
+     {"method": "reps", "spread_floor": 0.0}),
+    ("reps_floor", "REPS + spread floor 0.6", {"method": "reps", "centre": "new"}),
+    ("reps_diagonal", "REPS adapted, diagonal covariance",
+     {"method": "reps", "covariance": "diagonal"}),
+    ("reps_adapted", "REPS adapted (default)", {"method": "reps"}),
+    ("more_faithful", "MORE faithful (KL 0.05)", {"method": "more", "epsilon": 0.05}),
+    ("more_kl1", "MORE, KL step 1", {"method": "more", "epsilon": 1.0}),
+    ("more_adapted", "MORE adapted (default, KL step 2)", {"method": "more"}),
+    ("more_diagonal", "MORE adapted, diagonal surrogate",
+     {"method": "more", "surrogate": "diagonal"}),
+    ("power_faithful", "PoWER faithful (variance re-estimated, no floor)",
+     {"method": "power", "spread_floor": 0.0}),
+    ("power_fixed_sigma", "PoWER, mean only (sigma fixed)",
+     {"method": "power", "learn_sigma": False}),
+    ("power_adapted", "PoWER adapted (default, spread floor 0.9)", {"method": "power"}),
+    ("pgpe_faithful", "PGPE faithful (Sehnke's max normalisation, alpha 0.2 / 0.1)",
+     {"method": "pgpe", "normalise": "max", "alpha": 0.2, "alpha_sigma": 0.1}),
+    ("pgpe_std", "PGPE, standardised returns (steps in sigma units)",
+     {"method": "pgpe", "normalise": "std"}),
+    ("pgpe_fixed_sigma", "PGPE adapted, sigma fixed", {"method": "pgpe", "alpha_sigma": 0.0}),
+    ("pgpe_adapted", "PGPE adapted (default)", {"method": "pgpe"}),
+]
 ABLATION: dict[str, tuple[str, dict[str, Any]]] = {
-    name: (label, kw) for name, label, kw in [
-        ("reps_faithful", "REPS faithful (KL 0.5, ML around the new mean, no floor)",
-         {"method": "reps", "centre": "new", "spread_floor": 0.0}),
-        ("reps_old_centre", "REPS + covariance around the old mean",
-         {"method": "reps", "spread_floor": 0.0}),
-        ("reps_floor", "REPS + spread floor 0.6", {"method": "reps", "centre": "new"}),
-        ("reps_diagonal", "REPS adapted, diagonal covariance",
-         {"method": "reps", "covariance": "diagonal"}),
-        ("reps_adapted", "REPS adapted (default)", {"method": "reps"}),
-        ("more_faithful", "MORE faithful (KL 0.05)", {"method": "more", "epsilon": 0.05}),
-        ("more_kl1", "MORE, KL step 1", {"method": "more", "epsilon": 1.0}),
-        ("more_adapted", "MORE adapted (default, KL step 2)", {"method": "more"}),
-        ("more_diagonal", "MORE adapted, diagonal surrogate",
-         {"method": "more", "surrogate": "diagonal"}),
-        ("power_faithful", "PoWER faithful (variance re-estimated, no floor)",
-         {"method": "power", "spread_floor": 0.0}),
-        ("power_fixed_sigma", "PoWER, mean only (sigma fixed)",
-         {"method": "power", "learn_sigma": False}),
-        ("power_adapted", "PoWER adapted (default, spread floor 0.9)", {"method": "power"}),
-        ("pgpe_faithful", "PGPE faithful (Sehnke's max normalisation, alpha 0.2 / 0.1)",
-         {"method": "pgpe", "normalise": "max", "alpha": 0.2, "alpha_sigma": 0.1}),
-        ("pgpe_std", "PGPE, standardised returns (steps in sigma units)",
-         {"method": "pgpe", "normalise": "std"}),
-        ("pgpe_fixed_sigma", "PGPE adapted, sigma fixed", {"method": "pgpe", "alpha_sigma": 0.0}),
-        ("pgpe_adapted", "PGPE adapted (default)", {"method": "pgpe"}),
-    ]
-}
+    name: (label, kw) for name, label, kw in _ABLATION_ROWS}
 _DUPLICATE = {"fig8_fixed_sigma_a0.4": "fig7_mean_baseline_a0.4"}
 
 #: Trials, iterations and episodes per iteration of the course set, per profile; the
@@ -144,6 +147,7 @@ def run_set(
     out: dict[str, dict[str, Any]] = {}
     for name, summary, run_dir in zip(todo, summaries, dirs, strict=True):
         if "arrays" not in summary:
+            assert run_dir is not None  # summaries without arrays come from a folder
             with np.load(Path(run_dir) / "results.npz", allow_pickle=False) as data:
                 summary["arrays"] = {k: data[k] for k in data.files}
         out[name] = summary

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Generic, ParamSpec, Protocol, TypeVar
 
 import numpy as np
 
@@ -14,6 +15,12 @@ from robolearn.simulate.noise import Noise
 
 if TYPE_CHECKING:
     import mujoco
+
+__all__ = [
+    "CONSTRAINT_MODES", "FRICTION_DROP_MAX", "FRICTION_MODES", "MIN_SEGMENT_SAMPLES",
+    "ModelChecked", "SimulationConfig", "check_seed", "compiled_model", "joint_samples",
+    "per_joint", "takes_model",
+]
 
 CONSTRAINT_MODES = ("drop", "keep")
 FRICTION_MODES = ("auto", "drop", "keep")
@@ -31,12 +38,39 @@ def compiled_model(model) -> mujoco.MjModel:
     return validate.instance("model", model, mujoco.MjModel)
 
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+class ModelChecked(Protocol, Generic[_P, _R]):
+    """What :func:`takes_model` returns: the checked function, and the function itself."""
+
+    __wrapped__: Callable[_P, _R]
+
+    def __call__(self, *args: _P.args, **kwargs: _P.kwargs) -> _R: ...
+
+
+def takes_model(fn: Callable[_P, _R]) -> ModelChecked[_P, _R]:
+    """Decorator of a public function whose first argument is a compiled model: the call
+    refuses anything else (:func:`compiled_model`), at the boundary only. The package's own
+    calls, which hold a model they compiled or checked, call ``fn.__wrapped__`` (the
+    function itself) and do not check it again."""
+
+    @functools.wraps(fn)
+    def checked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        compiled_model(args[0] if args else kwargs.get("model"))
+        return fn(*args, **kwargs)
+
+    return checked
+
+
 def joint_samples(name: str, value, width: int, *, finite: bool = True) -> np.ndarray:
     """``value`` as a float array (N, ``width``) of per-sample joint values (N >= 1)."""
     return validate.array(name, value, shape=(None, width), finite=finite, min_size=1)
 
 
-def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = False) -> np.ndarray:
+def per_joint(name: str, value: float | np.ndarray, n: int, *, minimum: float = 0.0,
+              strict: bool = False) -> np.ndarray:
     """``value`` (one number, or one per joint) as an array of ``n`` finite values ``>= minimum``
     (``> minimum`` with ``strict``)."""
     validate.instance("name", name, str)
@@ -54,7 +88,7 @@ def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = 
     return arr
 
 
-def check_seed(seed) -> int | np.random.Generator:
+def check_seed(seed: object) -> int | np.random.Generator:
     """A seed must be a :func:`robolearn.validate.seed` (an integer in ``[0, SEED_MAX]``) or a
     :class:`numpy.random.Generator`."""
     if isinstance(seed, np.random.Generator):
@@ -109,7 +143,7 @@ class SimulationConfig:
         Range of movement durations in seconds.
     integrator
         ``"model"`` (default: the file's own integrator and time step, see
-        :func:`~robolearn.simulate.rig`), or ``"Euler"``, ``"RK4"``, ``"implicit"``,
+        :mod:`~robolearn.simulate.rig`), or ``"Euler"``, ``"RK4"``, ``"implicit"``,
         ``"implicitfast"`` in its place.
     contact
         Keep the model's contacts (default: disabled, as identification data
