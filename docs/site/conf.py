@@ -8,6 +8,7 @@ numpy-style docstrings. One reference page per module is written at build time i
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 from pathlib import Path
@@ -58,6 +59,17 @@ def modules() -> list[str]:
     return out
 
 
+def _members(name: str) -> str:
+    """A package's page documents the names it defines itself; what it re-exports from its
+    submodules (``lazy.exports``) is documented on the submodule's page, once."""
+    if not (ROOT / Path(*name.split("."))).is_dir():
+        return ""
+    module = importlib.import_module(name)
+    own = [n for n in getattr(module, "__all__", [])
+           if getattr(getattr(module, n, None), "__module__", None) == name]
+    return f"   :members: {', '.join(own)}\n" if own else "   :no-members:\n"
+
+
 def write_api_pages(app) -> None:
     """``_api/<module>.rst`` for every module and ``_api/index.rst`` listing them."""
     del app
@@ -65,7 +77,7 @@ def write_api_pages(app) -> None:
     out.mkdir(exist_ok=True)
     names = modules()
     for name in names:
-        text = f"{name}\n{'=' * len(name)}\n\n.. automodule:: {name}\n"
+        text = f"{name}\n{'=' * len(name)}\n\n.. automodule:: {name}\n" + _members(name)
         page = out / f"{name}.rst"
         if not page.is_file() or page.read_text() != text:  # unchanged pages are not rebuilt
             page.write_text(text)
