@@ -301,18 +301,29 @@ def _match_joints(table: Table, file_joints: list[str], known: tuple[str, ...],
             found[j] = j
             taken.add(j)
     by_suffix = []
-    for j in known:
-        if j in found:
-            continue
-        hits = [f for f in file_joints if f not in taken and (_suffix_of(j, f) or _suffix_of(f, j))]
-        if len(hits) > 1:
+
+    def prefix(j: str, f: str) -> tuple[str, str]:  # what one name adds to the other
+        return ("file", f[:-len(j)]) if len(f) > len(j) else ("model", j[:-len(f)])
+
+    candidates = {j: [f for f in file_joints if f not in taken and (_suffix_of(j, f) or _suffix_of(f, j))]
+                  for j in known if j not in found}
+    # a prefix shared by more joints wins: panda_joint1 over panda_finger_joint1 for joint1
+    votes: dict[tuple[str, str], int] = {}
+    for j, hits in candidates.items():
+        for f in hits:
+            votes[prefix(j, f)] = votes.get(prefix(j, f), 0) + 1
+    for j, hits in candidates.items():
+        hits = [f for f in hits if f not in taken]
+        best = max((votes[prefix(j, f)] for f in hits), default=0)
+        top = [f for f in hits if votes[prefix(j, f)] == best]
+        if len(top) > 1:
             raise DataFormatError(table.path, f"the model's joint {j!r} matches the file's joints "
-                                  f"{', '.join(hits)} by suffix: map it with joint_map (--joint-map "
-                                  f"{hits[0]}={j})", line=line)
-        if hits:
-            found[j] = hits[0]
-            taken.add(hits[0])
-            by_suffix.append(f"{hits[0]}={j}")
+                                  f"{', '.join(top)} by suffix: map it with joint_map (--joint-map "
+                                  f"{top[0]}={j})", line=line)
+        if top:
+            found[j] = top[0]
+            taken.add(top[0])
+            by_suffix.append(f"{top[0]}={j}")
     missing = [j for j in known if j not in found]
     if missing:
         raise DataFormatError(table.path, f"no columns for the model's joints {', '.join(missing)} (the file "

@@ -263,6 +263,17 @@ def test_joint_map_and_unique_suffix_match(tmp_path, arm):
             in log.metadata["log"]["notes"])
     mapped = load_log(path, robot.joint_names, cutoff=20.0, joint_map={"arm-j3": "j3", "panda_j1": "j1"})
     assert mapped.metadata["log"]["notes"][0].endswith("suffix: panda_j2=j2")
+    fingers = tmp_path / "fingers.csv"  # a Franka export: panda_joint1.. and panda_finger_joint1..
+    franka = text.replace("/j1/", "/panda_joint1/").replace("/j2/", "/panda_joint2/").replace(
+        "/j3/", "/panda_finger_joint1/")
+    lines = franka.splitlines()
+    extra = ",".join(c.replace("panda_finger_joint1", "panda_joint3") for c in lines[0].split(",")[-2:])
+    fingers.write_text("\n".join([lines[0] + "," + extra]
+                                 + [r + "," + ",".join(r.split(",")[-2:]) for r in lines[1:]]) + "\n")
+    franka_log = load_log(fingers, ("joint1", "joint2", "joint3"), cutoff=20.0)
+    assert franka_log.metadata["log"]["ignored_joints"] == ["panda_finger_joint1"]
+    assert franka_log.metadata["log"]["notes"][0].endswith(
+        "suffix: panda_joint1=joint1, panda_joint2=joint2, panda_joint3=joint3")
     other = tmp_path / "two.csv"  # two file joints end in j1: ambiguous, map it
     other.write_text(text.replace("/j2/", "/left_j1/").replace("/j1/", "/right_j1/"))
     with pytest.raises(DataFormatError, match=r"the model's joint 'j1' matches the file's joints right_j1, "
