@@ -24,8 +24,9 @@ sample counter at 1 kHz is ``time_unit="ms"``). Times are read exactly (decimal,
 the first row), so epoch stamps keep their sub-microsecond spacing.
 
 Columns are mapped to the model's joints by name (:func:`load_log` with ``joint_names``): a
-``joint_map`` (``{"panda_joint1": "joint1"}``) first, then equal names, then a unique suffix
-at a name boundary (``panda_joint1`` is the model's ``joint1``), which is noted. Joints the
+``joint_map`` (``{"panda_joint1": "joint1"}``) first, then equal names, then a suffix at a
+name boundary (``panda_joint1`` is the model's ``joint1``; where two file joints end so, the
+prefix most joints share wins: not ``panda_finger_joint1``), which is noted. Joints the
 file has and the model lacks (a gripper) are ignored and listed. Ambiguity is an error: two
 columns for one quantity of one joint (or two time columns) name both.
 

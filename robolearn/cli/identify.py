@@ -59,7 +59,7 @@ def register(subparsers) -> None:
                    metavar="FILE_JOINT=MODEL_JOINT",
                    help="map a robot log's joint names to the model's (repeatable, or comma-separated: "
                         "panda_joint1=joint1,panda_joint2=joint2); without it equal names match, then a "
-                        "unique name suffix (noted)")
+                        "name suffix, the prefix most joints share winning (noted)")
     p.add_argument("--effort", default=None, metavar="WORD",
                    help="the word naming a robot log's effort columns (e.g. TorqueSm for TorqueSm1..7) "
                         "instead of effort/torque")
