@@ -444,7 +444,9 @@ def read_times(table: Table, cols: LogColumns) -> np.ndarray:
 
 def read_signals(table: Table, cols: LogColumns) -> dict[str, np.ndarray]:
     """``{group: (rows, joints)}`` of the raw values, each cell strictly parsed."""
-    return {g: table.numbers([cols.columns[j][g] for j in cols.joints]) for g in cols.groups()}
+    groups, n = cols.groups(), len(cols.joints)
+    values = table.numbers([cols.columns[j][g] for g in groups for j in cols.joints])  # one pass
+    return {g: values[:, k * n:(k + 1) * n] for k, g in enumerate(groups)}
 
 
 # --- stage 4, 5: dead channels and stale rows ----------------------------------------------------

@@ -41,7 +41,7 @@ TIME_NAMES = frozenset({"t", "time", "__time", "stamp", "timestamp", "%time"})
 #: Whole header names whose time is in nanoseconds (rostopic's ``echo -p`` export).
 NANOSECOND_NAMES = frozenset({"%time", "field.header.stamp"})
 
-_NUMBER_CHARS = frozenset("0123456789+-.eE")
+_NOT_NUMBER_CHAR = re.compile(r"[^0-9+\-.eE]")
 _UNIT = re.compile(r"^(.*?)\s*\[([^\]]*)\]\s*$")
 
 
@@ -138,9 +138,11 @@ class Table:
 
     def check_width(self) -> None:
         """Every data row has as many cells as the header."""
-        for line, row in self.rows:
-            if len(row) != self.width:
-                raise DataFormatError(self.path, f"{len(row)} fields, the header has {self.width}", line=line)
+        width = self.width
+        bad = next((k for k, (_, row) in enumerate(self.rows) if len(row) != width), None)
+        if bad is not None:
+            line, row = self.rows[bad]
+            raise DataFormatError(self.path, f"{len(row)} fields, the header has {width}", line=line)
 
     def cells(self, column: int) -> list[str]:
         """The stripped text of one column, row by row."""
@@ -156,7 +158,7 @@ class Table:
         # fast path: only ASCII digits, signs, points and exponents (no "_", no other digits,
         # no nan/inf words), then float(); the loop below finds and names the first bad
         # cell only when there is one
-        if all(cells) and not set("".join(cells)) - _NUMBER_CHARS:
+        if all(cells) and not _NOT_NUMBER_CHAR.search("".join(cells)):
             try:
                 out = np.fromiter(map(float, cells), dtype=float, count=len(cells))
             except ValueError:  # "1e", "+-1": float() refuses them too
