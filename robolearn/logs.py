@@ -24,8 +24,9 @@ sample counter at 1 kHz is ``time_unit="ms"``). Times are read exactly (decimal,
 the first row), so epoch stamps keep their sub-microsecond spacing.
 
 Columns are mapped to the model's joints by name (:func:`load_log` with ``joint_names``): a
-``joint_map`` (``{"panda_joint1": "joint1"}``) first, then equal names, then a unique suffix
-at a name boundary (``panda_joint1`` is the model's ``joint1``), which is noted. Joints the
+``joint_map`` (``{"panda_joint1": "joint1"}``) first, then equal names, then a suffix at a
+name boundary (``panda_joint1`` is the model's ``joint1``; where two file joints end so, the
+prefix most joints share wins: not ``panda_finger_joint1``), which is noted. Joints the
 file has and the model lacks (a gripper) are ignored and listed. Ambiguity is an error: two
 columns for one quantity of one joint (or two time columns) name both.
 
@@ -301,18 +302,29 @@ def _match_joints(table: Table, file_joints: list[str], known: tuple[str, ...],
             found[j] = j
             taken.add(j)
     by_suffix = []
-    for j in known:
-        if j in found:
-            continue
-        hits = [f for f in file_joints if f not in taken and (_suffix_of(j, f) or _suffix_of(f, j))]
-        if len(hits) > 1:
+
+    def prefix(j: str, f: str) -> tuple[str, str]:  # what one name adds to the other
+        return ("file", f[:-len(j)]) if len(f) > len(j) else ("model", j[:-len(f)])
+
+    candidates = {j: [f for f in file_joints if f not in taken and (_suffix_of(j, f) or _suffix_of(f, j))]
+                  for j in known if j not in found}
+    # a prefix shared by more joints wins: panda_joint1 over panda_finger_joint1 for joint1
+    votes: dict[tuple[str, str], int] = {}
+    for j, hits in candidates.items():
+        for f in hits:
+            votes[prefix(j, f)] = votes.get(prefix(j, f), 0) + 1
+    for j, hits in candidates.items():
+        hits = [f for f in hits if f not in taken]
+        best = max((votes[prefix(j, f)] for f in hits), default=0)
+        top = [f for f in hits if votes[prefix(j, f)] == best]
+        if len(top) > 1:
             raise DataFormatError(table.path, f"the model's joint {j!r} matches the file's joints "
-                                  f"{', '.join(hits)} by suffix: map it with joint_map (--joint-map "
-                                  f"{hits[0]}={j})", line=line)
-        if hits:
-            found[j] = hits[0]
-            taken.add(hits[0])
-            by_suffix.append(f"{hits[0]}={j}")
+                                  f"{', '.join(top)} by suffix: map it with joint_map (--joint-map "
+                                  f"{top[0]}={j})", line=line)
+        if top:
+            found[j] = top[0]
+            taken.add(top[0])
+            by_suffix.append(f"{top[0]}={j}")
     missing = [j for j in known if j not in found]
     if missing:
         raise DataFormatError(table.path, f"no columns for the model's joints {', '.join(missing)} (the file "
@@ -432,7 +444,9 @@ def read_times(table: Table, cols: LogColumns) -> np.ndarray:
 
 def read_signals(table: Table, cols: LogColumns) -> dict[str, np.ndarray]:
     """``{group: (rows, joints)}`` of the raw values, each cell strictly parsed."""
-    return {g: table.numbers([cols.columns[j][g] for j in cols.joints]) for g in cols.groups()}
+    groups, n = cols.groups(), len(cols.joints)
+    values = table.numbers([cols.columns[j][g] for g in groups for j in cols.joints])  # one pass
+    return {g: values[:, k * n:(k + 1) * n] for k, g in enumerate(groups)}
 
 
 # --- stage 4, 5: dead channels and stale rows ----------------------------------------------------
