@@ -23,7 +23,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent / "robolearn"
 
 #: Modules that depend on nothing above them (errors, files, validation, figures, data, maths).
-CORE = ("errors", "io", "validate", "manifest", "progress", "figures", "assets", "mjcf", "urdf",
+CORE = ("errors", "io", "validate", "manifest", "progress", "figures", "assets", "mjcf", "urdf", "columns",
         "mjconstraints", "mjwarn", "dataset", "logs", "dmp", "mdp", "settings", "stats", "lazy")
 
 

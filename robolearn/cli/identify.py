@@ -66,6 +66,11 @@ def register(subparsers) -> None:
         p.add_argument(f"--{flag}", action=argparse.BooleanOptionalAction, default=None,
                        help=f"identify {what} per joint; default: exactly when the --model file "
                             f"(MJCF or URDF) declares a non-zero {key} ({urdf})")
+    p.add_argument("--columns", default=None, metavar="TERMS",
+                   help="the regressor's per-joint columns, comma-separated, in place of "
+                        "--armature/--viscous/--coulomb/--offsets: "
+                        f"{', '.join(_term_forms())}; 'none': inertial columns only "
+                        "(e.g. 'viscous,tanh(0.05),offsets')")
     p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
                    help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
                         "only when the data's metadata states one (offset_added)")
@@ -99,6 +104,9 @@ def register(subparsers) -> None:
                      "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
+                     "--columns": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                                       excludes=("--payload", "--armature", "--viscous", "--coulomb",
+                                                 "--offsets")),
                      "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
                                        excludes=("--payload",)),
                      "--cv": Rule(excludes=("--holdout", "--payload")),
@@ -109,14 +117,28 @@ def register(subparsers) -> None:
 
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
-          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets"}
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "columns": "--columns"}
+
+
+def _term_forms() -> list[str]:
+    """Each registered column term as written in --columns (a new term file shows up here)."""
+    import dataclasses
+
+    from robolearn.columns import TERMS
+
+    out = []
+    for key, cls in sorted(TERMS.items(), key=lambda kv: (kv[1].order, kv[0])):
+        args = [f.name.upper()[0] for f in dataclasses.fields(cls)]
+        out.append(f"{key}({','.join(args)})" if args else key)
+    return out
 
 
 def _run_payload(args) -> int:
     from robolearn.identification.pipeline import identify_payload_data
 
     given = [flag for flag, on in (("--cv", args.cv), ("--holdout", args.holdout), ("--truth", args.truth),
-                                   ("--plot", args.plot is not None), ("--offsets", args.offsets))
+                                   ("--plot", args.plot is not None), ("--offsets", args.offsets),
+                                   ("--columns", args.columns))
              if on]
     if given:
         raise ParameterError("--payload", f"takes none of {', '.join(given)}")
@@ -151,7 +173,8 @@ def run(args) -> int:
     try:
         result = identify(
             args.model, args.data, args.method, fmt=format_override(args.data, args.format),
-            armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
+            columns=args.columns, armature=args.armature, viscous=args.viscous, coulomb=args.coulomb,
+            offsets=args.offsets,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
             cutoff=args.cutoff,
         )

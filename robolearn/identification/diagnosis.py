@@ -157,6 +157,7 @@ def diagnose(
     dq: np.ndarray | None = None,
     condition_number: float | None = None,
     relative_std_errors: Mapping[str, float] | None = None,
+    columns=None,
 ) -> list[Finding]:
     """One :class:`Finding` per joint (see the module for the rules).
 
@@ -173,6 +174,9 @@ def diagnose(
         The residuals and velocities of the same samples (friction at low speed).
     condition_number, relative_std_errors
         Of the fit: excitation.
+    columns
+        The fit's :class:`~robolearn.columns.ColumnSet`: a ``model`` finding names the
+        per-joint terms the fit lacks.
     """
     meta = dict(metadata or {})
     nmse = np.asarray(nmse, dtype=float)
@@ -202,9 +206,17 @@ def diagnose(
                 f"{listed}{more}; use richer motion (optimize_excitation) or more samples")
         else:
             cause, reason = "model", ("the rigid-body model does not explain these torques (a wrong "
-                                      "model, or missing friction/armature columns?)")
+                                      f"model, or missing {_missing(columns)} columns?)")
         out.append(Finding(name, cause, value, f, floor_source, reason))
     return out
+
+
+def _missing(columns) -> str:
+    """The friction/armature/offset slots a column set lacks, in words."""
+    if columns is None:
+        return "friction/armature"
+    lacking = [slot for slot in ("armature", "viscous", "coulomb", "offsets") if slot not in columns]
+    return "/".join(lacking) if lacking else "friction (a smooth Coulomb or Stribeck)"
 
 
 def warnings_from(findings: Sequence[Finding], what: str = "held-out nMSE") -> list[str]:

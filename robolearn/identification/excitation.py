@@ -276,8 +276,9 @@ FORCE_SHARE = 0.95
 
 class JointForces:
     """The joint forces ``u(x)`` of the model's own parameters along a linear trajectory map,
-    with their exact Jacobian (Pinocchio's RNEA and RNEA derivatives plus armature, damping
-    and the Coulomb term, which is piecewise constant). The last value and Jacobian are
+    with their exact Jacobian (Pinocchio's RNEA and RNEA derivatives plus the regressor's
+    column terms: armature, damping, a Coulomb form, whose sign form is piecewise constant).
+    The last value and Jacobian are
     cached: SLSQP asks for both bounds of the same ``x`` one after the other."""
 
     def __init__(self, reg: TorqueRegressor, maps, n_grid: int) -> None:
@@ -288,10 +289,8 @@ class JointForces:
         self.model = pin.Model(reg.robot.pin_model)
         self.data = self.model.createData()
         m = reg.robot.mj_model
-        zero = np.zeros(reg.n_joints)
-        self.armature = np.asarray(m.dof_armature, float) if reg.armature else zero
-        self.damping = np.asarray(m.dof_damping, float) if reg.viscous else zero
-        self.coulomb = np.asarray(m.dof_frictionloss, float) if reg.coulomb else zero
+        # each column term with the model file's coefficients (armature, damping, friction loss)
+        self.terms = [(term, term.truth(m)) for term in reg.columns.terms]
         self._value = self._jacobian = (None, None)
 
     def _states(self, x: np.ndarray):
@@ -312,7 +311,9 @@ class JointForces:
         qp = q - self.reg.robot.q_offset
         rnea, model, data = self._pin.rnea, self.model, self.data
         tau = np.array([rnea(model, data, qp[t], dq[t], ddq[t]) for t in range(q.shape[0])])
-        return tau + self.armature * ddq + self.damping * dq + self.coulomb * np.sign(dq)
+        for term, c in self.terms:
+            tau = tau + c * term.feature(dq, ddq)
+        return tau
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         if self._jacobian[0] is not None and np.array_equal(self._jacobian[0], x):
@@ -321,14 +322,26 @@ class JointForces:
         qp, dq, ddq = self._states(x)
         Aq, Av, Aa = (A.reshape(N, n, -1) for A in self.maps)
         out = np.empty((N, n, x.size))
+        Dv, Da = _term_derivatives(self.terms, dq, N, n)
         for t in range(N):
             d_q, d_v, M = self._pin.computeRNEADerivatives(self.model, self.data, qp[t], dq[t], ddq[t])
             M = np.triu(M) + np.triu(M, 1).T
-            out[t] = (d_q @ Aq[t] + (d_v + np.diag(self.damping)) @ Av[t]
-                      + (M + np.diag(self.armature)) @ Aa[t])
+            out[t] = (d_q @ Aq[t] + (d_v + np.diag(Dv[t])) @ Av[t]
+                      + (M + np.diag(Da[t])) @ Aa[t])
         J = out.reshape(N * n, x.size)
         self._jacobian = (x.copy(), J)
         return J
+
+
+def _term_derivatives(terms, dq: np.ndarray, N: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``d u / d dq`` and ``d u / d ddq`` (diagonal, (N, n) each) of the column terms with
+    coefficients ``c``: viscous gives ``Fv``, armature ``Ia``, a smooth Coulomb form
+    ``Fc f'(dq)``, the sign function 0."""
+    Dv, Da = np.zeros((N, n)), np.zeros((N, n))
+    for term, c in terms:
+        Dv = Dv + c * term.d_dq(dq)
+        Da = Da + c * term.d_ddq(dq)
+    return Dv, Da
 
 
 def _scaled(x: np.ndarray, n: int, scale: float) -> np.ndarray:
@@ -603,20 +616,14 @@ class LogCondition:
         alpha = 1.0 + float(np.abs(body[:, 0]).max())
         for j in range(n):
             self.model.inertias[j + 1] = pin.Inertia.FromDynamicParameters(body[j] + alpha * _UNIT_BODY)
-        extra = phi[10 * n:]
-        armature = viscous = np.zeros(n)
-        at = 0
-        if reg.armature:
-            armature, at = extra[at:at + n], at + n
-        if reg.viscous:
-            viscous = extra[at:at + n]
+        Dv, Da = _term_derivatives([(term, phi[sl]) for term, sl in reg.term_slices()], dq, N, n)
         gq, gv, ga = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         for t in range(N):
             d_q, d_v, M = self._derivatives(self.model, self.data, qp[t], dq[t], ddq[t])
             u_q, u_v, u_m = unit[t]
             gq[t] = u[t] @ (d_q - alpha * u_q)
-            gv[t] = u[t] @ (d_v - alpha * u_v) + u[t] * viscous
-            ga[t] = u[t] @ (M - alpha * u_m) + u[t] * armature
+            gv[t] = u[t] @ (d_v - alpha * u_v) + u[t] * Dv[t]
+            ga[t] = u[t] @ (M - alpha * u_m) + u[t] * Da[t]
         return gq, gv, ga
 
 

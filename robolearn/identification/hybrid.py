@@ -59,11 +59,12 @@ class HybridGP(EstimatorBase):
 
     Parameters
     ----------
-    model, armature, viscous, coulomb, offsets, seed
+    model, columns, armature, viscous, coulomb, offsets, seed
         As for :class:`OLS` (``seed`` also draws the GP subsets).
     rbd : {"ols", "wls", "physical"} or an unfitted OLS, WLS or PhysicalLS
         The parametric part, fitted on all training data: by name, built with this
-        estimator's ``model``, ``armature``, ``viscous``, ``coulomb``, ``offsets`` and ``seed``; as an
+        estimator's ``model``, ``columns``, ``armature``, ``viscous``, ``coulomb``, ``offsets``
+        and ``seed``; as an
         estimator, a clone of it (its own model and columns), whose parameters
         ``get_params(deep=True)`` shows and ``set_params(rbd__name=...)`` sets.
     n_subset : int
@@ -82,12 +83,13 @@ class HybridGP(EstimatorBase):
     x_mean_, x_scale_ : input standardisation
     """
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
-                 coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
-                 rbd: str | RigidBodyEstimator = "ols", n_subset: int = 300, n_inducing: int = 500,
+    def __init__(self, model="spinbot", *, columns=None, armature: bool | None = None,
+                 viscous: bool | None = None, coulomb: bool | None = None, offsets: bool = False,
+                 seed: int = 0, rbd: str | RigidBodyEstimator = "ols", n_subset: int = 300,
+                 n_inducing: int = 500,
                  n_restarts: int = 0) -> None:
         self.model, self.armature, self.viscous, self.coulomb = model, armature, viscous, coulomb
-        self.offsets, self.seed, self.rbd = offsets, seed, rbd
+        self.columns, self.offsets, self.seed, self.rbd = columns, offsets, seed, rbd
         self.n_subset, self.n_inducing, self.n_restarts = n_subset, n_inducing, n_restarts
 
     def fit(self, X, U) -> HybridGP:
@@ -95,8 +97,8 @@ class HybridGP(EstimatorBase):
             if self.rbd not in RBD_ESTIMATORS:
                 raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(RBD_ESTIMATORS)})")
             rbd = RBD_ESTIMATORS[self.rbd](
-                self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-                offsets=self.offsets, seed=self.seed,
+                self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
+                coulomb=self.coulomb, offsets=self.offsets, seed=self.seed,
             )
         elif isinstance(self.rbd, RigidBodyEstimator):
             rbd = clone(self.rbd)

@@ -17,8 +17,9 @@ triangle inequality, centre of mass out of bounds; unidentified or non-finite
 estimates; non-finite nMSE) - see :mod:`~robolearn.identification.plausibility`.
 ``plausible_`` is True exactly when that list is empty.
 
-Regressor columns default to what the MJCF declares (``armature``, ``viscous``,
-``coulomb`` = ``None``; see :class:`~robolearn.identification.regressor.TorqueRegressor`).
+Regressor columns are a :class:`~robolearn.columns.ColumnSet` (``columns``) or,
+by default, what the MJCF declares (``armature``, ``viscous``, ``coulomb`` = ``None``; see
+:class:`~robolearn.identification.regressor.TorqueRegressor`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import warnings
 
 import numpy as np
 
+from robolearn.columns import ColumnSet
 from robolearn.errors import ParameterError
 from robolearn.identification.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
 from robolearn.identification.base_parameters import base_parameters
@@ -73,18 +75,19 @@ class RigidBodyEstimator(EstimatorBase):
     :class:`~robolearn.identification.physical.PhysicalLS`): regressor, base parameters,
     data checks, prediction."""
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+    def __init__(self, model="spinbot", *, columns: ColumnSet | str | None = None,
+                 armature: bool | None = None, viscous: bool | None = None,
                  coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
                  fixed: dict[str, float] | None = None, check_plausibility: bool = True) -> None:
         self.model, self.armature, self.viscous, self.coulomb = model, armature, viscous, coulomb
-        self.offsets, self.seed = offsets, seed
+        self.columns, self.offsets, self.seed = columns, offsets, seed
         self.fixed, self.check_plausibility = fixed, check_plausibility
 
     # -- set-up ---------------------------------------------------------------------------
     def _setup(self, X, U):
         reg = TorqueRegressor(
-            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-            offsets=self.offsets,
+            self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
+            coulomb=self.coulomb, offsets=self.offsets,
         )
         self.regressor_ = reg
         fixed = dict(self.fixed or {})
@@ -232,6 +235,9 @@ class OLS(RigidBodyEstimator):
     ----------
     model
         Shipped name, MJCF path, spec or :class:`~robolearn.identification.robot.RigidBodyModel`.
+    columns
+        The per-joint regressor columns (a :class:`~robolearn.columns.ColumnSet`
+        or its spec string); ``None``: the four switches below decide.
     armature, viscous, coulomb
         Per-joint rotor inertia / viscous / Coulomb friction parameters; ``None`` (default):
         exactly those the MJCF declares (see :class:`TorqueRegressor`).
@@ -286,12 +292,13 @@ class WLS(RigidBodyEstimator):
     As :class:`OLS`, plus ``weights_`` (1 / sigma per joint) and ``n_iter_``.
     """
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+    def __init__(self, model="spinbot", *, columns: ColumnSet | str | None = None,
+                 armature: bool | None = None, viscous: bool | None = None,
                  coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
                  fixed: dict[str, float] | None = None, check_plausibility: bool = True,
                  max_iter: int = 20, tol: float = 1e-6) -> None:
-        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, offsets=offsets,
-                         seed=seed, fixed=fixed, check_plausibility=check_plausibility)
+        super().__init__(model, columns=columns, armature=armature, viscous=viscous, coulomb=coulomb,
+                         offsets=offsets, seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
     def fit(self, X, U) -> WLS:

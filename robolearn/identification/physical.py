@@ -49,11 +49,13 @@ class PhysicalLS(RigidBodyEstimator):
     an approximation that ignores active constraints.
     """
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
-                 coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
+    def __init__(self, model="spinbot", *, columns=None, armature: bool | None = None,
+                 viscous: bool | None = None, coulomb: bool | None = None, offsets: bool = False,
+                 seed: int = 0,
                  fixed: dict[str, float] | None = None, check_plausibility: bool = True, prior=None,
                  regularization: float = 1e-6, solver: str = "CLARABEL", weighted: bool = False) -> None:
-        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, offsets=offsets,
+        super().__init__(model, columns=columns, armature=armature, viscous=viscous, coulomb=coulomb,
+                         offsets=offsets,
                          seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
 
@@ -62,8 +64,9 @@ class PhysicalLS(RigidBodyEstimator):
             raise ParameterError("solver", f"unknown {self.solver!r} (choose from {SOLVERS})")
         validate.non_negative("regularization", self.regularization)
         unconstrained = (WLS if self.weighted else OLS)(
-            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-            offsets=self.offsets, seed=self.seed, fixed=self.fixed, check_plausibility=False,
+            self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
+            coulomb=self.coulomb, offsets=self.offsets, seed=self.seed, fixed=self.fixed,
+            check_plausibility=False,
         )
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)

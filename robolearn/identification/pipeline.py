@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from robolearn import validate
+from robolearn.columns import ColumnSet, passive_friction
 from robolearn.dataset import TorqueDataset, load_dataset
 from robolearn.errors import ModelError, ParameterError
 from robolearn.identification.base import IdentifiabilityWarning
@@ -143,7 +144,7 @@ def _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed, values, rate):
     relative = dict(zip(rbd.base_.names, (std / scale).tolist(), strict=True))
     return diagnose(robot.joint_names, values, floor=floor, floor_source=source, metadata=meta,
                     residual=residual, dq=evaluation.dq, condition_number=rbd.condition_number_,
-                    relative_std_errors=relative)
+                    relative_std_errors=relative, columns=rbd.regressor_.columns)
 
 
 def identify(
@@ -152,6 +153,7 @@ def identify(
     method: str = "ols",
     *,
     fmt: str | None = None,
+    columns: ColumnSet | str | None = None,
     armature: bool | None = None,
     viscous: bool | None = None,
     coulomb: bool | None = None,
@@ -176,6 +178,11 @@ def identify(
     method
         ``"ols"``, ``"wls"``, ``"physical"``, ``"hybrid"`` or ``"sheet"`` (the course
         sheet's least squares, Spinbot only).
+    columns
+        The regressor's per-joint columns (a :class:`~robolearn.columns.ColumnSet`
+        or its spec, ``"viscous,tanh(0.05),offsets"``): exactly these, in place of the four
+        switches below. ``None``: the switches' columns, joined by the passive friction a
+        simulated data set's metadata records (``passive_friction``).
     armature, viscous, coulomb
         Regressor columns; ``None``: exactly those the MJCF declares, plus the friction a
         simulated data set's metadata says was added.
@@ -236,15 +243,25 @@ def identify(
     notes += range_warnings(robot, ds.q)
     meta = {str(k): v for k, v in dict(getattr(ds, "metadata", None) or {}).items()}
     ds, added, more = _apply_metadata(robot, ds)
+    passive = passive_friction(meta, robot.n_joints)
     notes += more
-    if "viscous" in added and viscous is None:
-        viscous = True  # friction simulated on top of the file's: its columns are needed
-    if "coulomb" in added and coulomb is None:
-        coulomb = True
-    if "offsets" in added and offsets is None:
-        offsets = True
-    if offsets and method == "sheet":
-        raise ParameterError("offsets", "the sheet's features have no offset column")
+    if columns is None:
+        if "viscous" in added and viscous is None:
+            viscous = True  # friction simulated on top of the file's: its columns are needed
+        if "coulomb" in added and coulomb is None:
+            coulomb = True
+        if "offsets" in added and offsets is None:
+            offsets = True
+    if method == "sheet" and (offsets or columns is not None):
+        raise ParameterError("offsets" if offsets else "columns",
+                             "the sheet's features have no offset column" if offsets else
+                             "the sheet's features are fixed (no column set)")
+    if method != "sheet":
+        cols = ColumnSet.resolve(robot.mj_model, columns, armature=armature, viscous=viscous,
+                                 coulomb=coulomb, offsets=bool(offsets))
+        for term in passive if columns is None else ():  # passive friction a simulation
+            if cols.term(term.slot) is None:               # applied: its columns are needed
+                cols = cols.with_term(term)
     train, test = ds, None
     if holdout > 0:
         split = round(ds.n_samples * (1 - holdout))
@@ -254,8 +271,7 @@ def identify(
     if method == "sheet":
         est = SheetLS()
     else:
-        kwargs = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
-                  "offsets": bool(offsets)}
+        kwargs = {"columns": cols, "seed": seed}
         if method == "physical":
             kwargs["solver"] = solver
         est = ESTIMATORS[method](robot, **kwargs)
@@ -279,10 +295,8 @@ def identify(
         "violations": list(rbd.violations_),
     }
     if method != "sheet":
-        out["regressor_columns"] = {"armature": rbd.regressor_.armature,
-                                    "viscous": rbd.regressor_.viscous,
-                                    "coulomb": rbd.regressor_.coulomb,
-                                    "offsets": rbd.regressor_.offsets}
+        out["regressor_columns"] = rbd.regressor_.columns.flags()
+        out["columns"] = rbd.regressor_.columns.spec()
         out["unidentifiable"] = list(rbd.base_.unidentifiable)
         out["unidentified_by_data"] = list(rbd.unidentified_)
     else:
@@ -303,13 +317,16 @@ def identify(
         notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE")
     if truth:
         pi = None
-        if added:  # the simulated model: the file's parameters plus the recorded friction / offsets
+        if added or passive:  # the simulated model: the file's parameters, recorded friction / offsets
             reg = rbd.regressor_
             pi = reg.true_parameters()
             for flag, prefix in (("viscous", "Fv"), ("coulomb", "Fc"), ("offsets", "u0")):
                 if flag in added and f"{prefix}_{robot.joint_names[0]}" in reg.names:
                     for j, name in enumerate(robot.joint_names):
                         pi[reg.names.index(f"{prefix}_{name}")] += added[flag][j]
+            for term, sl in reg.term_slices():  # passive friction: its simulated coefficients
+                if term in passive:
+                    pi[sl] += passive[term]
         out["truth"] = compare_to_truth(est, None if test is None else test.X,
                                         None if test is None else test.u, true_parameters=pi)
     if cv:

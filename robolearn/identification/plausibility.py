@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from robolearn import validate
+from robolearn.columns import TERMS
 
 #: Default bound (m) on the distance of a body's centre of mass from its joint frame.
 COM_BOUND = 2.0
@@ -91,17 +92,12 @@ def violations(reg, pi: np.ndarray, *, com_bound: float = COM_BOUND, rtol: float
         elif ev[0] + ev[1] < ev[2] - tol:
             out.append(f"body {link}: principal moments {', '.join(f'{e:.4g}' for e in ev)} kg m^2 "
                        "violate the triangle inequality")
-    n = reg.n_joints
-    k = 10 * n
-    for flag, what in ((reg.armature, "armature"), (reg.viscous, "viscous friction"),
-                       (reg.coulomb, "Coulomb friction")):
-        if not flag:
+    for term, sl in reg.term_slices():  # friction and armature: non-negative
+        if not term.non_negative:
             continue
-        for j, joint in enumerate(reg.robot.joint_names):
-            v = pi[k + j]
+        for joint, v in zip(reg.robot.joint_names, pi[sl], strict=True):
             if v < -_rel_tol(v):
-                out.append(f"joint {joint}: negative {what} {v:.6g}")
-        k += n
+                out.append(f"joint {joint}: negative {term.what} {v:.6g}")
     return out
 
 
@@ -159,7 +155,9 @@ def base_violations(
                   f"closest consistent set misses {named}"]
 
 
-_NON_NEGATIVE = {"m": "mass", "Ia": "armature", "Fv": "viscous friction", "Fc": "Coulomb friction"}
+#: Parameter prefixes whose values are non-negative, with their words: masses and every
+#: non-negative column term (armature, viscous/Coulomb/Stribeck friction, ...).
+_NON_NEGATIVE = {"m": "mass", **{t.prefix: t.what for t in TERMS.values() if t.non_negative}}
 
 
 def _sign_violations(base, theta: np.ndarray, scale: float) -> list[str]:

@@ -53,6 +53,7 @@ import numpy as np
 import pinocchio as pin
 
 from robolearn import validate
+from robolearn.columns import ColumnSet, declared  # noqa: F401 (declared: re-export)
 from robolearn.errors import ParameterError
 from robolearn.identification.robot import RigidBodyModel, load_robot
 
@@ -188,15 +189,6 @@ def _body_regressor_soa(vl, w, al, aw) -> tuple[np.ndarray, np.ndarray]:
     return f, tau
 
 
-def declared(flag: bool | None, values: np.ndarray, name: str) -> bool:
-    """``flag`` if given, else whether the model declares a non-zero value for some joint."""
-    if flag is None:
-        return bool(np.any(np.asarray(values, dtype=float) != 0.0))
-    if not isinstance(flag, bool | np.bool_):
-        raise ParameterError(name, f"must be True, False or None (from the model), got {flag!r}")
-    return bool(flag)
-
-
 class TorqueRegressor:
     """``Y(q, dq, ddq)`` for a chain, with optional armature / viscous / Coulomb columns.
 
@@ -204,6 +196,10 @@ class TorqueRegressor:
     ----------
     model
         Anything :func:`robolearn.identification.robot.load_robot` accepts.
+    columns
+        The per-joint columns as a :class:`~robolearn.columns.ColumnSet` (or
+        its spec string, ``"armature,viscous,tanh(0.05),offsets"``), in place of the four
+        switches below; ``None`` (default): the switches decide.
     armature, viscous, coulomb
         One column per joint for rotor inertia (MuJoCo ``armature``), viscous damping
         (``damping``) and Coulomb friction (``frictionloss``). ``None`` (default): read from
@@ -220,15 +216,17 @@ class TorqueRegressor:
     Attributes
     ----------
     robot : RigidBodyModel
+    columns : ColumnSet
     names : list of str
         Parameter names, ``10 * n`` inertial ones then ``Ia_<joint>``, ``Fv_<joint>``,
-        ``Fc_<joint>``, ``u0_<joint>`` as enabled.
+        ``Fc_<joint>``, ..., ``u0_<joint>`` as enabled (one group per term of ``columns``).
     """
 
     def __init__(
         self,
         model,
         *,
+        columns: ColumnSet | str | None = None,
         armature: bool | None = None,
         viscous: bool | None = None,
         coulomb: bool | None = None,
@@ -237,12 +235,8 @@ class TorqueRegressor:
     ) -> None:
         self.robot: RigidBodyModel = load_robot(model)
         m = self.robot.mj_model
-        self.armature = declared(armature, m.dof_armature, "armature")
-        self.viscous = declared(viscous, m.dof_damping, "viscous")
-        self.coulomb = declared(coulomb, m.dof_frictionloss, "coulomb")
-        if not isinstance(offsets, bool | np.bool_):
-            raise ParameterError("offsets", f"must be True or False, got {offsets!r}")
-        self.offsets = bool(offsets)
+        self.columns: ColumnSet = ColumnSet.resolve(m, columns, armature=armature, viscous=viscous,
+                                                    coulomb=coulomb, offsets=offsets)
         if backend not in BACKENDS:
             raise ParameterError("backend", f"unknown {backend!r} (choose from {BACKENDS})")
         self.backend = backend
@@ -263,12 +257,33 @@ class TorqueRegressor:
             along = np.abs(s[k]) == 1.0 and np.count_nonzero(s) == 1
             self._coordinate.append((k, float(np.sign(s[k]))) if along else None)
         self._hinge = [t == "hinge" for t in self.robot.joint_types]
-        names = self.robot.inertial_parameter_names()
-        for flag, prefix in ((self.armature, "Ia"), (self.viscous, "Fv"), (self.coulomb, "Fc"),
-                             (self.offsets, "u0")):
-            if flag:
-                names += [f"{prefix}_{j}" for j in self.robot.joint_names]
+        names = self.robot.inertial_parameter_names() + self.columns.names(self.robot.joint_names)
         self.names: list[str] = names
+
+    @property
+    def armature(self) -> bool:
+        return self.columns.armature
+
+    @property
+    def viscous(self) -> bool:
+        return self.columns.viscous
+
+    @property
+    def coulomb(self) -> bool:
+        """Some Coulomb form (sign or smooth)."""
+        return self.columns.coulomb
+
+    @property
+    def offsets(self) -> bool:
+        return self.columns.offsets
+
+    def term_slices(self) -> list[tuple[object, slice]]:
+        """Each term of :attr:`columns` with the slice of its parameters in :attr:`names`."""
+        n, at, out = self.n_joints, self.n_inertial, []
+        for t in self.columns.terms:
+            out.append((t, slice(at, at + n)))
+            at += n
+        return out
 
     @property
     def n_joints(self) -> int:
@@ -284,9 +299,9 @@ class TorqueRegressor:
 
     @property
     def n_offsets(self) -> int:
-        """Number of torque-offset columns (the last ones): ``n_joints`` or 0. Unlike friction
-        and armature, an offset may have either sign."""
-        return self.n_joints if self.offsets else 0
+        """Number of free-sign columns (the last ones: torque offsets): ``n_joints`` per
+        free-sign term. Unlike friction and armature, an offset may have either sign."""
+        return self.columns.n_free_sign(self.n_joints)
 
     def true_parameters(self) -> np.ndarray:
         """The MuJoCo model's own parameter vector in :attr:`names` order.
@@ -296,16 +311,8 @@ class TorqueRegressor:
         ``base_parameters(self).project(true_parameters())`` is the ground truth that an
         identification from noise-free simulated data must recover.
         """
-        m = self.robot.mj_model
-        parts = [self.robot.inertial_parameters()]
-        if self.armature:
-            parts.append(np.asarray(m.dof_armature, float))
-        if self.viscous:
-            parts.append(np.asarray(m.dof_damping, float))
-        if self.coulomb:
-            parts.append(np.asarray(m.dof_frictionloss, float))
-        if self.offsets:
-            parts.append(np.zeros(self.n_joints))  # a model file has no torque offset
+        # a model file has no torque offset or Stribeck term: their truth is 0
+        parts = [self.robot.inertial_parameters(), *self.columns.truth(self.robot.mj_model)]
         return np.concatenate(parts)
 
     def inertial(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
@@ -413,17 +420,8 @@ class TorqueRegressor:
         """The full regressor, shape (N, n, n_parameters); joint ``j`` of sample ``i`` is
         ``Y[i, j] @ pi``."""
         Y = self.inertial(q, dq, ddq)
-        extra = []
         dq = np.atleast_2d(np.asarray(dq, float))
-        eye = np.eye(self.n_joints)
-        if self.armature:
-            extra.append(np.atleast_2d(np.asarray(ddq, float))[:, :, None] * eye)
-        if self.viscous:
-            extra.append(dq[:, :, None] * eye)
-        if self.coulomb:
-            extra.append(np.sign(dq)[:, :, None] * eye)
-        if self.offsets:
-            extra.append(np.broadcast_to(eye, (dq.shape[0], *eye.shape)))
+        extra = self.columns.blocks(dq, np.atleast_2d(np.asarray(ddq, float)))
         if extra:
             Y = np.concatenate([Y, *extra], axis=2)
         return Y

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robolearn import validate
+from robolearn.columns import PassiveFriction
 from robolearn.errors import ParameterError
 from robolearn.simulate.noise import Noise
 
@@ -98,6 +99,11 @@ class SimulationConfig:
     viscous, coulomb
         Joint friction *added* to the file's ``damping`` and ``frictionloss``
         (viscous coefficient and Coulomb force), per joint or scalar.
+    passive
+        Friction applied as a passive joint force, from the regressor's column terms
+        (:class:`robolearn.columns.PassiveFriction`, e.g. ``{"tanh(0.05)": 0.5}`` for
+        ``-0.5 tanh(dq / 0.05)``; a mapping is converted); recorded in the metadata
+        (``passive_friction``), so that identification adds the same columns. Default: none.
     gravity
         Magnitude of gravity along -z; default: the model's own.
     estimate_derivatives
@@ -142,6 +148,7 @@ class SimulationConfig:
     noise: Noise = field(default_factory=Noise)
     viscous: float | Sequence[float] | np.ndarray = 0.0
     coulomb: float | Sequence[float] | np.ndarray = 0.0
+    passive: PassiveFriction | None = None
     gravity: float | None = None
     estimate_derivatives: bool = False
     savgol_window: int = 21
@@ -159,6 +166,11 @@ class SimulationConfig:
         if self.noise is None:
             object.__setattr__(self, "noise", Noise())
         validate.instance("noise", self.noise, Noise)
+        if self.passive is not None and not isinstance(self.passive, PassiveFriction):
+            if not isinstance(self.passive, Mapping):
+                raise ParameterError("passive", "must be a PassiveFriction or a mapping of column "
+                                                f"terms to coefficients, got {self.passive!r}")
+            object.__setattr__(self, "passive", PassiveFriction(self.passive))
         for name in ("estimate_derivatives", "contact"):
             validate.flag(name, getattr(self, name))
         if not isinstance(self.integrator, str):

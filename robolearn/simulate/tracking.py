@@ -8,11 +8,13 @@ import mujoco
 import numpy as np
 
 from robolearn import validate
+from robolearn.columns.passive import METADATA_KEY
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError, SimulationError
 from robolearn.mjcf import ModelLike, compile_spec
 from robolearn.simulate.config import FRICTION_DROP_MAX, SimulationConfig, per_joint
 from robolearn.simulate.gains import default_gains
+from robolearn.simulate.passive import applied
 from robolearn.simulate.recording import FULL, as_dataset, record
 from robolearn.simulate.references import inverse_dynamics, point_to_point_reference
 from robolearn.simulate.rig import INTEGRATOR_NAMES, rig, set_gains, steps_per_sample
@@ -74,7 +76,8 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
         kd = kd0 if kd is None else kd
     set_gains(mj_model, per_joint("kp", kp, n, strict=True), per_joint("kd", kd, n))
 
-    rec = record(mj_model, q_ref, dq_ref, rate=rate)
+    with applied(c.passive, n):
+        rec = record(mj_model, q_ref, dq_ref, rate=rate)
     q, dq, ddq, u = noise.apply(rec.q, rec.dq, rec.ddq, rec.u, rng)
     if c.estimate_derivatives:
         from scipy.signal import savgol_filter  # ~0.7 s to import: only when asked for
@@ -124,6 +127,7 @@ def simulate(model: ModelLike, config: SimulationConfig) -> TorqueDataset:
         "torque_saturated_samples": int(rec.saturated.sum()),
         "viscous_added": per_joint("viscous", viscous, n).tolist(),
         "coulomb_added": per_joint("coulomb", coulomb, n).tolist(),
+        **({METADATA_KEY: c.passive.to_metadata(n)} if c.passive else {}),
         "noise": {"q": noise.q, "dq": noise.dq, "ddq": noise.ddq, "u": noise.u},
         "derivatives": ({"estimated": True, "window": int(c.savgol_window), "order": int(c.savgol_order),
                          "rate": float(rate)} if c.estimate_derivatives else {"estimated": False}),
