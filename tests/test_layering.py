@@ -23,8 +23,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent / "robolearn"
 
 #: Modules that depend on nothing above them (errors, files, validation, figures, data, maths).
-CORE = ("errors", "io", "validate", "manifest", "progress", "figures", "assets", "mjcf", "urdf", "columns",
-        "mjconstraints", "mjwarn", "dataset", "logs", "dmp", "mdp", "settings", "stats", "lazy")
+CORE = ("errors", "io", "validate", "manifest", "progress", "figures", "assets", "mjcf", "urdf",
+        "columns", "estimation", "mjconstraints", "mjwarn", "dataset", "logs", "dmp", "mdp", "settings",
+        "stats", "lazy")
 
 
 def _module_name(path: Path) -> str:
@@ -292,16 +293,49 @@ def test_no_import_cycle():
 
 
 def test_the_cycle_check_finds_cycles():
-    direct = {"robolearn.identification.base": "from robolearn.spinbot.sheet import SheetLS\n"}
-    assert {"robolearn.identification.base", "robolearn.spinbot.sheet"} in import_cycles(
+    direct = {"robolearn.estimation.base": "from robolearn.spinbot.sheet import SheetLS\n"}
+    assert {"robolearn.estimation.base", "robolearn.spinbot.sheet"} in import_cycles(
         import_graph(direct))
-    # an eager package __init__ closes a circle: identify imports spinbot.sheet, which runs
-    # robolearn/spinbot/__init__.py first
-    eager = {"robolearn.spinbot": "from robolearn.identification.pipeline import identify\n"}
-    assert {"robolearn.spinbot", "robolearn.identification.pipeline"} in import_cycles(import_graph(eager))
+    # an eager package __init__ closes a circle: the identification report imports
+    # spinbot.model, which runs robolearn/spinbot/__init__.py first
+    eager = {"robolearn.spinbot": "from robolearn.identification.report import identify_all\n"}
+    assert {"robolearn.spinbot", "robolearn.identification.report"} in import_cycles(import_graph(eager))
     # a function-level import counts as much as a top-level one
-    lazy = {"robolearn.identification.metrics": "def f():\n    from robolearn.identification import base\n"}
-    assert {"robolearn.identification.metrics", "robolearn.identification.base"} in import_cycles(
+    lazy = {"robolearn.estimation.metrics": "def f():\n    from robolearn.estimation import base\n"}
+    assert {"robolearn.estimation.metrics", "robolearn.estimation.base"} in import_cycles(
         import_graph(lazy))
     g = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert import_cycles(g) == [{"a", "b", "c"}] and import_cycles({"a": {"b"}, "b": set()}) == []
+
+
+def package_of(module: str) -> str:
+    """The strand a module belongs to: ``robolearn.<first part>`` (a top-level module is its
+    own), so that ``robolearn.identification.report`` and ``.pipeline`` are one package."""
+    return ".".join(module.split(".")[:2])
+
+
+def package_graph(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """Package -> the packages its modules import (itself and the ``robolearn`` face left out)."""
+    out: dict[str, set[str]] = {}
+    for module, targets in graph.items():
+        here = package_of(module)
+        out.setdefault(here, set())
+        out[here] |= {package_of(t) for t in targets if package_of(t) not in (here, "robolearn")}
+    return out
+
+
+def test_no_package_imports_a_package_that_imports_it():
+    cycles = import_cycles(package_graph(import_graph()))
+    assert cycles == [], "package circles: " + "; ".join(" <-> ".join(sorted(c)) for c in cycles)
+
+
+def test_the_package_cycle_check_finds_a_circle_the_file_check_does_not():
+    # the old circle: identification.pipeline imports spinbot.sheet, which imports
+    # identification.base - no file-level cycle, but the two packages import each other
+    planted = {"robolearn.identification.pipeline": "from robolearn.spinbot.sheet import SheetLS\n",
+               "robolearn.spinbot.sheet": "from robolearn.identification.base import EstimatorBase\n"}
+    graph = import_graph(planted)
+    assert import_cycles(graph) == []
+    assert {"robolearn.identification", "robolearn.spinbot"} in import_cycles(package_graph(graph))
+    assert package_of("robolearn.identification.report") == "robolearn.identification"
+    assert package_of("robolearn.dataset") == "robolearn.dataset"

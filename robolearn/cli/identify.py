@@ -20,10 +20,11 @@ from robolearn.cli import (
 )
 from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
+from robolearn.estimation.registry import ESTIMATORS
 from robolearn.io import dumps, output_dir
 
-#: ``--method`` choices: the keys of :data:`robolearn.identification.pipeline.ESTIMATORS`.
-METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
+#: ``--method`` choices: the registered methods (:data:`robolearn.estimation.registry.ESTIMATORS`).
+METHODS = ESTIMATORS.names()
 
 
 def register(subparsers) -> None:
@@ -53,9 +54,7 @@ def register(subparsers) -> None:
     p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
                    help="cutoff of the zero-phase Butterworth filter of a robot log (default 20 Hz)")
     p.add_argument("--method", choices=METHODS, default="ols",
-                   help="ols (default), wls (per-joint noise weights), physical (physically "
-                        "consistent SDP), hybrid (rigid body + GP residual), sheet (the course "
-                        "sheet's Spinbot least squares)")
+                   help=", ".join(m.help or m.name for m in ESTIMATORS.methods()))
     # What MuJoCo's URDF parser maps onto each column (URDF has no rotor inertia).
     for flag, what, key, urdf in (
             ("armature", "rotor inertia (MuJoCo armature)", "armature", "a URDF declares none"),
@@ -74,6 +73,10 @@ def register(subparsers) -> None:
     p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
                    help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
                         "only when the data's metadata states one (offset_added)")
+    p.add_argument("--torque-side", choices=("motor", "link"), default=None,
+                   help="what the torque sensor measures: motor (sees rotor inertia) or link (a "
+                        "link-side sensor: no armature columns by default); default: the model's "
+                        "columns for simulated data, motor side for a real log")
     p.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL",
                    help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
@@ -98,17 +101,20 @@ def register(subparsers) -> None:
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
                    help="write measured vs predicted forces (identify_torques.png/.pdf) to DIR")
     add_common(p)
-    rigid = Rule({"--method": ("ols", "wls", "physical", "hybrid")})
+    rigid_methods = tuple(m.name for m in ESTIMATORS.methods() if m.rigid_body)
+    rigid = Rule({"--method": rigid_methods})
     option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
-                     "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
+                     "--solver": Rule({"--method": tuple(m.name for m in ESTIMATORS.methods()
+                                                         if "solver" in m.options)}), "--holdout": ALWAYS,
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
-                     "--columns": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                     "--columns": Rule({"--method": rigid_methods},
                                        excludes=("--payload", "--armature", "--viscous", "--coulomb",
                                                  "--offsets")),
-                     "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                     "--offsets": Rule({"--method": rigid_methods},
                                        excludes=("--payload",)),
+                     "--torque-side": Rule({"--method": rigid_methods}, excludes=("--payload",)),
                      "--cv": Rule(excludes=("--holdout", "--payload")),
                      "--payload": Rule({"--method": ("ols", "wls", "physical")}),
                      "--arm-data": Rule({"--payload": None})})
@@ -117,7 +123,8 @@ def register(subparsers) -> None:
 
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
-          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "columns": "--columns"}
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "columns": "--columns",
+          "torque_side": "--torque-side"}
 
 
 def _term_forms() -> list[str]:
@@ -174,7 +181,7 @@ def run(args) -> int:
         result = identify(
             args.model, args.data, args.method, fmt=format_override(args.data, args.format),
             columns=args.columns, armature=args.armature, viscous=args.viscous, coulomb=args.coulomb,
-            offsets=args.offsets,
+            offsets=args.offsets, torque_side=args.torque_side,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
             cutoff=args.cutoff,
         )

@@ -18,7 +18,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.identification.metrics import nmse
+from robolearn.estimation.metrics import nmse
 
 
 def contiguous_folds(n_samples: int, k: int) -> list[tuple[int, int]]:

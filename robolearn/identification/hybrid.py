@@ -16,9 +16,9 @@ from sklearn.base import clone
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.identification.base import EstimatorBase, check_U
+from robolearn.estimation.base import EstimatorBase, check_U
+from robolearn.estimation.metrics import nmse
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
-from robolearn.identification.metrics import nmse
 from robolearn.identification.physical import PhysicalLS
 from robolearn.progress import progress
 

@@ -30,9 +30,9 @@ import numpy as np
 
 from robolearn.columns import ColumnSet
 from robolearn.errors import ParameterError
-from robolearn.identification.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
+from robolearn.estimation.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
+from robolearn.estimation.metrics import nmse
 from robolearn.identification.base_parameters import base_parameters
-from robolearn.identification.metrics import nmse
 from robolearn.identification.plausibility import base_violations, listed
 from robolearn.identification.regressor import TorqueRegressor
 

@@ -29,10 +29,10 @@ import numpy as np
 import pinocchio as pin
 
 from robolearn.errors import ModelError, ParameterError
-from robolearn.identification.base import check_U, split_X
+from robolearn.estimation.base import check_U, split_X
+from robolearn.estimation.metrics import nmse
 from robolearn.identification.consistency import SOLVERS, pseudo_inertia_parameters
 from robolearn.identification.least_squares import data_identifiability
-from robolearn.identification.metrics import nmse
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.identification.robot import INERTIAL_PARAMETERS, RigidBodyModel, load_robot
 

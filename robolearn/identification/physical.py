@@ -13,7 +13,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.identification.base import IdentifiabilityWarning, check_U, split_X
+from robolearn.estimation.base import IdentifiabilityWarning, check_U, split_X
 from robolearn.identification.consistency import SOLVERS, consistent_variables, solve
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.plausibility import violations

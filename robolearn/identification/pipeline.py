@@ -1,7 +1,9 @@
 """Identify a data set on a model in one call: :func:`identify`, and the estimators it picks.
 
 :data:`ESTIMATORS` maps each method name of :func:`identify` (and of ``robolearn identify
---method``) to its estimator class. :func:`identify` loads and checks the data, applies
+--method``) to its estimator class: the registry of :mod:`robolearn.estimation.registry`, in
+which each strand declares its methods (the Spinbot strand its ``sheet``), so nothing here
+names a method. :func:`identify` loads and checks the data, applies
 what a simulated data set's metadata says (recorded constraint forces, friction or torque
 offsets added on top of the file's), splits off a held-out part, fits, cross-validates and
 compares with the model's own parameters on request; the returned
@@ -20,23 +22,22 @@ import numpy as np
 from robolearn import validate
 from robolearn.columns import ColumnSet, passive_friction
 from robolearn.dataset import TorqueDataset, load_dataset
-from robolearn.errors import ModelError, ParameterError
-from robolearn.identification.base import IdentifiabilityWarning
+from robolearn.errors import ParameterError
+from robolearn.estimation.base import IdentifiabilityWarning
+from robolearn.estimation.metrics import nmse
+from robolearn.estimation.registry import ESTIMATORS as REGISTRY
+from robolearn.identification.column_choice import check_torque_side, choose_columns
 from robolearn.identification.diagnosis import (
     diagnose,
     metadata_noise_floor,
     residual_noise_floor,
     warnings_from,
 )
-from robolearn.identification.hybrid import RBD_ESTIMATORS, HybridGP
-from robolearn.identification.metrics import nmse
 from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
-from robolearn.spinbot.sheet import SheetLS
 
-#: The estimator of each method, by name.
-ESTIMATORS = {**RBD_ESTIMATORS, "hybrid": HybridGP, "sheet": SheetLS}
-METHODS = tuple(ESTIMATORS)
+#: The estimator of each method, by name (the registry; see :mod:`robolearn.estimation.registry`).
+ESTIMATORS = REGISTRY
 
 
 @dataclass(frozen=True)
@@ -70,10 +71,6 @@ class IdentificationResult:
     def warnings(self) -> list[str]:
         """Notes on the data and the fit (ranges left, unidentified parameters, misfit joints)."""
         return list(self.summary["warnings"])
-
-
-def _is_spinbot(robot: RigidBodyModel) -> bool:
-    return robot.n_joints == 3 and tuple(robot.joint_types) == ("slide", "hinge", "slide")
 
 
 def load_data(robot: RigidBodyModel, data, fmt: str | None = None, *, n_joints: int | None = None,
@@ -147,6 +144,21 @@ def _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed, values, rate):
                     relative_std_errors=relative, columns=rbd.regressor_.columns)
 
 
+def _is_real(meta: dict, fmt: str | None) -> bool:
+    """Data from a robot, not from a simulation: a robot log, or metadata naming another source."""
+    return fmt == "log" or meta.get("source") not in (None, "simulation")
+
+
+def _split(ds: TorqueDataset, holdout: float):
+    """``(train, test)``: the last ``holdout`` share held out (``test`` None when 0)."""
+    if holdout <= 0:
+        return ds, None
+    split = round(ds.n_samples * (1 - holdout))
+    if split < 2 or split >= ds.n_samples:
+        raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
+    return ds.subset(slice(0, split)), ds.subset(slice(split, None))
+
+
 def identify(
     model,
     data: str | Path | TorqueDataset,
@@ -164,6 +176,8 @@ def identify(
     truth: bool = False,
     cv: int = 0,
     cutoff: float | None = None,
+    options: dict | None = None,
+    torque_side: str | None = None,
 ) -> IdentificationResult:
     """Identify ``data`` on ``model`` with ``method`` (a key of :data:`ESTIMATORS`).
 
@@ -176,8 +190,9 @@ def identify(
         ``fmt="log"``: a CSV robot log, see :mod:`robolearn.logs`) or a
         :class:`~robolearn.dataset.TorqueDataset`.
     method
-        ``"ols"``, ``"wls"``, ``"physical"``, ``"hybrid"`` or ``"sheet"`` (the course
-        sheet's least squares, Spinbot only).
+        A registered method (:data:`ESTIMATORS`): ``"ols"``, ``"wls"``, ``"physical"``,
+        ``"hybrid"``, or ``"sheet"`` (the course sheet's least squares, Spinbot only; the
+        Spinbot strand declares it).
     columns
         The regressor's per-joint columns (a :class:`~robolearn.columns.ColumnSet`
         or its spec, ``"viscous,tanh(0.05),offsets"``): exactly these, in place of the four
@@ -203,6 +218,13 @@ def identify(
         ``summary["cv"]``; 0: none. Not together with ``holdout``.
     cutoff
         Butterworth cutoff (Hz) of a robot log (``fmt="log"``).
+    torque_side
+        What the torque sensor measures: ``"motor"`` (rotor inertia included) or ``"link"``
+        (a link-side sensor: no armature columns unless ``armature=True``). ``None``: the
+        model's columns (motor side) for simulated data; motor side for real data.
+    options
+        Further hyper-parameters of the method's estimator (``{"n_subset": 150}`` for
+        ``"hybrid"``); an unknown one is a ParameterError naming it.
 
     Raises
     ------
@@ -211,8 +233,9 @@ def identify(
     ModelError, DataFormatError
         When the data do not belong to the model, or ``"sheet"`` on another robot.
     """
-    if method not in METHODS:
-        raise ParameterError("method", f"unknown {method!r} (choose from {', '.join(METHODS)})")
+    if not isinstance(method, str):
+        raise ParameterError("method", f"must be a method name, got {method!r}")
+    declared = REGISTRY.method(method)  # an unknown name: a ParameterError listing the known
     seed = validate.seed("seed", seed)
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
@@ -224,17 +247,16 @@ def identify(
         raise ParameterError("offsets", f"must be True, False or None, got {offsets!r}")
     robot = load_robot(model)
     notes = list(robot.notes)  # e.g. the geoms of missing mesh files ignored
-    if method == "sheet" and not _is_spinbot(robot):
-        raise ModelError(f"method sheet: the sheet's features are the Spinbot's (slide, hinge, "
-                         f"slide); {model} has {', '.join(robot.joint_types)}")
-    if method == "sheet" and truth:
-        raise ParameterError("truth", "needs a rigid-body method (ols, wls, physical, hybrid)")
+    declared.check_model(robot, str(model))
+    if truth and not declared.rigid_body:
+        rigid = ", ".join(m.name for m in REGISTRY.methods() if m.rigid_body)
+        raise ParameterError("truth", f"needs a rigid-body method ({rigid})")
     # the sheet's 12-channel layout is checked by the loader (it names the file and the count);
     # any other model by check_dataset, which names the model's joints
     if isinstance(data, TorqueDataset):
         ds, source = data, data.source
     else:
-        ds = load_data(robot, data, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff)
+        ds = load_data(robot, data, fmt, n_joints=declared.n_joints, cutoff=cutoff)
         source = str(data)
     check_dataset(robot, ds, source=source, model=str(model))
     if cv and ds.n_samples < 2 * cv:  # before any fit
@@ -252,29 +274,34 @@ def identify(
             coulomb = True
         if "offsets" in added and offsets is None:
             offsets = True
-    if method == "sheet" and (offsets or columns is not None):
+    if not declared.rigid_body and (offsets or columns is not None):
         raise ParameterError("offsets" if offsets else "columns",
-                             "the sheet's features have no offset column" if offsets else
-                             "the sheet's features are fixed (no column set)")
-    if method != "sheet":
+                             f"the {method} method's features have no offset column" if offsets else
+                             f"the {method} method's features are fixed (no column set)")
+    check_torque_side(torque_side)
+    auto = (declared.rigid_body and columns is None and viscous is None and coulomb is None
+            and offsets is None and armature is None and _is_real(meta, fmt))
+    if torque_side == "link" and armature is None and columns is None and not auto:
+        armature = False  # a link-side sensor does not see the rotor inertia
+    train, test = _split(ds, holdout)
+    choice = None
+    if auto:
+        # real data: the file's friction describes its simulation, not this robot
+        choice = choose_columns(robot, train.X, train.u, torque_side=torque_side or "motor")
+        columns = choice.columns
+        notes.append(choice.reason)
+    if declared.rigid_body:
         cols = ColumnSet.resolve(robot.mj_model, columns, armature=armature, viscous=viscous,
                                  coulomb=coulomb, offsets=bool(offsets))
         for term in passive if columns is None else ():  # passive friction a simulation
             if cols.term(term.slot) is None:               # applied: its columns are needed
                 cols = cols.with_term(term)
-    train, test = ds, None
-    if holdout > 0:
-        split = round(ds.n_samples * (1 - holdout))
-        if split < 2 or split >= ds.n_samples:
-            raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
-        train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
-    if method == "sheet":
-        est = SheetLS()
-    else:
-        kwargs = {"columns": cols, "seed": seed}
-        if method == "physical":
-            kwargs["solver"] = solver
-        est = ESTIMATORS[method](robot, **kwargs)
+    est = (declared.build(robot, columns=cols, seed=seed, solver=solver) if declared.rigid_body
+           else declared.build(robot))
+    if options:
+        if not isinstance(options, dict):
+            raise ParameterError("options", f"must be a dict of estimator parameters, got {options!r}")
+        est.set_params(**options)  # names an unknown parameter
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always", IdentifiabilityWarning)
         est.fit(train.X, train.u)
@@ -294,19 +321,21 @@ def identify(
         "plausible": bool(rbd.plausible_),
         "violations": list(rbd.violations_),
     }
-    if method != "sheet":
+    if declared.rigid_body:
         out["regressor_columns"] = rbd.regressor_.columns.flags()
         out["columns"] = rbd.regressor_.columns.spec()
         out["unidentifiable"] = list(rbd.base_.unidentifiable)
         out["unidentified_by_data"] = list(rbd.unidentified_)
-    else:
-        out["sheet"] = est.to_dict()
+        if choice is not None:
+            out["column_choice"] = choice.to_dict()
+    else:  # its own report (the sheet's theta, masses and intervals)
+        out[method] = est.to_dict()
     evaluation = test if test is not None else train
     u_hat = est.predict(evaluation.X)
     if test is not None:
         held = nmse(test.u, u_hat)
         out["heldout_nmse"] = dict(zip(robot.joint_names, held.tolist(), strict=True))
-    if method != "sheet":
+    if declared.rigid_body:
         findings = _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed,
                              held if test is not None else np.asarray(est.nmse_), ds.rate)
         out["diagnosis"] = [f.to_dict() for f in findings]
@@ -379,10 +408,9 @@ def identify_payload_data(
     arm, arm_source = robot, None
     if arm_data is not None:
         base, arm_source = read(arm_data)
-        kwargs = {"solver": solver} if method == "physical" else {}
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", IdentifiabilityWarning)
-            arm = ESTIMATORS[method](robot, seed=seed, **kwargs).fit(base.X, base.u)
+            arm = REGISTRY.method(method).build(robot, seed=seed, solver=solver).fit(base.X, base.u)
     fit = identify_payload(arm, body, ds.X, ds.u, model=robot,
                            method="physical" if method == "physical" else "ols", solver=solver)
     out = {"model": str(model), "data": source, "arm_data": arm_source, "method": method,

@@ -8,12 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
+from robolearn.columns import ColumnSet
 from robolearn.dataset import TorqueDataset
-from robolearn.identification.base import IdentifiabilityWarning
-from robolearn.identification.hybrid import HybridGP
-from robolearn.identification.least_squares import OLS, WLS
-from robolearn.identification.metrics import nmse
+from robolearn.estimation.base import IdentifiabilityWarning
+from robolearn.estimation.metrics import nmse
+from robolearn.identification.least_squares import OLS
 from robolearn.identification.physical import PhysicalLS
+from robolearn.identification.pipeline import ESTIMATORS, identify
+from robolearn.identification.robot import load_robot
 from robolearn.identification.study import STUDY_NOISE, plot_study, sample_size_study
 from robolearn.report import Options, Part, PartSpec
 from robolearn.settings import Settings
@@ -62,46 +64,45 @@ def _fmt(value: float, lo: float | None = None, hi: float | None = None) -> str:
 
 
 def _fit_all(train: TorqueDataset, test: TorqueDataset, quick: bool, seed: int) -> dict:
-    """Every method on one train/test split: masses with intervals, held-out nMSE, timing."""
-    from robolearn.spinbot.sheet import fit_sheet_model
+    """Every method on one train/test split through :func:`identify`: masses with intervals,
+    held-out nMSE, timing.
 
+    The fits see the measured torque only (a simulation's recorded friction channel is
+    dropped: a real sensor has none) and the model file's own columns, so that friction
+    added by the simulation stays outside the rigid-body model, as the report states."""
+    measured = train.replace(constraint_force=None)
+    columns = ColumnSet.from_flags(load_robot("spinbot").mj_model)
     out: dict[str, dict] = {}
-    t0 = time.perf_counter()
-    sheet = fit_sheet_model(train)
-    ci = sheet.confidence_intervals()
-    pred = sheet.predict(test.X)
-    out["sheet"] = {
-        "m1": sheet.physical_["m1"], "m2": sheet.physical_["m2"], "g": sheet.physical_["g"],
-        "ci95": {k: None if v is None else list(v) for k, v in ci.items()},
-        "plausible": sheet.plausible_,
-        "nmse_test": nmse(test.u, pred).tolist(), "seconds": time.perf_counter() - t0,
-    }
-    hybrid_size = SETTINGS.pick(quick)["hybrid"]
-    estimators = {
-        "ols": OLS("spinbot", seed=seed),
-        "wls": WLS("spinbot", seed=seed),
-        "physical": PhysicalLS("spinbot", seed=seed, solver="CLARABEL"),
-        "hybrid": HybridGP("spinbot", seed=seed, **hybrid_size),
-    }
-    for name, est in estimators.items():
+    for method in METHODS:
+        rigid = ESTIMATORS.method(method).rigid_body
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", IdentifiabilityWarning)
-            est.fit(train.X, train.u)
+            found = identify("spinbot", measured, method, seed=seed, **(
+                {"columns": columns, "options": _OPTIONS.get(method, {}) | (
+                    SETTINGS.pick(quick)["hybrid"] if method == "hybrid" else {})} if rigid else {}))
         seconds = time.perf_counter() - t0
-        rbd = est.rbd_ if name == "hybrid" else est
-        base = dict(zip(rbd.base_.names, rbd.base_parameters_.tolist(), strict=True))
-        se = dict(zip(rbd.base_.names, rbd.std_errors_.tolist(), strict=True))
-        entry = {
+        est, summary = found.estimator, found.summary
+        nmse_test = nmse(test.u, est.predict(test.X)).tolist()
+        if not rigid:
+            own = summary[method]  # the sheet's own report: its masses, g and intervals
+            out[method] = {"m1": own["m1"], "m2": own["m2"], "g": own["g"], "ci95": own["ci95"],
+                           "plausible": own["plausible"], "nmse_test": nmse_test, "seconds": seconds}
+            continue
+        base, se = summary["base_parameters"], summary["std_errors"]
+        out[method] = {
             "m1": base[M1], "m2": base[M2],
             "ci95": {"m1": [base[M1] - Z95 * se[M1], base[M1] + Z95 * se[M1]],
                      "m2": [base[M2] - Z95 * se[M2], base[M2] + Z95 * se[M2]]},
             "base_parameters": base, "std_errors": se,
-            "plausible": bool(rbd.plausible_), "condition_number": rbd.condition_number_,
-            "nmse_test": nmse(test.u, est.predict(test.X)).tolist(), "seconds": seconds,
+            "plausible": bool(summary["plausible"]), "condition_number": summary["condition_number"],
+            "nmse_test": nmse_test, "seconds": seconds,
         }
-        out[name] = entry
     return out
+
+
+#: Estimator options of the report's fits beyond identify's defaults.
+_OPTIONS = {"physical": {"solver": "CLARABEL"}}
 
 
 def part(out_dir: Path, options: Options) -> Part:

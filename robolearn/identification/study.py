@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from robolearn.errors import ParameterError
-from robolearn.identification.base import IdentifiabilityWarning
+from robolearn.estimation.base import IdentifiabilityWarning
+from robolearn.estimation.metrics import nmse
 from robolearn.identification.excitation import ExcitationResult, optimize_excitation, track
 from robolearn.identification.hybrid import RBD_ESTIMATORS
-from robolearn.identification.metrics import nmse
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.progress import progress
 from robolearn.simulate import Noise, SimulationConfig, simulate

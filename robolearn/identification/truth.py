@@ -18,7 +18,7 @@ import numpy as np
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ArgumentTypeError, ModelError, ParameterError
-from robolearn.identification.metrics import nmse, relative_error
+from robolearn.estimation.metrics import nmse, relative_error
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.identification.robot import RigidBodyModel, load_robot
 
@@ -164,7 +164,7 @@ def compare_to_truth(est, X_test=None, U_test=None, *, true_parameters=None) -> 
     (standard, in the regressor's order) replaces ``regressor_.true_parameters()``, e.g.
     when the simulation added friction to the file's.
     """
-    from robolearn.identification.base import EstimatorBase
+    from robolearn.estimation.base import EstimatorBase
 
     rbd = getattr(est, "rbd_", est)
     if isinstance(est, EstimatorBase):

@@ -9,8 +9,8 @@ from matplotlib.figure import Figure
 
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import SimulationError
+from robolearn.estimation.metrics import nmse
 from robolearn.figures import save_figure
-from robolearn.identification.metrics import nmse
 from robolearn.spinbot.model import FORCE_UNITS
 from robolearn.spinbot.sheet import SheetLS
 

@@ -18,9 +18,9 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
-from robolearn.errors import DataFormatError, ParameterError
-from robolearn.identification.base import EstimatorBase, check_U, split_X
-from robolearn.identification.metrics import nmse
+from robolearn.errors import DataFormatError, ModelError, ParameterError
+from robolearn.estimation.base import EstimatorBase, check_U, split_X
+from robolearn.estimation.metrics import nmse
 from robolearn.spinbot.model import G
 
 THETA_NAMES = ("m1+m2", "m2", "g(m1+m2)")
@@ -95,6 +95,14 @@ class SheetLS(EstimatorBase):
     def __init__(self, g_nominal: float = G_NOMINAL, g_tolerance: float = G_TOLERANCE) -> None:
         self.g_nominal = g_nominal
         self.g_tolerance = g_tolerance
+
+    @staticmethod
+    def check_model(robot, label: str) -> None:
+        """Refuse a model that is not the Spinbot's chain (slide, hinge, slide): a ModelError
+        naming ``label`` (the registry's method check, before any data is read)."""
+        if not (robot.n_joints == 3 and tuple(robot.joint_types) == ("slide", "hinge", "slide")):
+            raise ModelError(f"method sheet: the sheet's features are the Spinbot's (slide, hinge, "
+                             f"slide); {label} has {', '.join(robot.joint_types)}")
 
     def fit(self, X, U) -> SheetLS:
         for name in ("g_nominal", "g_tolerance"):

@@ -1,0 +1,6 @@
+"""``ols``: ordinary least squares on the base regressor (the default method)."""
+
+from robolearn.estimation.registry import Method, register
+
+register(Method("ols", "robolearn.identification.least_squares:OLS", order=10,
+                help="ols (default)"))
