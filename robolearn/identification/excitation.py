@@ -449,6 +449,7 @@ def optimize_excitation(
     max_iter: int = 100,
     seed: int | np.random.Generator = 0,
     base: BaseParameters | None = None,
+    columns=None,
 ) -> ExcitationResult:
     """Fourier coefficients minimising the base regressor's condition number within limits.
 
@@ -474,6 +475,10 @@ def optimize_excitation(
         Seed of the starts.
     base
         Base parameters (default: computed from ``regressor``).
+    columns
+        The regressor's column set (:class:`robolearn.columns.ColumnSet` or its spec) when
+        ``regressor`` is a model: the design conditions exactly the columns the fit will
+        have (a smooth Coulomb or Stribeck term included). Default: the model's own.
 
     Returns
     -------
@@ -481,7 +486,12 @@ def optimize_excitation(
         The best trajectory found, its condition number (on the ``n_grid`` instants) and
         that of the best random start.
     """
-    reg = regressor if isinstance(regressor, TorqueRegressor) else TorqueRegressor(regressor)
+    if isinstance(regressor, TorqueRegressor):
+        if columns is not None:
+            raise ParameterError("columns", "the regressor has its columns; give a model with columns")
+        reg = regressor
+    else:
+        reg = TorqueRegressor(regressor, columns=columns)
     harmonics, n_grid, n_constraint_grid, n_starts, max_iter = (
         validate.integer(name, value, minimum=low)
         for name, value, low in (("harmonics", harmonics, 1), ("n_grid", n_grid, 2),

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from robolearn.columns import ColumnSet
 from robolearn.errors import ModelError, ParameterError
 from robolearn.estimation.base import check_U, split_X
 from robolearn.estimation.metrics import nmse
@@ -106,7 +107,7 @@ def payload_regressor(robot, body: str, q, dq, ddq) -> np.ndarray:
     """``Y_B``, shape (N, n, 10): the joint torques of unit payload parameters on ``body``."""
     robot = load_robot(robot)
     joint, placement = body_placement(robot, body)
-    reg = TorqueRegressor(robot, armature=False, viscous=False, coulomb=False)
+    reg = TorqueRegressor(robot, columns=ColumnSet())  # the payload: inertial columns only
     Y = reg.inertial(q, dq, ddq)[:, :, 10 * (joint - 1):10 * joint]
     return Y @ frame_map(placement)
 

@@ -219,3 +219,16 @@ def test_a_model_finding_names_the_slots_the_fit_lacks():
     assert "missing armature/coulomb/offsets columns" in reason(ColumnSet.parse("viscous"))
     assert "smooth Coulomb or Stribeck" in reason(ColumnSet.parse("armature,viscous,coulomb,offsets"))
     assert "missing friction/armature columns" in reason(None)
+
+
+def test_the_excitation_design_conditions_the_fits_columns():
+    from robolearn.identification.excitation import optimize_excitation
+
+    spec = "viscous,tanh(0.1)"
+    res = optimize_excitation("pend2d", columns=spec, harmonics=2, n_starts=1, max_iter=5, seed=0)
+    reg = TorqueRegressor("pend2d", columns=spec)
+    q, dq, ddq = res.trajectory.sample(100, 100 * res.trajectory.frequency)
+    W = base_parameters(reg).columns(reg(q, dq, ddq)).reshape(-1, base_parameters(reg).n_base)
+    assert np.isfinite(res.condition_number) and np.linalg.cond(W) < 1e6
+    with pytest.raises(ParameterError, match="columns"):
+        optimize_excitation(reg, columns="viscous")
