@@ -23,6 +23,8 @@ from robolearn.errors import ParameterError
 from robolearn.estimation.registry import ESTIMATORS
 from robolearn.io import dumps, output_dir
 
+__all__ = ["METHODS", "register", "run"]
+
 #: ``--method`` choices: the registered methods (:data:`robolearn.estimation.registry.ESTIMATORS`).
 METHODS = ESTIMATORS.names()
 

@@ -14,6 +14,8 @@ import numpy as np
 
 from robolearn.columns.term import Term, positive_scale, register
 
+__all__ = ["Stribeck"]
+
 
 @register
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@ import numpy as np
 
 from robolearn.columns.term import Term, positive_scale, register
 
+__all__ = ["TanhCoulomb"]
+
 
 @register
 @dataclass(frozen=True)

@@ -19,6 +19,8 @@ import numpy as np
 
 from robolearn.errors import ParameterError
 
+__all__ = ["TERMS", "Term", "parse_term", "positive_scale", "register"]
+
 #: Term class of each spec name (``"viscous"``, ``"tanh"``, ...), filled by :func:`register`.
 TERMS: dict[str, type[Term]] = {}
 

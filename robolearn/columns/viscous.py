@@ -8,6 +8,8 @@ import numpy as np
 
 from robolearn.columns.term import Term, register
 
+__all__ = ["Viscous"]
+
 
 @register
 @dataclass(frozen=True)

@@ -9,3 +9,5 @@
 It imports only the core (:mod:`robolearn.errors`, :mod:`robolearn.validate`), so that
 ``identification`` and ``spinbot`` both build on it without importing each other.
 """
+
+__all__ = ["base", "metrics", "registry"]

@@ -101,7 +101,7 @@ class Registry(Mapping):
 
         # by file, so that a strand without declarations is not even imported
         for info in pkgutil.iter_modules(robolearn.__path__):
-            folder = Path(info.module_finder.path) / info.name
+            folder = Path(getattr(info.module_finder, "path", "")) / info.name
             if info.ispkg and ((folder / f"{DECLARATIONS}.py").is_file()
                                or (folder / DECLARATIONS / "__init__.py").is_file()):
                 importlib.import_module(f"robolearn.{info.name}.{DECLARATIONS}")

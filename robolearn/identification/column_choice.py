@@ -24,6 +24,9 @@ from robolearn.errors import ParameterError
 from robolearn.estimation.metrics import nmse
 from robolearn.identification.regressor import TorqueRegressor
 
+__all__ = ["MIN_GAIN", "TORQUE_SIDES", "VALIDATION", "VELOCITIES", "ColumnChoice", "check_torque_side",
+           "choose_columns"]
+
 #: Velocity scales (joint velocity units) tried for the smooth Coulomb term.
 VELOCITIES = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 #: Relative decrease of the mean validation nMSE a term must bring to join.

@@ -51,6 +51,7 @@ one :func:`mujoco.rollout.rollout`), with the same measurement noise model.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.optimize
@@ -59,7 +60,7 @@ from threadpoolctl import threadpool_limits
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError
-from robolearn.identification.base_parameters import BaseParameters, base_parameters
+from robolearn.identification.base_params import BaseParameters, base_parameters
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.mjcf import compile_spec
 from robolearn.simulate import (
@@ -72,6 +73,23 @@ from robolearn.simulate import (
     steps_per_sample,
     tracking_spec,
 )
+
+__all__ = [
+    "FINE",
+    "FORCE_SHARE",
+    "RANGE_MARGIN",
+    "ExcitationResult",
+    "FourierTrajectory",
+    "JointForces",
+    "Limits",
+    "LogCondition",
+    "condition_number",
+    "default_limits",
+    "extrema",
+    "optimize_excitation",
+    "torque_limits",
+    "track",
+]
 
 
 @dataclass(frozen=True)
@@ -291,7 +309,8 @@ class JointForces:
         m = reg.robot.mj_model
         # each column term with the model file's coefficients (armature, damping, friction loss)
         self.terms = [(term, term.truth(m)) for term in reg.columns.terms]
-        self._value = self._jacobian = (None, None)
+        self._value: tuple[Any, Any] = (None, None)
+        self._jacobian: tuple[Any, Any] = (None, None)
 
     def _states(self, x: np.ndarray):
         n = self.reg.n_joints
@@ -695,7 +714,7 @@ def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
         res = scipy.optimize.minimize(objective, x0, jac=True, method="SLSQP", constraints=constraints,
                                       options={"maxiter": int(max_iter), "ftol": 1e-6})
         x = res.x
-        feasible = np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h)))
+        feasible = bool(np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h))))
         x = _shrink_into(x, n, limits, K, frequency, n_fine)
         feasible = feasible and fits(x, slack=1.02)  # the final check is on the fine grid
         f = objective(x)[0] if feasible else np.inf

@@ -18,6 +18,8 @@ from robolearn.identification.consistency import SOLVERS, consistent_variables, 
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.plausibility import violations
 
+__all__ = ["PhysicalLS"]
+
 
 class PhysicalLS(RigidBodyEstimator):
     """Physically consistent least squares (a semidefinite program).
@@ -59,7 +61,7 @@ class PhysicalLS(RigidBodyEstimator):
                          seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
 
-    def fit(self, X, U) -> PhysicalLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> PhysicalLS:
         if self.solver not in SOLVERS:
             raise ParameterError("solver", f"unknown {self.solver!r} (choose from {SOLVERS})")
         validate.non_negative("regularization", self.regularization)
@@ -71,8 +73,8 @@ class PhysicalLS(RigidBodyEstimator):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
             unconstrained.fit(X, U)
-        for w in caught:
-            warnings.warn(w.message, stacklevel=2)
+        for message in caught:
+            warnings.warn(message.message, stacklevel=2)
         self.unconstrained_ = unconstrained
         reg = unconstrained.regressor_
         self.regressor_, self.base_ = reg, unconstrained.base_

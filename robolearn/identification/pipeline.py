@@ -16,6 +16,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -35,6 +36,14 @@ from robolearn.identification.diagnosis import (
 )
 from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
+
+__all__ = [
+    "ESTIMATORS",
+    "IdentificationResult",
+    "identify",
+    "identify_payload_data",
+    "load_data",
+]
 
 #: The estimator of each method, by name (the registry; see :mod:`robolearn.estimation.registry`).
 ESTIMATORS = REGISTRY
@@ -62,7 +71,7 @@ class IdentificationResult:
     """
 
     summary: dict
-    estimator: object
+    estimator: Any
     robot: RigidBodyModel
     evaluation: TorqueDataset
     predicted: np.ndarray
@@ -296,7 +305,7 @@ def identify(
         for term in passive if columns is None else ():  # passive friction a simulation
             if cols.term(term.slot) is None:               # applied: its columns are needed
                 cols = cols.with_term(term)
-    est = (declared.build(robot, columns=cols, seed=seed, solver=solver) if declared.rigid_body
+    est: Any = (declared.build(robot, columns=cols, seed=seed, solver=solver) if declared.rigid_body
            else declared.build(robot))
     if options:
         if not isinstance(options, dict):

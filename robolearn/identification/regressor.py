@@ -49,13 +49,19 @@ size grows as ``K^2`` and gains nothing). Two backends therefore exist:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
 from robolearn import validate
-from robolearn.columns import ColumnSet, declared  # noqa: F401 (declared: re-export)
+from robolearn.columns import ColumnSet, Term, declared
 from robolearn.errors import ParameterError
 from robolearn.identification.robot import RigidBodyModel, load_robot
+
+__all__ = [
+    "BACKENDS", "TorqueRegressor", "body_regressor", "check_states", "declared", "random_states",
+]
 
 BACKENDS = ("numpy", "pinocchio")
 _CHUNK = 4096  # samples per vectorised chunk: keeps the (chunk, 6, 10) blocks in cache
@@ -277,7 +283,7 @@ class TorqueRegressor:
     def offsets(self) -> bool:
         return self.columns.offsets
 
-    def term_slices(self) -> list[tuple[object, slice]]:
+    def term_slices(self) -> list[tuple[Term, slice]]:
         """Each term of :attr:`columns` with the slice of its parameters in :attr:`names`."""
         n, at, out = self.n_joints, self.n_inertial, []
         for t in self.columns.terms:
@@ -344,7 +350,10 @@ class TorqueRegressor:
         qT, vT, aT = q.T, dq.T, ddq.T
         YT = np.zeros((n, 10 * n, N))
         g = -self.robot.gravity  # the base accelerates upwards instead of gravity acting
-        trig, pos, vel, acc = [], [], [], []
+        trig: list[Any] = []
+        pos: list[Any] = []
+        vel: list[Any] = []
+        acc: list[Any] = []
         for i in range(n):
             Rp, pp = self._placements[i]
             s = self._axes[i]

@@ -22,6 +22,11 @@ from robolearn.settings import Settings
 from robolearn.simulate import Noise, SimulationConfig
 from robolearn.spinbot import model as spinbot
 
+__all__ = [
+    "M1", "M2", "METHODS", "SETTINGS", "TITLE", "Z95", "identify_all", "part", "parts",
+    "sheet_structure",
+]
+
 TITLE = "Model learning: regressor identification"
 
 Z95 = 1.959963984540054
@@ -78,9 +83,13 @@ def _fit_all(train: TorqueDataset, test: TorqueDataset, quick: bool, seed: int) 
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", IdentifiabilityWarning)
-            found = identify("spinbot", measured, method, seed=seed, **(
-                {"columns": columns, "options": _OPTIONS.get(method, {}) | (
-                    SETTINGS.pick(quick)["hybrid"] if method == "hybrid" else {})} if rigid else {}))
+            if rigid:
+                options = _OPTIONS.get(method, {}) | (SETTINGS.pick(quick)["hybrid"]
+                                                      if method == "hybrid" else {})
+                found = identify("spinbot", measured, method, seed=seed, columns=columns,
+                                 options=options)
+            else:
+                found = identify("spinbot", measured, method, seed=seed)
         seconds = time.perf_counter() - t0
         est, summary = found.estimator, found.summary
         nmse_test = nmse(test.u, est.predict(test.X)).tolist()

@@ -31,6 +31,8 @@ from typing import Any
 from robolearn import validate
 from robolearn.errors import ParameterError, SimulationError
 
+__all__ = ["MAX_WORKERS", "MAX_WORKER_TIMEOUT", "Executor", "check_scheduler_address"]
+
 _SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 _HOST = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,62})?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,62})?)*\.?$")
 #: Most local worker processes (``--workers``): more than any machine has cores.
@@ -59,6 +61,7 @@ def check_scheduler_address(address: str) -> str:
     if not sep or scheme not in _SCHEMES:
         raise bad(f"scheme must be one of {', '.join(_SCHEMES)}")
     rest = rest.removesuffix("/")
+    port: str | None
     if rest.startswith("["):
         host, close, port = rest[1:].partition("]")
         if not close:
@@ -208,6 +211,8 @@ class Executor:
 
     def _dask_map(self, func: Callable[[bytes], bytes], payloads: list[bytes]) -> list[bytes]:
         from distributed import wait
+
+        assert self.client is not None  # map() calls this only with a client
 
         try:
             futures = [self.client.submit(func, p, pure=False) for p in payloads]

@@ -21,6 +21,8 @@ import numpy as np
 from robolearn.columns import PassiveFriction
 from robolearn.errors import SimulationError
 
+__all__ = ["applied"]
+
 _LOCK = threading.Lock()  # MuJoCo's callback is process-wide: one passive-friction run at a time
 
 

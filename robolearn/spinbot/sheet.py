@@ -23,6 +23,18 @@ from robolearn.estimation.base import EstimatorBase, check_U, split_X
 from robolearn.estimation.metrics import nmse
 from robolearn.spinbot.model import G
 
+__all__ = [
+    "G_NOMINAL",
+    "G_TOLERANCE",
+    "THETA_NAMES",
+    "Z95",
+    "SheetLS",
+    "feature_matrix",
+    "fit_sheet_model",
+    "physical_std_errors",
+    "std_errors",
+]
+
 THETA_NAMES = ("m1+m2", "m2", "g(m1+m2)")
 #: The gravity a plausible estimate is compared with: the model's own.
 G_NOMINAL = G
@@ -97,14 +109,15 @@ class SheetLS(EstimatorBase):
         self.g_tolerance = g_tolerance
 
     @staticmethod
-    def check_model(robot, label: str) -> None:
+    def check_model(robot: object, label: str) -> None:
         """Refuse a model that is not the Spinbot's chain (slide, hinge, slide): a ModelError
         naming ``label`` (the registry's method check, before any data is read)."""
-        if not (robot.n_joints == 3 and tuple(robot.joint_types) == ("slide", "hinge", "slide")):
+        types = tuple(getattr(robot, "joint_types", ()))
+        if types != ("slide", "hinge", "slide"):
             raise ModelError(f"method sheet: the sheet's features are the Spinbot's (slide, hinge, "
-                             f"slide); {label} has {', '.join(robot.joint_types)}")
+                             f"slide); {label} has {', '.join(types)}")
 
-    def fit(self, X, U) -> SheetLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> SheetLS:
         for name in ("g_nominal", "g_tolerance"):
             validate.positive(name, getattr(self, name))
         q, dq, ddq = split_X(X, 3)
@@ -159,7 +172,7 @@ class SheetLS(EstimatorBase):
             out.append(f"training nMSE is not finite for {', '.join(bad)}")
         return out
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Predicted joint forces (N, 3) for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         q, dq, ddq = split_X(X, 3)

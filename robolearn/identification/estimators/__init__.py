@@ -9,6 +9,8 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
+__all__ = []
+
 for _info in pkgutil.iter_modules(__path__):
     importlib.import_module(f"{__name__}.{_info.name}")
 del _info
