@@ -37,8 +37,8 @@ def register(cls: type[Term]) -> type[Term]:
 class Term:
     """One per-joint column of the regressor (see the module docstring).
 
-    Class attributes
-    ----------------
+    Attributes
+    ----------
     key
         Spec name (``robolearn identify --columns``) and registry key.
     prefix
