@@ -14,6 +14,7 @@ compares with the model's own parameters on request; the returned
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,7 @@ from robolearn.estimation.registry import ESTIMATORS as REGISTRY
 from robolearn.identification.column_choice import check_torque_side, choose_columns
 from robolearn.identification.diagnosis import (
     diagnose,
+    log_noise_floor,
     metadata_noise_floor,
     residual_noise_floor,
     warnings_from,
@@ -83,18 +85,21 @@ class IdentificationResult:
 
 
 def load_data(robot: RigidBodyModel, data, fmt: str | None = None, *, n_joints: int | None = None,
-              cutoff: float | None = None) -> TorqueDataset:
+              cutoff: float | None = None, log_options: Mapping | None = None) -> TorqueDataset:
     """A data file as a data set: a robot log (``fmt="log"``, :func:`robolearn.logs.load_log`,
-    columns mapped to ``robot``'s joints, ``cutoff`` its Butterworth cutoff) or one of
+    columns mapped to ``robot``'s joints, ``cutoff`` its Butterworth cutoff, None: from the
+    excitation's spectrum; ``log_options`` more of its keyword arguments) or one of
     :data:`robolearn.dataset.FORMATS`."""
     if fmt == "log":
         from robolearn.identification.truth import joint_units
-        from robolearn.logs import DEFAULT_CUTOFF, load_log
+        from robolearn.logs import load_log
 
-        return load_log(data, robot.joint_names, cutoff=DEFAULT_CUTOFF if cutoff is None else cutoff,
-                        units=joint_units(robot))
+        return load_log(data, robot.joint_names, cutoff=cutoff, units=joint_units(robot),
+                        **dict(log_options or {}))
     if cutoff is not None:
         raise ParameterError("cutoff", "only for a robot log (format log), which is filtered")
+    if log_options:
+        raise ParameterError(next(iter(log_options)), "only for a robot log (format log)")
     return load_dataset(data, fmt, n_joints=n_joints)
 
 
@@ -139,6 +144,9 @@ def _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed, values, rate):
     floor = metadata_noise_floor(est.predict, evaluation.q, evaluation.dq, evaluation.ddq,
                                  evaluation.u, meta, seed=seed)
     source = "metadata"
+    if floor is None:  # a robot log: the noise of its unfiltered torque
+        floor = log_noise_floor(meta, evaluation.u)
+        source = "unfiltered torque" if floor is not None else source
     residual = evaluation.u - u_hat
     if floor is None and rate and evaluation.n_samples > 20 and meta.get("source") != "simulation":
         floor, source = residual_noise_floor(residual, evaluation.u), "residuals"
@@ -185,6 +193,7 @@ def identify(
     truth: bool = False,
     cv: int = 0,
     cutoff: float | None = None,
+    log_options: Mapping | None = None,
     options: dict | None = None,
     torque_side: str | None = None,
 ) -> IdentificationResult:
@@ -226,7 +235,10 @@ def identify(
         (:func:`~robolearn.identification.cross_validation.cross_validate`), in
         ``summary["cv"]``; 0: none. Not together with ``holdout``.
     cutoff
-        Butterworth cutoff (Hz) of a robot log (``fmt="log"``).
+        Butterworth cutoff (Hz) of a robot log (``fmt="log"``); None: from its spectrum.
+    log_options
+        More keyword arguments of :func:`robolearn.logs.load_log` (``joint_map``, ``gaps``,
+        ``compensate_lag``, ...) for a robot log; its notes join the warnings.
     torque_side
         What the torque sensor measures: ``"motor"`` (rotor inertia included) or ``"link"``
         (a link-side sensor: no armature columns unless ``armature=True``). ``None``: the
@@ -265,8 +277,12 @@ def identify(
     if isinstance(data, TorqueDataset):
         ds, source = data, data.source
     else:
-        ds = load_data(robot, data, fmt, n_joints=declared.n_joints, cutoff=cutoff)
+        ds = load_data(robot, data, fmt, n_joints=declared.n_joints, cutoff=cutoff,
+                       log_options=log_options)
         source = str(data)
+        log_info = dict(ds.metadata).get("log")
+        if isinstance(log_info, Mapping):  # a robot log's notes (stale rows, gaps, cutoff, lag)
+            notes += [str(n) for n in log_info.get("notes", [])]
     check_dataset(robot, ds, source=source, model=str(model))
     if cv and ds.n_samples < 2 * cv:  # before any fit
         raise ParameterError("cv", f"{cv} folds of {ds.n_samples} samples leave fewer than 2 samples "
