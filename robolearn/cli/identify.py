@@ -20,12 +20,13 @@ from robolearn.cli import (
 )
 from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
+from robolearn.estimation.registry import ESTIMATORS
 from robolearn.io import dumps, output_dir
 
 __all__ = ["METHODS", "register", "run"]
 
-#: ``--method`` choices: the keys of :data:`robolearn.identification.pipeline.ESTIMATORS`.
-METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
+#: ``--method`` choices: the registered methods (:data:`robolearn.estimation.registry.ESTIMATORS`).
+METHODS = ESTIMATORS.names()
 
 
 def register(subparsers) -> None:
@@ -77,9 +78,7 @@ def register(subparsers) -> None:
                    help="shift a robot log's measured velocity by its estimated lag behind the "
                         "derivative of the position (the lag is always reported)")
     p.add_argument("--method", choices=METHODS, default="ols",
-                   help="ols (default), wls (per-joint noise weights), physical (physically "
-                        "consistent SDP), hybrid (rigid body + GP residual), sheet (the course "
-                        "sheet's Spinbot least squares)")
+                   help=", ".join(m.help or m.name for m in ESTIMATORS.methods()))
     # What MuJoCo's URDF parser maps onto each column (URDF has no rotor inertia).
     for flag, what, key, urdf in (
             ("armature", "rotor inertia (MuJoCo armature)", "armature", "a URDF declares none"),
@@ -90,9 +89,18 @@ def register(subparsers) -> None:
         p.add_argument(f"--{flag}", action=argparse.BooleanOptionalAction, default=None,
                        help=f"identify {what} per joint; default: exactly when the --model file "
                             f"(MJCF or URDF) declares a non-zero {key} ({urdf})")
+    p.add_argument("--columns", default=None, metavar="TERMS",
+                   help="the regressor's per-joint columns, comma-separated, in place of "
+                        "--armature/--viscous/--coulomb/--offsets: "
+                        f"{', '.join(_term_forms())}; 'none': inertial columns only "
+                        "(e.g. 'viscous,tanh(0.05),offsets')")
     p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
                    help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
                         "only when the data's metadata states one (offset_added)")
+    p.add_argument("--torque-side", choices=("motor", "link"), default=None,
+                   help="what the torque sensor measures: motor (sees rotor inertia) or link (a "
+                        "link-side sensor: no armature columns by default); default: the model's "
+                        "columns for simulated data, motor side for a real log")
     p.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL",
                    help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
@@ -117,15 +125,21 @@ def register(subparsers) -> None:
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
                    help="write measured vs predicted forces (identify_torques.png/.pdf) to DIR")
     add_common(p)
-    rigid = Rule({"--method": ("ols", "wls", "physical", "hybrid")})
+    rigid_methods = tuple(m.name for m in ESTIMATORS.methods() if m.rigid_body)
+    rigid = Rule({"--method": rigid_methods})
     option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
-                     "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
+                     "--solver": Rule({"--method": tuple(m.name for m in ESTIMATORS.methods()
+                                                         if "solver" in m.options)}), "--holdout": ALWAYS,
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
                      **{flag: Rule({"--format": ("log",)}) for flag in _LOG_OPTIONS.values()},
-                     "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                     "--columns": Rule({"--method": rigid_methods},
+                                       excludes=("--payload", "--armature", "--viscous", "--coulomb",
+                                                 "--offsets")),
+                     "--offsets": Rule({"--method": rigid_methods},
                                        excludes=("--payload",)),
+                     "--torque-side": Rule({"--method": rigid_methods}, excludes=("--payload",)),
                      "--cv": Rule(excludes=("--holdout", "--payload")),
                      "--payload": Rule({"--method": ("ols", "wls", "physical")}),
                      "--arm-data": Rule({"--payload": None})})
@@ -138,7 +152,21 @@ _LOG_OPTIONS = {"joint_map": "--joint-map", "effort": "--effort", "time_column":
                 "compensate_lag": "--compensate-lag"}
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
-          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", **_LOG_OPTIONS}
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "columns": "--columns",
+          "torque_side": "--torque-side", **_LOG_OPTIONS}
+
+
+def _term_forms() -> list[str]:
+    """Each registered column term as written in --columns (a new term file shows up here)."""
+    import dataclasses
+
+    from robolearn.columns import TERMS
+
+    out = []
+    for key, cls in sorted(TERMS.items(), key=lambda kv: (kv[1].order, kv[0])):
+        args = [f.name.upper()[0] for f in dataclasses.fields(cls)]
+        out.append(f"{key}({','.join(args)})" if args else key)
+    return out
 
 
 def _joint_pairs(text: str) -> dict[str, str]:
@@ -179,7 +207,8 @@ def _run_payload(args) -> int:
     from robolearn.identification.pipeline import identify_payload_data
 
     given = [flag for flag, on in (("--cv", args.cv), ("--holdout", args.holdout), ("--truth", args.truth),
-                                   ("--plot", args.plot is not None), ("--offsets", args.offsets))
+                                   ("--plot", args.plot is not None), ("--offsets", args.offsets),
+                                   ("--columns", args.columns))
              if on]
     given += [_LOG_OPTIONS[key] for key in _log_options(args)]
     if given:
@@ -215,7 +244,8 @@ def run(args) -> int:
     try:
         result = identify(
             args.model, args.data, args.method, fmt=format_override(args.data, args.format),
-            armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
+            columns=args.columns, armature=args.armature, viscous=args.viscous, coulomb=args.coulomb,
+            offsets=args.offsets, torque_side=args.torque_side,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
             cutoff=args.cutoff, log_options=_log_options(args),
         )
