@@ -84,20 +84,20 @@ SIDE_BY_SIDE = {k: v for k, v in (COURSE_SET | COURSE_VARIANTS | COMPARISON | LA
                          *LAB_METHODS)}
 
 
-def log_interval(finals: np.ndarray) -> list[float] | None:
-    """95% interval of the mean final return that cannot cross 0: Student-t on log(-R).
+def bootstrap_interval(finals: np.ndarray, resamples: int = 10_000) -> list[float] | None:
+    """95% percentile-bootstrap interval of the mean final return (seeded: the same numbers
+    every run). Means of negative returns are negative, so it cannot cross 0 (issue 30).
 
-    None with fewer than two finite trials (or a return >= 0, where the log is undefined).
+    None with fewer than two finite trials.
     """
-    from scipy import stats
-
     r = np.asarray(finals, float)
     r = r[np.isfinite(r)]
-    if r.size < 2 or np.any(r >= 0):
+    if r.size < 2:
         return None
-    x = np.log(-r)
-    half = stats.t.ppf(0.975, r.size - 1) * x.std(ddof=1) / math.sqrt(r.size)
-    return [-math.exp(x.mean() + half), -math.exp(x.mean() - half)]
+    rng = np.random.default_rng(0)
+    means = r[rng.integers(0, r.size, (resamples, r.size))].mean(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return [float(lo), float(hi)]
 
 
 def _method_rows(table: dict, quick: bool, tag: str) -> list[dict]:
@@ -112,7 +112,7 @@ def _method_rows(table: dict, quick: bool, tag: str) -> list[dict]:
             wall = time.perf_counter() - t
             finals = np.asarray(s["arrays"]["mean_returns"], float)[:, -1]
             ok = finals[np.isfinite(finals)]
-            ci = log_interval(finals)
+            ci = bootstrap_interval(finals)
             k = int(s["diverged_trials"])
             rows.append({
                 "benchmark": f"policy_search {tag}",
@@ -125,6 +125,7 @@ def _method_rows(table: dict, quick: bool, tag: str) -> list[dict]:
                 "target": "> -1800, two > -100 (course, issue 29)" if name in LAB_METHODS else "info",
                 "name": name, "profile": profile, "ci95": ci, "diverged": k, "trials": trials,
                 "seconds_per_25k": wall * 25_000 / cfg.episodes,
+                "finals": [float(v) for v in finals],
             })
     return rows
 
