@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import json
+import logging
 import pkgutil
 import platform
 import sys
@@ -33,6 +34,9 @@ from robolearn.errors import ParameterError
 from robolearn.io import output_dir, to_jsonable, write_json
 from robolearn.progress import ticker
 from robolearn.report import Comparison, Options, Part, PartSpec
+
+#: The progress lines (``[i/n] part ...``) go to this logger; the CLI shows them on stderr.
+logger = logging.getLogger(__name__)
 
 #: Keys of a part's numbers that hold wall times (kept out of results.json).
 TIMING_KEYS = frozenset({"seconds", "wall_seconds"})
@@ -121,7 +125,7 @@ def _cached(part_dir: Path, key: dict) -> dict | None:
 
 
 def provenance() -> dict:
-    packages = {}
+    packages: dict[str, str | None] = {}
     for name in ("robolearn", "mujoco", "pin", "dm-control", "numpy", "scipy", "matplotlib",
                  "gymnasium", "scikit-learn", "cvxpy", "cma"):
         try:
@@ -155,14 +159,15 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
               only: tuple[str, ...] | None = None) -> dict:
     """Run (or reuse) every part, then write report.md, report.html, results.json, timings.json.
 
-    ``only`` restricts the run to the named parts (report order is kept). Returns
+    ``only`` restricts the run to the named parts (report order is kept). The progress
+    lines go to ``log``, by default the ``robolearn.reproduce`` logger (level INFO). Returns
     ``{"numbers", "options", "provenance", "timings", "files"}``.
     """
     # Every part gets an absolute directory: strands return the paths they wrote, and
     # those must not depend on the working directory (a relative ``out`` used to be
     # joined to itself: ``reproduce/<part>/reproduce/<part>/...``).
     out = output_dir(out, "out").absolute()
-    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    log = log or logger.info
     with ticker("collecting the parts"):  # imports every strand's report module
         declared = parts_for(opt)
     parts = declared
@@ -197,7 +202,7 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
 
     mode = "Quick run (reduced trials and iterations, see each part)" if opt.quick else "Full run"
     blocks = [rp.heading("robolearn: the robot-learning exercise, reproduced", 1),
-              rp.paragraph(f"{mode}, seed {opt.seed}, profiles: {', '.join(opt.profiles)}. "
+              rp.paragraph(f"{mode}, seed {opt.seed}, profiles: {', '.join(opt.profiles or ())}. "
                            f"Generated {time.strftime('%Y-%m-%d %H:%M')} by `robolearn reproduce`.")]
     for spec in parts:
         name = spec.name
@@ -219,7 +224,7 @@ def reproduce(out: str | Path, opt: Options, *, log: Callable[[str], None] | Non
     for c in _comparisons(parts, results):
         first, second = c.parts
         numbers[c.name] = to_jsonable(c.numbers(results[first]["numbers"], results[second]["numbers"]))
-    options = {"quick": opt.quick, "seed": opt.seed, "profiles": list(opt.profiles),
+    options = {"quick": opt.quick, "seed": opt.seed, "profiles": list(opt.profiles or ()),
                "course_data": opt.course_data, "parts": [spec.name for spec in parts]}
     timings = {"wall_seconds": timing, "reused": reused, "parts": part_times, "argv": sys.argv,
                "date": time.strftime("%Y-%m-%d %H:%M:%S")}
@@ -246,10 +251,10 @@ def write_gallery(out: Path, dest: Path, parts: list[PartSpec],
         src = Path(out) / name / rel
         if not src.is_file():
             continue
-        with Image.open(src) as img:
-            img = img.convert("RGB")
+        with Image.open(src) as opened:
+            img = opened.convert("RGB")
             height = round(img.height * width / img.width)
-            small = img.resize((width, height), Image.LANCZOS)
+            small = img.resize((width, height), Image.Resampling.LANCZOS)
             target = dest / src.name
             small.quantize(256).save(target, optimize=True)  # plots need few colours
         written.append((target, caption))

@@ -62,6 +62,29 @@ def test_a_comparison_follows_the_later_of_its_parts(tmp_path, monkeypatch):
     assert "a_vs_b" not in json.loads((tmp_path / "one" / "results.json").read_text())["numbers"]
 
 
+def test_progress_is_logged_and_the_cli_shows_it(tmp_path, monkeypatch, caplog, capsys):
+    """The library logs its progress lines (logger robolearn.reproduce, INFO) and prints
+    nothing itself; the CLI shows them on stderr, and --quiet does not."""
+    import logging
+
+    from robolearn.cli import main
+    from robolearn.report import Part, PartSpec, paragraph
+
+    spec = PartSpec("a", lambda out, opt: Part("A", [paragraph("text")], {"value": 1}), order=1)
+    monkeypatch.setattr(rep, "parts_for", lambda opt: [spec])
+    with caplog.at_level(logging.INFO, logger="robolearn.reproduce"):
+        rep.reproduce(tmp_path / "lib", rep.Options(quick=True))
+    assert [r.name for r in caplog.records] == ["robolearn.reproduce"] * 2
+    assert caplog.records[0].getMessage() == "[1/1] a ..."
+    assert capsys.readouterr().err == ""
+    assert main(["reproduce", "--quick", "--out", str(tmp_path / "cli")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "[1/1] a ..." and err[1].startswith("[1/1] a: done in ")
+    assert main(["reproduce", "--quick", "--quiet", "--out", str(tmp_path / "quiet")]) == 0
+    assert capsys.readouterr().err == ""
+    assert not logging.getLogger("robolearn").handlers[1:]  # the CLI's handler is gone again
+
+
 def test_report_and_reuse(tmp_path, only_model_learning):
     opt = rep.Options(quick=True, course_data=None)
     logs: list[str] = []
@@ -275,7 +298,8 @@ def test_profiles_side_by_side_blocks(tmp_path):
     assert [f["path"].name for f in figs] == [
         "policy_search_profiles_fig5_no_baseline.png", "policy_search_profiles_fig6_mean_baseline.png",
         "policy_search_profiles_fig7_learning_rates.png", "policy_search_profiles_fig8_learned_variance.png",
-        "policy_search_profiles_comparison.png", "best_throw_course.png", "best_throw_physical.png"]
+        "policy_search_profiles_comparison.png", "policy_search_profiles_all_methods.png",
+        "best_throw_course.png", "best_throw_physical.png"]
     assert all(f["path"].is_file() for f in figs)
     # issue 30: each caption says what its two panels draw (was: the parts' own captions)
     assert "Course profile (left) (4 trials x 60 iterations each)" in figs[0]["caption"]
@@ -304,7 +328,7 @@ def test_report_sets_the_profiles_side_by_side(tmp_path, monkeypatch):
     md = (tmp_path / "report.md").read_text()
     assert md.index("## Policy search (physical profile)") < md.index("side by side")
     assert "Without a baseline 4/4 course trials and 0/2 physical trials diverged" in md
-    assert md.count("policy_search_profiles/policy_search_profiles_") == 5
+    assert md.count("policy_search_profiles/policy_search_profiles_") == 6  # + all methods
     assert check_report(tmp_path) == []
     numbers = json.loads((tmp_path / "results.json").read_text())["numbers"]
     assert numbers["policy_search_profiles"]["physical"]["best_final_return"] == -200.0

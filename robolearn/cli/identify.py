@@ -20,10 +20,13 @@ from robolearn.cli import (
 )
 from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
+from robolearn.estimation.registry import ESTIMATORS
 from robolearn.io import dumps, output_dir
 
-#: ``--method`` choices: the keys of :data:`robolearn.identification.pipeline.ESTIMATORS`.
-METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
+__all__ = ["METHODS", "register", "run"]
+
+#: ``--method`` choices: the registered methods (:data:`robolearn.estimation.registry.ESTIMATORS`).
+METHODS = ESTIMATORS.names()
 
 
 def register(subparsers) -> None:
@@ -51,11 +54,31 @@ def register(subparsers) -> None:
                         "export, or t, q_1.., u_1..), mapped to the model's joints by name, "
                         "resampled when uneven, filtered and differentiated (see --cutoff)")
     p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
-                   help="cutoff of the zero-phase Butterworth filter of a robot log (default 20 Hz)")
+                   help="cutoff of the zero-phase Butterworth filter of a robot log (default: ten times the "
+                        "frequency below which 99%% of the positions' power lies, reported)")
+    p.add_argument("--joint-map", type=_joint_pairs, action="append", default=None,
+                   metavar="FILE_JOINT=MODEL_JOINT",
+                   help="map a robot log's joint names to the model's (repeatable, or comma-separated: "
+                        "panda_joint1=joint1,panda_joint2=joint2); without it equal names match, then a "
+                        "name suffix, the prefix most joints share winning (noted)")
+    p.add_argument("--effort", default=None, metavar="WORD",
+                   help="the word naming a robot log's effort columns (e.g. TorqueSm for TorqueSm1..7) "
+                        "instead of effort/torque")
+    p.add_argument("--time-column", default=None, metavar="NAME",
+                   help="a robot log's time column, where several qualify")
+    p.add_argument("--time-unit", choices=("s", "ms", "us", "ns"), default=None,
+                   help="unit of a robot log's time column, overriding its header (a 1 kHz sample "
+                        "counter: ms)")
+    p.add_argument("--gaps", choices=("refuse", "split"), default="refuse",
+                   help="a robot log's timestamp gaps above --max-gap median intervals: refuse (default) "
+                        "or split the log there, each segment filtered on its own")
+    p.add_argument("--max-gap", type=float, default=None, metavar="INTERVALS",
+                   help="largest gap interpolated, in median intervals (default 10)")
+    p.add_argument("--compensate-lag", action="store_true",
+                   help="shift a robot log's measured velocity by its estimated lag behind the "
+                        "derivative of the position (the lag is always reported)")
     p.add_argument("--method", choices=METHODS, default="ols",
-                   help="ols (default), wls (per-joint noise weights), physical (physically "
-                        "consistent SDP), hybrid (rigid body + GP residual), sheet (the course "
-                        "sheet's Spinbot least squares)")
+                   help=", ".join(m.help or m.name for m in ESTIMATORS.methods()))
     # What MuJoCo's URDF parser maps onto each column (URDF has no rotor inertia).
     for flag, what, key, urdf in (
             ("armature", "rotor inertia (MuJoCo armature)", "armature", "a URDF declares none"),
@@ -66,9 +89,18 @@ def register(subparsers) -> None:
         p.add_argument(f"--{flag}", action=argparse.BooleanOptionalAction, default=None,
                        help=f"identify {what} per joint; default: exactly when the --model file "
                             f"(MJCF or URDF) declares a non-zero {key} ({urdf})")
+    p.add_argument("--columns", default=None, metavar="TERMS",
+                   help="the regressor's per-joint columns, comma-separated, in place of "
+                        "--armature/--viscous/--coulomb/--offsets: "
+                        f"{', '.join(_term_forms())}; 'none': inertial columns only "
+                        "(e.g. 'viscous,tanh(0.05),offsets')")
     p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
                    help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
                         "only when the data's metadata states one (offset_added)")
+    p.add_argument("--torque-side", choices=("motor", "link"), default=None,
+                   help="what the torque sensor measures: motor (sees rotor inertia) or link (a "
+                        "link-side sensor: no armature columns by default); default: the model's "
+                        "columns for simulated data, motor side for a real log")
     p.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL",
                    help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
@@ -93,31 +125,92 @@ def register(subparsers) -> None:
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
                    help="write measured vs predicted forces (identify_torques.png/.pdf) to DIR")
     add_common(p)
-    rigid = Rule({"--method": ("ols", "wls", "physical", "hybrid")})
+    rigid_methods = tuple(m.name for m in ESTIMATORS.methods() if m.rigid_body)
+    rigid = Rule({"--method": rigid_methods})
     option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
-                     "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
+                     "--solver": Rule({"--method": tuple(m.name for m in ESTIMATORS.methods()
+                                                         if "solver" in m.options)}), "--holdout": ALWAYS,
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
-                     "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                     **{flag: Rule({"--format": ("log",)}) for flag in _LOG_OPTIONS.values()},
+                     "--columns": Rule({"--method": rigid_methods},
+                                       excludes=("--payload", "--armature", "--viscous", "--coulomb",
+                                                 "--offsets")),
+                     "--offsets": Rule({"--method": rigid_methods},
                                        excludes=("--payload",)),
+                     "--torque-side": Rule({"--method": rigid_methods}, excludes=("--payload",)),
                      "--cv": Rule(excludes=("--holdout", "--payload")),
                      "--payload": Rule({"--method": ("ols", "wls", "physical")}),
                      "--arm-data": Rule({"--payload": None})})
     p.set_defaults(func=run)
 
 
+#: Keyword arguments of :func:`robolearn.logs.load_log` and the options that set them.
+_LOG_OPTIONS = {"joint_map": "--joint-map", "effort": "--effort", "time_column": "--time-column",
+                "time_unit": "--time-unit", "gaps": "--gaps", "max_gap": "--max-gap",
+                "compensate_lag": "--compensate-lag"}
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
-          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets"}
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "columns": "--columns",
+          "torque_side": "--torque-side", **_LOG_OPTIONS}
+
+
+def _term_forms() -> list[str]:
+    """Each registered column term as written in --columns (a new term file shows up here)."""
+    import dataclasses
+
+    from robolearn.columns import TERMS
+
+    out = []
+    for key, cls in sorted(TERMS.items(), key=lambda kv: (kv[1].order, kv[0])):
+        args = [f.name.upper()[0] for f in dataclasses.fields(cls)]
+        out.append(f"{key}({','.join(args)})" if args else key)
+    return out
+
+
+def _joint_pairs(text: str) -> dict[str, str]:
+    """argparse type of ``--joint-map``: ``A=B[,C=D...]``."""
+    out = {}
+    for item in text.split(","):
+        src, sep, dst = (part.strip() for part in item.partition("="))
+        if not sep or not src or not dst:
+            raise argparse.ArgumentTypeError(f"expected FILE_JOINT=MODEL_JOINT, got {item.strip()!r}")
+        if src in out:
+            raise argparse.ArgumentTypeError(f"joint {src!r} mapped twice")
+        out[src] = dst
+    return out
+
+
+def _log_options(args) -> dict:
+    """The robot-log options given, as :func:`robolearn.logs.load_log` keywords."""
+    out: dict = {}
+    if args.joint_map:
+        merged: dict[str, str] = {}
+        for pairs in args.joint_map:
+            twice = sorted(set(merged) & set(pairs))
+            if twice:
+                raise ParameterError("--joint-map", f"joint {twice[0]!r} mapped twice")
+            merged.update(pairs)
+        out["joint_map"] = merged
+    for key in ("effort", "time_column", "time_unit", "max_gap"):
+        if getattr(args, key) is not None:
+            out[key] = getattr(args, key)
+    if args.gaps != "refuse":
+        out["gaps"] = args.gaps
+    if args.compensate_lag:
+        out["compensate_lag"] = True
+    return out
 
 
 def _run_payload(args) -> int:
     from robolearn.identification.pipeline import identify_payload_data
 
     given = [flag for flag, on in (("--cv", args.cv), ("--holdout", args.holdout), ("--truth", args.truth),
-                                   ("--plot", args.plot is not None), ("--offsets", args.offsets))
+                                   ("--plot", args.plot is not None), ("--offsets", args.offsets),
+                                   ("--columns", args.columns))
              if on]
+    given += [_LOG_OPTIONS[key] for key in _log_options(args)]
     if given:
         raise ParameterError("--payload", f"takes none of {', '.join(given)}")
     try:
@@ -151,9 +244,10 @@ def run(args) -> int:
     try:
         result = identify(
             args.model, args.data, args.method, fmt=format_override(args.data, args.format),
-            armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
+            columns=args.columns, armature=args.armature, viscous=args.viscous, coulomb=args.coulomb,
+            offsets=args.offsets, torque_side=args.torque_side,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
-            cutoff=args.cutoff,
+            cutoff=args.cutoff, log_options=_log_options(args),
         )
     except ParameterError as exc:  # name the option, not the library's argument
         if exc.name not in _FLAGS:

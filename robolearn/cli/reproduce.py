@@ -9,6 +9,8 @@ from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subp
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir
 
+__all__ = ["register"]
+
 
 def _run(args: argparse.Namespace) -> int:
     # a quick run has its own folder, so it never replaces a full report
@@ -37,9 +39,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.course_data:  # a malformed file is refused before any progress line or folder
         from robolearn.spinbot import load_dataset
 
-        load_dataset(opt.course_data)
-    log = (lambda msg: None) if args.quiet else None
-    summary = reproduce(out, opt, log=log, only=only)
+        load_dataset(opt.course_data or args.course_data)
+    summary = reproduce(out, opt, only=only)  # progress lines: logging (quiet: none)
     if args.json:
         print(dumps({"files": summary["files"], "wall_seconds": summary["timings"]["wall_seconds"],
                      "reused": summary["timings"]["reused"]}))

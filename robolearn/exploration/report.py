@@ -10,6 +10,8 @@ from robolearn.exploration.compare import curve_summary, run_comparison
 from robolearn.report import Options, Part, PartSpec
 from robolearn.stats import CI_METHOD
 
+__all__ = ["TITLE", "part", "parts", "report"]
+
 TITLE = "Exploration: step-based versus episode-based"
 _NAMES = {"episode": "episode-based (parameter noise)", "reinforce": "step-based REINFORCE",
           "gpomdp": "step-based G(PO)MDP"}

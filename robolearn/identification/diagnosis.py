@@ -8,6 +8,10 @@ measurement noise alone leaves:
   ``q, dq, ddq`` propagated through the fitted model (:func:`metadata_noise_floor`; when
   the derivatives were estimated from noisy positions, the same Savitzky-Golay filter
   is applied to the position noise first);
+- from a robot log's metadata (:func:`robolearn.logs.load_log` records
+  ``metadata["log"]["torque_noise"]``, the noise of the *unfiltered* torque): its
+  ``sigma_u^2 / var(u_j)`` (:func:`log_noise_floor`). The residuals of the filtered torques
+  would put the floor 100-1000x below the sensor's noise and blame the model for it;
 - else, for time series, from the residuals: white noise changes from one sample to the
   next, a model error does not, so ``mean(diff(r)^2) / 2`` estimates the noise variance
   (:func:`residual_noise_floor`).
@@ -36,6 +40,23 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.signal import savgol_filter
+
+__all__ = [
+    "CAUSES",
+    "COND_WARN",
+    "EXACT",
+    "FLOOR_FACTOR",
+    "FRICTION_RATIO",
+    "LOW_SPEED",
+    "NMSE_WARN",
+    "REL_STD_WARN",
+    "Finding",
+    "diagnose",
+    "metadata_noise",
+    "metadata_noise_floor",
+    "residual_noise_floor",
+    "warnings_from",
+]
 
 #: A joint whose nMSE is at most this many times its noise floor is explained.
 FLOOR_FACTOR = 2.0
@@ -118,6 +139,27 @@ def metadata_noise_floor(predict: Callable[[np.ndarray], np.ndarray], q: np.ndar
     return np.where(var > 0, power / np.where(var > 0, var, 1.0), np.inf)
 
 
+def log_noise_floor(metadata: Mapping | None, u: np.ndarray) -> np.ndarray | None:
+    """Per-joint nMSE of a robot log's torque noise, measured on its unfiltered torque.
+
+    ``metadata["log"]["torque_noise"]["sigma"]`` (one value per joint) over ``var(u_j)``;
+    ``None`` when the metadata has none. The filtered torques a fit sees hold less noise
+    than that, so a joint at this floor is never blamed on the model for noise alone.
+    """
+    log = dict(metadata or {}).get("log")
+    noise = log.get("torque_noise") if isinstance(log, Mapping) else None
+    sigma = noise.get("sigma") if isinstance(noise, Mapping) else None
+    u = np.asarray(u, dtype=float)
+    try:
+        sigma = np.asarray(sigma, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if sigma.ndim != 1 or u.ndim != 2 or sigma.shape[0] != u.shape[1] or not np.all(np.isfinite(sigma)):
+        return None
+    var = np.var(u, axis=0)
+    return np.where(var > 0, sigma ** 2 / np.where(var > 0, var, 1.0), np.inf)
+
+
 def residual_noise_floor(residual: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Per-joint nMSE of the white part of a time series of residuals (``mean(diff r^2) / 2``)."""
     r = np.asarray(residual, dtype=float)
@@ -157,6 +199,7 @@ def diagnose(
     dq: np.ndarray | None = None,
     condition_number: float | None = None,
     relative_std_errors: Mapping[str, float] | None = None,
+    columns=None,
 ) -> list[Finding]:
     """One :class:`Finding` per joint (see the module for the rules).
 
@@ -173,6 +216,9 @@ def diagnose(
         The residuals and velocities of the same samples (friction at low speed).
     condition_number, relative_std_errors
         Of the fit: excitation.
+    columns
+        The fit's :class:`~robolearn.columns.ColumnSet`: a ``model`` finding names the
+        per-joint terms the fit lacks.
     """
     meta = dict(metadata or {})
     nmse = np.asarray(nmse, dtype=float)
@@ -202,9 +248,17 @@ def diagnose(
                 f"{listed}{more}; use richer motion (optimize_excitation) or more samples")
         else:
             cause, reason = "model", ("the rigid-body model does not explain these torques (a wrong "
-                                      "model, or missing friction/armature columns?)")
+                                      f"model, or missing {_missing(columns)} columns?)")
         out.append(Finding(name, cause, value, f, floor_source, reason))
     return out
+
+
+def _missing(columns) -> str:
+    """The friction/armature/offset slots a column set lacks, in words."""
+    if columns is None:
+        return "friction/armature"
+    lacking = [slot for slot in ("armature", "viscous", "coulomb", "offsets") if slot not in columns]
+    return "/".join(lacking) if lacking else "friction (a smooth Coulomb or Stribeck)"
 
 
 def warnings_from(findings: Sequence[Finding], what: str = "held-out nMSE") -> list[str]:

@@ -10,17 +10,20 @@ subset-of-regressors / DTC mean over all training data with 500 inducing inputs,
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 from sklearn.base import clone
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.identification.base import EstimatorBase, check_U
+from robolearn.estimation.base import EstimatorBase, check_U
+from robolearn.estimation.metrics import nmse
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
-from robolearn.identification.metrics import nmse
 from robolearn.identification.physical import PhysicalLS
 from robolearn.progress import progress
+
+__all__ = ["GP_MAX_ITER", "RBD_ESTIMATORS", "HybridGP"]
 
 #: The parametric part of a :class:`HybridGP`, by name (the rigid-body estimators).
 RBD_ESTIMATORS = {"ols": OLS, "wls": WLS, "physical": PhysicalLS}
@@ -59,11 +62,12 @@ class HybridGP(EstimatorBase):
 
     Parameters
     ----------
-    model, armature, viscous, coulomb, offsets, seed
+    model, columns, armature, viscous, coulomb, offsets, seed
         As for :class:`OLS` (``seed`` also draws the GP subsets).
     rbd : {"ols", "wls", "physical"} or an unfitted OLS, WLS or PhysicalLS
         The parametric part, fitted on all training data: by name, built with this
-        estimator's ``model``, ``armature``, ``viscous``, ``coulomb``, ``offsets`` and ``seed``; as an
+        estimator's ``model``, ``columns``, ``armature``, ``viscous``, ``coulomb``, ``offsets``
+        and ``seed``; as an
         estimator, a clone of it (its own model and columns), whose parameters
         ``get_params(deep=True)`` shows and ``set_params(rbd__name=...)`` sets.
     n_subset : int
@@ -82,21 +86,22 @@ class HybridGP(EstimatorBase):
     x_mean_, x_scale_ : input standardisation
     """
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
-                 coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
-                 rbd: str | RigidBodyEstimator = "ols", n_subset: int = 300, n_inducing: int = 500,
+    def __init__(self, model="spinbot", *, columns=None, armature: bool | None = None,
+                 viscous: bool | None = None, coulomb: bool | None = None, offsets: bool = False,
+                 seed: int = 0, rbd: str | RigidBodyEstimator = "ols", n_subset: int = 300,
+                 n_inducing: int = 500,
                  n_restarts: int = 0) -> None:
         self.model, self.armature, self.viscous, self.coulomb = model, armature, viscous, coulomb
-        self.offsets, self.seed, self.rbd = offsets, seed, rbd
+        self.columns, self.offsets, self.seed, self.rbd = columns, offsets, seed, rbd
         self.n_subset, self.n_inducing, self.n_restarts = n_subset, n_inducing, n_restarts
 
-    def fit(self, X, U) -> HybridGP:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> HybridGP:
         if isinstance(self.rbd, str):
             if self.rbd not in RBD_ESTIMATORS:
                 raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(RBD_ESTIMATORS)})")
             rbd = RBD_ESTIMATORS[self.rbd](
-                self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-                offsets=self.offsets, seed=self.seed,
+                self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
+                coulomb=self.coulomb, offsets=self.offsets, seed=self.seed,
             )
         elif isinstance(self.rbd, RigidBodyEstimator):
             rbd = clone(self.rbd)
@@ -123,7 +128,8 @@ class HybridGP(EstimatorBase):
         d = X.shape[1]
         m = min(int(self.n_inducing), N)
         self.inducing_ = Z_all[rng.choice(N, size=m, replace=False)] if m else None
-        self.gps_, self.weights_, self._offsets = [], [], []
+        self._offsets: list[tuple[Any, Any]] = []
+        self.gps_, self.weights_ = [], []
         for j in progress(range(U.shape[1]), desc="GP residual per joint"):
             kernel = ConstantKernel(1.0, (1e-4, 1e4)) * RBF(
                 np.ones(d), (1e-2, 1e3)
@@ -163,7 +169,7 @@ class HybridGP(EstimatorBase):
         keep = w > 1e-12 * w.max()
         return V[:, keep] @ ((V[:, keep].T @ b) / w[keep])
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n): the rigid-body prediction plus each joint's GP residual."""
         self.check_fitted()
         X = np.asarray(X, dtype=float)

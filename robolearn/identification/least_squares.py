@@ -17,8 +17,9 @@ triangle inequality, centre of mass out of bounds; unidentified or non-finite
 estimates; non-finite nMSE) - see :mod:`~robolearn.identification.plausibility`.
 ``plausible_`` is True exactly when that list is empty.
 
-Regressor columns default to what the MJCF declares (``armature``, ``viscous``,
-``coulomb`` = ``None``; see :class:`~robolearn.identification.regressor.TorqueRegressor`).
+Regressor columns are a :class:`~robolearn.columns.ColumnSet` (``columns``) or,
+by default, what the MJCF declares (``armature``, ``viscous``, ``coulomb`` = ``None``; see
+:class:`~robolearn.identification.regressor.TorqueRegressor`).
 """
 
 from __future__ import annotations
@@ -27,12 +28,15 @@ import warnings
 
 import numpy as np
 
+from robolearn.columns import ColumnSet
 from robolearn.errors import ParameterError
-from robolearn.identification.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
-from robolearn.identification.base_parameters import base_parameters
-from robolearn.identification.metrics import nmse
+from robolearn.estimation.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
+from robolearn.estimation.metrics import nmse
+from robolearn.identification.base_params import base_parameters
 from robolearn.identification.plausibility import base_violations, listed
 from robolearn.identification.regressor import TorqueRegressor
+
+__all__ = ["OLS", "WLS", "RigidBodyEstimator", "data_identifiability"]
 
 
 def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
@@ -43,7 +47,7 @@ def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
     M = B if b is None else np.column_stack([B, b])
     if M.shape[0] < M.shape[1]:  # fewer rows than parameters: pad so that Vt is square
         M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
-    R = np.linalg.qr(M, mode="r")
+    R: np.ndarray = np.linalg.qr(M, mode="r")  # type: ignore[assignment]  # mode "r": R alone
     U, s, Vt = np.linalg.svd(R[:r, :r])
     return U, s, Vt, (None if b is None else R[:r, r])
 
@@ -73,18 +77,19 @@ class RigidBodyEstimator(EstimatorBase):
     :class:`~robolearn.identification.physical.PhysicalLS`): regressor, base parameters,
     data checks, prediction."""
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+    def __init__(self, model="spinbot", *, columns: ColumnSet | str | None = None,
+                 armature: bool | None = None, viscous: bool | None = None,
                  coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
                  fixed: dict[str, float] | None = None, check_plausibility: bool = True) -> None:
         self.model, self.armature, self.viscous, self.coulomb = model, armature, viscous, coulomb
-        self.offsets, self.seed = offsets, seed
+        self.columns, self.offsets, self.seed = columns, offsets, seed
         self.fixed, self.check_plausibility = fixed, check_plausibility
 
     # -- set-up ---------------------------------------------------------------------------
     def _setup(self, X, U):
         reg = TorqueRegressor(
-            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-            offsets=self.offsets,
+            self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
+            coulomb=self.coulomb, offsets=self.offsets,
         )
         self.regressor_ = reg
         fixed = dict(self.fixed or {})
@@ -95,7 +100,7 @@ class RigidBodyEstimator(EstimatorBase):
         self.fixed_values_ = np.array([float(v) for v in fixed.values()])
         self.free_index_ = np.setdiff1d(np.arange(reg.n_parameters), self.fixed_index_)
         if fixed:
-            from robolearn.identification.base_parameters import base_parameters_from_matrix
+            from robolearn.identification.base_params import base_parameters_from_matrix
             from robolearn.identification.regressor import random_states
 
             n_rand = max(200, 20 * reg.n_parameters // reg.n_joints)
@@ -201,7 +206,7 @@ class RigidBodyEstimator(EstimatorBase):
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
         return self.base_.columns(Y[..., self.free_index_]) @ self.coef_ + self._fixed_part(Y)
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         n = self.regressor_.n_joints
@@ -232,6 +237,9 @@ class OLS(RigidBodyEstimator):
     ----------
     model
         Shipped name, MJCF path, spec or :class:`~robolearn.identification.robot.RigidBodyModel`.
+    columns
+        The per-joint regressor columns (a :class:`~robolearn.columns.ColumnSet`
+        or its spec string); ``None``: the four switches below decide.
     armature, viscous, coulomb
         Per-joint rotor inertia / viscous / Coulomb friction parameters; ``None`` (default):
         exactly those the MJCF declares (see :class:`TorqueRegressor`).
@@ -260,7 +268,7 @@ class OLS(RigidBodyEstimator):
     violations_ : list of str  why not (empty exactly when ``plausible_``)
     """
 
-    def fit(self, X, U) -> OLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> OLS:
         Y, Yb, U_free, U = self._setup(X, U)
         self._solve(Yb, U_free, np.ones(U.shape[1]))
         N, n = U.shape
@@ -286,15 +294,16 @@ class WLS(RigidBodyEstimator):
     As :class:`OLS`, plus ``weights_`` (1 / sigma per joint) and ``n_iter_``.
     """
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
+    def __init__(self, model="spinbot", *, columns: ColumnSet | str | None = None,
+                 armature: bool | None = None, viscous: bool | None = None,
                  coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
                  fixed: dict[str, float] | None = None, check_plausibility: bool = True,
                  max_iter: int = 20, tol: float = 1e-6) -> None:
-        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, offsets=offsets,
-                         seed=seed, fixed=fixed, check_plausibility=check_plausibility)
+        super().__init__(model, columns=columns, armature=armature, viscous=viscous, coulomb=coulomb,
+                         offsets=offsets, seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
-    def fit(self, X, U) -> WLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> WLS:
         Y, Yb, U_free, U = self._setup(X, U)
         N, n = U.shape
         acting = np.array([(np.abs(Yb[:, j]).max(axis=0) > 0).sum() for j in range(n)])

@@ -18,9 +18,14 @@ import numpy as np
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ArgumentTypeError, ModelError, ParameterError
-from robolearn.identification.metrics import nmse, relative_error
+from robolearn.estimation.metrics import nmse, relative_error
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.identification.robot import RigidBodyModel, load_robot
+
+__all__ = [
+    "NMSE_WARN", "check_dataset", "compare_to_truth", "exact_dataset", "fit_warnings",
+    "force_units", "joint_units", "range_warnings",
+]
 
 #: nMSE above which a joint's fit is reported: the rigid-body model explains at most
 #: ``1 - NMSE_WARN`` of that joint's torque variance (noise-free data reach ~1e-20; the
@@ -169,7 +174,7 @@ def compare_to_truth(est, X_test=None, U_test=None, *, true_parameters=None) -> 
     (standard, in the regressor's order) replaces ``regressor_.true_parameters()``, e.g.
     when the simulation added friction to the file's.
     """
-    from robolearn.identification.base import EstimatorBase
+    from robolearn.estimation.base import EstimatorBase
 
     rbd = getattr(est, "rbd_", est)
     if isinstance(est, EstimatorBase):

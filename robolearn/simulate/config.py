@@ -2,18 +2,26 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Generic, ParamSpec, Protocol, TypeVar
 
 import numpy as np
 
 from robolearn import validate
+from robolearn.columns import PassiveFriction
 from robolearn.errors import ParameterError
 from robolearn.simulate.noise import Noise
 
 if TYPE_CHECKING:
     import mujoco
+
+__all__ = [
+    "CONSTRAINT_MODES", "FRICTION_DROP_MAX", "FRICTION_MODES", "MIN_SEGMENT_SAMPLES",
+    "ModelChecked", "SimulationConfig", "check_seed", "compiled_model", "joint_samples",
+    "per_joint", "takes_model",
+]
 
 CONSTRAINT_MODES = ("drop", "keep")
 FRICTION_MODES = ("auto", "drop", "keep")
@@ -31,12 +39,39 @@ def compiled_model(model) -> mujoco.MjModel:
     return validate.instance("model", model, mujoco.MjModel)
 
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+class ModelChecked(Protocol, Generic[_P, _R]):
+    """What :func:`takes_model` returns: the checked function, and the function itself."""
+
+    __wrapped__: Callable[_P, _R]
+
+    def __call__(self, *args: _P.args, **kwargs: _P.kwargs) -> _R: ...
+
+
+def takes_model(fn: Callable[_P, _R]) -> ModelChecked[_P, _R]:
+    """Decorator of a public function whose first argument is a compiled model: the call
+    refuses anything else (:func:`compiled_model`), at the boundary only. The package's own
+    calls, which hold a model they compiled or checked, call ``fn.__wrapped__`` (the
+    function itself) and do not check it again."""
+
+    @functools.wraps(fn)
+    def checked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        compiled_model(args[0] if args else kwargs.get("model"))
+        return fn(*args, **kwargs)
+
+    return checked
+
+
 def joint_samples(name: str, value, width: int, *, finite: bool = True) -> np.ndarray:
     """``value`` as a float array (N, ``width``) of per-sample joint values (N >= 1)."""
     return validate.array(name, value, shape=(None, width), finite=finite, min_size=1)
 
 
-def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = False) -> np.ndarray:
+def per_joint(name: str, value: float | np.ndarray, n: int, *, minimum: float = 0.0,
+              strict: bool = False) -> np.ndarray:
     """``value`` (one number, or one per joint) as an array of ``n`` finite values ``>= minimum``
     (``> minimum`` with ``strict``)."""
     validate.instance("name", name, str)
@@ -54,7 +89,7 @@ def per_joint(name: str, value, n: int, *, minimum: float = 0.0, strict: bool = 
     return arr
 
 
-def check_seed(seed) -> int | np.random.Generator:
+def check_seed(seed: object) -> int | np.random.Generator:
     """A seed must be a :func:`robolearn.validate.seed` (an integer in ``[0, SEED_MAX]``) or a
     :class:`numpy.random.Generator`."""
     if isinstance(seed, np.random.Generator):
@@ -98,6 +133,11 @@ class SimulationConfig:
     viscous, coulomb
         Joint friction *added* to the file's ``damping`` and ``frictionloss``
         (viscous coefficient and Coulomb force), per joint or scalar.
+    passive
+        Friction applied as a passive joint force, from the regressor's column terms
+        (:class:`robolearn.columns.PassiveFriction`, e.g. ``{"tanh(0.05)": 0.5}`` for
+        ``-0.5 tanh(dq / 0.05)``; a mapping is converted); recorded in the metadata
+        (``passive_friction``), so that identification adds the same columns. Default: none.
     gravity
         Magnitude of gravity along -z; default: the model's own.
     estimate_derivatives
@@ -109,7 +149,7 @@ class SimulationConfig:
         Range of movement durations in seconds.
     integrator
         ``"model"`` (default: the file's own integrator and time step, see
-        :func:`~robolearn.simulate.rig`), or ``"Euler"``, ``"RK4"``, ``"implicit"``,
+        :mod:`~robolearn.simulate.rig`), or ``"Euler"``, ``"RK4"``, ``"implicit"``,
         ``"implicitfast"`` in its place.
     contact
         Keep the model's contacts (default: disabled, as identification data
@@ -142,6 +182,7 @@ class SimulationConfig:
     noise: Noise = field(default_factory=Noise)
     viscous: float | Sequence[float] | np.ndarray = 0.0
     coulomb: float | Sequence[float] | np.ndarray = 0.0
+    passive: PassiveFriction | None = None
     gravity: float | None = None
     estimate_derivatives: bool = False
     savgol_window: int = 21
@@ -159,6 +200,11 @@ class SimulationConfig:
         if self.noise is None:
             object.__setattr__(self, "noise", Noise())
         validate.instance("noise", self.noise, Noise)
+        if self.passive is not None and not isinstance(self.passive, PassiveFriction):
+            if not isinstance(self.passive, Mapping):
+                raise ParameterError("passive", "must be a PassiveFriction or a mapping of column "
+                                                f"terms to coefficients, got {self.passive!r}")
+            object.__setattr__(self, "passive", PassiveFriction(self.passive))
         for name in ("estimate_derivatives", "contact"):
             validate.flag(name, getattr(self, name))
         if not isinstance(self.integrator, str):

@@ -18,10 +18,22 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
-from robolearn.errors import DataFormatError, ParameterError
-from robolearn.identification.base import EstimatorBase, check_U, split_X
-from robolearn.identification.metrics import nmse
+from robolearn.errors import DataFormatError, ModelError, ParameterError
+from robolearn.estimation.base import EstimatorBase, check_U, split_X
+from robolearn.estimation.metrics import nmse
 from robolearn.spinbot.model import G
+
+__all__ = [
+    "G_NOMINAL",
+    "G_TOLERANCE",
+    "THETA_NAMES",
+    "Z95",
+    "SheetLS",
+    "feature_matrix",
+    "fit_sheet_model",
+    "physical_std_errors",
+    "std_errors",
+]
 
 THETA_NAMES = ("m1+m2", "m2", "g(m1+m2)")
 #: The gravity a plausible estimate is compared with: the model's own.
@@ -102,7 +114,16 @@ class SheetLS(EstimatorBase):
         self.g_nominal = g_nominal
         self.g_tolerance = g_tolerance
 
-    def fit(self, X, U) -> SheetLS:
+    @staticmethod
+    def check_model(robot: object, label: str) -> None:
+        """Refuse a model that is not the Spinbot's chain (slide, hinge, slide): a ModelError
+        naming ``label`` (the registry's method check, before any data is read)."""
+        types = tuple(getattr(robot, "joint_types", ()))
+        if types != ("slide", "hinge", "slide"):
+            raise ModelError(f"method sheet: the sheet's features are the Spinbot's (slide, hinge, "
+                             f"slide); {label} has {', '.join(types)}")
+
+    def fit(self, X: np.ndarray, U: np.ndarray) -> SheetLS:
         for name in ("g_nominal", "g_tolerance"):
             validate.positive(name, getattr(self, name))
         q, dq, ddq = split_X(X, 3)
@@ -157,7 +178,7 @@ class SheetLS(EstimatorBase):
             out.append(f"training nMSE is not finite for {', '.join(bad)}")
         return out
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Predicted joint forces (N, 3) for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         q, dq, ddq = split_X(X, 3)

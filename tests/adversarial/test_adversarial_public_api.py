@@ -17,6 +17,7 @@ numpy's ``ValueError``s) fails.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
 import os
 import re
@@ -198,6 +199,12 @@ def _valid_calls() -> dict[str, tuple[tuple, dict]]:
         "policy_search.PolicyGradient": ((np.zeros(2), 1.0, 4), {"alpha": 0.1}),
         "policy_search.RewardWeightedML": ((np.zeros(2), 1.0, 4), {}),
         "policy_search.NaturalGradient": ((np.zeros(2), 1.0, 4), {}),
+        "policy_search.REPS": ((np.zeros(2), 1.0, 4), {"epsilon": 0.5}),
+        "policy_search.MORE": ((np.zeros(2), 1.0, 4), {"epsilon": 1.0}),
+        "policy_search.PoWER": ((np.zeros(2), 1.0, 4), {"elite": 3}),
+        "policy_search.PGPE": ((np.zeros(2), 1.0, 4), {"alpha": 0.2}),
+        "policy_search.CoursePG": ((np.zeros(2), 1.0, 4), {"alpha": 0.4}),
+        "policy_search.FullGaussian": ((np.zeros(2), 1.0), {"seed": 1}),
         "policy_search.RunConfig": ((), {"method": "pg", "alpha": 0.1, "baseline": "mean",
                                          "trials": 2, "iterations": 3, "samples": 4, "mu0": 0.0,
                                          "sigma0": 1.0, "profile": "course", "seed": 1,
@@ -248,9 +255,15 @@ def _instances() -> dict[str, object]:
     from robolearn.identification.study import StudyResult
     from robolearn.policy_search import (
         CMAES,
+        MORE,
+        PGPE,
+        REPS,
+        CoursePG,
         DiagonalGaussian,
+        FullGaussian,
         NaturalGradient,
         PolicyGradient,
+        PoWER,
         Quadratic,
         RewardWeightedML,
     )
@@ -315,6 +328,12 @@ def _instances() -> dict[str, object]:
         "policy_search.NaturalGradient": lambda: NaturalGradient(np.zeros(2), 1.0, 4),
         "policy_search.PolicyGradient": lambda: PolicyGradient(np.zeros(2), 1.0, 4),
         "policy_search.RewardWeightedML": lambda: RewardWeightedML(np.zeros(2), 1.0, 4),
+        "policy_search.REPS": lambda: REPS(np.zeros(2), 1.0, 4),
+        "policy_search.MORE": lambda: MORE(np.zeros(2), 1.0, 4),
+        "policy_search.PoWER": lambda: PoWER(np.zeros(2), 1.0, 4),
+        "policy_search.PGPE": lambda: PGPE(np.zeros(2), 1.0, 4),
+        "policy_search.CoursePG": lambda: CoursePG(np.zeros(2), 1.0, 4),
+        "policy_search.FullGaussian": lambda: FullGaussian(np.zeros(2), 1.0),
         "policy_search.Quadratic": lambda: Quadratic(np.zeros(2)),
         "throw.ThrowEnv": lambda: ThrowEnv("course", nthread=0),
         "throw.RolloutEngine": lambda: RolloutEngine(get_profile("course"), 0),
@@ -348,6 +367,8 @@ def _instances() -> dict[str, object]:
             "spinbot", [10], *({"random": np.ones((2, 1))} for _ in range(3)), None, Noise(),
             "ols", 100.0),
     }
+    if importlib.util.find_spec("dm_control") is None:  # the extra robolearn[dmc] (no 3.13 wheel)
+        del factories["throw.dmc.ThrowTask"], factories["throw.dmc.Physics"]
     return {f"robolearn.{k}": v for k, v in factories.items()}
 
 
@@ -470,6 +491,13 @@ def _valid_method_calls() -> dict[str, object]:
         "policy_search.DiagonalGaussian.fisher": ((), {"param": "variance"}),
         "policy_search.PolicyGradient.tell": ((z((4, 2)), np.arange(4.0)), {}),
         "policy_search.RewardWeightedML.weights": ((np.arange(4.0),), {}),
+        "policy_search.REPS.weights": ((np.arange(4.0),), {}),
+        "policy_search.REPS.tell": ((z((4, 2)), np.arange(4.0)), {}),
+        "policy_search.MORE.tell": ((z((4, 2)), np.arange(4.0)), {}),
+        "policy_search.PoWER.tell": ((z((4, 2)), np.arange(4.0)), {}),
+        "policy_search.PGPE.tell": ((z((4, 2)), np.arange(4.0)), {}),
+        "policy_search.CoursePG.tell": ((z((4, 2)), np.arange(4.0)), {}),
+        "policy_search.FullGaussian.sample": ((3,), {}),
         "policy_search.CMAES.optimize": ((lambda th: -np.sum(th**2, axis=1),),
                                          {"iterations": 1}),
         "policy_search.Quadratic.evaluate": ((z((3, 2)),), {}),

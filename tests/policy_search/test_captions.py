@@ -129,11 +129,14 @@ def test_side_by_side_captions_describe_only_what_their_panels_draw(tmp_path, mo
             "trials)") in fig5
     assert "mean baseline" not in fig5  # not drawn in these panels
     fig8 = captions["policy_search_profiles_fig8_learned_variance"]
-    assert "-60.05" not in fig8 and "course's sigma update" not in fig8
+    from robolearn.policy_search.experiments import COURSE_VARIANTS, LAB_METHODS
+
+    table = ps.COURSE_SET | COURSE_VARIANTS | ps.COMPARISON | LAB_METHODS
+    assert "-60.05" not in fig8 and table[ps.COURSE_SIGMA][0] not in fig8  # that curve is not drawn
     for key, _title, members in ps.FIGURES:
         text = captions[f"policy_search_profiles_{key}"]
-        for m in members:
-            assert (ps.COURSE_SET | ps.COMPARISON)[m][0] in text
+        for m in members:  # a curve drawn is named, one not drawn is not
+            assert (table[m][0] in text) == (m in curves["course"]), (key, m)
     assert len(set(captions.values())) == len(captions)
 
 
