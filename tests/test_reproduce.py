@@ -302,8 +302,8 @@ def test_profiles_side_by_side_blocks(tmp_path):
         "best_throw_course.png", "best_throw_physical.png"]
     assert all(f["path"].is_file() for f in figs)
     # issue 30: each caption says what its two panels draw (was: the parts' own captions)
-    assert "Course profile (left) (4 trials x 60 iterations each)" in figs[0]["caption"]
-    assert "Physical profile (right) (2 trials x 30 iterations each" in figs[0]["caption"]
+    assert "course profile (left) (4 trials x 60 iterations each)" in figs[0]["caption"]
+    assert "physical profile (right) (2 trials x 30 iterations each" in figs[0]["caption"]
 
 
 def test_report_sets_the_profiles_side_by_side(tmp_path, monkeypatch):
@@ -402,7 +402,9 @@ def test_seed_reaches_every_part_and_fixes_results_json(tmp_path):
 
 
 def _conf(label, ret, diverged=0, trials=4, iterations=60):
+    # a narrow 95% interval around the return: the captions rank by disjoint intervals (issue 30)
     return {"label": label, "final_mean_return": ret, "diverged": bool(diverged),
+            "final_ci95": [1.05 * ret, 0.95 * ret],
             "diverged_trials": diverged, "trials": trials, "iterations": iterations}
 
 
@@ -425,7 +427,7 @@ def test_policy_search_captions_follow_the_run():
     confs["fig7_mean_baseline_a0.2"] = _conf("a0.2", -5e4)
     wild = captions(confs, None)
     assert "3/4 trials diverged" in wild["fig5_no_baseline"]
-    assert wild["fig7_learning_rates"].startswith("The step sizes do not order")
+    assert wild["fig7_learning_rates"].startswith("The step sizes order the returns only in part")
 
 
 def test_horizon_answer_names_ties():

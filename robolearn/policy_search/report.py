@@ -712,9 +712,10 @@ def profiles_side_by_side(course: dict, physical: dict, out_dir: Path | None = N
                                    title=title + ": course (left) and physical (right)", symlog=True)
         # the caption says what the panels draw (one run seed each), nothing more
         left, right = ([describe_curve(label, values) for label, values in series] for _, series in panels)
-        blocks.append(rp.figure(png, f"{title}, one run seed per profile. "
-                                     f"{drawn_sentence(left, 'Course profile (left)')} "
-                                     f"{drawn_sentence(right, 'Physical profile (right)')}"))
+        # one sentence with the title: two figures drawing the same curves stay distinct
+        blocks.append(rp.figure(png, f"{title}, one run seed per profile: "
+                                     f"{drawn_sentence(left, 'course profile (left)')[:-1]}; "
+                                     f"{drawn_sentence(right, 'physical profile (right)')}"))
     for name, res, folder in (("course", course, course_dir), ("physical", physical, physical_dir)):
         png = Path(folder) / f"best_throw_{name}.png"
         if png.is_file():

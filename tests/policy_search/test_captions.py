@@ -123,9 +123,9 @@ def test_side_by_side_captions_describe_only_what_their_panels_draw(tmp_path, mo
     captions = {b["path"].stem: b["caption"] for b in blocks if b["kind"] == "figure"}
     fig5 = captions["policy_search_profiles_fig5_no_baseline"]
     assert "Divergence over" not in fig5 and "30 trials" not in fig5
-    assert "Course profile (left) (10 trials x 30 iterations each): no baseline, alpha=0.1, 2 diverged " \
+    assert "course profile (left) (10 trials x 30 iterations each): no baseline, alpha=0.1, 2 diverged " \
            "(at iterations 7 and 20)" in fig5
-    assert ("Physical profile (right) (2 trials x 20 iterations each; no 95% band: fewer than 4 "
+    assert ("physical profile (right) (2 trials x 20 iterations each; no 95% band: fewer than 4 "
             "trials)") in fig5
     assert "mean baseline" not in fig5  # not drawn in these panels
     fig8 = captions["policy_search_profiles_fig8_learned_variance"]
