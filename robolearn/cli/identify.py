@@ -39,12 +39,19 @@ def register(subparsers) -> None:
             "robolearn identify --model pend2d --data d.npz --no-viscous --method hybrid",
             "robolearn identify --model erd:ur5 --data d.npz --truth --cv 5",
             "robolearn identify --model arm.urdf --data joint_states.csv --format log --cutoff 10",
+            "robolearn identify --model menagerie/gen3 --data a.csv b.csv --format log --validate c.csv",
             "robolearn identify --model menagerie/ur5e --data with_load.npz --payload wrist_3_link",
         ),
     )
     p.add_argument("--model", required=True, help=model_help())
-    p.add_argument("--data", required=True,
-                   help="torque data set (course .txt, .csv or .npz) or a CSV robot log (--format log)")
+    p.add_argument("--data", required=True, nargs="+", metavar="FILE",
+                   help="torque data set (course .txt, .csv or .npz) or a CSV robot log (--format log); "
+                        "several files are each read (resampled and filtered) on their own, then "
+                        "stacked")
+    p.add_argument("--validate", nargs="+", default=None, metavar="FILE",
+                   help="other trajectories (read as --data is) to score the fit on: per-joint "
+                        "nMSE pooled and per file, next to the --model file's own parameters on "
+                        "the same samples (the baseline row)")
     p.add_argument("--format", choices=("course", "csv", "npz", "log"), default=None,
                    help="data format, overriding the file suffix; log: a CSV robot log with a time "
                         "column and per-joint position/velocity/effort columns (a joint_states "
@@ -95,6 +102,7 @@ def register(subparsers) -> None:
     add_common(p)
     rigid = Rule({"--method": ("ols", "wls", "physical", "hybrid")})
     option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
+                     "--validate": Rule(excludes=("--payload",)),
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
                      "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
                      "--truth": rigid, "--plot": ALWAYS,
@@ -109,20 +117,24 @@ def register(subparsers) -> None:
 
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
-          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets"}
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "validate_on": "--validate",
+          "data": "--data"}
 
 
 def _run_payload(args) -> int:
     from robolearn.identification.pipeline import identify_payload_data
 
+    if len(args.data) > 1:
+        raise ParameterError("--data", "--payload takes one data file")
+    data = args.data[0]
     given = [flag for flag, on in (("--cv", args.cv), ("--holdout", args.holdout), ("--truth", args.truth),
                                    ("--plot", args.plot is not None), ("--offsets", args.offsets))
              if on]
     if given:
         raise ParameterError("--payload", f"takes none of {', '.join(given)}")
     try:
-        out = identify_payload_data(args.model, args.data, args.payload, arm_data=args.arm_data,
-                                    method=args.method, fmt=format_override(args.data, args.format),
+        out = identify_payload_data(args.model, data, args.payload, arm_data=args.arm_data,
+                                    method=args.method, fmt=format_override(data, args.format),
                                     solver=args.solver,
                                     seed=args.seed, cutoff=args.cutoff)
     except ParameterError as exc:
@@ -148,9 +160,13 @@ def run(args) -> int:
     if args.arm_data is not None:
         raise ParameterError("--arm-data", "only with --payload")
     plot = None if args.plot is None else output_dir(args.plot, "--plot", allow_cwd=True)
+    fmt = args.format
+    for path in [*args.data, *(args.validate or [])]:
+        fmt = format_override(path, args.format)
+    data = args.data[0] if len(args.data) == 1 else list(args.data)
     try:
         result = identify(
-            args.model, args.data, args.method, fmt=format_override(args.data, args.format),
+            args.model, data, args.method, fmt=fmt, validate_on=args.validate,
             armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
             cutoff=args.cutoff,

@@ -31,6 +31,7 @@ from robolearn.identification.hybrid import RBD_ESTIMATORS, HybridGP
 from robolearn.identification.metrics import nmse
 from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
+from robolearn.identification.validation import baseline_prediction, periodic_holdout, score, stack
 from robolearn.spinbot.sheet import SheetLS
 
 #: The estimator of each method, by name.
@@ -57,6 +58,8 @@ class IdentificationResult:
         The held-out data set, or the training set when nothing was held out.
     predicted
         The estimator's joint forces on ``evaluation``, shape (N, n).
+    baseline
+        The model file's own parameters' joint forces on ``evaluation`` (rigid-body methods).
     """
 
     summary: dict
@@ -64,6 +67,7 @@ class IdentificationResult:
     robot: RigidBodyModel
     evaluation: TorqueDataset
     predicted: np.ndarray
+    baseline: np.ndarray | None = None
 
     @property
     def warnings(self) -> list[str]:
@@ -148,10 +152,11 @@ def _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed, values, rate):
 
 def identify(
     model,
-    data: str | Path | TorqueDataset,
+    data,
     method: str = "ols",
     *,
     fmt: str | None = None,
+    validate_on=None,
     armature: bool | None = None,
     viscous: bool | None = None,
     coulomb: bool | None = None,
@@ -172,13 +177,23 @@ def identify(
     data
         A data file (course ``.txt``, ``.csv`` or ``.npz``; ``fmt`` overrides the suffix;
         ``fmt="log"``: a CSV robot log, see :mod:`robolearn.logs`) or a
-        :class:`~robolearn.dataset.TorqueDataset`.
+        :class:`~robolearn.dataset.TorqueDataset`, or a list of them: each is read (resampled
+        and filtered) on its own, then they are stacked
+        (:func:`~robolearn.identification.validation.stack`).
+    validate_on
+        Files or data sets (one or a list) of other trajectories to score the fit on, each
+        read as ``data`` is: ``summary["validation"]`` has the per-joint nMSE pooled over
+        them and per file, each with the model file's own parameters' nMSE on the same
+        samples (the baseline row).
     method
         ``"ols"``, ``"wls"``, ``"physical"``, ``"hybrid"`` or ``"sheet"`` (the course
         sheet's least squares, Spinbot only).
     armature, viscous, coulomb
         Regressor columns; ``None``: exactly those the MJCF declares, plus the friction a
-        simulated data set's metadata says was added.
+        simulated data set's metadata says was added. For a robot log (``fmt="log"``) with
+        none of ``armature``, ``viscous``, ``coulomb``, ``offsets`` given, the columns are
+        chosen by validation (:func:`~robolearn.identification.column_choice.choose_columns`:
+        leave-one-file-out over several files), and ``summary["column_choice"]`` says why.
     offsets
         A constant torque offset per joint; ``None``: only when the data's metadata states
         one (``offset_added``).
@@ -224,12 +239,11 @@ def identify(
         raise ParameterError("truth", "needs a rigid-body method (ols, wls, physical, hybrid)")
     # the sheet's 12-channel layout is checked by the loader (it names the file and the count);
     # any other model by check_dataset, which names the model's joints
-    if isinstance(data, TorqueDataset):
-        ds, source = data, data.source
-    else:
-        ds = load_data(robot, data, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff)
-        source = str(data)
-    check_dataset(robot, ds, source=source, model=str(model))
+    parts = _read_all(robot, data, fmt, method, cutoff, model, "data")
+    ds = stack([p for p, _ in parts])
+    source = " + ".join(name for _, name in parts)
+    checks = [] if validate_on is None else _read_all(robot, validate_on, fmt, method, cutoff, model,
+                                                       "validate_on")
     if cv and ds.n_samples < 2 * cv:  # before any fit
         raise ParameterError("cv", f"{cv} folds of {ds.n_samples} samples leave fewer than 2 samples "
                                    "per fold")
@@ -251,6 +265,25 @@ def identify(
         if split < 2 or split >= ds.n_samples:
             raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
         train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
+        if ds.rate and len(parts) == 1:
+            period = periodic_holdout(ds.q, split, ds.rate)
+            if period is not None:
+                notes.append(
+                    f"the hold-out repeats training states: the excitation is periodic "
+                    f"({period['period_s']:.3g} s; the held-out part differs from one period earlier "
+                    f"by {100 * period['mismatch']:.2g}% of its spread), so its nMSE is optimistic; "
+                    f"validate on another trajectory (validate_on / --validate FILE), or hold out "
+                    f"whole periods (holdout {period['holdout_periods']:.3g})")
+    choice = None
+    if (fmt == "log" and method in RBD_ESTIMATORS
+            and armature is None and viscous is None and coulomb is None and offsets is None):
+        from robolearn.identification.column_choice import choose_columns
+
+        lengths = [p.n_samples for p, _ in parts] if test is None else [train.n_samples]
+        choice = choose_columns(robot, train.X, train.u, lengths)
+        armature, viscous, coulomb, offsets = (choice["columns"][k] for k in
+                                               ("armature", "viscous", "coulomb", "offsets"))
+        notes.append(choice["note"])
     if method == "sheet":
         est = SheetLS()
     else:
@@ -287,11 +320,23 @@ def identify(
         out["unidentified_by_data"] = list(rbd.unidentified_)
     else:
         out["sheet"] = est.to_dict()
+    if choice is not None:
+        out["column_choice"] = {k: choice[k] for k in ("columns", "scores", "folds")}
     evaluation = test if test is not None else train
     u_hat = est.predict(evaluation.X)
+    base_hat = None if method == "sheet" else baseline_prediction(rbd.regressor_, evaluation.X)
     if test is not None:
         held = nmse(test.u, u_hat)
         out["heldout_nmse"] = dict(zip(robot.joint_names, held.tolist(), strict=True))
+        if base_hat is not None:
+            out["heldout_baseline_nmse"] = dict(zip(robot.joint_names, nmse(test.u, base_hat).tolist(),
+                                                    strict=True))
+    if checks:
+        val = stack([p for p, _ in checks])
+        u_val = est.predict(val.X)
+        base_val = None if method == "sheet" else baseline_prediction(rbd.regressor_, val.X)
+        out["validation"] = _validation(robot, checks, val, u_val, base_val, est)
+        evaluation, u_hat, base_hat = val, u_val, base_val
     if method != "sheet":
         findings = _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed,
                              held if test is not None else np.asarray(est.nmse_), ds.rate)
@@ -320,7 +365,41 @@ def identify(
     if meta:
         out["data_metadata"] = meta
     out["warnings"] = notes
-    return IdentificationResult(out, est, robot, evaluation, u_hat)
+    return IdentificationResult(out, est, robot, evaluation, u_hat, base_hat)
+
+
+def _read_all(robot, data, fmt, method, cutoff, model, name: str) -> list[tuple[TorqueDataset, str]]:
+    """Each data file (or data set) of ``data`` read and checked on its own."""
+    items = list(data) if isinstance(data, list | tuple) else [data]
+    if not items:
+        raise ParameterError(name, "names no data file")
+    out = []
+    for item in items:
+        if isinstance(item, TorqueDataset):
+            ds, source = item, item.source
+        else:
+            ds = load_data(robot, item, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff)
+            source = str(item)
+        check_dataset(robot, ds, source=source, model=str(model))
+        out.append((ds, source))
+    return out
+
+
+def _validation(robot, checks, val, u_val, base_val, est) -> dict:
+    """The validation rows: pooled over the files and per file, the fit's and the file's nMSE."""
+    names = robot.joint_names
+    if base_val is None:
+        return {"files": [s for _, s in checks],
+                "nmse": dict(zip(names, nmse(val.u, u_val).tolist(), strict=True))}
+    out = {"files": [s for _, s in checks], **score(names, val.u, u_val, base_val)}
+    if len(checks) > 1:
+        rows, start = [], 0
+        for ds, source in checks:
+            sl = slice(start, start + ds.n_samples)
+            rows.append({"file": source, **score(names, val.u[sl], u_val[sl], base_val[sl])})
+            start += ds.n_samples
+        out["per_file"] = rows
+    return out
 
 
 def identify_payload_data(

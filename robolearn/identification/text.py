@@ -65,6 +65,22 @@ def cv_lines(cv: Mapping, width: int = WIDTH) -> list[str]:
     return lines
 
 
+def validation_lines(val: Mapping, width: int = WIDTH) -> list[str]:
+    """The validation rows: the fit's and the model file's nMSE on the other trajectories."""
+    lines = textwrap.wrap(f"validation on {', '.join(val['files'])}:", width=width, initial_indent="  ",
+                          subsequent_indent="    ")
+    lines += _wrapped("  fit nMSE", [f"{k} {v:.3g}" for k, v in val["nmse"].items()], width, indent=6)
+    if "baseline_nmse" in val:
+        lines += _wrapped("  model file's nMSE", [f"{k} {v:.3g}" for k, v in val["baseline_nmse"].items()],
+                          width, indent=6)
+        lines.append(f"    mean nMSE: fit {val['mean_nmse']:.3g}, model file {val['baseline_mean_nmse']:.3g} "
+                     f"(model file / fit {val['improvement']:.3g})")
+    for row in val.get("per_file", []):
+        lines.append(f"    {row['file']}: fit {row['mean_nmse']:.3g}, "
+                     f"model file {row['baseline_mean_nmse']:.3g}")
+    return lines
+
+
 def format_fit(out: Mapping, width: int = WIDTH) -> str:
     """The text report of ``robolearn identify`` from its result dictionary."""
     lines = [f"{out['method']} identification of {out['model']} from {out['training_samples']} samples"]
@@ -72,6 +88,11 @@ def format_fit(out: Mapping, width: int = WIDTH) -> str:
     lines += _wrapped("nMSE", [f"{k} {v:.3g}" for k, v in out["nmse"].items()], width)
     if "heldout_nmse" in out:
         lines += _wrapped("held-out nMSE", [f"{k} {v:.3g}" for k, v in out["heldout_nmse"].items()], width)
+    if "heldout_baseline_nmse" in out:
+        lines += _wrapped("held-out nMSE of the model file's parameters (baseline)",
+                          [f"{k} {v:.3g}" for k, v in out["heldout_baseline_nmse"].items()], width)
+    if "validation" in out:
+        lines += validation_lines(out["validation"], width)
     if "truth" in out:
         t = out["truth"]
         line = f"  relative base-parameter error vs the model file: {t['relative_base_error']:.3g}"

@@ -24,7 +24,7 @@ from robolearn.dataset import save_dataset
 from robolearn.identification import OLS, PhysicalLS, TorqueRegressor, base_parameters
 from robolearn.identification.truth import compare_to_truth, exact_dataset
 
-ARMS = ("menagerie/panda_nohand", "menagerie/panda", "menagerie/ur5e", "menagerie/iiwa14")
+ARMS = ("menagerie/panda_nohand", "menagerie/panda", "menagerie/ur5e", "menagerie/iiwa14", "menagerie/gen3")
 SEEDS = range(5)
 
 
