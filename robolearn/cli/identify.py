@@ -76,6 +76,11 @@ def register(subparsers) -> None:
     p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
                    help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
                         "only when the data's metadata states one (offset_added)")
+    p.add_argument("--prior", choices=("file", "none"), default=None,
+                   help="prior of --method physical: file pulls toward the --model file's inertial "
+                        "parameters (weight chosen by validation) within mass and centre-of-mass "
+                        "bounds, and reports total mass, distance to the file and per-link "
+                        "plausibility with its rule; default: file for --format log, else none")
     p.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL",
                    help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
@@ -105,6 +110,7 @@ def register(subparsers) -> None:
                      "--validate": Rule(excludes=("--payload",)),
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
                      "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
+                     "--prior": Rule({"--method": ("physical",)}, excludes=("--payload",)),
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
                      "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
@@ -118,7 +124,7 @@ def register(subparsers) -> None:
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
           "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "validate_on": "--validate",
-          "data": "--data"}
+          "prior": "--prior", "data": "--data"}
 
 
 def _run_payload(args) -> int:
@@ -169,7 +175,7 @@ def run(args) -> int:
             args.model, data, args.method, fmt=fmt, validate_on=args.validate,
             armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
-            cutoff=args.cutoff,
+            cutoff=args.cutoff, prior=args.prior,
         )
     except ParameterError as exc:  # name the option, not the library's argument
         if exc.name not in _FLAGS:

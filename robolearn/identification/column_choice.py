@@ -15,19 +15,12 @@ import itertools
 import numpy as np
 
 from robolearn.identification.metrics import nmse
+from robolearn.identification.validation import file_folds
 
 __all__ = ["GROUPS", "choose_columns"]
 
 #: The optional column groups, in regressor order.
 GROUPS = ("armature", "viscous", "coulomb", "offsets")
-
-
-def _folds(lengths: list[int]) -> list[np.ndarray]:
-    """Held-out sample index per fold: whole files, or thirds of a single one."""
-    edges = np.cumsum([0, *lengths])
-    if len(lengths) > 1:
-        return [np.arange(a, b) for a, b in itertools.pairwise(edges)]
-    return [np.asarray(part) for part in np.array_split(np.arange(edges[-1]), 3)]
 
 
 def _gram(Y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -69,7 +62,7 @@ def choose_columns(robot, X: np.ndarray, U: np.ndarray, lengths: list[int]) -> d
     Y = reg(*split_X(X, n))
     inertial = np.arange(reg.n_inertial)
     group_cols = {g: reg.n_inertial + k * n + np.arange(n) for k, g in enumerate(GROUPS)}
-    folds = _folds(lengths)
+    folds = file_folds(lengths)
     # the normal equations of every column once: a fold's training part is the total minus its own
     G, g = _gram(Y, U)
     held = [_gram(Y[test], U[test]) for test in folds]

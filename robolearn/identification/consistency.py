@@ -10,6 +10,8 @@ them and :mod:`~robolearn.identification.plausibility` decides verdicts with the
 
 from __future__ import annotations
 
+import numpy as np
+
 from robolearn.errors import RobolearnError
 from robolearn.identification.regressor import TorqueRegressor
 
@@ -47,6 +49,47 @@ def consistent_variables(reg: TorqueRegressor):
     offsets = cp.Variable(reg.n_offsets, name="offsets") if reg.n_offsets else None
     pi = cp.hstack(parts + [v for v in (extra, offsets) if v is not None])
     return pi, Js
+
+
+def _pseudo_inertia_map() -> np.ndarray:
+    """(10, 16): Pinocchio's 10 parameters from ``vec(J)`` (column-major), as
+    :func:`pseudo_inertia_parameters` writes them."""
+    T = np.zeros((10, 16))
+
+    def at(r: int, c: int) -> int:
+        return c * 4 + r
+
+    T[0, at(3, 3)] = 1
+    T[1, at(0, 3)] = T[2, at(1, 3)] = T[3, at(2, 3)] = 1
+    T[4, at(1, 1)] = T[4, at(2, 2)] = 1
+    T[5, at(0, 1)] = -1
+    T[6, at(0, 0)] = T[6, at(2, 2)] = 1
+    T[7, at(0, 2)] = -1
+    T[8, at(1, 2)] = -1
+    T[9, at(0, 0)] = T[9, at(1, 1)] = 1
+    return T
+
+
+def linear_consistent_variables(reg: TorqueRegressor):
+    """As :func:`consistent_variables`, but ``pi`` is one sparse linear map of one stacked
+    variable vector: the same feasible set, canonicalised by cvxpy many times faster (it
+    compiles ``pi`` once instead of one expression per entry)."""
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    n = reg.n_joints
+    Js = [cp.Variable((4, 4), PSD=True, name=f"J{k}") for k in range(n)]
+    n_extra = reg.n_parameters - 10 * n - reg.n_offsets
+    blocks = [cp.vec(J, order="F") for J in Js]
+    if n_extra:
+        blocks.append(cp.Variable(n_extra, nonneg=True, name="friction"))
+    if reg.n_offsets:
+        blocks.append(cp.Variable(reg.n_offsets, name="offsets"))
+    z = cp.hstack(blocks)
+    rest = n_extra + reg.n_offsets
+    T = sp.block_diag([sp.csr_matrix(_pseudo_inertia_map())] * n + ([sp.identity(rest)] if rest else []),
+                      format="csr")
+    return T @ z, Js
 
 
 def solve(problem, solver: str) -> None:

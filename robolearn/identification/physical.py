@@ -14,9 +14,19 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.base import IdentifiabilityWarning, check_U, split_X
-from robolearn.identification.consistency import SOLVERS, consistent_variables, solve
+from robolearn.identification.consistency import (
+    SOLVERS,
+    consistent_variables,
+    linear_consistent_variables,
+    solve,
+)
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.plausibility import violations
+
+#: Prior weights tried by ``regularization="validate"`` (relative to the mean squared torque).
+ALPHAS = (0.0, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
+#: The chosen weight is the largest whose held-out nMSE is within this fraction of the best.
+ALPHA_RTOL = 0.02
 
 
 class PhysicalLS(RigidBodyEstimator):
@@ -31,10 +41,21 @@ class PhysicalLS(RigidBodyEstimator):
 
     Parameters
     ----------
-    prior : array-like (n_parameters,) or None
-        Standard parameters to regularise toward (e.g. CAD values).
-    regularization : float
-        Weight of the prior term relative to the mean squared residual.
+    prior : array-like (n_parameters,), ``"file"`` or None
+        Standard parameters to regularise toward (e.g. CAD values); ``"file"``: the model
+        file's own inertial parameters as a
+        :class:`~robolearn.identification.prior.FilePrior` (scaled per link, no pull on
+        friction, armature or offsets), with its mass and centre-of-mass bounds, and the
+        verdict by its stated rule (``plausibility_``).
+    regularization : float or ``"validate"``
+        Weight of the prior term relative to the mean squared residual (with ``prior="file"``:
+        relative to the mean squared torque, the prior term being a mean over the inertial
+        parameters). ``"validate"`` (``prior="file"`` only): the largest weight of
+        :data:`ALPHAS` whose mean held-out nMSE is within :data:`ALPHA_RTOL` of the best,
+        over the folds of ``fold_lengths``.
+    fold_lengths : list of int or None
+        Samples per file of the stacked training data: each file is held out in turn to
+        choose the weight; None or one file: contiguous thirds.
     solver : {"CLARABEL", "SCS"}
         cvxpy solver, always named explicitly.
     weighted : bool
@@ -46,21 +67,32 @@ class PhysicalLS(RigidBodyEstimator):
     ``violations_`` checks ``parameters_`` body by body (the constraints make them consistent
     up to the solver's tolerance) besides identifiability and finite nMSE.
     ``std_errors_`` are the unconstrained (WLS/OLS) asymptotic values at the same data,
-    an approximation that ignores active constraints.
+    an approximation that ignores active constraints. With ``prior="file"`` also
+    ``regularization_`` (the weight used), ``validation_scores_`` (weight -> mean held-out
+    nMSE, when chosen by validation) and ``plausibility_`` (:meth:`FilePrior.plausibility`).
     """
 
     def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
                  coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
                  fixed: dict[str, float] | None = None, check_plausibility: bool = True, prior=None,
-                 regularization: float = 1e-6, solver: str = "CLARABEL", weighted: bool = False) -> None:
+                 regularization: float | str = 1e-6, solver: str = "CLARABEL", weighted: bool = False,
+                 fold_lengths: list[int] | None = None) -> None:
         super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, offsets=offsets,
                          seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
+        self.fold_lengths = fold_lengths
 
     def fit(self, X, U) -> PhysicalLS:
         if self.solver not in SOLVERS:
             raise ParameterError("solver", f"unknown {self.solver!r} (choose from {SOLVERS})")
-        validate.non_negative("regularization", self.regularization)
+        file_prior = isinstance(self.prior, str)
+        if file_prior and self.prior != "file":
+            raise ParameterError("prior", f"an array, 'file' or None, got {self.prior!r}")
+        if isinstance(self.regularization, str):
+            if self.regularization != "validate" or not file_prior:
+                raise ParameterError("regularization", "a number, or 'validate' with prior='file'")
+        else:
+            validate.non_negative("regularization", self.regularization)
         unconstrained = (WLS if self.weighted else OLS)(
             self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
             offsets=self.offsets, seed=self.seed, fixed=self.fixed, check_plausibility=False,
@@ -84,6 +116,9 @@ class PhysicalLS(RigidBodyEstimator):
         w = unconstrained.weights_ if self.weighted else np.ones(n)
         A = (Y * w[None, :, None]).reshape(-1, p)
         b = (U * w[None, :]).reshape(-1)
+        if file_prior:
+            self._fit_file_prior(Y, U, A, b)
+            return self
         # |A pi - b|^2 = |R pi - Q^T b|^2 + const: the SDP only sees a p x p block
         Q, R = np.linalg.qr(A)
         rows = A.shape[0]
@@ -118,6 +153,87 @@ class PhysicalLS(RigidBodyEstimator):
         self.violations_ = reasons
         self.plausible_ = not reasons
         return self
+
+    def _fit_file_prior(self, Y: np.ndarray, U: np.ndarray, A: np.ndarray, b: np.ndarray) -> None:
+        """The fit toward the model file (:class:`FilePrior`), its weight chosen by validation."""
+        import cvxpy as cp
+
+        from robolearn.identification.prior import FilePrior
+
+        reg = self.regressor_
+        n, p = reg.n_joints, reg.n_parameters
+        fp = FilePrior(reg)
+        G, g = A.T @ A, A.T @ b
+        status = []
+
+        def fit(Gt, gt, rows, energy, weight) -> np.ndarray:
+            # |A pi - b|^2 / (rows mean b^2) from the normal equations: G = V w V^T (a fresh
+            # problem per weight and fold: cvxpy's parameters would compile a p x p tensor)
+            w, V = np.linalg.eigh(Gt / (rows * energy))
+            keep = w > 1e-12 * max(w.max(), 1e-300)
+            Rv = np.sqrt(w[keep])[:, None] * V[:, keep].T
+            cv = (V[:, keep].T @ (gt / (rows * energy))) / np.sqrt(w[keep])
+            pi, Js = linear_consistent_variables(reg)
+            objective = cp.sum_squares(Rv @ pi - cv)
+            if weight > 0:
+                objective = objective + weight * fp.penalty(pi)
+            constraints = fp.constraints(Js)
+            if self.fixed_index_.size:
+                constraints.append(pi[self.fixed_index_] == self.fixed_values_)
+            problem = cp.Problem(cp.Minimize(objective), constraints)
+            solve(problem, self.solver)
+            status.append(problem.status)
+            return np.asarray(pi.value, dtype=float)
+
+        energy = float(np.mean(b**2)) or 1.0
+        if self.regularization == "validate":
+            from robolearn.identification.metrics import nmse
+            from robolearn.identification.validation import file_folds
+
+            lengths = list(self.fold_lengths or [U.shape[0]])
+            if sum(lengths) != U.shape[0]:
+                raise ParameterError("fold_lengths", f"sum to {sum(lengths)}, the data have "
+                                     f"{U.shape[0]} samples")
+            folds = file_folds(lengths)
+            Ab = A.reshape(U.shape[0], n, p)
+            scores = {}
+            for weight in ALPHAS:
+                errs = []
+                for test in folds:
+                    At, bt = Ab[test].reshape(-1, p), b.reshape(U.shape[0], n)[test].reshape(-1)
+                    rows = A.shape[0] - At.shape[0]
+                    theta = fit(G - At.T @ At, g - At.T @ bt, rows, energy, weight)
+                    errs.append(float(np.mean(nmse(U[test], Y[test] @ theta))))
+                scores[weight] = float(np.mean(errs))
+            best = min(scores.values())
+            chosen = max(a for a, v in scores.items() if v <= best * (1 + ALPHA_RTOL))
+            self.validation_scores_ = scores
+        else:
+            chosen = float(self.regularization)
+        self.regularization_ = chosen
+        self.parameters_ = fit(G, g, A.shape[0], energy, chosen)
+        self.solver_status_ = status[-1]
+        unconstrained = self.unconstrained_
+        self.coef_ = self.base_.project(self.parameters_[self.free_index_])
+        self.identified_ = unconstrained.identified_
+        self.unidentified_ = unconstrained.unidentified_
+        self.covariance_ = unconstrained.covariance_
+        self._finish(Y, U)
+        self.base_parameters_ = self.coef_.copy()
+        self.plausibility_ = fp.plausibility(self.parameters_)
+        reasons = self._common_violations()
+        if not np.all(np.isfinite(self.parameters_)):
+            reasons.append(f"solver {self.solver} returned non-finite parameters")
+        else:
+            reasons += self.plausibility_["violations"]
+            reasons += [f"body {row['link']}: " + ", ".join(
+                w for w, ok in (("mass outside the bound", row["mass_ok"]),
+                                ("centre of mass outside its box", row["com_ok"])) if not ok)
+                for row in self.plausibility_["links"] if not (row["mass_ok"] and row["com_ok"])]
+            if not self.plausibility_["total_mass_ok"]:
+                reasons.append(f"total mass {self.plausibility_['total_mass']:.4g} kg outside the margin")
+        self.violations_ = reasons
+        self.plausible_ = not reasons
 
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
         if hasattr(self, "parameters_"):

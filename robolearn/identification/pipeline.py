@@ -167,6 +167,7 @@ def identify(
     truth: bool = False,
     cv: int = 0,
     cutoff: float | None = None,
+    prior: str | None = None,
 ) -> IdentificationResult:
     """Identify ``data`` on ``model`` with ``method`` (a key of :data:`ESTIMATORS`).
 
@@ -211,6 +212,12 @@ def identify(
         ``summary["cv"]``; 0: none. Not together with ``holdout``.
     cutoff
         Butterworth cutoff (Hz) of a robot log (``fmt="log"``).
+    prior
+        ``method="physical"`` only: ``"file"`` pulls the estimate toward the model file's
+        inertial parameters with mass and centre-of-mass bounds, the weight chosen by
+        validation (:class:`~robolearn.identification.prior.FilePrior`; ``summary["physical"]``
+        has the total mass, the distance to the file and the per-link verdict with its rule);
+        ``"none"``: no prior. None (default): ``"file"`` for a robot log, else ``"none"``.
 
     Raises
     ------
@@ -291,6 +298,13 @@ def identify(
                   "offsets": bool(offsets)}
         if method == "physical":
             kwargs["solver"] = solver
+            if prior not in (None, "file", "none"):
+                raise ParameterError("prior", f"'file' or 'none', got {prior!r}")
+            if (prior or ("file" if fmt == "log" else "none")) == "file":
+                kwargs.update(prior="file", regularization="validate",
+                              fold_lengths=[p.n_samples for p, _ in parts] if test is None else None)
+        elif prior is not None:
+            raise ParameterError("prior", "only with method physical")
         est = ESTIMATORS[method](robot, **kwargs)
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always", IdentifiabilityWarning)
@@ -320,6 +334,10 @@ def identify(
         out["unidentified_by_data"] = list(rbd.unidentified_)
     else:
         out["sheet"] = est.to_dict()
+    if hasattr(est, "plausibility_"):
+        out["physical"] = {**est.plausibility_, "regularization": est.regularization_,
+                           "validation_scores": {f"{k:g}": v for k, v in
+                                                 getattr(est, "validation_scores_", {}).items()}}
     if choice is not None:
         out["column_choice"] = {k: choice[k] for k in ("columns", "scores", "folds")}
     evaluation = test if test is not None else train

@@ -81,6 +81,19 @@ def validation_lines(val: Mapping, width: int = WIDTH) -> list[str]:
     return lines
 
 
+def physical_lines(ph: Mapping, width: int = WIDTH) -> list[str]:
+    """The physical estimate against the model file: total mass, distance, per-link verdict."""
+    lines = [f"  prior: the model file, weight {ph['regularization']:g} (chosen by validation); "
+             f"distance to the file {ph['distance_to_file']:.3g}",
+             f"  total mass {ph['total_mass']:.4g} kg (file {ph['file_total_mass']:.4g} kg)",
+             f"  {'link':<24} {'mass kg':>9} {'file kg':>9}  plausible"]
+    for row in ph["links"]:
+        lines.append(f"  {row['link']:<24} {row['mass']:9.4g} {row['file_mass']:9.4g}  "
+                     f"{'yes' if row['plausible'] else 'no'}")
+    lines += textwrap.wrap(ph["rule"], width=width, initial_indent="  rule: ", subsequent_indent=" " * 8)
+    return lines
+
+
 def format_fit(out: Mapping, width: int = WIDTH) -> str:
     """The text report of ``robolearn identify`` from its result dictionary."""
     lines = [f"{out['method']} identification of {out['model']} from {out['training_samples']} samples"]
@@ -101,6 +114,8 @@ def format_fit(out: Mapping, width: int = WIDTH) -> str:
         lines.append(line)
     if "cv" in out:
         lines += cv_lines(out["cv"], width)
+    if "physical" in out:
+        lines += physical_lines(out["physical"], width)
     lines.append(f"  condition number {out['condition_number']:.4g}, plausible: {out['plausible']}")
     for reason in out.get("violations", []):
         lines += textwrap.wrap(reason, width=width, initial_indent="    - ", subsequent_indent=" " * 6)

@@ -19,7 +19,7 @@ from robolearn.dataset import TorqueDataset
 from robolearn.errors import DataFormatError
 from robolearn.identification.metrics import nmse
 
-__all__ = ["baseline_prediction", "periodic_holdout", "score", "stack"]
+__all__ = ["baseline_prediction", "file_folds", "periodic_holdout", "score", "stack"]
 
 #: A hold-out repeats training states when the held-out signal differs from the signal one
 #: period earlier by less than this fraction of its spread (rms over joints).
@@ -47,6 +47,17 @@ def stack(datasets: list[TorqueDataset]) -> TorqueDataset:
     cat = [np.vstack([getattr(ds, k) for ds in datasets]) for k in ("q", "dq", "ddq", "u")]
     return TorqueDataset(*cat, first.rate, first.joint_names, first.units, metadata=meta,
                          source=" + ".join(ds.source for ds in datasets), constraint_force=fc)
+
+
+def file_folds(lengths: list[int]) -> list[np.ndarray]:
+    """Held-out sample indices per fold of stacked data: each file (``lengths``: samples per
+    file) in turn when there are several, else contiguous thirds of the one file."""
+    import itertools
+
+    edges = np.cumsum([0, *lengths])
+    if len(lengths) > 1:
+        return [np.arange(a, b) for a, b in itertools.pairwise(edges)]
+    return [np.asarray(part) for part in np.array_split(np.arange(edges[-1]), 3)]
 
 
 def baseline_prediction(regressor, X: np.ndarray) -> np.ndarray:

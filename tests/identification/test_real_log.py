@@ -112,3 +112,63 @@ def test_payload_takes_one_data_file(capsys):
     code, out = run_main(["identify", "--model", MODEL, "--data", *TRAIN[:2], "--format", "log",
                           "--payload", "bracelet_link"], capsys)
     assert code == 2 and "--data" in out.err and "one data file" in out.err
+
+
+def test_file_prior_keeps_exact_data_at_the_file_and_states_its_rule():
+    from robolearn.identification.physical import PhysicalLS
+
+    ds = exact_dataset("menagerie/iiwa14", 300, seed=2)
+    est = PhysicalLS("menagerie/iiwa14", prior="file", regularization="validate",
+                     fold_lengths=[150, 150]).fit(ds.X, ds.u)
+    pl = est.plausibility_
+    assert est.plausible_ and pl["plausible"] and est.violations_ == []
+    assert pl["distance_to_file"] < 1e-3 and max(est.nmse_) < 1e-6
+    assert pl["total_mass"] == pytest.approx(pl["file_total_mass"], rel=1e-4)
+    assert "factor 3" in pl["rule"] and "25%" in pl["rule"] and len(pl["links"]) == 7
+    assert set(est.validation_scores_) == {0.0, 1e-4, 1e-3, 1e-2, 1e-1, 1.0}
+
+
+def test_file_prior_flags_a_link_outside_its_bounds():
+    from robolearn.identification.prior import FilePrior
+    from robolearn.identification.regressor import TorqueRegressor
+
+    reg = TorqueRegressor("menagerie/iiwa14")
+    fp = FilePrior(reg)
+    pi = reg.true_parameters().copy()
+    assert fp.plausibility(pi)["plausible"] and fp.distance(pi) == 0
+    heavy = pi.copy()
+    heavy[10 * 6: 10 * 7] *= 4  # the last link 4x heavier (same centre of mass)
+    verdict = fp.plausibility(heavy)
+    assert not verdict["plausible"]
+    assert [r["link"] for r in verdict["links"] if not r["mass_ok"]] == [fp.links[6]]
+    shifted = pi.copy()
+    shifted[10 * 2 + 1] += pi[10 * 2] * 1.0  # centre of mass 1 m off along x
+    assert [r["link"] for r in fp.plausibility(shifted)["links"] if not r["com_ok"]] == [fp.links[2]]
+
+
+def test_physical_prior_is_refused_without_physical_and_a_bad_value():
+    ds = exact_dataset("menagerie/iiwa14", 100, seed=2)
+    with pytest.raises(ParameterError, match="prior"):
+        identify("menagerie/iiwa14", ds, "ols", prior="file")
+    with pytest.raises(ParameterError, match="prior"):
+        identify("menagerie/iiwa14", ds, "physical", prior="cad")
+
+
+@pytest.mark.slow
+def test_kinova_physical_estimate_is_plausible_and_beats_the_file(capsys):
+    code, out = run_main(["identify", "--model", MODEL, "--data", *TRAIN, "--format", "log",
+                          "--validate", VALID, "--method", "physical", "--json"], capsys)
+    assert code == 0, out.err
+    res = json.loads(out.out)
+    assert res["plausible"] and res["physical"]["plausible"]
+    assert res["validation"]["baseline_mean_nmse"] >= 2 * res["validation"]["mean_nmse"]
+
+
+def test_kinova_physical_on_one_file_is_plausible():
+    """The faster variant of the slow test: one identification file, validated on the other motion."""
+    res = identify(MODEL, TRAIN[0], "physical", fmt="log", validate_on=VALID, viscous=True, coulomb=True,
+                   offsets=False, armature=True)
+    assert res.summary["plausible"] and res.summary["physical"]["plausible"]
+    assert all(r["mass_ok"] and r["com_ok"] for r in res.summary["physical"]["links"])
+    val = res.summary["validation"]
+    assert val["baseline_mean_nmse"] >= 2 * val["mean_nmse"]
