@@ -72,12 +72,14 @@ class PhysicalLS(RigidBodyEstimator):
     nMSE, when chosen by validation) and ``plausibility_`` (:meth:`FilePrior.plausibility`).
     """
 
-    def __init__(self, model="spinbot", *, armature: bool | None = None, viscous: bool | None = None,
-                 coulomb: bool | None = None, offsets: bool = False, seed: int = 0,
+    def __init__(self, model="spinbot", *, columns=None, armature: bool | None = None,
+                 viscous: bool | None = None, coulomb: bool | None = None, offsets: bool = False,
+                 seed: int = 0,
                  fixed: dict[str, float] | None = None, check_plausibility: bool = True, prior=None,
                  regularization: float | str = 1e-6, solver: str = "CLARABEL", weighted: bool = False,
                  fold_lengths: list[int] | None = None) -> None:
-        super().__init__(model, armature=armature, viscous=viscous, coulomb=coulomb, offsets=offsets,
+        super().__init__(model, columns=columns, armature=armature, viscous=viscous, coulomb=coulomb,
+                         offsets=offsets,
                          seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
         self.fold_lengths = fold_lengths
@@ -94,8 +96,9 @@ class PhysicalLS(RigidBodyEstimator):
         else:
             validate.non_negative("regularization", self.regularization)
         unconstrained = (WLS if self.weighted else OLS)(
-            self.model, armature=self.armature, viscous=self.viscous, coulomb=self.coulomb,
-            offsets=self.offsets, seed=self.seed, fixed=self.fixed, check_plausibility=False,
+            self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
+            coulomb=self.coulomb, offsets=self.offsets, seed=self.seed, fixed=self.fixed,
+            check_plausibility=False,
         )
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
