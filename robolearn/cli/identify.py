@@ -272,11 +272,19 @@ def run(args) -> int:
         from robolearn.identification.plots import torque_figure
 
         evaluation, robot = result.evaluation, result.robot
-        which = "held-out" if "heldout_nmse" in out else "training"
+        which = ("validation" if "validation" in out else "held-out" if "heldout_nmse" in out
+                 else "training")
         fig = torque_figure(evaluation.u, result.predicted, robot.joint_names, robot.joint_types,
                             rate=evaluation.rate,
                             title=f"{args.method} on {Path(str(args.model)).name}: {which} data")
         out["figures"] = [str(p) for p in save_figure(fig, plot / "identify_torques")]
+        if "validation" in out and result.baseline is not None:
+            from robolearn.identification.validation_plot import validation_figure
+
+            fig = validation_figure(evaluation.u, result.predicted, result.baseline, robot.joint_names,
+                                    robot.joint_types, rate=evaluation.rate, physical=out.get("physical"),
+                                    title=f"{args.method} on {Path(str(args.model)).name}, validation")
+            out["figures"] += [str(p) for p in save_figure(fig, plot / "identify_validation")]
     for note in out["warnings"]:
         sys.stderr.write(f"warning: {note}\n")
     if args.json:

@@ -172,3 +172,30 @@ def test_kinova_physical_on_one_file_is_plausible():
     assert all(r["mass_ok"] and r["com_ok"] for r in res.summary["physical"]["links"])
     val = res.summary["validation"]
     assert val["baseline_mean_nmse"] >= 2 * val["mean_nmse"]
+
+
+def test_validation_figure_has_a_panel_per_joint_and_the_parameter_table():
+    from robolearn.identification.validation_plot import validation_figure
+
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(50, 2))
+    physical = {"links": [{"link": "a", "mass": 1.0, "file_mass": 1.1, "plausible": True}],
+                "total_mass": 1.0, "file_total_mass": 1.1, "total_mass_ok": True, "distance_to_file": 0.1}
+    fig = validation_figure(u, u * 0.9, u * 0.0, ["j1", "j2"], ["hinge", "slide"], rate=100.0,
+                            physical=physical)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles[0] == "j1: nMSE fit 0.01, file 1" and titles[1].startswith("j2:")
+    assert any("distance to the file 0.1" in t for t in titles)
+    assert fig.axes[1].get_ylabel() == "force [N]"
+    with pytest.raises(ParameterError, match="fit"):
+        validation_figure(u, u[:10], u, ["j1", "j2"], ["hinge", "hinge"])
+
+
+def test_cli_plot_writes_the_validation_figure(tmp_path, capsys):
+    code, out = run_main(["identify", "--model", MODEL, "--data", TRAIN[0], "--format", "log",
+                          "--validate", VALID, "--viscous", "--coulomb", "--no-armature", "--no-offsets",
+                          "--plot", str(tmp_path), "--json"], capsys)
+    assert code == 0, out.err
+    figures = json.loads(out.out)["figures"]
+    assert str(tmp_path / "identify_validation.png") in figures
+    assert (tmp_path / "identify_validation.png").stat().st_size > 10_000
