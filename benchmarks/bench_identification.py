@@ -24,11 +24,23 @@ condition number against that of the default point-to-point references of
 tracking the optimised trajectory with noise on q, dq, ddq and u
 (:data:`UR5E_STUDY_NOISE`): the relative base-parameter error that ``identify --truth``
 prints (target < 0.05), next to the same study on the default references.
+
+Speed on a 7-joint arm (issue 27; ``--only identification:speed``): MuJoCo Menagerie's Kinova
+Gen3, 20 000 exact samples (5 000 with ``quick``) with seeded torque noise, ratios in one
+process: OLS against the floor (Pinocchio's regressor over all samples, one
+``computeJointTorqueRegressor`` call each, plus one numpy ``lstsq``; target <= 1.5x), physical
+(the SDP) and WLS against OLS (<= 3x, <= 2x), and ``--cv 5`` against five OLS fits on the
+folds' training samples with the regressor built once (<= 1.5x).
+
+Real logs (``--only identification:real_arm``): the documented command of
+``docs/identify_real_arm.md`` on the shipped Kinova Gen3 logs, ``--method ols`` and
+``physical``: the model file's validation mean nMSE over the fit's (target >= 2x).
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -166,8 +178,72 @@ def _noisy_study(model: str, label: str, excitation, n: int) -> list[dict]:
                 error / ref_error, "< 0.05")]
 
 
+def _speed(n: int) -> list[dict]:
+    from robolearn.identification import OLS, WLS, PhysicalLS
+    from robolearn.identification.cross_validation import contiguous_folds, cross_validate
+    from robolearn.identification.truth import exact_dataset
+
+    model = "menagerie/gen3"
+    ds = exact_dataset(model, n, seed=0)
+    U = ds.u + np.random.default_rng(1).normal(0.0, 0.1, ds.u.shape)
+    reg = TorqueRegressor(model)
+    q = ds.q - reg.robot.q_offset
+    pm, pd = reg.robot.pin_model, reg.robot.pin_model.createData()
+    OLS(model).fit(ds.X[:300], U[:300])  # warm-up: cvxpy import, first compile
+
+    def floor():
+        Y = np.empty((n, reg.n_joints, reg.n_parameters))
+        for i in range(n):
+            Y[i] = pin.computeJointTorqueRegressor(pm, pd, q[i], ds.dq[i], ds.ddq[i])
+        return np.linalg.lstsq(Y.reshape(-1, reg.n_parameters), U.reshape(-1), rcond=None)
+
+    def five_fits():
+        Y = reg(ds.q, ds.dq, ds.ddq)  # built once
+        for start, stop in contiguous_folds(n, 5):
+            train = np.r_[0:start, stop:n]
+            OLS(model, check_plausibility=False).fit(ds.X[train], U[train], regressor_rows=Y[train])
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t_floor = best_time(floor, 2)
+        t_ols = best_time(lambda: OLS(model).fit(ds.X, U), 2)
+        t_wls = best_time(lambda: WLS(model).fit(ds.X, U), 2)
+        t_phys = best_time(lambda: PhysicalLS(model).fit(ds.X, U), 2)
+        t_five = best_time(five_fits, 2)
+        t_cv = best_time(lambda: cross_validate(OLS(model), ds.X, U, 5), 2)
+    case = f"Kinova Gen3 (menagerie/gen3), {n} samples x 7 joints"
+    floor_name = "Pinocchio regressor over all samples + one numpy lstsq"
+    return [
+        row("identify speed: OLS", case, t_ols, "s", floor_name, t_ols / t_floor, "<= 1.5x"),
+        row("identify speed: physical (SDP)", case, t_phys, "s", "OLS, same samples", t_phys / t_ols,
+            "<= 3x"),
+        row("identify speed: WLS", case, t_wls, "s", "OLS, same samples", t_wls / t_ols, "<= 2x"),
+        row("identify speed: --cv 5 (OLS)", case, t_cv, "s",
+            "five OLS fits with the regressor built once", t_cv / t_five, "<= 1.5x"),
+        row("identify speed: floor", case, t_floor, "s", "", None, ""),
+    ]
+
+
+def _real_arm() -> list[dict]:
+    from robolearn.data import KINOVA_GEN3_IDENTIFICATION, KINOVA_GEN3_VALIDATION, kinova_gen3_path
+    from robolearn.identification.pipeline import identify
+
+    rows = []
+    for method in ("ols", "physical"):
+        res = identify("menagerie/gen3", [str(kinova_gen3_path(f)) for f in KINOVA_GEN3_IDENTIFICATION],
+                       method, fmt="log", validate_on=[str(kinova_gen3_path(KINOVA_GEN3_VALIDATION))]).summary
+        val = res["validation"]
+        plausible = res.get("physical", {}).get("plausible", res["plausible"])
+        rows.append(row("real Kinova Gen3 logs: validation mean nMSE", f"{method}, defaults "
+                        f"(plausible: {plausible})", val["mean_nmse"], "",
+                        f"the model file's parameters (mean nMSE {val['baseline_mean_nmse']:.3g}), "
+                        "improvement = baseline / fit", val["baseline_mean_nmse"] / val["mean_nmse"],
+                        ">= 2x"))
+    return rows
+
+
 #: Parts of :func:`run`, for ``python -m benchmarks --only identification:PART``.
-PARTS = ("regressor", "panda_study", "excitation")
+PARTS = ("regressor", "panda_study", "excitation", "speed", "real_arm")
 
 
 def run(quick: bool = False, parts=PARTS) -> list[dict]:
@@ -184,4 +260,8 @@ def run(quick: bool = False, parts=PARTS) -> list[dict]:
             rows += got
             if model == "menagerie/ur5e" and not quick:
                 rows += _noisy_study(model, label.split(" (")[0], res, 5000)
+    if "speed" in parts:
+        rows += _speed(5_000 if quick else 20_000)
+    if "real_arm" in parts:
+        rows += _real_arm()
     return rows

@@ -56,8 +56,8 @@ def fit(method: str) -> dict:
     from robolearn.data import KINOVA_GEN3_IDENTIFICATION, KINOVA_GEN3_VALIDATION, kinova_gen3_path
     from robolearn.identification.pipeline import identify
 
-    res = identify("menagerie/gen3", [str(kinova_gen3_path(f)) for f in KINOVA_GEN3_IDENTIFICATION], method,
-                   fmt="log", validate_on=[str(kinova_gen3_path(KINOVA_GEN3_VALIDATION))]).summary
+    res = identify("menagerie/gen3", [str(kinova_gen3_path(f)) for f in KINOVA_GEN3_IDENTIFICATION],
+                   method, fmt="log", validate_on=[str(kinova_gen3_path(KINOVA_GEN3_VALIDATION))]).summary
     val = res["validation"]
     out = {"mean_nmse": val["mean_nmse"], "baseline_mean_nmse": val["baseline_mean_nmse"],
            "improvement": val["improvement"], "nmse": val["nmse"], "baseline_nmse": val["baseline_nmse"],
@@ -67,8 +67,9 @@ def fit(method: str) -> dict:
         out["column_choice"] = res["column_choice"]
     if "physical" in res:
         ph = res["physical"]
-        out["physical"] = {k: ph[k] for k in ("total_mass", "file_total_mass", "distance_to_file", "plausible",
-                                             "regularization", "rule", "links")}
+        keys = ("total_mass", "file_total_mass", "distance_to_file", "plausible", "regularization", "rule",
+                "links")
+        out["physical"] = {k: ph[k] for k in keys}
         out["physical"]["verdict"] = "plausible" if ph["plausible"] else "not plausible"
     return out
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
+from robolearn.identification.base import split_X
 from robolearn.identification.metrics import nmse
 
 
@@ -62,14 +63,27 @@ def cross_validate(estimator, X, U, k: int = 5, *, joint_names=None) -> dict:
     names = list(joint_names) if joint_names is not None else [f"q{j + 1}" for j in range(n)]
     if len(names) != n:
         raise ParameterError("joint_names", f"{len(names)} names for {n} joints")
+    from robolearn.identification.least_squares import OLS, WLS
+
     folds, scores, notes = [], [], []
+    # OLS / WLS: the regressor is evaluated once for all folds, and a fold's fit skips the
+    # plausibility SDP (only its predictions are scored)
+    shared = type(estimator) in (OLS, WLS)
+    if shared:
+        template = clone(estimator).set_params(check_plausibility=False)
+        reg = template.regressor_for()
+        Y = reg(*split_X(X, n))
     for i, (start, stop) in enumerate(contiguous_folds(X.shape[0], k)):
         train = np.r_[0:start, stop:X.shape[0]]
-        est = clone(estimator)
+        est = clone(template if shared else estimator)
         with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
             warnings.simplefilter("always")
-            est.fit(X[train], U[train])
-            held = nmse(U[start:stop], est.predict(X[start:stop]))
+            if shared:
+                est.fit(X[train], U[train], regressor_rows=Y[train])
+                held = nmse(U[start:stop], est.predict_rows(Y[start:stop]))
+            else:
+                est.fit(X[train], U[train])
+                held = nmse(U[start:stop], est.predict(X[start:stop]))
         notes += [f"fold {i + 1}: {w.message}" for w in caught if issubclass(w.category, UserWarning)]
         scores.append(held)
         folds.append({"fold": i + 1, "start": start, "stop": stop, "training_samples": int(train.size),

@@ -84,11 +84,15 @@ class RigidBodyEstimator(EstimatorBase):
         self.fixed, self.check_plausibility = fixed, check_plausibility
 
     # -- set-up ---------------------------------------------------------------------------
-    def _setup(self, X, U):
-        reg = TorqueRegressor(
+    def regressor_for(self) -> TorqueRegressor:
+        """The regressor this estimator fits with (from its parameters; no data needed)."""
+        return TorqueRegressor(
             self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
             coulomb=self.coulomb, offsets=self.offsets,
         )
+
+    def _setup(self, X, U, rows=None):
+        reg = self.regressor_for()
         self.regressor_ = reg
         fixed = dict(self.fixed or {})
         unknown = sorted(set(fixed) - set(reg.names))
@@ -111,11 +115,19 @@ class RigidBodyEstimator(EstimatorBase):
         U = check_U(U, q.shape[0], n)
         if q.shape[0] < 2:
             raise ParameterError("X", f"need at least 2 samples, got {q.shape[0]}")
-        Y = reg(q, dq, ddq)
+        if rows is None:
+            Y = reg(q, dq, ddq)
+        else:  # the caller evaluated this regressor already (cross-validation folds)
+            Y = np.asarray(rows, dtype=float)
+            if Y.shape != (q.shape[0], n, reg.n_parameters):
+                raise ParameterError("regressor_rows", f"expected shape {(q.shape[0], n, reg.n_parameters)}, "
+                                     f"got {Y.shape}")
         if not np.all(np.isfinite(Y)):
             raise ParameterError("X", "the regressor overflows on these samples (badly scaled data)")
         self.n_features_in_ = 3 * n
-        Yb = self.base_.columns(Y[..., self.free_index_])
+        # no fixed parameter: every column is free (skip the copy of a fancy index)
+        Yb = self.base_.columns(Y if self.fixed_index_.size == 0 else Y[..., self.free_index_])
+        self._cond_factors = None
         return Y, Yb, U - self._fixed_part(Y), U
 
     def _fixed_part(self, Y: np.ndarray) -> np.ndarray:
@@ -126,11 +138,15 @@ class RigidBodyEstimator(EstimatorBase):
     def _solve(self, Yb: np.ndarray, U: np.ndarray, weights: np.ndarray) -> None:
         """Weighted least squares on the base regressor; sets coef_, covariance_, etc."""
         _N, _n, r = Yb.shape
-        A = (Yb * weights[None, :, None]).reshape(-1, r)
+        unweighted = bool(np.all(weights == 1.0))
+        A = Yb.reshape(-1, r) if unweighted else (Yb * weights[None, :, None]).reshape(-1, r)
         b = (U * weights[None, :]).reshape(-1)
         scale = np.linalg.norm(A, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
         Us, s, Vt, Qtb = _tall_svd(A / scale, b)
+        # the unweighted base regressor's R factor is U diag(s) Vt diag(scale): its condition
+        # number needs no second QR of the tall matrix
+        self._cond_factors = (s, Vt, scale) if unweighted else None
         ident, _, _ = data_identifiability(A, self.base_.names, svd=(s, Vt))
         self.identified_ = ident
         # minimum-norm least squares (numpy's lstsq with rcond 1e-7) from the same SVD
@@ -155,10 +171,13 @@ class RigidBodyEstimator(EstimatorBase):
                 stacklevel=3,
             )
 
-    def _finish(self, Y: np.ndarray, U: np.ndarray) -> None:
-        """Residual statistics and reported parameters after coef_ is set."""
+    def _finish(self, Y: np.ndarray, U: np.ndarray, *, Yb: np.ndarray | None = None,
+                resid: np.ndarray | None = None) -> None:
+        """Residual statistics and reported parameters after coef_ is set (``Yb``, ``resid``:
+        the base regressor and the residual when the caller has them)."""
         N, n = U.shape
-        resid = U - self._predict_Y(Y)
+        if resid is None:
+            resid = U - self._predict_Y(Y)
         dof = max(N * n - int(self.identified_.sum()), 1)
         self.sigma2_ = (resid**2).sum(axis=0) / max(N - 1, 1)
         self.rss_ = float((resid**2).sum())
@@ -170,8 +189,16 @@ class RigidBodyEstimator(EstimatorBase):
         std[~self.identified_] = np.inf
         self.std_errors_ = std
         self.nmse_ = nmse(U, U - resid)
-        Yb = self.base_.columns(Y[..., self.free_index_])
-        self.condition_number_ = _condition(Yb.reshape(-1, self.base_.n_base))
+        factors = getattr(self, "_cond_factors", None)
+        if factors is not None:
+            s, Vt, scale = factors
+            sv = np.linalg.svd((s[:, None] * Vt) * scale[None, :], compute_uv=False)
+            self.condition_number_ = float(sv[0] / sv[-1]) if sv.size and sv[-1] > 0 else float("inf")
+        else:
+            if Yb is None:
+                Yb = self.base_.columns(Y if self.fixed_index_.size == 0 else Y[..., self.free_index_])
+            self.condition_number_ = _condition(Yb.reshape(-1, self.base_.n_base))
+        self._cond_factors = None
 
     def _common_violations(self) -> list[str]:
         """Reasons that forbid any verdict: unidentified parameters, non-finite numbers."""
@@ -202,7 +229,18 @@ class RigidBodyEstimator(EstimatorBase):
         self.plausible_ = not reasons
 
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
-        return self.base_.columns(Y[..., self.free_index_]) @ self.coef_ + self._fixed_part(Y)
+        free = Y if self.fixed_index_.size == 0 else Y[..., self.free_index_]
+        return self.base_.columns(free) @ self.coef_ + self._fixed_part(Y)
+
+    def predict_rows(self, Y: np.ndarray) -> np.ndarray:
+        """Joint forces (N, n) predicted from this estimator's regressor evaluated at the
+        samples (shape (N, n, p), as ``regressor_(q, dq, ddq)``)."""
+        self.check_fitted()
+        Y = np.asarray(Y, dtype=float)
+        if Y.ndim != 3 or Y.shape[1:] != (self.regressor_.n_joints, self.regressor_.n_parameters):
+            raise ParameterError("Y", f"expected shape (N, {self.regressor_.n_joints}, "
+                                 f"{self.regressor_.n_parameters}), got {Y.shape}")
+        return self._predict_Y(Y)
 
     def predict(self, X) -> np.ndarray:
         """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
@@ -266,14 +304,17 @@ class OLS(RigidBodyEstimator):
     violations_ : list of str  why not (empty exactly when ``plausible_``)
     """
 
-    def fit(self, X, U) -> OLS:
-        Y, Yb, U_free, U = self._setup(X, U)
+    def fit(self, X, U, *, regressor_rows=None) -> OLS:
+        """Fit on ``X = [q, dq, ddq]`` and ``U``; ``regressor_rows``: this estimator's regressor
+        already evaluated at ``X`` (shape (N, n, p)), e.g. one evaluation shared by the folds
+        of a cross-validation."""
+        Y, Yb, U_free, U = self._setup(X, U, regressor_rows)
         self._solve(Yb, U_free, np.ones(U.shape[1]))
         N, n = U.shape
         resid = U - self._predict_Y(Y)
         s2 = float((resid**2).sum()) / max(N * n - int(self.identified_.sum()), 1)
         self.covariance_ = s2 * self._cov_scaled
-        self._finish(Y, U)
+        self._finish(Y, U, Yb=Yb, resid=resid)
         self._set_verdict()
         return self
 
@@ -301,8 +342,9 @@ class WLS(RigidBodyEstimator):
                          offsets=offsets, seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
-    def fit(self, X, U) -> WLS:
-        Y, Yb, U_free, U = self._setup(X, U)
+    def fit(self, X, U, *, regressor_rows=None) -> WLS:
+        """As :meth:`OLS.fit`."""
+        Y, Yb, U_free, U = self._setup(X, U, regressor_rows)
         N, n = U.shape
         acting = np.array([(np.abs(Yb[:, j]).max(axis=0) > 0).sum() for j in range(n)])
         w = np.ones(n)
@@ -312,6 +354,8 @@ class WLS(RigidBodyEstimator):
                 if it > 1:
                     warnings.simplefilter("ignore", IdentifiabilityWarning)
                 self._solve(Yb, U_free, w)
+            if it == 1:
+                unweighted = self._cond_factors  # the condition number is the unweighted one's
             resid = U - self._predict_Y(Y)
             new = (resid**2).sum(axis=0) / np.maximum(N - acting, 1)
             new = np.maximum(new, 1e-300)
@@ -326,7 +370,8 @@ class WLS(RigidBodyEstimator):
         self.n_iter_ = it
         self.weights_ = w
         self.covariance_ = self._cov_scaled
-        self._finish(Y, U)
+        self._cond_factors = unweighted
+        self._finish(Y, U, Yb=Yb)
         self._set_verdict()
         return self
 
