@@ -43,11 +43,16 @@ def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
     the QR of ``[B, b]``. Rows are zero-padded to at least ``r + 1``."""
     r = B.shape[1]
     M = B if b is None else np.column_stack([B, b])
+    return _r_svd(M, r, b is not None)
+
+
+def _r_svd(M: np.ndarray, r: int, with_b: bool):
+    """:func:`_tall_svd` of ``M = [B, b]`` (or ``B``) already stacked."""
     if M.shape[0] < M.shape[1]:  # fewer rows than parameters: pad so that Vt is square
         M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
     R = np.linalg.qr(M, mode="r")
     U, s, Vt = np.linalg.svd(R[:r, :r])
-    return U, s, Vt, (None if b is None else R[:r, r])
+    return U, s, Vt, (R[:r, r] if with_b else None)
 
 
 def data_identifiability(
@@ -143,7 +148,10 @@ class RigidBodyEstimator(EstimatorBase):
         b = (U * weights[None, :]).reshape(-1)
         scale = np.linalg.norm(A, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
-        Us, s, Vt, Qtb = _tall_svd(A / scale, b)
+        M = np.empty((A.shape[0], r + 1))  # [A / scale, b] in one pass, no temporaries
+        np.divide(A, scale, out=M[:, :r])
+        M[:, r] = b
+        Us, s, Vt, Qtb = _r_svd(M, r, True)
         # the unweighted base regressor's R factor is U diag(s) Vt diag(scale): its condition
         # number needs no second QR of the tall matrix
         self._cond_factors = (s, Vt, scale) if unweighted else None

@@ -127,9 +127,9 @@ def base_violations(
         return [f"non-finite base parameters: {listed(names)}"]
     import cvxpy as cp
 
-    from robolearn.identification.consistency import consistent_variables
+    from robolearn.identification.consistency import linear_consistent_variables
 
-    pi, _ = consistent_variables(reg)
+    pi, _ = linear_consistent_variables(reg)  # one sparse map: a fast compile
     fixed = fixed or {}
     free = np.setdiff1d(np.arange(reg.n_parameters), np.array(sorted(fixed), dtype=int))
     scale = max(1.0, float(np.abs(theta).max()))
