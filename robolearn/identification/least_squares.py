@@ -56,22 +56,24 @@ def _r_svd(M: np.ndarray, r: int, with_b: bool):
 
 
 def data_identifiability(
-    A: np.ndarray, names: tuple[str, ...], rtol: float = 1e-7, *, svd=None
+    A: np.ndarray | None, names: tuple[str, ...], rtol: float = 1e-7, *, svd=None,
+    norms: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Which columns of a stacked (weighted) base regressor ``A`` the data determine.
 
     Returns ``(identified, scale, null)``: a boolean mask per column, the column
     norms used for scaling and a basis of the scaled null space (columns). ``svd``:
-    ``(s, Vt)`` of the column-scaled ``A`` if already computed.
+    ``(s, Vt)`` of the column-scaled ``A`` if already computed; ``norms``: ``A``'s column
+    norms if already computed (``A`` may then be None, with ``svd`` given).
     """
-    scale = np.linalg.norm(A, axis=0)
+    scale = np.linalg.norm(A, axis=0) if norms is None else norms
     safe = np.where(scale > 0, scale, 1.0)
     if svd is None:
         _, s, Vt, _ = _tall_svd(A / safe)
     else:
         s, Vt = svd
     null = Vt[s <= rtol * max(s.max(initial=0.0), 1e-300)].T
-    identified = np.linalg.norm(null, axis=1) < 1e-6 if null.size else np.ones(A.shape[1], bool)
+    identified = np.linalg.norm(null, axis=1) < 1e-6 if null.size else np.ones(scale.shape[0], bool)
     identified &= scale > 0
     return identified, safe, null
 
@@ -146,8 +148,8 @@ class RigidBodyEstimator(EstimatorBase):
         unweighted = bool(np.all(weights == 1.0))
         A = Yb.reshape(-1, r) if unweighted else (Yb * weights[None, :, None]).reshape(-1, r)
         b = (U * weights[None, :]).reshape(-1)
-        scale = np.linalg.norm(A, axis=0)
-        scale = np.where(scale > 0, scale, 1.0)
+        norms = np.linalg.norm(A, axis=0)
+        scale = np.where(norms > 0, norms, 1.0)
         M = np.empty((A.shape[0], r + 1))  # [A / scale, b] in one pass, no temporaries
         np.divide(A, scale, out=M[:, :r])
         M[:, r] = b
@@ -155,7 +157,25 @@ class RigidBodyEstimator(EstimatorBase):
         # the unweighted base regressor's R factor is U diag(s) Vt diag(scale): its condition
         # number needs no second QR of the tall matrix
         self._cond_factors = (s, Vt, scale) if unweighted else None
-        ident, _, _ = data_identifiability(A, self.base_.names, svd=(s, Vt))
+        self._solve_svd(Us, s, Vt, Qtb, scale, norms)
+
+    def _solve_joint_factors(self, factors: np.ndarray, norms2: np.ndarray, weights: np.ndarray) -> None:
+        """:meth:`_solve` from each joint's R factor of ``[Yb_j, U_j]`` (``factors``, (n, r + 1,
+        r + 1)) and column norms squared (``norms2``, (n, r)): a weighted fit stacks the
+        weighted small factors, whose R factor is the weighted tall matrix's (up to signs),
+        so re-weighting never re-factors the tall matrix."""
+        r = norms2.shape[1]
+        norms = np.sqrt((weights[:, None] ** 2 * norms2).sum(axis=0))
+        scale = np.where(norms > 0, norms, 1.0)
+        M = (factors * weights[:, None, None]).reshape(-1, r + 1)
+        M[:, :r] /= scale
+        Us, s, Vt, Qtb = _r_svd(M, r, True)
+        self._cond_factors = None
+        self._solve_svd(Us, s, Vt, Qtb, scale, norms)
+
+    def _solve_svd(self, Us, s, Vt, Qtb, scale, norms) -> None:
+        """The rest of :meth:`_solve` from the SVD of the scaled R factor."""
+        ident, _, _ = data_identifiability(None, self.base_.names, svd=(s, Vt), norms=norms)
         self.identified_ = ident
         # minimum-norm least squares (numpy's lstsq with rcond 1e-7) from the same SVD
         smax = s.max(initial=0.0)
@@ -357,11 +377,23 @@ class WLS(RigidBodyEstimator):
         acting = np.array([(np.abs(Yb[:, j]).max(axis=0) > 0).sum() for j in range(n)])
         w = np.ones(n)
         sigma2 = None
+        # each joint's R factor once: every re-weighted solve stacks these small factors
+        r = Yb.shape[2]
+        factors = np.zeros((n, r + 1, r + 1))
+        for j in range(n):
+            Mj = np.column_stack([Yb[:, j, :], U_free[:, j]])
+            if Mj.shape[0] < r + 1:
+                Mj = np.vstack([Mj, np.zeros((r + 1 - Mj.shape[0], r + 1))])
+            factors[j] = np.linalg.qr(Mj, mode="r")[: r + 1]
+        norms2 = np.einsum("njk,njk->jk", Yb, Yb)
         for it in range(1, int(self.max_iter) + 1):
             with warnings.catch_warnings():
                 if it > 1:
                     warnings.simplefilter("ignore", IdentifiabilityWarning)
-                self._solve(Yb, U_free, w)
+                if it == 1:
+                    self._solve(Yb, U_free, w)
+                else:
+                    self._solve_joint_factors(factors, norms2, w)
             if it == 1:
                 unweighted = self._cond_factors  # the condition number is the unweighted one's
             resid = U - self._predict_Y(Y)
@@ -374,7 +406,7 @@ class WLS(RigidBodyEstimator):
                 break
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", IdentifiabilityWarning)
-            self._solve(Yb, U_free, w)  # with the final weights
+            self._solve_joint_factors(factors, norms2, w)  # with the final weights
         self.n_iter_ = it
         self.weights_ = w
         self.covariance_ = self._cov_scaled

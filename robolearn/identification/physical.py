@@ -14,12 +14,7 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.base import IdentifiabilityWarning, check_U, split_X
-from robolearn.identification.consistency import (
-    SOLVERS,
-    consistent_variables,
-    linear_consistent_variables,
-    solve,
-)
+from robolearn.identification.consistency import SOLVERS, linear_consistent_variables, solve
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.plausibility import violations
 
@@ -100,9 +95,15 @@ class PhysicalLS(RigidBodyEstimator):
             coulomb=self.coulomb, offsets=self.offsets, seed=self.seed, fixed=self.fixed,
             check_plausibility=False,
         )
+        # the regressor once, shared with the unconstrained fit
+        reg = unconstrained.regressor_for()
+        n, p = reg.n_joints, reg.n_parameters
+        q, dq, ddq = split_X(X, n)
+        U = check_U(U, q.shape[0], n)
+        Y = reg(q, dq, ddq)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
-            unconstrained.fit(X, U)
+            unconstrained.fit(X, U, regressor_rows=Y)
         for w in caught:
             warnings.warn(w.message, stacklevel=2)
         self.unconstrained_ = unconstrained
@@ -112,26 +113,27 @@ class PhysicalLS(RigidBodyEstimator):
         self.fixed_values_ = unconstrained.fixed_values_
         self.free_index_ = unconstrained.free_index_
         self.n_features_in_ = unconstrained.n_features_in_
-        n, p = reg.n_joints, reg.n_parameters
-        q, dq, ddq = split_X(X, n)
-        U = check_U(U, q.shape[0], n)
-        Y = reg(q, dq, ddq)
         w = unconstrained.weights_ if self.weighted else np.ones(n)
         A = (Y * w[None, :, None]).reshape(-1, p)
         b = (U * w[None, :]).reshape(-1)
         if file_prior:
             self._fit_file_prior(Y, U, A, b)
             return self
-        # |A pi - b|^2 = |R pi - Q^T b|^2 + const: the SDP only sees a p x p block
-        Q, R = np.linalg.qr(A)
+        # |A pi - b|^2 = |R pi - Q^T b|^2 + const: the SDP only sees a p x p block (R and Q^T b
+        # from the R factor of [A, b]; Q itself is never formed)
+        M = np.column_stack([A, b])
+        if M.shape[0] < M.shape[1]:
+            M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
+        Rb = np.linalg.qr(M, mode="r")
+        R, Qtb = Rb[:p, :p], Rb[:p, p]
         rows = A.shape[0]
         prior = np.zeros(p) if self.prior is None else np.asarray(self.prior, dtype=float)
         if prior.shape != (p,) or not np.all(np.isfinite(prior)):
             raise ParameterError("prior", f"expected {p} finite standard parameters")
         import cvxpy as cp
 
-        pi, _ = consistent_variables(reg)
-        objective = cp.sum_squares(R @ pi - Q.T @ b) / rows
+        pi, _ = linear_consistent_variables(reg)  # one sparse map: a fast compile
+        objective = cp.sum_squares(R @ pi - Qtb) / rows
         if self.regularization > 0:
             objective = objective + self.regularization * cp.sum_squares(pi - prior)
         constraints = []
