@@ -20,10 +20,13 @@ from robolearn.cli import (
 )
 from robolearn.cli._simulation import model_help
 from robolearn.errors import ParameterError
+from robolearn.estimation.registry import ESTIMATORS
 from robolearn.io import dumps, output_dir
 
-#: ``--method`` choices: the keys of :data:`robolearn.identification.pipeline.ESTIMATORS`.
-METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
+__all__ = ["METHODS", "register", "run"]
+
+#: ``--method`` choices: the registered methods (:data:`robolearn.estimation.registry.ESTIMATORS`).
+METHODS = ESTIMATORS.names()
 
 
 def register(subparsers) -> None:
@@ -82,9 +85,7 @@ def register(subparsers) -> None:
                    help="shift a robot log's measured velocity by its estimated lag behind the "
                         "derivative of the position (the lag is always reported)")
     p.add_argument("--method", choices=METHODS, default="ols",
-                   help="ols (default), wls (per-joint noise weights), physical (physically "
-                        "consistent SDP), hybrid (rigid body + GP residual), sheet (the course "
-                        "sheet's Spinbot least squares)")
+                   help=", ".join(m.help or m.name for m in ESTIMATORS.methods()))
     # What MuJoCo's URDF parser maps onto each column (URDF has no rotor inertia).
     for flag, what, key, urdf in (
             ("armature", "rotor inertia (MuJoCo armature)", "armature", "a URDF declares none"),
@@ -108,6 +109,10 @@ def register(subparsers) -> None:
                         "parameters (weight chosen by validation) within mass and centre-of-mass "
                         "bounds, and reports total mass, distance to the file and per-link "
                         "plausibility with its rule; default: file for --format log, else none")
+    p.add_argument("--torque-side", choices=("motor", "link"), default=None,
+                   help="what the torque sensor measures: motor (sees rotor inertia) or link (a "
+                        "link-side sensor: no armature columns by default); default: the model's "
+                        "columns for simulated data, motor side for a real log")
     p.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL",
                    help="cvxpy solver of --method physical")
     p.add_argument("--seed", type=int, default=0,
@@ -132,20 +137,23 @@ def register(subparsers) -> None:
     p.add_argument("--plot", type=Path, default=None, metavar="DIR",
                    help="write measured vs predicted forces (identify_torques.png/.pdf) to DIR")
     add_common(p)
-    rigid = Rule({"--method": ("ols", "wls", "physical", "hybrid")})
+    rigid_methods = tuple(m.name for m in ESTIMATORS.methods() if m.rigid_body)
+    rigid = Rule({"--method": rigid_methods})
     option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
                      "--validate": Rule(excludes=("--payload",)),
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
-                     "--solver": Rule({"--method": ("physical",)}), "--holdout": ALWAYS,
+                     "--solver": Rule({"--method": tuple(m.name for m in ESTIMATORS.methods()
+                                                         if "solver" in m.options)}), "--holdout": ALWAYS,
                      "--prior": Rule({"--method": ("physical",)}, excludes=("--payload",)),
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
-                     "--columns": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                     "--columns": Rule({"--method": rigid_methods},
                                        excludes=("--payload", "--armature", "--viscous", "--coulomb",
                                                  "--offsets")),
                      **{flag: Rule({"--format": ("log",)}) for flag in _LOG_OPTIONS.values()},
-                     "--offsets": Rule({"--method": ("ols", "wls", "physical", "hybrid")},
+                     "--offsets": Rule({"--method": rigid_methods},
                                        excludes=("--payload",)),
+                     "--torque-side": Rule({"--method": rigid_methods}, excludes=("--payload",)),
                      "--cv": Rule(excludes=("--holdout", "--payload")),
                      "--payload": Rule({"--method": ("ols", "wls", "physical")}),
                      "--arm-data": Rule({"--payload": None})})
@@ -159,7 +167,8 @@ _LOG_OPTIONS = {"joint_map": "--joint-map", "effort": "--effort", "time_column":
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
           "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "validate_on": "--validate",
-          "prior": "--prior", "data": "--data", "columns": "--columns", **_LOG_OPTIONS}
+          "prior": "--prior", "data": "--data", "columns": "--columns", "torque_side": "--torque-side",
+          **_LOG_OPTIONS}
 
 
 def _term_forms() -> list[str]:
@@ -258,7 +267,7 @@ def run(args) -> int:
         result = identify(
             args.model, data, args.method, fmt=fmt, validate_on=args.validate,
             columns=args.columns, armature=args.armature, viscous=args.viscous, coulomb=args.coulomb,
-            offsets=args.offsets,
+            offsets=args.offsets, torque_side=args.torque_side,
             solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
             cutoff=args.cutoff, prior=args.prior, log_options=_log_options(args),
         )

@@ -15,6 +15,8 @@ from robolearn.cli import ALWAYS, Rule, add_common, examples, option_rules, subp
 from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_dir, output_file
 
+__all__ = ["register", "summary_line"]
+
 
 def _hyper_help() -> dict[str, tuple[str, str, type, tuple | None]]:
     """Flag -> (help, defaults per method, type, choices), generated from the method configs."""
@@ -167,7 +169,7 @@ def _run(args: argparse.Namespace) -> int:
     else:
         method = str(given.get("method", "pg"))
         _check_applicable(given, method, given.get("learn_sigma"))
-        cfg = RunConfig(**given)
+        cfg = RunConfig(**given)  # type: ignore[arg-type]  # checked by RunConfig itself
     RunDir(args.out).check_writable("--out")
     summary = run_experiment(cfg, args.out, resume=args.resume, workers=args.workers or 1,
                              scheduler=args.scheduler, worker_timeout=timeout)

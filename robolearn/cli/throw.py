@@ -14,6 +14,8 @@ from robolearn.errors import ParameterError
 from robolearn.io import dumps, output_file
 from robolearn.numparse import parse_float
 
+__all__ = ["N_THETA", "parse_theta", "register"]
+
 N_THETA = 10
 
 

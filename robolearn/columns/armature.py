@@ -8,6 +8,8 @@ import numpy as np
 
 from robolearn.columns.term import Term, register
 
+__all__ = ["Armature"]
+
 
 @register
 @dataclass(frozen=True)

@@ -17,6 +17,8 @@ import numpy as np
 from robolearn.columns.term import TERMS, Term, parse_term
 from robolearn.errors import ParameterError
 
+__all__ = ["FLAG_TERMS", "ColumnSet", "as_column_set", "declared"]
+
 #: The terms a boolean flag of the regressor switches on (the model-declared defaults).
 FLAG_TERMS = ("armature", "viscous", "coulomb", "offsets")
 

@@ -13,6 +13,8 @@ import numpy as np
 
 from robolearn.columns.term import Term, register
 
+__all__ = ["Coulomb"]
+
 
 @register
 @dataclass(frozen=True)

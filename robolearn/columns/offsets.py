@@ -9,6 +9,8 @@ import numpy as np
 
 from robolearn.columns.term import Term, register
 
+__all__ = ["Offsets"]
+
 
 @register
 @dataclass(frozen=True)

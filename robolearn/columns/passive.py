@@ -18,6 +18,8 @@ import numpy as np
 from robolearn.columns.term import Term, parse_term
 from robolearn.errors import ParameterError
 
+__all__ = ["METADATA_KEY", "PassiveFriction", "passive_friction"]
+
 #: Metadata key of the passive friction a simulation applied.
 METADATA_KEY = "passive_friction"
 

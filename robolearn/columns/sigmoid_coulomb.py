@@ -12,6 +12,8 @@ import numpy as np
 
 from robolearn.columns.term import Term, positive_scale, register
 
+__all__ = ["SigmoidCoulomb"]
+
 
 @register
 @dataclass(frozen=True)

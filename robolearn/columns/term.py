@@ -19,6 +19,8 @@ import numpy as np
 
 from robolearn.errors import ParameterError
 
+__all__ = ["TERMS", "Term", "parse_term", "positive_scale", "register"]
+
 #: Term class of each spec name (``"viscous"``, ``"tanh"``, ...), filled by :func:`register`.
 TERMS: dict[str, type[Term]] = {}
 
@@ -35,8 +37,8 @@ def register(cls: type[Term]) -> type[Term]:
 class Term:
     """One per-joint column of the regressor (see the module docstring).
 
-    Class attributes
-    ----------------
+    Attributes
+    ----------
     key
         Spec name (``robolearn identify --columns``) and registry key.
     prefix

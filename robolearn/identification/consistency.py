@@ -15,6 +15,8 @@ import numpy as np
 from robolearn.errors import RobolearnError
 from robolearn.identification.regressor import TorqueRegressor
 
+__all__ = ["SOLVERS", "consistent_variables", "pseudo_inertia_parameters", "solve"]
+
 SOLVERS = ("CLARABEL", "SCS")
 
 def pseudo_inertia_parameters(J) -> list:

@@ -51,6 +51,7 @@ one :func:`mujoco.rollout.rollout`), with the same measurement noise model.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.optimize
@@ -59,7 +60,7 @@ from threadpoolctl import threadpool_limits
 from robolearn import validate
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import ParameterError
-from robolearn.identification.base_parameters import BaseParameters, base_parameters
+from robolearn.identification.base_params import BaseParameters, base_parameters
 from robolearn.identification.regressor import TorqueRegressor
 from robolearn.mjcf import compile_spec
 from robolearn.simulate import (
@@ -72,6 +73,23 @@ from robolearn.simulate import (
     steps_per_sample,
     tracking_spec,
 )
+
+__all__ = [
+    "FINE",
+    "FORCE_SHARE",
+    "RANGE_MARGIN",
+    "ExcitationResult",
+    "FourierTrajectory",
+    "JointForces",
+    "Limits",
+    "LogCondition",
+    "condition_number",
+    "default_limits",
+    "extrema",
+    "optimize_excitation",
+    "torque_limits",
+    "track",
+]
 
 
 @dataclass(frozen=True)
@@ -291,7 +309,8 @@ class JointForces:
         m = reg.robot.mj_model
         # each column term with the model file's coefficients (armature, damping, friction loss)
         self.terms = [(term, term.truth(m)) for term in reg.columns.terms]
-        self._value = self._jacobian = (None, None)
+        self._value: tuple[Any, Any] = (None, None)
+        self._jacobian: tuple[Any, Any] = (None, None)
 
     def _states(self, x: np.ndarray):
         n = self.reg.n_joints
@@ -449,6 +468,7 @@ def optimize_excitation(
     max_iter: int = 100,
     seed: int | np.random.Generator = 0,
     base: BaseParameters | None = None,
+    columns=None,
 ) -> ExcitationResult:
     """Fourier coefficients minimising the base regressor's condition number within limits.
 
@@ -474,6 +494,10 @@ def optimize_excitation(
         Seed of the starts.
     base
         Base parameters (default: computed from ``regressor``).
+    columns
+        The regressor's column set (:class:`robolearn.columns.ColumnSet` or its spec) when
+        ``regressor`` is a model: the design conditions exactly the columns the fit will
+        have (a smooth Coulomb or Stribeck term included). Default: the model's own.
 
     Returns
     -------
@@ -481,7 +505,12 @@ def optimize_excitation(
         The best trajectory found, its condition number (on the ``n_grid`` instants) and
         that of the best random start.
     """
-    reg = regressor if isinstance(regressor, TorqueRegressor) else TorqueRegressor(regressor)
+    if isinstance(regressor, TorqueRegressor):
+        if columns is not None:
+            raise ParameterError("columns", "the regressor has its columns; give a model with columns")
+        reg = regressor
+    else:
+        reg = TorqueRegressor(regressor, columns=columns)
     harmonics, n_grid, n_constraint_grid, n_starts, max_iter = (
         validate.integer(name, value, minimum=low)
         for name, value, low in (("harmonics", harmonics, 1), ("n_grid", n_grid, 2),
@@ -685,7 +714,7 @@ def _design(reg, base, limits: Limits, K: int, frequency: float, n_grid: int,
         res = scipy.optimize.minimize(objective, x0, jac=True, method="SLSQP", constraints=constraints,
                                       options={"maxiter": int(max_iter), "ftol": 1e-6})
         x = res.x
-        feasible = np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h)))
+        feasible = bool(np.all(G @ x + h >= -1e-6 * np.maximum(1.0, np.abs(h))))
         x = _shrink_into(x, n, limits, K, frequency, n_fine)
         feasible = feasible and fits(x, slack=1.02)  # the final check is on the fine grid
         f = objective(x)[0] if feasible else np.inf

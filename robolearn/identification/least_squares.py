@@ -30,11 +30,13 @@ import numpy as np
 
 from robolearn.columns import ColumnSet
 from robolearn.errors import ParameterError
-from robolearn.identification.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
-from robolearn.identification.base_parameters import base_parameters
-from robolearn.identification.metrics import nmse
+from robolearn.estimation.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
+from robolearn.estimation.metrics import nmse
+from robolearn.identification.base_params import base_parameters
 from robolearn.identification.plausibility import base_violations, listed
 from robolearn.identification.regressor import TorqueRegressor
+
+__all__ = ["OLS", "WLS", "RigidBodyEstimator", "data_identifiability"]
 
 
 def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
@@ -50,7 +52,7 @@ def _r_svd(M: np.ndarray, r: int, with_b: bool):
     """:func:`_tall_svd` of ``M = [B, b]`` (or ``B``) already stacked."""
     if M.shape[0] < M.shape[1]:  # fewer rows than parameters: pad so that Vt is square
         M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
-    R = np.linalg.qr(M, mode="r")
+    R: np.ndarray = np.linalg.qr(M, mode="r")  # type: ignore[assignment]  # mode "r": R alone
     U, s, Vt = np.linalg.svd(R[:r, :r])
     return U, s, Vt, (R[:r, r] if with_b else None)
 
@@ -109,7 +111,7 @@ class RigidBodyEstimator(EstimatorBase):
         self.fixed_values_ = np.array([float(v) for v in fixed.values()])
         self.free_index_ = np.setdiff1d(np.arange(reg.n_parameters), self.fixed_index_)
         if fixed:
-            from robolearn.identification.base_parameters import base_parameters_from_matrix
+            from robolearn.identification.base_params import base_parameters_from_matrix
             from robolearn.identification.regressor import random_states
 
             n_rand = max(200, 20 * reg.n_parameters // reg.n_joints)
@@ -270,7 +272,7 @@ class RigidBodyEstimator(EstimatorBase):
                                  f"{self.regressor_.n_parameters}), got {Y.shape}")
         return self._predict_Y(Y)
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         n = self.regressor_.n_joints
@@ -332,7 +334,7 @@ class OLS(RigidBodyEstimator):
     violations_ : list of str  why not (empty exactly when ``plausible_``)
     """
 
-    def fit(self, X, U, *, regressor_rows=None) -> OLS:
+    def fit(self, X: np.ndarray, U: np.ndarray, *, regressor_rows=None) -> OLS:
         """Fit on ``X = [q, dq, ddq]`` and ``U``; ``regressor_rows``: this estimator's regressor
         already evaluated at ``X`` (shape (N, n, p)), e.g. one evaluation shared by the folds
         of a cross-validation."""
@@ -370,7 +372,7 @@ class WLS(RigidBodyEstimator):
                          offsets=offsets, seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
-    def fit(self, X, U, *, regressor_rows=None) -> WLS:
+    def fit(self, X: np.ndarray, U: np.ndarray, *, regressor_rows=None) -> WLS:
         """As :meth:`OLS.fit`."""
         Y, Yb, U_free, U = self._setup(X, U, regressor_rows)
         N, n = U.shape

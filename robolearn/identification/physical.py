@@ -13,7 +13,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ParameterError
-from robolearn.identification.base import IdentifiabilityWarning, check_U, split_X
+from robolearn.estimation.base import IdentifiabilityWarning, check_U, split_X
 from robolearn.identification.consistency import SOLVERS, linear_consistent_variables, solve
 from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.plausibility import violations
@@ -22,6 +22,8 @@ from robolearn.identification.plausibility import violations
 ALPHAS = (0.0, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
 #: The chosen weight is the largest whose held-out nMSE is within this fraction of the best.
 ALPHA_RTOL = 0.02
+
+__all__ = ["ALPHAS", "ALPHA_RTOL", "PhysicalLS"]
 
 
 class PhysicalLS(RigidBodyEstimator):
@@ -79,7 +81,7 @@ class PhysicalLS(RigidBodyEstimator):
         self.prior, self.regularization, self.solver, self.weighted = prior, regularization, solver, weighted
         self.fold_lengths = fold_lengths
 
-    def fit(self, X, U) -> PhysicalLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> PhysicalLS:
         if self.solver not in SOLVERS:
             raise ParameterError("solver", f"unknown {self.solver!r} (choose from {SOLVERS})")
         file_prior = isinstance(self.prior, str)
@@ -104,8 +106,8 @@ class PhysicalLS(RigidBodyEstimator):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
             unconstrained.fit(X, U, regressor_rows=Y)
-        for w in caught:
-            warnings.warn(w.message, stacklevel=2)
+        for message in caught:
+            warnings.warn(message.message, stacklevel=2)
         self.unconstrained_ = unconstrained
         reg = unconstrained.regressor_
         self.regressor_, self.base_ = reg, unconstrained.base_

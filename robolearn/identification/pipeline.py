@@ -1,7 +1,9 @@
 """Identify a data set on a model in one call: :func:`identify`, and the estimators it picks.
 
 :data:`ESTIMATORS` maps each method name of :func:`identify` (and of ``robolearn identify
---method``) to its estimator class. :func:`identify` loads and checks the data, applies
+--method``) to its estimator class: the registry of :mod:`robolearn.estimation.registry`, in
+which each strand declares its methods (the Spinbot strand its ``sheet``), so nothing here
+names a method. :func:`identify` loads and checks the data, applies
 what a simulated data set's metadata says (recorded constraint forces, friction or torque
 offsets added on top of the file's), splits off a held-out part, fits, cross-validates and
 compares with the model's own parameters on request; the returned
@@ -15,14 +17,18 @@ import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from robolearn import validate
 from robolearn.columns import ColumnSet, passive_friction
 from robolearn.dataset import TorqueDataset, load_dataset
-from robolearn.errors import ModelError, ParameterError
-from robolearn.identification.base import IdentifiabilityWarning
+from robolearn.errors import ParameterError
+from robolearn.estimation.base import IdentifiabilityWarning
+from robolearn.estimation.metrics import nmse
+from robolearn.estimation.registry import ESTIMATORS as REGISTRY
+from robolearn.identification.column_choice import check_torque_side, choose_columns
 from robolearn.identification.diagnosis import (
     diagnose,
     log_noise_floor,
@@ -30,16 +36,20 @@ from robolearn.identification.diagnosis import (
     residual_noise_floor,
     warnings_from,
 )
-from robolearn.identification.hybrid import RBD_ESTIMATORS, HybridGP
-from robolearn.identification.metrics import nmse
 from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
 from robolearn.identification.validation import baseline_prediction, periodic_holdout, score, stack
-from robolearn.spinbot.sheet import SheetLS
 
-#: The estimator of each method, by name.
-ESTIMATORS = {**RBD_ESTIMATORS, "hybrid": HybridGP, "sheet": SheetLS}
-METHODS = tuple(ESTIMATORS)
+__all__ = [
+    "ESTIMATORS",
+    "IdentificationResult",
+    "identify",
+    "identify_payload_data",
+    "load_data",
+]
+
+#: The estimator of each method, by name (the registry; see :mod:`robolearn.estimation.registry`).
+ESTIMATORS = REGISTRY
 
 
 @dataclass(frozen=True)
@@ -66,7 +76,7 @@ class IdentificationResult:
     """
 
     summary: dict
-    estimator: object
+    estimator: Any
     robot: RigidBodyModel
     evaluation: TorqueDataset
     predicted: np.ndarray
@@ -76,10 +86,6 @@ class IdentificationResult:
     def warnings(self) -> list[str]:
         """Notes on the data and the fit (ranges left, unidentified parameters, misfit joints)."""
         return list(self.summary["warnings"])
-
-
-def _is_spinbot(robot: RigidBodyModel) -> bool:
-    return robot.n_joints == 3 and tuple(robot.joint_types) == ("slide", "hinge", "slide")
 
 
 def load_data(robot: RigidBodyModel, data, fmt: str | None = None, *, n_joints: int | None = None,
@@ -159,6 +165,21 @@ def _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed, values, rate):
                     relative_std_errors=relative, columns=rbd.regressor_.columns)
 
 
+def _is_real(meta: dict, fmt: str | None) -> bool:
+    """Data from a robot, not from a simulation: a robot log, or metadata naming another source."""
+    return fmt == "log" or meta.get("source") not in (None, "simulation")
+
+
+def _split(ds: TorqueDataset, holdout: float):
+    """``(train, test)``: the last ``holdout`` share held out (``test`` None when 0)."""
+    if holdout <= 0:
+        return ds, None
+    split = round(ds.n_samples * (1 - holdout))
+    if split < 2 or split >= ds.n_samples:
+        raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
+    return ds.subset(slice(0, split)), ds.subset(slice(split, None))
+
+
 def identify(
     model,
     data,
@@ -179,6 +200,8 @@ def identify(
     cutoff: float | None = None,
     prior: str | None = None,
     log_options: Mapping | None = None,
+    options: dict | None = None,
+    torque_side: str | None = None,
 ) -> IdentificationResult:
     """Identify ``data`` on ``model`` with ``method`` (a key of :data:`ESTIMATORS`).
 
@@ -198,8 +221,9 @@ def identify(
         them and per file, each with the model file's own parameters' nMSE on the same
         samples (the baseline row).
     method
-        ``"ols"``, ``"wls"``, ``"physical"``, ``"hybrid"`` or ``"sheet"`` (the course
-        sheet's least squares, Spinbot only).
+        A registered method (:data:`ESTIMATORS`): ``"ols"``, ``"wls"``, ``"physical"``,
+        ``"hybrid"``, or ``"sheet"`` (the course sheet's least squares, Spinbot only; the
+        Spinbot strand declares it).
     columns
         The regressor's per-joint columns (a :class:`~robolearn.columns.ColumnSet`
         or its spec, ``"viscous,tanh(0.05),offsets"``): exactly these, in place of the four
@@ -237,6 +261,13 @@ def identify(
         validation (:class:`~robolearn.identification.prior.FilePrior`; ``summary["physical"]``
         has the total mass, the distance to the file and the per-link verdict with its rule);
         ``"none"``: no prior. None (default): ``"file"`` for a robot log, else ``"none"``.
+    torque_side
+        What the torque sensor measures: ``"motor"`` (rotor inertia included) or ``"link"``
+        (a link-side sensor: no armature columns unless ``armature=True``). ``None``: the
+        model's columns (motor side) for simulated data; motor side for real data.
+    options
+        Further hyper-parameters of the method's estimator (``{"n_subset": 150}`` for
+        ``"hybrid"``); an unknown one is a ParameterError naming it.
 
     Raises
     ------
@@ -245,8 +276,9 @@ def identify(
     ModelError, DataFormatError
         When the data do not belong to the model, or ``"sheet"`` on another robot.
     """
-    if method not in METHODS:
-        raise ParameterError("method", f"unknown {method!r} (choose from {', '.join(METHODS)})")
+    if not isinstance(method, str):
+        raise ParameterError("method", f"must be a method name, got {method!r}")
+    declared = REGISTRY.method(method)  # an unknown name: a ParameterError listing the known
     seed = validate.seed("seed", seed)
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
@@ -258,18 +290,17 @@ def identify(
         raise ParameterError("offsets", f"must be True, False or None, got {offsets!r}")
     robot = load_robot(model)
     notes = list(robot.notes)  # e.g. the geoms of missing mesh files ignored
-    if method == "sheet" and not _is_spinbot(robot):
-        raise ModelError(f"method sheet: the sheet's features are the Spinbot's (slide, hinge, "
-                         f"slide); {model} has {', '.join(robot.joint_types)}")
-    if method == "sheet" and truth:
-        raise ParameterError("truth", "needs a rigid-body method (ols, wls, physical, hybrid)")
+    declared.check_model(robot, str(model))
+    if truth and not declared.rigid_body:
+        rigid = ", ".join(m.name for m in REGISTRY.methods() if m.rigid_body)
+        raise ParameterError("truth", f"needs a rigid-body method ({rigid})")
     # the sheet's 12-channel layout is checked by the loader (it names the file and the count);
     # any other model by check_dataset, which names the model's joints
-    parts = _read_all(robot, data, fmt, method, cutoff, model, "data", log_options, notes)
+    parts = _read_all(robot, data, fmt, declared.n_joints, cutoff, model, "data", log_options, notes)
     ds = stack([p for p, _ in parts])
     source = " + ".join(name for _, name in parts)
-    checks = [] if validate_on is None else _read_all(robot, validate_on, fmt, method, cutoff, model,
-                                                       "validate_on", log_options, notes)
+    checks = [] if validate_on is None else _read_all(robot, validate_on, fmt, declared.n_joints, cutoff,
+                                                       model, "validate_on", log_options, notes)
     if cv and ds.n_samples < 2 * cv:  # before any fit
         raise ParameterError("cv", f"{cv} folds of {ds.n_samples} samples leave fewer than 2 samples "
                                    "per fold")
@@ -285,55 +316,51 @@ def identify(
             coulomb = True
         if "offsets" in added and offsets is None:
             offsets = True
-    if method == "sheet" and (offsets or columns is not None):
+    if not declared.rigid_body and (offsets or columns is not None):
         raise ParameterError("offsets" if offsets else "columns",
-                             "the sheet's features have no offset column" if offsets else
-                             "the sheet's features are fixed (no column set)")
-    train, test = ds, None
-    if holdout > 0:
-        split = round(ds.n_samples * (1 - holdout))
-        if split < 2 or split >= ds.n_samples:
-            raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
-        train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
-        if ds.rate and len(parts) == 1:
-            period = periodic_holdout(ds.q, split, ds.rate)
-            if period is not None:
-                notes.append(
-                    f"the hold-out repeats training states: the excitation is periodic "
-                    f"({period['period_s']:.3g} s; the held-out part differs from one period earlier "
-                    f"by {100 * period['mismatch']:.2g}% of its spread), so its nMSE is optimistic; "
-                    f"validate on another trajectory (validate_on / --validate FILE), or hold out "
-                    f"whole periods (holdout {period['holdout_periods']:.3g})")
+                             f"the {method} method's features have no offset column" if offsets else
+                             f"the {method} method's features are fixed (no column set)")
+    check_torque_side(torque_side)
+    auto = (declared.rigid_body and columns is None and viscous is None and coulomb is None
+            and offsets is None and armature is None and _is_real(meta, fmt))
+    if torque_side == "link" and armature is None and columns is None and not auto:
+        armature = False  # a link-side sensor does not see the rotor inertia
+    train, test = _split(ds, holdout)
+    if test is not None and ds.rate and len(parts) == 1:
+        period = periodic_holdout(ds.q, train.n_samples, ds.rate)
+        if period is not None:
+            notes.append(
+                f"the hold-out repeats training states: the excitation is periodic "
+                f"({period['period_s']:.3g} s; the held-out part differs from one period earlier "
+                f"by {100 * period['mismatch']:.2g}% of its spread), so its nMSE is optimistic; "
+                f"validate on another trajectory (validate_on / --validate FILE), or hold out "
+                f"whole periods (holdout {period['holdout_periods']:.3g})")
     choice = None
-    if (fmt == "log" and method in RBD_ESTIMATORS and columns is None
-            and armature is None and viscous is None and coulomb is None and offsets is None):
-        from robolearn.identification.column_choice import choose_columns
-
-        lengths = [p.n_samples for p, _ in parts] if test is None else [train.n_samples]
-        choice = choose_columns(robot, train.X, train.u, lengths)
-        armature, viscous, coulomb, offsets = (choice["columns"][k] for k in
-                                               ("armature", "viscous", "coulomb", "offsets"))
-        notes.append(choice["note"])
-    if method != "sheet":
+    if auto:
+        # real data: the file's friction describes its simulation, not this robot
+        choice = choose_columns(robot, train.X, train.u, torque_side=torque_side or "motor")
+        columns = choice.columns
+        notes.append(choice.reason)
+    if declared.rigid_body:
         cols = ColumnSet.resolve(robot.mj_model, columns, armature=armature, viscous=viscous,
                                  coulomb=coulomb, offsets=bool(offsets))
         for term in passive if columns is None else ():  # passive friction a simulation
             if cols.term(term.slot) is None:               # applied: its columns are needed
                 cols = cols.with_term(term)
-    if method == "sheet":
-        est = SheetLS()
-    else:
-        kwargs = {"columns": cols, "seed": seed}
-        if method == "physical":
-            kwargs["solver"] = solver
-            if prior not in (None, "file", "none"):
-                raise ParameterError("prior", f"'file' or 'none', got {prior!r}")
-            if (prior or ("file" if fmt == "log" else "none")) == "file":
-                kwargs.update(prior="file", regularization="validate",
-                              fold_lengths=[p.n_samples for p, _ in parts] if test is None else None)
-        elif prior is not None:
-            raise ParameterError("prior", "only with method physical")
-        est = ESTIMATORS[method](robot, **kwargs)
+    est: Any = (declared.build(robot, columns=cols, seed=seed, solver=solver) if declared.rigid_body
+           else declared.build(robot))
+    if options:
+        if not isinstance(options, dict):
+            raise ParameterError("options", f"must be a dict of estimator parameters, got {options!r}")
+        est.set_params(**options)  # names an unknown parameter
+    if prior not in (None, "file", "none"):
+        raise ParameterError("prior", f"'file' or 'none', got {prior!r}")
+    if "fold_lengths" in est.get_params():  # an estimator that takes the model file as prior
+        if (prior or ("file" if _is_real(meta, fmt) else "none")) == "file":
+            est.set_params(prior="file", regularization="validate",
+                           fold_lengths=[p.n_samples for p, _ in parts] if test is None else None)
+    elif prior is not None:
+        raise ParameterError("prior", "only with a method that takes a prior (physical)")
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always", IdentifiabilityWarning)
         est.fit(train.X, train.u)
@@ -353,22 +380,22 @@ def identify(
         "plausible": bool(rbd.plausible_),
         "violations": list(rbd.violations_),
     }
-    if method != "sheet":
+    if declared.rigid_body:
         out["regressor_columns"] = rbd.regressor_.columns.flags()
         out["columns"] = rbd.regressor_.columns.spec()
         out["unidentifiable"] = list(rbd.base_.unidentifiable)
         out["unidentified_by_data"] = list(rbd.unidentified_)
-    else:
-        out["sheet"] = est.to_dict()
+        if choice is not None:
+            out["column_choice"] = choice.to_dict()
+    else:  # its own report (the sheet's theta, masses and intervals)
+        out[method] = est.to_dict()
     if hasattr(est, "plausibility_"):
         out["physical"] = {**est.plausibility_, "regularization": est.regularization_,
                            "validation_scores": {f"{k:g}": v for k, v in
                                                  getattr(est, "validation_scores_", {}).items()}}
-    if choice is not None:
-        out["column_choice"] = {k: choice[k] for k in ("columns", "scores", "folds")}
     evaluation = test if test is not None else train
     u_hat = est.predict(evaluation.X)
-    base_hat = None if method == "sheet" else baseline_prediction(rbd.regressor_, evaluation.X)
+    base_hat = None if not declared.rigid_body else baseline_prediction(rbd.regressor_, evaluation.X)
     if test is not None:
         held = nmse(test.u, u_hat)
         out["heldout_nmse"] = dict(zip(robot.joint_names, held.tolist(), strict=True))
@@ -378,10 +405,10 @@ def identify(
     if checks:
         val = stack([p for p, _ in checks])
         u_val = est.predict(val.X)
-        base_val = None if method == "sheet" else baseline_prediction(rbd.regressor_, val.X)
+        base_val = None if not declared.rigid_body else baseline_prediction(rbd.regressor_, val.X)
         out["validation"] = _validation(robot, checks, val, u_val, base_val, est)
         evaluation, u_hat, base_hat = val, u_val, base_val
-    if method != "sheet":
+    if declared.rigid_body:
         findings = _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed,
                              held if test is not None else np.asarray(est.nmse_), ds.rate)
         out["diagnosis"] = [f.to_dict() for f in findings]
@@ -415,7 +442,7 @@ def identify(
     return IdentificationResult(out, est, robot, evaluation, u_hat, base_hat)
 
 
-def _read_all(robot, data, fmt, method, cutoff, model, name: str, log_options,
+def _read_all(robot, data, fmt, n_joints, cutoff, model, name: str, log_options,
               notes: list[str]) -> list[tuple[TorqueDataset, str]]:
     """Each data file (or data set) of ``data`` read and checked on its own; a log's notes
     (each naming its file where there are several) join ``notes``."""
@@ -427,7 +454,7 @@ def _read_all(robot, data, fmt, method, cutoff, model, name: str, log_options,
         if isinstance(item, TorqueDataset):
             ds, source = item, item.source
         else:
-            ds = load_data(robot, item, fmt, n_joints=3 if method == "sheet" else None, cutoff=cutoff,
+            ds = load_data(robot, item, fmt, n_joints=n_joints, cutoff=cutoff,
                            log_options=log_options)
             source = str(item)
             found = [str(n) for n in dict(ds.metadata).get("log", {}).get("notes", [])]
@@ -493,10 +520,9 @@ def identify_payload_data(
     arm, arm_source = robot, None
     if arm_data is not None:
         base, arm_source = read(arm_data)
-        kwargs = {"solver": solver} if method == "physical" else {}
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", IdentifiabilityWarning)
-            arm = ESTIMATORS[method](robot, seed=seed, **kwargs).fit(base.X, base.u)
+            arm = REGISTRY.method(method).build(robot, seed=seed, solver=solver).fit(base.X, base.u)
     fit = identify_payload(arm, body, ds.X, ds.u, model=robot,
                            method="physical" if method == "physical" else "ols", solver=solver)
     out = {"model": str(model), "data": source, "arm_data": arm_source, "method": method,

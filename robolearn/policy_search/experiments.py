@@ -21,6 +21,8 @@ from robolearn.policy_search.config import RunConfig
 from robolearn.policy_search.runner import run_many
 from robolearn.settings import Settings
 
+__all__ = ["COMPARISON", "COURSE_SET", "SETTINGS", "course_facts", "run_set", "settings"]
+
 #: name -> (legend label, RunConfig keyword arguments)
 COURSE_SET: dict[str, tuple[str, dict[str, Any]]] = {
     "fig5_no_baseline_a0.1": ("no baseline, alpha=0.1", {"baseline": "none", "alpha": 0.1}),
@@ -91,6 +93,7 @@ def run_set(
     out: dict[str, dict[str, Any]] = {}
     for name, summary, run_dir in zip(todo, summaries, dirs, strict=True):
         if "arrays" not in summary:
+            assert run_dir is not None  # summaries without arrays come from a folder
             with np.load(Path(run_dir) / "results.npz", allow_pickle=False) as data:
                 summary["arrays"] = {k: data[k] for k in data.files}
         out[name] = summary

@@ -9,7 +9,11 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.errors import ArgumentTypeError, ParameterError
-from robolearn.simulate.config import compiled_model, joint_samples
+from robolearn.simulate.config import joint_samples, takes_model
+
+__all__ = [
+    "TORQUE_HEADROOM", "TORQUE_ROUNDS", "inverse_dynamics", "min_jerk", "point_to_point_reference",
+]
 
 
 def min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -81,12 +85,12 @@ def point_to_point_reference(
     lo, hi = workspace[:, 0], workspace[:, 1]
     t = np.arange(n_samples) / rate
     total = t[-1] + 1.0 / rate
-    bounds = [0.0]
-    while bounds[-1] < total:
-        bounds.append(bounds[-1] + rng.uniform(*segment_duration))
-    n_seg = len(bounds) - 1
+    edges = [0.0]
+    while edges[-1] < total:
+        edges.append(edges[-1] + rng.uniform(*segment_duration))
+    n_seg = len(edges) - 1
     targets = lo + (hi - lo) * rng.random((n_seg + 1, len(lo)))
-    bounds = np.asarray(bounds)
+    bounds = np.asarray(edges)
     if max_velocity is not None and np.any(np.isfinite(max_velocity)):
         vmax = np.asarray(max_velocity, dtype=float)
         vmax = np.where(vmax > 0, vmax, np.inf)
@@ -127,9 +131,9 @@ def _min_jerk_segments(t: np.ndarray, bounds: np.ndarray, targets: np.ndarray):
     return targets[seg] + delta * p, delta * dp / duration, delta * ddp / duration**2
 
 
+@takes_model
 def inverse_dynamics(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """``qfrc_inverse`` of :func:`mujoco.mj_inverse` at each sample (a loop; used on a subsample)."""
-    compiled_model(model)
     q = joint_samples("q", q, model.nq)
     dq, ddq = joint_samples("dq", dq, model.nv), joint_samples("ddq", ddq, model.nv)
     if not len(q) == len(dq) == len(ddq):

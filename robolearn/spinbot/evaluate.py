@@ -9,10 +9,12 @@ from matplotlib.figure import Figure
 
 from robolearn.dataset import TorqueDataset
 from robolearn.errors import SimulationError
+from robolearn.estimation.metrics import nmse
 from robolearn.figures import save_figure
-from robolearn.identification.metrics import nmse
 from robolearn.spinbot.model import FORCE_UNITS
 from robolearn.spinbot.sheet import SheetLS
+
+__all__ = ["evaluate", "plot_prediction", "plot_residuals"]
 
 
 def _time(ds: TorqueDataset, start: int = 0) -> tuple[np.ndarray, str]:
