@@ -498,8 +498,8 @@ def _csv_layout(path: Path, header: list[str], line: int):
                 path, f"column {header[c].strip()!r}: unit {unit!r} does not fit joint "
                 f"{joint_names[where]!r} in {units[where] or '-'} (expected {expected})",
                 line=line, column=c + 1)
-        if columns[group][where] is not None:  # u1 and u_q1: one quantity twice is ambiguous
-            first = columns[group][where]
+        first = columns[group][where]
+        if first is not None:  # u1 and u_q1: one quantity twice is ambiguous
             raise DataFormatError(
                 path, f"columns {header[first].strip()!r} (column {first + 1}) and {header[c].strip()!r} "
                 f"(column {c + 1}) are both {group} of joint {joint_names[where]!r}; keep one",

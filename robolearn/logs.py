@@ -96,6 +96,7 @@ __all__ = [
     "MAX_GAP",
     "MIN_CUTOFF",
     "SMOOTHERS",
+    "FilterSpec",
     "LogColumns",
     "dead_channels",
     "excitation_cutoff",
@@ -334,6 +335,13 @@ def map_columns(table: Table, joint_names: Sequence[str] | None = None, *, layou
         raise ParameterError("layout", f"unknown {layout!r} (choose from {', '.join(LAYOUTS)})")
     if effort is not None and not (isinstance(effort, str) and _WORD.fullmatch(effort)):
         raise ParameterError("effort", f"must be a column-name word such as TorqueSm, got {effort!r}")
+    if joint_map is not None and not (isinstance(joint_map, Mapping) and all(
+            isinstance(k, str) and isinstance(v, str) for k, v in joint_map.items())):
+        raise ParameterError("joint_map", f"must map file joint names to model joint names (str: str), "
+                             f"got {joint_map!r:.80}")
+    for name, value in (("time_column", time_column), ("time_unit", time_unit)):
+        if value is not None and not isinstance(value, str):
+            raise ParameterError(name, f"must be a string, got {type(value).__name__}")
     joint_map = dict(joint_map or {})
     known = None if joint_names is None else tuple(str(j) for j in joint_names)
     names, line = table.names, table.header_line
@@ -452,8 +460,13 @@ def dead_channels(table: Table, cols: LogColumns, signals: Mapping[str, np.ndarr
                        + (f", constant {float(signals[g][0, cols.joints.index(joint)]):g})" if s == 0 else
                           f", spread {s:.2g} against {top:.2g})")
                        for c, g, joint, s, top in dead)
+    fixes = []
+    if any(g == "u" for _, g, _, _, _ in dead):
+        fixes.append("choose another effort channel with effort=, --effort")
+    if any(g != "u" for _, g, _, _, _ in dead):
+        fixes.append("a joint that does not move is not identified by this log")
     raise table.error(f"dead channel{'s' if len(dead) > 1 else ''}: {listed}; a log needs live channels "
-                      "(choose another effort channel with effort=, --effort)", column=dead[0][0])
+                      f"({'; '.join(fixes)})", column=dead[0][0])
 
 
 def stale_rows(signals: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -518,7 +531,10 @@ def excitation_cutoff(q: np.ndarray, rate: float) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class _Filter:
+class FilterSpec:
+    """A zero-phase filter: Butterworth of ``order`` at ``cutoff`` Hz, or Savitzky-Golay of
+    ``window`` samples and ``polyorder``, for signals at ``rate`` Hz."""
+
     smoother: str
     rate: float
     cutoff: float
@@ -537,7 +553,7 @@ class _Filter:
         return min(self.rate / 2, (self.polyorder + 1) / (3.2 * self.window - 4.6) * self.rate)
 
 
-def smooth(x: np.ndarray, spec: _Filter, deriv: int = 0) -> np.ndarray:
+def smooth(x: np.ndarray, spec: FilterSpec, deriv: int = 0) -> np.ndarray:
     """Zero-phase filtering of ``x`` (rows are samples) and its ``deriv``-th derivative."""
     from scipy.signal import butter, filtfilt, savgol_filter
 
@@ -551,7 +567,7 @@ def smooth(x: np.ndarray, spec: _Filter, deriv: int = 0) -> np.ndarray:
     return y
 
 
-def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: _Filter, trim: int = 0) -> tuple[float, list[float]]:
+def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: FilterSpec, trim: int = 0) -> tuple[float, list[float]]:
     """Delay (seconds) of the measured velocity behind the derivative of the position.
 
     Both go through the same zero-phase filter; the lag ``L`` is the least-squares fit of
@@ -589,7 +605,7 @@ def velocity_lag(q: np.ndarray, dq: np.ndarray, spec: _Filter, trim: int = 0) ->
     return lag_of(joints), [lag_of([j]) for j in joints]
 
 
-def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: _Filter) -> np.ndarray:
+def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: FilterSpec) -> np.ndarray:
     """Per-joint standard deviation of the torque noise, from the unfiltered torque.
 
     What the filter removed, ``u_raw - u_filtered``, holds the noise above the pass band;
@@ -605,7 +621,7 @@ def torque_noise(u_raw: np.ndarray, u_filtered: np.ndarray, spec: _Filter) -> np
 # --- the whole reader ---------------------------------------------------------------------------
 
 
-def _segment(signals: dict[str, np.ndarray], measured: dict[str, bool], spec: _Filter, trim: int,
+def _segment(signals: dict[str, np.ndarray], measured: dict[str, bool], spec: FilterSpec, trim: int,
              lag: float | None) -> tuple[dict[str, np.ndarray], dict[str, str], np.ndarray]:
     """One gap-free, uniform segment filtered and trimmed: ``(q, dq, ddq, u)``, what was
     estimated, and the torque noise per joint."""
@@ -613,7 +629,7 @@ def _segment(signals: dict[str, np.ndarray], measured: dict[str, bool], spec: _F
     how = ("central differences of the filtered" if spec.smoother == "butterworth"
            else "Savitzky-Golay derivative of")
     q = smooth(signals["q"], spec)
-    dq_raw = signals.get("dq")
+    dq_raw = signals["dq"] if measured["dq"] else signals["q"]  # the latter never used as dq
     if measured["dq"] and lag:  # dq(t) is the velocity at t - lag: read it at t + lag
         n = dq_raw.shape[0]
         k = np.arange(n, dtype=float)
@@ -768,7 +784,8 @@ def load_log(
                           "max_gap= (--max-gap) raises the limit", line=lines[k + 1], column=cols.time)
     bounds = [0, *(int(k) + 1 for k in big), t.size]
     parts = [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
-    uneven = float(np.max(np.abs(step - median))) > JITTER_RTOL * median
+    inner = np.delete(step, big)  # a split gap is no jitter: the segments on its sides may be even
+    uneven = inner.size > 0 and float(np.max(np.abs(inner - median))) > JITTER_RTOL * median
     segments = []
     for a, b in parts:
         ts = t[a:b]
@@ -796,7 +813,7 @@ def load_log(
     if smoother == "butterworth" and cutoff >= nyquist:
         raise ParameterError("cutoff", f"{cutoff:g} Hz is at or above the Nyquist frequency "
                              f"{nyquist:g} Hz of the {out_rate:g} Hz log")
-    spec = _Filter(smoother, out_rate, cutoff, order, savgol_window, savgol_order)
+    spec = FilterSpec(smoother, out_rate, cutoff, order, savgol_window, savgol_order)
     if trim is None:
         trim = 3 * math.ceil(out_rate / cutoff) if smoother == "butterworth" else savgol_window // 2
     trim = validate.integer("trim", trim, minimum=0, strict=True)

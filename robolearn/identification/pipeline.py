@@ -457,7 +457,9 @@ def _read_all(robot, data, fmt, n_joints, cutoff, model, name: str, log_options,
             ds = load_data(robot, item, fmt, n_joints=n_joints, cutoff=cutoff,
                            log_options=log_options)
             source = str(item)
-            found = [str(n) for n in dict(ds.metadata).get("log", {}).get("notes", [])]
+            log_info = dict(ds.metadata).get("log")
+            found = ([str(n) for n in log_info.get("notes", [])] if isinstance(log_info, Mapping)
+                     else [])  # a robot log's notes (stale rows, gaps, cutoff, lag)
             notes += [f"{source}: {n}" for n in found] if len(items) > 1 or name != "data" else found
         check_dataset(robot, ds, source=source, model=str(model))
         out.append((ds, source))

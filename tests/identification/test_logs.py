@@ -27,13 +27,20 @@ from robolearn.identification.excitation import FourierTrajectory
 from robolearn.identification.metrics import relative_error
 from robolearn.identification.truth import compare_to_truth, exact_dataset
 from robolearn.logs import (
+    FilterSpec,
+    dead_channels,
     excitation_cutoff,
     find_gaps,
     load_log,
     log_text,
     map_columns,
+    read_signals,
     read_times,
+    resample,
+    smooth,
     stale_rows,
+    torque_noise,
+    velocity_lag,
 )
 from robolearn.table import read_table
 
@@ -265,6 +272,11 @@ def test_joint_map_and_unique_suffix_match(tmp_path, arm):
         load_log(path, robot.joint_names, joint_map={"elbow": "j1"})
     with pytest.raises(ParameterError, match="joint_map: 'x' is no joint of the model"):
         load_log(path, robot.joint_names, joint_map={"panda_j1": "x"})
+    for bad in ("panda_j1=j1", {"panda_j1": 1}, [("panda_j1", "j1")]):
+        with pytest.raises(ParameterError, match=r"joint_map: must map file joint names to model joint"):
+            load_log(path, robot.joint_names, joint_map=bad)
+    with pytest.raises(ParameterError, match="time_unit: must be a string"):
+        load_log(path, robot.joint_names, time_unit=1e-3)
 
 
 def test_read_times_is_exact_for_epoch_nanoseconds_and_strict(tmp_path):
@@ -336,6 +348,7 @@ def test_gaps_are_reported_refused_or_split(arm, tmp_path):
         log = load_log(path, robot.joint_names, gaps="split")
         info = log.metadata["log"]
         assert log.rate == pytest.approx(RATE) and info["segments"]["count"] == 2
+        assert info["resampled"] is False  # both segments are evenly sampled
         assert info["gaps"]["largest_s"] == pytest.approx(gap, abs=0.003)
         assert _identify(arm, log)[0] < 0.005, gap
     keep = np.ones(t.size, dtype=bool)
@@ -440,3 +453,72 @@ def test_a_log_read_as_a_data_set_names_the_fix(arm, tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.endswith("so this looks like a robot log: read it with --format "
                                                      "log (fmt='log')\n"), err
+
+
+def test_resample_lag_and_noise_stages_on_closed_forms():
+    """resample: a cubic spline is exact on a cubic; velocity_lag: a pure delay of a sum of sines;
+    torque_noise: white noise of known sigma on a slow signal."""
+    rng = np.random.default_rng(0)
+    t = np.sort(rng.uniform(0, 2, 400))
+    grid, out = resample(t, {"q": np.column_stack([t ** 3 - t, 2 * t])}, 100.0)
+    assert grid[0] == t[0] and np.allclose(np.diff(grid), 0.01)
+    np.testing.assert_allclose(out["q"], np.column_stack([grid ** 3 - grid, 2 * grid]), atol=1e-9)
+    rate, delay = 1000.0, 4.2e-3
+    k = np.arange(8000) / rate
+    q = np.column_stack([np.sin(2 * np.pi * 0.3 * k) + 0.3 * np.sin(2 * np.pi * 0.7 * k + 1),
+                         np.cos(2 * np.pi * 0.5 * k)])
+    late = k - delay
+    dq = np.column_stack([2 * np.pi * 0.3 * np.cos(2 * np.pi * 0.3 * late)
+                          + 0.3 * 2 * np.pi * 0.7 * np.cos(2 * np.pi * 0.7 * late + 1),
+                          -2 * np.pi * 0.5 * np.sin(2 * np.pi * 0.5 * late)])
+    spec = FilterSpec("butterworth", rate, 5.0, 4, 21, 3)
+    lag, per_joint = velocity_lag(q, dq, spec, trim=600)
+    assert lag == pytest.approx(delay, abs=2e-5) and per_joint == pytest.approx([delay] * 2, abs=2e-5)
+    u = np.sin(2 * np.pi * 0.4 * k)[:, None] + rng.normal(0, 0.05, (k.size, 1))
+    sigma = torque_noise(u, smooth(u, spec), spec)
+    assert sigma == pytest.approx([0.05], rel=0.03)
+
+
+def test_dead_channels_and_signals_stages(tmp_path):
+    body = "".join(f"{k * 0.002},{np.sin(k / 9):.6f},{k % 7},{0.25}\n" for k in range(50))
+    table = _table(tmp_path, "t,q_1,dq_1,u_1\n" + body)
+    cols = map_columns(table)
+    signals = read_signals(table, cols)
+    assert set(signals) == {"q", "dq", "u"} and signals["dq"][:8, 0].tolist() == [0, 1, 2, 3, 4, 5, 6, 0]
+    with pytest.raises(DataFormatError, match=r"bad.csv, column 4: dead channel: 'u_1' \(column 4, joint "
+                       r"q1's effort, constant 0.25\)"):
+        dead_channels(table, cols, signals)
+    dead_channels(table, cols, {"q": signals["q"], "dq": signals["dq"]})  # the live ones pass
+    rows = "".join(f"{k},{k},{k % 3},0.5,{k % 5}\n" for k in range(9))
+    still = _table(tmp_path, "t,q_1,u_1,q_2,u_2\n" + rows)
+    cols = map_columns(still)
+    with pytest.raises(DataFormatError, match=r"dead channel: 'q_2' \(column 4, joint q2's position, "
+                       r"constant 0.5\); a log needs live channels \(a joint that does not move is not"):
+        dead_channels(still, cols, read_signals(still, cols))
+
+
+def test_stale_rows_of_a_real_log_are_dropped_with_their_line():
+    log = load_log(KINOVA / "opti_traj_testing1.csv", time_unit="ms", effort="TorqueSm")
+    info = log.metadata["log"]
+    assert info["stale_rows_dropped"] == 2 and info["file_rows"] == 2000
+    assert info["notes"][0] == ("dropped 2 stale rows (0.1%) that repeat the previous row in every channel "
+                                "(first at line 197)")
+
+
+def test_identify_cli_takes_the_log_options(arm, tmp_path, capsys):
+    _, t, _, rec = _run(arm, noise=True, seed=1)
+    text = log_text(rec, times=t * 1e3, channels=("q", "dq", "u"))  # in ms, joints renamed
+    path = tmp_path / "renamed.csv"
+    path.write_text(text.replace("/j1/", "/a/").replace("/j2/", "/b/").replace("/j3/", "/c/"))
+    base = ["identify", "--model", str(arm), "--data", str(path), "--format", "log", "--time-unit", "ms"]
+    assert main([*base, "--truth", "--json", "--joint-map", "a=j1,b=j2", "--joint-map", "c=j3",
+                 "--compensate-lag"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    log = out["data_metadata"]["log"]
+    assert log["velocity_lag"]["compensated"]
+    assert log["joint_columns"]["j3"]["q"] == "/joint_states/c/position"
+    assert out["truth"]["relative_base_error"] < 0.01
+    assert "warning: low-pass cutoff 8.5 Hz chosen from the excitation's spectrum" in captured.err
+    assert main(base) == 2  # no map: the renamed joints are missing
+    assert "map names with joint_map (--joint-map FILE_JOINT=MODEL_JOINT)" in capsys.readouterr().err
