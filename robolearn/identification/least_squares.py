@@ -68,7 +68,11 @@ def data_identifiability(
     ``(s, Vt)`` of the column-scaled ``A`` if already computed; ``norms``: ``A``'s column
     norms if already computed (``A`` may then be None, with ``svd`` given).
     """
-    scale = np.linalg.norm(A, axis=0) if norms is None else norms
+    if norms is None:
+        if A is None:
+            raise ParameterError("A", "needed when its column norms are not given")
+        norms = np.linalg.norm(A, axis=0)
+    scale = norms
     safe = np.where(scale > 0, scale, 1.0)
     if svd is None:
         _, s, Vt, _ = _tall_svd(A / safe)

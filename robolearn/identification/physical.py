@@ -126,7 +126,7 @@ class PhysicalLS(RigidBodyEstimator):
         M = np.column_stack([A, b])
         if M.shape[0] < M.shape[1]:
             M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
-        Rb = np.linalg.qr(M, mode="r")
+        Rb: np.ndarray = np.asarray(np.linalg.qr(M, mode="r"))
         R, Qtb = Rb[:p, :p], Rb[:p, p]
         rows = A.shape[0]
         prior = np.zeros(p) if self.prior is None else np.asarray(self.prior, dtype=float)
@@ -136,8 +136,9 @@ class PhysicalLS(RigidBodyEstimator):
 
         pi, _ = linear_consistent_variables(reg)  # one sparse map: a fast compile
         objective = cp.sum_squares(R @ pi - Qtb) / rows
-        if self.regularization > 0:
-            objective = objective + self.regularization * cp.sum_squares(pi - prior)
+        weight = float(self.regularization)  # a number here ("validate" needs prior="file")
+        if weight > 0:
+            objective = objective + weight * cp.sum_squares(pi - prior)
         constraints = []
         if self.fixed_index_.size:
             constraints.append(pi[self.fixed_index_] == self.fixed_values_)

@@ -73,8 +73,8 @@ class FilePrior:
                 points[parent - 1].append(np.asarray(pm.jointPlacements[j].translation, float))
         out = np.empty((self.n_links, 2, 3))
         for i, pts in enumerate(points):
-            pts = np.asarray(pts)
-            out[i, 0], out[i, 1] = pts.min(axis=0) - BOX_PADDING, pts.max(axis=0) + BOX_PADDING
+            corners = np.asarray(pts)
+            out[i, 0], out[i, 1] = corners.min(axis=0) - BOX_PADDING, corners.max(axis=0) + BOX_PADDING
         return out
 
     @property

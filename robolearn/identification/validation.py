@@ -44,8 +44,8 @@ def stack(datasets: list[TorqueDataset]) -> TorqueDataset:
     forces = [ds.constraint_force for ds in datasets]
     fc = None if all(f is None for f in forces) else np.vstack(
         [np.zeros_like(ds.u) if f is None else f for ds, f in zip(datasets, forces, strict=True)])
-    cat = [np.vstack([getattr(ds, k) for ds in datasets]) for k in ("q", "dq", "ddq", "u")]
-    return TorqueDataset(*cat, first.rate, first.joint_names, first.units, metadata=meta,
+    q, dq, ddq, u = (np.vstack([getattr(ds, k) for ds in datasets]) for k in ("q", "dq", "ddq", "u"))
+    return TorqueDataset(q, dq, ddq, u, first.rate, first.joint_names, first.units, metadata=meta,
                          source=" + ".join(ds.source for ds in datasets), constraint_force=fc)
 
 
