@@ -30,8 +30,15 @@ format (``checkpoint.pkl``) is refused with its version and never unpickled; one
 killed before its first commit (``config.json`` without ``manifest.json``) resumes
 from the start.
 ``.lock``
-    held (``fcntl.flock``, exclusive) by the process running the experiment, so two
-    runs into one folder cannot interleave: the second fails at once.
+    held (an exclusive :class:`filelock.FileLock`, opened with ``O_NOFOLLOW``) by the
+    process running the experiment, so two runs into one folder cannot interleave: the
+    second fails at once. A ``.lock`` (or ``log/``) that is a symbolic link, FIFO or
+    device is refused naming it, never followed.
+
+Nothing is written outside the folder: every file is absent or a regular file before
+it is replaced, and a folder that holds other files (not a run folder) is refused.
+The manifest is read with size and depth bounds (:func:`robolearn.io.read_json`) and
+its counts are checked against ``config.json`` before any replay.
 
 Every file is written atomically (temporary ``.NAME.<hex>.tmp`` + rename). Temporary
 files a killed run left behind are removed when the folder is next opened (the lock
@@ -53,7 +60,19 @@ import numpy as np
 
 from robolearn import __version__, validate
 from robolearn.errors import DataFormatError, MissingFileError, ParameterError
-from robolearn.io import atomic_write_bytes, from_json_number, input_path, output_dir, to_jsonable
+from robolearn.io import (
+    atomic_write_bytes,
+    check_real_folder,
+    check_writable_file,
+    from_json_number,
+    input_path,
+    output_dir,
+    parse_json,
+    read_json,
+    read_regular,
+    special_file,
+    to_jsonable,
+)
 from robolearn.manifest import digest, file_digest, verify
 from robolearn.policy_search.config import RunConfig
 
@@ -69,20 +88,17 @@ LOG_DIR = "log"
 LOCK = ".lock"
 CHECKPOINT_VERSION = 3
 _FORMAT = "robolearn run folder"
-_LOG_NAME = re.compile(r"^iter_(\d{4,})\.json$")
+_LOG_NAME = re.compile(r"^iter_(\d{4,12})\.json$")
+#: What a run folder may hold besides its committed files (a run killed before its first
+#: commit leaves ``.lock``, ``log/`` and temporaries).
+_RUN_ENTRIES = {CONFIG, MANIFEST, LEGACY_CHECKPOINT, SUMMARY, RESULTS, LOG_DIR, LOCK}
+#: Bound of an iteration log (the course set's largest is a few kB per trial).
+_LOG_MAX_BYTES = 16 * 2**20
 
 
 def read_config(path: Path) -> RunConfig:
     """The :class:`RunConfig` stored in ``config.json``; a bad file is a :class:`DataFormatError`."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise DataFormatError(path, "not a UTF-8 JSON file") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise DataFormatError(path, f"invalid JSON: {exc.msg}", line=exc.lineno,
-                              column=exc.colno) from None
+    data = read_json(path)
     try:
         return RunConfig.from_dict(data)
     except ParameterError as exc:
@@ -98,7 +114,7 @@ class RunDir:
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = input_path(path, "out", must_exist=False)
-        self._lock_fd: int | None = None
+        self._lock: Any = None
         self._hashes: dict[str, str] = {}
         self._history: list[list[dict[str, Any]]] | None = None
         self._last: tuple[Any, ...] | None = None
@@ -123,37 +139,68 @@ class RunDir:
         :func:`robolearn.io.output_dir`'s rules (not a file, not under one, writable, not
         the current directory), the error naming ``arg``."""
         output_dir(self.path, arg)
+        self.check_entries(arg)
+
+    def check_entries(self, arg: str = "out") -> None:
+        """Refuse a folder that holds files of no run (``--out /``, a home folder), and a
+        ``.lock``, ``log/`` or committed name that is a link or a special file."""
+        try:
+            names = [e.name for e in os.scandir(self.path)]
+        except FileNotFoundError:
+            return
+        except NotADirectoryError:
+            raise ParameterError(arg, f"{self.path}: is a file, not a folder") from None
+        foreign = sorted(n for n in names if n not in _RUN_ENTRIES
+                         and not (n.startswith(".") and n.endswith(".tmp")))
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            raise ParameterError(arg, f"{self.path}: a folder that is not a run folder and not empty "
+                                 f"({shown}); name a new or empty folder")
+        check_real_folder(self.path / LOG_DIR, arg)
+        for name in _RUN_ENTRIES - {LOG_DIR}:
+            why = special_file(self.path / name)
+            if why is not None:
+                raise ParameterError(arg, f"{self.path / name}: is {why}")
 
     def acquire(self) -> RunDir:
         """Create the folder and take its exclusive lock; fail at once if another run holds it."""
-        import fcntl
+        from filelock import FileLock, Timeout
 
         self.check_writable()
         self.path.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path / LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+        self.check_entries()  # again: the folder may have been made between the checks
+        lock_path = self.path / LOCK
+
+        def stamp(fd: int) -> None:  # the holder's pid, for the "in use" message
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+
+        lock = FileLock(lock_path, timeout=0, thread_local=False, on_acquired=stamp,
+                        fallback_to_soft=False, preserve_lock_file=True)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
+            lock.acquire()
+        except Timeout:
             raise ParameterError(
                 "out", f"{self.path} is in use by another 'search run' (pid "
                 f"{self._holder()}); wait for it or choose another directory") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
-        self._lock_fd = fd
+        except OSError as exc:  # a link planted between the check and the open: O_NOFOLLOW
+            raise ParameterError("out", f"{lock_path}: cannot lock it ({exc.strerror or exc}); "
+                                 "a symbolic link or special file is never followed") from None
+        self._lock = lock
         self.clean_temporaries()
         return self
 
     def _holder(self) -> str:
         try:
-            return (self.path / LOCK).read_text().strip() or "unknown"
-        except OSError:  # pragma: no cover - racing with the holder
+            return read_regular(self.path / LOCK, 64).decode().strip() or "unknown"
+        except (OSError, ValueError):  # pragma: no cover - racing with the holder
             return "unknown"
 
     def release(self) -> None:
-        if self._lock_fd is not None:
-            os.close(self._lock_fd)  # closing the descriptor drops the flock
-            self._lock_fd = None
+        lock = getattr(self, "_lock", None)
+        if lock is not None:
+            lock.release()
+            self._lock = None
 
     def __enter__(self) -> RunDir:
         return self.acquire()
@@ -218,6 +265,7 @@ class RunDir:
             trials.append(row | {"trial": i})
         text = json.dumps({"iteration": it + 1, "trials": trials}, separators=(",", ":"))
         data = (text + "\n").encode()
+        check_real_folder(self.path / LOG_DIR, "out")
         _replace_quickly(self.iteration_path(it), data)
         self._hashes[self._rel(self.iteration_path(it))] = digest(data)
 
@@ -267,6 +315,9 @@ class RunDir:
         state = _read_manifest(path, self.path)
         it = state["iteration"]
         files = state["files"]
+        if it > config.iterations or len(files) > config.iterations + 3:  # before any range(it)
+            raise DataFormatError(path, f"inconsistent manifest ({str(it)[:20]} iterations, "
+                                  f"{len(files)} files for a run of {config.iterations} iterations)")
         if state["config_sha256"] != config.digest() or (
                 self.config_path.is_file() and file_digest(self.config_path) != files.get(CONFIG)):
             raise DataFormatError(self.config_path, f"belongs to another configuration than "
@@ -350,7 +401,7 @@ class RunDir:
         for it in range(upto):
             path = self.iteration_path(it)
             try:
-                data = json.loads(path.read_text(encoding="utf-8"))
+                data = parse_json(read_regular(path, _LOG_MAX_BYTES).decode("utf-8"), path)
                 if data["iteration"] != it + 1:
                     raise ValueError(f"iteration {data['iteration']} in the log of {it + 1}")
                 recs = []
@@ -364,6 +415,8 @@ class RunDir:
                     })
                 if len(recs) != trials:
                     raise ValueError(f"{len(recs)} trials")
+            except DataFormatError:
+                raise
             except FileNotFoundError:
                 raise DataFormatError(path, "missing iteration log (the checkpoint is ahead of "
                                       "the log)") from None
@@ -425,7 +478,7 @@ def trial_state(trial: Any) -> dict[str, Any]:
 def _written_by(folder: Path) -> str:
     """The robolearn version named in a folder's ``config.json`` (read as JSON only)."""
     try:
-        v = json.loads((folder / CONFIG).read_text(encoding="utf-8")).get("robolearn_version")
+        v = read_json(folder / CONFIG).get("robolearn_version")
     except (OSError, ValueError, AttributeError):
         v = None
     return str(v)[:40] if isinstance(v, str) else "of an unknown version"
@@ -434,12 +487,10 @@ def _written_by(folder: Path) -> str:
 def _read_manifest(path: Path, folder: Path) -> dict[str, Any]:
     """The parsed, type-checked manifest; anything else is one :class:`DataFormatError`."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise DataFormatError(path, "corrupt manifest (not UTF-8)") from None
-    except json.JSONDecodeError as exc:
-        raise DataFormatError(path, f"corrupt manifest (invalid JSON: {exc.msg})", line=exc.lineno,
-                              column=exc.colno) from None
+        data = read_json(path)
+    except DataFormatError as exc:
+        raise DataFormatError(path, f"corrupt manifest ({str(exc).split(': ', 1)[-1]})", line=exc.line,
+                              column=exc.column) from None
     if not isinstance(data, dict) or data.get("format") != _FORMAT:
         raise DataFormatError(path, "not a robolearn run-folder manifest")
     if data.get("version") != CHECKPOINT_VERSION:
@@ -484,12 +535,14 @@ def _replace_quickly(path: Path, data: bytes) -> None:
     (:func:`robolearn.io.atomic_write_bytes`). Skipping the per-log fsync saves ~8 ms
     per iteration and configuration on a busy disk (600 logs in the course set).
     """
-    import uuid
+    from robolearn.io import temporary_name
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+    check_writable_file(path)
+    tmp = temporary_name(path)
     try:
-        with open(tmp, "wb") as fh:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o666)
+        with os.fdopen(fd, "wb") as fh:
             fh.write(data)
         os.replace(tmp, path)
     except BaseException:
@@ -524,9 +577,9 @@ def load_run(run_dir: str | os.PathLike) -> dict[str, Any]:
         raise DataFormatError(manifest, "the run did not finish (no results committed)")
     verify(run_dir, {SUMMARY: files[SUMMARY], RESULTS: files[RESULTS]}, manifest)
     try:
-        summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DataFormatError(summary_path, f"corrupt summary ({exc})") from None
+        summary = read_json(summary_path)
+    except DataFormatError as exc:
+        raise DataFormatError(summary_path, f"corrupt summary ({str(exc).split(': ', 1)[-1]})") from None
     if not isinstance(summary, dict) or not isinstance(summary.get("config"), dict):
         raise DataFormatError(summary_path, "not a run summary (no 'config')")
     try:
