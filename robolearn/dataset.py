@@ -281,7 +281,7 @@ class TorqueDataset:
 
 def _q_index(joint: str) -> str | None:
     """``"3"`` for a joint named ``q3``, else None."""
-    m = re.fullmatch(r"q(\d+)", joint)
+    m = re.fullmatch(r"q([0-9]{1,9})", joint)  # ASCII digits, bounded: int() never overflows
     return m.group(1) if m else None
 
 
@@ -473,15 +473,26 @@ def _make(path: Path, q, dq, ddq, u, **kwargs) -> TorqueDataset:
     return TorqueDataset(q, dq, ddq, u, source=str(path), **kwargs)
 
 
-_HEADER = re.compile(r"^\s*([A-Za-z_][\w.\-]*)\s*(?:\[(.*)\])?\s*$")
-_DERIVED = re.compile(r"^(ddq|dq|uc|u)(?:(\d+)|_(.+))$")
+_HEADER = re.compile(r"^\s*(\S(?:.*?\S)??)\s*(?:\[([^\[\]]*)\])?\s*$", re.DOTALL)
+#: Header cells a spreadsheet would run as a formula; the writer prefixes ``'`` (which
+#: spreadsheets hide) and the reader drops it again.
+_FORMULA_LEAD = ("=", "+", "-", "@", "\t", "\r")
+
+
+def _neutralised(cell: str) -> str:
+    return "'" + cell if cell.startswith(_FORMULA_LEAD) else cell
+
+
+def _unneutralised(cell: str) -> str:
+    return cell[1:] if cell.startswith("'") and cell[1:].startswith(_FORMULA_LEAD) else cell
+_DERIVED = re.compile(r"^(ddq|dq|uc|u)(?:([0-9]{1,9})|_(.+))$", re.DOTALL)
 
 
 def _csv_layout(path: Path, header: list[str], line: int):
     """Joint names, units and, per group, the column of each joint, from the header."""
     cells = []
     for c, cell in enumerate(header, start=1):
-        match = _HEADER.match(cell)
+        match = _HEADER.match(_unneutralised(cell.strip(" ")))
         if match is None:
             raise DataFormatError(path, f"bad header cell {cell!r}", line=line, column=c)
         cells.append((match.group(1), (match.group(2) or "").strip()))
@@ -755,6 +766,32 @@ def _header_line(ds: TorqueDataset, *, names: bool) -> str:
     return _META_TAG + json.dumps(meta, sort_keys=True) + "\n"
 
 
+def _csv_header(ds: TorqueDataset) -> str:
+    """The CSV header row: quoted by the csv module (a joint named ``el,bow`` stays one
+    column), formula-leading cells neutralised; refused unless :func:`load_dataset` reads
+    back the same joint names (a name ending in ``[...]`` would read as a unit)."""
+    import unicodedata
+
+    bad = [n for n in ds.joint_names if any(unicodedata.category(ch) in ("Cc", "Cs") for ch in n)]
+    if bad:
+        raise DataFormatError(ds.source, f"joint names {bad} hold control characters, which a CSV "
+                              "header cannot carry; write .npz")
+    names = ds.channel_names()
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([_neutralised(c) for c in names])
+    text = buf.getvalue()
+    try:
+        (cells,) = list(csv.reader(io.StringIO(text, newline="")))
+        joint_names, _, _ = _csv_layout(ds.source, cells, 1)
+    except (DataFormatError, ValueError):
+        joint_names = None
+    if joint_names != list(ds.joint_names) or cells[0].lstrip().startswith("#"):
+        raise DataFormatError(ds.source, f"joint names {list(ds.joint_names)} cannot be CSV column "
+                              "names that read back the same (surrounding spaces, a trailing "
+                              "[...], a name like dq1 or u_x); write .npz")
+    return text
+
+
 def check_readable(ds: TorqueDataset, path: str | Path) -> None:
     """Refuse to write what :func:`load_dataset` would refuse: non-finite or absurd values.
 
@@ -782,7 +819,7 @@ def dataset_bytes(ds: TorqueDataset, fmt: str) -> bytes:
     if fmt == "csv":
         buf = io.StringIO()
         buf.write(_header_line(ds, names=False))
-        buf.write(",".join(ds.channel_names()) + "\n")
+        buf.write(_csv_header(ds))
         rows = ds.rows() if ds.constraint_force is None else np.vstack([ds.rows(), ds.constraint_force.T])
         np.savetxt(buf, rows.T, fmt=_FLOAT_FMT, delimiter=",")
         return buf.getvalue().encode()

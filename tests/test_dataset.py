@@ -378,3 +378,44 @@ def test_byte_flips_load_or_raise_data_format_error(tmp_path, fmt):
         except DataFormatError:
             refused += 1
     assert refused > 100
+
+
+# ------------------------------------------------------------------ CSV names (issue 31)
+
+
+def _named(names, units=None):
+    rng = np.random.default_rng(3)
+    n = len(names)
+    return TorqueDataset(*(rng.normal(size=(4, n)) for _ in range(4)), rate=100.0,
+                         joint_names=tuple(names), units=units or ("rad",) * n)
+
+
+@pytest.mark.parametrize("names", [("el,bow", "bow"), ('=HYPERLINK("http://x","y")', "+1", "-a", "@b"),
+                                   ('a"b', "new line"), ("é ü", "a[b]c"), ("q2", "x")])
+def test_csv_quotes_and_neutralises_names_and_reads_them_back(tmp_path, names):
+    ds = _named(names)
+    path = save_dataset(ds, tmp_path / "d.csv")
+    header = next(r for r in path.read_text().splitlines() if not r.startswith("#"))
+    assert not header.startswith(("=", "+", "-", "@"))
+    assert ",=" not in header and ",+" not in header and ",@" not in header  # no live formula
+    back = load_dataset(path)
+    assert back.joint_names == ds.joint_names
+    np.testing.assert_array_equal(back.u, ds.u)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.text(min_size=1, max_size=12), min_size=1, max_size=3, unique=True))
+def test_every_csv_name_the_writer_accepts_reads_back(names):
+    import tempfile
+    from pathlib import Path
+
+    ds = _named(names)
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            path = save_dataset(ds, Path(tmp) / "d.csv")
+        except DataFormatError as exc:
+            assert "write .npz" in str(exc)
+            return
+        back = load_dataset(path)
+        assert back.joint_names == ds.joint_names
+        np.testing.assert_array_equal(back.q, ds.q)
