@@ -160,6 +160,12 @@ def array(name: str, value: object, *, shape: tuple | None = None, ndim: int | t
     if value is None or isinstance(value, (str, bytes)):
         raise ArgumentTypeError(name, f"must be an array of numbers, got {type(value).__name__}")
     try:
+        complex_ = np.iscomplexobj(value)
+    except Exception:  # ragged or exotic input: np.asarray below names it
+        complex_ = False
+    if complex_:  # float() would drop the imaginary part with only a warning
+        raise ArgumentTypeError(name, "must be real numbers, got a complex array")
+    try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ArgumentTypeError(name, f"must be an array of numbers, got {type(value).__name__} "

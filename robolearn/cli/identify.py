@@ -26,6 +26,17 @@ from robolearn.io import dumps, output_dir
 METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
 
 
+def _folds(text: str) -> int:
+    """``--cv K``: an integer K >= 2 (0 and 1 are refused alike: no folds to cross)."""
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+    if k < 2:
+        raise argparse.ArgumentTypeError(f"K must be at least 2 folds, got {k}")
+    return k
+
+
 def register(subparsers) -> None:
     p = subparser(
         subparsers,
@@ -80,7 +91,7 @@ def register(subparsers) -> None:
     p.add_argument("--truth", action="store_true",
                    help="compare with the --model file's own parameters (MJCF or URDF): relative "
                         "base-parameter error and per-joint held-out nMSE (for simulated data)")
-    p.add_argument("--cv", type=int, default=0, metavar="K",
+    p.add_argument("--cv", type=_folds, default=0, metavar="K",
                    help="K-fold cross-validation over K contiguous folds: per-joint held-out nMSE "
                         "per fold, their mean and spread (K >= 2)")
     p.add_argument("--payload", default=None, metavar="BODY",

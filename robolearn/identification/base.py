@@ -114,7 +114,7 @@ class EstimatorBase(RegressorMixin, BaseEstimator):
         """Mean over joints of ``1 - nMSE`` (the coefficient of determination R^2)."""
         if sample_weight is not None:
             raise ParameterError("sample_weight", "is not supported (the fit weighs every sample alike)")
-        U = validate.array("U", U, ndim=(1, 2), finite=False)
+        U = validate.array("U", U, ndim=(1, 2))  # NaN targets scored 1.0 before: refused
         predicted = self.predict(X)
         if U.shape != predicted.shape:
             raise ParameterError("U", f"must have the shape of the predictions "

@@ -19,7 +19,7 @@ import numpy as np
 
 from robolearn import validate
 from robolearn.dataset import TorqueDataset, load_dataset
-from robolearn.errors import ModelError, ParameterError
+from robolearn.errors import ArgumentTypeError, ModelError, ParameterError
 from robolearn.identification.base import IdentifiabilityWarning
 from robolearn.identification.diagnosis import (
     diagnose,
@@ -207,6 +207,13 @@ def identify(
     if method not in METHODS:
         raise ParameterError("method", f"unknown {method!r} (choose from {', '.join(METHODS)})")
     seed = validate.seed("seed", seed)
+    if isinstance(holdout, str | bytes):  # "0.3" is a robolearn error, not numpy's TypeError
+        raise ArgumentTypeError("holdout", f"must be a number, got {type(holdout).__name__} {holdout!r}")
+    holdout = validate.finite("holdout", holdout)
+    truth = validate.flag("truth", truth)  # truth="no" is not True
+    for name, value in (("armature", armature), ("viscous", viscous), ("coulomb", coulomb)):
+        if value is not None:
+            validate.flag(name, value)
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
     if cv:

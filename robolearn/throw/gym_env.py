@@ -72,7 +72,8 @@ def _as_actions(actions, rows: int, n: int, name: str) -> np.ndarray:
     """``actions`` as a ``(rows, n)`` float array: ``rows * n`` numbers (one action of the
     space per environment), else :class:`ParameterError` naming ``name``."""
     a = validate.array(name, actions, finite=False)
-    if a.size != rows * n or a.ndim > 2:
+    ok = a.shape in ((n,), (1, n)) if rows == 1 else a.shape == (rows, n)
+    if not ok:  # same size is not enough: (10, 1) is ten actions of one number, not one
         want = f"({n},)" if rows == 1 else f"({rows}, {n})"
         raise ParameterError(name, f"must have shape {want} (the action space), got {a.shape}")
     return a.reshape(rows, n)
@@ -116,12 +117,23 @@ def _action_box(bound: float, n: int, normalize: bool) -> spaces.Box:
     return spaces.Box(-b, b, shape=(n,), dtype=np.float64)
 
 
+#: Bytes one environment of a vector env holds at least (spaces, observations, rewards,
+#: the batched rollout's per-row state); checked before anything is allocated.
+_BYTES_PER_ENV = 4096
+
+
+def _check_envs_memory(num_envs: int) -> None:
+    """``num_envs`` against the memory budget before any allocation (a raw MemoryError
+    from ``batch_space`` otherwise)."""
+    validate.check_memory("num_envs", float(num_envs) * _BYTES_PER_ENV, f"{num_envs} environments")
+
+
 class _Episodic:
     """What the single and the vector episodic env share: spaces, scaling, the batched call."""
 
     def _setup(self, profile, theta_bound, normalize_actions, render_mode, nthread) -> None:
         self.theta_bound = validate.positive("theta_bound", theta_bound)
-        self.normalize_actions = bool(normalize_actions)
+        self.normalize_actions = validate.flag("normalize_actions", normalize_actions)
         self.render_mode = _render_mode(render_mode)
         self.sim = ThrowEnv(profile, nthread=nthread)
         n = self.sim.profile.n_params
@@ -220,6 +232,7 @@ class ThrowEpisodicVectorEnv(_Episodic, VectorEnv):
                  theta_bound: float = THETA_BOUND, normalize_actions: bool = False,
                  render_mode: str | None = None, nthread: int | None = None):
         validate.positive_int("num_envs", num_envs)
+        _check_envs_memory(num_envs)
         self._setup(profile, theta_bound, normalize_actions, render_mode, nthread=nthread)
         self.num_envs = int(num_envs)
         self.single_action_space = self.single_action
@@ -277,7 +290,7 @@ class _Stepped:
         self.stepper = ThrowStepper(self.profile, self.model, mode=mode, base_theta=base_theta,
                                     num_envs=num_envs, nthread=nthread)
         self.action_bound = action_bound_for(mode, action_bound)
-        self.normalize_actions = bool(normalize_actions)
+        self.normalize_actions = validate.flag("normalize_actions", normalize_actions)
         self.single_action = _action_box(self.action_bound, 2, self.normalize_actions)
         self.single_observation = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float64)
         self._renderer = None
@@ -393,6 +406,7 @@ class ThrowStepVectorEnv(_Stepped, VectorEnv):
         from robolearn.throw._engine import check_nthread
 
         self.num_envs = validate.positive_int("num_envs", num_envs)
+        _check_envs_memory(self.num_envs)
         self._setup(self.num_envs, profile, mode, base_theta, action_bound, normalize_actions,
                     render_mode, nthread=check_nthread(nthread))
         self.single_action_space = self.single_action

@@ -27,7 +27,7 @@ LEAVES = dict(leaf_parsers(PARSER))
 VALUE = {"--eps": "1e-3", "--max-iter": "10", "--savgol-window": "7", "--holdout": "0.5",
          "--width": "64", "--height": "64", "--torque-limit": "50", "--animation": "a.gif",
          "--worker-timeout": "5", "--seed": "1", "--method": "vi", "--test": "{COURSE}",
-         "--scheduler": "tcp://127.0.0.1:8786", "--discount": "0.9", "--solver": "SCS"}
+         "--scheduler": "tcp://127.0.0.1:8786", "--discount": "0.9", "--solver": "SCS", "--cv": "3"}
 
 
 def _rules(command: str) -> dict:
