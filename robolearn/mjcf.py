@@ -12,7 +12,7 @@ import mujoco
 from robolearn.assets import model_path
 from robolearn.errors import ArgumentTypeError, MissingModelError, ModelError, ParameterError
 from robolearn.mjwarn import captured_warnings
-from robolearn.urdf import ERD_PREFIX, erd_path, is_urdf, prepare_urdf
+from robolearn.urdf import ERD_PREFIX, check_urdf, erd_path, is_urdf, prepare_urdf
 
 ModelLike = str | Path | mujoco.MjSpec
 
@@ -95,6 +95,8 @@ def load_spec(model: ModelLike) -> mujoco.MjSpec:
                 table[spec] = table[model]
         return spec
     path = resolve_model_path(model)
+    if is_urdf(path):  # what MuJoCo's import would change silently: refused first
+        check_urdf(path)
     with captured_warnings() as messages:
         try:
             spec = mujoco.MjSpec.from_file(str(path))

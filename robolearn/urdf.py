@@ -16,6 +16,21 @@ this module prepares the parsed spec so that a robot package loads as it does in
   link without ``<inertial>`` is massless, as the URDF says, instead of MuJoCo's default of
   a mass computed from its collision meshes.
 
+What MuJoCo's URDF import would change silently is refused or stated (:func:`check_urdf`
+before parsing, :func:`prepare_urdf` after):
+
+- refused, one line naming the element: a repeated link or joint name, a ``<mimic>``
+  joint (MuJoCo would make it an independent joint; an MJCF ``<equality joint1= joint2=>``
+  states the coupling), a limit with ``lower > upper``, negative ``damping`` or
+  ``friction``, a ``floating`` or ``planar`` joint (MuJoCo's import does not model them:
+  the body would lose its freedom);
+- stated in a note: a ``<mujoco><compiler>`` extension that rewrites inertials
+  (``boundmass``, ``boundinertia``, ``balanceinertia``, ``settotalmass``) is ignored, so
+  that the model, and ``--truth``, hold the URDF's own ``<inertial>`` values; a body welded
+  to the world whose inertia MuJoCo would refuse (it plays no part in any joint torque)
+  has it dropped; a moving link without ``<inertial>`` (massless in the URDF) gets
+  :data:`MASSLESS_MASS` kg, because MuJoCo refuses a massless moving body.
+
 ``erd:<name>`` names a URDF of the optional ``example-robot-data`` package
 (``pip install 'robolearn[robots]'``): ``erd:panda``, ``erd:ur5`` (the file ``ur5_robot``),
 ``erd:double_pendulum``; a name shared by two packages takes its folder,
@@ -44,6 +59,85 @@ MESH_SUFFIXES = (".stl", ".obj", ".msh")
 URDF_SUFFIXES = (".urdf",)
 
 _PACKAGE_URI = re.compile(r"^package://([^/]+)/(.*)$")
+#: What a massless moving URDF link gets (MuJoCo refuses mass or inertia below 1e-15):
+#: far below any measurable torque (1e-9 kg at 1 m and 10 m/s^2 is 1e-8 N m).
+MASSLESS_MASS = 1e-9
+MASSLESS_INERTIA = 1e-12
+#: Largest URDF file read (a robot description is a few hundred kB).
+URDF_MAX_BYTES = 64 * 2**20
+_UNMODELLED = {"floating": "six", "planar": "three"}
+
+
+def _number(path, elem: ET.Element, attr: str, what: str) -> float | None:
+    text = elem.get(attr)
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ModelError(f"{path}: {what}: {attr}={text!r} is not a number") from None
+
+
+def check_urdf(path: str | Path) -> None:
+    """Refuse what MuJoCo's URDF import would silently change (see the module docstring).
+
+    Raises
+    ------
+    ModelError
+        One line naming the file and the link or joint.
+    """
+    from robolearn.errors import DataFormatError
+    from robolearn.io import read_regular
+
+    try:
+        raw = read_regular(path, URDF_MAX_BYTES)
+    except DataFormatError as exc:
+        raise ModelError(str(exc)) from None
+    try:
+        root = ET.fromstring(raw)
+    except ET.ParseError:
+        return  # MuJoCo's parser names the line
+    if root.tag != "robot":
+        return
+    for kind in ("link", "joint"):
+        names = [e.get("name") for e in root.findall(kind)]
+        seen: set[str | None] = set()
+        for name in names:
+            if name in seen:
+                raise ModelError(f"{path}: repeated {kind} name {name!r} ({names.count(name)} "
+                                 f"<{kind}> elements); each {kind} needs its own name")
+            seen.add(name)
+    for joint in root.findall("joint"):
+        name, kind = joint.get("name"), joint.get("type")
+        what = f"joint {name!r}"
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            raise ModelError(f"{path}: {what} <mimic>s joint {mimic.get('joint')!r}; MuJoCo's URDF "
+                             "import would make it an independent joint, so the coupling is refused "
+                             "rather than dropped (state it in an MJCF model as <equality><joint "
+                             "joint1=... joint2=... polycoef=.../>)")
+        if kind in _UNMODELLED:
+            parent = joint.find("parent")
+            child = joint.find("child")
+            raise ModelError(
+                f"{path}: {what} is {kind} (between {parent.get('link') if parent is not None else '?'!r} "
+                f"and {child.get('link') if child is not None else '?'!r}): MuJoCo's URDF import does not "
+                f"model its {_UNMODELLED[kind]} degrees of freedom (the body would lose them); use "
+                "revolute, continuous, prismatic or fixed joints, or an MJCF model")
+        limit = joint.find("limit")
+        if limit is not None and kind in ("revolute", "prismatic"):
+            lower = _number(path, limit, "lower", what)
+            upper = _number(path, limit, "upper", what)
+            if lower is not None and upper is not None and lower > upper:
+                raise ModelError(f"{path}: {what}: limit lower={lower:g} > upper={upper:g} (MuJoCo "
+                                 "would drop the limit); swap them")
+        dynamics = joint.find("dynamics")
+        if dynamics is not None:
+            for attr in ("damping", "friction"):
+                value = _number(path, dynamics, attr, what)
+                if value is not None and not value >= 0:
+                    raise ModelError(f"{path}: {what}: <dynamics {attr}={value:g}> must be >= 0 (a "
+                                     f"negative {attr} feeds energy in)")
 
 
 def is_urdf(path: str | Path) -> bool:
@@ -173,13 +267,18 @@ def prepare_urdf(spec: mujoco.MjSpec, urdf: str | Path) -> list[str]:
     Resolves every mesh file (see the module docstring), drops the meshes that cannot be
     found or read and the geoms that use them, and switches ``inertiafromgeom`` off.
 
+    Also ignores a ``<mujoco><compiler>`` extension that rewrites inertials, drops the
+    unusable inertia of a body welded to the world and gives massless moving links
+    :data:`MASSLESS_MASS` (see the module docstring), each with a note.
+
     Returns
     -------
     list of str
-        One note per dropped mesh, naming its URI and why.
+        One note per change, naming what and why.
     """
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-    notes, dropped = [], set()
+    notes = _keep_urdf_inertials(spec, urdf)
+    dropped = set()
     for mesh in list(spec.meshes):
         path = resolve_uri(mesh.file, urdf)
         if path is None:
@@ -197,4 +296,75 @@ def prepare_urdf(spec: mujoco.MjSpec, urdf: str | Path) -> list[str]:
         for geom in list(spec.geoms):
             if geom.type == mujoco.mjtGeom.mjGEOM_MESH and geom.meshname in dropped:
                 spec.delete(geom)
+    return notes
+
+
+def _moves(body: mujoco.MjsBody) -> bool:
+    while body is not None and body.name != "world":
+        if len(body.joints):
+            return True
+        body = body.parent
+    return False
+
+
+def _usable_inertia(body: mujoco.MjsBody) -> bool:
+    """Whether MuJoCo's compiler accepts ``body``'s explicit inertia (positive, A + B >= C)."""
+    import numpy as np
+
+    full = np.asarray(body.fullinertia, float)
+    if np.all(np.isfinite(full)):
+        ixx, iyy, izz, ixy, ixz, iyz = full
+        moments = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+    else:
+        moments = np.sort(np.asarray(body.inertia, float))
+    scale = max(float(np.max(np.abs(moments))), 1e-300)
+    return bool(body.mass > 0 and moments[0] > 0
+                and moments[0] + moments[1] >= moments[2] - 1e-9 * scale)
+
+
+def _fused_mass(body: mujoco.MjsBody, fuse: bool) -> float:
+    """``body``'s mass plus (when static bodies are fused) that of its welded children."""
+    own = float(body.mass) if body.explicitinertial else 0.0
+    if not fuse:
+        return own
+    return own + sum(_fused_mass(c, fuse) for c in body.bodies if not len(c.joints))
+
+
+def _keep_urdf_inertials(spec: mujoco.MjSpec, urdf: str | Path) -> list[str]:
+    import math
+
+    notes = []
+    c = spec.compiler
+    rewrites = [f"{k}={v:g}" for k, v, off in (("boundmass", c.boundmass, 0.0),
+                                              ("boundinertia", c.boundinertia, 0.0),
+                                              ("settotalmass", c.settotalmass, -1.0)) if v != off]
+    if c.balanceinertia:
+        rewrites.append("balanceinertia=true")
+    if rewrites:
+        c.boundmass, c.boundinertia, c.settotalmass, c.balanceinertia = 0.0, 0.0, -1.0, False
+        notes.append(f"{urdf}: its <mujoco><compiler {' '.join(rewrites)}/> would rewrite the links' "
+                     "<inertial> values; ignored, so the model (and --truth) hold the URDF's own")
+    for body in spec.bodies:
+        if body.name == "world" or _moves(body) or not body.explicitinertial or _usable_inertia(body):
+            continue
+        body.explicitinertial = False
+        body.mass = 0.0
+        body.fullinertia = [math.nan] * 6
+        body.inertia = [0.0, 0.0, 0.0]
+        notes.append(f"{urdf}: link {body.name!r} is welded to the world and its <inertial> is not a "
+                     "physical one (MuJoCo refuses it); ignored, as it plays no part in any joint torque")
+    massless = []
+    for body in spec.bodies:
+        if body.name == "world" or not len(body.joints):
+            continue
+        if _fused_mass(body, bool(c.fusestatic)) <= 0:
+            body.explicitinertial = True
+            body.mass = MASSLESS_MASS
+            body.fullinertia = [math.nan] * 6
+            body.inertia = [MASSLESS_INERTIA] * 3
+            massless.append(body.name)
+    if massless:
+        notes.append(f"{urdf}: link(s) {', '.join(map(repr, massless))} have no <inertial> (massless in the "
+                     f"URDF); MuJoCo refuses a massless moving body, so each gets {MASSLESS_MASS:g} kg "
+                     f"and {MASSLESS_INERTIA:g} kg m^2, which no joint torque can tell from zero")
     return notes
