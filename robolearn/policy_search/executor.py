@@ -15,6 +15,16 @@ Faults
   scheduler, or every worker for ``worker_timeout`` seconds, raises
   :class:`~robolearn.errors.SimulationError` with a one-line message. The run folder
   holds the last checkpoint and resumes with ``--resume``.
+- Every wait is bounded: the connection *and* the handshake (:data:`CONNECT_TIMEOUT`
+  seconds: a server that accepts and never answers, or one that is not a Dask scheduler,
+  is one error), and the collection of each result (a worker lost after its task
+  finished is detected by the same no-worker watchdog; the scheduler resubmits the
+  task to another worker when there is one).
+- ``tls://`` (and ``wss://``) use distributed's security configuration: the dask config
+  keys ``distributed.comm.tls.ca-file``, ``distributed.comm.tls.client.cert`` and
+  ``distributed.comm.tls.client.key`` (environment variables
+  ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``, ``..._CLIENT__CERT``, ``..._CLIENT__KEY``).
+  Without them the address is one error saying so.
 """
 
 from __future__ import annotations
@@ -37,6 +47,50 @@ _HOST = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,62})?(\.[A-Za-z0-9
 MAX_WORKERS = 256
 #: Longest wait without any Dask worker (``--worker-timeout``), in seconds: one day.
 MAX_WORKER_TIMEOUT = 86_400.0
+#: Seconds to connect to a Dask scheduler and finish its handshake.
+CONNECT_TIMEOUT = 10.0
+_TLS_KEYS = ("distributed.comm.tls.ca-file", "distributed.comm.tls.client.cert",
+             "distributed.comm.tls.client.key")
+
+
+def _tls_configured() -> bool:
+    import dask
+
+    return all(dask.config.get(k, None) for k in _TLS_KEYS)
+
+
+def _connect(address: str, timeout: float):
+    """A :class:`distributed.Client` of ``address``, or ParameterError within ``timeout`` s.
+
+    distributed's own ``timeout`` covers the TCP connection, not the handshake after it: a
+    server that accepts and never answers hung the run. The client is built in a daemon
+    thread, and the wait for it is bounded here.
+    """
+    from distributed import Client
+
+    box: dict[str, Any] = {}
+
+    def build() -> None:
+        try:
+            box["client"] = Client(address, timeout=f"{timeout:g}s")
+        except BaseException as exc:  # reported by the caller
+            box["error"] = exc
+
+    thread = threading.Thread(target=build, daemon=True, name="robolearn-dask-connect")
+    thread.start()
+    thread.join(timeout + 2.0)
+    if thread.is_alive():
+        raise ParameterError("scheduler", f"cannot connect to {address} (no Dask handshake within "
+                             f"{timeout:g} s: is it a Dask scheduler?)")
+    exc = box.get("error")
+    if exc is None:
+        return box["client"]
+    if isinstance(exc, KeyboardInterrupt):
+        raise exc
+    why = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:200]
+    if isinstance(exc, TypeError) and "ssl" in why.lower():
+        why = "TLS needs a certificate configuration"
+    raise ParameterError("scheduler", f"cannot connect to {address} ({why})")
 
 
 def check_scheduler_address(address: str) -> str:
@@ -139,8 +193,10 @@ def _mute_distributed() -> list[tuple[Any, int]]:
     import logging
 
     saved: list[tuple[Any, int]] = []
-    names = ["distributed"] + [n for n in logging.root.manager.loggerDict
-                               if n.startswith("distributed.")]
+    # asyncio: a task of the client's loop killed by SIGTERM logs "Task exception was never
+    # retrieved" with its traceback
+    names = ["distributed", "asyncio"] + [n for n in logging.root.manager.loggerDict
+                                          if n.startswith("distributed.")]
     for name in names:
         lg = logging.getLogger(name)
         saved.append((lg, lg.level))
@@ -177,14 +233,17 @@ class Executor:
         self.worker_timeout = float(worker_timeout)
         if scheduler:
             check_scheduler_address(scheduler)
-            from distributed import Client
-
+            if scheduler.startswith(("tls://", "wss://")) and not _tls_configured():
+                raise ParameterError("scheduler", f"{scheduler}: TLS needs the client's certificates "
+                                     "in the dask config (DASK_DISTRIBUTED__COMM__TLS__CA_FILE, "
+                                     "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT and __CLIENT__KEY); "
+                                     "or use tcp://")
             self._muted = _mute_distributed()
             try:
-                self.client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                why = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-                raise ParameterError("scheduler", f"cannot connect to {scheduler} ({why})") from None
+                self.client = _connect(scheduler, CONNECT_TIMEOUT)
+            except BaseException:
+                self.close()
+                raise
             self.address = scheduler
             self.kind = "dask"
             self.slots = max(1, sum(self.client.nthreads().values()))
@@ -207,29 +266,28 @@ class Executor:
         return [func(p) for p in payloads]
 
     def _dask_map(self, func: Callable[[bytes], bytes], payloads: list[bytes]) -> list[bytes]:
-        from distributed import wait
-
         try:
             futures = [self.client.submit(func, p, pure=False) for p in payloads]
+            results: list[bytes] = []
             no_worker_since: float | None = None
-            while True:
-                try:
-                    wait(futures, timeout=1.0)
-                    break
-                except TimeoutError:
-                    pass
-                if self.client.status in ("closed", "closing", "closed-with-error"):
-                    raise OSError("connection closed")
-                workers = len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
-                if workers:
-                    no_worker_since = None
-                elif no_worker_since is None:
-                    no_worker_since = time.monotonic()
-                elif time.monotonic() - no_worker_since > self.worker_timeout:
-                    raise SimulationError(
-                        f"scheduler {self.address}: no Dask worker for {self.worker_timeout:g} s; "
-                        "the run folder holds the last checkpoint (--resume continues)")
-            return self.client.gather(futures)
+            for future in futures:  # each result with a bounded wait: no unbounded gather
+                while True:
+                    try:
+                        results.append(future.result(timeout=1.0))
+                        break
+                    except TimeoutError:
+                        pass
+                    if self.client.status in ("closed", "closing", "closed-with-error"):
+                        raise OSError("connection closed")
+                    if self.client.scheduler_info(n_workers=-1).get("workers"):
+                        no_worker_since = None
+                    elif no_worker_since is None:
+                        no_worker_since = time.monotonic()
+                    elif time.monotonic() - no_worker_since > self.worker_timeout:
+                        raise SimulationError(
+                            f"scheduler {self.address}: no Dask worker for {self.worker_timeout:g} s; "
+                            "the run folder holds the last checkpoint (--resume continues)")
+            return results
         except SimulationError:
             raise
         except Exception as exc:
@@ -247,6 +305,10 @@ class Executor:
             except Exception:
                 pass
             self.client = None
+        if getattr(self, "_muted", None):
+            import gc
+
+            gc.collect()  # "Task exception was never retrieved" of the closed loop: while muted
         for obj, level in getattr(self, "_muted", []):
             obj.setLevel(level)
         self._muted = []
