@@ -15,10 +15,36 @@ until ``gymnasium.make``). Gymnasium itself is not imported here: the ids are re
 when it is (at once if it already was).
 """
 
-import importlib.util
 import sys
 
-from robolearn.errors import RobolearnError
+
+def _cli_start_guard() -> None:
+    """While ``python -m robolearn`` or the console script starts (this package is imported
+    before :mod:`robolearn.__main__`), a Ctrl-C prints one line instead of an import
+    traceback; :func:`robolearn.__main__.main` puts the normal handler back first thing.
+    A library import (any other ``argv[0]``) is left alone."""
+    import os
+    import signal
+
+    if sys.argv[:1] != ["-m"] and os.path.basename(sys.argv[0] if sys.argv else "") != "robolearn":
+        return
+
+    def quiet(signum, frame):
+        os.write(2, b"error: interrupted\n")
+        os._exit(130)
+
+    try:
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            signal.signal(signal.SIGINT, quiet)
+    except ValueError:  # pragma: no cover - not the main thread
+        pass
+
+
+_cli_start_guard()
+
+import importlib.util  # noqa: E402 - after the guard
+
+from robolearn.errors import RobolearnError  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = ["RobolearnError", "__version__", "register_gymnasium_envs"]

@@ -25,6 +25,12 @@ def _interrupted() -> int:
 def main() -> int:
     """Run the CLI (:func:`robolearn.cli.main`) with interrupts guarded from the first import."""
     try:
+        try:  # the start-up guard of robolearn/__init__ hands over to KeyboardInterrupt here
+            handler = signal.getsignal(signal.SIGINT)
+            if getattr(handler, "__module__", None) == "robolearn":  # the guard, not a caller's
+                signal.signal(signal.SIGINT, signal.default_int_handler)
+        except ValueError:  # pragma: no cover - not the main thread
+            pass
         from robolearn.cli import main as cli_main
 
         code = cli_main()

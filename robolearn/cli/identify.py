@@ -26,15 +26,17 @@ from robolearn.io import dumps, output_dir
 METHODS = ("ols", "wls", "physical", "hybrid", "sheet")
 
 
-def _folds(text: str) -> int:
-    """``--cv K``: an integer K >= 2 (0 and 1 are refused alike: no folds to cross)."""
-    try:
-        k = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
-    if k < 2:
-        raise argparse.ArgumentTypeError(f"K must be at least 2 folds, got {k}")
-    return k
+def hybrid_cv_cost(k: int) -> str:
+    """The up-front statement of what ``--method hybrid --cv K`` costs: K + 1 hybrid fits."""
+    import inspect
+
+    from robolearn.identification.hybrid import HybridGP
+
+    defaults = {n: p.default for n, p in inspect.signature(HybridGP.__init__).parameters.items()}
+    return (f"note: --method hybrid --cv {k} fits the hybrid model {k + 1} times (all the data, then "
+            f"each of {k} folds): per fit, one Gaussian process per joint on {defaults['n_subset']} "
+            f"samples plus {defaults['n_inducing']} inducing points over all of them; expect "
+            f"{k + 1} times the minutes of one hybrid fit (progress on a terminal)")
 
 
 def register(subparsers) -> None:
@@ -91,7 +93,7 @@ def register(subparsers) -> None:
     p.add_argument("--truth", action="store_true",
                    help="compare with the --model file's own parameters (MJCF or URDF): relative "
                         "base-parameter error and per-joint held-out nMSE (for simulated data)")
-    p.add_argument("--cv", type=_folds, default=0, metavar="K",
+    p.add_argument("--cv", type=int, default=None, metavar="K",
                    help="K-fold cross-validation over K contiguous folds: per-joint held-out nMSE "
                         "per fold, their mean and spread (K >= 2)")
     p.add_argument("--payload", default=None, metavar="BODY",
@@ -154,16 +156,21 @@ def _run_payload(args) -> int:
 def run(args) -> int:
     from robolearn.identification.pipeline import identify
 
+    if args.cv is not None and args.cv < 2:  # --cv 0 is refused like --cv 1: no folds to cross
+        raise ParameterError("--cv", f"K must be at least 2 folds, got {args.cv}")
     if args.payload is not None:
         return _run_payload(args)
     if args.arm_data is not None:
         raise ParameterError("--arm-data", "only with --payload")
     plot = None if args.plot is None else output_dir(args.plot, "--plot", allow_cwd=True)
+    if args.method == "hybrid" and args.cv:  # minutes with no other output: the cost first
+        sys.stderr.write(hybrid_cv_cost(args.cv) + "\n")
+        sys.stderr.flush()
     try:
         result = identify(
             args.model, args.data, args.method, fmt=format_override(args.data, args.format),
             armature=args.armature, viscous=args.viscous, coulomb=args.coulomb, offsets=args.offsets,
-            solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
+            solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv or 0,
             cutoff=args.cutoff,
         )
     except ParameterError as exc:  # name the option, not the library's argument

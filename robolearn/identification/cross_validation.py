@@ -19,6 +19,7 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.identification.metrics import nmse
+from robolearn.progress import progress
 
 
 def contiguous_folds(n_samples: int, k: int) -> list[tuple[int, int]]:
@@ -63,7 +64,8 @@ def cross_validate(estimator, X, U, k: int = 5, *, joint_names=None) -> dict:
     if len(names) != n:
         raise ParameterError("joint_names", f"{len(names)} names for {n} joints")
     folds, scores, notes = [], [], []
-    for i, (start, stop) in enumerate(contiguous_folds(X.shape[0], k)):
+    for i, (start, stop) in enumerate(progress(contiguous_folds(X.shape[0], k), desc="cross-validation folds",
+                                               total=k)):
         train = np.r_[0:start, stop:X.shape[0]]
         est = clone(estimator)
         with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):

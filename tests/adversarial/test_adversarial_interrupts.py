@@ -50,9 +50,10 @@ raise SystemExit(entry.main())
 def test_sigint_at_any_moment_prints_one_line():
     """A real Ctrl-C at delays spanning start-up, imports and work: one line or a clean finish.
 
-    A signal inside the interpreter's own ``site`` import (before ``python -m robolearn``
-    runs any robolearn code) fails in CPython itself ("init_import_site"); any other
-    traceback is ours and fails the test.
+    A signal inside the interpreter's own start-up (its ``site`` and ``runpy`` imports,
+    before ``python -m robolearn`` runs) fails in CPython itself ("init_import_site",
+    "Could not import runpy module", or frozen import frames only); any other traceback
+    fails the test.
     """
     outcomes = []
     for delay in (0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.45, 0.7):
@@ -63,11 +64,52 @@ def test_sigint_at_any_moment_prints_one_line():
         proc.send_signal(signal.SIGINT)
         err = proc.communicate(timeout=60)[1]
         outcomes.append((delay, proc.returncode))
-        if "init_import_site" in err:  # CPython's start-up, before robolearn
-            continue
+        frames = [line for line in err.splitlines() if line.startswith('  File "')]
+        if ("init_import_site" in err or "Could not import runpy module" in err
+                or (frames and all(f.startswith('  File "<frozen ') for f in frames))):
+            continue  # CPython's own start-up (site, .pth files, runpy), before robolearn runs
         assert "Traceback" not in err, (delay, err)
-        if proc.returncode == 130:
-            assert err == "error: interrupted\n", (delay, err)
+        if err:  # 130, or -2 when the interrupt came as the interpreter exited
+            assert err == "error: interrupted\n" and proc.returncode in (130, -signal.SIGINT), (delay, err)
         else:  # finished before the signal came, or killed while exiting
             assert proc.returncode in (0, -signal.SIGINT) and "error" not in err, (delay, err)
     assert any(code == 130 for _, code in outcomes), outcomes
+
+
+def test_hybrid_cross_validation_states_its_cost_before_the_fits(tmp_path, monkeypatch, course_data_path):
+    import robolearn.identification.pipeline as pipeline
+    from robolearn.errors import ModelError
+    from tests.adversarial._harness import run_cli
+
+    def stop(*args, **kwargs):
+        raise ModelError("stopped after the note")
+
+    monkeypatch.setattr(pipeline, "identify", stop)
+    o = run_cli(["identify", "--model", "spinbot", "--data", str(course_data_path), "--method", "hybrid",
+                 "--cv", "3"], tmp_path)
+    lines = o.err.splitlines()
+    assert lines[0].startswith("note: --method hybrid --cv 3 fits the hybrid model 4 times"), o.err
+    assert "300 samples" in lines[0] and lines[-1] == "error: stopped after the note"
+    # other methods' cross-validation is fast: no note
+    o = run_cli(["identify", "--model", "spinbot", "--data", str(course_data_path), "--cv", "3"], tmp_path)
+    assert "note:" not in o.err
+
+
+def test_cross_validation_folds_show_progress_on_a_terminal(monkeypatch, capsys):
+    import numpy as np
+
+    import robolearn.identification.cross_validation as cv
+    from robolearn.identification.least_squares import OLS
+    from robolearn.spinbot import course_dataset
+
+    seen = []
+
+    def spy(iterable, *, desc="", total=None):
+        seen.append((desc, total))
+        yield from iterable
+
+    monkeypatch.setattr(cv, "progress", spy)
+    ds = course_dataset()
+    out = cv.cross_validate(OLS("spinbot"), ds.X, ds.u, 4)
+    assert seen == [("cross-validation folds", 4)] and out["k"] == 4
+    assert np.isfinite(list(out["mean"].values())).all()
