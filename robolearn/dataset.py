@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from robolearn.errors import ArgumentTypeError, DataFormatError, MissingFileError, ParameterError
-from robolearn.io import atomic_write_bytes, input_path, to_jsonable
+from robolearn.io import atomic_write_bytes, input_path, parse_json, to_jsonable
 
 FORMATS = ("course", "csv", "npz")
 GROUPS = ("q", "dq", "ddq", "u")
@@ -362,10 +362,11 @@ def _read_text(path: Path, fmt: str) -> str:
 
 
 def _meta_from_comment(path: Path, line: str, lineno: int) -> dict:
-    try:
-        meta = json.loads(line[len(_META_TAG):])
-    except json.JSONDecodeError as exc:
-        raise DataFormatError(path, f"bad robolearn-dataset header ({exc.msg})", line=lineno) from None
+    try:  # bounded: depth 64, integers of at most 40 digits (a 5000-digit one was internal)
+        meta = parse_json(line[len(_META_TAG):], path)
+    except DataFormatError as exc:
+        why = str(exc).split(": ", 1)[-1].removeprefix("invalid JSON: ")
+        raise DataFormatError(path, f"bad robolearn-dataset header ({why})", line=lineno) from None
     if not isinstance(meta, dict):
         raise DataFormatError(path, "bad robolearn-dataset header (not a JSON object)", line=lineno)
     known = {"joint_names", "units", "rate", "metadata"}
@@ -696,8 +697,8 @@ def _load_npz(path: Path, n_joints: int | None, max_bytes: int) -> TorqueDataset
     if "metadata" in extra:
         a = extra["metadata"]
         try:
-            meta = json.loads(str(a[()])) if a.dtype.kind == "U" and a.shape == () else None
-        except json.JSONDecodeError:
+            meta = parse_json(str(a[()]), path) if a.dtype.kind == "U" and a.shape == () else None
+        except DataFormatError:
             meta = None
         if not isinstance(meta, dict):
             raise DataFormatError(path, "array 'metadata' must be one JSON object string")

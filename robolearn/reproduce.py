@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
-import json
 import pkgutil
 import platform
 import sys
@@ -30,7 +29,7 @@ from pathlib import Path
 
 from robolearn import report as rp
 from robolearn.errors import ParameterError
-from robolearn.io import output_dir, to_jsonable, write_json
+from robolearn.io import output_dir, read_json, to_jsonable, write_json
 from robolearn.report import Comparison, Options, Part, PartSpec
 
 #: Keys of a part's numbers that hold wall times (kept out of results.json).
@@ -108,8 +107,8 @@ def _cached(part_dir: Path, key: dict) -> dict | None:
     if not path.is_file():
         return None
     try:
-        saved = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
+        saved = read_json(path)  # bounded: a crafted cache is recomputed, never an internal error
+    except (OSError, ValueError):
         return None
     if saved.get("key") != to_jsonable(key):
         return None

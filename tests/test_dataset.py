@@ -419,3 +419,16 @@ def test_every_csv_name_the_writer_accepts_reads_back(names):
         back = load_dataset(path)
         assert back.joint_names == ds.joint_names
         np.testing.assert_array_equal(back.q, ds.q)
+
+
+def test_crafted_header_json_is_out_of_range_not_internal(tmp_path):
+    path = save_dataset(_ds(), tmp_path / "d.csv")
+    text = path.read_text()
+    head, rest = text.split("\n", 1)
+    deep = head.replace('"metadata": {}', '"metadata": {"x": ' + "[" * 5000 + "]" * 5000 + "}")
+    digits = head.replace('"metadata": {}', '"metadata": {"x": ' + "9" * 5000 + "}")
+    assert deep != head and digits != head
+    for crafted, why in ((deep, "nested deeper"), (digits, "out of range")):
+        path.write_text(crafted + "\n" + rest)
+        with pytest.raises(DataFormatError, match=f"line 1: bad robolearn-dataset header .*{why}"):
+            load_dataset(path)
