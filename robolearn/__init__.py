@@ -43,10 +43,15 @@ def _cli_start_guard() -> None:
 _cli_start_guard()
 
 import importlib.util  # noqa: E402 - after the guard
+import logging  # noqa: E402
 
 from robolearn.errors import RobolearnError  # noqa: E402
 
 __version__ = "0.1.0"
+
+# The library logs (``logging.getLogger(__name__)`` per module) and configures nothing: an
+# application (the CLI: :func:`robolearn.cli.configure_logging`) decides what is shown.
+logging.getLogger(__name__).addHandler(logging.NullHandler())
 __all__ = ["RobolearnError", "__version__", "register_gymnasium_envs"]
 
 #: Gymnasium id -> (entry point, vector entry point).
@@ -83,7 +88,7 @@ class _RegisterAfterGymnasium:
             exec_module(module)
             register_gymnasium_envs()
 
-        spec.loader.exec_module = exec_and_register
+        spec.loader.exec_module = exec_and_register  # type: ignore[method-assign]
         return spec
 
 

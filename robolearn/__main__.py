@@ -9,6 +9,8 @@ robolearn before its guard is in place.
 import signal
 import sys
 
+__all__ = ["main"]
+
 EXIT_INTERRUPTED = 130
 
 

@@ -26,6 +26,11 @@ from robolearn.errors import (
     RobolearnError,
 )
 
+__all__ = [
+    "atomic_write_bytes", "atomic_write_text", "dumps", "from_json_number", "input_path",
+    "output_dir", "output_file", "to_jsonable", "write_json",
+]
+
 
 def _user_path(path: str | os.PathLike, arg: str) -> Path:
     if not isinstance(path, str | bytes | os.PathLike):
@@ -245,7 +250,7 @@ def clean_temporaries(path: str | os.PathLike) -> list[Path]:
     """
     path = Path(path)
     pattern = re.compile(rf"^\.{re.escape(path.name)}\.([0-9a-f]{{8}})[0-9a-f]{{24}}\.tmp$")
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(os.scandir(path.parent))
     except OSError:

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+__all__ = ["SATURATION_TOL", "ConstraintForces", "constraint_forces", "friction_rows"]
+
 _FRICTION_DOF = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
 _EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 _SATURATED = (int(mujoco.mjtConstraintState.mjCNSTRSTATE_LINEARNEG),
@@ -117,7 +119,7 @@ def constraint_forces(model: mujoco.MjModel, states: np.ndarray, ctrl: np.ndarra
 def _equality_force(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """``J^T f`` of the equality rows of ``data`` (zero without any)."""
     n = data.nefc
-    rows = np.flatnonzero(np.asarray(data.efc_type[:n]) == _EQUALITY) if n else []
+    rows = np.flatnonzero(np.asarray(data.efc_type[:n]) == _EQUALITY) if n else np.zeros(0, int)
     if not len(rows):
         return np.zeros(model.nv)
     J = np.zeros((n, model.nv))

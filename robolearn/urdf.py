@@ -49,6 +49,11 @@ import mujoco
 
 from robolearn.errors import ModelError
 
+__all__ = [
+    "ERD_DISTRIBUTION", "ERD_INSTALL", "ERD_PREFIX", "MESH_SUFFIXES", "URDF_SUFFIXES",
+    "erd_models", "erd_path", "erd_root", "is_urdf", "package_dir", "prepare_urdf", "resolve_uri",
+]
+
 #: Prefix of a model name that refers to the ``example-robot-data`` package.
 ERD_PREFIX = "erd:"
 #: The pip distribution that ships those URDFs, and the optional extra that installs it.
@@ -99,17 +104,17 @@ def check_urdf(path: str | Path) -> None:
         return  # MuJoCo's parser names the line
     if root.tag != "robot":
         return
-    for kind in ("link", "joint"):
-        names = [e.get("name") for e in root.findall(kind)]
+    for element in ("link", "joint"):
+        names = [e.get("name") for e in root.findall(element)]
         seen: set[str | None] = set()
         for name in names:
             if name in seen:
-                raise ModelError(f"{path}: repeated {kind} name {name!r} ({names.count(name)} "
-                                 f"<{kind}> elements); each {kind} needs its own name")
+                raise ModelError(f"{path}: repeated {element} name {name!r} ({names.count(name)} "
+                                 f"<{element}> elements); each {element} needs its own name")
             seen.add(name)
     for joint in root.findall("joint"):
-        name, kind = joint.get("name"), joint.get("type")
-        what = f"joint {name!r}"
+        jname, kind = joint.get("name"), joint.get("type")
+        what = f"joint {jname!r}"
         mimic = joint.find("mimic")
         if mimic is not None:
             raise ModelError(f"{path}: {what} <mimic>s joint {mimic.get('joint')!r}; MuJoCo's URDF "

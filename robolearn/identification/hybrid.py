@@ -10,6 +10,7 @@ subset-of-regressors / DTC mean over all training data with 500 inducing inputs,
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 from sklearn.base import clone
@@ -21,6 +22,8 @@ from robolearn.identification.least_squares import OLS, WLS, RigidBodyEstimator
 from robolearn.identification.metrics import nmse
 from robolearn.identification.physical import PhysicalLS
 from robolearn.progress import progress
+
+__all__ = ["GP_MAX_ITER", "RBD_ESTIMATORS", "HybridGP"]
 
 #: The parametric part of a :class:`HybridGP`, by name (the rigid-body estimators).
 RBD_ESTIMATORS = {"ols": OLS, "wls": WLS, "physical": PhysicalLS}
@@ -90,7 +93,7 @@ class HybridGP(EstimatorBase):
         self.offsets, self.seed, self.rbd = offsets, seed, rbd
         self.n_subset, self.n_inducing, self.n_restarts = n_subset, n_inducing, n_restarts
 
-    def fit(self, X, U) -> HybridGP:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> HybridGP:
         if isinstance(self.rbd, str):
             if self.rbd not in RBD_ESTIMATORS:
                 raise ParameterError("rbd", f"unknown {self.rbd!r} (choose from {sorted(RBD_ESTIMATORS)})")
@@ -123,7 +126,8 @@ class HybridGP(EstimatorBase):
         d = X.shape[1]
         m = min(int(self.n_inducing), N)
         self.inducing_ = Z_all[rng.choice(N, size=m, replace=False)] if m else None
-        self.gps_, self.weights_, self._offsets = [], [], []
+        self._offsets: list[tuple[Any, Any]] = []
+        self.gps_, self.weights_ = [], []
         for j in progress(range(U.shape[1]), desc="GP residual per joint"):
             kernel = ConstantKernel(1.0, (1e-4, 1e4)) * RBF(
                 np.ones(d), (1e-2, 1e3)
@@ -163,7 +167,7 @@ class HybridGP(EstimatorBase):
         keep = w > 1e-12 * w.max()
         return V[:, keep] @ ((V[:, keep].T @ b) / w[keep])
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n): the rigid-body prediction plus each joint's GP residual."""
         self.check_fitted()
         X = np.asarray(X, dtype=float)

@@ -29,10 +29,12 @@ import numpy as np
 
 from robolearn.errors import ParameterError
 from robolearn.identification.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
-from robolearn.identification.base_parameters import base_parameters
+from robolearn.identification.base_params import base_parameters
 from robolearn.identification.metrics import nmse
 from robolearn.identification.plausibility import base_violations, listed
 from robolearn.identification.regressor import TorqueRegressor
+
+__all__ = ["OLS", "WLS", "RigidBodyEstimator", "data_identifiability"]
 
 
 def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
@@ -43,7 +45,7 @@ def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
     M = B if b is None else np.column_stack([B, b])
     if M.shape[0] < M.shape[1]:  # fewer rows than parameters: pad so that Vt is square
         M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
-    R = np.linalg.qr(M, mode="r")
+    R: np.ndarray = np.linalg.qr(M, mode="r")  # type: ignore[assignment]  # mode "r": R alone
     U, s, Vt = np.linalg.svd(R[:r, :r])
     return U, s, Vt, (None if b is None else R[:r, r])
 
@@ -95,7 +97,7 @@ class RigidBodyEstimator(EstimatorBase):
         self.fixed_values_ = np.array([float(v) for v in fixed.values()])
         self.free_index_ = np.setdiff1d(np.arange(reg.n_parameters), self.fixed_index_)
         if fixed:
-            from robolearn.identification.base_parameters import base_parameters_from_matrix
+            from robolearn.identification.base_params import base_parameters_from_matrix
             from robolearn.identification.regressor import random_states
 
             n_rand = max(200, 20 * reg.n_parameters // reg.n_joints)
@@ -201,7 +203,7 @@ class RigidBodyEstimator(EstimatorBase):
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
         return self.base_.columns(Y[..., self.free_index_]) @ self.coef_ + self._fixed_part(Y)
 
-    def predict(self, X) -> np.ndarray:
+    def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
         self.check_fitted()
         n = self.regressor_.n_joints
@@ -260,7 +262,7 @@ class OLS(RigidBodyEstimator):
     violations_ : list of str  why not (empty exactly when ``plausible_``)
     """
 
-    def fit(self, X, U) -> OLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> OLS:
         Y, Yb, U_free, U = self._setup(X, U)
         self._solve(Yb, U_free, np.ones(U.shape[1]))
         N, n = U.shape
@@ -294,7 +296,7 @@ class WLS(RigidBodyEstimator):
                          seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
-    def fit(self, X, U) -> WLS:
+    def fit(self, X: np.ndarray, U: np.ndarray) -> WLS:
         Y, Yb, U_free, U = self._setup(X, U)
         N, n = U.shape
         acting = np.array([(np.abs(Yb[:, j]).max(axis=0) > 0).sum() for j in range(n)])

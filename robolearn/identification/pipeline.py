@@ -14,6 +14,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +33,15 @@ from robolearn.identification.metrics import nmse
 from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
 from robolearn.spinbot.sheet import SheetLS
+
+__all__ = [
+    "ESTIMATORS",
+    "METHODS",
+    "IdentificationResult",
+    "identify",
+    "identify_payload_data",
+    "load_data",
+]
 
 #: The estimator of each method, by name.
 ESTIMATORS = {**RBD_ESTIMATORS, "hybrid": HybridGP, "sheet": SheetLS}
@@ -60,7 +70,7 @@ class IdentificationResult:
     """
 
     summary: dict
-    estimator: object
+    estimator: Any
     robot: RigidBodyModel
     evaluation: TorqueDataset
     predicted: np.ndarray
@@ -259,9 +269,9 @@ def identify(
             raise ParameterError("holdout", f"leaves no training or held-out samples of {ds.n_samples}")
         train, test = ds.subset(slice(0, split)), ds.subset(slice(split, None))
     if method == "sheet":
-        est = SheetLS()
+        est: Any = SheetLS()
     else:
-        kwargs = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
+        kwargs: dict[str, Any] = {"armature": armature, "viscous": viscous, "coulomb": coulomb, "seed": seed,
                   "offsets": bool(offsets)}
         if method == "physical":
             kwargs["solver"] = solver

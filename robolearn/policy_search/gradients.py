@@ -31,6 +31,8 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 
+__all__ = ["BASELINES", "Baseline", "baseline_values", "likelihood_ratio_gradient"]
+
 Baseline = Literal["none", "mean", "optimal"]
 BASELINES: tuple[str, ...] = ("none", "mean", "optimal")
 
@@ -90,7 +92,7 @@ def _baseline_values(scores: np.ndarray, returns: np.ndarray, baseline: str,
 def likelihood_ratio_gradient(
     scores: np.ndarray,
     returns: np.ndarray,
-    baseline: Baseline = "mean",
+    baseline: Baseline | str = "mean",  # a name of BASELINES (checked)
     *,
     leave_one_out: bool = False,
 ) -> np.ndarray:

@@ -42,6 +42,8 @@ from robolearn.throw.profiles import ThrowProfile
 from robolearn.throw.simulation import Simulation
 from robolearn.throw.strategy import strategy_of
 
+__all__ = ["CHUNK_DIV", "MAX_COPIES", "MAX_NTHREAD", "EngineUser", "RolloutEngine", "check_nthread"]
+
 # Rollout chunks per thread: fewer than mujoco's default of ~10 (less hand-over
 # between threads) but enough that a preempted thread does not stall a call.
 CHUNK_DIV = 4
@@ -114,7 +116,7 @@ class RolloutEngine:
         self._datas: dict[tuple[int, bool], list[mujoco.MjData]] = {}
         self._models: dict[tuple[int, int], list[mujoco.MjModel]] = {}
         self._bufs: dict[str, np.ndarray] = {}
-        self._packs: dict[tuple[int, bool, bool], PackedModel | PackedPhysical] = {}
+        self._packs: dict[tuple[int, bool, str], PackedModel | PackedPhysical] = {}
 
     # ------------------------------------------------------------------ resources
     def close(self) -> None:
@@ -246,7 +248,8 @@ class RolloutEngine:
         rows = validate.integer("rows", rows, minimum=0)
         return max(1, -(-rows // max(CHUNK_DIV * self.nthread, 1)))
 
-    def roll(self, model, batch: int, x0, u, states, sens, spec: int) -> None:
+    def roll(self, model: mujoco.MjModel, batch: int, x0: np.ndarray, u: np.ndarray,
+             states: np.ndarray, sens: np.ndarray, spec: int) -> None:
         """``mujoco.rollout`` of ``x0`` (rows, nstate) under ``u`` (rows, n, ncontrol) into
         ``states`` / ``sens`` on the runner for a batch of ``batch`` throws."""
         validate.instance("model", model, mujoco.MjModel)
@@ -258,6 +261,12 @@ class RolloutEngine:
             if arr.ndim != ndim or arr.shape[0] != x0.shape[0]:
                 raise ParameterError(name, f"must have {ndim} dimensions and one row per row "
                                      f"of x0, got shape {arr.shape}")
+        self._roll(model, batch, x0, u, states, sens, spec)
+
+    def _roll(self, model, batch: int, x0, u, states, sens, spec: int) -> None:
+        """:meth:`roll` without its checks: the strategies' hot path, whose arrays the engine
+        itself allocated with the packed model's shapes (``mujoco.rollout`` runs with
+        ``skip_checks``, so a caller from outside goes through :meth:`roll`)."""
         rows = x0.shape[0]
         runner, datas = self._runner(batch, model)
         chunk = self.chunk_size(rows)
@@ -267,7 +276,8 @@ class RolloutEngine:
             chunk_size=chunk,
         )
 
-    def redo(self, sim: Simulation, q_des, qd_des, bad, copies) -> Simulation:
+    def redo(self, sim: Simulation, q_des: np.ndarray, qd_des: np.ndarray, bad: np.ndarray,
+             copies: int) -> Simulation:
         """Run the packed rows holding a diverged throw again, one throw per model."""
         validate.instance("sim", sim, Simulation)
         q_des, qd_des = self._references(q_des, qd_des)
