@@ -154,3 +154,35 @@ def test_the_executor_module_documents_the_tls_options():
     text = Path(executor_module.__file__).read_text()
     assert "distributed.comm.tls.ca-file" in executor_module.__doc__
     assert "DASK_DISTRIBUTED__COMM__TLS__CA_FILE" in text
+
+
+def test_sigterm_during_a_dask_run_prints_one_line(tmp_path):
+    sf = tmp_path / "scheduler.json"
+    procs = [_start(["distributed.cli.dask_scheduler", "--scheduler-file", str(sf), "--port", "0",
+                     "--host", "127.0.0.1", "--no-dashboard"])]
+    try:
+        deadline = time.monotonic() + 60
+        while not sf.exists():
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        time.sleep(0.3)
+        address = json.loads(sf.read_text())["address"]
+        procs.append(_start(["distributed.cli.dask_worker", "--scheduler-file", str(sf), "--nthreads", "1",
+                             "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"]))
+        out = tmp_path / "run"
+        run = subprocess.Popen([sys.executable, "-m", "robolearn", "search", "run", "--out", str(out),
+                                "--trials", "2", "--iterations", "5000", "--samples", "4", "-q",
+                                "--scheduler", address], env=ENV, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+        procs.append(run)
+        deadline = time.monotonic() + 90
+        while not (out / "log" / "iter_0002.json").exists():  # the run is in its Dask loop
+            assert run.poll() is None and time.monotonic() < deadline, run.stderr.read() if run.poll() else ""
+            time.sleep(0.2)
+        run.send_signal(signal.SIGTERM)
+        err = run.communicate(timeout=60)[1]
+        assert run.returncode == 130 and err == "error: interrupted\n", err
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
