@@ -27,7 +27,8 @@ LEAVES = dict(leaf_parsers(PARSER))
 VALUE = {"--eps": "1e-3", "--max-iter": "10", "--savgol-window": "7", "--holdout": "0.5",
          "--width": "64", "--height": "64", "--torque-limit": "50", "--animation": "a.gif",
          "--worker-timeout": "5", "--seed": "1", "--method": "vi", "--test": "{COURSE}",
-         "--scheduler": "tcp://127.0.0.1:8786", "--discount": "0.9", "--solver": "SCS", "--cv": "3"}
+         "--scheduler": "tcp://127.0.0.1:8786", "--discount": "0.9", "--solver": "SCS",
+         "--joint-map": "a=b", "--effort": "TorqueSm", "--time-column": "t", "--cv": "3"}
 
 
 def _rules(command: str) -> dict:
@@ -214,7 +215,8 @@ def _numeric_cases():
             continue
         for action in parser._actions:
             name = getattr(action.type, "__name__", "")
-            numeric = action.type in (int, float) or name in ("seed_type", "odd_window", "parse")
+            numeric = action.type in (int, float) or name in ("seed_type", "odd_window", "parse", "float",
+                                                               "int")
             if not action.option_strings or not numeric:
                 continue
             flag = option_name(action)
