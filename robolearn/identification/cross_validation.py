@@ -19,6 +19,7 @@ import numpy as np
 from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.estimation.metrics import nmse
+from robolearn.progress import progress
 
 __all__ = ["contiguous_folds", "cross_validate"]
 
@@ -72,7 +73,8 @@ def cross_validate(estimator, X, U, k: int = 5, *, joint_names=None) -> dict:
     if len(names) != n:
         raise ParameterError("joint_names", f"{len(names)} names for {n} joints")
     folds, scores, notes = [], [], []
-    for i, (train, test) in enumerate(_kfold(X.shape[0], k)):
+    for i, (train, test) in enumerate(progress(_kfold(X.shape[0], k), desc="cross-validation folds",
+                                               total=k)):
         start, stop = int(test[0]), int(test[-1]) + 1
         est = clone(estimator)
         with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):

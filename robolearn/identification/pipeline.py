@@ -24,7 +24,7 @@ import numpy as np
 from robolearn import validate
 from robolearn.columns import ColumnSet, passive_friction
 from robolearn.dataset import TorqueDataset, load_dataset
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.estimation.base import IdentifiabilityWarning
 from robolearn.estimation.metrics import nmse
 from robolearn.estimation.registry import ESTIMATORS as REGISTRY
@@ -258,6 +258,13 @@ def identify(
         raise ParameterError("method", f"must be a method name, got {method!r}")
     declared = REGISTRY.method(method)  # an unknown name: a ParameterError listing the known
     seed = validate.seed("seed", seed)
+    if isinstance(holdout, str | bytes):  # "0.3" is a robolearn error, not numpy's TypeError
+        raise ArgumentTypeError("holdout", f"must be a number, got {type(holdout).__name__} {holdout!r}")
+    holdout = validate.finite("holdout", holdout)
+    truth = validate.flag("truth", truth)  # truth="no" is not True
+    for name, value in (("armature", armature), ("viscous", viscous), ("coulomb", coulomb)):
+        if value is not None:
+            validate.flag(name, value)
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
     if cv:
