@@ -33,16 +33,18 @@ from typing import Any
 from robolearn.errors import ParameterError
 from robolearn.policy_search.method import MAX_EPISODES, MethodConfig, check_fields
 from robolearn.policy_search.method import param as _f
-from robolearn.policy_search.methods.cma import CMAConfig
-from robolearn.policy_search.methods.em import EMConfig
-from robolearn.policy_search.methods.natural import NaturalConfig
-from robolearn.policy_search.methods.pg import PGConfig
+from robolearn.policy_search.methods.cma import CMAConfig as CMAConfig
+from robolearn.policy_search.methods.em import EMConfig as EMConfig
+from robolearn.policy_search.methods.natural import NaturalConfig as NaturalConfig
+from robolearn.policy_search.methods.pg import PGConfig as PGConfig
 from robolearn.policy_search.registry import configs
 from robolearn.throw.profiles import PROFILES
 
-__all__ = ["MAX_EPISODES", "METHODS", "METHOD_CONFIGS", "CMAConfig", "EMConfig", "MethodConfig",
-           "NaturalConfig", "PGConfig", "RunConfig", "check_fields", "field_default",
-           "hyper_names", "method_config", "method_fields", "run_fields"]
+# PGConfig, NaturalConfig, EMConfig and CMAConfig stay importable from here; their home
+# (and API page) is their method's module.
+__all__ = ["MAX_EPISODES", "METHODS", "METHOD_CONFIGS", "MethodConfig", "RunConfig",
+           "check_fields", "field_default", "hyper_names", "method_config", "method_fields",
+           "run_fields"]
 
 
 #: Method name -> its configuration class, from the registry (in rank order).
