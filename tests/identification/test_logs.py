@@ -448,7 +448,8 @@ def test_torque_noise_alone_never_names_a_cause(arm, tmp_path):
     findings = result.summary["diagnosis"]
     assert [f["cause"] for f in findings] == ["noise_floor"] * 3
     assert {f["floor_source"] for f in findings} == {"unfiltered torque"}
-    assert not [w for w in result.warnings if "nMSE" in w]
+    # no misfit warning (the column choice and the periodic hold-out notes quote nMSE too)
+    assert not [w for w in result.warnings if "above the noise floor" in w or "does not explain" in w]
     floor = log_noise_floor(result.evaluation.metadata, result.evaluation.u)
     assert floor is None or floor.shape == (3,)
     assert log_noise_floor({"log": {"torque_noise": {"sigma": [0.1, 0.2]}}}, np.ones((4, 3))) is None
