@@ -20,6 +20,7 @@ from robolearn import validate
 from robolearn.errors import ParameterError
 from robolearn.estimation.base import split_X
 from robolearn.estimation.metrics import nmse
+from robolearn.progress import progress
 
 __all__ = ["contiguous_folds", "cross_validate"]
 
@@ -82,7 +83,8 @@ def cross_validate(estimator, X, U, k: int = 5, *, joint_names=None) -> dict:
         template = clone(estimator).set_params(check_plausibility=False)
         reg = template.regressor_for()
         Y = reg(*split_X(X, n))
-    for i, (train, test) in enumerate(_kfold(X.shape[0], k)):
+    for i, (train, test) in enumerate(progress(_kfold(X.shape[0], k), desc="cross-validation folds",
+                                               total=k)):
         start, stop = int(test[0]), int(test[-1]) + 1
         est = clone(template if shared else estimator)
         with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
