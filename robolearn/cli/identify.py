@@ -264,6 +264,8 @@ def run(args) -> int:
                             rate=evaluation.rate,
                             title=f"{args.method} on {Path(str(args.model)).name}: {which} data")
         out["figures"] = [str(p) for p in save_figure(fig, plot / "identify_torques")]
+    if "column_choice" in out:  # what was chosen for real data, and why
+        sys.stderr.write(f"note: {out['column_choice']['reason']}\n")
     for note in out["warnings"]:
         sys.stderr.write(f"warning: {note}\n")
     if args.json:

@@ -313,8 +313,7 @@ def identify(
     if auto:
         # real data: the file's friction describes its simulation, not this robot
         choice = choose_columns(robot, train.X, train.u, torque_side=torque_side or "motor")
-        columns = choice.columns
-        notes.append(choice.reason)
+        columns = choice.columns  # reported in summary["column_choice"] (not a warning)
     if declared.rigid_body:
         cols = ColumnSet.resolve(robot.mj_model, columns, armature=armature, viscous=viscous,
                                  coulomb=coulomb, offsets=bool(offsets))

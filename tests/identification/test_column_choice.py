@@ -36,7 +36,8 @@ def test_real_data_get_the_columns_that_validate(rough):
     found = identify("pend2d", rough, holdout=0.3)
     choice = found.summary["column_choice"]
     assert found.summary["columns"] == choice["columns"] == "tanh(0.05),offsets"
-    assert any("columns chosen by validation" in w and "tanh(0.05)" in w for w in found.warnings)
+    assert "columns chosen by validation" in choice["reason"] and "tanh(0.05)" in choice["reason"]
+    assert not any("columns chosen" in w for w in found.warnings)  # information, not a warning
     # every step paid for itself, and the fit beats the file's own columns on held-out data
     assert all(s["after"] <= (1 - MIN_GAIN) * s["before"] for s in choice["steps"])
     plain = identify("pend2d", rough, holdout=0.3, viscous=False)  # a switch: no choice
@@ -87,3 +88,8 @@ def test_the_cli_takes_the_torque_side(tmp_path, capsys):
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["regressor_columns"]["armature"] is False
+    real = save_dataset(ds.replace(metadata={"source": "robot"}), tmp_path / "r.npz")
+    assert main(["identify", "--model", str(model), "--data", str(real), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "note: columns chosen by validation" in captured.err
+    assert json.loads(captured.out)["column_choice"]["columns"] == "armature"
