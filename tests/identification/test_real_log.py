@@ -50,7 +50,8 @@ def test_kinova_fit_beats_the_model_file_by_2x_on_the_validation_trajectory(caps
     assert val["improvement"] == pytest.approx(val["baseline_mean_nmse"] / val["mean_nmse"])
     # friction columns chosen by validation (column_choice.py), and said so
     assert res["column_choice"]["columns"] != "none"  # a real arm has friction the file lacks
-    assert any("columns chosen by validation" in w for w in res["warnings"])
+    assert "columns chosen by validation" in res["column_choice"]["reason"]
+    assert "note: columns chosen" in out.err
     assert res["samples"] == sum(f["samples"] for f in res["data_metadata"]["files"])
 
 
