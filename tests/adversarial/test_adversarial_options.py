@@ -138,12 +138,18 @@ def test_checked_rules_refuse(argv, needle, tmp_path):
 ])
 def test_sticking_keep_into_the_course_layout_is_refused_before_simulating(argv, tmp_path,
                                                                            monkeypatch):
+    import robolearn.simulate as simulate_package
     import robolearn.simulate.tracking as tracking
+    import robolearn.spinbot.simulate as spinbot_simulate
 
     def never(*args, **kwargs):
         raise AssertionError("simulated before refusing")
 
-    monkeypatch.setattr(tracking, "simulate", never)
+    # Every module that holds a reference to simulate(), so that the patch is undone in each:
+    # a module first imported under the patch (spinbot.simulate binds it at import, the lazy
+    # package caches it) kept `never` for the later tests.
+    for module in (tracking, simulate_package, spinbot_simulate):
+        monkeypatch.setattr(module, "simulate", never)
     for given in (["--sticking", "keep"], ["--sticking=keep"]):
         assert_refused(run_cli([*argv, *given], tmp_path), "--sticking", "course layout",
                        "write .npz or .csv")
