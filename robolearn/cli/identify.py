@@ -29,6 +29,19 @@ __all__ = ["METHODS", "register", "run"]
 METHODS = ESTIMATORS.names()
 
 
+def hybrid_cv_cost(k: int) -> str:
+    """The up-front statement of what ``--method hybrid --cv K`` costs: K + 1 hybrid fits."""
+    import inspect
+
+    from robolearn.identification.hybrid import HybridGP
+
+    defaults = {n: p.default for n, p in inspect.signature(HybridGP.__init__).parameters.items()}
+    return (f"note: --method hybrid --cv {k} fits the hybrid model {k + 1} times (all the data, then "
+            f"each of {k} folds): per fit, one Gaussian process per joint on {defaults['n_subset']} "
+            f"samples plus {defaults['n_inducing']} inducing points over all of them; expect "
+            f"{k + 1} times the minutes of one hybrid fit (progress on a terminal)")
+
+
 def register(subparsers) -> None:
     p = subparser(
         subparsers,
@@ -42,12 +55,19 @@ def register(subparsers) -> None:
             "robolearn identify --model pend2d --data d.npz --no-viscous --method hybrid",
             "robolearn identify --model erd:ur5 --data d.npz --truth --cv 5",
             "robolearn identify --model arm.urdf --data joint_states.csv --format log --cutoff 10",
+            "robolearn identify --model menagerie/gen3 --data a.csv b.csv --format log --validate c.csv",
             "robolearn identify --model menagerie/ur5e --data with_load.npz --payload wrist_3_link",
         ),
     )
     p.add_argument("--model", required=True, help=model_help())
-    p.add_argument("--data", required=True,
-                   help="torque data set (course .txt, .csv or .npz) or a CSV robot log (--format log)")
+    p.add_argument("--data", required=True, nargs="+", metavar="FILE",
+                   help="torque data set (course .txt, .csv or .npz) or a CSV robot log (--format log); "
+                        "several files are each read (resampled and filtered) on their own, then "
+                        "stacked")
+    p.add_argument("--validate", nargs="+", default=None, metavar="FILE",
+                   help="other trajectories (read as --data is) to score the fit on: per-joint "
+                        "nMSE pooled and per file, next to the --model file's own parameters on "
+                        "the same samples (the baseline row)")
     p.add_argument("--format", choices=("course", "csv", "npz", "log"), default=None,
                    help="data format, overriding the file suffix; log: a CSV robot log with a time "
                         "column and per-joint position/velocity/effort columns (a joint_states "
@@ -97,6 +117,11 @@ def register(subparsers) -> None:
     p.add_argument("--offsets", action=argparse.BooleanOptionalAction, default=None,
                    help="identify a constant joint-torque offset per joint (u0_<joint>); default: "
                         "only when the data's metadata states one (offset_added)")
+    p.add_argument("--prior", choices=("file", "none"), default=None,
+                   help="prior of --method physical: file pulls toward the --model file's inertial "
+                        "parameters (weight chosen by validation) within mass and centre-of-mass "
+                        "bounds, and reports total mass, distance to the file and per-link "
+                        "plausibility with its rule; default: file for --format log, else none")
     p.add_argument("--torque-side", choices=("motor", "link"), default=None,
                    help="what the torque sensor measures: motor (sees rotor inertia) or link (a "
                         "link-side sensor: no armature columns by default); default: the model's "
@@ -112,7 +137,7 @@ def register(subparsers) -> None:
     p.add_argument("--truth", action="store_true",
                    help="compare with the --model file's own parameters (MJCF or URDF): relative "
                         "base-parameter error and per-joint held-out nMSE (for simulated data)")
-    p.add_argument("--cv", type=int, default=0, metavar="K",
+    p.add_argument("--cv", type=int, default=None, metavar="K",
                    help="K-fold cross-validation over K contiguous folds: per-joint held-out nMSE "
                         "per fold, their mean and spread (K >= 2)")
     p.add_argument("--payload", default=None, metavar="BODY",
@@ -128,15 +153,17 @@ def register(subparsers) -> None:
     rigid_methods = tuple(m.name for m in ESTIMATORS.methods() if m.rigid_body)
     rigid = Rule({"--method": rigid_methods})
     option_rules(p, {"--model": ALWAYS, "--data": ALWAYS, "--format": FORMAT_RULE, "--method": ALWAYS,
+                     "--validate": Rule(excludes=("--payload",)),
                      "--armature": rigid, "--viscous": rigid, "--coulomb": rigid, "--seed": rigid,
                      "--solver": Rule({"--method": tuple(m.name for m in ESTIMATORS.methods()
                                                          if "solver" in m.options)}), "--holdout": ALWAYS,
+                     "--prior": Rule({"--method": ("physical",)}, excludes=("--payload",)),
                      "--truth": rigid, "--plot": ALWAYS,
                      "--cutoff": Rule({"--format": ("log",)}),
-                     **{flag: Rule({"--format": ("log",)}) for flag in _LOG_OPTIONS.values()},
                      "--columns": Rule({"--method": rigid_methods},
                                        excludes=("--payload", "--armature", "--viscous", "--coulomb",
                                                  "--offsets")),
+                     **{flag: Rule({"--format": ("log",)}) for flag in _LOG_OPTIONS.values()},
                      "--offsets": Rule({"--method": rigid_methods},
                                        excludes=("--payload",)),
                      "--torque-side": Rule({"--method": rigid_methods}, excludes=("--payload",)),
@@ -152,8 +179,9 @@ _LOG_OPTIONS = {"joint_map": "--joint-map", "effort": "--effort", "time_column":
                 "compensate_lag": "--compensate-lag"}
 #: Arguments of :func:`robolearn.identification.identify` and the options that set them.
 _FLAGS = {"method": "--method", "seed": "--seed", "holdout": "--holdout", "truth": "--truth",
-          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "columns": "--columns",
-          "torque_side": "--torque-side", **_LOG_OPTIONS}
+          "cv": "--cv", "cutoff": "--cutoff", "offsets": "--offsets", "validate_on": "--validate",
+          "prior": "--prior", "data": "--data", "columns": "--columns", "torque_side": "--torque-side",
+          **_LOG_OPTIONS}
 
 
 def _term_forms() -> list[str]:
@@ -206,6 +234,9 @@ def _log_options(args) -> dict:
 def _run_payload(args) -> int:
     from robolearn.identification.pipeline import identify_payload_data
 
+    if len(args.data) > 1:
+        raise ParameterError("--data", "--payload takes one data file")
+    data = args.data[0]
     given = [flag for flag, on in (("--cv", args.cv), ("--holdout", args.holdout), ("--truth", args.truth),
                                    ("--plot", args.plot is not None), ("--offsets", args.offsets),
                                    ("--columns", args.columns))
@@ -214,8 +245,8 @@ def _run_payload(args) -> int:
     if given:
         raise ParameterError("--payload", f"takes none of {', '.join(given)}")
     try:
-        out = identify_payload_data(args.model, args.data, args.payload, arm_data=args.arm_data,
-                                    method=args.method, fmt=format_override(args.data, args.format),
+        out = identify_payload_data(args.model, data, args.payload, arm_data=args.arm_data,
+                                    method=args.method, fmt=format_override(data, args.format),
                                     solver=args.solver,
                                     seed=args.seed, cutoff=args.cutoff)
     except ParameterError as exc:
@@ -236,18 +267,27 @@ def _run_payload(args) -> int:
 def run(args) -> int:
     from robolearn.identification.pipeline import identify
 
+    if args.cv is not None and args.cv < 2:  # --cv 0 is refused like --cv 1: no folds to cross
+        raise ParameterError("--cv", f"K must be at least 2 folds, got {args.cv}")
     if args.payload is not None:
         return _run_payload(args)
     if args.arm_data is not None:
         raise ParameterError("--arm-data", "only with --payload")
     plot = None if args.plot is None else output_dir(args.plot, "--plot", allow_cwd=True)
+    fmt = args.format
+    for path in [*args.data, *(args.validate or [])]:
+        fmt = format_override(path, args.format)
+    data = args.data[0] if len(args.data) == 1 else list(args.data)
+    if args.method == "hybrid" and args.cv:  # minutes with no other output: the cost first
+        sys.stderr.write(hybrid_cv_cost(args.cv) + "\n")
+        sys.stderr.flush()
     try:
         result = identify(
-            args.model, args.data, args.method, fmt=format_override(args.data, args.format),
+            args.model, data, args.method, fmt=fmt, validate_on=args.validate,
             columns=args.columns, armature=args.armature, viscous=args.viscous, coulomb=args.coulomb,
             offsets=args.offsets, torque_side=args.torque_side,
-            solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv,
-            cutoff=args.cutoff, log_options=_log_options(args),
+            solver=args.solver, seed=args.seed, holdout=args.holdout, truth=args.truth, cv=args.cv or 0,
+            cutoff=args.cutoff, prior=args.prior, log_options=_log_options(args),
         )
     except ParameterError as exc:  # name the option, not the library's argument
         if exc.name not in _FLAGS:
@@ -259,11 +299,21 @@ def run(args) -> int:
         from robolearn.identification.plots import torque_figure
 
         evaluation, robot = result.evaluation, result.robot
-        which = "held-out" if "heldout_nmse" in out else "training"
+        which = ("validation" if "validation" in out else "held-out" if "heldout_nmse" in out
+                 else "training")
         fig = torque_figure(evaluation.u, result.predicted, robot.joint_names, robot.joint_types,
                             rate=evaluation.rate,
                             title=f"{args.method} on {Path(str(args.model)).name}: {which} data")
         out["figures"] = [str(p) for p in save_figure(fig, plot / "identify_torques")]
+        if "validation" in out and result.baseline is not None:
+            from robolearn.identification.validation_plot import validation_figure
+
+            fig = validation_figure(evaluation.u, result.predicted, result.baseline, robot.joint_names,
+                                    robot.joint_types, rate=evaluation.rate, physical=out.get("physical"),
+                                    title=f"{args.method} on {Path(str(args.model)).name}, validation")
+            out["figures"] += [str(p) for p in save_figure(fig, plot / "identify_validation")]
+    if "column_choice" in out:  # what was chosen for real data, and why
+        sys.stderr.write(f"note: {out['column_choice']['reason']}\n")
     for note in out["warnings"]:
         sys.stderr.write(f"warning: {note}\n")
     if args.json:

@@ -45,30 +45,41 @@ def _tall_svd(B: np.ndarray, b: np.ndarray | None = None):
     the QR of ``[B, b]``. Rows are zero-padded to at least ``r + 1``."""
     r = B.shape[1]
     M = B if b is None else np.column_stack([B, b])
+    return _r_svd(M, r, b is not None)
+
+
+def _r_svd(M: np.ndarray, r: int, with_b: bool):
+    """:func:`_tall_svd` of ``M = [B, b]`` (or ``B``) already stacked."""
     if M.shape[0] < M.shape[1]:  # fewer rows than parameters: pad so that Vt is square
         M = np.vstack([M, np.zeros((M.shape[1] - M.shape[0], M.shape[1]))])
     R: np.ndarray = np.linalg.qr(M, mode="r")  # type: ignore[assignment]  # mode "r": R alone
     U, s, Vt = np.linalg.svd(R[:r, :r])
-    return U, s, Vt, (None if b is None else R[:r, r])
+    return U, s, Vt, (R[:r, r] if with_b else None)
 
 
 def data_identifiability(
-    A: np.ndarray, names: tuple[str, ...], rtol: float = 1e-7, *, svd=None
+    A: np.ndarray | None, names: tuple[str, ...], rtol: float = 1e-7, *, svd=None,
+    norms: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Which columns of a stacked (weighted) base regressor ``A`` the data determine.
 
     Returns ``(identified, scale, null)``: a boolean mask per column, the column
     norms used for scaling and a basis of the scaled null space (columns). ``svd``:
-    ``(s, Vt)`` of the column-scaled ``A`` if already computed.
+    ``(s, Vt)`` of the column-scaled ``A`` if already computed; ``norms``: ``A``'s column
+    norms if already computed (``A`` may then be None, with ``svd`` given).
     """
-    scale = np.linalg.norm(A, axis=0)
+    if norms is None:
+        if A is None:
+            raise ParameterError("A", "needed when its column norms are not given")
+        norms = np.linalg.norm(A, axis=0)
+    scale = norms
     safe = np.where(scale > 0, scale, 1.0)
     if svd is None:
         _, s, Vt, _ = _tall_svd(A / safe)
     else:
         s, Vt = svd
     null = Vt[s <= rtol * max(s.max(initial=0.0), 1e-300)].T
-    identified = np.linalg.norm(null, axis=1) < 1e-6 if null.size else np.ones(A.shape[1], bool)
+    identified = np.linalg.norm(null, axis=1) < 1e-6 if null.size else np.ones(scale.shape[0], bool)
     identified &= scale > 0
     return identified, safe, null
 
@@ -86,11 +97,15 @@ class RigidBodyEstimator(EstimatorBase):
         self.fixed, self.check_plausibility = fixed, check_plausibility
 
     # -- set-up ---------------------------------------------------------------------------
-    def _setup(self, X, U):
-        reg = TorqueRegressor(
+    def regressor_for(self) -> TorqueRegressor:
+        """The regressor this estimator fits with (from its parameters; no data needed)."""
+        return TorqueRegressor(
             self.model, columns=self.columns, armature=self.armature, viscous=self.viscous,
             coulomb=self.coulomb, offsets=self.offsets,
         )
+
+    def _setup(self, X, U, rows=None):
+        reg = self.regressor_for()
         self.regressor_ = reg
         fixed = dict(self.fixed or {})
         unknown = sorted(set(fixed) - set(reg.names))
@@ -113,11 +128,19 @@ class RigidBodyEstimator(EstimatorBase):
         U = check_U(U, q.shape[0], n)
         if q.shape[0] < 2:
             raise ParameterError("X", f"need at least 2 samples, got {q.shape[0]}")
-        Y = reg(q, dq, ddq)
+        if rows is None:
+            Y = reg(q, dq, ddq)
+        else:  # the caller evaluated this regressor already (cross-validation folds)
+            Y = np.asarray(rows, dtype=float)
+            if Y.shape != (q.shape[0], n, reg.n_parameters):
+                raise ParameterError("regressor_rows", f"expected shape {(q.shape[0], n, reg.n_parameters)}, "
+                                     f"got {Y.shape}")
         if not np.all(np.isfinite(Y)):
             raise ParameterError("X", "the regressor overflows on these samples (badly scaled data)")
         self.n_features_in_ = 3 * n
-        Yb = self.base_.columns(Y[..., self.free_index_])
+        # no fixed parameter: every column is free (skip the copy of a fancy index)
+        Yb = self.base_.columns(Y if self.fixed_index_.size == 0 else Y[..., self.free_index_])
+        self._cond_factors = None
         return Y, Yb, U - self._fixed_part(Y), U
 
     def _fixed_part(self, Y: np.ndarray) -> np.ndarray:
@@ -128,12 +151,37 @@ class RigidBodyEstimator(EstimatorBase):
     def _solve(self, Yb: np.ndarray, U: np.ndarray, weights: np.ndarray) -> None:
         """Weighted least squares on the base regressor; sets coef_, covariance_, etc."""
         _N, _n, r = Yb.shape
-        A = (Yb * weights[None, :, None]).reshape(-1, r)
+        unweighted = bool(np.all(weights == 1.0))
+        A = Yb.reshape(-1, r) if unweighted else (Yb * weights[None, :, None]).reshape(-1, r)
         b = (U * weights[None, :]).reshape(-1)
-        scale = np.linalg.norm(A, axis=0)
-        scale = np.where(scale > 0, scale, 1.0)
-        Us, s, Vt, Qtb = _tall_svd(A / scale, b)
-        ident, _, _ = data_identifiability(A, self.base_.names, svd=(s, Vt))
+        norms = np.linalg.norm(A, axis=0)
+        scale = np.where(norms > 0, norms, 1.0)
+        M = np.empty((A.shape[0], r + 1))  # [A / scale, b] in one pass, no temporaries
+        np.divide(A, scale, out=M[:, :r])
+        M[:, r] = b
+        Us, s, Vt, Qtb = _r_svd(M, r, True)
+        # the unweighted base regressor's R factor is U diag(s) Vt diag(scale): its condition
+        # number needs no second QR of the tall matrix
+        self._cond_factors = (s, Vt, scale) if unweighted else None
+        self._solve_svd(Us, s, Vt, Qtb, scale, norms)
+
+    def _solve_joint_factors(self, factors: np.ndarray, norms2: np.ndarray, weights: np.ndarray) -> None:
+        """:meth:`_solve` from each joint's R factor of ``[Yb_j, U_j]`` (``factors``, (n, r + 1,
+        r + 1)) and column norms squared (``norms2``, (n, r)): a weighted fit stacks the
+        weighted small factors, whose R factor is the weighted tall matrix's (up to signs),
+        so re-weighting never re-factors the tall matrix."""
+        r = norms2.shape[1]
+        norms = np.sqrt((weights[:, None] ** 2 * norms2).sum(axis=0))
+        scale = np.where(norms > 0, norms, 1.0)
+        M = (factors * weights[:, None, None]).reshape(-1, r + 1)
+        M[:, :r] /= scale
+        Us, s, Vt, Qtb = _r_svd(M, r, True)
+        self._cond_factors = None
+        self._solve_svd(Us, s, Vt, Qtb, scale, norms)
+
+    def _solve_svd(self, Us, s, Vt, Qtb, scale, norms) -> None:
+        """The rest of :meth:`_solve` from the SVD of the scaled R factor."""
+        ident, _, _ = data_identifiability(None, self.base_.names, svd=(s, Vt), norms=norms)
         self.identified_ = ident
         # minimum-norm least squares (numpy's lstsq with rcond 1e-7) from the same SVD
         smax = s.max(initial=0.0)
@@ -157,10 +205,13 @@ class RigidBodyEstimator(EstimatorBase):
                 stacklevel=3,
             )
 
-    def _finish(self, Y: np.ndarray, U: np.ndarray) -> None:
-        """Residual statistics and reported parameters after coef_ is set."""
+    def _finish(self, Y: np.ndarray, U: np.ndarray, *, Yb: np.ndarray | None = None,
+                resid: np.ndarray | None = None) -> None:
+        """Residual statistics and reported parameters after coef_ is set (``Yb``, ``resid``:
+        the base regressor and the residual when the caller has them)."""
         N, n = U.shape
-        resid = U - self._predict_Y(Y)
+        if resid is None:
+            resid = U - self._predict_Y(Y)
         dof = max(N * n - int(self.identified_.sum()), 1)
         self.sigma2_ = (resid**2).sum(axis=0) / max(N - 1, 1)
         self.rss_ = float((resid**2).sum())
@@ -172,8 +223,16 @@ class RigidBodyEstimator(EstimatorBase):
         std[~self.identified_] = np.inf
         self.std_errors_ = std
         self.nmse_ = nmse(U, U - resid)
-        Yb = self.base_.columns(Y[..., self.free_index_])
-        self.condition_number_ = _condition(Yb.reshape(-1, self.base_.n_base))
+        factors = getattr(self, "_cond_factors", None)
+        if factors is not None:
+            s, Vt, scale = factors
+            sv = np.linalg.svd((s[:, None] * Vt) * scale[None, :], compute_uv=False)
+            self.condition_number_ = float(sv[0] / sv[-1]) if sv.size and sv[-1] > 0 else float("inf")
+        else:
+            if Yb is None:
+                Yb = self.base_.columns(Y if self.fixed_index_.size == 0 else Y[..., self.free_index_])
+            self.condition_number_ = _condition(Yb.reshape(-1, self.base_.n_base))
+        self._cond_factors = None
 
     def _common_violations(self) -> list[str]:
         """Reasons that forbid any verdict: unidentified parameters, non-finite numbers."""
@@ -204,7 +263,18 @@ class RigidBodyEstimator(EstimatorBase):
         self.plausible_ = not reasons
 
     def _predict_Y(self, Y: np.ndarray) -> np.ndarray:
-        return self.base_.columns(Y[..., self.free_index_]) @ self.coef_ + self._fixed_part(Y)
+        free = Y if self.fixed_index_.size == 0 else Y[..., self.free_index_]
+        return self.base_.columns(free) @ self.coef_ + self._fixed_part(Y)
+
+    def predict_rows(self, Y: np.ndarray) -> np.ndarray:
+        """Joint forces (N, n) predicted from this estimator's regressor evaluated at the
+        samples (shape (N, n, p), as ``regressor_(q, dq, ddq)``)."""
+        self.check_fitted()
+        Y = np.asarray(Y, dtype=float)
+        if Y.ndim != 3 or Y.shape[1:] != (self.regressor_.n_joints, self.regressor_.n_parameters):
+            raise ParameterError("Y", f"expected shape (N, {self.regressor_.n_joints}, "
+                                 f"{self.regressor_.n_parameters}), got {Y.shape}")
+        return self._predict_Y(Y)
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """Joint forces (N, n) predicted for ``X = [q, dq, ddq]``."""
@@ -268,14 +338,17 @@ class OLS(RigidBodyEstimator):
     violations_ : list of str  why not (empty exactly when ``plausible_``)
     """
 
-    def fit(self, X: np.ndarray, U: np.ndarray) -> OLS:
-        Y, Yb, U_free, U = self._setup(X, U)
+    def fit(self, X: np.ndarray, U: np.ndarray, *, regressor_rows=None) -> OLS:
+        """Fit on ``X = [q, dq, ddq]`` and ``U``; ``regressor_rows``: this estimator's regressor
+        already evaluated at ``X`` (shape (N, n, p)), e.g. one evaluation shared by the folds
+        of a cross-validation."""
+        Y, Yb, U_free, U = self._setup(X, U, regressor_rows)
         self._solve(Yb, U_free, np.ones(U.shape[1]))
         N, n = U.shape
         resid = U - self._predict_Y(Y)
         s2 = float((resid**2).sum()) / max(N * n - int(self.identified_.sum()), 1)
         self.covariance_ = s2 * self._cov_scaled
-        self._finish(Y, U)
+        self._finish(Y, U, Yb=Yb, resid=resid)
         self._set_verdict()
         return self
 
@@ -303,17 +376,32 @@ class WLS(RigidBodyEstimator):
                          offsets=offsets, seed=seed, fixed=fixed, check_plausibility=check_plausibility)
         self.max_iter, self.tol = max_iter, tol
 
-    def fit(self, X: np.ndarray, U: np.ndarray) -> WLS:
-        Y, Yb, U_free, U = self._setup(X, U)
+    def fit(self, X: np.ndarray, U: np.ndarray, *, regressor_rows=None) -> WLS:
+        """As :meth:`OLS.fit`."""
+        Y, Yb, U_free, U = self._setup(X, U, regressor_rows)
         N, n = U.shape
         acting = np.array([(np.abs(Yb[:, j]).max(axis=0) > 0).sum() for j in range(n)])
         w = np.ones(n)
         sigma2 = None
+        # each joint's R factor once: every re-weighted solve stacks these small factors
+        r = Yb.shape[2]
+        factors = np.zeros((n, r + 1, r + 1))
+        for j in range(n):
+            Mj = np.column_stack([Yb[:, j, :], U_free[:, j]])
+            if Mj.shape[0] < r + 1:
+                Mj = np.vstack([Mj, np.zeros((r + 1 - Mj.shape[0], r + 1))])
+            factors[j] = np.linalg.qr(Mj, mode="r")[: r + 1]
+        norms2 = np.einsum("njk,njk->jk", Yb, Yb)
         for it in range(1, int(self.max_iter) + 1):
             with warnings.catch_warnings():
                 if it > 1:
                     warnings.simplefilter("ignore", IdentifiabilityWarning)
-                self._solve(Yb, U_free, w)
+                if it == 1:
+                    self._solve(Yb, U_free, w)
+                else:
+                    self._solve_joint_factors(factors, norms2, w)
+            if it == 1:
+                unweighted = self._cond_factors  # the condition number is the unweighted one's
             resid = U - self._predict_Y(Y)
             new = (resid**2).sum(axis=0) / np.maximum(N - acting, 1)
             new = np.maximum(new, 1e-300)
@@ -324,11 +412,12 @@ class WLS(RigidBodyEstimator):
                 break
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", IdentifiabilityWarning)
-            self._solve(Yb, U_free, w)  # with the final weights
+            self._solve_joint_factors(factors, norms2, w)  # with the final weights
         self.n_iter_ = it
         self.weights_ = w
         self.covariance_ = self._cov_scaled
-        self._finish(Y, U)
+        self._cond_factors = unweighted
+        self._finish(Y, U, Yb=Yb)
         self._set_verdict()
         return self
 

@@ -24,7 +24,7 @@ import numpy as np
 from robolearn import validate
 from robolearn.columns import ColumnSet, passive_friction
 from robolearn.dataset import TorqueDataset, load_dataset
-from robolearn.errors import ParameterError
+from robolearn.errors import ArgumentTypeError, ParameterError
 from robolearn.estimation.base import IdentifiabilityWarning
 from robolearn.estimation.metrics import nmse
 from robolearn.estimation.registry import ESTIMATORS as REGISTRY
@@ -38,6 +38,7 @@ from robolearn.identification.diagnosis import (
 )
 from robolearn.identification.robot import RigidBodyModel, load_robot
 from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
+from robolearn.identification.validation import baseline_prediction, periodic_holdout, score, stack
 
 __all__ = [
     "ESTIMATORS",
@@ -70,6 +71,8 @@ class IdentificationResult:
         The held-out data set, or the training set when nothing was held out.
     predicted
         The estimator's joint forces on ``evaluation``, shape (N, n).
+    baseline
+        The model file's own parameters' joint forces on ``evaluation`` (rigid-body methods).
     """
 
     summary: dict
@@ -77,6 +80,7 @@ class IdentificationResult:
     robot: RigidBodyModel
     evaluation: TorqueDataset
     predicted: np.ndarray
+    baseline: np.ndarray | None = None
 
     @property
     def warnings(self) -> list[str]:
@@ -178,10 +182,11 @@ def _split(ds: TorqueDataset, holdout: float):
 
 def identify(
     model,
-    data: str | Path | TorqueDataset,
+    data,
     method: str = "ols",
     *,
     fmt: str | None = None,
+    validate_on=None,
     columns: ColumnSet | str | None = None,
     armature: bool | None = None,
     viscous: bool | None = None,
@@ -193,6 +198,7 @@ def identify(
     truth: bool = False,
     cv: int = 0,
     cutoff: float | None = None,
+    prior: str | None = None,
     log_options: Mapping | None = None,
     options: dict | None = None,
     torque_side: str | None = None,
@@ -206,7 +212,14 @@ def identify(
     data
         A data file (course ``.txt``, ``.csv`` or ``.npz``; ``fmt`` overrides the suffix;
         ``fmt="log"``: a CSV robot log, see :mod:`robolearn.logs`) or a
-        :class:`~robolearn.dataset.TorqueDataset`.
+        :class:`~robolearn.dataset.TorqueDataset`, or a list of them: each is read (resampled
+        and filtered) on its own, then they are stacked
+        (:func:`~robolearn.identification.validation.stack`).
+    validate_on
+        Files or data sets (one or a list) of other trajectories to score the fit on, each
+        read as ``data`` is: ``summary["validation"]`` has the per-joint nMSE pooled over
+        them and per file, each with the model file's own parameters' nMSE on the same
+        samples (the baseline row).
     method
         A registered method (:data:`ESTIMATORS`): ``"ols"``, ``"wls"``, ``"physical"``,
         ``"hybrid"``, or ``"sheet"`` (the course sheet's least squares, Spinbot only; the
@@ -218,7 +231,10 @@ def identify(
         simulated data set's metadata records (``passive_friction``).
     armature, viscous, coulomb
         Regressor columns; ``None``: exactly those the MJCF declares, plus the friction a
-        simulated data set's metadata says was added.
+        simulated data set's metadata says was added. For a robot log (``fmt="log"``) with
+        none of ``armature``, ``viscous``, ``coulomb``, ``offsets`` given, the columns are
+        chosen by validation (:func:`~robolearn.identification.column_choice.choose_columns`:
+        leave-one-file-out over several files), and ``summary["column_choice"]`` says why.
     offsets
         A constant torque offset per joint; ``None``: only when the data's metadata states
         one (``offset_added``).
@@ -239,6 +255,12 @@ def identify(
     log_options
         More keyword arguments of :func:`robolearn.logs.load_log` (``joint_map``, ``gaps``,
         ``compensate_lag``, ...) for a robot log; its notes join the warnings.
+    prior
+        ``method="physical"`` only: ``"file"`` pulls the estimate toward the model file's
+        inertial parameters with mass and centre-of-mass bounds, the weight chosen by
+        validation (:class:`~robolearn.identification.prior.FilePrior`; ``summary["physical"]``
+        has the total mass, the distance to the file and the per-link verdict with its rule);
+        ``"none"``: no prior. None (default): ``"file"`` for a robot log, else ``"none"``.
     torque_side
         What the torque sensor measures: ``"motor"`` (rotor inertia included) or ``"link"``
         (a link-side sensor: no armature columns unless ``armature=True``). ``None``: the
@@ -258,6 +280,13 @@ def identify(
         raise ParameterError("method", f"must be a method name, got {method!r}")
     declared = REGISTRY.method(method)  # an unknown name: a ParameterError listing the known
     seed = validate.seed("seed", seed)
+    if isinstance(holdout, str | bytes):  # "0.3" is a robolearn error, not numpy's TypeError
+        raise ArgumentTypeError("holdout", f"must be a number, got {type(holdout).__name__} {holdout!r}")
+    holdout = validate.finite("holdout", holdout)
+    truth = validate.flag("truth", truth)  # truth="no" is not True
+    for name, value in (("armature", armature), ("viscous", viscous), ("coulomb", coulomb)):
+        if value is not None:
+            validate.flag(name, value)
     if not (np.isfinite(holdout) and 0 <= holdout < 1):
         raise ParameterError("holdout", f"must be a fraction in [0, 1), got {holdout}")
     if cv:
@@ -274,16 +303,11 @@ def identify(
         raise ParameterError("truth", f"needs a rigid-body method ({rigid})")
     # the sheet's 12-channel layout is checked by the loader (it names the file and the count);
     # any other model by check_dataset, which names the model's joints
-    if isinstance(data, TorqueDataset):
-        ds, source = data, data.source
-    else:
-        ds = load_data(robot, data, fmt, n_joints=declared.n_joints, cutoff=cutoff,
-                       log_options=log_options)
-        source = str(data)
-        log_info = dict(ds.metadata).get("log")
-        if isinstance(log_info, Mapping):  # a robot log's notes (stale rows, gaps, cutoff, lag)
-            notes += [str(n) for n in log_info.get("notes", [])]
-    check_dataset(robot, ds, source=source, model=str(model))
+    parts = _read_all(robot, data, fmt, declared.n_joints, cutoff, model, "data", log_options, notes)
+    ds = stack([p for p, _ in parts])
+    source = " + ".join(name for _, name in parts)
+    checks = [] if validate_on is None else _read_all(robot, validate_on, fmt, declared.n_joints, cutoff,
+                                                       model, "validate_on", log_options, notes)
     if cv and ds.n_samples < 2 * cv:  # before any fit
         raise ParameterError("cv", f"{cv} folds of {ds.n_samples} samples leave fewer than 2 samples "
                                    "per fold")
@@ -309,12 +333,20 @@ def identify(
     if torque_side == "link" and armature is None and columns is None and not auto:
         armature = False  # a link-side sensor does not see the rotor inertia
     train, test = _split(ds, holdout)
+    if test is not None and ds.rate and len(parts) == 1:
+        period = periodic_holdout(ds.q, train.n_samples, ds.rate)
+        if period is not None:
+            notes.append(
+                f"the hold-out repeats training states: the excitation is periodic "
+                f"({period['period_s']:.3g} s; the held-out part differs from one period earlier "
+                f"by {100 * period['mismatch']:.2g}% of its spread), so its nMSE is optimistic; "
+                f"validate on another trajectory (validate_on / --validate FILE), or hold out "
+                f"whole periods (holdout {period['holdout_periods']:.3g})")
     choice = None
     if auto:
         # real data: the file's friction describes its simulation, not this robot
         choice = choose_columns(robot, train.X, train.u, torque_side=torque_side or "motor")
-        columns = choice.columns
-        notes.append(choice.reason)
+        columns = choice.columns  # reported in summary["column_choice"] (not a warning)
     if declared.rigid_body:
         cols = ColumnSet.resolve(robot.mj_model, columns, armature=armature, viscous=viscous,
                                  coulomb=coulomb, offsets=bool(offsets))
@@ -327,6 +359,14 @@ def identify(
         if not isinstance(options, dict):
             raise ParameterError("options", f"must be a dict of estimator parameters, got {options!r}")
         est.set_params(**options)  # names an unknown parameter
+    if prior not in (None, "file", "none"):
+        raise ParameterError("prior", f"'file' or 'none', got {prior!r}")
+    if "fold_lengths" in est.get_params():  # an estimator that takes the model file as prior
+        if (prior or ("file" if _is_real(meta, fmt) else "none")) == "file":
+            est.set_params(prior="file", regularization="validate",
+                           fold_lengths=[p.n_samples for p, _ in parts] if test is None else None)
+    elif prior is not None:
+        raise ParameterError("prior", "only with a method that takes a prior (physical)")
     with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always", IdentifiabilityWarning)
         est.fit(train.X, train.u)
@@ -355,11 +395,25 @@ def identify(
             out["column_choice"] = choice.to_dict()
     else:  # its own report (the sheet's theta, masses and intervals)
         out[method] = est.to_dict()
+    if hasattr(est, "plausibility_"):
+        out["physical"] = {**est.plausibility_, "regularization": est.regularization_,
+                           "validation_scores": {f"{k:g}": v for k, v in
+                                                 getattr(est, "validation_scores_", {}).items()}}
     evaluation = test if test is not None else train
     u_hat = est.predict(evaluation.X)
+    base_hat = None if not declared.rigid_body else baseline_prediction(rbd.regressor_, evaluation.X)
     if test is not None:
         held = nmse(test.u, u_hat)
         out["heldout_nmse"] = dict(zip(robot.joint_names, held.tolist(), strict=True))
+        if base_hat is not None:
+            out["heldout_baseline_nmse"] = dict(zip(robot.joint_names, nmse(test.u, base_hat).tolist(),
+                                                    strict=True))
+    if checks:
+        val = stack([p for p, _ in checks])
+        u_val = est.predict(val.X)
+        base_val = None if not declared.rigid_body else baseline_prediction(rbd.regressor_, val.X)
+        out["validation"] = _validation(robot, checks, val, u_val, base_val, est)
+        evaluation, u_hat, base_hat = val, u_val, base_val
     if declared.rigid_body:
         findings = _diagnose(est, rbd, robot, evaluation, u_hat, meta, seed,
                              held if test is not None else np.asarray(est.nmse_), ds.rate)
@@ -397,7 +451,48 @@ def identify(
     if meta:
         out["data_metadata"] = meta
     out["warnings"] = notes
-    return IdentificationResult(out, est, robot, evaluation, u_hat)
+    return IdentificationResult(out, est, robot, evaluation, u_hat, base_hat)
+
+
+def _read_all(robot, data, fmt, n_joints, cutoff, model, name: str, log_options,
+              notes: list[str]) -> list[tuple[TorqueDataset, str]]:
+    """Each data file (or data set) of ``data`` read and checked on its own; a log's notes
+    (each naming its file where there are several) join ``notes``."""
+    items = list(data) if isinstance(data, list | tuple) else [data]
+    if not items:
+        raise ParameterError(name, "names no data file")
+    out = []
+    for item in items:
+        if isinstance(item, TorqueDataset):
+            ds, source = item, item.source
+        else:
+            ds = load_data(robot, item, fmt, n_joints=n_joints, cutoff=cutoff,
+                           log_options=log_options)
+            source = str(item)
+            log_info = dict(ds.metadata).get("log")
+            found = ([str(n) for n in log_info.get("notes", [])] if isinstance(log_info, Mapping)
+                     else [])  # a robot log's notes (stale rows, gaps, cutoff, lag)
+            notes += [f"{source}: {n}" for n in found] if len(items) > 1 or name != "data" else found
+        check_dataset(robot, ds, source=source, model=str(model))
+        out.append((ds, source))
+    return out
+
+
+def _validation(robot, checks, val, u_val, base_val, est) -> dict:
+    """The validation rows: pooled over the files and per file, the fit's and the file's nMSE."""
+    names = robot.joint_names
+    if base_val is None:
+        return {"files": [s for _, s in checks],
+                "nmse": dict(zip(names, nmse(val.u, u_val).tolist(), strict=True))}
+    out = {"files": [s for _, s in checks], **score(names, val.u, u_val, base_val)}
+    if len(checks) > 1:
+        rows, start = [], 0
+        for ds, source in checks:
+            sl = slice(start, start + ds.n_samples)
+            rows.append({"file": source, **score(names, val.u[sl], u_val[sl], base_val[sl])})
+            start += ds.n_samples
+        out["per_file"] = rows
+    return out
 
 
 def identify_payload_data(
