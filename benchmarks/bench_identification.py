@@ -235,7 +235,7 @@ def _real_arm() -> list[dict]:
         val = res["validation"]
         plausible = res.get("physical", {}).get("plausible", res["plausible"])
         rows.append(row("real Kinova Gen3 logs: validation mean nMSE", f"{method}, defaults "
-                        f"(plausible: {plausible})", val["mean_nmse"], "",
+                        f"(plausible: {'yes' if plausible else 'no'})", val["mean_nmse"], "",
                         f"the model file's parameters (mean nMSE {val['baseline_mean_nmse']:.3g}), "
                         "improvement = baseline / fit", val["baseline_mean_nmse"] / val["mean_nmse"],
                         ">= 2x"))

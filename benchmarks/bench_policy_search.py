@@ -122,7 +122,7 @@ def _method_rows(table: dict, quick: bool, tag: str) -> list[dict]:
                 "baseline": ("95% interval " + (f"[{ci[0]:.4g}, {ci[1]:.4g}]" if ci else "n/a")
                              + f"; diverged {k}/{trials}; {wall * 25_000 / cfg.episodes:.1f} s "
                              "per 25k episodes"),
-                "target": "> -1800, two > -100 (course, issue 29)" if name in LAB_METHODS else "info",
+                "target": "> -1800, two > -100 (course)" if name in LAB_METHODS else "info",
                 "name": name, "profile": profile, "ci95": ci, "diverged": k, "trials": trials,
                 "seconds_per_25k": wall * 25_000 / cfg.episodes,
                 "finals": [float(v) for v in finals],

@@ -118,13 +118,13 @@ class ArgumentParser(argparse.ArgumentParser):
         print_error(f"{self.prog}: {message}")
         raise SystemExit(EXIT_USAGE)
 
-    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+    def parse_known_args(self, args=None, namespace=None):
         ns, extras = super().parse_known_args(args, namespace)
         if extras and not hasattr(ns, _LEAF):  # the innermost parser returns first
             setattr(ns, _LEAF, self)
         return ns, extras
 
-    def parse_args(self, args=None, namespace=None):  # type: ignore[override]
+    def parse_args(self, args=None, namespace=None):
         ns, extras = self.parse_known_args(args, namespace)
         leaf = vars(ns).pop(_LEAF, self)
         if extras:

@@ -99,7 +99,7 @@ class SignedLogNorm(Normalize):
         super().__init__(vmin=min(float(vmin), -LINTHRESH), vmax=max(float(vmax), LINTHRESH))
 
     def __call__(self, value, clip=None):
-        v = np.ma.asarray(value, dtype=float)
+        v: np.ma.MaskedArray = np.ma.asarray(value, dtype=float)
         lo, hi = float(_symlog(np.asarray(self.vmin))), float(_symlog(np.asarray(self.vmax)))
         z = _symlog(np.asarray(v.filled(0.0)))
         out = np.where(z < 0, 0.5 - 0.5 * z / lo, 0.5 + 0.5 * z / hi)
@@ -164,7 +164,8 @@ def plot_values(
     cb = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
     cb.set_label("value (reward units), " + ("colour clipped at 0" if clip else
                                              f"signed symlog\n(linear within +-{LINTHRESH:g})"))
-    if not clip:
+    if norm is not None:
+        assert norm.vmin is not None and norm.vmax is not None  # set in SignedLogNorm.__init__
         cb.set_ticks(value_ticks(norm.vmin, norm.vmax))
         cb.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: value_label(v)))
     if annotate is None:

@@ -422,13 +422,14 @@ def identify(
     elif test is not None:
         notes += fit_warnings(robot.joint_names, held, what="held-out nMSE")
     else:
-        cause = {}
+        cause: dict[str, str] = {}
         if method == "sheet":  # the Spinbot sheet: is this the course's own recording?
             from robolearn.spinbot import COURSE_MISFIT, is_course_recording
 
             if is_course_recording(train):
                 cause = {"cause": COURSE_MISFIT}
-        notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE", **cause)
+        notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE",
+                              **cause)  # type: ignore[arg-type]
     if truth:
         pi = None
         if added or passive:  # the simulated model: the file's parameters, recorded friction / offsets

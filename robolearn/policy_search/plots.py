@@ -122,7 +122,7 @@ def symlog_axis(ax, linthresh: float = 10.0) -> None:
     major = matplotlib.ticker.SymmetricalLogLocator(base=10, linthresh=linthresh, subs=subs)
     ax.yaxis.set_major_locator(major)
     ax.yaxis.set_minor_locator(matplotlib.ticker.SymmetricalLogLocator(
-        base=10, linthresh=linthresh, subs=np.arange(1.0, 10.0)))
+        base=10, linthresh=linthresh, subs=tuple(np.arange(1.0, 10.0).tolist())))
     ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_compact))
     ticks = np.asarray(major.tick_values(min(lo, -linthresh) * 10, max(hi, linthresh) * 10))
     below, above = ticks[ticks <= lo], ticks[ticks >= hi]
