@@ -44,6 +44,9 @@ class Method:
         Further :func:`~robolearn.identification.identify` options it takes (``"solver"``).
     n_joints
         The joint count its data must have (checked by the loader), or None.
+    misfit
+        ``"module:function"`` that names the cause of a misfit on a training set the method
+        knows (``function(data) -> str | None``, e.g. the course's own recording), or None.
     """
 
     name: str
@@ -53,6 +56,14 @@ class Method:
     rigid_body: bool = True
     options: tuple[str, ...] = field(default=())
     n_joints: int | None = None
+    misfit: str | None = None
+
+    def misfit_cause(self, data) -> str | None:
+        """The method's own words for a misfit on ``data`` (its ``misfit`` hook), or None."""
+        if self.misfit is None:
+            return None
+        module, _, name = self.misfit.partition(":")
+        return getattr(importlib.import_module(module), name)(data)
 
     def load(self) -> type:
         """The estimator class (imported now)."""

@@ -28,6 +28,7 @@ import warnings
 
 import numpy as np
 
+from robolearn import validate
 from robolearn.columns import ColumnSet
 from robolearn.errors import ParameterError
 from robolearn.estimation.base import EstimatorBase, IdentifiabilityWarning, check_U, split_X
@@ -270,8 +271,8 @@ class RigidBodyEstimator(EstimatorBase):
         """Joint forces (N, n) predicted from this estimator's regressor evaluated at the
         samples (shape (N, n, p), as ``regressor_(q, dq, ddq)``)."""
         self.check_fitted()
-        Y = np.asarray(Y, dtype=float)
-        if Y.ndim != 3 or Y.shape[1:] != (self.regressor_.n_joints, self.regressor_.n_parameters):
+        Y = validate.array("Y", Y, ndim=3)
+        if Y.shape[1:] != (self.regressor_.n_joints, self.regressor_.n_parameters):
             raise ParameterError("Y", f"expected shape (N, {self.regressor_.n_joints}, "
                                  f"{self.regressor_.n_parameters}), got {Y.shape}")
         return self._predict_Y(Y)

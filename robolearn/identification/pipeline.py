@@ -37,7 +37,13 @@ from robolearn.identification.diagnosis import (
     warnings_from,
 )
 from robolearn.identification.robot import RigidBodyModel, load_robot
-from robolearn.identification.truth import check_dataset, compare_to_truth, fit_warnings, range_warnings
+from robolearn.identification.truth import (
+    MISFIT_CAUSES,
+    check_dataset,
+    compare_to_truth,
+    fit_warnings,
+    range_warnings,
+)
 from robolearn.identification.validation import baseline_prediction, periodic_holdout, score, stack
 
 __all__ = [
@@ -422,14 +428,9 @@ def identify(
     elif test is not None:
         notes += fit_warnings(robot.joint_names, held, what="held-out nMSE")
     else:
-        cause: dict[str, str] = {}
-        if method == "sheet":  # the Spinbot sheet: is this the course's own recording?
-            from robolearn.spinbot import COURSE_MISFIT, is_course_recording
-
-            if is_course_recording(train):
-                cause = {"cause": COURSE_MISFIT}
+        known = declared.misfit_cause(train)  # e.g. the sheet on the course's own recording
         notes += fit_warnings(robot.joint_names, np.asarray(est.nmse_), what="training nMSE",
-                              **cause)  # type: ignore[arg-type]
+                              cause=MISFIT_CAUSES if known is None else known)
     if truth:
         pi = None
         if added or passive:  # the simulated model: the file's parameters, recorded friction / offsets

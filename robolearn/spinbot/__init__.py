@@ -55,6 +55,10 @@ def is_course_recording(ds: TorqueDataset) -> bool:
     """Whether ``ds`` holds exactly the course's recording (:func:`course_dataset`'s samples)."""
     import numpy as np
 
+    if not isinstance(ds, TorqueDataset):
+        from robolearn.errors import ArgumentTypeError
+
+        raise ArgumentTypeError("ds", f"must be a TorqueDataset, got {type(ds).__name__}")
     course = course_dataset()
     return ds.n_samples == course.n_samples and all(
         np.array_equal(getattr(ds, k), getattr(course, k)) for k in ("q", "dq", "ddq", "u"))

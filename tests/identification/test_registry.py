@@ -72,7 +72,7 @@ def test_a_new_method_is_one_declaration():
 
 def test_identify_names_no_method():
     tree = ast.parse(inspect.getsource(pipeline.identify))
-    literal = [n.value for n in ast.walk(tree) if isinstance(n, ast.Compare)
+    literal = [c.value for n in ast.walk(tree) if isinstance(n, ast.Compare)
                for c in n.comparators if isinstance(c, ast.Constant) and c.value in ESTIMATORS]
     assert literal == []
 
