@@ -77,7 +77,9 @@ def test_wheel_is_typed_and_has_one_version(wheel):
     assert wheel.name.startswith(f"robolearn-{robolearn.__version__}-")
     for version in ("3.11", "3.12", "3.13"):
         assert f"Classifier: Programming Language :: Python :: {version}\n" in metadata
-    assert "Author-email: robolearn maintainers" in metadata and "Project-URL: Source" in metadata
+    assert "Author-email: robolearn maintainers" in metadata
+    # no invented addresses: the project states URLs once it has a public home
+    assert "Project-URL:" not in metadata
     # dm-control only through the extra: the core installs from wheels on 3.13 as well
     requires = [line for line in metadata.splitlines() if line.startswith("Requires-Dist: dm-control")]
     assert requires and all("extra ==" in line for line in requires), requires
